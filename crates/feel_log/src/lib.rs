@@ -1,0 +1,65 @@
+//! feel's log format: one MCAP file per session, ROS 2 messages in CDR, so
+//! Foxglove, the Rerun viewer and ROS 2 tools open the files.
+//!
+//! | topic | type | content |
+//! |---|---|---|
+//! | `/hand/joint_states` | `sensor_msgs/msg/JointState` | the 8 hand joints at 50 Hz, efforts = finger strain |
+//! | `/table/joint_states` | `sensor_msgs/msg/JointState` | `table_x/y/z` (m), `table_yaw` (rad) at 50 Hz |
+//! | `/feel/contact` | `feel_msgs/msg/Contact` | start and end of every hold window |
+//!
+//! The `feel.session` metadata record holds the ground truth (object,
+//! session), the rig and its parameters, the seed and the protocol.
+//!
+//! ```no_run
+//! use feel_log::Recording;
+//! let recording = Recording::open("recordings/box1/session-07.mcap".as_ref()).unwrap();
+//! for contact in &recording.contacts {
+//!     assert_eq!(contact.matrix.len(), 50); // the paper's 50 × 5 matrix
+//! }
+//! ```
+
+mod error;
+mod meta;
+mod msgs;
+mod reader;
+pub mod schema;
+mod writer;
+
+pub use error::LogError;
+pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta};
+pub use msgs::{Contact, Header, JointState, Time, decode, encode};
+pub use reader::{ContactWindow, JointSeries, Recording, TopicStats};
+pub use writer::{SessionWriter, WriterOptions};
+
+/// Hand joint states.
+pub const HAND_TOPIC: &str = "/hand/joint_states";
+/// Positioning table joint states.
+pub const TABLE_TOPIC: &str = "/table/joint_states";
+/// Hold window markers.
+pub const CONTACT_TOPIC: &str = "/feel/contact";
+
+/// ROS 2 type of the joint-state channels.
+pub const JOINT_STATE_TYPE: &str = "sensor_msgs/msg/JointState";
+/// ROS 2 type of the contact channel.
+pub const CONTACT_TYPE: &str = "feel_msgs/msg/Contact";
+
+/// Hand joints, in message order: spread of fingers 1 and 2, inner links of
+/// fingers 1–3, outer links of fingers 1–3.
+pub const HAND_JOINTS: [&str; 8] = [
+    "bh_j11_joint",
+    "bh_j21_joint",
+    "bh_j12_joint",
+    "bh_j22_joint",
+    "bh_j32_joint",
+    "bh_j13_joint",
+    "bh_j23_joint",
+    "bh_j33_joint",
+];
+
+/// Table joints, in message order.
+pub const TABLE_JOINTS: [&str; 4] = ["table_x", "table_y", "table_z", "table_yaw"];
+
+/// The columns of a contact matrix (SPEC §1): finger 1, finger 2, finger 3,
+/// spread (from `/hand/joint_states`), wrist yaw (from `/table/joint_states`).
+pub const MATRIX_COLUMNS: [&str; 5] =
+    ["bh_j12_joint", "bh_j22_joint", "bh_j32_joint", "bh_j11_joint", "table_yaw"];

@@ -1,0 +1,120 @@
+//! The `feel.session` metadata record: ground truth and provenance. The
+//! object label lives here and nowhere in the messages perception reads.
+
+use std::collections::BTreeMap;
+
+use feel_rig::Protocol;
+
+/// Name of the MCAP metadata record.
+pub const SESSION_METADATA: &str = "feel.session";
+
+/// Version of the log format; a reader refuses other versions.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// What a recording is: object, session, rig, seed, protocol, versions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionMeta {
+    /// Object class name (ground truth).
+    pub object: String,
+    /// Session number.
+    pub session: u32,
+    /// Rig kind (`sim`, …).
+    pub rig_kind: String,
+    /// Rig parameters, sorted.
+    pub rig_params: BTreeMap<String, String>,
+    /// Seed of the rig's noise.
+    pub seed: u64,
+    /// The exploration protocol.
+    pub protocol: Protocol,
+    /// Joint-state rate, Hz.
+    pub rate_hz: u32,
+    /// Version of feel that wrote the file.
+    pub feel_version: String,
+}
+
+impl SessionMeta {
+    /// As the flat string map of an MCAP metadata record.
+    pub fn to_map(&self) -> BTreeMap<String, String> {
+        let mut map = BTreeMap::new();
+        map.insert("format_version".into(), FORMAT_VERSION.to_string());
+        map.insert("object".into(), self.object.clone());
+        map.insert("session".into(), self.session.to_string());
+        map.insert("rig".into(), self.rig_kind.clone());
+        for (key, value) in &self.rig_params {
+            map.insert(format!("rig.{key}"), value.clone());
+        }
+        map.insert("seed".into(), self.seed.to_string());
+        map.insert("protocol.locations".into(), self.protocol.locations.to_string());
+        map.insert("protocol.location_step_deg".into(), self.protocol.location_step_deg.to_string());
+        map.insert("protocol.samples_per_contact".into(), self.protocol.samples_per_contact.to_string());
+        map.insert("protocol.rate_hz".into(), self.rate_hz.to_string());
+        map.insert("feel_version".into(), self.feel_version.clone());
+        map
+    }
+
+    /// From the metadata map; the error says which key is missing or bad.
+    pub fn from_map(map: &BTreeMap<String, String>) -> Result<SessionMeta, String> {
+        fn get<'a>(map: &'a BTreeMap<String, String>, key: &str) -> Result<&'a str, String> {
+            map.get(key).map(String::as_str).ok_or_else(|| format!("metadata has no '{key}'"))
+        }
+        fn parse<T: std::str::FromStr>(map: &BTreeMap<String, String>, key: &str) -> Result<T, String> {
+            let text = get(map, key)?;
+            text.parse().map_err(|_| format!("metadata '{key}' = '{text}' is not a valid value"))
+        }
+        let version: u32 = parse(map, "format_version")?;
+        if version != FORMAT_VERSION {
+            return Err(format!("log format version {version}; this feel reads version {FORMAT_VERSION}"));
+        }
+        let rig_params = map
+            .iter()
+            .filter_map(|(k, v)| k.strip_prefix("rig.").map(|k| (k.to_owned(), v.clone())))
+            .collect();
+        let protocol = Protocol {
+            locations: parse(map, "protocol.locations")?,
+            location_step_deg: parse(map, "protocol.location_step_deg")?,
+            samples_per_contact: parse(map, "protocol.samples_per_contact")?,
+        };
+        if protocol.locations == 0 || protocol.locations > 256 || protocol.samples_per_contact == 0 {
+            return Err(format!(
+                "protocol of {} locations and {} samples per contact is not usable",
+                protocol.locations, protocol.samples_per_contact
+            ));
+        }
+        Ok(SessionMeta {
+            object: get(map, "object")?.to_owned(),
+            session: parse(map, "session")?,
+            rig_kind: get(map, "rig")?.to_owned(),
+            rig_params,
+            seed: parse(map, "seed")?,
+            protocol,
+            rate_hz: parse(map, "protocol.rate_hz")?,
+            feel_version: get(map, "feel_version")?.to_owned(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_through_the_map() {
+        let meta = SessionMeta {
+            object: "box1".into(),
+            session: 7,
+            rig_kind: "sim".into(),
+            rig_params: [("spread_rad".to_owned(), "1.0e0".to_owned())].into(),
+            seed: 1,
+            protocol: Protocol::default(),
+            rate_hz: 50,
+            feel_version: "0.1.0".into(),
+        };
+        assert_eq!(SessionMeta::from_map(&meta.to_map()).unwrap(), meta);
+    }
+
+    #[test]
+    fn missing_key_is_named() {
+        let err = SessionMeta::from_map(&[("format_version".to_owned(), "1".to_owned())].into()).unwrap_err();
+        assert!(err.contains("protocol.locations"), "{err}");
+    }
+}

@@ -1,0 +1,111 @@
+//! Rust mirrors of the ROS 2 messages in `schemas/`, field for field in
+//! declaration order, for CDR encoding with serde.
+
+use serde::{Deserialize, Serialize};
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Time {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds, 0..1e9.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// From nanoseconds on the rig clock.
+    pub fn from_nanos(stamp_nanos: u64) -> Time {
+        Time { sec: (stamp_nanos / 1_000_000_000) as i32, nanosec: (stamp_nanos % 1_000_000_000) as u32 }
+    }
+
+    /// To nanoseconds; `None` for a negative time.
+    pub fn to_nanos(self) -> Option<u64> {
+        u64::try_from(self.sec).ok().map(|s| s * 1_000_000_000 + u64::from(self.nanosec))
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Header {
+    /// Stamp.
+    pub stamp: Time,
+    /// Frame.
+    pub frame_id: String,
+}
+
+/// `sensor_msgs/msg/JointState`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    /// Header.
+    pub header: Header,
+    /// Joint names.
+    pub name: Vec<String>,
+    /// Positions, rad or m.
+    pub position: Vec<f64>,
+    /// Velocities (empty: not measured).
+    pub velocity: Vec<f64>,
+    /// Efforts (empty: not measured).
+    pub effort: Vec<f64>,
+}
+
+/// `feel_msgs/msg/Contact`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Contact {
+    /// Stamp of the first (start) or last (end) hold sample.
+    pub header: Header,
+    /// Contact index within the session.
+    pub contact_index: u32,
+    /// Location index.
+    pub location_index: u8,
+    /// Commanded wrist yaw, rad.
+    pub wrist_yaw_rad: f64,
+    /// [`Contact::PHASE_START`] or [`Contact::PHASE_END`].
+    pub phase: u8,
+    /// Per finger, a `STOP_*` code.
+    pub finger_stop: [u8; 3],
+}
+
+impl Contact {
+    /// Start of a hold window.
+    pub const PHASE_START: u8 = 0;
+    /// End of a hold window.
+    pub const PHASE_END: u8 = 1;
+}
+
+/// Encodes a message as CDR (little endian, with the encapsulation header).
+pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr::Error> {
+    cdr::serialize::<_, _, cdr::CdrLe>(message, cdr::Infinite)
+}
+
+/// Decodes a CDR message.
+pub fn decode<'de, T: Deserialize<'de>>(bytes: &[u8]) -> Result<T, cdr::Error> {
+    cdr::deserialize::<T>(bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_round_trips_nanoseconds() {
+        let t = Time::from_nanos(3_020_000_000);
+        assert_eq!(t, Time { sec: 3, nanosec: 20_000_000 });
+        assert_eq!(t.to_nanos(), Some(3_020_000_000));
+    }
+
+    #[test]
+    fn contact_round_trips_through_cdr() {
+        let contact = Contact {
+            header: Header { stamp: Time::from_nanos(42), frame_id: String::new() },
+            contact_index: 7,
+            location_index: 29,
+            wrist_yaw_rad: 1.25,
+            phase: Contact::PHASE_END,
+            finger_stop: [0, 1, 2],
+        };
+        let bytes = encode(&contact).unwrap();
+        // Encapsulation header: CDR little endian.
+        assert_eq!(&bytes[..4], &[0, 1, 0, 0]);
+        assert_eq!(decode::<Contact>(&bytes).unwrap(), contact);
+    }
+}

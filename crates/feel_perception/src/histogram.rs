@@ -1,0 +1,559 @@
+//! The measurement model (SPEC §2): uniform bins per channel, histograms of
+//! training samples per class (and location), floored log probabilities, and
+//! the per-contact log-likelihood of Eq. 4.
+
+use serde::{Deserialize, Serialize};
+
+use crate::PerceptionError;
+
+/// Columns of a contact matrix: finger 1, finger 2, finger 3, spread, wrist yaw.
+pub const CHANNELS: usize = 5;
+
+/// Whether likelihoods depend on the location the contact was made at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ModelKind {
+    /// P_m(b | n, s): one histogram per class, location and channel (default).
+    Located,
+    /// P_m(b | n): the paper's Eq. 3 read literally, pooled over locations.
+    Pooled,
+}
+
+/// The factor in front of Eq. 4's double sum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Normalise {
+    /// 1 / (M · N_samples) (default, the paper's Eq. 4).
+    SamplesTimesChannels,
+    /// 1 / N_samples (the first author's MATLAB code).
+    Samples,
+}
+
+/// Gaussian smoothing of each histogram over its bins, renormalised.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Smoothing {
+    /// Standard deviation, in bins.
+    pub sigma_bins: f64,
+    /// Taps on each side of the centre bin.
+    pub half_width: usize,
+}
+
+/// Every option of the measurement model (SPEC §2–3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelOptions {
+    /// Bins per channel.
+    pub bins: usize,
+    /// Which matrix columns (0–4) are channels, in order.
+    pub channels: Vec<usize>,
+    /// Located or pooled histograms.
+    pub kind: ModelKind,
+    /// ε_p: log P is taken of P + ε_p, so empty bins are finite.
+    pub floor: f64,
+    /// Optional smoothing of each histogram.
+    pub smoothing: Option<Smoothing>,
+    /// Normalisation of Eq. 4.
+    pub normalise: Normalise,
+}
+
+impl Default for ModelOptions {
+    fn default() -> Self {
+        ModelOptions {
+            bins: 100,
+            channels: (0..CHANNELS).collect(),
+            kind: ModelKind::Located,
+            floor: f64::EPSILON,
+            smoothing: None,
+            normalise: Normalise::SamplesTimesChannels,
+        }
+    }
+}
+
+impl ModelOptions {
+    /// Checks the options make sense on their own.
+    pub fn validate(&self) -> Result<(), PerceptionError> {
+        let bad = |m: String| Err(PerceptionError::InvalidOptions(m));
+        if self.bins == 0 {
+            return bad("bins must be at least 1".into());
+        }
+        if self.channels.is_empty() {
+            return bad("at least one channel is needed".into());
+        }
+        for (i, &c) in self.channels.iter().enumerate() {
+            if c >= CHANNELS {
+                return bad(format!("channel {c} does not exist (0–{})", CHANNELS - 1));
+            }
+            if self.channels[..i].contains(&c) {
+                return bad(format!("channel {c} is listed twice"));
+            }
+        }
+        if !(self.floor.is_finite() && self.floor > 0.0) {
+            return bad(format!("the empty-bin floor must be positive, got {}", self.floor));
+        }
+        if let Some(s) = self.smoothing
+            && !(s.sigma_bins.is_finite() && s.sigma_bins > 0.0)
+        {
+            return bad(format!("smoothing sigma must be positive, got {}", s.sigma_bins));
+        }
+        Ok(())
+    }
+}
+
+/// The bins of one channel: `[lo, hi]` in `bins` equal parts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BinEdges {
+    /// Lower edge: training minimum − δ.
+    pub lo: f64,
+    /// Upper edge: training maximum + δ.
+    pub hi: f64,
+    /// Number of bins.
+    pub bins: usize,
+}
+
+impl BinEdges {
+    /// Edges spanning `[min − δ, max + δ]`, δ = 1e-9 · max(1, max − min).
+    pub fn spanning(min: f64, max: f64, bins: usize) -> BinEdges {
+        let delta = 1e-9 * (max - min).max(1.0);
+        BinEdges { lo: min - delta, hi: max + delta, bins }
+    }
+
+    /// Bin width w = (hi − lo) / N_bins.
+    pub fn width(&self) -> f64 {
+        (self.hi - self.lo) / self.bins as f64
+    }
+
+    /// b(x) = clamp(⌊(x − lo) / w⌋, 0, N_bins − 1): values outside the range
+    /// fall into the nearest end bin.
+    pub fn bin(&self, x: f64) -> usize {
+        let position = ((x - self.lo) / self.width()).floor();
+        if position <= 0.0 {
+            0
+        } else if position >= (self.bins - 1) as f64 {
+            self.bins - 1
+        } else {
+            position as usize
+        }
+    }
+
+    /// Lower and upper edge of bin `b`.
+    pub fn bin_range(&self, b: usize) -> (f64, f64) {
+        let w = self.width();
+        (self.lo + w * b as f64, self.lo + w * (b + 1) as f64)
+    }
+}
+
+/// One training contact: its class, location and samples × 5 matrix.
+#[derive(Debug, Clone, Copy)]
+pub struct TrainingContact<'a> {
+    /// Class index.
+    pub class: usize,
+    /// Location index.
+    pub location: usize,
+    /// Samples × 5 matrix.
+    pub matrix: &'a [[f64; CHANNELS]],
+}
+
+/// Trained histograms: sample counts per class, location, channel and bin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Histograms {
+    /// The options they were trained with.
+    pub options: ModelOptions,
+    /// Number of classes.
+    pub classes: usize,
+    /// Number of locations.
+    pub locations: usize,
+    /// Bin edges of each selected channel, in `options.channels` order.
+    pub edges: Vec<BinEdges>,
+    /// Counts, indexed `[class][location][channel][bin]`, flattened.
+    pub counts: Vec<u32>,
+}
+
+impl Histograms {
+    fn index(&self, class: usize, location: usize, channel: usize, bin: usize) -> usize {
+        ((class * self.locations + location) * self.options.channels.len() + channel) * self.options.bins
+            + bin
+    }
+
+    /// Count of class `class`, location `location`, selected channel
+    /// `channel` (an index into `options.channels`), bin `bin`.
+    pub fn count(&self, class: usize, location: usize, channel: usize, bin: usize) -> u32 {
+        self.counts[self.index(class, location, channel, bin)]
+    }
+
+    /// Builds the histograms from training contacts (SPEC §2). Bin edges span
+    /// all training samples of all classes.
+    pub fn train(
+        options: &ModelOptions,
+        classes: usize,
+        locations: usize,
+        contacts: &[TrainingContact<'_>],
+    ) -> Result<Histograms, PerceptionError> {
+        options.validate()?;
+        if classes == 0 || locations == 0 {
+            return Err(PerceptionError::Training("no classes or no locations".into()));
+        }
+        let mut seen = vec![false; classes];
+        let mut ranges = vec![(f64::INFINITY, f64::NEG_INFINITY); options.channels.len()];
+        for (i, contact) in contacts.iter().enumerate() {
+            if contact.class >= classes || contact.location >= locations {
+                return Err(PerceptionError::Training(format!(
+                    "contact {i}: class {} / location {} outside {classes} classes / {locations} locations",
+                    contact.class, contact.location
+                )));
+            }
+            if contact.matrix.is_empty() {
+                return Err(PerceptionError::Training(format!("contact {i} has no samples")));
+            }
+            seen[contact.class] = true;
+            for row in contact.matrix {
+                for (range, &c) in ranges.iter_mut().zip(&options.channels) {
+                    let x = row[c];
+                    if !x.is_finite() {
+                        return Err(PerceptionError::Training(format!(
+                            "contact {i}: channel {c} value {x} is not finite"
+                        )));
+                    }
+                    range.0 = range.0.min(x);
+                    range.1 = range.1.max(x);
+                }
+            }
+        }
+        if let Some(missing) = seen.iter().position(|s| !s) {
+            return Err(PerceptionError::Training(format!("class {missing} has no training contacts")));
+        }
+        let edges: Vec<BinEdges> =
+            ranges.iter().map(|&(lo, hi)| BinEdges::spanning(lo, hi, options.bins)).collect();
+        let mut histograms = Histograms {
+            options: options.clone(),
+            classes,
+            locations,
+            edges,
+            counts: vec![0; classes * locations * options.channels.len() * options.bins],
+        };
+        for contact in contacts {
+            for row in contact.matrix {
+                for m in 0..options.channels.len() {
+                    let b = histograms.edges[m].bin(row[options.channels[m]]);
+                    let i = histograms.index(contact.class, contact.location, m, b);
+                    histograms.counts[i] += 1;
+                }
+            }
+        }
+        Ok(histograms)
+    }
+
+    /// The floored log probabilities used for scoring.
+    pub fn log_model(&self) -> LogModel {
+        let o = &self.options;
+        let (channels, bins) = (o.channels.len(), o.bins);
+        let histogram_locations = match o.kind {
+            ModelKind::Located => self.locations,
+            ModelKind::Pooled => 1,
+        };
+        let mut log_p = Vec::with_capacity(self.classes * histogram_locations * channels * bins);
+        let mut counts = vec![0.0; bins];
+        for n in 0..self.classes {
+            for s in 0..histogram_locations {
+                for m in 0..channels {
+                    counts.iter_mut().for_each(|c| *c = 0.0);
+                    let pooled = match o.kind {
+                        ModelKind::Located => s..s + 1,
+                        ModelKind::Pooled => 0..self.locations,
+                    };
+                    for location in pooled {
+                        for (b, c) in counts.iter_mut().enumerate() {
+                            *c += f64::from(self.count(n, location, m, b));
+                        }
+                    }
+                    let probabilities = normalised(&counts, o.smoothing);
+                    log_p.extend(probabilities.iter().map(|p| (p + o.floor).ln()));
+                }
+            }
+        }
+        LogModel {
+            classes: self.classes,
+            locations: self.locations,
+            located: o.kind == ModelKind::Located,
+            channels: o.channels.clone(),
+            edges: self.edges.clone(),
+            bins,
+            normalise: o.normalise,
+            log_p,
+        }
+    }
+}
+
+/// Counts → probabilities, optionally smoothed. A histogram with no samples
+/// (a class never trained at a location) is uniform: it carries no evidence.
+fn normalised(counts: &[f64], smoothing: Option<Smoothing>) -> Vec<f64> {
+    let smoothed = match smoothing {
+        None => counts.to_vec(),
+        Some(s) => {
+            let taps: Vec<f64> = (0..=2 * s.half_width)
+                .map(|k| {
+                    let offset = k as f64 - s.half_width as f64;
+                    (-offset * offset / (2.0 * s.sigma_bins * s.sigma_bins)).exp()
+                })
+                .collect();
+            (0..counts.len())
+                .map(|b| {
+                    taps.iter()
+                        .enumerate()
+                        .filter_map(|(k, g)| {
+                            let source = (b + k).checked_sub(s.half_width)?;
+                            counts.get(source).map(|c| c * g)
+                        })
+                        .sum()
+                })
+                .collect()
+        }
+    };
+    let total: f64 = smoothed.iter().sum();
+    if total > 0.0 {
+        smoothed.iter().map(|c| c / total).collect()
+    } else {
+        vec![1.0 / counts.len() as f64; counts.len()]
+    }
+}
+
+/// Floored log probabilities, ready to score contacts (Eq. 4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogModel {
+    classes: usize,
+    locations: usize,
+    located: bool,
+    channels: Vec<usize>,
+    edges: Vec<BinEdges>,
+    bins: usize,
+    normalise: Normalise,
+    /// `[class][location or 0][channel][bin]`.
+    log_p: Vec<f64>,
+}
+
+impl LogModel {
+    /// Number of classes.
+    pub fn classes(&self) -> usize {
+        self.classes
+    }
+
+    /// Number of locations.
+    pub fn locations(&self) -> usize {
+        self.locations
+    }
+
+    /// log P_m(b | n, s) for selected channel `m`.
+    pub fn log_probability(&self, class: usize, location: usize, m: usize, bin: usize) -> f64 {
+        let s = if self.located { location } else { 0 };
+        let per_class = if self.located { self.locations } else { 1 };
+        self.log_p[((class * per_class + s) * self.channels.len() + m) * self.bins + bin]
+    }
+
+    /// Eq. 4: log P(z | n) for every class n, for a contact at `location`:
+    /// (1 / (M · N_samples)) Σ_m Σ_j log P_m(b(s_m(j)) | n, s).
+    pub fn contact_log_likelihood(
+        &self,
+        location: usize,
+        matrix: &[[f64; CHANNELS]],
+    ) -> Result<Vec<f64>, PerceptionError> {
+        let mut out = vec![0.0; self.classes];
+        self.contact_log_likelihood_into(location, matrix, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`LogModel::contact_log_likelihood`], into `out` (one per class).
+    pub fn contact_log_likelihood_into(
+        &self,
+        location: usize,
+        matrix: &[[f64; CHANNELS]],
+        out: &mut [f64],
+    ) -> Result<(), PerceptionError> {
+        if location >= self.locations {
+            return Err(PerceptionError::Contact(format!(
+                "location {location} is outside the model's 0..{}",
+                self.locations
+            )));
+        }
+        if matrix.is_empty() {
+            return Err(PerceptionError::Contact("no samples".into()));
+        }
+        if out.len() != self.classes {
+            return Err(PerceptionError::Contact(format!(
+                "{} outputs for {} classes",
+                out.len(),
+                self.classes
+            )));
+        }
+        let channels = self.channels.len();
+        // Bins once per sample and channel, then one table walk per class.
+        let mut bins = Vec::with_capacity(matrix.len() * channels);
+        for (j, row) in matrix.iter().enumerate() {
+            for (edges, &c) in self.edges.iter().zip(&self.channels) {
+                let x = row[c];
+                if !x.is_finite() {
+                    return Err(PerceptionError::Contact(format!(
+                        "sample {j}, channel {c}: {x} is not finite"
+                    )));
+                }
+                bins.push(edges.bin(x));
+            }
+        }
+        let scale = match self.normalise {
+            Normalise::SamplesTimesChannels => 1.0 / (channels * matrix.len()) as f64,
+            Normalise::Samples => 1.0 / matrix.len() as f64,
+        };
+        let s = if self.located { location } else { 0 };
+        let per_class = if self.located { self.locations } else { 1 };
+        for (n, o) in out.iter_mut().enumerate() {
+            let table = &self.log_p[(n * per_class + s) * channels * self.bins..][..channels * self.bins];
+            let mut sum = 0.0;
+            for sample in bins.chunks_exact(channels) {
+                for (m, &b) in sample.iter().enumerate() {
+                    sum += table[m * self.bins + b];
+                }
+            }
+            *o = sum * scale;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(bins: usize, channels: Vec<usize>) -> ModelOptions {
+        ModelOptions { bins, channels, ..ModelOptions::default() }
+    }
+
+    fn rows(values: &[f64]) -> Vec<[f64; CHANNELS]> {
+        values.iter().map(|&v| [v, 0.0, 0.0, 0.0, 0.0]).collect()
+    }
+
+    #[test]
+    fn bins_follow_the_spec_formula() {
+        let edges = BinEdges::spanning(0.0, 3.0, 3);
+        let delta = 1e-9 * 3.0;
+        assert_eq!(edges.lo, -delta);
+        assert_eq!(edges.hi, 3.0 + delta);
+        assert_eq!(edges.bin(0.0), 0);
+        assert_eq!(edges.bin(0.999), 0);
+        assert_eq!(edges.bin(1.0 + 2.0 * delta), 1);
+        assert_eq!(edges.bin(3.0), 2);
+        // Outside the range: the nearest end bin, not the first.
+        assert_eq!(edges.bin(-50.0), 0);
+        assert_eq!(edges.bin(50.0), 2);
+        // δ uses max(1, range) for small ranges.
+        assert_eq!(BinEdges::spanning(0.0, 0.5, 2).lo, -1e-9);
+    }
+
+    #[test]
+    fn counts_and_likelihood_by_hand() {
+        // Two classes, one location, one channel, three bins over [0, 3].
+        // Class 0 samples: 0.5, 0.5, 1.5, 2.9 → counts 2, 1, 1.
+        // Class 1 samples: 0.0, 2.5, 2.6, 3.0 → counts 1, 0, 3.
+        let a = rows(&[0.5, 0.5, 1.5, 2.9]);
+        let b = rows(&[0.0, 2.5, 2.6, 3.0]);
+        let training = [
+            TrainingContact { class: 0, location: 0, matrix: &a },
+            TrainingContact { class: 1, location: 0, matrix: &b },
+        ];
+        let h = Histograms::train(&options(3, vec![0]), 2, 1, &training).unwrap();
+        assert_eq!((0..3).map(|b| h.count(0, 0, 0, b)).collect::<Vec<_>>(), [2, 1, 1]);
+        assert_eq!((0..3).map(|b| h.count(1, 0, 0, b)).collect::<Vec<_>>(), [1, 0, 3]);
+        let model = h.log_model();
+        // Test contact: 0.2 (bin 0), 1.2 (bin 1). M = 1, N_samples = 2.
+        let l = model.contact_log_likelihood(0, &rows(&[0.2, 1.2])).unwrap();
+        let eps = f64::EPSILON;
+        let expected0 = ((0.5 + eps).ln() + (0.25 + eps).ln()) / 2.0;
+        let expected1 = ((0.25 + eps).ln() + (0.0 + eps).ln()) / 2.0;
+        assert!((l[0] - expected0).abs() < 1e-12);
+        assert!((l[1] - expected1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn normalising_by_samples_only_scales_by_the_channel_count() {
+        let a: Vec<[f64; CHANNELS]> = vec![[0.1, 0.2, 0.3, 0.4, 0.5], [0.9, 0.8, 0.7, 0.6, 0.5]];
+        let b: Vec<[f64; CHANNELS]> = vec![[0.5; CHANNELS], [0.6; CHANNELS]];
+        let training = [
+            TrainingContact { class: 0, location: 0, matrix: &a },
+            TrainingContact { class: 1, location: 0, matrix: &b },
+        ];
+        let both = options(4, vec![0, 1, 2, 3, 4]);
+        let per_samples = ModelOptions { normalise: Normalise::Samples, ..both.clone() };
+        let l1 = Histograms::train(&both, 2, 1, &training)
+            .unwrap()
+            .log_model()
+            .contact_log_likelihood(0, &a)
+            .unwrap();
+        let l2 = Histograms::train(&per_samples, 2, 1, &training)
+            .unwrap()
+            .log_model()
+            .contact_log_likelihood(0, &a)
+            .unwrap();
+        for n in 0..2 {
+            assert!((l2[n] - 5.0 * l1[n]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn pooled_sums_over_locations_located_does_not() {
+        // Class 0 at location 0 low values, at location 1 high values.
+        let low = rows(&[0.0, 0.1]);
+        let high = rows(&[0.9, 1.0]);
+        let training = [
+            TrainingContact { class: 0, location: 0, matrix: &low },
+            TrainingContact { class: 0, location: 1, matrix: &high },
+            TrainingContact { class: 1, location: 0, matrix: &high },
+            TrainingContact { class: 1, location: 1, matrix: &low },
+        ];
+        let located = Histograms::train(&options(2, vec![0]), 2, 2, &training).unwrap().log_model();
+        let l = located.contact_log_likelihood(0, &low).unwrap();
+        assert!(l[0] > l[1]);
+        let l = located.contact_log_likelihood(1, &low).unwrap();
+        assert!(l[1] > l[0]);
+        let pooled_options = ModelOptions { kind: ModelKind::Pooled, ..options(2, vec![0]) };
+        let pooled = Histograms::train(&pooled_options, 2, 2, &training).unwrap().log_model();
+        let l = pooled.contact_log_likelihood(0, &low).unwrap();
+        assert!((l[0] - l[1]).abs() < 1e-12, "pooled: classes identical overall");
+        assert!((l[0] - 0.5f64.ln()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_untrained_location_carries_no_evidence() {
+        let a = rows(&[0.0, 1.0]);
+        let training = [
+            TrainingContact { class: 0, location: 0, matrix: &a },
+            TrainingContact { class: 1, location: 1, matrix: &a },
+        ];
+        let model = Histograms::train(&options(2, vec![0]), 2, 2, &training).unwrap().log_model();
+        let l = model.contact_log_likelihood(1, &a).unwrap();
+        // Class 0 never trained at location 1: uniform 1/2 per bin.
+        assert!((l[0] - (0.5 + f64::EPSILON).ln()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn smoothing_spreads_counts_to_neighbours_and_renormalises() {
+        let p = normalised(&[0.0, 4.0, 0.0, 0.0], Some(Smoothing { sigma_bins: 1.0, half_width: 1 }));
+        let g = (-0.5f64).exp();
+        let total = 4.0 * (1.0 + 2.0 * g);
+        assert!((p[0] - 4.0 * g / total).abs() < 1e-12);
+        assert!((p[1] - 4.0 / total).abs() < 1e-12);
+        assert!((p[2] - 4.0 * g / total).abs() < 1e-12);
+        assert_eq!(p[3], 0.0);
+        assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_options_and_data_are_refused() {
+        let a = rows(&[0.0]);
+        let one = [TrainingContact { class: 0, location: 0, matrix: &a }];
+        assert!(Histograms::train(&options(0, vec![0]), 1, 1, &one).is_err());
+        assert!(Histograms::train(&options(3, vec![5]), 1, 1, &one).is_err());
+        assert!(Histograms::train(&options(3, vec![0, 0]), 1, 1, &one).is_err());
+        let err = Histograms::train(&options(3, vec![0]), 2, 1, &one).unwrap_err();
+        assert!(err.to_string().contains("class 1"), "{err}");
+        let nan = rows(&[f64::NAN]);
+        let bad = [TrainingContact { class: 0, location: 0, matrix: &nan }];
+        assert!(Histograms::train(&options(3, vec![0]), 1, 1, &bad).is_err());
+        let model = Histograms::train(&options(3, vec![0]), 1, 1, &one).unwrap().log_model();
+        assert!(model.contact_log_likelihood(1, &a).is_err());
+        assert!(model.contact_log_likelihood(0, &[]).is_err());
+    }
+}

@@ -1,0 +1,267 @@
+//! The recorder: drives a [`Rig`] through one session of the protocol (every
+//! location in order, SPEC §1) and writes it with [`feel_log::SessionWriter`].
+//!
+//! Each contact is flushed to the file as soon as it is done, so a recorder
+//! that is killed loses at most the contact in progress. A rig that fails
+//! mid-session still leaves a finished file holding every completed contact.
+//!
+//! ```no_run
+//! use feel_record::{RecordOptions, SessionLabel, record_session};
+//! use feel_sim::{SimOptions, SimRig};
+//! let mut rig = SimRig::new("box1", 7, 1, SimOptions::default()).unwrap();
+//! let label = SessionLabel { object: "box1".into(), session: 7, seed: 1 };
+//! let summary = record_session(&mut rig, &label, &RecordOptions::default(),
+//!     "box1-07.mcap".as_ref(), &mut |_, _| {}).unwrap();
+//! assert_eq!(summary.contacts, 30);
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use feel_log::{LogError, SessionMeta, SessionWriter, WriterOptions};
+use feel_rig::{Protocol, Rig, RigError, perform_contact};
+use thiserror::Error;
+
+/// How the recorder relates the rig clock to the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pacing {
+    /// As fast as the rig produces samples (the simulator's virtual clock).
+    Virtual,
+    /// Samples are written no earlier than their stamp, scaled by `speed`
+    /// (1.0: real time).
+    Realtime {
+        /// Rig seconds per wall second.
+        speed: f64,
+    },
+}
+
+/// Options of a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordOptions {
+    /// Locations, samples per contact.
+    pub protocol: Protocol,
+    /// MCAP writer options.
+    pub writer: WriterOptions,
+    /// Clock pacing.
+    pub pacing: Pacing,
+}
+
+impl Default for RecordOptions {
+    fn default() -> Self {
+        RecordOptions {
+            protocol: Protocol::default(),
+            writer: WriterOptions::default(),
+            pacing: Pacing::Virtual,
+        }
+    }
+}
+
+/// Ground truth and provenance of the session being recorded.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SessionLabel {
+    /// Object class name.
+    pub object: String,
+    /// Session number.
+    pub session: u32,
+    /// Seed of the rig's noise.
+    pub seed: u64,
+}
+
+/// What a recording produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordSummary {
+    /// The file written.
+    pub path: PathBuf,
+    /// Contacts recorded.
+    pub contacts: usize,
+    /// Joint-state samples per channel.
+    pub samples: usize,
+    /// Rig time from first to last sample, ns.
+    pub duration_nanos: u64,
+}
+
+/// What can go wrong while recording.
+#[derive(Debug, Error)]
+pub enum RecordError {
+    /// Writing the file failed.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The rig failed before the session started.
+    #[error("rig: {0}")]
+    Rig(#[from] RigError),
+    /// The rig failed during a contact; completed contacts are in the file.
+    #[error(
+        "{path}: contact {contact} (location {location}) failed: {source}; the file keeps the {contact} contacts completed before it"
+    )]
+    ContactFailed {
+        /// The file.
+        path: PathBuf,
+        /// Index of the failed contact.
+        contact: usize,
+        /// Its location.
+        location: usize,
+        /// The rig's error.
+        source: RigError,
+    },
+}
+
+/// Feel's version, written into every file.
+pub const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The `feel.session` metadata for a session on `rig`.
+pub fn session_meta(rig: &dyn Rig, label: &SessionLabel, protocol: &Protocol) -> SessionMeta {
+    let description = rig.description();
+    SessionMeta {
+        object: label.object.clone(),
+        session: label.session,
+        rig_kind: description.kind,
+        rig_params: description.params,
+        seed: label.seed,
+        protocol: protocol.clone(),
+        rate_hz: rig.rate_hz(),
+        feel_version: FEEL_VERSION.into(),
+    }
+}
+
+/// Records one session: every location of the protocol, in order, into `out`.
+/// `progress(done, total)` is called after each contact is safely in the file.
+pub fn record_session(
+    rig: &mut dyn Rig,
+    label: &SessionLabel,
+    options: &RecordOptions,
+    out: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<RecordSummary, RecordError> {
+    let meta = session_meta(rig, label, &options.protocol);
+    let mut writer = SessionWriter::create(out, &meta, options.writer)?;
+    let started = Instant::now();
+    let mut pace = |stamp_nanos: u64| {
+        if let Pacing::Realtime { speed } = options.pacing {
+            let due = Duration::from_secs_f64(stamp_nanos as f64 / 1e9 / speed.max(1e-9));
+            if let Some(wait) = due.checked_sub(started.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+    };
+    let total = options.protocol.locations;
+    let mut samples = 0;
+    let (mut first, mut last) = (None, 0);
+    for location in 0..total {
+        let run = match perform_contact(rig, &options.protocol, location) {
+            Ok(run) => run,
+            Err(source) => {
+                // Keep what was recorded: close the file properly first.
+                writer.finish()?;
+                return Err(RecordError::ContactFailed {
+                    path: out.into(),
+                    contact: location,
+                    location,
+                    source,
+                });
+            }
+        };
+        writer.write_contact_paced(&run, location as u32, &mut pace)?;
+        samples += run.samples.len();
+        first = first.or(run.samples.first().map(|s| s.stamp_nanos));
+        last = run.samples.last().map_or(last, |s| s.stamp_nanos);
+        progress(location + 1, total);
+    }
+    writer.finish()?;
+    Ok(RecordSummary {
+        path: out.into(),
+        contacts: total,
+        samples,
+        duration_nanos: last - first.unwrap_or(last),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use feel_log::Recording;
+    use feel_sim::{SimOptions, SimRig};
+
+    fn temp(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("feel_record_test_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    #[test]
+    fn records_a_session_that_reads_back() {
+        let path = temp("ball2.mcap");
+        let mut rig = SimRig::new("ball2", 3, 9, SimOptions::default()).unwrap();
+        let label = SessionLabel { object: "ball2".into(), session: 3, seed: 9 };
+        let mut calls = Vec::new();
+        let summary = record_session(&mut rig, &label, &RecordOptions::default(), &path, &mut |d, t| {
+            calls.push((d, t))
+        })
+        .unwrap();
+        assert_eq!(summary.contacts, 30);
+        assert_eq!(calls.len(), 30);
+        assert_eq!(calls.last(), Some(&(30, 30)));
+        let recording = Recording::open(&path).unwrap();
+        assert!(recording.finished);
+        assert!(recording.problems.is_empty(), "{:?}", recording.problems);
+        assert_eq!(recording.meta.object, "ball2");
+        assert_eq!(recording.meta.session, 3);
+        assert_eq!(recording.meta.rig_kind, "sim");
+        assert_eq!(recording.contacts.len(), 30);
+        assert_eq!(recording.hand.len(), summary.samples);
+        assert_eq!(recording.table.len(), summary.samples);
+        for (i, contact) in recording.contacts.iter().enumerate() {
+            assert_eq!(contact.location, i);
+            assert_eq!(contact.matrix.len(), 50);
+            // Wrist yaw column is the table's reading near the commanded yaw.
+            let yaw = contact.matrix[0][4];
+            assert!((yaw - contact.wrist_yaw_rad).abs() < 0.01, "contact {i}: {yaw}");
+        }
+    }
+
+    struct FailingRig {
+        inner: SimRig,
+        approaches: usize,
+    }
+
+    impl Rig for FailingRig {
+        fn description(&self) -> feel_rig::RigDescription {
+            self.inner.description()
+        }
+        fn rate_hz(&self) -> u32 {
+            self.inner.rate_hz()
+        }
+        fn approach(&mut self, yaw_rad: f64) -> Result<Vec<feel_rig::RigSample>, RigError> {
+            self.approaches += 1;
+            if self.approaches == 5 {
+                return Err(RigError::Fault("table encoder lost".into()));
+            }
+            self.inner.approach(yaw_rad)
+        }
+        fn close_fingers(
+            &mut self,
+        ) -> Result<(Vec<feel_rig::RigSample>, [feel_rig::FingerStop; 3]), RigError> {
+            self.inner.close_fingers()
+        }
+        fn hold(&mut self, samples: usize) -> Result<Vec<feel_rig::RigSample>, RigError> {
+            self.inner.hold(samples)
+        }
+        fn release(&mut self) -> Result<Vec<feel_rig::RigSample>, RigError> {
+            self.inner.release()
+        }
+    }
+
+    #[test]
+    fn a_failing_rig_keeps_the_completed_contacts() {
+        let path = temp("failing.mcap");
+        let mut rig =
+            FailingRig { inner: SimRig::new("box2", 1, 1, SimOptions::default()).unwrap(), approaches: 0 };
+        let label = SessionLabel { object: "box2".into(), session: 1, seed: 1 };
+        let err =
+            record_session(&mut rig, &label, &RecordOptions::default(), &path, &mut |_, _| {}).unwrap_err();
+        let message = err.to_string();
+        assert!(message.contains("contact 4") && message.contains("table encoder lost"), "{message}");
+        let recording = Recording::open(&path).unwrap();
+        assert!(recording.finished);
+        assert_eq!(recording.contacts.len(), 4);
+    }
+}

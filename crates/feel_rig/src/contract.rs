@@ -1,0 +1,60 @@
+//! The contract every [`Rig`](crate::Rig) implementation must keep, as a
+//! reusable check. Each implementation's tests call [`check_rig`].
+
+use crate::{Protocol, Rig, perform_contact};
+
+/// Drives `rig` through `contacts` contacts at the given locations and checks
+/// the contract: stamps strictly increase at the rig's rate with no gaps, the
+/// hold window has exactly the protocol's sample count, the wrist is at the
+/// commanded yaw during the hold, and the rig holds still while it holds.
+/// Returns a description of the first violation.
+pub fn check_rig(rig: &mut dyn Rig, locations: &[usize]) -> Result<(), String> {
+    let protocol = Protocol::default();
+    let period_nanos = 1_000_000_000 / u64::from(rig.rate_hz());
+    let mut last_stamp: Option<u64> = None;
+    for &location in locations {
+        let run = perform_contact(rig, &protocol, location).map_err(|e| e.to_string())?;
+        for sample in &run.samples {
+            if let Some(last) = last_stamp
+                && sample.stamp_nanos != last + period_nanos
+            {
+                return Err(format!(
+                    "location {location}: stamp {} follows {last}, expected {}",
+                    sample.stamp_nanos,
+                    last + period_nanos
+                ));
+            }
+            last_stamp = Some(sample.stamp_nanos);
+        }
+        let hold = run.hold_samples();
+        if hold.len() != protocol.samples_per_contact {
+            return Err(format!("location {location}: hold has {} samples", hold.len()));
+        }
+        let yaw_error = (hold[0].table.yaw_rad - run.yaw_rad).abs();
+        if yaw_error > 5f64.to_radians() {
+            return Err(format!(
+                "location {location}: wrist at {:.4} rad during hold, commanded {:.4}",
+                hold[0].table.yaw_rad, run.yaw_rad
+            ));
+        }
+        // Holding: the table does not move, and no finger travels far (a
+        // pressing finger may creep under its force controller).
+        for sample in hold {
+            let table_moved = (sample.table.z_m - hold[0].table.z_m).abs() > 1e-3
+                || (sample.table.yaw_rad - hold[0].table.yaw_rad).abs() > 0.5f64.to_radians();
+            if table_moved {
+                return Err(format!("location {location}: the table moved during the hold"));
+            }
+            for finger in 0..crate::FINGERS {
+                let moved = (sample.hand.inner_rad[finger] - hold[0].hand.inner_rad[finger]).abs();
+                if moved > 0.5 {
+                    return Err(format!(
+                        "location {location}: finger {} moved {moved:.4} rad during the hold",
+                        finger + 1
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}

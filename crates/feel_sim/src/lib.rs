@@ -1,0 +1,622 @@
+//! A simulated Barrett BH8 hand on a positioning table, exploring one of the
+//! six objects of SPEC §1. It is the default rig everywhere.
+//!
+//! The hand approaches from above, palm down, at a fixed height over the base;
+//! the table turns the wrist to each location's yaw. Each finger closes until
+//! its strain gauge reads more than the force threshold (the finger's link
+//! capsules pressing into the solid, found with `parry3d`) or it reaches its
+//! travel limit. Noise enters at three levels, each from its own seeded
+//! stream: per session (where the object sits on the base), per contact (where
+//! the fingers land, the threshold), per sample (encoders and gauges).
+//! Readings are quantised to the BH8's sensor resolution. The clock is
+//! virtual: the rig runs as fast as the CPU allows.
+//!
+//! ```
+//! use feel_rig::{Protocol, Rig, perform_contact};
+//! use feel_sim::{SimOptions, SimRig};
+//! let mut rig = SimRig::new("box1", 7, 1, SimOptions::default()).unwrap();
+//! let contact = perform_contact(&mut rig, &Protocol::default(), 0).unwrap();
+//! assert_eq!(contact.hold_samples().len(), 50);
+//! ```
+
+mod hand;
+mod noise;
+mod objects;
+
+use std::collections::BTreeMap;
+
+use feel_rig::{
+    FINGERS, FingerStop, HandState, OBJECT_NAMES, Rig, RigDescription, RigError, RigSample, TableState,
+};
+use parry3d_f64::math::{Pose, Vector};
+use parry3d_f64::query;
+use parry3d_f64::shape::Capsule;
+
+pub use hand::{FingerLinks, HandPose, coupled_outer_rad, finger_links};
+pub use objects::{ObjectModel, object_model};
+
+use noise::{Noise, Stream};
+
+/// Every parameter of the simulator. The defaults are the calibrated rig used
+/// for the reference recordings; all of them are written into each recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    /// Joint-state sampling rate, Hz.
+    pub rate_hz: u32,
+    /// Commanded spread of fingers 1 and 2, rad.
+    pub spread_rad: f64,
+    /// Palm height above the base at the target, m.
+    pub palm_height_m: f64,
+    /// How far above the target the hand's home position is, m.
+    pub home_lift_m: f64,
+    /// Finger closing speed, rad/s.
+    pub close_speed_rad_s: f64,
+    /// Finger opening speed, rad/s.
+    pub open_speed_rad_s: f64,
+    /// Table yaw speed, rad/s.
+    pub yaw_speed_rad_s: f64,
+    /// Table vertical speed, m/s.
+    pub lift_speed_m_s: f64,
+    /// Hand controller period, s: a finger stops within one period of
+    /// crossing the threshold.
+    pub controller_period_s: f64,
+    /// Strain gauge gain: gauge units per metre of link deflection.
+    pub strain_per_m: f64,
+    /// Force threshold that stops a finger, gauge units.
+    pub force_threshold: f64,
+    /// Per session: sd of the object's placement on the base, m (x and y).
+    pub placement_sd_m: f64,
+    /// Per session: sd of the object's yaw on the base, rad.
+    pub placement_yaw_sd_rad: f64,
+    /// Per contact: sd of where the hand lands relative to the object, m.
+    pub landing_sd_m: f64,
+    /// Per contact: sd of the unmeasured wrist yaw error (backlash), rad.
+    pub landing_yaw_sd_rad: f64,
+    /// Per contact: sd of the spread servo error, rad.
+    pub spread_sd_rad: f64,
+    /// Per contact: sd of each finger's threshold, as a fraction of it.
+    pub threshold_sd_fraction: f64,
+    /// Per sample: encoder noise, counts.
+    pub encoder_sd_counts: f64,
+    /// Per sample, while a finger presses on the object: how much it creeps
+    /// under the force controller, rad.
+    pub hold_creep_sd_rad: f64,
+    /// Per sample, while fingers press on the object: spread joint
+    /// deflection, rad.
+    pub spread_creep_sd_rad: f64,
+    /// Sample-to-sample correlation of the creep (AR(1) coefficient, 0–1).
+    pub creep_correlation: f64,
+    /// Per sample: strain gauge noise, gauge units.
+    pub strain_sd: f64,
+    /// Per sample: table yaw tracking noise, rad.
+    pub table_yaw_sd_rad: f64,
+    /// Finger encoder resolution, rad per count.
+    pub finger_rad_per_count: f64,
+    /// Spread encoder resolution, rad per count.
+    pub spread_rad_per_count: f64,
+    /// Table yaw encoder resolution, rad per count.
+    pub table_yaw_rad_per_count: f64,
+    /// Table linear encoder resolution, m per count.
+    pub table_m_per_count: f64,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        let deg = std::f64::consts::PI / 180.0;
+        SimOptions {
+            rate_hz: 50,
+            spread_rad: 60.0 * deg,
+            palm_height_m: 0.15,
+            home_lift_m: 0.03,
+            close_speed_rad_s: 1.6,
+            open_speed_rad_s: 3.0,
+            yaw_speed_rad_s: 90.0 * deg,
+            lift_speed_m_s: 0.125,
+            controller_period_s: 0.001,
+            strain_per_m: 6.0e5,
+            force_threshold: 600.0,
+            placement_sd_m: 0.003,
+            placement_yaw_sd_rad: 3.0 * deg,
+            landing_sd_m: 0.002,
+            landing_yaw_sd_rad: 0.5 * deg,
+            spread_sd_rad: 0.3 * deg,
+            threshold_sd_fraction: 0.08,
+            encoder_sd_counts: 0.3,
+            hold_creep_sd_rad: 0.055,
+            spread_creep_sd_rad: 0.3 * deg,
+            creep_correlation: 0.7,
+            strain_sd: 3.0,
+            table_yaw_sd_rad: 0.002 * deg,
+            // BH8: 0–195,000 counts over 140° of inner-link travel.
+            finger_rad_per_count: hand::INNER_MAX_RAD / 195_000.0,
+            // BH8: 0–35,950 counts over 180° of spread.
+            spread_rad_per_count: hand::SPREAD_MAX_RAD / 35_950.0,
+            // Rotary stage: 0.001° per count.
+            table_yaw_rad_per_count: 0.001 * deg,
+            // Linear stages: 1 µm per count.
+            table_m_per_count: 1e-6,
+        }
+    }
+}
+
+impl SimOptions {
+    /// Every parameter but the rate, by name, for descriptions and overrides.
+    fn fields_mut(&mut self) -> [(&'static str, &mut f64); 26] {
+        [
+            ("spread_rad", &mut self.spread_rad),
+            ("palm_height_m", &mut self.palm_height_m),
+            ("home_lift_m", &mut self.home_lift_m),
+            ("close_speed_rad_s", &mut self.close_speed_rad_s),
+            ("open_speed_rad_s", &mut self.open_speed_rad_s),
+            ("yaw_speed_rad_s", &mut self.yaw_speed_rad_s),
+            ("lift_speed_m_s", &mut self.lift_speed_m_s),
+            ("controller_period_s", &mut self.controller_period_s),
+            ("strain_per_m", &mut self.strain_per_m),
+            ("force_threshold", &mut self.force_threshold),
+            ("placement_sd_m", &mut self.placement_sd_m),
+            ("placement_yaw_sd_rad", &mut self.placement_yaw_sd_rad),
+            ("landing_sd_m", &mut self.landing_sd_m),
+            ("landing_yaw_sd_rad", &mut self.landing_yaw_sd_rad),
+            ("spread_sd_rad", &mut self.spread_sd_rad),
+            ("threshold_sd_fraction", &mut self.threshold_sd_fraction),
+            ("encoder_sd_counts", &mut self.encoder_sd_counts),
+            ("hold_creep_sd_rad", &mut self.hold_creep_sd_rad),
+            ("spread_creep_sd_rad", &mut self.spread_creep_sd_rad),
+            ("creep_correlation", &mut self.creep_correlation),
+            ("strain_sd", &mut self.strain_sd),
+            ("table_yaw_sd_rad", &mut self.table_yaw_sd_rad),
+            ("finger_rad_per_count", &mut self.finger_rad_per_count),
+            ("spread_rad_per_count", &mut self.spread_rad_per_count),
+            ("table_yaw_rad_per_count", &mut self.table_yaw_rad_per_count),
+            ("table_m_per_count", &mut self.table_m_per_count),
+        ]
+    }
+
+    fn as_params(&self) -> BTreeMap<String, String> {
+        let mut copy = self.clone();
+        let mut params: BTreeMap<String, String> =
+            copy.fields_mut().into_iter().map(|(k, v)| (k.to_owned(), format!("{v:e}"))).collect();
+        params.insert("rate_hz".into(), self.rate_hz.to_string());
+        params
+    }
+
+    /// Names of the parameters [`SimOptions::set`] accepts.
+    pub fn parameter_names() -> Vec<&'static str> {
+        let mut names: Vec<&'static str> =
+            SimOptions::default().fields_mut().into_iter().map(|(k, _)| k).collect();
+        names.push("rate_hz");
+        names
+    }
+
+    /// Sets one parameter by name (as written in the recordings' metadata).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+        if !value.is_finite() || value < 0.0 {
+            return Err(format!("sim parameter {name}: {value} is not a finite non-negative number"));
+        }
+        if name == "rate_hz" {
+            self.rate_hz = value as u32;
+            return Ok(());
+        }
+        match self.fields_mut().into_iter().find(|(k, _)| *k == name) {
+            Some((_, field)) => {
+                *field = value;
+                Ok(())
+            }
+            None => Err(format!(
+                "unknown sim parameter '{name}': expected one of {}",
+                SimOptions::parameter_names().join(", ")
+            )),
+        }
+    }
+}
+
+/// Per-contact state drawn when the hand approaches.
+#[derive(Debug, Clone, Copy)]
+struct ContactNoise {
+    landing_x_m: f64,
+    landing_y_m: f64,
+    landing_yaw_rad: f64,
+    spread_error_rad: f64,
+    threshold: [f64; FINGERS],
+}
+
+/// The simulated rig. One instance is one session on one object.
+pub struct SimRig {
+    options: SimOptions,
+    object: ObjectModel,
+    object_pose: Pose,
+    session: u32,
+    seed: u64,
+    contact_noise: Noise,
+    sample_noise: Noise,
+    /// Index of the next sample; the clock is `tick / rate`.
+    tick: u64,
+    /// Commanded table state.
+    yaw_rad: f64,
+    z_m: f64,
+    /// True finger state.
+    inner_rad: [f64; FINGERS],
+    strain: [f64; FINGERS],
+    /// Creep of each pressing finger, and of the spread, rad (AR(1)).
+    creep_rad: [f64; FINGERS],
+    spread_creep_rad: f64,
+    current: ContactNoise,
+}
+
+impl SimRig {
+    /// A rig exploring `object` in session `session`; `seed` selects the
+    /// noise. The same arguments always give the same samples.
+    pub fn new(object: &str, session: u32, seed: u64, options: SimOptions) -> Result<Self, RigError> {
+        let unknown =
+            || RigError::UnknownObject { name: object.to_owned(), expected: OBJECT_NAMES.join(", ") };
+        let class = feel_rig::object_index(object).ok_or_else(unknown)?;
+        let model = object_model(object).ok_or_else(unknown)?;
+        if options.rate_hz == 0 || 1_000_000_000 % options.rate_hz != 0 {
+            return Err(RigError::InvalidCommand(format!(
+                "rate {} Hz does not divide one second into whole nanoseconds",
+                options.rate_hz
+            )));
+        }
+        let mut placement = noise::stream(seed, class, session, Stream::Session);
+        let object_pose = model.pose(
+            placement.normal(options.placement_sd_m),
+            placement.normal(options.placement_sd_m),
+            placement.normal(options.placement_yaw_sd_rad),
+        );
+        let home_z = options.palm_height_m + options.home_lift_m;
+        Ok(SimRig {
+            object_pose,
+            object: model,
+            session,
+            seed,
+            contact_noise: noise::stream(seed, class, session, Stream::Contact),
+            sample_noise: noise::stream(seed, class, session, Stream::Sample),
+            tick: 0,
+            yaw_rad: 0.0,
+            z_m: home_z,
+            inner_rad: [0.0; FINGERS],
+            strain: [0.0; FINGERS],
+            creep_rad: [0.0; FINGERS],
+            spread_creep_rad: 0.0,
+            current: ContactNoise {
+                landing_x_m: 0.0,
+                landing_y_m: 0.0,
+                landing_yaw_rad: 0.0,
+                spread_error_rad: 0.0,
+                threshold: [options.force_threshold; FINGERS],
+            },
+            options,
+        })
+    }
+
+    /// The object being explored.
+    pub fn object(&self) -> &ObjectModel {
+        &self.object
+    }
+
+    /// The object's pose on the base this session.
+    pub fn object_pose(&self) -> Pose {
+        self.object_pose
+    }
+
+    fn dt_s(&self) -> f64 {
+        1.0 / f64::from(self.options.rate_hz)
+    }
+
+    fn period_nanos(&self) -> u64 {
+        1_000_000_000 / u64::from(self.options.rate_hz)
+    }
+
+    fn spread_true_rad(&self) -> f64 {
+        self.options.spread_rad + self.current.spread_error_rad
+    }
+
+    fn hand_pose(&self) -> HandPose {
+        HandPose {
+            palm: Vector::new(self.current.landing_x_m, self.current.landing_y_m, self.z_m),
+            yaw_rad: self.yaw_rad + self.current.landing_yaw_rad,
+        }
+    }
+
+    /// How deep finger `finger`'s links press into the object at inner angle
+    /// `inner_rad`, m (negative: the gap to the object).
+    fn penetration_m(&self, pose: HandPose, finger: usize, inner_rad: f64) -> Result<f64, RigError> {
+        let links = finger_links(pose, self.spread_true_rad(), finger, inner_rad);
+        let mut depth = f64::NEG_INFINITY;
+        for (a, b) in [(links.knuckle, links.joint), (links.joint, links.tip)] {
+            let capsule = Capsule::new(a, b, hand::LINK_RADIUS_M);
+            let found =
+                query::contact(&Pose::IDENTITY, &capsule, &self.object_pose, self.object.shape.as_ref(), 1.0)
+                    .map_err(|_| RigError::Fault(format!("no contact query for {}", self.object.name)))?;
+            if let Some(contact) = found {
+                depth = depth.max(-contact.dist);
+            }
+        }
+        Ok(depth)
+    }
+
+    /// Inner angle at which finger `finger` stops and the strain it then
+    /// reads, or `None` if it closes fully without reaching the threshold.
+    fn stop_angle(&mut self, finger: usize) -> Result<Option<(f64, f64)>, RigError> {
+        let pose = self.hand_pose();
+        let target_m = self.current.threshold[finger] / self.options.strain_per_m;
+        let step = 1f64.to_radians();
+        let mut below = 0.0;
+        let mut angle = step;
+        while angle <= hand::INNER_MAX_RAD {
+            if self.penetration_m(pose, finger, angle)? >= target_m {
+                break;
+            }
+            below = angle;
+            angle += step;
+        }
+        if angle > hand::INNER_MAX_RAD {
+            return Ok(None);
+        }
+        let mut above = angle;
+        for _ in 0..30 {
+            let mid = 0.5 * (below + above);
+            if self.penetration_m(pose, finger, mid)? >= target_m {
+                above = mid;
+            } else {
+                below = mid;
+            }
+        }
+        // The controller notices the crossing at its next tick.
+        let overshoot =
+            self.contact_noise.uniform() * self.options.close_speed_rad_s * self.options.controller_period_s;
+        let stop = (above + overshoot).min(hand::INNER_MAX_RAD);
+        let strain = self.options.strain_per_m * self.penetration_m(pose, finger, stop)?.max(0.0);
+        Ok(Some((stop, strain)))
+    }
+
+    fn quantise(value: f64, resolution: f64) -> f64 {
+        (value / resolution).round() * resolution
+    }
+
+    /// Advances an AR(1) creep with stationary sd `sd`; a creep that starts
+    /// is drawn from the stationary distribution.
+    fn step_creep(noise: &mut Noise, creep: f64, starting: bool, sd: f64, correlation: f64) -> f64 {
+        if starting {
+            noise.normal(sd)
+        } else {
+            correlation * creep + (1.0 - correlation * correlation).max(0.0).sqrt() * noise.normal(sd)
+        }
+    }
+
+    /// Reads every sensor once (with noise) and advances the clock.
+    fn sample(&mut self) -> RigSample {
+        let o = &self.options;
+        let n = &mut self.sample_noise;
+        let finger_count = o.finger_rad_per_count;
+        let mut inner = [0.0; FINGERS];
+        let mut outer = [0.0; FINGERS];
+        let mut strain = [0.0; FINGERS];
+        let mut pressing = false;
+        for f in 0..FINGERS {
+            if self.strain[f] > 0.0 {
+                let starting = self.creep_rad[f] == 0.0;
+                self.creep_rad[f] = Self::step_creep(
+                    n,
+                    self.creep_rad[f],
+                    starting,
+                    o.hold_creep_sd_rad,
+                    o.creep_correlation,
+                );
+                pressing = true;
+            } else {
+                self.creep_rad[f] = 0.0;
+            }
+            let position = self.inner_rad[f] + self.creep_rad[f];
+            let reading = position + n.normal(o.encoder_sd_counts) * finger_count;
+            inner[f] = Self::quantise(reading.clamp(0.0, hand::INNER_MAX_RAD), finger_count);
+            let outer_reading = coupled_outer_rad(position) + n.normal(o.encoder_sd_counts) * finger_count;
+            outer[f] = Self::quantise(outer_reading.clamp(0.0, hand::OUTER_MAX_RAD), finger_count);
+            strain[f] = (self.strain[f] + n.normal(o.strain_sd)).max(0.0).round();
+        }
+        self.spread_creep_rad = if pressing {
+            let starting = self.spread_creep_rad == 0.0;
+            Self::step_creep(n, self.spread_creep_rad, starting, o.spread_creep_sd_rad, o.creep_correlation)
+        } else {
+            0.0
+        };
+        let spread_true = o.spread_rad + self.current.spread_error_rad + self.spread_creep_rad;
+        let mut spread = [0.0; 2];
+        for s in &mut spread {
+            let reading = spread_true + n.normal(o.encoder_sd_counts) * o.spread_rad_per_count;
+            *s = Self::quantise(reading, o.spread_rad_per_count);
+        }
+        let yaw = Self::quantise(self.yaw_rad + n.normal(o.table_yaw_sd_rad), o.table_yaw_rad_per_count);
+        let stamp_nanos = self.tick * self.period_nanos();
+        self.tick += 1;
+        RigSample {
+            stamp_nanos,
+            hand: HandState { spread_rad: spread, inner_rad: inner, outer_rad: outer, strain },
+            table: TableState {
+                x_m: 0.0,
+                y_m: 0.0,
+                z_m: Self::quantise(self.z_m, o.table_m_per_count),
+                yaw_rad: yaw,
+            },
+        }
+    }
+
+    fn ticks_for(&self, distance: f64, speed: f64) -> u64 {
+        let ticks = (distance.abs() / (speed * self.dt_s())).ceil();
+        if ticks.is_finite() { ticks.max(1.0) as u64 } else { 1 }
+    }
+
+    /// Moves the table linearly in yaw and z over whole ticks, sampling each.
+    fn move_table(&mut self, yaw_rad: f64, z_m: f64, out: &mut Vec<RigSample>) {
+        let ticks = self
+            .ticks_for(yaw_rad - self.yaw_rad, self.options.yaw_speed_rad_s)
+            .max(self.ticks_for(z_m - self.z_m, self.options.lift_speed_m_s));
+        let (yaw0, z0) = (self.yaw_rad, self.z_m);
+        for k in 1..=ticks {
+            let t = k as f64 / ticks as f64;
+            self.yaw_rad = yaw0 + (yaw_rad - yaw0) * t;
+            self.z_m = z0 + (z_m - z0) * t;
+            out.push(self.sample());
+        }
+    }
+}
+
+impl Rig for SimRig {
+    fn description(&self) -> RigDescription {
+        let mut params = self.options.as_params();
+        params.insert("object_dimensions".into(), self.object.dimensions.into());
+        params.insert("noise_seed".into(), self.seed.to_string());
+        params.insert("noise_session".into(), self.session.to_string());
+        RigDescription { kind: "sim".into(), params }
+    }
+
+    fn rate_hz(&self) -> u32 {
+        self.options.rate_hz
+    }
+
+    fn approach(&mut self, yaw_rad: f64) -> Result<Vec<RigSample>, RigError> {
+        if !yaw_rad.is_finite() {
+            return Err(RigError::InvalidCommand(format!("wrist yaw {yaw_rad} is not finite")));
+        }
+        let o = &self.options;
+        let n = &mut self.contact_noise;
+        let mut threshold = [0.0; FINGERS];
+        for t in &mut threshold {
+            *t = o.force_threshold * (1.0 + n.normal(o.threshold_sd_fraction)).max(0.2);
+        }
+        self.current = ContactNoise {
+            landing_x_m: n.normal(o.landing_sd_m),
+            landing_y_m: n.normal(o.landing_sd_m),
+            landing_yaw_rad: n.normal(o.landing_yaw_sd_rad),
+            spread_error_rad: n.normal(o.spread_sd_rad),
+            threshold,
+        };
+        let mut out = Vec::new();
+        let home_z = self.options.palm_height_m + self.options.home_lift_m;
+        self.move_table(yaw_rad, home_z, &mut out);
+        self.move_table(yaw_rad, self.options.palm_height_m, &mut out);
+        Ok(out)
+    }
+
+    fn close_fingers(&mut self) -> Result<(Vec<RigSample>, [FingerStop; FINGERS]), RigError> {
+        let mut stops = [(hand::INNER_MAX_RAD, 0.0); FINGERS];
+        let mut reasons = [FingerStop::TravelLimit; FINGERS];
+        for f in 0..FINGERS {
+            if let Some(found) = self.stop_angle(f)? {
+                stops[f] = found;
+                reasons[f] = FingerStop::ForceThreshold;
+            }
+        }
+        let furthest = stops.iter().map(|s| s.0).fold(0.0, f64::max);
+        let ticks = self.ticks_for(furthest, self.options.close_speed_rad_s);
+        let step = self.options.close_speed_rad_s * self.dt_s();
+        let mut out = Vec::new();
+        // One more tick after the last finger stops, for the readings to settle.
+        for k in 1..=ticks + 1 {
+            for f in 0..FINGERS {
+                let swept = step * k as f64;
+                if swept >= stops[f].0 {
+                    self.inner_rad[f] = stops[f].0;
+                    self.strain[f] = stops[f].1;
+                } else {
+                    self.inner_rad[f] = swept;
+                }
+            }
+            out.push(self.sample());
+        }
+        Ok((out, reasons))
+    }
+
+    fn hold(&mut self, samples: usize) -> Result<Vec<RigSample>, RigError> {
+        Ok((0..samples).map(|_| self.sample()).collect())
+    }
+
+    fn release(&mut self) -> Result<Vec<RigSample>, RigError> {
+        let start = self.inner_rad;
+        let furthest = start.iter().copied().fold(0.0, f64::max);
+        let ticks = self.ticks_for(furthest, self.options.open_speed_rad_s);
+        let mut out = Vec::new();
+        self.strain = [0.0; FINGERS];
+        for k in 1..=ticks {
+            let t = k as f64 / ticks as f64;
+            for f in 0..FINGERS {
+                self.inner_rad[f] = start[f] * (1.0 - t);
+            }
+            out.push(self.sample());
+        }
+        let home_z = self.options.palm_height_m + self.options.home_lift_m;
+        self.move_table(self.yaw_rad, home_z, &mut out);
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use feel_rig::{Protocol, perform_contact};
+
+    #[test]
+    fn keeps_the_rig_contract() {
+        for object in OBJECT_NAMES {
+            let mut rig = SimRig::new(object, 1, 1, SimOptions::default()).unwrap();
+            feel_rig::contract::check_rig(&mut rig, &[0, 1, 29, 7, 7]).unwrap();
+        }
+    }
+
+    #[test]
+    fn unknown_object_is_an_error() {
+        let err = SimRig::new("teapot", 1, 1, SimOptions::default()).err().unwrap();
+        assert!(err.to_string().contains("teapot"));
+        assert!(err.to_string().contains("box2"));
+    }
+
+    #[test]
+    fn fingers_stop_on_every_object() {
+        for object in OBJECT_NAMES {
+            let mut rig = SimRig::new(object, 1, 1, SimOptions::default()).unwrap();
+            for location in [0, 5, 10, 20] {
+                let run = perform_contact(&mut rig, &Protocol::default(), location).unwrap();
+                let held = run.hold_samples()[0].hand.strain;
+                let touching: Vec<usize> =
+                    (0..FINGERS).filter(|&f| run.finger_stop[f] == FingerStop::ForceThreshold).collect();
+                // The lying cylinder lets a finger slide past its end at some
+                // yaws; every other object stops all three fingers.
+                let needed = if object == "cylinder" { 2 } else { 3 };
+                assert!(touching.len() >= needed, "{object} at {location}: {:?}", run.finger_stop);
+                for f in 0..FINGERS {
+                    if touching.contains(&f) {
+                        assert!(held[f] > 300.0, "{object}: finger {f} strain {}", held[f]);
+                    } else {
+                        assert!(held[f] < 50.0, "{object}: free finger {f} strain {}", held[f]);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn same_seed_same_samples_other_seed_other_samples() {
+        let run = |seed| {
+            let mut rig = SimRig::new("triangle", 3, seed, SimOptions::default()).unwrap();
+            perform_contact(&mut rig, &Protocol::default(), 4).unwrap().samples
+        };
+        assert_eq!(run(5), run(5));
+        assert_ne!(run(5), run(6));
+    }
+
+    #[test]
+    fn readings_are_quantised_to_the_encoders() {
+        let mut rig = SimRig::new("ball1", 1, 1, SimOptions::default()).unwrap();
+        let run = perform_contact(&mut rig, &Protocol::default(), 0).unwrap();
+        let count = SimOptions::default().finger_rad_per_count;
+        for s in run.hold_samples() {
+            for v in s.hand.inner_rad {
+                let counts = v / count;
+                assert!((counts - counts.round()).abs() < 1e-6);
+            }
+            for v in s.hand.strain {
+                assert_eq!(v, v.round());
+            }
+        }
+    }
+}
