@@ -1,19 +1,37 @@
 //! Project chores: `cargo xtask <task>`.
 
+mod bench;
 mod calibrate;
+mod ci;
+mod recordings;
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 const USAGE: &str = "usage: cargo xtask <task>
 
 tasks:
-  calibrate [SEED]     is the simulator in the paper's regime? (single-contact error, contacts to 0.99)
+  ci                   everything CI checks: fmt, clippy, recordings --check, third-party readers, tests
+  recordings [--check] write the reference recordings (6 objects x 10 sessions) / prove they regenerate byte-identically
+  bench                throughput benchmarks (prints numbers)
+  calibrate [k=v ...]  is the simulator in the paper's regime? (single-contact error, contacts to 0.99);
+                       k=v overrides a sim parameter, seed=N the seed
 ";
+
+fn workspace_root() -> PathBuf {
+    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    manifest.parent().map(PathBuf::from).unwrap_or(manifest)
+}
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = workspace_root();
+    let rest = args.get(1..).unwrap_or(&[]);
     let result = match args.first().map(String::as_str) {
-        Some("calibrate") => calibrate::run(&args[1..]),
+        Some("ci") => ci::run(&root, rest),
+        Some("recordings") => recordings::run(&root, rest),
+        Some("bench") => bench::run(rest),
+        Some("calibrate") => calibrate::run(rest),
         _ => {
             eprint!("{USAGE}");
             return ExitCode::from(2);

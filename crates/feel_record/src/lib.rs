@@ -105,8 +105,9 @@ pub enum RecordError {
     },
 }
 
-/// Feel's version, written into every file.
-pub const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
+/// Feel's version (the `feel` command's), written into every file. A test of
+/// the CLI keeps the two in step.
+pub const FEEL_VERSION: &str = "0.1.0";
 
 /// The `feel.session` metadata for a session on `rig`.
 pub fn session_meta(rig: &dyn Rig, label: &SessionLabel, protocol: &Protocol) -> SessionMeta {

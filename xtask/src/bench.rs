@@ -1,0 +1,92 @@
+//! `cargo xtask bench`: throughput numbers, printed. Never asserted in tests.
+
+use std::path::Path;
+use std::time::Instant;
+
+use feel_log::{Recording, WriterOptions};
+use feel_record::{RecordOptions, SessionLabel, record_session};
+use feel_rig::{OBJECT_NAMES, Protocol, perform_contact};
+use feel_sim::{SimOptions, SimRig};
+
+fn report(name: &str, count: f64, unit: &str, seconds: f64) {
+    println!("{name:44} {:>12.0} {unit}/s   ({count} {unit} in {seconds:.3} s)", count / seconds);
+}
+
+fn simulate_only(sessions: u32) -> Result<(), String> {
+    let protocol = Protocol::default();
+    let started = Instant::now();
+    let mut contacts = 0;
+    for object in OBJECT_NAMES {
+        for session in 1..=sessions {
+            let mut rig =
+                SimRig::new(object, session, 1, SimOptions::default()).map_err(|e| e.to_string())?;
+            for location in 0..protocol.locations {
+                perform_contact(&mut rig, &protocol, location).map_err(|e| e.to_string())?;
+                contacts += 1;
+            }
+        }
+    }
+    report(
+        "simulator only (virtual clock)",
+        f64::from(contacts),
+        "contacts",
+        started.elapsed().as_secs_f64(),
+    );
+    Ok(())
+}
+
+fn record(sessions: u32, level: u32, scratch: &Path) -> Result<u64, String> {
+    let started = Instant::now();
+    let (mut contacts, mut bytes) = (0, 0);
+    for object in OBJECT_NAMES {
+        for session in 1..=sessions {
+            let path = scratch.join(format!("{object}-{session}-{level}.mcap"));
+            let mut rig =
+                SimRig::new(object, session, 1, SimOptions::default()).map_err(|e| e.to_string())?;
+            let label = SessionLabel { object: object.into(), session, seed: 1 };
+            let options = RecordOptions {
+                writer: WriterOptions { compression_level: level },
+                ..RecordOptions::default()
+            };
+            let summary = record_session(&mut rig, &label, &options, &path, &mut |_, _| {})
+                .map_err(|e| e.to_string())?;
+            contacts += summary.contacts;
+            bytes += std::fs::metadata(&path).map_err(|e| e.to_string())?.len();
+        }
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    report(&format!("record to MCAP, zstd level {level}"), contacts as f64, "contacts", seconds);
+    println!("{:44} {:>12.1} KiB per session", "", bytes as f64 / 1024.0 / f64::from(sessions * 6));
+    Ok(bytes)
+}
+
+fn read_back(scratch: &Path) -> Result<(), String> {
+    let files: Vec<_> = std::fs::read_dir(scratch)
+        .map_err(|e| e.to_string())?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    let started = Instant::now();
+    let (mut contacts, mut bytes) = (0, 0);
+    for file in &files {
+        let recording = Recording::open(file).map_err(|e| e.to_string())?;
+        contacts += recording.contacts.len();
+        bytes += std::fs::metadata(file).map_err(|e| e.to_string())?.len();
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    report("read MCAP + segment contacts", contacts as f64, "contacts", seconds);
+    report("read MCAP", bytes as f64 / 1e6, "MB", seconds);
+    Ok(())
+}
+
+pub fn run(_args: &[String]) -> Result<(), String> {
+    let scratch = std::env::temp_dir().join(format!("feel-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).map_err(|e| e.to_string())?;
+    println!("feel benchmarks (release build, one thread each)");
+    simulate_only(2)?;
+    record(2, 0, &scratch)?;
+    record(2, 19, &scratch)?;
+    read_back(&scratch)?;
+    std::fs::remove_dir_all(&scratch).ok();
+    Ok(())
+}

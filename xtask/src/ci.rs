@@ -1,0 +1,80 @@
+//! `cargo xtask ci`: everything CI checks, in order, from a fresh clone:
+//! formatting, lints, the reference recordings' reproducibility, third-party
+//! readers on every committed recording, then the whole test suite.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn cargo() -> String {
+    std::env::var("CARGO").unwrap_or_else(|_| "cargo".into())
+}
+
+fn step(name: &str, command: &mut Command) -> Result<(), String> {
+    eprintln!("ci: {name}");
+    let status = command.status().map_err(|e| format!("{name}: cannot start: {e}"))?;
+    if status.success() { Ok(()) } else { Err(format!("{name}: failed ({status})")) }
+}
+
+fn target_dir(root: &Path) -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from)
+}
+
+/// A virtual environment with the third-party readers, made once and reused.
+fn python_env(root: &Path) -> Result<PathBuf, String> {
+    let venv = std::env::var_os("FEEL_VENV").map_or_else(|| target_dir(root).join("ci-venv"), PathBuf::from);
+    let python = venv.join("bin").join("python");
+    if !python.exists() {
+        step("python venv", Command::new("python3").args(["-m", "venv"]).arg(&venv))?;
+    }
+    step(
+        "python packages",
+        Command::new(&python)
+            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "-r"])
+            .arg(root.join("tests/third_party/requirements.txt")),
+    )?;
+    Ok(python)
+}
+
+fn has_nextest() -> bool {
+    Command::new(cargo()).args(["nextest", "--version"]).output().is_ok_and(|o| o.status.success())
+}
+
+pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
+    step(
+        "cargo fmt --check",
+        Command::new(cargo()).args(["fmt", "--all", "--", "--check"]).current_dir(root),
+    )?;
+    step(
+        "cargo clippy",
+        Command::new(cargo())
+            .args(["clippy", "--workspace", "--all-targets", "--quiet", "--", "-D", "warnings"])
+            .current_dir(root),
+    )?;
+    crate::recordings::run(root, &["--check".into()])?;
+    step(
+        "build feel (release)",
+        Command::new(cargo()).args(["build", "--release", "--quiet", "-p", "feel_cli"]).current_dir(root),
+    )?;
+    let feel = target_dir(root).join("release").join("feel");
+    let python = python_env(root)?;
+    step(
+        "third-party readers on recordings/",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_recordings.py"))
+            .arg(&feel)
+            .arg(root.join("recordings")),
+    )?;
+    // The test suite runs last, so its summary closes the output.
+    if has_nextest() {
+        step(
+            "tests",
+            Command::new(cargo()).args(["nextest", "run", "--workspace", "--no-fail-fast"]).current_dir(root),
+        )?;
+        step(
+            "doc tests",
+            Command::new(cargo()).args(["test", "--workspace", "--doc", "--quiet"]).current_dir(root),
+        )
+    } else {
+        step("tests", Command::new(cargo()).args(["test", "--workspace", "--no-fail-fast"]).current_dir(root))
+    }
+}
