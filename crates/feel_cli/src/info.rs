@@ -1,8 +1,9 @@
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
 use feel_log::Recording;
+use feel_model::expand_inputs;
 use serde_json::{Value, json};
 
 use crate::Outcome;
@@ -20,39 +21,6 @@ pub struct InfoArgs {
     matrices: bool,
 }
 
-/// Expands folders into the `.mcap` files below them, sorted.
-pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    for input in inputs {
-        if input.is_dir() {
-            let before = files.len();
-            collect_mcap(input, &mut files)?;
-            if files.len() == before {
-                bail!("{}: folder holds no .mcap files", input.display());
-            }
-        } else {
-            files.push(input.clone());
-        }
-    }
-    Ok(files)
-}
-
-fn collect_mcap(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
-    entries.sort();
-    for path in entries {
-        if path.is_dir() {
-            collect_mcap(&path, out)?;
-        } else if path.extension().is_some_and(|e| e == "mcap") {
-            out.push(path);
-        }
-    }
-    Ok(())
-}
-
 pub fn run(args: InfoArgs) -> Result<Outcome> {
     let files = expand_inputs(&args.files)?;
     let mut lossy = false;
@@ -65,7 +33,7 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
                 if args.json {
                     reports.push(to_json(&recording, args.matrices));
                 } else {
-                    print_text(&recording);
+                    print_text(&recording)?;
                 }
             }
             Err(error) => {
@@ -78,7 +46,7 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
         }
     }
     if args.json {
-        println!("{}", Value::Array(reports));
+        out!("{}", Value::Array(reports));
     }
     if failed > 0 {
         bail!("{failed} of {} files could not be read", files.len());
@@ -86,31 +54,32 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
 }
 
-fn print_text(recording: &Recording) {
+fn print_text(recording: &Recording) -> Result<()> {
     let meta = &recording.meta;
-    println!("{}", recording.path.display());
-    println!("  object     {}", meta.object);
-    println!("  session    {}", meta.session);
-    println!("  rig        {} (seed {})", meta.rig_kind, meta.seed);
-    println!(
+    out!("{}", recording.path.display());
+    out!("  object     {}", meta.object);
+    out!("  session    {}", meta.session);
+    out!("  rig        {} (seed {})", meta.rig_kind, meta.seed);
+    out!(
         "  contacts   {} of {} locations, {} samples each",
         recording.contacts.len(),
         meta.protocol.locations,
         meta.protocol.samples_per_contact
     );
-    println!("  duration   {:.2} s", recording.duration_nanos() as f64 / 1e9);
-    println!("  channels");
+    out!("  duration   {:.2} s", recording.duration_nanos() as f64 / 1e9);
+    out!("  channels");
     for (topic, stats) in &recording.topics {
-        println!("    {topic:24} {:>7} messages", stats.messages);
+        out!("    {topic:24} {:>7} messages", stats.messages);
     }
     if recording.problems.is_empty() {
-        println!("  problems   none");
+        out!("  problems   none");
     } else {
-        println!("  problems");
+        out!("  problems");
         for problem in &recording.problems {
-            println!("    - {problem}");
+            out!("    - {problem}");
         }
     }
+    Ok(())
 }
 
 fn to_json(recording: &Recording, matrices: bool) -> Value {

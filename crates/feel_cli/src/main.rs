@@ -4,8 +4,28 @@
 //! Exit codes: 0 ok, 1 error, 2 usage, 3 completed with data loss (a
 //! recording that was read only in part).
 
+/// `println!` that returns an error instead of panicking when stdout is
+/// closed (`feel info … | head`).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)?
+    }};
+}
+
+/// `print!` counterpart of `out!`.
+macro_rules! out_part {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($arg)*)?
+    }};
+}
+
+mod classify;
 mod info;
+mod model;
 mod record;
+mod train;
 
 use std::process::ExitCode;
 
@@ -25,6 +45,13 @@ enum Command {
     Record(record::RecordArgs),
     /// Print what recordings hold: object, session, contacts, channels, problems.
     Info(info::InfoArgs),
+    /// Build the histogram measurement model from recordings.
+    Train(train::TrainArgs),
+    /// Inspect a model file.
+    #[command(subcommand)]
+    Model(model::ModelCommand),
+    /// Score each contact of test sessions alone: confusion matrix and accuracy, per location too.
+    Classify(classify::ClassifyArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -40,13 +67,24 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Record(args) => record::run(args),
         Command::Info(args) => info::run(args),
+        Command::Train(args) => train::run(args),
+        Command::Model(command) => model::run(command),
+        Command::Classify(args) => classify::run(args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,
         Ok(Outcome::DataLoss) => ExitCode::from(3),
+        Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {error:#}");
             ExitCode::from(1)
         }
     }
+}
+
+/// A reader that stopped reading our output is not an error of ours.
+fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        cause.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }

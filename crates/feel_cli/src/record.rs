@@ -71,7 +71,7 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
             .with_context(|| format!("recording {}", args.out.display()))?;
     bar.finish_and_clear();
     let bytes = std::fs::metadata(&summary.path).map(|m| m.len()).unwrap_or(0);
-    println!(
+    out!(
         "{}: {} session {}, {} contacts, {} samples per channel, {:.1} s of rig time, {:.1} KiB",
         summary.path.display(),
         args.object,

@@ -1,4 +1,5 @@
 //! End-to-end tests of the `feel` binary, at the process boundary.
+#![allow(clippy::unwrap_used)] // test helpers: a failure here is a test failure
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};

@@ -1,0 +1,276 @@
+//! Contacts gathered from recordings, labelled by class, and split by session.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use feel_log::Recording;
+use feel_perception::{CHANNELS, TrainingContact};
+use feel_rig::OBJECT_NAMES;
+
+use crate::ModelError;
+
+/// One recording's contacts, with what identifies where they came from.
+#[derive(Debug, Clone)]
+pub struct SessionData {
+    /// The file, as given.
+    pub path: PathBuf,
+    /// BLAKE3 of the file's bytes, hex.
+    pub blake3: String,
+    /// Object class name (from the file's metadata).
+    pub object: String,
+    /// Session number.
+    pub session: u32,
+    /// Problems the reader reported (a partly recovered file).
+    pub problems: Vec<String>,
+    /// Complete contacts: (contact index, location, matrix).
+    pub contacts: Vec<(u32, usize, Vec<[f64; CHANNELS]>)>,
+}
+
+/// Contacts of many sessions, with the class list and protocol they share.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// Class names, in class-index order.
+    pub classes: Vec<String>,
+    /// Locations per session.
+    pub locations: usize,
+    /// Samples per contact.
+    pub samples_per_contact: usize,
+    /// Sessions, sorted by (class, session, path).
+    pub sessions: Vec<SessionData>,
+}
+
+/// Class order: the paper's six first (SPEC §1), then any others by name.
+fn class_order(names: &BTreeSet<String>) -> Vec<String> {
+    let mut classes: Vec<String> =
+        OBJECT_NAMES.iter().filter(|n| names.contains(**n)).map(|n| (*n).to_owned()).collect();
+    classes.extend(names.iter().filter(|n| !OBJECT_NAMES.contains(&n.as_str())).cloned());
+    classes
+}
+
+impl Dataset {
+    /// Reads every file. All must share one protocol.
+    pub fn load(files: &[PathBuf]) -> Result<Dataset, ModelError> {
+        let mut sessions = Vec::new();
+        let mut protocol: Option<(usize, usize, PathBuf)> = None;
+        for path in files {
+            let bytes =
+                std::fs::read(path).map_err(|source| ModelError::Io { path: path.clone(), source })?;
+            let recording = Recording::from_bytes(path, &bytes)?;
+            let this = (recording.meta.protocol.locations, recording.meta.protocol.samples_per_contact);
+            match &protocol {
+                None => protocol = Some((this.0, this.1, path.clone())),
+                Some((l, s, first)) if (*l, *s) != this => {
+                    return Err(ModelError::Mismatch(format!(
+                        "{}: {} locations × {} samples per contact, but {} has {l} × {s}",
+                        path.display(),
+                        this.0,
+                        this.1,
+                        first.display()
+                    )));
+                }
+                Some(_) => {}
+            }
+            sessions.push(SessionData {
+                path: path.clone(),
+                blake3: crate::blake3_hex(&bytes),
+                object: recording.meta.object.clone(),
+                session: recording.meta.session,
+                problems: recording.problems.clone(),
+                contacts: recording
+                    .contacts
+                    .into_iter()
+                    .map(|c| (c.contact_index, c.location, c.matrix))
+                    .collect(),
+            });
+        }
+        let Some((locations, samples_per_contact, _)) = protocol else {
+            return Err(ModelError::Mismatch("no recordings given".into()));
+        };
+        let names: BTreeSet<String> = sessions.iter().map(|s| s.object.clone()).collect();
+        let classes = class_order(&names);
+        sessions.sort_by(|a, b| {
+            let class = |s: &SessionData| classes.iter().position(|c| *c == s.object);
+            (class(a), a.session, &a.path).cmp(&(class(b), b.session, &b.path))
+        });
+        Ok(Dataset { classes, locations, samples_per_contact, sessions })
+    }
+
+    /// Class index of a session's object.
+    pub fn class_of(&self, session: &SessionData) -> Option<usize> {
+        self.classes.iter().position(|c| *c == session.object)
+    }
+
+    /// Every session number present, sorted.
+    pub fn session_numbers(&self) -> Vec<u32> {
+        let set: BTreeSet<u32> = self.sessions.iter().map(|s| s.session).collect();
+        set.into_iter().collect()
+    }
+
+    /// The training contacts of the sessions in `split.train`.
+    pub fn training_contacts(&self, split: &Split) -> Vec<TrainingContact<'_>> {
+        let mut out = Vec::new();
+        for session in self.sessions.iter().filter(|s| split.train.contains(&s.session)) {
+            if let Some(class) = self.class_of(session) {
+                for (_, location, matrix) in &session.contacts {
+                    out.push(TrainingContact { class, location: *location, matrix });
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Which sessions train the model; the others test it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Split {
+    /// Training session numbers, sorted.
+    pub train: Vec<u32>,
+    /// How the split was chosen, for people: `sessions 1-5`, `fold 2 of 5`.
+    pub description: String,
+}
+
+impl Split {
+    /// Sessions named explicitly.
+    pub fn sessions(train: &[u32]) -> Split {
+        let mut train = train.to_vec();
+        train.sort_unstable();
+        train.dedup();
+        let description = format!("sessions {}", format_sessions(&train));
+        Split { train, description }
+    }
+
+    /// k-fold over the given session numbers: fold `fold` (1-based) of `folds`
+    /// is held out for testing; sessions are dealt to folds in sorted order,
+    /// contiguous and as equal as possible.
+    pub fn k_fold(all: &[u32], folds: usize, fold: usize) -> Result<Split, ModelError> {
+        if folds < 2 || fold == 0 || fold > folds || folds > all.len() {
+            return Err(ModelError::Mismatch(format!(
+                "fold {fold} of {folds} over {} sessions: need 2 ≤ folds ≤ sessions and 1 ≤ fold ≤ folds",
+                all.len()
+            )));
+        }
+        let mut sorted = all.to_vec();
+        sorted.sort_unstable();
+        let (n, k) = (sorted.len(), folds);
+        let start = (fold - 1) * n / k;
+        let end = fold * n / k;
+        let train: Vec<u32> =
+            sorted.iter().enumerate().filter(|(i, _)| *i < start || *i >= end).map(|(_, s)| *s).collect();
+        Ok(Split {
+            train,
+            description: format!(
+                "fold {fold} of {folds} (test sessions {})",
+                format_sessions(&sorted[start..end])
+            ),
+        })
+    }
+
+    /// True if `session` is a test session under this split.
+    pub fn is_test(&self, session: u32) -> bool {
+        !self.train.contains(&session)
+    }
+}
+
+/// `1-5,8` style.
+pub fn format_sessions(sessions: &[u32]) -> String {
+    let mut parts = Vec::new();
+    let mut i = 0;
+    while i < sessions.len() {
+        let mut j = i;
+        while j + 1 < sessions.len() && sessions[j + 1] == sessions[j] + 1 {
+            j += 1;
+        }
+        parts.push(if j > i { format!("{}-{}", sessions[i], sessions[j]) } else { sessions[i].to_string() });
+        i = j + 1;
+    }
+    parts.join(",")
+}
+
+/// Parses `1-5,8` style lists.
+pub fn parse_sessions(text: &str) -> Result<Vec<u32>, String> {
+    let mut out = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let number = |s: &str| s.trim().parse::<u32>().map_err(|_| format!("'{s}' is not a session number"));
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (number(a)?, number(b)?);
+                if a > b {
+                    return Err(format!("range '{part}' runs backwards"));
+                }
+                out.extend(a..=b);
+            }
+            None => out.push(number(part)?),
+        }
+    }
+    if out.is_empty() {
+        return Err(format!("'{text}' names no sessions"));
+    }
+    out.sort_unstable();
+    out.dedup();
+    Ok(out)
+}
+
+/// Files as given, with folders expanded to the `.mcap` files below them.
+pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, ModelError> {
+    let mut files = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let before = files.len();
+            collect_mcap(input, &mut files)?;
+            if files.len() == before {
+                return Err(ModelError::Mismatch(format!(
+                    "{}: folder holds no .mcap files",
+                    input.display()
+                )));
+            }
+        } else {
+            files.push(input.clone());
+        }
+    }
+    Ok(files)
+}
+
+fn collect_mcap(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), ModelError> {
+    let entries = std::fs::read_dir(dir).map_err(|source| ModelError::Io { path: dir.into(), source })?;
+    let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for path in paths {
+        if path.is_dir() {
+            collect_mcap(&path, out)?;
+        } else if path.extension().is_some_and(|e| e == "mcap") {
+            out.push(path);
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn session_lists_parse_and_format() {
+        assert_eq!(parse_sessions("1-5").unwrap(), [1, 2, 3, 4, 5]);
+        assert_eq!(parse_sessions("3,1, 2-2,8").unwrap(), [1, 2, 3, 8]);
+        assert!(parse_sessions("5-1").is_err());
+        assert!(parse_sessions("x").is_err());
+        assert!(parse_sessions("").is_err());
+        assert_eq!(format_sessions(&[1, 2, 3, 5, 7, 8]), "1-3,5,7-8");
+    }
+
+    #[test]
+    fn k_fold_holds_out_each_session_once() {
+        let all: Vec<u32> = (1..=10).collect();
+        let mut held_out: Vec<u32> = Vec::new();
+        for fold in 1..=5 {
+            let split = Split::k_fold(&all, 5, fold).unwrap();
+            assert_eq!(split.train.len(), 8);
+            held_out.extend(all.iter().copied().filter(|s| split.is_test(*s)));
+        }
+        held_out.sort_unstable();
+        assert_eq!(held_out, all);
+        assert!(Split::k_fold(&all, 1, 1).is_err());
+        assert!(Split::k_fold(&all, 5, 6).is_err());
+        assert!(Split::k_fold(&all, 11, 1).is_err());
+    }
+}
