@@ -79,7 +79,63 @@ fn read_back(scratch: &Path) -> Result<(), String> {
     Ok(())
 }
 
-pub fn run(_args: &[String]) -> Result<(), String> {
+/// Training (MCAP → model) and scoring (contact → log-likelihood of every class).
+fn perception(root: &Path) -> Result<(), String> {
+    use feel_model::{Dataset, ModelFile, Split, expand_inputs};
+    use feel_perception::ModelOptions;
+    let files = expand_inputs(&[root.join("recordings")]).map_err(|e| e.to_string())?;
+    let started = Instant::now();
+    let dataset = Dataset::load(&files).map_err(|e| e.to_string())?;
+    let read = started.elapsed().as_secs_f64();
+    let split = Split::sessions(&[1, 2, 3, 4, 5]);
+    let histogram_started = Instant::now();
+    let model =
+        ModelFile::train(&dataset, &ModelOptions::default(), &split, "bench").map_err(|e| e.to_string())?;
+    let histogram = histogram_started.elapsed().as_secs_f64();
+    let training_samples: usize = dataset
+        .sessions
+        .iter()
+        .filter(|s| split.train.contains(&s.session))
+        .flat_map(|s| s.contacts.iter().map(|c| c.2.len()))
+        .sum();
+    let bytes: u64 = files.iter().filter_map(|f| std::fs::metadata(f).ok()).map(|m| m.len()).sum();
+    println!(
+        "train: read {} files ({:.1} MB) in {read:.3} s, histograms in {histogram:.4} s ({:.1} % of the time is reading)",
+        files.len(),
+        bytes as f64 / 1e6,
+        100.0 * read / (read + histogram)
+    );
+    report(
+        "train, MCAP to model (all 60 files read)",
+        training_samples as f64,
+        "training samples",
+        read + histogram,
+    );
+    let log_model = model.histograms.log_model();
+    let contacts: Vec<(usize, &Vec<[f64; 5]>)> =
+        dataset.sessions.iter().flat_map(|s| s.contacts.iter().map(|c| (c.1, &c.2))).collect();
+    let mut out = vec![0.0; model.classes.len()];
+    let rounds = 200;
+    let started = Instant::now();
+    let mut checksum = 0.0;
+    for _ in 0..rounds {
+        for (location, matrix) in &contacts {
+            log_model.contact_log_likelihood_into(*location, matrix, &mut out).map_err(|e| e.to_string())?;
+            checksum += out[0];
+        }
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    let scored = (rounds * contacts.len()) as f64;
+    report("score a contact against all 6 classes", scored, "contacts", seconds);
+    println!(
+        "{:44} {:>12.1} ns per sample (50 samples × 5 channels × 6 classes per contact; checksum {checksum:.3})",
+        "",
+        seconds * 1e9 / (scored * 50.0)
+    );
+    Ok(())
+}
+
+pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
     let scratch = std::env::temp_dir().join(format!("feel-bench-{}", std::process::id()));
     std::fs::create_dir_all(&scratch).map_err(|e| e.to_string())?;
     println!("feel benchmarks (release build, one thread each)");
@@ -88,5 +144,6 @@ pub fn run(_args: &[String]) -> Result<(), String> {
     record(2, 19, &scratch)?;
     read_back(&scratch)?;
     std::fs::remove_dir_all(&scratch).ok();
+    perception(root)?;
     Ok(())
 }

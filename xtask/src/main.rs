@@ -30,7 +30,7 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("ci") => ci::run(&root, rest),
         Some("recordings") => recordings::run(&root, rest),
-        Some("bench") => bench::run(rest),
+        Some("bench") => bench::run(&root, rest),
         Some("calibrate") => calibrate::run(rest),
         _ => {
             eprint!("{USAGE}");

@@ -204,3 +204,79 @@ fn info_reads_folders() {
     assert_eq!(output.status.code(), Some(1));
     assert!(text(&output.stderr).contains("no .mcap files"));
 }
+
+fn reference_recordings() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../recordings")
+}
+
+#[test]
+fn train_show_classify_on_the_reference_recordings() {
+    let (a, b) = (scratch("ref-a.feel"), scratch("ref-b.feel"));
+    for out in [&a, &b] {
+        let output = run(feel().arg("train").arg(reference_recordings()).arg("--out").arg(out));
+        assert!(output.status.success(), "{}", text(&output.stderr));
+        assert!(text(&output.stdout).contains("trained on sessions 1-5 (30 recordings, 900 contacts"));
+    }
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "training is deterministic");
+
+    let show = run(feel().args(["model", "show"]).arg(&a));
+    assert!(show.status.success());
+    let shown = text(&show.stdout);
+    assert!(shown.contains("triangle, cylinder, ball1, ball2, box1, box2"), "{shown}");
+    assert!(shown.contains("located, 100 bins"), "{shown}");
+
+    let classify = run(feel().arg("classify").arg(&a).arg(reference_recordings()));
+    assert!(classify.status.success(), "{}", text(&classify.stderr));
+    let report = text(&classify.stdout);
+    // 30 test recordings × 30 contacts, scored alone.
+    assert!(report.contains("of 900 contacts"), "{report}");
+    let error: f64 =
+        report.split("error ").nth(1).and_then(|s| s.split(' ').next()).and_then(|s| s.parse().ok()).unwrap();
+    // The calibrated regime of the simulator (SPEC §7, issue: 20–40 %).
+    assert!((20.0..=40.0).contains(&error), "single-contact error {error} %");
+    assert_eq!(report.lines().filter(|l| l.trim_start().starts_with(char::is_numeric)).count(), 30);
+}
+
+#[test]
+fn train_options_and_splits() {
+    let out = scratch("kfold.feel");
+    let output = run(feel()
+        .arg("train")
+        .arg(reference_recordings().join("box1"))
+        .arg(reference_recordings().join("box2"))
+        .args(["--folds", "5", "--fold", "2", "--bins", "40", "--channels", "f1,f2,f3", "--model", "pooled"])
+        .arg("--out")
+        .arg(&out));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert!(text(&output.stdout).contains("fold 2 of 5 (test sessions 3-4)"), "{}", text(&output.stdout));
+    let shown = text(&run(feel().args(["model", "show"]).arg(&out)).stdout);
+    assert!(shown.contains("pooled, 40 bins") && !shown.contains("spread "), "{shown}");
+    let classify = run(feel().arg("classify").arg(&out).arg(reference_recordings().join("box1")));
+    assert!(classify.status.success(), "{}", text(&classify.stderr));
+    assert!(text(&classify.stdout).contains("of 60 contacts"), "{}", text(&classify.stdout));
+}
+
+#[test]
+fn train_and_classify_refuse_bad_input() {
+    let out = scratch("bad.feel");
+    let cases: [(&[&str], &str); 4] = [
+        (&["--train-sessions", "11-12"], "session(s) 11-12"),
+        (&["--channels", "f1,thumb"], "unknown channel 'thumb'"),
+        (&["--bins", "0"], "bins must be at least 1"),
+        (&["--folds", "20", "--fold", "1"], "fold 1 of 20"),
+    ];
+    for (args, expected) in cases {
+        let output = run(feel().arg("train").arg(reference_recordings()).args(args).arg("--out").arg(&out));
+        assert_eq!(output.status.code(), Some(1), "{args:?}");
+        assert!(text(&output.stderr).contains(expected), "{args:?}: {}", text(&output.stderr));
+        assert_no_panic(&output);
+    }
+    let not_model = scratch("not-a-model.feel");
+    std::fs::write(&not_model, "hello").unwrap();
+    let output = run(feel().arg("classify").arg(&not_model).arg(reference_recordings()));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("not a feel model file"), "{}", text(&output.stderr));
+    let output = run(feel().args(["model", "show"]).arg(scratch("missing.feel")));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("missing.feel"));
+}

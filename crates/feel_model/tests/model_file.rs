@@ -1,0 +1,142 @@
+//! The model file: deterministic, versioned, and refused when it does not fit.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use feel_model::{Dataset, FORMAT_VERSION, MAGIC, ModelError, ModelFile, Split, expand_inputs};
+use feel_perception::{ModelKind, ModelOptions};
+use feel_record::{RecordOptions, SessionLabel, record_session};
+use feel_rig::Protocol;
+use feel_sim::{SimOptions, SimRig};
+
+fn scratch() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("feel-model-tests-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write(dir: &Path, object: &str, session: u32, protocol: Protocol) -> PathBuf {
+    let path = dir.join(format!("{object}-{session}-{}.mcap", protocol.locations));
+    let mut rig = SimRig::new(object, session, 1, SimOptions::default()).unwrap();
+    let label = SessionLabel { object: object.into(), session, seed: 1 };
+    let options = RecordOptions { protocol, ..RecordOptions::default() };
+    record_session(&mut rig, &label, &options, &path, &mut |_, _| {}).unwrap();
+    path
+}
+
+/// Two objects × three sessions, recorded once for all tests.
+fn recordings() -> &'static Vec<PathBuf> {
+    static FILES: OnceLock<Vec<PathBuf>> = OnceLock::new();
+    FILES.get_or_init(|| {
+        let dir = scratch().join("set");
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut files = Vec::new();
+        for object in ["box1", "ball1"] {
+            for session in 1..=3 {
+                files.push(write(&dir, object, session, Protocol::default()));
+            }
+        }
+        files
+    })
+}
+
+fn trained() -> ModelFile {
+    let dataset = Dataset::load(recordings()).unwrap();
+    ModelFile::train(&dataset, &ModelOptions::default(), &Split::sessions(&[1, 2]), "test").unwrap()
+}
+
+#[test]
+fn classes_follow_the_paper_order_and_inputs_are_hashed() {
+    let model = trained();
+    assert_eq!(model.classes, ["ball1", "box1"]);
+    assert_eq!(model.inputs.len(), 6);
+    assert_eq!(model.inputs.iter().filter(|i| i.trained).count(), 4);
+    let first = &model.inputs[0];
+    let bytes = std::fs::read(&first.path).unwrap();
+    assert_eq!(first.blake3, feel_model::blake3_hex(&bytes));
+    assert_eq!(first.blake3.len(), 64);
+}
+
+#[test]
+fn training_twice_gives_identical_bytes_and_it_round_trips() {
+    let (a, b) = (trained().to_bytes().unwrap(), trained().to_bytes().unwrap());
+    assert_eq!(a, b);
+    let path = scratch().join("model.feel");
+    trained().save(&path).unwrap();
+    assert_eq!(std::fs::read(&path).unwrap(), a);
+    assert_eq!(ModelFile::load(&path).unwrap(), trained());
+}
+
+#[test]
+fn input_order_does_not_change_the_model() {
+    let mut reversed = recordings().clone();
+    reversed.reverse();
+    let dataset = Dataset::load(&reversed).unwrap();
+    let model =
+        ModelFile::train(&dataset, &ModelOptions::default(), &Split::sessions(&[2, 1]), "test").unwrap();
+    assert_eq!(model.to_bytes().unwrap(), trained().to_bytes().unwrap());
+}
+
+#[test]
+fn another_format_version_is_refused_by_name() {
+    let mut bytes = trained().to_bytes().unwrap();
+    bytes[MAGIC.len()..MAGIC.len() + 4].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
+    let err = ModelFile::from_bytes(Path::new("old.feel"), &bytes).unwrap_err().to_string();
+    assert!(err.contains("old.feel") && err.contains(&format!("version {}", FORMAT_VERSION + 1)), "{err}");
+}
+
+#[test]
+fn damaged_or_foreign_files_are_refused() {
+    let bytes = trained().to_bytes().unwrap();
+    let err = ModelFile::from_bytes(Path::new("m.feel"), &bytes[..bytes.len() / 2]).unwrap_err();
+    assert!(err.to_string().contains("damaged"), "{err}");
+    let err = ModelFile::from_bytes(Path::new("m.feel"), b"PK\x03\x04 a zip file").unwrap_err();
+    assert!(err.to_string().contains("not a feel model file"), "{err}");
+    assert!(matches!(ModelFile::load(Path::new("/no/such/model.feel")), Err(ModelError::Io { .. })));
+}
+
+#[test]
+fn recordings_with_another_protocol_do_not_fit() {
+    let other = write(
+        &scratch(),
+        "box1",
+        9,
+        Protocol { locations: 15, location_step_deg: 24.0, ..Protocol::default() },
+    );
+    let dataset = Dataset::load(&[other]).unwrap();
+    let err = trained().check_fits(&dataset).unwrap_err().to_string();
+    assert!(err.contains("30 locations") && err.contains("15"), "{err}");
+    // Mixing protocols in one data set is refused when loading.
+    let mut mixed = recordings().clone();
+    mixed.push(write(
+        &scratch(),
+        "ball1",
+        9,
+        Protocol { locations: 15, location_step_deg: 24.0, ..Protocol::default() },
+    ));
+    let err = Dataset::load(&mixed).unwrap_err().to_string();
+    assert!(err.contains("15 locations"), "{err}");
+}
+
+#[test]
+fn unknown_objects_and_missing_sessions_are_named() {
+    let dataset = Dataset::load(recordings()).unwrap();
+    let err = ModelFile::train(&dataset, &ModelOptions::default(), &Split::sessions(&[7]), "t").unwrap_err();
+    assert!(err.to_string().contains("session(s) 7"), "{err}");
+    // A model of ball1 only (the last three files) cannot score box1.
+    let ball_only = Dataset::load(&expand_inputs(&recordings()[3..].to_vec()).unwrap()).unwrap();
+    let model = ModelFile::train(&ball_only, &ModelOptions::default(), &Split::sessions(&[1]), "t").unwrap();
+    let err = model.check_fits(&dataset).unwrap_err().to_string();
+    assert!(err.contains("'box1'"), "{err}");
+}
+
+#[test]
+fn options_are_stored_in_the_file() {
+    let dataset = Dataset::load(recordings()).unwrap();
+    let options =
+        ModelOptions { bins: 17, channels: vec![0, 2], kind: ModelKind::Pooled, ..ModelOptions::default() };
+    let model = ModelFile::train(&dataset, &options, &Split::sessions(&[1]), "t").unwrap();
+    let back = ModelFile::from_bytes(Path::new("m"), &model.to_bytes().unwrap()).unwrap();
+    assert_eq!(back.histograms.options, options);
+    assert_eq!(back.histograms.edges.len(), 2);
+}
