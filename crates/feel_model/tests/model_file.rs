@@ -1,4 +1,5 @@
 //! The model file: deterministic, versioned, and refused when it does not fit.
+#![allow(clippy::unwrap_used)] // test helpers: a failure here is a test failure
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

@@ -1,4 +1,5 @@
 //! Invariants of the perception math, over random inputs.
+#![allow(clippy::unwrap_used)] // test helpers: a failure here is a test failure
 
 use feel_perception::{CHANNELS, Histograms, LogModel, ModelOptions, Posterior, TrainingContact};
 use proptest::prelude::*;
