@@ -125,7 +125,7 @@ fn unknown_objects_and_missing_sessions_are_named() {
     let err = ModelFile::train(&dataset, &ModelOptions::default(), &Split::sessions(&[7]), "t").unwrap_err();
     assert!(err.to_string().contains("session(s) 7"), "{err}");
     // A model of ball1 only (the last three files) cannot score box1.
-    let ball_only = Dataset::load(&expand_inputs(&recordings()[3..].to_vec()).unwrap()).unwrap();
+    let ball_only = Dataset::load(&expand_inputs(&recordings()[3..]).unwrap()).unwrap();
     let model = ModelFile::train(&ball_only, &ModelOptions::default(), &Split::sessions(&[1]), "t").unwrap();
     let err = model.check_fits(&dataset).unwrap_err().to_string();
     assert!(err.contains("'box1'"), "{err}");
