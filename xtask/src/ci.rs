@@ -52,10 +52,10 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
     )?;
     crate::recordings::run(root, &["--check".into()])?;
     step(
-        "build feel (release)",
-        Command::new(cargo()).args(["build", "--release", "--quiet", "-p", "feel_cli"]).current_dir(root),
+        "build feel (debug: the tests build it anyway, so nothing is compiled twice)",
+        Command::new(cargo()).args(["build", "--quiet", "-p", "feel_cli"]).current_dir(root),
     )?;
-    let feel = target_dir(root).join("release").join("feel");
+    let feel = target_dir(root).join("debug").join("feel");
     let python = python_env(root)?;
     step(
         "third-party readers on recordings/",
