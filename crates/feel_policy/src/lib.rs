@@ -1,0 +1,90 @@
+//! Where to touch next (paper §III-D, SPEC §4).
+//!
+//! An [`Exploration`] holds what a policy may look at: the global posterior,
+//! the location-resolved beliefs B_t[s][n] (the posterior from the contacts
+//! made at location s only), the prediction errors e_t(s) = B_t[s][ĉ_t] − β
+//! (Eq. 9) and the interestingness I_t(s) = e_{t−1}(s) · e_t(s) (Eq. 8). A
+//! [`Policy`] chooses the next location from it; ties are broken uniformly at
+//! random with the episode's own random stream.
+//!
+//! Pure: no files, no clock, no global randomness, no printing.
+//!
+//! ```
+//! use feel_policy::{Exploration, EpisodeRng, policy_by_name};
+//! use rand::SeedableRng;
+//! let novelty = policy_by_name("novelty", None).unwrap();
+//! let mut exploration = Exploration::new(6, 30, 0.9);
+//! exploration.observe(4, &[-1.0, -2.0, -2.0, -2.0, -2.0, -2.0]);
+//! let mut rng = EpisodeRng::seed_from_u64(1);
+//! let next = novelty.choose(&exploration, &mut rng);
+//! assert!(next < 30);
+//! ```
+
+mod exploration;
+pub mod policies;
+
+pub use exploration::Exploration;
+pub use policies::{POLICY_NAMES, TrainingLikelihoods, policy_by_name};
+
+/// The random stream of one episode (portable, seeded).
+pub type EpisodeRng = rand_chacha::ChaCha8Rng;
+
+/// An exploration policy: one small module in [`policies`] each.
+pub trait Policy: Send + Sync {
+    /// Its name on the command line and in results.
+    fn name(&self) -> &'static str;
+
+    /// True if it reads the interestingness (results then record it).
+    fn uses_interestingness(&self) -> bool {
+        false
+    }
+
+    /// The next location, 0..locations.
+    fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize;
+}
+
+/// Index of a uniformly chosen one among the values equal to the best, where
+/// `better(a, b)` says a beats b. One draw from `rng` when there is a tie.
+pub fn pick_best(values: &[f64], better: impl Fn(f64, f64) -> bool, rng: &mut EpisodeRng) -> usize {
+    use rand::RngExt;
+    let mut best = values[0];
+    let mut ties = 0usize;
+    for &v in values {
+        if better(v, best) {
+            best = v;
+            ties = 1;
+        } else if v == best {
+            ties += 1;
+        }
+    }
+    let chosen = if ties > 1 { rng.random_range(0..ties) } else { 0 };
+    values.iter().enumerate().filter(|(_, v)| **v == best).nth(chosen).map_or(0, |(i, _)| i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn pick_best_breaks_ties_uniformly() {
+        let values = [1.0, 3.0, 2.0, 3.0, 3.0];
+        let mut rng = EpisodeRng::seed_from_u64(7);
+        let mut hits = [0usize; 5];
+        for _ in 0..3000 {
+            hits[pick_best(&values, |a, b| a > b, &mut rng)] += 1;
+        }
+        assert_eq!(hits[0] + hits[2], 0);
+        for i in [1, 3, 4] {
+            assert!((800..1200).contains(&hits[i]), "{hits:?}");
+        }
+    }
+
+    #[test]
+    fn pick_best_without_ties_draws_nothing() {
+        let mut a = EpisodeRng::seed_from_u64(3);
+        let b = a.clone();
+        assert_eq!(pick_best(&[0.5, -1.0, 0.2], |x, y| x < y, &mut a), 1);
+        assert_eq!(a, b);
+    }
+}
