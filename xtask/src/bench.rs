@@ -145,5 +145,44 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
     read_back(&scratch)?;
     std::fs::remove_dir_all(&scratch).ok();
     perception(root)?;
+    replay_sweep(root, &["passive", "familiarity", "novelty"], 10_000)?;
+    replay_sweep(root, &["infogain"], 10_000)?;
+    Ok(())
+}
+
+/// The paper's off-line sweep: passive, familiarity, novelty × 21 β × 10,000
+/// repetitions, on the reference recordings (episodes only, nothing written).
+pub fn replay_sweep(root: &Path, policies: &[&str], repeats: u32) -> Result<(), String> {
+    use feel_model::{Dataset, ModelFile, Split, expand_inputs};
+    use feel_perception::ModelOptions;
+    let files = expand_inputs(&[root.join("recordings")]).map_err(|e| e.to_string())?;
+    let dataset = Dataset::load(&files).map_err(|e| e.to_string())?;
+    let split = Split::sessions(&[1, 2, 3, 4, 5]);
+    let model =
+        ModelFile::train(&dataset, &ModelOptions::default(), &split, "bench").map_err(|e| e.to_string())?;
+    let log_model = model.histograms.log_model();
+    let started = Instant::now();
+    let (test, training) = feel_replay::likelihoods(&model, &log_model, &dataset)?;
+    let precompute = started.elapsed().as_secs_f64();
+    let boxed: Vec<Box<dyn feel_policy::Policy>> = policies
+        .iter()
+        .map(|p| feel_policy::policy_by_name(p, Some(&training)).ok_or(format!("no policy {p}")))
+        .collect::<Result<_, _>>()?;
+    let refs: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
+    let mut thresholds: Vec<f64> = (0..20).map(|i| f64::from(i) * 0.05).collect();
+    thresholds.push(0.99);
+    let options =
+        feel_replay::ReplayOptions { thresholds, repeats, seed: 1, cap: 100, steps_below_repetition: 0 };
+    let started = Instant::now();
+    let results = feel_replay::replay(&refs, &test, &options, &|_| {}).map_err(|e| e.to_string())?;
+    let seconds = started.elapsed().as_secs_f64();
+    let steps: usize = results.episodes.iter().map(|e| e.contacts).sum();
+    println!(
+        "replay {:?} × 21 β × {repeats}: {} episodes, {steps} steps in {seconds:.3} s ({:.0} ns per step; precompute {precompute:.3} s; {} threads)",
+        policies,
+        results.episodes.len(),
+        seconds * 1e9 / steps as f64,
+        rayon::current_num_threads()
+    );
     Ok(())
 }

@@ -59,7 +59,9 @@ impl Exploration {
         for (s, e) in self.error.iter_mut().enumerate() {
             *e = self.location_beliefs[s * n + map] - self.threshold;
         }
-        for (i, (prev, now)) in self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error)) {
+        for (i, (prev, now)) in
+            self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error))
+        {
             *i = prev * now;
         }
     }

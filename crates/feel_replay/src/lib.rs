@@ -1,0 +1,22 @@
+//! The off-line experiment (paper §IV-A, SPEC §5): the rig is the recorded
+//! test sessions. A contact at location s of true object n is one of that
+//! object's recorded test contacts at s, drawn uniformly with the episode's
+//! own random stream. Each contact's log-likelihood against every class is
+//! computed once, up front, so an episode step is a few vector operations.
+//!
+//! Every episode has its own stream derived from (seed, policy, β,
+//! repetition); episodes run in parallel over fixed blocks whose results are
+//! combined in order, so results are byte-identical for any thread count.
+//!
+//! No I/O: results are returned as values; the CLI writes them.
+
+mod engine;
+mod from_model;
+mod summary;
+
+pub use engine::{
+    ContactRef, EpisodeResult, Interestingness, ReplayError, ReplayOptions, ReplayResults, Step, TestContact,
+    TestSet, episode_rng, replay,
+};
+pub use from_model::likelihoods;
+pub use summary::{Row, summarise};

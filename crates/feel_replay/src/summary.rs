@@ -1,0 +1,105 @@
+//! Per (policy, β): error and reaction time per object, then mean and sd over
+//! objects, as the paper reports them (SPEC §5).
+
+use crate::EpisodeResult;
+
+/// One line of the summary table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Index into the run's policies.
+    pub policy: usize,
+    /// Index into the thresholds.
+    pub threshold: usize,
+    /// Episodes.
+    pub episodes: u64,
+    /// Mean over objects of the error, %.
+    pub error_mean_percent: f64,
+    /// Standard deviation over objects of the error, % (n − 1).
+    pub error_sd_percent: f64,
+    /// Mean over objects of the mean reaction time, contacts.
+    pub contacts_mean: f64,
+    /// Standard deviation over objects of the mean reaction time (n − 1).
+    pub contacts_sd: f64,
+    /// Episodes stopped by the cap.
+    pub capped: u64,
+}
+
+fn mean_sd(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let sd = if values.len() > 1 {
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    (mean, sd)
+}
+
+/// Summarises episodes (in any order) over `classes` objects.
+pub fn summarise(episodes: &[EpisodeResult], policies: usize, thresholds: usize, classes: usize) -> Vec<Row> {
+    // [policy][threshold][class] → (episodes, wrong, contacts, capped)
+    let mut cells = vec![vec![vec![(0u64, 0u64, 0u64, 0u64); classes]; thresholds]; policies];
+    for e in episodes {
+        let cell = &mut cells[e.policy][e.threshold][e.true_class];
+        cell.0 += 1;
+        cell.1 += u64::from(e.decided_class != e.true_class);
+        cell.2 += e.contacts as u64;
+        cell.3 += u64::from(e.capped);
+    }
+    let mut rows = Vec::new();
+    for (p, per_threshold) in cells.iter().enumerate() {
+        for (t, per_class) in per_threshold.iter().enumerate() {
+            let seen: Vec<_> = per_class.iter().filter(|c| c.0 > 0).collect();
+            if seen.is_empty() {
+                continue;
+            }
+            let errors: Vec<f64> = seen.iter().map(|c| 100.0 * c.1 as f64 / c.0 as f64).collect();
+            let contacts: Vec<f64> = seen.iter().map(|c| c.2 as f64 / c.0 as f64).collect();
+            let (error_mean_percent, error_sd_percent) = mean_sd(&errors);
+            let (contacts_mean, contacts_sd) = mean_sd(&contacts);
+            rows.push(Row {
+                policy: p,
+                threshold: t,
+                episodes: seen.iter().map(|c| c.0).sum(),
+                error_mean_percent,
+                error_sd_percent,
+                contacts_mean,
+                contacts_sd,
+                capped: seen.iter().map(|c| c.3).sum(),
+            });
+        }
+    }
+    rows
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn episode(true_class: usize, decided_class: usize, contacts: usize) -> EpisodeResult {
+        EpisodeResult {
+            policy: 0,
+            threshold: 0,
+            repetition: 0,
+            true_class,
+            decided_class,
+            contacts,
+            capped: contacts == 100,
+            first_location: 0,
+            steps: None,
+        }
+    }
+
+    #[test]
+    fn mean_and_sd_are_over_objects() {
+        // Class 0: 1 of 2 wrong (50 %), contacts 2 and 4 (mean 3).
+        // Class 1: 0 of 1 wrong (0 %), contacts 100, capped.
+        let rows = summarise(&[episode(0, 1, 2), episode(0, 0, 4), episode(1, 1, 100)], 1, 1, 2);
+        let row = &rows[0];
+        assert_eq!(row.episodes, 3);
+        assert!((row.error_mean_percent - 25.0).abs() < 1e-12);
+        assert!((row.error_sd_percent - (2.0f64 * 25.0 * 25.0).sqrt()).abs() < 1e-12);
+        assert!((row.contacts_mean - 51.5).abs() < 1e-12);
+        assert_eq!(row.capped, 1);
+    }
+}
