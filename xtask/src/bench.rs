@@ -135,18 +135,29 @@ fn perception(root: &Path) -> Result<(), String> {
     Ok(())
 }
 
-pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
-    let scratch = std::env::temp_dir().join(format!("feel-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&scratch).map_err(|e| e.to_string())?;
-    println!("feel benchmarks (release build, one thread each)");
-    simulate_only(2)?;
-    record(2, 0, &scratch)?;
-    record(2, 19, &scratch)?;
-    read_back(&scratch)?;
-    std::fs::remove_dir_all(&scratch).ok();
-    perception(root)?;
-    replay_sweep(root, &["passive", "familiarity", "novelty"], 10_000)?;
-    replay_sweep(root, &["infogain"], 10_000)?;
+/// `cargo xtask bench [record|perception|replay]…`: all sections, or the named ones.
+pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
+    let wanted = |section: &str| args.is_empty() || args.iter().any(|a| a == section);
+    println!(
+        "feel benchmarks (release build; replay uses {} threads, the rest one)",
+        rayon::current_num_threads()
+    );
+    if wanted("record") {
+        let scratch = std::env::temp_dir().join(format!("feel-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&scratch).map_err(|e| e.to_string())?;
+        simulate_only(2)?;
+        record(2, 0, &scratch)?;
+        record(2, 19, &scratch)?;
+        read_back(&scratch)?;
+        std::fs::remove_dir_all(&scratch).ok();
+    }
+    if wanted("perception") {
+        perception(root)?;
+    }
+    if wanted("replay") {
+        replay_sweep(root, &["passive", "familiarity", "novelty"], 10_000)?;
+        replay_sweep(root, &["infogain"], 10_000)?;
+    }
     Ok(())
 }
 

@@ -67,12 +67,12 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
     // The test suite runs last, so its summary closes the output.
     if has_nextest() {
         step(
-            "tests",
-            Command::new(cargo()).args(["nextest", "run", "--workspace", "--no-fail-fast"]).current_dir(root),
-        )?;
-        step(
             "doc tests",
             Command::new(cargo()).args(["test", "--workspace", "--doc", "--quiet"]).current_dir(root),
+        )?;
+        step(
+            "tests",
+            Command::new(cargo()).args(["nextest", "run", "--workspace", "--no-fail-fast"]).current_dir(root),
         )
     } else {
         step("tests", Command::new(cargo()).args(["test", "--workspace", "--no-fail-fast"]).current_dir(root))

@@ -22,9 +22,11 @@ macro_rules! out_part {
 }
 
 mod classify;
+mod explore;
 mod info;
 mod model;
 mod record;
+mod replay;
 mod train;
 
 use std::process::ExitCode;
@@ -52,6 +54,11 @@ enum Command {
     Model(model::ModelCommand),
     /// Score each contact of test sessions alone: confusion matrix and accuracy, per location too.
     Classify(classify::ClassifyArgs),
+    /// Replay recorded test sessions under exploration policies and belief thresholds (off-line),
+    /// or --verify the decisions of a live session.
+    Replay(replay::ReplayArgs),
+    /// Explore live on a rig: every contact performed and recorded, with each decision.
+    Explore(explore::ExploreArgs),
 }
 
 /// Outcome of a command that ran to the end.
@@ -70,6 +77,8 @@ fn main() -> ExitCode {
         Command::Train(args) => train::run(args),
         Command::Model(command) => model::run(command),
         Command::Classify(args) => classify::run(args),
+        Command::Replay(args) => replay::run(args),
+        Command::Explore(args) => explore::run(args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

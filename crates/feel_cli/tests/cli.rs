@@ -280,3 +280,139 @@ fn train_and_classify_refuse_bad_input() {
     assert_eq!(output.status.code(), Some(1));
     assert!(text(&output.stderr).contains("missing.feel"));
 }
+
+/// A small data set recorded with the binary: 6 objects × sessions 1–3.
+fn small_set() -> PathBuf {
+    let dir = scratch("small-set");
+    for object in ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"] {
+        for session in 1..=3 {
+            let out = dir.join(object).join(format!("session-{session:02}.mcap"));
+            std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+            let output = record(object, session, &out);
+            assert!(output.status.success(), "{}", text(&output.stderr));
+        }
+    }
+    dir
+}
+
+fn replay_into(model: &Path, out: &Path, threads: Option<&str>) -> Output {
+    let mut command = feel();
+    command
+        .args(["replay", "--model"])
+        .arg(model)
+        .args([
+            "--policy",
+            "all",
+            "--thresholds",
+            "0:0.45:0.9,0.99",
+            "--repeats",
+            "300",
+            "--steps-repeats",
+            "20",
+        ])
+        .arg("--out")
+        .arg(out);
+    if let Some(n) = threads {
+        command.env("RAYON_NUM_THREADS", n);
+    }
+    run(&mut command)
+}
+
+#[test]
+fn record_train_replay_explore_verify() {
+    let set = small_set();
+    let model = scratch("small.feel");
+    let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "1-2", "--out"]).arg(&model));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+
+    // Off-line replay, twice with different thread counts: identical bytes.
+    let (a, b) = (scratch("replay-a"), scratch("replay-b"));
+    let first = replay_into(&model, &a, Some("1"));
+    assert!(first.status.success(), "{}", text(&first.stderr));
+    assert!(replay_into(&model, &b, None).status.success());
+    for file in ["episodes.parquet", "steps.parquet", "interestingness.parquet", "run.json"] {
+        let (x, y) = (std::fs::read(a.join(file)).unwrap(), std::fs::read(b.join(file)).unwrap());
+        assert!(!x.is_empty());
+        assert_eq!(x, y, "{file} differs between RAYON_NUM_THREADS=1 and the default");
+    }
+    let summary = text(&first.stdout);
+    // 4 policies × 4 thresholds, one summary row each.
+    assert_eq!(summary.lines().skip(1).filter(|l| l.contains(" ± ")).count(), 16, "{summary}");
+    for policy in ["passive", "familiarity", "novelty", "infogain"] {
+        assert!(summary.contains(policy), "{summary}");
+    }
+    let run_json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run_json["repeats"], 300);
+    assert_eq!(run_json["thresholds"].as_array().unwrap().len(), 4);
+    assert_eq!(run_json["recordings"].as_array().unwrap().len(), 18);
+
+    // Live exploration on the simulator, then verification of every decision.
+    let live = scratch("live.mcap");
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args(["--object", "box2", "--policy", "familiarity", "--threshold", "0.9", "--out"])
+        .arg(&live));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let recording = Recording::open(&live).unwrap();
+    assert!(!recording.decisions.is_empty());
+    assert_eq!(recording.decisions.len(), recording.contacts.len());
+    assert!(recording.decisions.last().unwrap().done);
+    let verify = run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&live));
+    assert!(verify.status.success(), "{}", text(&verify.stderr));
+    assert!(text(&verify.stdout).contains("re-derived bit for bit"));
+
+    // The paper's real-time batch writes one session per episode and a summary.
+    let batch = scratch("batch");
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args(["--object", "ball1", "--object", "cylinder", "--policy", "passive", "--policy", "novelty"])
+        .args(["--threshold", "0.0", "--threshold", "0.5", "--repeat", "2", "--out"])
+        .arg(&batch));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert_eq!(std::fs::read_dir(&batch).unwrap().count(), 2 * 2 * 2 * 2);
+    assert_eq!(text(&output.stdout).lines().count(), 1 + 2 * 2);
+    let verify = run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&batch));
+    assert!(verify.status.success(), "{}", text(&verify.stderr));
+    assert_eq!(text(&verify.stdout).lines().count(), 16);
+
+    // Verifying against another model is refused, naming the model.
+    let other = scratch("other.feel");
+    assert!(
+        run(feel().arg("train").arg(&set).args(["--train-sessions", "1", "--out"]).arg(&other))
+            .status
+            .success()
+    );
+    let verify = run(feel().args(["replay", "--model"]).arg(&other).arg("--verify").arg(&live));
+    assert_eq!(verify.status.code(), Some(1));
+    assert!(text(&verify.stderr).contains("explored with the model"), "{}", text(&verify.stderr));
+    // A plain recording is not a live session.
+    let verify = run(feel()
+        .args(["replay", "--model"])
+        .arg(&model)
+        .arg("--verify")
+        .arg(set.join("box1/session-03.mcap")));
+    assert_eq!(verify.status.code(), Some(1));
+    assert!(text(&verify.stderr).contains("not a live exploration session"), "{}", text(&verify.stderr));
+}
+
+#[test]
+fn replay_refuses_bad_options() {
+    let model = scratch("bad-options.feel");
+    assert!(run(feel().arg("train").arg(reference_recordings()).arg("--out").arg(&model)).status.success());
+    let cases: [(&[&str], &str); 4] = [
+        (&["--policy", "curiosity"], "unknown policy 'curiosity'"),
+        (&["--policy", "novelty", "--thresholds", "0.5,1.2"], "outside [0, 1)"),
+        (&["--policy", "novelty", "--thresholds", "0:-1:1"], "positive step"),
+        (&["--policy", "novelty", "--repeats", "0"], "at least 1"),
+    ];
+    for (args, expected) in cases {
+        let output =
+            run(feel().args(["replay", "--model"]).arg(&model).args(args).arg("--out").arg(scratch("never")));
+        assert_eq!(output.status.code(), Some(1), "{args:?}");
+        assert!(text(&output.stderr).contains(expected), "{args:?}: {}", text(&output.stderr));
+        assert_no_panic(&output);
+    }
+}

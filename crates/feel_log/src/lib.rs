@@ -6,6 +6,7 @@
 //! | `/hand/joint_states` | `sensor_msgs/msg/JointState` | the 8 hand joints at 50 Hz, efforts = finger strain |
 //! | `/table/joint_states` | `sensor_msgs/msg/JointState` | `table_x/y/z` (m), `table_yaw` (rad) at 50 Hz |
 //! | `/feel/contact` | `feel_msgs/msg/Contact` | start and end of every hold window |
+//! | `/feel/decision` | `feel_msgs/msg/Decision` | live exploration only: the decision state after each contact |
 //!
 //! The `feel.session` metadata record holds the ground truth (object,
 //! session), the rig and its parameters, the seed and the protocol.
@@ -27,7 +28,7 @@ mod writer;
 
 pub use error::LogError;
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta};
-pub use msgs::{Contact, Header, JointState, Time, decode, encode};
+pub use msgs::{Contact, Decision, Header, JointState, Time, decode, encode};
 pub use reader::{ContactWindow, JointSeries, Recording, TopicStats};
 pub use writer::{SessionWriter, WriterOptions};
 
@@ -37,11 +38,15 @@ pub const HAND_TOPIC: &str = "/hand/joint_states";
 pub const TABLE_TOPIC: &str = "/table/joint_states";
 /// Hold window markers.
 pub const CONTACT_TOPIC: &str = "/feel/contact";
+/// Live exploration decisions.
+pub const DECISION_TOPIC: &str = "/feel/decision";
 
 /// ROS 2 type of the joint-state channels.
 pub const JOINT_STATE_TYPE: &str = "sensor_msgs/msg/JointState";
 /// ROS 2 type of the contact channel.
 pub const CONTACT_TYPE: &str = "feel_msgs/msg/Contact";
+/// ROS 2 type of the decision channel.
+pub const DECISION_TYPE: &str = "feel_msgs/msg/Decision";
 
 /// Hand joints, in message order: spread of fingers 1 and 2, inner links of
 /// fingers 1–3, outer links of fingers 1–3.

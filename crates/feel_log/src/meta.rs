@@ -30,7 +30,13 @@ pub struct SessionMeta {
     pub rate_hz: u32,
     /// Version of feel that wrote the file.
     pub feel_version: String,
+    /// Further sorted key–value pairs (e.g. `explore.policy`), written under
+    /// their own names; keys must not collide with the fields above.
+    pub extra: BTreeMap<String, String>,
 }
+
+/// Keys of [`SessionMeta::extra`] start with one of these.
+pub const EXTRA_PREFIXES: [&str; 1] = ["explore."];
 
 impl SessionMeta {
     /// As the flat string map of an MCAP metadata record.
@@ -49,6 +55,9 @@ impl SessionMeta {
         map.insert("protocol.samples_per_contact".into(), self.protocol.samples_per_contact.to_string());
         map.insert("protocol.rate_hz".into(), self.rate_hz.to_string());
         map.insert("feel_version".into(), self.feel_version.clone());
+        for (key, value) in &self.extra {
+            map.insert(key.clone(), value.clone());
+        }
         map
     }
 
@@ -89,6 +98,11 @@ impl SessionMeta {
             protocol,
             rate_hz: parse(map, "protocol.rate_hz")?,
             feel_version: get(map, "feel_version")?.to_owned(),
+            extra: map
+                .iter()
+                .filter(|(k, _)| EXTRA_PREFIXES.iter().any(|p| k.starts_with(p)))
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect(),
         })
     }
 }
@@ -108,6 +122,7 @@ mod tests {
             protocol: Protocol::default(),
             rate_hz: 50,
             feel_version: "0.1.0".into(),
+            extra: [("explore.policy".to_owned(), "novelty".to_owned())].into(),
         };
         assert_eq!(SessionMeta::from_map(&meta.to_map()).unwrap(), meta);
     }

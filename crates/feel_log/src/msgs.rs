@@ -72,6 +72,39 @@ impl Contact {
     pub const PHASE_END: u8 = 1;
 }
 
+/// `feel_msgs/msg/Decision`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Decision {
+    /// Stamp of the step's last hold sample.
+    pub header: Header,
+    /// Episode index within the session.
+    pub episode: u32,
+    /// Contacts made so far in this episode, from 1.
+    pub step: u32,
+    /// `contact_index` of the step's contact markers.
+    pub contact_index: u32,
+    /// Location of the step's contact.
+    pub location_index: u8,
+    /// Policy name.
+    pub policy: String,
+    /// Belief threshold.
+    pub threshold: f64,
+    /// Class names.
+    pub classes: Vec<String>,
+    /// Posterior, one per class.
+    pub posterior: Vec<f64>,
+    /// Interestingness per location (empty if unused).
+    pub interestingness: Vec<f64>,
+    /// The episode has decided.
+    pub done: bool,
+    /// It decided because of the cap.
+    pub capped: bool,
+    /// Next location, −1 when done.
+    pub next_location: i16,
+    /// Decided class when done, else empty.
+    pub decided_class: String,
+}
+
 /// Encodes a message as CDR (little endian, with the encapsulation header).
 pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr::Error> {
     cdr::serialize::<_, _, cdr::CdrLe>(message, cdr::Infinite)

@@ -10,11 +10,12 @@ use feel_rig::{FINGERS, FingerStop};
 use mcap::read::Options as ReadOption;
 use mcap::records::Record;
 
-use crate::msgs::{self, Contact, JointState};
+use crate::msgs::{self, Contact, Decision, JointState};
 use crate::{
     CONTACT_TOPIC, CONTACT_TYPE, HAND_TOPIC, JOINT_STATE_TYPE, LogError, MATRIX_COLUMNS, SESSION_METADATA,
     SessionMeta, TABLE_TOPIC,
 };
+use crate::{DECISION_TOPIC, DECISION_TYPE};
 
 /// All samples of one joint-state channel, in stamp order.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -131,6 +132,8 @@ pub struct Recording {
     pub hand: JointSeries,
     /// `/table/joint_states`.
     pub table: JointSeries,
+    /// Decisions of a live exploration, in order (empty for plain recordings).
+    pub decisions: Vec<Decision>,
     /// Message counts per topic.
     pub topics: BTreeMap<String, TopicStats>,
     /// True if the file ends with its summary and footer (it was finished).
@@ -182,6 +185,7 @@ impl Recording {
         let mut hand = JointSeries::default();
         let mut table = JointSeries::default();
         let mut markers: Vec<Contact> = Vec::new();
+        let mut decisions: Vec<Decision> = Vec::new();
         let mut topics: BTreeMap<String, TopicStats> = BTreeMap::new();
         let stream = mcap::MessageStream::new_with_options(bytes, enum_set!(ReadOption::IgnoreEndMagic))
             .map_err(|e| not_mcap(e.to_string()))?;
@@ -199,6 +203,7 @@ impl Recording {
             let expected_type = match topic {
                 HAND_TOPIC | TABLE_TOPIC => JOINT_STATE_TYPE,
                 CONTACT_TOPIC => CONTACT_TYPE,
+                DECISION_TOPIC => DECISION_TYPE,
                 _ => "",
             };
             if !expected_type.is_empty() {
@@ -235,11 +240,27 @@ impl Recording {
                     })?;
                     markers.push(contact);
                 }
+                DECISION_TOPIC => {
+                    let decision: Decision = msgs::decode(&message.data).map_err(|e| {
+                        channel_error(format!("message {} does not decode: {e}", message.sequence))
+                    })?;
+                    decisions.push(decision);
+                }
                 _ => {}
             }
         }
         let contacts = segment_contacts(path, &meta, &hand, &table, &markers, &mut problems)?;
-        Ok(Recording { path: path.into(), meta, contacts, hand, table, topics, finished, problems })
+        Ok(Recording {
+            path: path.into(),
+            meta,
+            contacts,
+            hand,
+            table,
+            decisions,
+            topics,
+            finished,
+            problems,
+        })
     }
 }
 

@@ -2,11 +2,12 @@
 //! dependencies the way ROS 2 writes `ros2msg` schemas into MCAP files.
 
 /// Every message definition feel writes or depends on, by full type name.
-const DEFINITIONS: [(&str, &str); 4] = [
+const DEFINITIONS: [(&str, &str); 5] = [
     ("builtin_interfaces/msg/Time", include_str!("../../../schemas/builtin_interfaces/msg/Time.msg")),
     ("std_msgs/msg/Header", include_str!("../../../schemas/std_msgs/msg/Header.msg")),
     ("sensor_msgs/msg/JointState", include_str!("../../../schemas/sensor_msgs/msg/JointState.msg")),
     ("feel_msgs/msg/Contact", include_str!("../../../schemas/feel_msgs/msg/Contact.msg")),
+    ("feel_msgs/msg/Decision", include_str!("../../../schemas/feel_msgs/msg/Decision.msg")),
 ];
 
 /// The raw `.msg` text of a type, e.g. `sensor_msgs/msg/JointState`.

@@ -9,11 +9,12 @@ use std::path::{Path, PathBuf};
 
 use feel_rig::{ContactRun, RigSample};
 
-use crate::msgs::{self, Contact, Header, JointState, Time};
+use crate::msgs::{self, Contact, Decision, Header, JointState, Time};
 use crate::{
     CONTACT_TOPIC, CONTACT_TYPE, HAND_JOINTS, HAND_TOPIC, JOINT_STATE_TYPE, LogError, SESSION_METADATA,
     SessionMeta, TABLE_JOINTS, TABLE_TOPIC, schema,
 };
+use crate::{DECISION_TOPIC, DECISION_TYPE};
 
 /// Options of the MCAP writer.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -28,7 +29,9 @@ pub struct SessionWriter<W: Write + Seek> {
     path: PathBuf,
     mcap: mcap::Writer<W>,
     channels: [u16; 3],
-    sequences: [u32; 3],
+    sequences: [u32; 4],
+    /// Added on the first decision, so plain recordings have no such channel.
+    decision_channel: Option<u16>,
     hand_names: Vec<String>,
     table_names: Vec<String>,
 }
@@ -36,6 +39,7 @@ pub struct SessionWriter<W: Write + Seek> {
 const HAND: usize = 0;
 const TABLE: usize = 1;
 const CONTACT: usize = 2;
+const DECISION: usize = 3;
 
 impl SessionWriter<BufWriter<File>> {
     /// Creates `path` (replacing any file there) and writes the header and
@@ -87,15 +91,20 @@ impl<W: Write + Seek> SessionWriter<W> {
             path,
             mcap,
             channels,
-            sequences: [0; 3],
+            sequences: [0; 4],
+            decision_channel: None,
             hand_names: HAND_JOINTS.iter().map(|s| (*s).to_owned()).collect(),
             table_names: TABLE_JOINTS.iter().map(|s| (*s).to_owned()).collect(),
         })
     }
 
     fn write(&mut self, channel: usize, stamp_nanos: u64, bytes: &[u8]) -> Result<(), LogError> {
+        let channel_id = match channel {
+            DECISION => self.decision_channel.unwrap_or_default(),
+            _ => self.channels[channel],
+        };
         let header = mcap::records::MessageHeader {
-            channel_id: self.channels[channel],
+            channel_id,
             sequence: self.sequences[channel],
             log_time: stamp_nanos,
             publish_time: stamp_nanos,
@@ -199,6 +208,30 @@ impl<W: Write + Seek> SessionWriter<W> {
                 self.write_marker(run, contact_index, Contact::PHASE_END, sample.stamp_nanos)?;
             }
         }
+        self.flush()
+    }
+
+    /// Writes the decision state after a step of a live exploration on
+    /// `/feel/decision`, stamped `stamp_nanos` (the step's last hold sample),
+    /// then flushes it to the file.
+    pub fn write_decision(&mut self, stamp_nanos: u64, decision: &Decision) -> Result<(), LogError> {
+        if self.decision_channel.is_none() {
+            let fail = |source| LogError::Write { path: self.path.clone(), source };
+            let text = schema::ros2msg_schema(DECISION_TYPE).ok_or_else(|| LogError::Channel {
+                path: self.path.clone(),
+                topic: DECISION_TOPIC.into(),
+                reason: "no embedded definition".into(),
+            })?;
+            let schema_id = self.mcap.add_schema(DECISION_TYPE, "ros2msg", text.as_bytes()).map_err(fail)?;
+            let channel =
+                self.mcap.add_channel(schema_id, DECISION_TOPIC, "cdr", &BTreeMap::new()).map_err(fail)?;
+            self.decision_channel = Some(channel);
+        }
+        let mut decision = decision.clone();
+        decision.header = Header { stamp: Time::from_nanos(stamp_nanos), frame_id: String::new() };
+        let bytes = msgs::encode(&decision)
+            .map_err(|source| LogError::Encode { type_name: DECISION_TYPE, source })?;
+        self.write(DECISION, stamp_nanos, &bytes)?;
         self.flush()
     }
 

@@ -15,6 +15,7 @@
 //! assert_eq!(summary.contacts, 30);
 //! ```
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -121,6 +122,7 @@ pub fn session_meta(rig: &dyn Rig, label: &SessionLabel, protocol: &Protocol) ->
         protocol: protocol.clone(),
         rate_hz: rig.rate_hz(),
         feel_version: FEEL_VERSION.into(),
+        extra: BTreeMap::new(),
     }
 }
 

@@ -189,12 +189,136 @@ struct Block {
     steps: Vec<u64>,
 }
 
-#[allow(clippy::too_many_arguments)]
+/// What touching a location produced: the contact's log-likelihood against
+/// every class, and where it came from.
+#[derive(Debug, Clone, Copy)]
+pub struct Touched<'a> {
+    /// log P(z | n) for each class n (Eq. 4).
+    pub log_likelihood: &'a [f64],
+    /// The contact.
+    pub source: ContactRef,
+}
+
+/// Anything that can be touched at a location: recorded test contacts
+/// (off-line), a live rig (real-time), a recorded live session (verification).
+pub trait Touch {
+    /// Why touching failed.
+    type Error;
+
+    /// Touches `location`; may draw from the episode's stream.
+    fn touch(&mut self, location: usize, rng: &mut EpisodeRng) -> Result<Touched<'_>, Self::Error>;
+}
+
+/// The state after one step, for whoever records episodes.
+pub struct StepView<'a> {
+    /// Contacts made so far, from 1.
+    pub step: usize,
+    /// Location touched.
+    pub location: usize,
+    /// The contact.
+    pub source: ContactRef,
+    /// Posterior, beliefs, interestingness after it.
+    pub exploration: &'a Exploration,
+    /// `Some((decided class, capped))` once the episode is over.
+    pub done: Option<(usize, bool)>,
+    /// Where the policy goes next, if not done.
+    pub next_location: Option<usize>,
+}
+
+/// How an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EpisodeEnd {
+    /// Decided class.
+    pub decided_class: usize,
+    /// Contacts made.
+    pub contacts: usize,
+    /// True if the cap stopped it.
+    pub capped: bool,
+    /// First location.
+    pub first_location: usize,
+}
+
+/// What defines an episode besides its random stream and what it touches.
+#[derive(Clone, Copy)]
+pub struct EpisodeConfig<'a> {
+    /// The policy choosing locations.
+    pub policy: &'a dyn Policy,
+    /// Belief threshold β.
+    pub threshold: f64,
+    /// Most contacts.
+    pub cap: usize,
+    /// Number of classes.
+    pub classes: usize,
+    /// Number of locations.
+    pub locations: usize,
+}
+
+/// The exploration loop, written once (SPEC §3–§5): draw the first location
+/// uniformly, then touch → update the posterior → decide (max P > β, or the
+/// cap) or let the policy choose the next location.
+pub fn run_episode<T: Touch>(
+    config: EpisodeConfig<'_>,
+    rng: &mut EpisodeRng,
+    source: &mut T,
+    on_step: &mut dyn FnMut(&StepView<'_>),
+) -> Result<EpisodeEnd, T::Error> {
+    let EpisodeConfig { policy, threshold, cap, classes, locations } = config;
+    let first_location = rng.random_range(0..locations);
+    let mut exploration = Exploration::new(classes, locations, threshold);
+    let mut location = first_location;
+    loop {
+        let touched = source.touch(location, rng)?;
+        let contact = touched.source;
+        exploration.observe(location, touched.log_likelihood);
+        let done = match exploration.posterior().decision(threshold) {
+            Some(decided) => Some((decided, false)),
+            None if exploration.contacts() >= cap => Some((exploration.posterior().map_class(), true)),
+            None => None,
+        };
+        let next_location = done.is_none().then(|| policy.choose(&exploration, rng));
+        on_step(&StepView {
+            step: exploration.contacts(),
+            location,
+            source: contact,
+            exploration: &exploration,
+            done,
+            next_location,
+        });
+        match (done, next_location) {
+            (Some((decided_class, capped)), _) => {
+                return Ok(EpisodeEnd {
+                    decided_class,
+                    contacts: exploration.contacts(),
+                    capped,
+                    first_location,
+                });
+            }
+            (None, Some(next)) => location = next,
+            (None, None) => unreachable!("a step is either done or has a next location"),
+        }
+    }
+}
+
+/// The recorded rig of the off-line mode: a touch at location s returns one
+/// of the true object's recorded test contacts at s, drawn uniformly.
+struct RecordedRig<'a> {
+    test: &'a TestSet,
+    truth: usize,
+}
+
+impl Touch for RecordedRig<'_> {
+    type Error = std::convert::Infallible;
+
+    fn touch(&mut self, location: usize, rng: &mut EpisodeRng) -> Result<Touched<'_>, Self::Error> {
+        let candidates = &self.test.contacts[self.truth][location];
+        let drawn = &candidates[rng.random_range(0..candidates.len())];
+        Ok(Touched { log_likelihood: &drawn.log_likelihood, source: drawn.source })
+    }
+}
+
 fn episode(
     policy: &dyn Policy,
-    policy_index: usize,
-    threshold_index: usize,
-    threshold: f64,
+    (policy_index, threshold_index, threshold): (usize, usize, f64),
     repetition: u32,
     test: &TestSet,
     options: &ReplayOptions,
@@ -202,47 +326,47 @@ fn episode(
 ) -> EpisodeResult {
     let mut rng = episode_rng(options.seed, policy.name(), threshold, repetition);
     let truth = rng.random_range(0..test.classes);
-    let first_location = rng.random_range(0..test.locations);
     let keep_steps = repetition < options.steps_below_repetition;
     let tracks_interest = policy.uses_interestingness();
     let mut steps = keep_steps.then(Vec::new);
-    let mut exploration = Exploration::new(test.classes, test.locations, threshold);
-    let mut location = first_location;
-    let (decided_class, capped) = loop {
-        let candidates = &test.contacts[truth][location];
-        let drawn = &candidates[rng.random_range(0..candidates.len())];
-        exploration.observe(location, &drawn.log_likelihood);
+    let mut rig = RecordedRig { test, truth };
+    let mut on_step = |view: &StepView<'_>| {
+        let interestingness = view.exploration.interestingness();
         if tracks_interest {
-            for (sum, i) in block.sum[truth].iter_mut().zip(exploration.interestingness()) {
+            for (sum, i) in block.sum[truth].iter_mut().zip(interestingness) {
                 *sum += i;
             }
             block.steps[truth] += 1;
         }
         if let Some(steps) = steps.as_mut() {
             steps.push(Step {
-                location,
-                source: drawn.source,
-                posterior: exploration.posterior().probabilities(),
-                interestingness: tracks_interest.then(|| exploration.interestingness().to_vec()),
+                location: view.location,
+                source: view.source,
+                posterior: view.exploration.posterior().probabilities(),
+                interestingness: tracks_interest.then(|| interestingness.to_vec()),
             });
         }
-        if let Some(decided) = exploration.posterior().decision(threshold) {
-            break (decided, false);
-        }
-        if exploration.contacts() >= options.cap {
-            break (exploration.posterior().map_class(), true);
-        }
-        location = policy.choose(&exploration, &mut rng);
+    };
+    let config = EpisodeConfig {
+        policy,
+        threshold,
+        cap: options.cap,
+        classes: test.classes,
+        locations: test.locations,
+    };
+    let end = match run_episode(config, &mut rng, &mut rig, &mut on_step) {
+        Ok(end) => end,
+        Err(never) => match never {},
     };
     EpisodeResult {
         policy: policy_index,
         threshold: threshold_index,
         repetition,
         true_class: truth,
-        decided_class,
-        contacts: exploration.contacts(),
-        capped,
-        first_location,
+        decided_class: end.decided_class,
+        contacts: end.contacts,
+        capped: end.capped,
+        first_location: end.first_location,
         steps,
     }
 }
@@ -274,7 +398,8 @@ pub fn replay(
                     };
                     let end = ((b + 1) * BLOCK).min(options.repeats);
                     for repetition in b * BLOCK..end {
-                        let result = episode(*policy, p, t, threshold, repetition, test, options, &mut block);
+                        let result =
+                            episode(*policy, (p, t, threshold), repetition, test, options, &mut block);
                         block.episodes.push(result);
                     }
                     progress(u64::from(end - b * BLOCK));

@@ -15,8 +15,8 @@ mod from_model;
 mod summary;
 
 pub use engine::{
-    ContactRef, EpisodeResult, Interestingness, ReplayError, ReplayOptions, ReplayResults, Step, TestContact,
-    TestSet, episode_rng, replay,
+    ContactRef, EpisodeConfig, EpisodeEnd, EpisodeResult, Interestingness, ReplayError, ReplayOptions,
+    ReplayResults, Step, StepView, TestContact, TestSet, Touch, Touched, episode_rng, replay, run_episode,
 };
 pub use from_model::likelihoods;
 pub use summary::{Row, summarise};

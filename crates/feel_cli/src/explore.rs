@@ -1,0 +1,133 @@
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use feel_explore::{ExploreSpec, explore};
+use feel_model::{ModelFile, blake3_hex};
+use feel_policy::policy_by_name;
+use feel_record::SessionLabel;
+use feel_sim::{SimOptions, SimRig};
+
+use crate::Outcome;
+use crate::record::RigKind;
+use crate::replay::policy_names;
+
+#[derive(Args)]
+pub struct ExploreArgs {
+    /// Which rig to drive.
+    #[arg(long, value_enum, default_value = "sim")]
+    rig: RigKind,
+    /// The model file.
+    #[arg(long)]
+    model: PathBuf,
+    /// Object on the base. Repeatable: the batch runs every object.
+    #[arg(long = "object", required = true)]
+    objects: Vec<String>,
+    /// Exploration policy (passive, familiarity, novelty). Repeatable.
+    #[arg(long = "policy", required = true)]
+    policies: Vec<String>,
+    /// Belief threshold. Repeatable (the paper's real-time batch: 0.0, 0.5, 0.99).
+    #[arg(long = "threshold", default_value = "0.99")]
+    thresholds: Vec<f64>,
+    /// Episodes per object, policy and threshold.
+    #[arg(long, default_value_t = 1)]
+    repeat: u32,
+    /// Session number of the first episode; episode r uses session + r (it keys the
+    /// simulator's placement noise and the episode's random stream).
+    #[arg(long, default_value_t = 100)]
+    session: u32,
+    /// Seed of the simulator's noise and of every episode's stream.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Most contacts per episode.
+    #[arg(long, default_value_t = 100)]
+    cap: usize,
+    /// Output: an .mcap file for a single episode, else a folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(args: ExploreArgs) -> Result<Outcome> {
+    let model_bytes =
+        std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
+    let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
+    let log_model = model.histograms.log_model();
+    let names = policy_names(&args.policies)?;
+    for object in &args.objects {
+        if !model.classes.contains(object) {
+            bail!("object '{object}' is not one of the model's classes ({})", model.classes.join(", "));
+        }
+    }
+    for &t in &args.thresholds {
+        if !(0.0..1.0).contains(&t) {
+            bail!("threshold {t} is outside [0, 1)");
+        }
+    }
+    let episodes = args.objects.len() * names.len() * args.thresholds.len() * args.repeat as usize;
+    if episodes == 0 {
+        bail!("--repeat must be at least 1");
+    }
+    let single = episodes == 1;
+    if !single {
+        std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    }
+    let hash = blake3_hex(&model_bytes);
+    // (policy, threshold) → per object (wrong, episodes, contacts)
+    let mut tally =
+        vec![vec![vec![(0u32, 0u32, 0usize); args.objects.len()]; args.thresholds.len()]; names.len()];
+    for (p, name) in names.iter().enumerate() {
+        let policy = policy_by_name(name, None)
+            .with_context(|| format!("policy '{name}' needs training contacts and cannot run live yet"))?;
+        for (t, &threshold) in args.thresholds.iter().enumerate() {
+            for (o, object) in args.objects.iter().enumerate() {
+                for r in 0..args.repeat {
+                    let session = args.session + r;
+                    let out = if single {
+                        args.out.clone()
+                    } else {
+                        args.out.join(format!("{object}-{name}-b{threshold:.2}-s{session:03}.mcap"))
+                    };
+                    let mut rig = match args.rig {
+                        RigKind::Sim => SimRig::new(object, session, args.seed, SimOptions::default())?,
+                    };
+                    let spec = ExploreSpec {
+                        label: SessionLabel { object: object.clone(), session, seed: args.seed },
+                        policy: policy.as_ref(),
+                        threshold,
+                        cap: args.cap,
+                        classes: model.classes.clone(),
+                        model_blake3: hash.clone(),
+                    };
+                    let end = explore(&mut rig, &spec, &log_model, &out)
+                        .with_context(|| format!("exploring into {}", out.display()))?;
+                    let decided = &model.classes[end.decided_class];
+                    eprintln!(
+                        "{}: {object}, {name}, β {threshold}: decided {decided} after {} contacts{}",
+                        out.display(),
+                        end.contacts,
+                        if end.capped { " (capped)" } else { "" }
+                    );
+                    let cell = &mut tally[p][t][o];
+                    cell.0 += u32::from(decided != object);
+                    cell.1 += 1;
+                    cell.2 += end.contacts;
+                }
+            }
+        }
+    }
+    out!("policy        β      error %   mean contacts   episodes");
+    for (p, name) in names.iter().enumerate() {
+        for (t, threshold) in args.thresholds.iter().enumerate() {
+            let cells = &tally[p][t];
+            let episodes: u32 = cells.iter().map(|c| c.1).sum();
+            let wrong: u32 = cells.iter().map(|c| c.0).sum();
+            let contacts: usize = cells.iter().map(|c| c.2).sum();
+            out!(
+                "{name:12} {threshold:>5.2}   {:>7.1}   {:>13.2}   {episodes:>8}",
+                100.0 * f64::from(wrong) / f64::from(episodes),
+                contacts as f64 / f64::from(episodes)
+            );
+        }
+    }
+    Ok(Outcome::Ok)
+}

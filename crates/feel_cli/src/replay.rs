@@ -1,0 +1,358 @@
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use feel_model::{Dataset, ModelFile, blake3_hex, expand_inputs};
+use feel_policy::{POLICY_NAMES, Policy, policy_by_name};
+use feel_replay::{ReplayOptions, ReplayResults, likelihoods, replay, summarise};
+use feel_tables::Table;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+
+use crate::Outcome;
+
+/// The paper's thresholds: 0.00, 0.05, …, 0.95 and 0.99.
+const PAPER_THRESHOLDS: &str = "0:0.05:0.95,0.99";
+
+#[derive(Args)]
+pub struct ReplayArgs {
+    /// The model file (its test sessions are replayed).
+    #[arg(long)]
+    model: PathBuf,
+    /// Exploration policy: passive, familiarity, novelty, infogain, or all. Repeatable.
+    #[arg(long = "policy", required_unless_present = "verify")]
+    policies: Vec<String>,
+    /// Instead of replaying: re-derive every decision of these live sessions and check them bit for bit.
+    #[arg(long, num_args = 1.., conflicts_with_all = ["policies", "out"])]
+    verify: Vec<PathBuf>,
+    /// Belief thresholds: values and start:step:end ranges, comma-separated.
+    #[arg(long, default_value = PAPER_THRESHOLDS)]
+    thresholds: String,
+    /// Repetitions per policy and threshold.
+    #[arg(long, default_value_t = 10_000)]
+    repeats: u32,
+    /// Seed of every episode's random stream.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Most contacts per episode; an episode that reaches it decides and counts as capped.
+    #[arg(long, default_value_t = 100)]
+    cap: usize,
+    /// Keep every step of the first N repetitions of each policy and threshold in steps.parquet ("all" for every one).
+    #[arg(long, default_value = "100")]
+    steps_repeats: String,
+    /// Recordings to replay instead of the files named in the model (same contents required).
+    #[arg(long)]
+    recordings: Vec<PathBuf>,
+    /// Results folder.
+    #[arg(long, required_unless_present = "verify")]
+    out: Option<PathBuf>,
+}
+
+/// Parses `0:0.05:0.95,0.99`.
+pub fn parse_thresholds(text: &str) -> Result<Vec<f64>> {
+    let mut values = Vec::new();
+    let number = |s: &str| -> Result<f64> {
+        s.trim().parse::<f64>().with_context(|| format!("threshold '{s}' is not a number"))
+    };
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let pieces: Vec<&str> = part.split(':').collect();
+        match pieces[..] {
+            [single] => values.push(number(single)?),
+            [start, step, end] => {
+                let (start, step, end) = (number(start)?, number(step)?, number(end)?);
+                if step.is_nan() || step <= 0.0 || end < start {
+                    bail!("threshold range '{part}' needs a positive step and end ≥ start");
+                }
+                let count = ((end - start) / step + 1e-9).floor() as u64;
+                for i in 0..=count {
+                    // Rounded so 0.15 is 0.15, not 0.15000000000000002.
+                    values.push(((start + step * i as f64) * 1e10).round() / 1e10);
+                }
+            }
+            _ => bail!("'{part}' is neither a threshold nor a start:step:end range"),
+        }
+    }
+    if values.is_empty() {
+        bail!("no thresholds in '{text}'");
+    }
+    for &v in &values {
+        if !(0.0..1.0).contains(&v) {
+            bail!("threshold {v} is outside [0, 1)");
+        }
+    }
+    values.dedup();
+    Ok(values)
+}
+
+pub fn policy_names(asked: &[String]) -> Result<Vec<&'static str>> {
+    let mut names = Vec::new();
+    for name in asked {
+        if name == "all" {
+            names.extend(POLICY_NAMES);
+        } else if let Some(known) = POLICY_NAMES.iter().find(|n| **n == name) {
+            names.push(*known);
+        } else {
+            bail!("unknown policy '{name}': expected {} or all", POLICY_NAMES.join(", "));
+        }
+    }
+    let mut unique = Vec::new();
+    for n in names {
+        if !unique.contains(&n) {
+            unique.push(n);
+        }
+    }
+    Ok(unique)
+}
+
+/// The recordings a model was trained and tested on, checked unchanged.
+pub fn model_recordings(model: &ModelFile, given: &[PathBuf]) -> Result<Dataset> {
+    let files: Vec<PathBuf> = if given.is_empty() {
+        model.inputs.iter().map(|i| PathBuf::from(&i.path)).collect()
+    } else {
+        expand_inputs(given)?
+    };
+    let dataset = Dataset::load(&files)?;
+    for session in &dataset.sessions {
+        let known = model.inputs.iter().find(|i| i.object == session.object && i.session == session.session);
+        match known {
+            Some(input) if input.blake3 == session.blake3 => {}
+            Some(input) => bail!(
+                "{}: its contents differ from the {} the model was trained with (blake3 {} vs {})",
+                session.path.display(),
+                input.path,
+                &session.blake3[..16],
+                &input.blake3[..16]
+            ),
+            None => bail!(
+                "{}: {} session {} is not among the model's recordings",
+                session.path.display(),
+                session.object,
+                session.session
+            ),
+        }
+    }
+    Ok(dataset)
+}
+
+fn verify(args: &ReplayArgs) -> Result<Outcome> {
+    let model_bytes =
+        std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
+    let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
+    let log_model = model.histograms.log_model();
+    let hash = blake3_hex(&model_bytes);
+    for path in expand_inputs(&args.verify)? {
+        let recording = feel_log::Recording::open(&path)?;
+        let Some(policy_name) = recording.meta.extra.get("explore.policy").cloned() else {
+            bail!(
+                "{}: not a live exploration session (its metadata has no explore.policy; record one with feel explore)",
+                path.display()
+            );
+        };
+        // Infogain would need the training contacts; the live policies that
+        // need none are checked here.
+        let policy = policy_by_name(&policy_name, None)
+            .with_context(|| format!("{}: policy '{policy_name}' cannot be verified here", path.display()))?;
+        let checked = feel_explore::verify(&recording, policy.as_ref(), &log_model, &model.classes, &hash)?;
+        out!("{}: {checked} decisions re-derived bit for bit", path.display());
+    }
+    Ok(Outcome::Ok)
+}
+
+pub fn run(args: ReplayArgs) -> Result<Outcome> {
+    if !args.verify.is_empty() {
+        return verify(&args);
+    }
+    let Some(out) = args.out.clone() else { bail!("--out is required") };
+    let thresholds = parse_thresholds(&args.thresholds)?;
+    let names = policy_names(&args.policies)?;
+    let steps_below = match args.steps_repeats.as_str() {
+        "all" => u32::MAX,
+        n => n.parse().with_context(|| format!("--steps-repeats '{n}': expected a number or all"))?,
+    };
+    if args.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    let model_bytes =
+        std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
+    let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
+    let dataset = model_recordings(&model, &args.recordings)?;
+    let log_model = model.histograms.log_model();
+    let (test, training) = likelihoods(&model, &log_model, &dataset).map_err(anyhow::Error::msg)?;
+    let boxed: Vec<Box<dyn Policy>> =
+        names.iter().filter_map(|n| policy_by_name(n, Some(&training))).collect();
+    let policies: Vec<&dyn Policy> = boxed.iter().map(|b| b.as_ref()).collect();
+    let options = ReplayOptions {
+        thresholds,
+        repeats: args.repeats,
+        seed: args.seed,
+        cap: args.cap,
+        steps_below_repetition: steps_below,
+    };
+
+    let total = (policies.len() * options.thresholds.len()) as u64 * u64::from(options.repeats);
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("replay [{bar:30}] {pos}/{len} episodes {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let results = replay(&policies, &test, &options, &|n| bar.inc(n))?;
+    bar.finish_and_clear();
+
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    write_results(&out, &names, &model, &dataset, &options, &results)?;
+    let run = json!({
+        "feel_version": env!("CARGO_PKG_VERSION"),
+        "command": "replay",
+        "model": { "path": args.model.display().to_string(), "blake3": blake3_hex(&model_bytes) },
+        "model_options": format!("{:?}", model.histograms.options),
+        "split": model.split.description,
+        "policies": names,
+        "thresholds": options.thresholds,
+        "repeats": options.repeats,
+        "seed": options.seed,
+        "cap": options.cap,
+        "steps_repeats": args.steps_repeats,
+        "classes": model.classes,
+        "recordings": dataset.sessions.iter().map(|s| json!({
+            "path": s.path.display().to_string(),
+            "blake3": s.blake3,
+            "object": s.object,
+            "session": s.session,
+            "test": model.split.is_test(s.session),
+        })).collect::<Vec<_>>(),
+    });
+    let run_path = out.join("run.json");
+    std::fs::write(&run_path, serde_json::to_string_pretty(&run)? + "\n")
+        .with_context(|| format!("writing {}", run_path.display()))?;
+
+    out!("policy        β      error % (mean ± sd over objects)   contacts (mean ± sd)   capped");
+    for row in summarise(&results.episodes, names.len(), options.thresholds.len(), model.classes.len()) {
+        out!(
+            "{:12} {:>5.2}   {:>6.2} ± {:<6.2}                       {:>6.2} ± {:<6.2}       {:>6}",
+            names[row.policy],
+            options.thresholds[row.threshold],
+            row.error_mean_percent,
+            row.error_sd_percent,
+            row.contacts_mean,
+            row.contacts_sd,
+            row.capped
+        );
+    }
+    out!("results in {}", out.display());
+    Ok(Outcome::Ok)
+}
+
+fn write_results(
+    out: &Path,
+    names: &[&str],
+    model: &ModelFile,
+    dataset: &Dataset,
+    options: &ReplayOptions,
+    results: &ReplayResults,
+) -> Result<()> {
+    let classes = &model.classes;
+    let e = &results.episodes;
+    let mut episodes = Table::new();
+    episodes
+        .str("policy", e.iter().map(|x| names[x.policy].to_owned()).collect())
+        .f64("threshold", e.iter().map(|x| options.thresholds[x.threshold]).collect())
+        .u32("repetition", e.iter().map(|x| x.repetition).collect())
+        .str("true_class", e.iter().map(|x| classes[x.true_class].clone()).collect())
+        .str("decided_class", e.iter().map(|x| classes[x.decided_class].clone()).collect())
+        .bool("correct", e.iter().map(|x| x.true_class == x.decided_class).collect())
+        .u32("contacts", e.iter().map(|x| x.contacts as u32).collect())
+        .bool("capped", e.iter().map(|x| x.capped).collect())
+        .u32("first_location", e.iter().map(|x| x.first_location as u32).collect());
+    episodes.write_parquet(&out.join("episodes.parquet"))?;
+
+    // One row per step of the episodes whose steps were kept.
+    let kept: Vec<(&feel_replay::EpisodeResult, usize, &feel_replay::Step)> = e
+        .iter()
+        .filter_map(|x| x.steps.as_ref().map(|s| (x, s)))
+        .flat_map(|(x, steps)| steps.iter().enumerate().map(move |(i, s)| (x, i + 1, s)))
+        .collect();
+    let mut steps = Table::new();
+    steps
+        .str("policy", kept.iter().map(|(x, _, _)| names[x.policy].to_owned()).collect())
+        .f64("threshold", kept.iter().map(|(x, _, _)| options.thresholds[x.threshold]).collect())
+        .u32("repetition", kept.iter().map(|(x, _, _)| x.repetition).collect())
+        .u32("step", kept.iter().map(|(_, i, _)| *i as u32).collect())
+        .u32("location", kept.iter().map(|(_, _, s)| s.location as u32).collect())
+        .str(
+            "recording",
+            kept.iter()
+                .map(|(_, _, s)| dataset.sessions[s.source.recording as usize].path.display().to_string())
+                .collect(),
+        )
+        .str(
+            "recording_blake3",
+            kept.iter()
+                .map(|(_, _, s)| dataset.sessions[s.source.recording as usize].blake3.clone())
+                .collect(),
+        )
+        .u32("contact", kept.iter().map(|(_, _, s)| s.source.contact).collect());
+    for (n, class) in classes.iter().enumerate() {
+        steps.f64(&format!("posterior_{class}"), kept.iter().map(|(_, _, s)| s.posterior[n]).collect());
+    }
+    for location in 0..dataset.locations {
+        steps.opt_f64(
+            &format!("interestingness_{location:02}"),
+            kept.iter().map(|(_, _, s)| s.interestingness.as_ref().map(|i| i[location])).collect(),
+        );
+    }
+    steps.write_parquet(&out.join("steps.parquet"))?;
+
+    // One row per (policy, β, class, location).
+    struct MapRow<'a> {
+        policy: &'a str,
+        threshold: f64,
+        class: &'a str,
+        location: u32,
+        mean: f64,
+        steps: u64,
+    }
+    let mut rows = Vec::new();
+    for block in &results.interestingness {
+        for (n, class) in classes.iter().enumerate() {
+            for (location, sum) in block.sum[n].iter().enumerate() {
+                let steps = block.steps[n];
+                rows.push(MapRow {
+                    policy: names[block.policy],
+                    threshold: options.thresholds[block.threshold],
+                    class,
+                    location: location as u32,
+                    mean: if steps == 0 { f64::NAN } else { sum / steps as f64 },
+                    steps,
+                });
+            }
+        }
+    }
+    let mut interest = Table::new();
+    interest
+        .str("policy", rows.iter().map(|r| r.policy.to_owned()).collect())
+        .f64("threshold", rows.iter().map(|r| r.threshold).collect())
+        .str("class", rows.iter().map(|r| r.class.to_owned()).collect())
+        .u32("location", rows.iter().map(|r| r.location).collect())
+        .f64("mean_interestingness", rows.iter().map(|r| r.mean).collect())
+        .u64("steps", rows.iter().map(|r| r.steps).collect());
+    interest.write_parquet(&out.join("interestingness.parquet"))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_thresholds_parse_to_21_values() {
+        let t = parse_thresholds(PAPER_THRESHOLDS).unwrap();
+        assert_eq!(t.len(), 21);
+        assert_eq!(t[3], 0.15);
+        assert_eq!(t[19], 0.95);
+        assert_eq!(t[20], 0.99);
+        assert_eq!(parse_thresholds("0.0, 0.5,0.99").unwrap(), [0.0, 0.5, 0.99]);
+        assert!(parse_thresholds("1.0").is_err());
+        assert!(parse_thresholds("0:0:1").is_err());
+        assert!(parse_thresholds("x").is_err());
+    }
+}

@@ -1,0 +1,403 @@
+//! The real-time experiment (paper §IV-B, SPEC §5): the exploration loop of
+//! [`feel_replay::run_episode`] driving a live rig. Every contact is really
+//! performed and recorded with the usual channels, and each step's decision
+//! state is recorded on `/feel/decision`, so [`verify`] can re-derive every
+//! decision from the recorded contacts, bit for bit.
+
+use std::cell::{Cell, RefCell};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use feel_log::{Decision, Header, LogError, Recording, SessionWriter, Time, WriterOptions};
+use feel_perception::{CHANNELS, LogModel};
+use feel_policy::{EpisodeRng, Policy};
+use feel_record::{SessionLabel, session_meta};
+use feel_replay::{
+    ContactRef, EpisodeConfig, EpisodeEnd, StepView, Touch, Touched, episode_rng, run_episode,
+};
+use feel_rig::{ContactRun, Protocol, Rig, RigError, perform_contact};
+use thiserror::Error;
+
+/// What can go wrong exploring or verifying.
+#[derive(Debug, Error)]
+pub enum ExploreError {
+    /// Writing or reading the session failed.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The rig failed; contacts completed before are in the file.
+    #[error("rig: {0}")]
+    Rig(#[from] RigError),
+    /// The contact could not be scored.
+    #[error("scoring contact {contact}: {reason}")]
+    Score {
+        /// Contact index.
+        contact: u32,
+        /// Why.
+        reason: String,
+    },
+    /// The recorded session does not re-derive.
+    #[error("{path}: {reason}")]
+    Mismatch {
+        /// The session.
+        path: PathBuf,
+        /// Where and how it differs.
+        reason: String,
+    },
+}
+
+/// One live episode's parameters.
+#[derive(Clone)]
+pub struct ExploreSpec<'a> {
+    /// Ground truth and seed of the rig (the session number also keys the
+    /// episode's random stream).
+    pub label: SessionLabel,
+    /// The policy.
+    pub policy: &'a dyn Policy,
+    /// Belief threshold.
+    pub threshold: f64,
+    /// Most contacts.
+    pub cap: usize,
+    /// The model's class names.
+    pub classes: Vec<String>,
+    /// BLAKE3 of the model file, recorded so verification can check it.
+    pub model_blake3: String,
+}
+
+/// The matrix of a contact as the log reader will see it (SPEC §1).
+pub fn contact_matrix(run: &ContactRun) -> Vec<[f64; CHANNELS]> {
+    run.hold_samples()
+        .iter()
+        .map(|s| {
+            [
+                s.hand.inner_rad[0],
+                s.hand.inner_rad[1],
+                s.hand.inner_rad[2],
+                s.hand.spread_rad[0],
+                s.table.yaw_rad,
+            ]
+        })
+        .collect()
+}
+
+struct LiveRig<'a> {
+    rig: &'a mut dyn Rig,
+    writer: &'a RefCell<SessionWriter<std::io::BufWriter<std::fs::File>>>,
+    protocol: Protocol,
+    model: &'a LogModel,
+    contacts: u32,
+    likelihood: Vec<f64>,
+    /// Stamp of the last sample written; the step's decision carries it.
+    last_stamp: &'a Cell<u64>,
+}
+
+impl Touch for LiveRig<'_> {
+    type Error = ExploreError;
+
+    fn touch(&mut self, location: usize, _rng: &mut EpisodeRng) -> Result<Touched<'_>, ExploreError> {
+        let run = perform_contact(self.rig, &self.protocol, location)?;
+        let index = self.contacts;
+        self.writer.borrow_mut().write_contact(&run, index)?;
+        self.contacts += 1;
+        if let Some(last) = run.samples.last() {
+            self.last_stamp.set(last.stamp_nanos);
+        }
+        self.model
+            .contact_log_likelihood_into(location, &contact_matrix(&run), &mut self.likelihood)
+            .map_err(|e| ExploreError::Score { contact: index, reason: e.to_string() })?;
+        Ok(Touched { log_likelihood: &self.likelihood, source: ContactRef { recording: 0, contact: index } })
+    }
+}
+
+fn decision(
+    spec_policy: &str,
+    threshold: f64,
+    classes: &[String],
+    episode: u32,
+    view: &StepView<'_>,
+) -> Decision {
+    Decision {
+        header: Header { stamp: Time::from_nanos(0), frame_id: String::new() },
+        episode,
+        step: view.step as u32,
+        contact_index: view.source.contact,
+        location_index: view.location as u8,
+        policy: spec_policy.into(),
+        threshold,
+        classes: classes.to_vec(),
+        posterior: view.exploration.posterior().probabilities(),
+        interestingness: Vec::new(),
+        done: view.done.is_some(),
+        capped: view.done.is_some_and(|(_, capped)| capped),
+        next_location: view.next_location.map_or(-1, |l| l as i16),
+        decided_class: view.done.map_or(String::new(), |(c, _)| classes[c].clone()),
+    }
+}
+
+/// Runs one live episode on `rig` and records it, with its decisions, to `out`.
+pub fn explore(
+    rig: &mut dyn Rig,
+    spec: &ExploreSpec<'_>,
+    model: &LogModel,
+    out: &Path,
+) -> Result<EpisodeEnd, ExploreError> {
+    let protocol = Protocol::default();
+    let mut meta = session_meta(rig, &spec.label, &protocol);
+    meta.extra = BTreeMap::from([
+        ("explore.policy".to_owned(), spec.policy.name().to_owned()),
+        ("explore.threshold".to_owned(), format!("{:?}", spec.threshold)),
+        ("explore.cap".to_owned(), spec.cap.to_string()),
+        ("explore.model_blake3".to_owned(), spec.model_blake3.clone()),
+        ("explore.stream".to_owned(), "seed, policy, threshold, session".to_owned()),
+    ]);
+    let writer = RefCell::new(SessionWriter::create(out, &meta, WriterOptions::default())?);
+    let mut rng = episode_rng(spec.label.seed, spec.policy.name(), spec.threshold, spec.label.session);
+    let config = EpisodeConfig {
+        policy: spec.policy,
+        threshold: spec.threshold,
+        cap: spec.cap,
+        classes: spec.classes.len(),
+        locations: protocol.locations,
+    };
+    let last_stamp = Cell::new(0u64);
+    let mut live = LiveRig {
+        rig,
+        writer: &writer,
+        protocol: protocol.clone(),
+        model,
+        contacts: 0,
+        likelihood: vec![0.0; spec.classes.len()],
+        last_stamp: &last_stamp,
+    };
+    let mut failure: Option<LogError> = None;
+    let uses_interest = spec.policy.uses_interestingness();
+    let mut on_step = |view: &StepView<'_>| {
+        let mut d = decision(spec.policy.name(), spec.threshold, &spec.classes, 0, view);
+        if uses_interest {
+            d.interestingness = view.exploration.interestingness().to_vec();
+        }
+        // Stamped with the last sample of the step's contact.
+        if failure.is_none()
+            && let Err(e) = writer.borrow_mut().write_decision(last_stamp.get(), &d)
+        {
+            failure = Some(e);
+        }
+    };
+    let end = run_episode(config, &mut rng, &mut live, &mut on_step);
+    let writer = writer.into_inner();
+    match (end, failure) {
+        (Ok(end), None) => {
+            writer.finish()?;
+            Ok(end)
+        }
+        (Ok(_), Some(e)) => Err(e.into()),
+        (Err(e), _) => {
+            // Keep what was recorded.
+            writer.finish()?;
+            Err(e)
+        }
+    }
+}
+
+/// Re-derives every decision of a recorded live session from its recorded
+/// contacts and checks it matches what was recorded, bit for bit. Returns the
+/// number of decisions checked.
+pub fn verify(
+    recording: &Recording,
+    policy: &dyn Policy,
+    model: &LogModel,
+    classes: &[String],
+    model_blake3: &str,
+) -> Result<usize, ExploreError> {
+    let path = recording.path.clone();
+    let mismatch = |reason: String| ExploreError::Mismatch { path: path.clone(), reason };
+    let extra = &recording.meta.extra;
+    let get = |key: &str| {
+        extra
+            .get(key)
+            .cloned()
+            .ok_or_else(|| mismatch(format!("no '{key}' in its metadata: not a live exploration session")))
+    };
+    let recorded_model = get("explore.model_blake3")?;
+    if recorded_model != model_blake3 {
+        return Err(mismatch(format!(
+            "it was explored with the model of blake3 {}…, not this one ({}…)",
+            &recorded_model[..recorded_model.len().min(16)],
+            &model_blake3[..model_blake3.len().min(16)]
+        )));
+    }
+    if get("explore.policy")? != policy.name() {
+        return Err(mismatch(format!(
+            "it was explored with policy {}, not {}",
+            get("explore.policy")?,
+            policy.name()
+        )));
+    }
+    let threshold: f64 =
+        get("explore.threshold")?.parse().map_err(|_| mismatch("bad explore.threshold".into()))?;
+    let cap: usize = get("explore.cap")?.parse().map_err(|_| mismatch("bad explore.cap".into()))?;
+    if recording.decisions.is_empty() {
+        return Err(mismatch("it holds no /feel/decision messages".into()));
+    }
+    let contacts: BTreeMap<u32, &feel_log::ContactWindow> =
+        recording.contacts.iter().map(|c| (c.contact_index, c)).collect();
+
+    struct Replayed<'a> {
+        decisions: &'a [Decision],
+        contacts: &'a BTreeMap<u32, &'a feel_log::ContactWindow>,
+        model: &'a LogModel,
+        step: usize,
+        likelihood: Vec<f64>,
+    }
+    impl Touch for Replayed<'_> {
+        type Error = String;
+        fn touch(&mut self, location: usize, _rng: &mut EpisodeRng) -> Result<Touched<'_>, String> {
+            let d = self.decisions.get(self.step).ok_or_else(|| {
+                format!(
+                    "step {}: the policy went on to location {location}, but the recording ends",
+                    self.step + 1
+                )
+            })?;
+            if usize::from(d.location_index) != location {
+                return Err(format!(
+                    "step {}: the policy chose location {location}, the recording touched {}",
+                    self.step + 1,
+                    d.location_index
+                ));
+            }
+            let contact = self.contacts.get(&d.contact_index).ok_or_else(|| {
+                format!("step {}: contact {} is not in the recording", self.step + 1, d.contact_index)
+            })?;
+            self.model
+                .contact_log_likelihood_into(location, &contact.matrix, &mut self.likelihood)
+                .map_err(|e| e.to_string())?;
+            self.step += 1;
+            Ok(Touched {
+                log_likelihood: &self.likelihood,
+                source: ContactRef { recording: 0, contact: d.contact_index },
+            })
+        }
+    }
+    let mut replayed = Replayed {
+        decisions: &recording.decisions,
+        contacts: &contacts,
+        model,
+        step: 0,
+        likelihood: vec![0.0; classes.len()],
+    };
+    let mut rng = episode_rng(recording.meta.seed, policy.name(), threshold, recording.meta.session);
+    let config = EpisodeConfig {
+        policy,
+        threshold,
+        cap,
+        classes: classes.len(),
+        locations: recording.meta.protocol.locations,
+    };
+    let mut first_difference: Option<String> = None;
+    let decisions = &recording.decisions;
+    let uses_interest = policy.uses_interestingness();
+    let mut on_step = |view: &StepView<'_>| {
+        if first_difference.is_some() {
+            return;
+        }
+        let Some(recorded) = decisions.get(view.step - 1) else { return };
+        let mut derived = decision(policy.name(), threshold, classes, recorded.episode, view);
+        if uses_interest {
+            derived.interestingness = view.exploration.interestingness().to_vec();
+        }
+        derived.header = recorded.header.clone();
+        if derived != *recorded {
+            let field = if derived.posterior != recorded.posterior {
+                format!("posterior {:?} re-derives as {:?}", recorded.posterior, derived.posterior)
+            } else if derived.interestingness != recorded.interestingness {
+                "interestingness differs".to_owned()
+            } else {
+                format!(
+                    "decision (done {}, next {}, decided '{}') re-derives as (done {}, next {}, decided '{}')",
+                    recorded.done,
+                    recorded.next_location,
+                    recorded.decided_class,
+                    derived.done,
+                    derived.next_location,
+                    derived.decided_class
+                )
+            };
+            first_difference = Some(format!("step {}: {field}", view.step));
+        }
+    };
+    let end = run_episode(config, &mut rng, &mut replayed, &mut on_step).map_err(mismatch)?;
+    if let Some(difference) = first_difference {
+        return Err(mismatch(difference));
+    }
+    if end.contacts != decisions.len() {
+        return Err(mismatch(format!(
+            "the episode re-derives as {} steps, the recording has {} decisions",
+            end.contacts,
+            decisions.len()
+        )));
+    }
+    Ok(decisions.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use feel_perception::{Histograms, ModelOptions, TrainingContact};
+    use feel_policy::policy_by_name;
+    use feel_rig::OBJECT_NAMES;
+    use feel_sim::{SimOptions, SimRig};
+
+    /// A model trained in memory on one simulated session per object.
+    fn model() -> (LogModel, Vec<String>) {
+        let protocol = Protocol::default();
+        let mut matrices = Vec::new();
+        for (class, object) in OBJECT_NAMES.iter().enumerate() {
+            let mut rig = SimRig::new(object, 1, 1, SimOptions::default()).unwrap();
+            for location in 0..protocol.locations {
+                let run = perform_contact(&mut rig, &protocol, location).unwrap();
+                matrices.push((class, location, contact_matrix(&run)));
+            }
+        }
+        let training: Vec<TrainingContact<'_>> = matrices
+            .iter()
+            .map(|(class, location, m)| TrainingContact { class: *class, location: *location, matrix: m })
+            .collect();
+        let h = Histograms::train(&ModelOptions::default(), 6, protocol.locations, &training).unwrap();
+        (h.log_model(), OBJECT_NAMES.iter().map(|s| (*s).to_owned()).collect())
+    }
+
+    #[test]
+    fn verification_passes_untouched_and_names_the_step_that_differs() {
+        let (model, classes) = model();
+        let policy = policy_by_name("novelty", None).unwrap();
+        let path = std::env::temp_dir().join(format!("feel-explore-{}.mcap", std::process::id()));
+        let mut rig = SimRig::new("box1", 200, 1, SimOptions::default()).unwrap();
+        let spec = ExploreSpec {
+            label: SessionLabel { object: "box1".into(), session: 200, seed: 1 },
+            policy: policy.as_ref(),
+            threshold: 0.99,
+            cap: 100,
+            classes: classes.clone(),
+            model_blake3: "ab".repeat(32),
+        };
+        let end = explore(&mut rig, &spec, &model, &path).unwrap();
+        let recording = Recording::open(&path).unwrap();
+        assert_eq!(recording.decisions.len(), end.contacts);
+        assert!(end.contacts >= 3, "needs a few steps to tamper with: {}", end.contacts);
+        let hash = "ab".repeat(32);
+        assert_eq!(verify(&recording, policy.as_ref(), &model, &classes, &hash).unwrap(), end.contacts);
+
+        let mut tampered = recording.clone();
+        tampered.decisions[1].posterior[0] += 1e-15;
+        let err = verify(&tampered, policy.as_ref(), &model, &classes, &hash).unwrap_err().to_string();
+        assert!(err.contains("step 2") && err.contains("posterior"), "{err}");
+
+        let mut moved = recording.clone();
+        moved.decisions[2].location_index = (moved.decisions[2].location_index + 1) % 30;
+        let err = verify(&moved, policy.as_ref(), &model, &classes, &hash).unwrap_err().to_string();
+        assert!(err.contains("step 2") || err.contains("step 3"), "{err}");
+
+        let passive = policy_by_name("passive", None).unwrap();
+        let err = verify(&recording, passive.as_ref(), &model, &classes, &hash).unwrap_err().to_string();
+        assert!(err.contains("policy novelty"), "{err}");
+    }
+}

@@ -1,0 +1,87 @@
+#![allow(clippy::unwrap_used)] // test helpers: a failure here is a test failure
+//! Replay is a pure function of its inputs: the same for any thread count,
+//! and each episode depends only on (seed, policy, β, repetition).
+
+use feel_policy::{POLICY_NAMES, TrainingLikelihoods, policy_by_name};
+use feel_replay::{ContactRef, ReplayOptions, TestContact, TestSet, replay, summarise};
+
+const CLASSES: usize = 3;
+const LOCATIONS: usize = 5;
+
+/// A small synthetic test set: class n is favoured at locations ≥ n.
+fn test_set() -> (TestSet, TrainingLikelihoods) {
+    let mut contacts = vec![vec![Vec::new(); LOCATIONS]; CLASSES];
+    let mut training = vec![vec![Vec::new(); CLASSES]; LOCATIONS];
+    for n in 0..CLASSES {
+        for s in 0..LOCATIONS {
+            for k in 0..3u32 {
+                let l: Vec<f64> = (0..CLASSES)
+                    .map(|c| {
+                        if c == n && s >= n { -1.0 - 0.1 * f64::from(k) } else { -1.3 + 0.05 * f64::from(k) }
+                    })
+                    .collect();
+                training[s][n].push(l.clone());
+                contacts[n][s].push(TestContact {
+                    source: ContactRef { recording: n as u32, contact: s as u32 * 3 + k },
+                    log_likelihood: l,
+                });
+            }
+        }
+    }
+    let names: Vec<String> = (0..CLASSES).map(|c| format!("c{c}")).collect();
+    (TestSet::new(&names, contacts).unwrap(), TrainingLikelihoods::new(CLASSES, training))
+}
+
+fn run(threads: usize, thresholds: Vec<f64>) -> feel_replay::ReplayResults {
+    let (test, training) = test_set();
+    let boxed: Vec<_> = POLICY_NAMES.iter().map(|n| policy_by_name(n, Some(&training)).unwrap()).collect();
+    let policies: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
+    let options = ReplayOptions { thresholds, repeats: 700, seed: 42, cap: 30, steps_below_repetition: 50 };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| replay(&policies, &test, &options, &|_| {})).unwrap()
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let one = run(1, vec![0.0, 0.5, 0.9]);
+    let three = run(3, vec![0.0, 0.5, 0.9]);
+    assert_eq!(one, three);
+    assert_eq!(one.episodes.len(), 4 * 3 * 700);
+    assert!(one.episodes.iter().filter(|e| e.steps.is_some()).count() == 4 * 3 * 50);
+    // Interestingness sums are bit-identical too (combined in a fixed order).
+    assert_eq!(one.interestingness.len(), 2 * 3);
+}
+
+#[test]
+fn an_episode_depends_only_on_its_own_coordinates() {
+    // Adding a threshold changes no other threshold's episodes.
+    let a = run(2, vec![0.5]);
+    let b = run(2, vec![0.0, 0.5]);
+    let pick = |r: &feel_replay::ReplayResults, t: usize| {
+        r.episodes
+            .iter()
+            .filter(|e| e.threshold == t)
+            .map(|e| (e.policy, e.repetition, e.true_class, e.decided_class, e.contacts, e.first_location))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(pick(&a, 0), pick(&b, 1));
+}
+
+#[test]
+fn threshold_zero_decides_after_one_contact_and_higher_thresholds_take_longer() {
+    let results = run(2, vec![0.0, 0.9]);
+    let rows = summarise(&results.episodes, 4, 2, CLASSES);
+    for row in &rows {
+        if row.threshold == 0 {
+            assert_eq!(row.contacts_mean, 1.0);
+        } else {
+            assert!(row.contacts_mean > 1.5, "{row:?}");
+        }
+    }
+    // Every step's posterior sums to one.
+    for e in results.episodes.iter().filter_map(|e| e.steps.as_ref()) {
+        for s in e {
+            assert!((s.posterior.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+    }
+}
