@@ -64,6 +64,15 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(&feel)
             .arg(root.join("recordings")),
     )?;
+    let scratch = target_dir(root).join("ci-results-check");
+    step(
+        "third-party: polars on replay results",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_results.py"))
+            .arg(&feel)
+            .arg(root.join("recordings"))
+            .arg(&scratch),
+    )?;
     // The test suite runs last, so its summary closes the output.
     if has_nextest() {
         step(

@@ -15,12 +15,73 @@ pub enum ModelCommand {
         /// The model file.
         model: PathBuf,
     },
+    /// Write the histogram counts as a tidy table
+    /// (class, location, channel, bin, bin_lo, bin_hi, count).
+    Export {
+        /// The model file.
+        model: PathBuf,
+        /// Output Parquet file.
+        #[arg(long, required_unless_present = "csv")]
+        parquet: Option<PathBuf>,
+        /// Output CSV file.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
 }
 
 pub fn run(command: ModelCommand) -> Result<Outcome> {
     match command {
         ModelCommand::Show { model: path } => show(&path),
+        ModelCommand::Export { model, parquet, csv } => export(&model, parquet.as_deref(), csv.as_deref()),
     }
+}
+
+fn export(
+    path: &std::path::Path,
+    parquet: Option<&std::path::Path>,
+    csv: Option<&std::path::Path>,
+) -> Result<Outcome> {
+    let model = ModelFile::load(path)?;
+    let h = &model.histograms;
+    let o = &h.options;
+    let (mut class, mut location, mut channel_name, mut bin) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut bin_lo, mut bin_hi, mut count) = (Vec::new(), Vec::new(), Vec::new());
+    for (n, name) in model.classes.iter().enumerate() {
+        for s in 0..h.locations {
+            for (m, &channel) in o.channels.iter().enumerate() {
+                for b in 0..o.bins {
+                    let (lo, hi) = h.edges[m].bin_range(b);
+                    class.push(name.clone());
+                    location.push(s as u32);
+                    channel_name.push(CHANNEL_NAMES[channel].to_owned());
+                    bin.push(b as u32);
+                    bin_lo.push(lo);
+                    bin_hi.push(hi);
+                    count.push(h.count(n, s, m, b));
+                }
+            }
+        }
+    }
+    let rows = class.len();
+    let mut table = feel_tables::Table::new();
+    table
+        .str("class", class)
+        .u32("location", location)
+        .str("channel", channel_name)
+        .u32("bin", bin)
+        .f64("bin_lo", bin_lo)
+        .f64("bin_hi", bin_hi)
+        .u32("count", count);
+    if let Some(out) = parquet {
+        table.write_parquet(out)?;
+        out!("{}: {rows} rows", out.display());
+    }
+    if let Some(out) = csv {
+        table.write_csv(out)?;
+        out!("{}: {rows} rows", out.display());
+    }
+    Ok(Outcome::Ok)
 }
 
 fn show(path: &std::path::Path) -> Result<Outcome> {
