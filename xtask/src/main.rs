@@ -4,6 +4,7 @@ mod bench;
 mod calibrate;
 mod ci;
 mod recordings;
+mod reproduce;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -11,6 +12,7 @@ use std::process::ExitCode;
 const USAGE: &str = "usage: cargo xtask <task>
 
 tasks:
+  reproduce [DIR]      the paper's experiments: train, off-line replay of every policy, real-time batch on the simulator
   ci                   everything CI checks: fmt, clippy, recordings --check, third-party readers, tests
   recordings [--check] write the reference recordings (6 objects x 10 sessions) / prove they regenerate byte-identically
   bench                throughput benchmarks (prints numbers)
@@ -30,6 +32,7 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("ci") => ci::run(&root, rest),
         Some("recordings") => recordings::run(&root, rest),
+        Some("reproduce") => reproduce::run(&root, rest),
         Some("bench") => bench::run(&root, rest),
         Some("calibrate") => calibrate::run(rest),
         _ => {

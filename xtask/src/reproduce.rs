@@ -1,0 +1,85 @@
+//! `cargo xtask reproduce`: the paper's experiments on the shipped recordings
+//! and the built-in simulator, with the release build of `feel`:
+//! train (sessions 1–5) → off-line replay of every policy (IV-A) → the
+//! real-time batch on the simulator (IV-B: β 0.0, 0.5, 0.99), each live
+//! session verified. Everything lands in `out/` (or the folder given).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+fn feel(binary: &Path, args: &[&str]) -> Result<(), String> {
+    eprintln!("reproduce: feel {}", args.join(" "));
+    let status =
+        Command::new(binary).args(args).status().map_err(|e| format!("{}: {e}", binary.display()))?;
+    if status.success() { Ok(()) } else { Err(format!("feel {} failed ({status})", args.join(" "))) }
+}
+
+pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
+    let started = Instant::now();
+    let out = args.first().map_or_else(|| root.join("out"), PathBuf::from);
+    let repeats = std::env::var("FEEL_REPRODUCE_REPEATS").unwrap_or_else(|_| "10000".into());
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    eprintln!("reproduce: building feel (release)");
+    let status = Command::new(&cargo)
+        .args(["build", "--release", "--quiet", "-p", "feel_cli"])
+        .current_dir(root)
+        .status()
+        .map_err(|e| e.to_string())?;
+    if !status.success() {
+        return Err("building feel failed".into());
+    }
+    let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
+    let binary = target.join("release").join("feel");
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let path = |name: &str| out.join(name).display().to_string();
+    let recordings = root.join("recordings").display().to_string();
+    feel(&binary, &["train", &recordings, "--out", &path("model.feel")])?;
+    feel(&binary, &["classify", &path("model.feel"), &recordings])?;
+    feel(
+        &binary,
+        &[
+            "replay",
+            "--model",
+            &path("model.feel"),
+            "--policy",
+            "all",
+            "--repeats",
+            &repeats,
+            "--out",
+            &path("offline"),
+        ],
+    )?;
+    let mut live = vec!["explore", "--model"];
+    let model = path("model.feel");
+    let realtime = path("realtime");
+    live.push(&model);
+    for object in ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"] {
+        live.extend(["--object", object]);
+    }
+    for policy in ["passive", "familiarity", "novelty"] {
+        live.extend(["--policy", policy]);
+    }
+    live.extend([
+        "--threshold",
+        "0.0",
+        "--threshold",
+        "0.5",
+        "--threshold",
+        "0.99",
+        "--repeat",
+        "5",
+        "--out",
+        &realtime,
+    ]);
+    feel(&binary, &live)?;
+    feel(&binary, &["replay", "--model", &model, "--verify", &realtime])?;
+    println!(
+        "reproduce: done in {:.0} s; model, off-line results ({}) and real-time sessions ({}) are in {}",
+        started.elapsed().as_secs_f64(),
+        path("offline"),
+        realtime,
+        out.display()
+    );
+    Ok(())
+}
