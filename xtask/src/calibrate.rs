@@ -23,20 +23,7 @@ fn simulate(seed: u64, sessions: u32, options: &SimOptions) -> Result<Vec<Vec<Ve
             let mut matrices = Vec::new();
             for location in 0..protocol.locations {
                 let run = perform_contact(&mut rig, &protocol, location).map_err(|e| e.to_string())?;
-                matrices.push(
-                    run.hold_samples()
-                        .iter()
-                        .map(|s| {
-                            [
-                                s.hand.inner_rad[0],
-                                s.hand.inner_rad[1],
-                                s.hand.inner_rad[2],
-                                s.hand.spread_rad[0],
-                                s.table.yaw_rad,
-                            ]
-                        })
-                        .collect(),
-                );
+                matrices.push(run.matrix());
             }
             per_session.push(matrices);
         }

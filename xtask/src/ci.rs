@@ -73,6 +73,21 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(root.join("recordings"))
             .arg(&scratch),
     )?;
+    // Live sessions (with /feel/decision) through the same third-party readers.
+    let live = scratch.join("live");
+    step(
+        "live sessions on the simulator",
+        Command::new(&feel)
+            .args(["explore", "--model"])
+            .arg(scratch.join("model.feel"))
+            .args(["--object", "ball1", "--object", "box2", "--policy", "novelty", "--policy", "familiarity"])
+            .args(["--threshold", "0.9", "--out"])
+            .arg(&live),
+    )?;
+    step(
+        "third-party readers on live sessions",
+        Command::new(&python).arg(root.join("tests/third_party/check_recordings.py")).arg(&feel).arg(&live),
+    )?;
     // The test suite runs last, so its summary closes the output.
     if has_nextest() {
         step(

@@ -9,13 +9,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feel_log::{Decision, Header, LogError, Recording, SessionWriter, Time, WriterOptions};
-use feel_perception::{CHANNELS, LogModel};
+use feel_perception::LogModel;
 use feel_policy::{EpisodeRng, Policy};
 use feel_record::{SessionLabel, session_meta};
 use feel_replay::{
     ContactRef, EpisodeConfig, EpisodeEnd, StepView, Touch, Touched, episode_rng, run_episode,
 };
-use feel_rig::{ContactRun, Protocol, Rig, RigError, perform_contact};
+use feel_rig::{Protocol, Rig, RigError, perform_contact};
 use thiserror::Error;
 
 /// What can go wrong exploring or verifying.
@@ -63,22 +63,6 @@ pub struct ExploreSpec<'a> {
     pub model_blake3: String,
 }
 
-/// The matrix of a contact as the log reader will see it (SPEC §1).
-pub fn contact_matrix(run: &ContactRun) -> Vec<[f64; CHANNELS]> {
-    run.hold_samples()
-        .iter()
-        .map(|s| {
-            [
-                s.hand.inner_rad[0],
-                s.hand.inner_rad[1],
-                s.hand.inner_rad[2],
-                s.hand.spread_rad[0],
-                s.table.yaw_rad,
-            ]
-        })
-        .collect()
-}
-
 struct LiveRig<'a> {
     rig: &'a mut dyn Rig,
     writer: &'a RefCell<SessionWriter<std::io::BufWriter<std::fs::File>>>,
@@ -102,7 +86,7 @@ impl Touch for LiveRig<'_> {
             self.last_stamp.set(last.stamp_nanos);
         }
         self.model
-            .contact_log_likelihood_into(location, &contact_matrix(&run), &mut self.likelihood)
+            .contact_log_likelihood_into(location, &run.matrix(), &mut self.likelihood)
             .map_err(|e| ExploreError::Score { contact: index, reason: e.to_string() })?;
         Ok(Touched { log_likelihood: &self.likelihood, source: ContactRef { recording: 0, contact: index } })
     }
@@ -354,7 +338,7 @@ mod tests {
             let mut rig = SimRig::new(object, 1, 1, SimOptions::default()).unwrap();
             for location in 0..protocol.locations {
                 let run = perform_contact(&mut rig, &protocol, location).unwrap();
-                matrices.push((class, location, contact_matrix(&run)));
+                matrices.push((class, location, run.matrix()));
             }
         }
         let training: Vec<TrainingContact<'_>> = matrices

@@ -48,6 +48,24 @@ impl ContactRun {
     pub fn hold_samples(&self) -> &[RigSample] {
         &self.samples[self.hold.clone()]
     }
+
+    /// The contact's matrix (SPEC §1): one row per hold sample, columns
+    /// finger 1, finger 2, finger 3 (inner links), spread (finger 1's spread
+    /// joint), wrist yaw. The log reader cuts the same matrix from the file.
+    pub fn matrix(&self) -> Vec<[f64; 5]> {
+        self.hold_samples()
+            .iter()
+            .map(|s| {
+                [
+                    s.hand.inner_rad[0],
+                    s.hand.inner_rad[1],
+                    s.hand.inner_rad[2],
+                    s.hand.spread_rad[0],
+                    s.table.yaw_rad,
+                ]
+            })
+            .collect()
+    }
 }
 
 /// One contact (SPEC §1): from home, move to the target at the location's
