@@ -51,10 +51,20 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .current_dir(root),
     )?;
     crate::recordings::run(root, &["--check".into()])?;
-    step(
-        "build feel (debug: the tests build it anyway, so nothing is compiled twice)",
-        Command::new(cargo()).args(["build", "--quiet", "-p", "feel_cli"]).current_dir(root),
-    )?;
+    // Build every test (and with them the `feel` binary) once, with the
+    // test build's feature set, so nothing is compiled twice.
+    let nextest = has_nextest();
+    if nextest {
+        step(
+            "build tests",
+            Command::new(cargo()).args(["nextest", "run", "--workspace", "--no-run"]).current_dir(root),
+        )?;
+    } else {
+        step(
+            "build tests",
+            Command::new(cargo()).args(["test", "--workspace", "--no-run"]).current_dir(root),
+        )?;
+    }
     let feel = target_dir(root).join("debug").join("feel");
     let python = python_env(root)?;
     step(
@@ -73,6 +83,15 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(root.join("recordings"))
             .arg(&scratch),
     )?;
+    step(
+        "third-party: polars on converted tables",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_tables.py"))
+            .arg(&feel)
+            .arg(scratch.join("tables"))
+            .arg(root.join("recordings/box1/session-07.mcap"))
+            .arg(root.join("recordings/triangle/session-02.mcap")),
+    )?;
     // Live sessions (with /feel/decision) through the same third-party readers.
     let live = scratch.join("live");
     step(
@@ -89,7 +108,7 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
         Command::new(&python).arg(root.join("tests/third_party/check_recordings.py")).arg(&feel).arg(&live),
     )?;
     // The test suite runs last, so its summary closes the output.
-    if has_nextest() {
+    if nextest {
         step(
             "doc tests",
             Command::new(cargo()).args(["test", "--workspace", "--doc", "--quiet"]).current_dir(root),

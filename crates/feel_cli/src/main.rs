@@ -22,6 +22,7 @@ macro_rules! out_part {
 }
 
 mod classify;
+mod convert;
 mod explore;
 mod info;
 mod model;
@@ -59,6 +60,11 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// Explore live on a rig: every contact performed and recorded, with each decision.
     Explore(explore::ExploreArgs),
+    /// Write recordings as tidy tables (samples, contacts) for polars: Parquet or CSV.
+    Convert(convert::ConvertArgs),
+    /// Bring data from elsewhere into feel's MCAP format.
+    #[command(subcommand)]
+    Import(convert::ImportCommand),
 }
 
 /// Outcome of a command that ran to the end.
@@ -79,6 +85,8 @@ fn main() -> ExitCode {
         Command::Classify(args) => classify::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Explore(args) => explore::run(args),
+        Command::Convert(args) => convert::convert(args),
+        Command::Import(command) => convert::import(command),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

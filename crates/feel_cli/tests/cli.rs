@@ -416,3 +416,84 @@ fn replay_refuses_bad_options() {
         assert_no_panic(&output);
     }
 }
+
+#[test]
+fn convert_and_import_round_trip_the_matrices() {
+    let source = reference_recordings().join("box1/session-07.mcap");
+    let original = Recording::open(&source).unwrap();
+    for format in ["parquet", "csv"] {
+        let tables = scratch(&format!("tables-{format}"));
+        let output = run(feel().arg("convert").arg(&source).args(["--to", format, "--out"]).arg(&tables));
+        assert!(output.status.success(), "{}", text(&output.stderr));
+        let shown = text(&output.stdout);
+        let messages = original.hand.len() * 8 + original.table.len() * 4;
+        assert!(shown.contains(&format!("samples.{format}: {messages} rows")), "{shown}");
+        assert!(shown.contains(&format!("contacts.{format}: 1500 rows (30 contacts)")), "{shown}");
+
+        let back = scratch(&format!("imported-{format}"));
+        let output = run(feel()
+            .args(["import", "contacts"])
+            .arg(tables.join(format!("contacts.{format}")))
+            .arg("--out")
+            .arg(&back));
+        assert!(output.status.success(), "{}", text(&output.stderr));
+        let imported = Recording::open(&back.join("box1/session-07.mcap")).unwrap();
+        assert!(imported.problems.is_empty(), "{:?}", imported.problems);
+        assert_eq!(imported.meta.object, "box1");
+        assert_eq!(imported.contacts.len(), 30);
+        for (a, b) in original.contacts.iter().zip(&imported.contacts) {
+            assert_eq!(a.matrix, b.matrix, "{format}: contact {} changed", a.contact_index);
+            assert_eq!(
+                (a.location, a.start_nanos, a.end_nanos, a.finger_stop),
+                (b.location, b.start_nanos, b.end_nanos, b.finger_stop)
+            );
+        }
+    }
+
+    // The paper's layout: one CSV matrix per contact, location in the file name.
+    let folder = scratch("matrices/ball2/session-04");
+    std::fs::create_dir_all(&folder).unwrap();
+    for contact in &original.contacts[..5] {
+        let rows: Vec<String> = contact
+            .matrix
+            .iter()
+            .map(|r| r.iter().map(|v| format!("{v:?}")).collect::<Vec<_>>().join(","))
+            .collect();
+        let body = format!("f1,f2,f3,spread,yaw\n{}\n", rows.join("\n"));
+        std::fs::write(folder.join(format!("contact-{:02}.csv", contact.location)), body).unwrap();
+    }
+    let out = scratch("from-matrices.mcap");
+    let output = run(feel().args(["import", "matrices"]).arg(&folder).arg("--out").arg(&out));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let imported = Recording::open(&out).unwrap();
+    assert_eq!((imported.meta.object.as_str(), imported.meta.session), ("ball2", 4));
+    assert_eq!(imported.contacts.len(), 5);
+    for (a, b) in original.contacts.iter().zip(&imported.contacts) {
+        assert_eq!(a.matrix, b.matrix);
+        assert_eq!(a.location, b.location);
+    }
+    // Imported sessions train like any other.
+    let model = scratch("imported.feel");
+    let output = run(feel().arg("train").arg(&out).args(["--train-sessions", "4", "--out"]).arg(&model));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+}
+
+#[test]
+fn import_refuses_bad_tables_and_matrices() {
+    let bad = scratch("bad-matrices/box2/session-01");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::write(bad.join("loc-03.csv"), "1,2,3,4,5\n1,2,3,4\n").unwrap();
+    let output = run(feel().args(["import", "matrices"]).arg(&bad).arg("--out").arg(scratch("never.mcap")));
+    assert_eq!(output.status.code(), Some(1));
+    let err = text(&output.stderr);
+    assert!(err.contains("loc-03.csv:2") && err.contains("4 columns, expected 5"), "{err}");
+    assert_no_panic(&output);
+
+    let table = scratch("not-contacts.csv");
+    std::fs::write(&table, "a,b\n1,2\n").unwrap();
+    let output = run(feel().args(["import", "contacts"]).arg(&table).arg("--out").arg(scratch("never")));
+    assert_eq!(output.status.code(), Some(1));
+    let err = text(&output.stderr);
+    assert!(err.contains("not-contacts.csv") && err.contains("no column 'session'"), "{err}");
+    assert_no_panic(&output);
+}

@@ -143,6 +143,88 @@ impl Table {
     }
 }
 
+/// A table read back from Parquet or CSV, with typed column access.
+pub struct ReadTable {
+    path: PathBuf,
+    frame: DataFrame,
+}
+
+impl ReadTable {
+    /// Reads `path`: Parquet if it ends in `.parquet`, else CSV with a header row.
+    pub fn open(path: &Path) -> Result<ReadTable, TableError> {
+        let polars = |e: PolarsError| TableError::Polars { path: path.into(), reason: e.to_string() };
+        let frame = if path.extension().is_some_and(|e| e == "parquet") {
+            let file = File::open(path).map_err(|source| TableError::Io { path: path.into(), source })?;
+            ParquetReader::new(file).finish().map_err(polars)?
+        } else {
+            if !path.exists() {
+                let source = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+                return Err(TableError::Io { path: path.into(), source });
+            }
+            CsvReadOptions::default()
+                .with_has_header(true)
+                .try_into_reader_with_file_path(Some(path.into()))
+                .and_then(|reader| reader.finish())
+                .map_err(polars)?
+        };
+        Ok(ReadTable { path: path.into(), frame })
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.frame.height()
+    }
+
+    fn column(&self, name: &str, dtype: &DataType) -> Result<Column, TableError> {
+        let found = self.frame.column(name).map_err(|_| TableError::Polars {
+            path: self.path.clone(),
+            reason: format!("no column '{name}'"),
+        })?;
+        if found.null_count() > 0 {
+            return Err(TableError::Polars {
+                path: self.path.clone(),
+                reason: format!("column '{name}' has missing values"),
+            });
+        }
+        found.cast(dtype).map_err(|e| TableError::Polars {
+            path: self.path.clone(),
+            reason: format!("column '{name}' is not {dtype}: {e}"),
+        })
+    }
+
+    fn typed_error(&self, name: &str, e: PolarsError) -> TableError {
+        TableError::Polars { path: self.path.clone(), reason: format!("column '{name}': {e}") }
+    }
+
+    /// A column as `u32` (cast if it was read as another integer type).
+    pub fn u32(&self, name: &str) -> Result<Vec<u32>, TableError> {
+        let c = self.column(name, &DataType::UInt32)?;
+        Ok(c.u32().map_err(|e| self.typed_error(name, e))?.into_no_null_iter().collect())
+    }
+
+    /// A column as `u64`.
+    pub fn u64(&self, name: &str) -> Result<Vec<u64>, TableError> {
+        let c = self.column(name, &DataType::UInt64)?;
+        Ok(c.u64().map_err(|e| self.typed_error(name, e))?.into_no_null_iter().collect())
+    }
+
+    /// A column as `f64`.
+    pub fn f64(&self, name: &str) -> Result<Vec<f64>, TableError> {
+        let c = self.column(name, &DataType::Float64)?;
+        Ok(c.f64().map_err(|e| self.typed_error(name, e))?.into_no_null_iter().collect())
+    }
+
+    /// A column as strings.
+    pub fn str(&self, name: &str) -> Result<Vec<String>, TableError> {
+        let c = self.column(name, &DataType::String)?;
+        Ok(c.str()
+            .map_err(|e| self.typed_error(name, e))?
+            .iter()
+            .map(|v| v.unwrap_or_default().to_owned())
+            .collect())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,5 +257,15 @@ mod tests {
         make().write_csv(&dir.join("a.csv")).unwrap();
         let csv = std::fs::read_to_string(dir.join("a.csv")).unwrap();
         assert!(csv.starts_with("n,x,s,even\n0,0.0,row 0,true\n"), "{}", &csv[..40]);
+        // Both read back to the same values, f64 bit for bit.
+        for file in ["a.parquet", "a.csv"] {
+            let back = ReadTable::open(&dir.join(file)).unwrap();
+            assert_eq!(back.rows(), 1000);
+            assert_eq!(back.u32("n").unwrap(), (0..1000).collect::<Vec<u32>>());
+            assert_eq!(back.f64("x").unwrap(), (0..1000).map(|i| f64::from(i) / 7.0).collect::<Vec<f64>>());
+            assert_eq!(back.str("s").unwrap()[999], "row 999");
+            let err = back.f64("missing").unwrap_err().to_string();
+            assert!(err.contains("no column 'missing'") && err.contains(file), "{err}");
+        }
     }
 }

@@ -1,0 +1,490 @@
+//! `feel convert`: recordings as tidy tables for polars; `feel import`:
+//! contact tables and folders of per-contact CSV matrices back into feel's
+//! MCAP format, so data from elsewhere flows through the same pipeline.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand, ValueEnum};
+use feel_log::{Recording, SessionMeta, SessionWriter, WriterOptions};
+use feel_model::expand_inputs;
+use feel_rig::{ContactRun, FINGERS, FingerStop, HandState, Protocol, RigSample, TableState};
+use feel_tables::{ReadTable, Table};
+
+use crate::Outcome;
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+pub enum Format {
+    /// Apache Parquet (zstd).
+    Parquet,
+    /// Comma-separated values with a header row.
+    Csv,
+}
+
+#[derive(Args)]
+pub struct ConvertArgs {
+    /// Recordings (MCAP files), or folders searched for them.
+    #[arg(required = true)]
+    recordings: Vec<PathBuf>,
+    /// Table format.
+    #[arg(long, value_enum, default_value = "parquet")]
+    to: Format,
+    /// Output folder: samples.parquet and contacts.parquet (or .csv).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+const MATRIX: [&str; 5] = ["f1", "f2", "f3", "spread", "yaw"];
+
+fn write(table: &Table, out: &Path, name: &str, format: Format) -> Result<PathBuf> {
+    let path = out.join(format!("{name}.{}", if format == Format::Parquet { "parquet" } else { "csv" }));
+    match format {
+        Format::Parquet => table.write_parquet(&path).map(|_| ())?,
+        Format::Csv => table.write_csv(&path)?,
+    }
+    Ok(path)
+}
+
+pub fn convert(args: ConvertArgs) -> Result<Outcome> {
+    let files = expand_inputs(&args.recordings)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let mut samples = SampleColumns::default();
+    let mut contacts = ContactColumns::default();
+    let mut lossy = false;
+    for path in &files {
+        let recording = Recording::open(path)?;
+        for problem in &recording.problems {
+            eprintln!("warning: {}: {problem}", path.display());
+        }
+        lossy |= recording.is_lossy();
+        samples.add(&recording);
+        contacts.add(&recording);
+    }
+    let (sample_rows, contact_rows, contact_count) =
+        (samples.session.len(), contacts.session.len(), contacts.count);
+    let samples_path = write(&samples.table(), &args.out, "samples", args.to)?;
+    let contacts_path = write(&contacts.table(), &args.out, "contacts", args.to)?;
+    out!("{}: {sample_rows} rows", samples_path.display());
+    out!("{}: {contact_rows} rows ({contact_count} contacts)", contacts_path.display());
+    Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
+}
+
+/// `samples`: one row per joint per joint-state message.
+#[derive(Default)]
+struct SampleColumns {
+    session: Vec<u32>,
+    object: Vec<String>,
+    stamp_nanos: Vec<u64>,
+    topic: Vec<String>,
+    joint: Vec<String>,
+    position: Vec<f64>,
+    effort: Vec<Option<f64>>,
+}
+
+impl SampleColumns {
+    fn add(&mut self, recording: &Recording) {
+        for (topic, series) in
+            [(feel_log::HAND_TOPIC, &recording.hand), (feel_log::TABLE_TOPIC, &recording.table)]
+        {
+            let joints = series.names.len();
+            for (i, &stamp) in series.stamps_nanos.iter().enumerate() {
+                for (j, name) in series.names.iter().enumerate() {
+                    self.session.push(recording.meta.session);
+                    self.object.push(recording.meta.object.clone());
+                    self.stamp_nanos.push(stamp);
+                    self.topic.push(topic.to_owned());
+                    self.joint.push(name.clone());
+                    self.position.push(series.positions[i * joints + j]);
+                    self.effort.push(series.efforts.get(i * joints + j).copied());
+                }
+            }
+        }
+    }
+
+    fn table(self) -> Table {
+        let mut t = Table::new();
+        t.u32("session", self.session)
+            .str("object", self.object)
+            .u64("stamp_nanos", self.stamp_nanos)
+            .str("topic", self.topic)
+            .str("joint", self.joint)
+            .f64("position", self.position)
+            .opt_f64("effort", self.effort);
+        t
+    }
+}
+
+/// `contacts`: one row per hold sample of every contact, with its matrix row.
+#[derive(Default)]
+struct ContactColumns {
+    session: Vec<u32>,
+    object: Vec<String>,
+    contact: Vec<u32>,
+    location: Vec<u32>,
+    wrist_yaw_rad: Vec<f64>,
+    start_nanos: Vec<u64>,
+    end_nanos: Vec<u64>,
+    stops: [Vec<String>; FINGERS],
+    sample: Vec<u32>,
+    matrix: [Vec<f64>; 5],
+    /// Contacts added.
+    count: usize,
+}
+
+impl ContactColumns {
+    fn add(&mut self, recording: &Recording) {
+        for c in &recording.contacts {
+            self.count += 1;
+            for (j, row) in c.matrix.iter().enumerate() {
+                self.session.push(recording.meta.session);
+                self.object.push(recording.meta.object.clone());
+                self.contact.push(c.contact_index);
+                self.location.push(c.location as u32);
+                self.wrist_yaw_rad.push(c.wrist_yaw_rad);
+                self.start_nanos.push(c.start_nanos);
+                self.end_nanos.push(c.end_nanos);
+                for f in 0..FINGERS {
+                    self.stops[f].push(c.finger_stop[f].name().to_owned());
+                }
+                self.sample.push(j as u32);
+                for (m, v) in row.iter().enumerate() {
+                    self.matrix[m].push(*v);
+                }
+            }
+        }
+    }
+
+    fn table(self) -> Table {
+        let mut t = Table::new();
+        t.u32("session", self.session)
+            .str("object", self.object)
+            .u32("contact", self.contact)
+            .u32("location", self.location)
+            .f64("wrist_yaw_rad", self.wrist_yaw_rad)
+            .u64("start_nanos", self.start_nanos)
+            .u64("end_nanos", self.end_nanos);
+        let [s1, s2, s3] = self.stops;
+        t.str("stop_f1", s1).str("stop_f2", s2).str("stop_f3", s3).u32("sample", self.sample);
+        for (name, values) in MATRIX.iter().zip(self.matrix) {
+            t.f64(name, values);
+        }
+        t
+    }
+}
+
+#[derive(Subcommand)]
+pub enum ImportCommand {
+    /// A contacts table (as `feel convert` writes it, Parquet or CSV): one MCAP file per session.
+    Contacts {
+        /// The table.
+        table: PathBuf,
+        /// Locations of the protocol the contacts come from.
+        #[arg(long, default_value_t = 30)]
+        locations: usize,
+        /// Output folder (OBJECT/session-NN.mcap).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// A folder of per-contact CSV matrices (rows: samples; columns: finger 1-3,
+    /// spread, wrist yaw — the paper's layout). The location is the last number
+    /// in each file name; object and session come from the path
+    /// (…/OBJECT/session-NN/…) unless given.
+    Matrices {
+        /// The folder.
+        folder: PathBuf,
+        /// Object label (default: the folder's parent's name).
+        #[arg(long)]
+        object: Option<String>,
+        /// Session number (default: the number in the folder's name).
+        #[arg(long)]
+        session: Option<u32>,
+        /// Locations of the protocol.
+        #[arg(long, default_value_t = 30)]
+        locations: usize,
+        /// Sampling rate of the matrices' rows, Hz.
+        #[arg(long, default_value_t = 50)]
+        rate_hz: u32,
+        /// Output MCAP file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// One imported contact: where, when, and its matrix.
+struct ImportedContact {
+    index: u32,
+    location: usize,
+    wrist_yaw_rad: f64,
+    start_nanos: u64,
+    period_nanos: u64,
+    finger_stop: [FingerStop; FINGERS],
+    matrix: Vec<[f64; 5]>,
+}
+
+fn stop_from_name(name: &str) -> Result<FingerStop> {
+    [FingerStop::ForceThreshold, FingerStop::TravelLimit, FingerStop::Timeout]
+        .into_iter()
+        .find(|s| s.name() == name)
+        .with_context(|| format!("unknown finger stop '{name}' (expected force, travel-limit or timeout)"))
+}
+
+/// Writes imported contacts as a feel session. Joints the source does not
+/// have (outer links, finger 2's spread, strains, table x/y/z) are NaN.
+fn write_session(
+    out: &Path,
+    object: &str,
+    session: u32,
+    source: &Path,
+    locations: usize,
+    rate_hz: u32,
+    contacts: &[ImportedContact],
+) -> Result<()> {
+    let samples_per_contact = contacts.first().map_or(0, |c| c.matrix.len());
+    let meta = SessionMeta {
+        object: object.to_owned(),
+        session,
+        rig_kind: "import".into(),
+        rig_params: BTreeMap::from([("source".to_owned(), source.display().to_string())]),
+        seed: 0,
+        protocol: Protocol { locations, location_step_deg: 360.0 / locations as f64, samples_per_contact },
+        rate_hz,
+        feel_version: env!("CARGO_PKG_VERSION").into(),
+        extra: BTreeMap::new(),
+    };
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let mut writer = SessionWriter::create(out, &meta, WriterOptions::default())?;
+    let mut last_stamp: Option<u64> = None;
+    for c in contacts {
+        if c.matrix.len() != samples_per_contact {
+            bail!(
+                "{}: contact {} has {} samples, the first {samples_per_contact}",
+                source.display(),
+                c.index,
+                c.matrix.len()
+            );
+        }
+        if c.location >= locations {
+            bail!(
+                "{}: contact {} is at location {}, outside 0..{locations}",
+                source.display(),
+                c.index,
+                c.location
+            );
+        }
+        let samples: Vec<RigSample> = c
+            .matrix
+            .iter()
+            .enumerate()
+            .map(|(j, row)| RigSample {
+                stamp_nanos: c.start_nanos + j as u64 * c.period_nanos,
+                hand: HandState {
+                    spread_rad: [row[3], f64::NAN],
+                    inner_rad: [row[0], row[1], row[2]],
+                    outer_rad: [f64::NAN; FINGERS],
+                    strain: [f64::NAN; FINGERS],
+                },
+                table: TableState { x_m: f64::NAN, y_m: f64::NAN, z_m: f64::NAN, yaw_rad: row[4] },
+            })
+            .collect();
+        if let (Some(last), Some(first)) = (last_stamp, samples.first())
+            && first.stamp_nanos <= last
+        {
+            bail!("{}: contact {} starts before the previous one ends", source.display(), c.index);
+        }
+        last_stamp = samples.last().map(|s| s.stamp_nanos);
+        let run = ContactRun {
+            location: c.location,
+            yaw_rad: c.wrist_yaw_rad,
+            hold: 0..samples.len(),
+            samples,
+            finger_stop: c.finger_stop,
+        };
+        writer.write_contact(&run, c.index)?;
+    }
+    writer.finish()?;
+    Ok(())
+}
+
+pub fn import(command: ImportCommand) -> Result<Outcome> {
+    match command {
+        ImportCommand::Contacts { table, locations, out } => import_contacts(&table, locations, &out),
+        ImportCommand::Matrices { folder, object, session, locations, rate_hz, out } => {
+            import_matrices(&folder, object, session, locations, rate_hz, &out)
+        }
+    }
+}
+
+fn import_contacts(path: &Path, locations: usize, out: &Path) -> Result<Outcome> {
+    let t = ReadTable::open(path)?;
+    let (session, object, contact, location) =
+        (t.u32("session")?, t.str("object")?, t.u32("contact")?, t.u32("location")?);
+    let (yaw, start, end, sample) =
+        (t.f64("wrist_yaw_rad")?, t.u64("start_nanos")?, t.u64("end_nanos")?, t.u32("sample")?);
+    let stops = [t.str("stop_f1")?, t.str("stop_f2")?, t.str("stop_f3")?];
+    let columns: Vec<Vec<f64>> = MATRIX.iter().map(|m| t.f64(m)).collect::<Result<_, _>>()?;
+    // (object, session) → contact index → rows
+    let mut sessions: BTreeMap<(String, u32), BTreeMap<u32, Vec<usize>>> = BTreeMap::new();
+    for row in 0..t.rows() {
+        sessions
+            .entry((object[row].clone(), session[row]))
+            .or_default()
+            .entry(contact[row])
+            .or_default()
+            .push(row);
+    }
+    let mut written = 0;
+    for ((object, session), by_contact) in &sessions {
+        let mut contacts = Vec::new();
+        for (&index, rows) in by_contact {
+            let mut rows = rows.clone();
+            rows.sort_by_key(|&r| sample[r]);
+            if rows.iter().enumerate().any(|(i, &r)| sample[r] as usize != i) {
+                bail!(
+                    "{}: {object} session {session} contact {index}: sample numbers are not 0..{}",
+                    path.display(),
+                    rows.len()
+                );
+            }
+            let first = rows[0];
+            let n = rows.len() as u64;
+            let period = if n > 1 { (end[first] - start[first]) / (n - 1) } else { 20_000_000 };
+            let finger_stop = [
+                stop_from_name(&stops[0][first])?,
+                stop_from_name(&stops[1][first])?,
+                stop_from_name(&stops[2][first])?,
+            ];
+            contacts.push(ImportedContact {
+                index,
+                location: location[first] as usize,
+                wrist_yaw_rad: yaw[first],
+                start_nanos: start[first],
+                period_nanos: period,
+                finger_stop,
+                matrix: rows
+                    .iter()
+                    .map(|&r| [columns[0][r], columns[1][r], columns[2][r], columns[3][r], columns[4][r]])
+                    .collect(),
+            });
+        }
+        let rate = contacts.first().map_or(50, |c| (1_000_000_000 / c.period_nanos.max(1)) as u32);
+        let file = out.join(object).join(format!("session-{session:02}.mcap"));
+        write_session(&file, object, *session, path, locations, rate, &contacts)?;
+        out!("{}: {object} session {session}, {} contacts", file.display(), contacts.len());
+        written += 1;
+    }
+    if written == 0 {
+        bail!("{}: the table has no rows", path.display());
+    }
+    Ok(Outcome::Ok)
+}
+
+/// The last run of digits in `text`.
+fn last_number(text: &str) -> Option<u32> {
+    let digits: String = text
+        .chars()
+        .rev()
+        .skip_while(|c| !c.is_ascii_digit())
+        .take_while(char::is_ascii_digit)
+        .collect::<String>()
+        .chars()
+        .rev()
+        .collect();
+    digits.parse().ok()
+}
+
+fn import_matrices(
+    folder: &Path,
+    object: Option<String>,
+    session: Option<u32>,
+    locations: usize,
+    rate_hz: u32,
+    out: &Path,
+) -> Result<Outcome> {
+    let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let object = match object {
+        Some(o) => o,
+        None => folder
+            .parent()
+            .map(name)
+            .filter(|n| !n.is_empty())
+            .with_context(|| format!("{}: no object in the path; give --object", folder.display()))?,
+    };
+    let session = match session {
+        Some(s) => s,
+        None => last_number(&name(folder)).with_context(|| {
+            format!("{}: no session number in the folder name; give --session", folder.display())
+        })?,
+    };
+    if rate_hz == 0 {
+        bail!("--rate-hz must be positive");
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(folder)
+        .with_context(|| format!("reading {}", folder.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "csv"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        bail!("{}: no .csv files", folder.display());
+    }
+    let period = 1_000_000_000 / u64::from(rate_hz);
+    let mut contacts = Vec::new();
+    let mut next_start = 0u64;
+    for (index, file) in files.iter().enumerate() {
+        let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let location = last_number(&stem)
+            .with_context(|| format!("{}: no location number in the file name", file.display()))?
+            as usize;
+        let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+        let mut matrix = Vec::new();
+        for (line_number, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+            let fields: Vec<&str> = line.split([',', ';', '\t', ' ']).filter(|f| !f.is_empty()).collect();
+            let values: Result<Vec<f64>, _> = fields.iter().map(|f| f.trim().parse::<f64>()).collect();
+            match values {
+                Ok(v) if v.len() == 5 => matrix.push([v[0], v[1], v[2], v[3], v[4]]),
+                Ok(v) => bail!(
+                    "{}:{}: {} columns, expected 5 (finger 1-3, spread, wrist yaw)",
+                    file.display(),
+                    line_number + 1,
+                    v.len()
+                ),
+                // A header row is allowed on the first line.
+                Err(_) if line_number == 0 => {}
+                Err(_) => bail!("{}:{}: '{line}' is not five numbers", file.display(), line_number + 1),
+            }
+        }
+        if matrix.is_empty() {
+            bail!("{}: no samples", file.display());
+        }
+        let start = next_start;
+        next_start = start + (matrix.len() as u64 + 50) * period;
+        contacts.push(ImportedContact {
+            index: index as u32,
+            location,
+            wrist_yaw_rad: matrix[0][4],
+            start_nanos: start,
+            period_nanos: period,
+            finger_stop: [FingerStop::ForceThreshold; FINGERS],
+            matrix,
+        });
+    }
+    write_session(out, &object, session, folder, locations, rate_hz, &contacts)?;
+    out!("{}: {object} session {session}, {} contacts", out.display(), contacts.len());
+    Ok(Outcome::Ok)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_taken_from_the_end_of_names() {
+        assert_eq!(last_number("session-07"), Some(7));
+        assert_eq!(last_number("contact_3_loc12"), Some(12));
+        assert_eq!(last_number("box1"), Some(1));
+        assert_eq!(last_number("none"), None);
+    }
+}
