@@ -4,13 +4,12 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use feel_explore::{ExploreSpec, explore};
 use feel_model::{ModelFile, blake3_hex};
-use feel_policy::policy_by_name;
 use feel_record::SessionLabel;
 use feel_sim::{SimOptions, SimRig};
 
 use crate::Outcome;
 use crate::record::RigKind;
-use crate::replay::policy_names;
+use crate::replay::{live_policy, policy_names};
 
 #[derive(Args)]
 pub struct ExploreArgs {
@@ -23,7 +22,7 @@ pub struct ExploreArgs {
     /// Object on the base. Repeatable: the batch runs every object.
     #[arg(long = "object", required = true)]
     objects: Vec<String>,
-    /// Exploration policy (passive, familiarity, novelty). Repeatable.
+    /// Exploration policy (passive, familiarity, novelty, infogain). Repeatable.
     #[arg(long = "policy", required = true)]
     policies: Vec<String>,
     /// Belief threshold. Repeatable (the paper's real-time batch: 0.0, 0.5, 0.99).
@@ -76,8 +75,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let mut tally =
         vec![vec![vec![(0u32, 0u32, 0usize); args.objects.len()]; args.thresholds.len()]; names.len()];
     for (p, name) in names.iter().enumerate() {
-        let policy = policy_by_name(name, None)
-            .with_context(|| format!("policy '{name}' needs training contacts and cannot run live yet"))?;
+        let policy = live_policy(name, &model, &log_model)?;
         for (t, &threshold) in args.thresholds.iter().enumerate() {
             for (o, object) in args.objects.iter().enumerate() {
                 for r in 0..args.repeat {

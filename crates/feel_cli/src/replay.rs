@@ -104,6 +104,22 @@ pub fn policy_names(asked: &[String]) -> Result<Vec<&'static str>> {
     Ok(unique)
 }
 
+/// The policy called `name`; for a look-ahead policy (infogain) the training
+/// contacts are read from the model's recordings (checked unchanged).
+pub fn live_policy(
+    name: &str,
+    model: &ModelFile,
+    log_model: &feel_perception::LogModel,
+) -> Result<Box<dyn Policy>> {
+    if let Some(policy) = policy_by_name(name, None) {
+        return Ok(policy);
+    }
+    let dataset = model_recordings(model, &[])?;
+    let training =
+        feel_replay::training_likelihoods(model, log_model, &dataset).map_err(anyhow::Error::msg)?;
+    policy_by_name(name, Some(&training)).with_context(|| format!("unknown policy '{name}'"))
+}
+
 /// The recordings a model was trained and tested on, checked unchanged.
 pub fn model_recordings(model: &ModelFile, given: &[PathBuf]) -> Result<Dataset> {
     let files: Vec<PathBuf> = if given.is_empty() {
@@ -148,10 +164,8 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
                 path.display()
             );
         };
-        // Infogain would need the training contacts; the live policies that
-        // need none are checked here.
-        let policy = policy_by_name(&policy_name, None)
-            .with_context(|| format!("{}: policy '{policy_name}' cannot be verified here", path.display()))?;
+        let policy = live_policy(&policy_name, &model, &log_model)
+            .with_context(|| format!("{}: policy '{policy_name}'", path.display()))?;
         let checked = feel_explore::verify(&recording, policy.as_ref(), &log_model, &model.classes, &hash)?;
         out!("{}: {checked} decisions re-derived bit for bit", path.display());
     }

@@ -363,6 +363,18 @@ fn record_train_replay_explore_verify() {
     assert!(verify.status.success(), "{}", text(&verify.stderr));
     assert!(text(&verify.stdout).contains("re-derived bit for bit"));
 
+    // Infogain live reads the model's training recordings for its look-ahead.
+    let lookahead = scratch("live-infogain.mcap");
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args(["--object", "ball2", "--policy", "infogain", "--threshold", "0.9", "--out"])
+        .arg(&lookahead));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let verify = run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&lookahead));
+    assert!(verify.status.success(), "{}", text(&verify.stderr));
+    assert!(text(&verify.stdout).contains("re-derived bit for bit"));
+
     // The paper's real-time batch writes one session per episode and a summary.
     let batch = scratch("batch");
     let output = run(feel()

@@ -18,5 +18,5 @@ pub use engine::{
     ContactRef, EpisodeConfig, EpisodeEnd, EpisodeResult, Interestingness, ReplayError, ReplayOptions,
     ReplayResults, Step, StepView, TestContact, TestSet, Touch, Touched, episode_rng, replay, run_episode,
 };
-pub use from_model::likelihoods;
+pub use from_model::{likelihoods, training_likelihoods};
 pub use summary::{Row, summarise};
