@@ -5,10 +5,9 @@
 //! posterior takes.
 
 use feel_perception::{Histograms, ModelOptions, Posterior, TrainingContact};
+use feel_replay::{ContactRef, ReplayOptions, TestContact, TestSet, replay, summarise};
 use feel_rig::{OBJECT_NAMES, Protocol, perform_contact};
 use feel_sim::{SimOptions, SimRig};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 type Matrix = Vec<[f64; 5]>;
 
@@ -110,37 +109,31 @@ pub fn run(args: &[String]) -> Result<(), String> {
         print!(" {:>5.1}", 100.0 * *w as f64 / *t as f64);
     }
     println!();
-    // Passive exploration to a 0.99 posterior.
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    for threshold in [0.5, 0.9, 0.99] {
-        let (mut contacts_sum, mut errors, mut capped) = (0usize, 0usize, 0usize);
-        let episodes = 3000;
-        for _ in 0..episodes {
-            let class = rng.random_range(0..classes);
-            let mut posterior = Posterior::uniform(classes);
-            let mut t = 0;
-            loop {
-                t += 1;
-                let location = rng.random_range(0..locations);
-                let session = rng.random_range(0..5);
-                posterior.update(&likelihoods[class][session][location]);
-                if posterior.decision(threshold).is_some() {
-                    break;
-                }
-                if t == 100 {
-                    capped += 1;
-                    break;
-                }
-            }
-            contacts_sum += t;
-            if posterior.map_class() != class {
-                errors += 1;
+    // Passive exploration to a 0.99 posterior, with the replay engine itself.
+    let mut test = vec![vec![Vec::new(); locations]; classes];
+    for (class, sessions) in likelihoods.into_iter().enumerate() {
+        for (session, per_location) in sessions.into_iter().enumerate() {
+            for (location, log_likelihood) in per_location.into_iter().enumerate() {
+                let source = ContactRef { recording: session as u32, contact: location as u32 };
+                test[class][location].push(TestContact { source, log_likelihood });
             }
         }
+    }
+    let names: Vec<String> = OBJECT_NAMES.iter().map(|n| (*n).to_owned()).collect();
+    let test = TestSet::new(&names, test).map_err(|e| e.to_string())?;
+    let passive = feel_policy::policy_by_name("passive", None).ok_or("no passive policy")?;
+    let options = ReplayOptions {
+        thresholds: vec![0.5, 0.9, 0.99],
+        repeats: 3000,
+        seed,
+        cap: 100,
+        steps_below_repetition: 0,
+    };
+    let results = replay(&[passive.as_ref()], &test, &options, &|_| {}).map_err(|e| e.to_string())?;
+    for row in summarise(&results.episodes, 1, options.thresholds.len(), classes) {
         println!(
-            "passive, threshold {threshold}: error {:.1} %, mean contacts {:.1}, capped {capped}",
-            100.0 * errors as f64 / episodes as f64,
-            contacts_sum as f64 / episodes as f64
+            "passive, threshold {}: error {:.1} % (mean over objects), mean contacts {:.1}, capped {}",
+            options.thresholds[row.threshold], row.error_mean_percent, row.contacts_mean, row.capped
         );
     }
     Ok(())
