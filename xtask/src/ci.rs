@@ -107,6 +107,24 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
         "third-party readers on live sessions",
         Command::new(&python).arg(root.join("tests/third_party/check_recordings.py")).arg(&feel).arg(&live),
     )?;
+    // Rerun's own tools on `feel view`'s .rrd and on a plain recording.
+    let novelty = std::fs::read_dir(&live)
+        .map_err(|e| format!("{}: {e}", live.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().contains("novelty")))
+        .min()
+        .ok_or_else(|| format!("{}: no novelty session", live.display()))?;
+    step(
+        "third-party: rerun on feel view and recordings",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_view.py"))
+            .arg(&feel)
+            .arg(python.with_file_name("rerun"))
+            .arg(root.join("recordings/box1/session-07.mcap"))
+            .arg(&novelty)
+            .arg(scratch.join("results"))
+            .arg(scratch.join("view")),
+    )?;
     // The test suite runs last, so its summary closes the output.
     if nextest {
         step(

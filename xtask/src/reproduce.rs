@@ -2,7 +2,8 @@
 //! and the built-in simulator, with the release build of `feel`:
 //! train (sessions 1–5) → off-line replay of every policy (IV-A) → the
 //! real-time batch on the simulator (IV-B: β 0.0, 0.5, 0.99), each live
-//! session verified. Everything lands in `out/` (or the folder given).
+//! session verified → the report (`out/report/index.html`). Everything lands
+//! in `out/` (or the folder given).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -74,6 +75,8 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     ]);
     feel(&binary, &live)?;
     feel(&binary, &["replay", "--model", &model, "--verify", &realtime])?;
+    let report = path("report");
+    feel(&binary, &["report", &path("offline"), &realtime, "--out", &report])?;
     println!(
         "reproduce: done in {:.0} s; model, off-line results ({}) and real-time sessions ({}) are in {}",
         started.elapsed().as_secs_f64(),
@@ -81,5 +84,6 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
         realtime,
         out.display()
     );
+    println!("reproduce: report written to {}", out.join("report").join("index.html").display());
     Ok(())
 }

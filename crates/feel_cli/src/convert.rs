@@ -209,17 +209,26 @@ pub enum ImportCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// YARP `yarpdatadumper` logs: a joints port's folder (data.log lines
+    /// `counter stamp values…`, info.log) and a contacts port's folder whose
+    /// values are `location start|end` (or 0|1), marking each hold window.
+    /// Each window's samples are resampled to --samples rows, evenly spaced.
+    Yarp(crate::yarp::YarpArgs),
 }
 
 /// One imported contact: where, when, and its matrix.
-struct ImportedContact {
-    index: u32,
-    location: usize,
-    wrist_yaw_rad: f64,
-    start_nanos: u64,
-    period_nanos: u64,
-    finger_stop: [FingerStop; FINGERS],
-    matrix: Vec<[f64; 5]>,
+pub(crate) struct ImportedContact {
+    pub index: u32,
+    pub location: usize,
+    pub wrist_yaw_rad: f64,
+    /// Stamp of each matrix row.
+    pub stamps_nanos: Vec<u64>,
+    pub finger_stop: [FingerStop; FINGERS],
+    pub matrix: Vec<[f64; 5]>,
+}
+
+fn evenly_stamped(start: u64, period: u64, rows: usize) -> Vec<u64> {
+    (0..rows as u64).map(|j| start + j * period).collect()
 }
 
 fn stop_from_name(name: &str) -> Result<FingerStop> {
@@ -231,7 +240,7 @@ fn stop_from_name(name: &str) -> Result<FingerStop> {
 
 /// Writes imported contacts as a feel session. Joints the source does not
 /// have (outer links, finger 2's spread, strains, table x/y/z) are NaN.
-fn write_session(
+pub(crate) fn write_session(
     out: &Path,
     object: &str,
     session: u32,
@@ -279,7 +288,7 @@ fn write_session(
             .iter()
             .enumerate()
             .map(|(j, row)| RigSample {
-                stamp_nanos: c.start_nanos + j as u64 * c.period_nanos,
+                stamp_nanos: c.stamps_nanos[j],
                 hand: HandState {
                     spread_rad: [row[3], f64::NAN],
                     inner_rad: [row[0], row[1], row[2]],
@@ -314,6 +323,7 @@ pub fn import(command: ImportCommand) -> Result<Outcome> {
         ImportCommand::Matrices { folder, object, session, locations, rate_hz, out } => {
             import_matrices(&folder, object, session, locations, rate_hz, &out)
         }
+        ImportCommand::Yarp(args) => crate::yarp::import(&args),
     }
 }
 
@@ -360,8 +370,7 @@ fn import_contacts(path: &Path, locations: usize, out: &Path) -> Result<Outcome>
                 index,
                 location: location[first] as usize,
                 wrist_yaw_rad: yaw[first],
-                start_nanos: start[first],
-                period_nanos: period,
+                stamps_nanos: evenly_stamped(start[first], period, rows.len()),
                 finger_stop,
                 matrix: rows
                     .iter()
@@ -369,7 +378,10 @@ fn import_contacts(path: &Path, locations: usize, out: &Path) -> Result<Outcome>
                     .collect(),
             });
         }
-        let rate = contacts.first().map_or(50, |c| (1_000_000_000 / c.period_nanos.max(1)) as u32);
+        let rate = contacts
+            .first()
+            .and_then(|c| c.stamps_nanos.get(..2))
+            .map_or(50, |s| (1_000_000_000 / (s[1] - s[0]).max(1)) as u32);
         let file = out.join(object).join(format!("session-{session:02}.mcap"));
         write_session(&file, object, *session, path, locations, rate, &contacts)?;
         out!("{}: {object} session {session}, {} contacts", file.display(), contacts.len());
@@ -465,8 +477,7 @@ fn import_matrices(
             index: index as u32,
             location,
             wrist_yaw_rad: matrix[0][4],
-            start_nanos: start,
-            period_nanos: period,
+            stamps_nanos: evenly_stamped(start, period, matrix.len()),
             finger_stop: [FingerStop::ForceThreshold; FINGERS],
             matrix,
         });

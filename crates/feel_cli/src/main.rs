@@ -28,7 +28,10 @@ mod info;
 mod model;
 mod record;
 mod replay;
+mod report;
 mod train;
+mod view;
+mod yarp;
 
 use std::process::ExitCode;
 
@@ -58,10 +61,14 @@ enum Command {
     /// Replay recorded test sessions under exploration policies and belief thresholds (off-line),
     /// or --verify the decisions of a live session.
     Replay(replay::ReplayArgs),
+    /// Figures, tables beside the paper's and provenance from results: index.html, summary.md, SVG/PNG.
+    Report(report::ReportArgs),
     /// Explore live on a rig: every contact performed and recorded, with each decision.
     Explore(explore::ExploreArgs),
     /// Write recordings as tidy tables (samples, contacts) for polars: Parquet or CSV.
     Convert(convert::ConvertArgs),
+    /// Show recordings, live sessions and replay results in the Rerun viewer (or write an .rrd file).
+    View(view::ViewArgs),
     /// Bring data from elsewhere into feel's MCAP format.
     #[command(subcommand)]
     Import(convert::ImportCommand),
@@ -84,9 +91,11 @@ fn main() -> ExitCode {
         Command::Model(command) => model::run(command),
         Command::Classify(args) => classify::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Report(args) => report::run(args),
         Command::Explore(args) => explore::run(args),
         Command::Convert(args) => convert::convert(args),
         Command::Import(command) => convert::import(command),
+        Command::View(args) => view::run(args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

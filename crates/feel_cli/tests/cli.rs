@@ -408,6 +408,114 @@ fn record_train_replay_explore_verify() {
         .arg(set.join("box1/session-03.mcap")));
     assert_eq!(verify.status.code(), Some(1));
     assert!(text(&verify.stderr).contains("not a live exploration session"), "{}", text(&verify.stderr));
+
+    report_and_view(&set, &model, &other, &a, &batch, &live);
+}
+
+/// `feel report` over off-line results and live sessions, `feel view` into an .rrd.
+fn report_and_view(set: &Path, model: &Path, other: &Path, offline: &Path, batch: &Path, live: &Path) {
+    let (r1, r2) = (scratch("report-1"), scratch("report-2"));
+    for r in [&r1, &r2] {
+        let output = run(feel()
+            .arg("report")
+            .args([offline, batch, live])
+            .args(["--at", "0.9,0.99", "--timelines", "2", "--png-scale", "1", "--out"])
+            .arg(r));
+        assert!(output.status.success(), "{}", text(&output.stderr));
+        assert!(text(&output.stdout).contains("index.html"), "{}", text(&output.stdout));
+    }
+    let names: Vec<String> = std::fs::read_dir(r1.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    for expected in [
+        "offline_error_vs_threshold.svg",
+        "offline_error_vs_threshold.png",
+        "offline_reaction_time.png",
+        "offline_speed_accuracy.svg",
+        "offline_infogain_confusion_b0.99.svg",
+        "offline_familiarity_interestingness_b0.90.png",
+        "realtime_error_vs_threshold.svg",
+        "realtime_familiarity_confusion_b0.90.svg",
+        "realtime_familiarity_interestingness_b0.90.svg",
+        "realtime_passive_timeline_b0.50.png",
+        "realtime_novelty_timeline_b0.00.svg",
+    ] {
+        assert!(names.iter().any(|n| n == expected), "{expected} not in {names:?}");
+    }
+    for file in names
+        .iter()
+        .filter(|n| n.ends_with(".svg"))
+        .map(|n| format!("figures/{n}"))
+        .chain(["summary.md", "index.html"].map(String::from))
+    {
+        let (x, y) = (std::fs::read(r1.join(&file)).unwrap(), std::fs::read(r2.join(&file)).unwrap());
+        assert!(x == y, "{file} differs between two reports of the same results");
+    }
+    let summary = std::fs::read_to_string(r1.join("summary.md")).unwrap();
+    for expected in [
+        "## Beside the paper",
+        "| real-time | novelty | 0.50 |",
+        "| off-line | passive | 0.99 |",
+        "28.5",
+        "## Provenance",
+    ] {
+        assert!(summary.contains(expected), "'{expected}' missing from summary.md:\n{summary}");
+    }
+
+    // Results of another model are refused unless asked for.
+    let elsewhere = scratch("live-other-model.mcap");
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(other)
+        .args(["--object", "ball1", "--policy", "passive", "--threshold", "0.5", "--out"])
+        .arg(&elsewhere));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let output =
+        run(feel().arg("report").arg(offline).arg(&elsewhere).arg("--out").arg(scratch("report-mixed")));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("--allow-mixed"), "{}", text(&output.stderr));
+    let output = run(feel()
+        .arg("report")
+        .arg(offline)
+        .arg(&elsewhere)
+        .args(["--allow-mixed", "--out"])
+        .arg(scratch("report-mixed")));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    // Missing and malformed inputs are clear errors.
+    let output = run(feel().arg("report").arg(scratch("no-such-results")).arg("--out").arg(scratch("r-x")));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("no-such-results: no such file"), "{}", text(&output.stderr));
+    let output =
+        run(feel().arg("report").arg(set.join("box1/session-03.mcap")).arg("--out").arg(scratch("r-y")));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("not a live exploration session"), "{}", text(&output.stderr));
+    assert_no_panic(&output);
+
+    // feel view: a recording, a live session and replay results in one .rrd.
+    let rrd = scratch("view.rrd");
+    let output = run(feel()
+        .arg("view")
+        .arg(set.join("box1/session-03.mcap"))
+        .arg(live)
+        .arg(offline)
+        .args(["--episodes", "1", "--out"])
+        .arg(&rrd));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let said = text(&output.stdout);
+    assert!(said.contains("logged 2 sessions") && said.contains("16 replay episodes"), "{said}");
+    let bytes = std::fs::read(&rrd).unwrap();
+    assert!(
+        bytes.len() > 10_000 && bytes.starts_with(b"RRF2"),
+        "{} bytes, starts {:?}",
+        bytes.len(),
+        &bytes[..4]
+    );
+    // --spawn without a viewer says how to get one.
+    let output = run(feel().arg("view").arg(live).arg("--spawn").env("PATH", ""));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("pip install rerun-sdk==0.36"), "{}", text(&output.stderr));
+    let _ = model;
 }
 
 #[test]
@@ -507,5 +615,103 @@ fn import_refuses_bad_tables_and_matrices() {
     assert_eq!(output.status.code(), Some(1));
     let err = text(&output.stderr);
     assert!(err.contains("not-contacts.csv") && err.contains("no column 'session'"), "{err}");
+    assert_no_panic(&output);
+}
+
+/// A YARP dump of a hand at 100 Hz (degrees) and a contact port marking two
+/// hold windows, as yarpdatadumper writes them.
+fn yarp_dump(dir: &Path) -> (PathBuf, PathBuf) {
+    let (joints, contacts) = (dir.join("hand"), dir.join("contacts"));
+    for d in [&joints, &contacts] {
+        std::fs::create_dir_all(d).unwrap();
+    }
+    std::fs::write(joints.join("info.log"), "Type: Bottle;\n[1700000000.0] /bh8/state:o [connected]\n")
+        .unwrap();
+    std::fs::write(
+        contacts.join("info.log"),
+        "Type: Bottle;\n[1700000000.0] /explore/contact:o [connected]\n",
+    )
+    .unwrap();
+    let mut data = String::new();
+    // 4 s of samples: value columns spread, f1, f2, f3, (unused), yaw — out of order on purpose.
+    for i in 0..400u32 {
+        let t = 1_700_000_000.0 + f64::from(i) * 0.01;
+        let v = f64::from(i);
+        data.push_str(&format!(
+            "{i} {t:.6} ({:.3} {:.3} {:.3} {:.3}) 7 {:.3}\n",
+            v * 0.1,
+            v,
+            v + 0.5,
+            v + 0.25,
+            v * 0.01
+        ));
+    }
+    std::fs::write(joints.join("data.log"), data).unwrap();
+    std::fs::write(
+        contacts.join("data.log"),
+        "0 1700000000.500000 3 start\n1 1700000001.500000 3 end\n2 1700000002.000000 4 0\n3 1700000003.000000 4 1\n",
+    )
+    .unwrap();
+    (joints, contacts)
+}
+
+#[test]
+fn yarp_dumps_import_as_sessions() {
+    let (joints, contacts) = yarp_dump(&scratch("yarp"));
+    let out = scratch("yarp.mcap");
+    let output = run(feel()
+        .args(["import", "yarp"])
+        .arg(&joints)
+        .arg("--contacts")
+        .arg(&contacts)
+        .args(["--columns", "f1=1,f2=2,f3=3,spread=0,yaw=5", "--object", "ball2", "--session", "4", "--out"])
+        .arg(&out));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stdout).contains("2 contacts from 400 joint samples at 100 Hz"),
+        "{}",
+        text(&output.stdout)
+    );
+    let recording = Recording::open(&out).unwrap();
+    assert_eq!((recording.meta.object.as_str(), recording.meta.session), ("ball2", 4));
+    assert!(recording.meta.rig_params["source"].contains("/bh8/state:o"), "{:?}", recording.meta.rig_params);
+    assert_eq!(recording.contacts.len(), 2);
+    let c = &recording.contacts[0];
+    assert_eq!((c.location, c.matrix.len()), (3, 50));
+    // Window 0.5–1.5 s holds samples 50..=150 (101); row k is sample 50 + floor(k·101/50).
+    let deg = std::f64::consts::PI / 180.0;
+    for (k, row) in c.matrix.iter().enumerate() {
+        let i = f64::from(50 + (k as u32 * 101) / 50);
+        let expected = [i * deg, (i + 0.5) * deg, (i + 0.25) * deg, i * 0.1 * deg, i * 0.01 * deg];
+        for (got, want) in row.iter().zip(expected) {
+            assert!((got - want).abs() < 1e-12, "row {k}: {row:?} vs {expected:?}");
+        }
+    }
+    assert_eq!(recording.contacts[1].location, 4);
+    // An imported session trains like any other (one class, though: just check it reads).
+    let info = run(feel().arg("info").arg(&out));
+    assert_eq!(info.status.code(), Some(0), "{}", text(&info.stderr));
+
+    // Bad dumps name the file and line.
+    std::fs::write(contacts.join("data.log"), "0 1700000000.5 3 start\n1 1700000000.6 3 end\n").unwrap();
+    let output = run(feel()
+        .args(["import", "yarp"])
+        .arg(&joints)
+        .arg("--contacts")
+        .arg(&contacts)
+        .args(["--columns", "f1=1,f2=2,f3=3,spread=0,yaw=5", "--object", "ball2", "--session", "4", "--out"])
+        .arg(scratch("yarp-bad.mcap")));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("fewer than --samples 50"), "{}", text(&output.stderr));
+    std::fs::write(joints.join("data.log"), "0 1700000000.0 1 2 3\nnot-a-counter 1.0 2\n").unwrap();
+    let output = run(feel()
+        .args(["import", "yarp"])
+        .arg(&joints)
+        .arg("--contacts")
+        .arg(&contacts)
+        .args(["--columns", "f1=1,f2=2,f3=3,spread=0,yaw=5", "--object", "ball2", "--session", "4", "--out"])
+        .arg(scratch("yarp-bad.mcap")));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("hand/data.log:2"), "{}", text(&output.stderr));
     assert_no_panic(&output);
 }

@@ -32,8 +32,8 @@ use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
 use parry3d_f64::shape::Capsule;
 
-pub use hand::{FingerLinks, HandPose, coupled_outer_rad, finger_links};
-pub use objects::{ObjectModel, object_model};
+pub use hand::{FingerLinks, HandPose, LINK_RADIUS_M, coupled_outer_rad, finger_links};
+pub use objects::{ObjectModel, object_model, top_outline_mm};
 
 use noise::{Noise, Stream};
 
@@ -178,6 +178,23 @@ impl SimOptions {
             copy.fields_mut().into_iter().map(|(k, v)| (k.to_owned(), format!("{v:e}"))).collect();
         params.insert("rate_hz".into(), self.rate_hz.to_string());
         params
+    }
+
+    /// The options a session's metadata recorded (`feel.session` rig
+    /// parameters); keys that are not parameters (object dimensions, noise
+    /// seed) are skipped, missing ones keep their defaults.
+    pub fn from_params(params: &BTreeMap<String, String>) -> Result<SimOptions, String> {
+        let mut options = SimOptions::default();
+        let names = SimOptions::parameter_names();
+        for (name, text) in params {
+            if !names.contains(&name.as_str()) {
+                continue;
+            }
+            let value: f64 =
+                text.parse().map_err(|_| format!("sim parameter {name}: '{text}' is not a number"))?;
+            options.set(name, value)?;
+        }
+        Ok(options)
     }
 
     /// Names of the parameters [`SimOptions::set`] accepts.
@@ -561,6 +578,19 @@ mod tests {
             let mut rig = SimRig::new(object, 1, 1, SimOptions::default()).unwrap();
             feel_rig::contract::check_rig(&mut rig, &[0, 1, 29, 7, 7]).unwrap();
         }
+    }
+
+    #[test]
+    fn options_come_back_from_the_recorded_parameters() {
+        let mut options = SimOptions::default();
+        options.set("hold_creep_sd_rad", 0.01).unwrap();
+        options.set("rate_hz", 100.0).unwrap();
+        let rig = SimRig::new("box1", 3, 7, options.clone()).unwrap();
+        let back = SimOptions::from_params(&feel_rig::Rig::description(&rig).params).unwrap();
+        assert_eq!(back, options);
+        let mut bad = feel_rig::Rig::description(&rig).params;
+        bad.insert("hold_creep_sd_rad".into(), "lots".into());
+        assert!(SimOptions::from_params(&bad).unwrap_err().contains("'lots'"));
     }
 
     #[test]

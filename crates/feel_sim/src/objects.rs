@@ -88,6 +88,39 @@ pub fn object_model(name: &str) -> Option<ObjectModel> {
     Some(model)
 }
 
+/// The object's outline seen from above, in its own frame (x, y in mm,
+/// counter-clockwise): what a report draws the 30 locations around. A
+/// location's wrist yaw θ points the hand's x axis (fingers 1 and 2) along
+/// (cos θ, sin θ) in this frame.
+pub fn top_outline_mm(name: &str) -> Option<Vec<[f64; 2]>> {
+    let rectangle = |hx: f64, hy: f64| vec![[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]];
+    let ellipse = |a: f64, b: f64| {
+        (0..72)
+            .map(|k| {
+                let t = f64::from(k) * std::f64::consts::PI / 36.0;
+                [a * libm::cos(t), b * libm::sin(t)]
+            })
+            .collect()
+    };
+    Some(match name {
+        "triangle" => {
+            let circumradius = 85.0 / 3f64.sqrt();
+            (0..3)
+                .map(|k| {
+                    let angle = f64::from(k) * 2.0 * std::f64::consts::PI / 3.0;
+                    [circumradius * libm::cos(angle), circumradius * libm::sin(angle)]
+                })
+                .collect()
+        }
+        "cylinder" => rectangle(35.0, 60.0),
+        "ball1" => ellipse(40.0, 40.0),
+        "ball2" => ellipse(40.0, 47.0),
+        "box1" => rectangle(30.0, 40.0),
+        "box2" => rectangle(30.0, 46.0),
+        _ => return None,
+    })
+}
+
 fn convex_hull(points: &[Vector]) -> SharedShape {
     match ConvexPolyhedron::from_convex_hull(points) {
         Some(hull) => SharedShape::new(hull),
@@ -114,4 +147,28 @@ fn ellipsoid(a: f64, b: f64, c: f64) -> SharedShape {
         }
     }
     convex_hull(&points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outlines_lie_on_the_solids_widest_section() {
+        for name in feel_rig::OBJECT_NAMES {
+            let model = object_model(name).unwrap();
+            let outline = top_outline_mm(name).unwrap();
+            assert!(outline.len() >= 3, "{name}");
+            // The outline is the section through the centre for every shape here.
+            for [x, y] in outline {
+                let point = Vector::new(x / 1000.0, y / 1000.0, 0.0);
+                let distance = model.shape.distance_to_local_point(point, false);
+                let inside = model.shape.contains_local_point(point);
+                // 1 mm: the ellipsoid is a faceted approximation.
+                assert!(distance < 1e-3 || inside, "{name} ({x}, {y}): {distance} m off the solid");
+                let outside = Vector::new(x / 1000.0 * 1.05, y / 1000.0 * 1.05, 0.0);
+                assert!(!model.shape.contains_local_point(outside), "{name} ({x}, {y}) is inside the solid");
+            }
+        }
+    }
 }

@@ -120,6 +120,13 @@ impl Table {
             .map_err(|e| TableError::Polars { path: path.into(), reason: e.to_string() })
     }
 
+    /// The table as a [`ReadTable`] in memory (for aggregation without a
+    /// file); `name` stands for the file in error messages.
+    pub fn into_read(self, name: &Path) -> Result<ReadTable, TableError> {
+        let frame = self.frame(name)?;
+        Ok(ReadTable { path: name.into(), frame })
+    }
+
     /// Writes the table as Parquet (zstd, statistics on, written serially so
     /// the bytes do not depend on the thread count). Returns the file size.
     pub fn write_parquet(&self, path: &Path) -> Result<u64, TableError> {
@@ -143,7 +150,29 @@ impl Table {
     }
 }
 
+/// One aggregate of [`ReadTable::group`], named by its output column.
+#[derive(Debug, Clone, Copy)]
+pub enum Agg<'a> {
+    /// Rows in the group.
+    Count(&'a str),
+    /// Sum of an integer or boolean column (as `u64`; `true` counts 1).
+    Sum {
+        /// The input column.
+        column: &'a str,
+        /// The output column.
+        out: &'a str,
+    },
+    /// Mean of a numeric column (as `f64`).
+    Mean {
+        /// The input column.
+        column: &'a str,
+        /// The output column.
+        out: &'a str,
+    },
+}
+
 /// A table read back from Parquet or CSV, with typed column access.
+#[derive(Debug, Clone)]
 pub struct ReadTable {
     path: PathBuf,
     frame: DataFrame,
@@ -173,6 +202,44 @@ impl ReadTable {
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.frame.height()
+    }
+
+    /// The file it came from (or the name given to an in-memory table).
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Group by `keys` and aggregate, with polars: one row per distinct key
+    /// combination, in the order the combinations first appear.
+    pub fn group(&self, keys: &[&str], aggs: &[Agg<'_>]) -> Result<ReadTable, TableError> {
+        for name in keys.iter().copied().chain(aggs.iter().filter_map(|a| match a {
+            Agg::Count(_) => None,
+            Agg::Sum { column, .. } | Agg::Mean { column, .. } => Some(*column),
+        })) {
+            if self.frame.column(name).is_err() {
+                return Err(TableError::Polars {
+                    path: self.path.clone(),
+                    reason: format!("no column '{name}'"),
+                });
+            }
+        }
+        let exprs: Vec<Expr> = aggs
+            .iter()
+            .map(|a| match *a {
+                Agg::Count(out) => len().cast(DataType::UInt64).alias(out),
+                Agg::Sum { column, out } => col(column).cast(DataType::UInt64).sum().alias(out),
+                Agg::Mean { column, out } => col(column).cast(DataType::Float64).mean().alias(out),
+            })
+            .collect();
+        let frame = self
+            .frame
+            .clone()
+            .lazy()
+            .group_by_stable(keys.iter().map(|k| col(*k)).collect::<Vec<_>>())
+            .agg(exprs)
+            .collect()
+            .map_err(|e| TableError::Polars { path: self.path.clone(), reason: e.to_string() })?;
+        Ok(ReadTable { path: self.path.clone(), frame })
     }
 
     fn column(&self, name: &str, dtype: &DataType) -> Result<Column, TableError> {
@@ -214,6 +281,12 @@ impl ReadTable {
         Ok(c.f64().map_err(|e| self.typed_error(name, e))?.into_no_null_iter().collect())
     }
 
+    /// A column as booleans.
+    pub fn bool(&self, name: &str) -> Result<Vec<bool>, TableError> {
+        let c = self.column(name, &DataType::Boolean)?;
+        Ok(c.bool().map_err(|e| self.typed_error(name, e))?.iter().map(|v| v.unwrap_or(false)).collect())
+    }
+
     /// A column as strings.
     pub fn str(&self, name: &str) -> Result<Vec<String>, TableError> {
         let c = self.column(name, &DataType::String)?;
@@ -228,6 +301,33 @@ impl ReadTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn group_counts_sums_and_means_in_first_appearance_order() {
+        let mut t = Table::new();
+        t.str("p", ["b", "a", "b", "a", "b"].map(String::from).to_vec())
+            .u32("n", vec![1, 2, 3, 4, 5])
+            .bool("ok", vec![true, false, true, true, false]);
+        let read = t.into_read(Path::new("memory")).unwrap();
+        let g = read
+            .group(
+                &["p"],
+                &[
+                    Agg::Count("rows"),
+                    Agg::Sum { column: "n", out: "n_sum" },
+                    Agg::Sum { column: "ok", out: "ok_sum" },
+                    Agg::Mean { column: "n", out: "n_mean" },
+                ],
+            )
+            .unwrap();
+        assert_eq!(g.str("p").unwrap(), ["b", "a"]);
+        assert_eq!(g.u64("rows").unwrap(), [3, 2]);
+        assert_eq!(g.u64("n_sum").unwrap(), [9, 6]);
+        assert_eq!(g.u64("ok_sum").unwrap(), [2, 1]);
+        assert_eq!(g.f64("n_mean").unwrap(), [3.0, 3.0]);
+        let err = read.group(&["q"], &[Agg::Count("rows")]).unwrap_err().to_string();
+        assert!(err.contains("memory") && err.contains("no column 'q'"), "{err}");
+    }
 
     #[test]
     fn ragged_columns_are_refused() {

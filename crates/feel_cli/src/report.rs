@@ -1,0 +1,54 @@
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use feel_report::{ReportOptions, inputs::Inputs, report};
+
+use crate::Outcome;
+use crate::replay::parse_thresholds;
+
+#[derive(Args)]
+pub struct ReportArgs {
+    /// Off-line results folders (from feel replay), live session files or folders of them (from feel explore).
+    #[arg(required = true)]
+    results: Vec<PathBuf>,
+    /// Report folder: index.html, summary.md, figures/.
+    #[arg(long)]
+    out: PathBuf,
+    /// Thresholds of the confusion matrices and interestingness maps.
+    #[arg(long, default_value = "0.99")]
+    at: String,
+    /// Live sessions drawn per object in each timeline figure (0 for none).
+    #[arg(long, default_value_t = 1)]
+    timelines: usize,
+    /// Report results from different models side by side (each model's curves apart).
+    #[arg(long)]
+    allow_mixed: bool,
+    /// PNG size relative to the SVG.
+    #[arg(long, default_value_t = 2.0)]
+    png_scale: f32,
+}
+
+pub fn run(args: ReportArgs) -> Result<Outcome> {
+    let at = parse_thresholds(&args.at)?;
+    if !(0.25..=8.0).contains(&args.png_scale) {
+        anyhow::bail!("--png-scale {} is outside 0.25–8", args.png_scale);
+    }
+    let inputs = Inputs::load(&args.results)?;
+    let options = ReportOptions {
+        at,
+        timelines_per_object: args.timelines,
+        allow_mixed: args.allow_mixed,
+        png_scale: args.png_scale,
+        feel_version: env!("CARGO_PKG_VERSION").to_owned(),
+    };
+    let written = report(&inputs, &options, &args.out)?;
+    out!(
+        "report: {} off-line results, {} live episodes, {} figures",
+        inputs.offline.len(),
+        inputs.live.len(),
+        written.figures.len()
+    );
+    out!("wrote {} and {}", written.index.display(), written.summary.display());
+    Ok(Outcome::Ok)
+}

@@ -1,0 +1,49 @@
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+use feel_view::{ViewOptions, log_inputs, open};
+
+use crate::Outcome;
+
+#[derive(Args)]
+pub struct ViewArgs {
+    /// Recordings and live sessions (.mcap, or folders of them) and replay results folders (with run.json).
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// The .rrd file to write (default: feel.rrd), to open later with `rerun FILE.rrd`.
+    #[arg(long, conflicts_with = "spawn")]
+    out: Option<PathBuf>,
+    /// Start a Rerun viewer (the `rerun` executable on PATH) and stream to it.
+    #[arg(long)]
+    spawn: bool,
+    /// Episodes per policy and threshold drawn from replay results.
+    #[arg(long, default_value_t = 3)]
+    episodes: u32,
+}
+
+pub fn run(args: ViewArgs) -> Result<Outcome> {
+    let out =
+        if args.spawn { None } else { Some(args.out.clone().unwrap_or_else(|| PathBuf::from("feel.rrd"))) };
+    if let Some(out) = &out
+        && out.extension().is_none_or(|e| e != "rrd")
+    {
+        bail!("{}: the output must be an .rrd file", out.display());
+    }
+    let rec = open(out.as_deref(), args.spawn)?;
+    let logged = log_inputs(&rec, &args.inputs, &ViewOptions { episodes: args.episodes })?;
+    drop(rec);
+    out!(
+        "logged {} sessions ({} hand samples, {} contacts, {} decisions) and {} replay episodes",
+        logged.sessions,
+        logged.samples,
+        logged.contacts,
+        logged.decisions,
+        logged.episodes
+    );
+    match out {
+        Some(out) => out!("wrote {}; open it with `rerun {}`", out.display(), out.display()),
+        None => out!("streamed to the Rerun viewer"),
+    }
+    Ok(Outcome::Ok)
+}

@@ -1,0 +1,283 @@
+//! Reading what a report is made from: off-line results folders (`run.json`
+//! and its Parquet tables, written by `feel replay`) and live sessions (MCAP
+//! files with `/feel/decision`, written by `feel explore`).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use feel_log::Recording;
+use feel_model::blake3_hex;
+use feel_tables::{ReadTable, Table};
+use serde_json::Value;
+
+use crate::ReportError;
+
+/// One off-line results folder.
+#[derive(Debug, Clone)]
+pub struct OfflineRun {
+    /// The folder.
+    pub dir: PathBuf,
+    /// `run.json`, as written.
+    pub run: Value,
+    /// BLAKE3 of the model the results came from.
+    pub model_blake3: String,
+    /// The model's classes, in order.
+    pub classes: Vec<String>,
+    /// `episodes.parquet`.
+    pub episodes: ReadTable,
+    /// `interestingness.parquet`, if present.
+    pub interestingness: Option<ReadTable>,
+}
+
+/// One decision step of a live episode.
+#[derive(Debug, Clone)]
+pub struct LiveStep {
+    /// Location touched.
+    pub location: u8,
+    /// Posterior after the contact, one per class.
+    pub posterior: Vec<f64>,
+    /// Interestingness per location after the contact (empty if unused).
+    pub interestingness: Vec<f64>,
+}
+
+/// One episode of a live session.
+#[derive(Debug, Clone)]
+pub struct LiveEpisode {
+    /// The session file.
+    pub path: PathBuf,
+    /// BLAKE3 of the session file.
+    pub file_blake3: String,
+    /// Ground truth: the object on the rig.
+    pub object: String,
+    /// Session number.
+    pub session: u32,
+    /// Episode within the session.
+    pub episode: u32,
+    /// Policy.
+    pub policy: String,
+    /// Belief threshold.
+    pub threshold: f64,
+    /// BLAKE3 of the model that drove it.
+    pub model_blake3: String,
+    /// Class names.
+    pub classes: Vec<String>,
+    /// Every step, in order.
+    pub steps: Vec<LiveStep>,
+    /// Decided class (empty if the episode never finished).
+    pub decided_class: String,
+    /// Stopped by the cap.
+    pub capped: bool,
+    /// Rig kind and feel version, from the session metadata.
+    pub rig_kind: String,
+    /// feel version that recorded it.
+    pub feel_version: String,
+}
+
+/// Everything given to a report.
+#[derive(Debug, Clone, Default)]
+pub struct Inputs {
+    /// Off-line results, in the order given.
+    pub offline: Vec<OfflineRun>,
+    /// Finished live episodes, in the order given (files sorted within a folder).
+    pub live: Vec<LiveEpisode>,
+}
+
+fn bad(path: &Path, reason: impl Into<String>) -> ReportError {
+    ReportError::Input { path: path.to_path_buf(), reason: reason.into() }
+}
+
+impl Inputs {
+    /// Reads each path: a results folder (with `run.json`), a folder of live
+    /// sessions (`*.mcap`), a `run.json`, or a live session file.
+    pub fn load(paths: &[PathBuf]) -> Result<Inputs, ReportError> {
+        let mut inputs = Inputs::default();
+        if paths.is_empty() {
+            return Err(ReportError::NoInputs);
+        }
+        for path in paths {
+            if path.is_dir() {
+                if path.join("run.json").is_file() {
+                    inputs.offline.push(read_offline(path)?);
+                    continue;
+                }
+                let mut sessions: Vec<PathBuf> = std::fs::read_dir(path)
+                    .map_err(|e| bad(path, e.to_string()))?
+                    .filter_map(|entry| entry.ok().map(|e| e.path()))
+                    .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+                    .collect();
+                if sessions.is_empty() {
+                    return Err(bad(
+                        path,
+                        "neither a results folder (no run.json) nor a folder of live sessions (no .mcap files)",
+                    ));
+                }
+                sessions.sort();
+                for session in sessions {
+                    inputs.live.extend(read_live(&session)?);
+                }
+            } else if path.file_name().is_some_and(|n| n == "run.json") {
+                let dir = path.parent().unwrap_or(Path::new("."));
+                inputs.offline.push(read_offline(dir)?);
+            } else if path.extension().is_some_and(|e| e == "mcap") {
+                inputs.live.extend(read_live(path)?);
+            } else if !path.exists() {
+                return Err(bad(path, "no such file or folder"));
+            } else {
+                return Err(bad(path, "not a results folder, run.json or live session (.mcap)"));
+            }
+        }
+        Ok(inputs)
+    }
+
+    /// The distinct models the results came from, in first-seen order.
+    pub fn models(&self) -> Vec<String> {
+        let mut seen: Vec<String> = Vec::new();
+        let all =
+            self.offline.iter().map(|r| &r.model_blake3).chain(self.live.iter().map(|e| &e.model_blake3));
+        for hash in all {
+            if !seen.contains(hash) {
+                seen.push(hash.clone());
+            }
+        }
+        seen
+    }
+
+    /// The class names of every input, in first-seen order.
+    pub fn classes(&self) -> Vec<String> {
+        let mut seen: Vec<String> = Vec::new();
+        let all =
+            self.offline.iter().flat_map(|r| &r.classes).chain(self.live.iter().flat_map(|e| &e.classes));
+        for class in all {
+            if !seen.contains(class) {
+                seen.push(class.clone());
+            }
+        }
+        seen
+    }
+
+    /// The live episodes as a table with `episodes.parquet`'s columns, for
+    /// the same aggregation.
+    pub fn live_episode_table(&self) -> Result<ReadTable, ReportError> {
+        let e = &self.live;
+        let mut table = Table::new();
+        table
+            .str("policy", e.iter().map(|x| x.policy.clone()).collect())
+            .str("model_blake3", e.iter().map(|x| x.model_blake3.clone()).collect())
+            .f64("threshold", e.iter().map(|x| x.threshold).collect())
+            .str("true_class", e.iter().map(|x| x.object.clone()).collect())
+            .str("decided_class", e.iter().map(|x| x.decided_class.clone()).collect())
+            .bool("correct", e.iter().map(|x| x.object == x.decided_class).collect())
+            .u32("contacts", e.iter().map(|x| x.steps.len() as u32).collect())
+            .bool("capped", e.iter().map(|x| x.capped).collect());
+        Ok(table.into_read(Path::new("live sessions"))?)
+    }
+}
+
+fn read_offline(dir: &Path) -> Result<OfflineRun, ReportError> {
+    let run_path = dir.join("run.json");
+    let text = std::fs::read_to_string(&run_path).map_err(|e| bad(&run_path, e.to_string()))?;
+    let run: Value = serde_json::from_str(&text).map_err(|e| bad(&run_path, format!("not JSON: {e}")))?;
+    if run.get("command").and_then(Value::as_str) != Some("replay") {
+        return Err(bad(&run_path, "not written by feel replay (no \"command\": \"replay\")"));
+    }
+    let model_blake3 = run
+        .pointer("/model/blake3")
+        .and_then(Value::as_str)
+        .ok_or_else(|| bad(&run_path, "no model.blake3"))?
+        .to_owned();
+    let classes: Vec<String> = run
+        .get("classes")
+        .and_then(Value::as_array)
+        .map(|a| a.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect())
+        .filter(|c: &Vec<String>| !c.is_empty())
+        .ok_or_else(|| bad(&run_path, "no classes"))?;
+    let episodes = ReadTable::open(&dir.join("episodes.parquet"))?;
+    for column in ["policy", "threshold", "true_class", "decided_class", "correct", "contacts", "capped"] {
+        // Typed reads report a missing or mistyped column with the file's name.
+        match column {
+            "threshold" => drop(episodes.f64(column)?),
+            "contacts" => drop(episodes.u32(column)?),
+            "correct" | "capped" => drop(episodes.bool(column)?),
+            _ => drop(episodes.str(column)?),
+        }
+    }
+    for class in episodes.str("true_class")?.iter().chain(&episodes.str("decided_class")?) {
+        if !classes.contains(class) {
+            return Err(bad(
+                &dir.join("episodes.parquet"),
+                format!("class '{class}' is not in run.json's classes"),
+            ));
+        }
+    }
+    let interest_path = dir.join("interestingness.parquet");
+    let interestingness = if interest_path.exists() { Some(ReadTable::open(&interest_path)?) } else { None };
+    Ok(OfflineRun { dir: dir.to_path_buf(), run, model_blake3, classes, episodes, interestingness })
+}
+
+fn read_live(path: &Path) -> Result<Vec<LiveEpisode>, ReportError> {
+    let bytes = std::fs::read(path).map_err(|e| bad(path, e.to_string()))?;
+    let recording = Recording::from_bytes(path, &bytes)?;
+    if recording.decisions.is_empty() {
+        return Err(bad(path, "no /feel/decision messages: a recording, not a live exploration session"));
+    }
+    let meta = &recording.meta;
+    let model_blake3 = meta
+        .extra
+        .get("explore.model_blake3")
+        .cloned()
+        .ok_or_else(|| bad(path, "metadata has no explore.model_blake3"))?;
+    let file_blake3 = blake3_hex(&bytes);
+    let mut episodes: BTreeMap<u32, LiveEpisode> = BTreeMap::new();
+    for d in &recording.decisions {
+        if d.posterior.len() != d.classes.len() {
+            return Err(bad(
+                path,
+                format!(
+                    "/feel/decision episode {} step {}: {} posterior values for {} classes",
+                    d.episode,
+                    d.step,
+                    d.posterior.len(),
+                    d.classes.len()
+                ),
+            ));
+        }
+        let episode = episodes.entry(d.episode).or_insert_with(|| LiveEpisode {
+            path: path.to_path_buf(),
+            file_blake3: file_blake3.clone(),
+            object: meta.object.clone(),
+            session: meta.session,
+            episode: d.episode,
+            policy: d.policy.clone(),
+            threshold: d.threshold,
+            model_blake3: model_blake3.clone(),
+            classes: d.classes.clone(),
+            steps: Vec::new(),
+            decided_class: String::new(),
+            capped: false,
+            rig_kind: meta.rig_kind.clone(),
+            feel_version: meta.feel_version.clone(),
+        });
+        if d.step as usize != episode.steps.len() + 1 {
+            return Err(bad(
+                path,
+                format!(
+                    "/feel/decision episode {}: step {} follows step {}",
+                    d.episode,
+                    d.step,
+                    episode.steps.len()
+                ),
+            ));
+        }
+        episode.steps.push(LiveStep {
+            location: d.location_index,
+            posterior: d.posterior.clone(),
+            interestingness: d.interestingness.clone(),
+        });
+        if d.done {
+            episode.decided_class = d.decided_class.clone();
+            episode.capped = d.capped;
+        }
+    }
+    // An episode cut short (the session was interrupted) has no decision to report.
+    Ok(episodes.into_values().filter(|e| !e.decided_class.is_empty()).collect())
+}

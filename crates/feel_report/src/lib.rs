@@ -1,0 +1,686 @@
+//! `feel report`: the paper's figures and tables from any results — off-line
+//! replay folders, live sessions, or both — as a self-contained
+//! `index.html`, `summary.md` and `figures/*.svg|png`. A pure function of
+//! its inputs: nothing dated, random or machine-dependent is written.
+
+mod doc;
+pub mod inputs;
+mod plot;
+mod png;
+pub mod stats;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use doc::Block;
+use inputs::{Inputs, LiveEpisode};
+use serde_json::Value;
+use stats::{Mode, Point, Series, SeriesKey};
+use thiserror::Error;
+
+/// What can go wrong making a report.
+#[derive(Debug, Error)]
+pub enum ReportError {
+    /// No results were given.
+    #[error("no results given: name replay folders (with run.json) or live session files")]
+    NoInputs,
+    /// A results file or folder is missing or malformed.
+    #[error("{path}: {reason}")]
+    Input {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A table could not be read.
+    #[error(transparent)]
+    Table(#[from] feel_tables::TableError),
+    /// A live session could not be read.
+    #[error(transparent)]
+    Log(#[from] feel_log::LogError),
+    /// Results from different models, without `allow_mixed`.
+    #[error(
+        "the results come from {count} different models ({list}); pass --allow-mixed to report them side by side"
+    )]
+    MixedModels {
+        /// How many.
+        count: usize,
+        /// Their hashes (shortened) and where each was seen.
+        list: String,
+    },
+    /// A figure could not be drawn.
+    #[error("drawing {figure}: {reason}")]
+    Plot {
+        /// The figure.
+        figure: String,
+        /// Why.
+        reason: String,
+    },
+    /// Writing the report failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+/// How to make the report.
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
+    /// Thresholds for confusion matrices and interestingness maps.
+    pub at: Vec<f64>,
+    /// Live sessions drawn per object in each timeline figure.
+    pub timelines_per_object: usize,
+    /// Allow results from different models (each model's series apart).
+    pub allow_mixed: bool,
+    /// PNG scale relative to the SVG size.
+    pub png_scale: f32,
+    /// The feel version writing the report.
+    pub feel_version: String,
+}
+
+impl Default for ReportOptions {
+    fn default() -> ReportOptions {
+        ReportOptions {
+            at: vec![0.99],
+            timelines_per_object: 1,
+            allow_mixed: false,
+            png_scale: 2.0,
+            feel_version: String::new(),
+        }
+    }
+}
+
+/// What was written.
+#[derive(Debug, Clone)]
+pub struct Written {
+    /// `index.html`.
+    pub index: PathBuf,
+    /// `summary.md`.
+    pub summary: PathBuf,
+    /// Figure stems, in report order.
+    pub figures: Vec<String>,
+}
+
+/// The paper's numbers (SPEC §7), as text: (error %, contacts).
+fn paper(mode: Mode, policy: &str, threshold: f64) -> Option<(&'static str, &'static str)> {
+    let at = |b: f64| (threshold - b).abs() < 1e-9;
+    match mode {
+        Mode::Offline if at(0.99) => match policy {
+            "passive" => Some(("12.5", "≈9")),
+            "familiarity" => Some(("5", ">9")),
+            "novelty" => Some(("2", "≈9")),
+            _ => None,
+        },
+        Mode::Offline => None,
+        Mode::Live => {
+            let rt = if at(0.0) {
+                "≈2"
+            } else if at(0.99) {
+                "15–16"
+            } else {
+                "—"
+            };
+            let error = match (policy, at(0.0), at(0.5), at(0.99)) {
+                ("passive", true, _, _) => "28.5",
+                ("passive", _, true, _) => "18.3",
+                ("passive", _, _, true) => "10.0",
+                ("familiarity", true, _, _) => "24",
+                ("familiarity", _, true, _) => "12.2",
+                ("familiarity", _, _, true) => "4",
+                ("novelty", true, _, _) => "13.3",
+                ("novelty", _, true, _) => "9.8",
+                ("novelty", _, _, true) => "1",
+                _ => return None,
+            };
+            Some((error, rt))
+        }
+    }
+}
+
+fn pm(mean: f64, sd: f64, digits: usize) -> String {
+    if mean.is_finite() { format!("{mean:.digits$} ± {sd:.digits$}") } else { "—".into() }
+}
+
+fn ci(p: &Point) -> String {
+    format!("{:.1}–{:.1}", p.error_ci.0, p.error_ci.1)
+}
+
+fn short(hash: &str) -> &str {
+    &hash[..hash.len().min(12)]
+}
+
+struct Figures {
+    out: PathBuf,
+    scale: f32,
+    stems: Vec<String>,
+}
+
+impl Figures {
+    fn add(
+        &mut self,
+        stem: String,
+        caption: String,
+        svg: Result<String, Box<dyn std::error::Error + Send + Sync>>,
+    ) -> Result<Block, ReportError> {
+        let svg = svg.map_err(|e| ReportError::Plot { figure: stem.clone(), reason: e.to_string() })?;
+        let png = png::render(&svg, self.scale)
+            .map_err(|reason| ReportError::Plot { figure: stem.clone(), reason })?;
+        let dir = self.out.join("figures");
+        write(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+        write(&dir.join(format!("{stem}.png")), &png)?;
+        self.stems.push(stem.clone());
+        Ok(Block::Figure(stem, caption, svg))
+    }
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
+    std::fs::write(path, bytes).map_err(|source| ReportError::Io { path: path.into(), source })
+}
+
+fn threshold_slug(threshold: f64) -> String {
+    format!("b{threshold:.2}")
+}
+
+/// Writes the report for `inputs` into `out`.
+pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Written, ReportError> {
+    let models = inputs.models();
+    if models.len() > 1 && !options.allow_mixed {
+        let list = models
+            .iter()
+            .map(|m| {
+                let seen = inputs
+                    .offline
+                    .iter()
+                    .filter(|r| &r.model_blake3 == m)
+                    .map(|r| r.dir.display().to_string())
+                    .chain(
+                        inputs
+                            .live
+                            .iter()
+                            .filter(|e| &e.model_blake3 == m)
+                            .map(|e| e.path.display().to_string()),
+                    )
+                    .next()
+                    .unwrap_or_default();
+                format!("{} in {seen}", short(m))
+            })
+            .collect::<Vec<_>>()
+            .join("; ");
+        return Err(ReportError::MixedModels { count: models.len(), list });
+    }
+    let classes = inputs.classes();
+    let all = stats::series(inputs, &classes)?;
+    for dir in [out.to_path_buf(), out.join("figures")] {
+        std::fs::create_dir_all(&dir).map_err(|source| ReportError::Io { path: dir.clone(), source })?;
+    }
+    let mut figures = Figures { out: out.to_path_buf(), scale: options.png_scale, stems: Vec::new() };
+    let mut blocks = vec![Block::Heading(1, "feel report".into())];
+    blocks.push(Block::Text(format!(
+        "{} off-line results folder(s), {} live episode(s), {} model(s), classes: {}. Error rates are per object, then mean ± sd over objects (SPEC §5); the 95 % interval is the Wilson score interval of the pooled error rate over all episodes of the row.",
+        inputs.offline.len(),
+        inputs.live.len(),
+        models.len(),
+        classes.join(", ")
+    )));
+
+    blocks.push(Block::Heading(2, "Beside the paper".into()));
+    comparison(&all, &mut blocks);
+
+    for mode in [Mode::Offline, Mode::Live] {
+        let series: Vec<&Series> = all.iter().filter(|s| s.key.mode == mode).collect();
+        if series.is_empty() {
+            continue;
+        }
+        let title = mode.title();
+        blocks.push(Block::Heading(2, format!("{} results", capitalise(title))));
+        blocks.push(full_table(&series));
+        let slug = mode.slug();
+        let error = |p: &Point| (p.threshold, p.error_mean, Some(p.error_sd));
+        blocks.push(figures.add(
+            format!("{slug}_error_vs_threshold"),
+            format!("Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (dashed)."),
+            plot::curves(&plot::Curves {
+                title: format!("Error vs belief threshold ({title})"),
+                x_label: "belief threshold β",
+                y_label: "error (%)",
+                series: &series,
+                value: &error,
+                x_range: Some((0.0, 1.0)),
+                label_thresholds: false,
+                y_max: Some(100.0),
+            }),
+        )?);
+        let contacts = |p: &Point| (p.threshold, p.contacts_mean, Some(p.contacts_sd));
+        blocks.push(figures.add(
+            format!("{slug}_reaction_time"),
+            format!("Reaction time against belief threshold, {title} (paper Fig. 5B): mean contacts to decision over objects (solid), ± sd (dashed)."),
+            plot::curves(&plot::Curves {
+                title: format!("Reaction time vs belief threshold ({title})"),
+                x_label: "belief threshold β",
+                y_label: "contacts to decision",
+                series: &series,
+                value: &contacts,
+                x_range: Some((0.0, 1.0)),
+                label_thresholds: false,
+                y_max: None,
+            }),
+        )?);
+        let trade = |p: &Point| (p.contacts_mean, p.error_mean, None);
+        blocks.push(figures.add(
+            format!("{slug}_speed_accuracy"),
+            format!("Speed–accuracy trade-off, {title}: mean error against mean contacts, one point per belief threshold; the first and last thresholds are labelled."),
+            plot::curves(&plot::Curves {
+                title: format!("Speed–accuracy trade-off ({title})"),
+                x_label: "mean contacts to decision",
+                y_label: "error (%)",
+                series: &series,
+                value: &trade,
+                x_range: None,
+                label_thresholds: true,
+                y_max: Some(100.0),
+            }),
+        )?);
+        for &threshold in &options.at {
+            for s in &series {
+                let Some(point) = s.at(threshold) else { continue };
+                blocks.push(figures.add(
+                    format!("{}_confusion_{}", s.key.slug(), threshold_slug(threshold)),
+                    format!(
+                        "Confusion matrix, {}, {title}, β = {threshold:.2} ({} episodes; rows: true object, columns: decision; paper Fig. 6C–E).",
+                        s.key.label(),
+                        point.episodes
+                    ),
+                    plot::confusion(
+                        &format!("{} ({title}), β = {threshold:.2}: error {:.1} %", s.key.label(), point.error_mean),
+                        &classes,
+                        &point.confusion,
+                    ),
+                )?);
+            }
+        }
+        for (key, threshold, panels) in maps(inputs, mode, &options.at, &classes)? {
+            blocks.push(figures.add(
+                format!("{}_interestingness_{}", key.slug(), threshold_slug(threshold)),
+                format!(
+                    "Interestingness maps, {}, {title}, β = {threshold:.2} (paper Fig. 7): the 30 locations (wrist yaw 12° apart; each marker in the direction of fingers 1 and 2) around each object's outline seen from above, shaded by the mean interestingness over all steps of episodes on that object; darker is higher.",
+                    key.label()
+                ),
+                plot::interestingness(
+                    &format!("Mean interestingness per location: {} ({title}), β = {threshold:.2}", key.label()),
+                    &panels,
+                ),
+            )?);
+        }
+        if mode == Mode::Live {
+            for (key, threshold, episodes) in timeline_groups(inputs, &all, options.timelines_per_object) {
+                let panels: Vec<plot::TimelinePanel> = episodes
+                    .iter()
+                    .map(|e| plot::TimelinePanel {
+                        title: format!(
+                            "{} #{}: {} ({}), {} contact{}{}",
+                            e.object,
+                            e.session,
+                            e.decided_class,
+                            if e.decided_class == e.object { "right" } else { "wrong" },
+                            e.steps.len(),
+                            if e.steps.len() == 1 { "" } else { "s" },
+                            if e.capped { ", capped" } else { "" }
+                        ),
+                        posterior: e.steps.iter().map(|s| s.posterior.clone()).collect(),
+                        locations: e.steps.iter().map(|s| s.location).collect(),
+                    })
+                    .collect();
+                let classes = &episodes[0].classes;
+                blocks.push(figures.add(
+                    format!("{}_timeline_{}", key.slug(), threshold_slug(threshold)),
+                    format!(
+                        "Live sessions, {}, β = {threshold:.2}: the posterior over classes after each contact, the threshold (dashed) and the location of each contact (numbers along the top); the first {} session(s) of each object.",
+                        key.label(),
+                        options.timelines_per_object
+                    ),
+                    plot::timelines(&format!("Live sessions: {}, β = {threshold:.2}", key.label()), classes, threshold, &panels),
+                )?);
+            }
+        }
+    }
+
+    blocks.push(Block::Heading(2, "Provenance".into()));
+    provenance(inputs, options, &mut blocks);
+
+    let summary = out.join("summary.md");
+    write(&summary, doc::markdown(&blocks).as_bytes())?;
+    let index = out.join("index.html");
+    write(&index, doc::html("feel report", &blocks).as_bytes())?;
+    Ok(Written { index, summary, figures: figures.stems })
+}
+
+fn capitalise(text: &str) -> String {
+    let mut chars = text.chars();
+    chars.next().map_or_else(String::new, |c| c.to_uppercase().collect::<String>() + chars.as_str())
+}
+
+fn comparison(all: &[Series], blocks: &mut Vec<Block>) {
+    let header = |first: &str| {
+        [
+            first,
+            "policy",
+            "β",
+            "episodes",
+            "error % (mean ± sd)",
+            "95 % CI",
+            "contacts (mean ± sd)",
+            "paper error %",
+            "paper contacts",
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let mut rows = Vec::new();
+    for (mode, thresholds) in [(Mode::Offline, vec![0.99]), (Mode::Live, vec![0.0, 0.5, 0.99])] {
+        for s in all.iter().filter(|s| s.key.mode == mode) {
+            for &b in &thresholds {
+                let paper = paper(mode, &s.key.policy, b);
+                let Some(p) = s.at(b) else {
+                    if let Some((e, c)) = paper {
+                        let mut row = vec![mode.title().into(), s.key.label(), format!("{b:.2}")];
+                        row.extend(["—", "—", "—", "—", e, c].map(String::from));
+                        rows.push(row);
+                    }
+                    continue;
+                };
+                let (e, c) = paper.unwrap_or(("—", "—"));
+                rows.push(vec![
+                    mode.title().into(),
+                    s.key.label(),
+                    format!("{b:.2}"),
+                    p.episodes.to_string(),
+                    pm(p.error_mean, p.error_sd, 1),
+                    ci(p),
+                    pm(p.contacts_mean, p.contacts_sd, 1),
+                    e.into(),
+                    c.into(),
+                ]);
+            }
+        }
+    }
+    if rows.is_empty() {
+        blocks.push(Block::Text(
+            "No results at the paper's thresholds (off-line 0.99; real-time 0.0, 0.5, 0.99).".into(),
+        ));
+    } else {
+        blocks.push(Block::Table(header("mode"), rows));
+    }
+    blocks.push(Block::Text(
+        "Paper (SPEC §7): off-line, smallest error at β = 0.99: passive 12.5 %, familiarity 5 %, novelty 2 %, reaction time up to about 9 contacts (passive, novelty), larger for familiarity. Real-time, at β = 0.0 / 0.5 / 0.99: passive 28.5 / 18.3 / 10.0 %, familiarity 24 / 12.2 / 4 %, novelty 13.3 / 9.8 / 1 %; about 2 contacts at β = 0 and 15–16 at β = 0.99. The paper's figures are from the real robot and give no intervals; infogain is not in the paper.".into(),
+    ));
+}
+
+fn full_table(series: &[&Series]) -> Block {
+    let header =
+        ["policy", "β", "episodes", "error % (mean ± sd)", "95 % CI", "contacts (mean ± sd)", "capped"]
+            .map(String::from)
+            .to_vec();
+    let rows = series
+        .iter()
+        .flat_map(|s| {
+            s.points.iter().map(|p| {
+                vec![
+                    s.key.label(),
+                    format!("{:.2}", p.threshold),
+                    p.episodes.to_string(),
+                    pm(p.error_mean, p.error_sd, 2),
+                    ci(p),
+                    pm(p.contacts_mean, p.contacts_sd, 2),
+                    p.capped.to_string(),
+                ]
+            })
+        })
+        .collect();
+    Block::Table(header, rows)
+}
+
+type MapSums = BTreeMap<(SeriesKey, u64), BTreeMap<String, Vec<(f64, u64)>>>;
+
+/// Interestingness per (series, β): per class, per location (weighted sum, steps).
+fn maps(
+    inputs: &Inputs,
+    mode: Mode,
+    at: &[f64],
+    classes: &[String],
+) -> Result<Vec<(SeriesKey, f64, Vec<plot::MapPanel>)>, ReportError> {
+    let mixed = inputs.models().len() > 1;
+    let key = |policy: &str, model: &str| SeriesKey {
+        mode,
+        policy_rank: feel_policy::POLICY_NAMES.iter().position(|p| *p == policy).unwrap_or(usize::MAX),
+        policy: policy.to_owned(),
+        model: if mixed { model.to_owned() } else { String::new() },
+    };
+    let wanted = |b: f64| at.iter().any(|a| (a - b).abs() < 1e-9);
+    let mut sums = MapSums::new();
+    let mut add = |k: SeriesKey, b: f64, class: &str, location: usize, value: f64, steps: u64| {
+        let per_class = sums.entry((k, b.to_bits())).or_default();
+        let cells = per_class.entry(class.to_owned()).or_default();
+        if cells.len() <= location {
+            cells.resize(location + 1, (0.0, 0));
+        }
+        if steps > 0 && value.is_finite() {
+            cells[location].0 += value * steps as f64;
+            cells[location].1 += steps;
+        }
+    };
+    match mode {
+        Mode::Offline => {
+            for run in &inputs.offline {
+                let Some(table) = &run.interestingness else { continue };
+                let (policy, threshold, class) =
+                    (table.str("policy")?, table.f64("threshold")?, table.str("class")?);
+                let (location, mean, steps) =
+                    (table.u32("location")?, table.f64("mean_interestingness")?, table.u64("steps")?);
+                for i in 0..policy.len() {
+                    if wanted(threshold[i]) {
+                        let k = key(&policy[i], &run.model_blake3);
+                        add(k, threshold[i], &class[i], location[i] as usize, mean[i], steps[i]);
+                    }
+                }
+            }
+        }
+        Mode::Live => {
+            for e in inputs.live.iter().filter(|e| wanted(e.threshold)) {
+                for step in e.steps.iter().filter(|s| !s.interestingness.is_empty()) {
+                    for (location, &value) in step.interestingness.iter().enumerate() {
+                        add(key(&e.policy, &e.model_blake3), e.threshold, &e.object, location, value, 1);
+                    }
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for ((k, bits), per_class) in sums {
+        let panels: Vec<plot::MapPanel> = classes
+            .iter()
+            .filter_map(|class| {
+                let cells = per_class.get(class)?;
+                let outline = feel_sim::top_outline_mm(class)?;
+                let values =
+                    cells.iter().map(|&(sum, n)| if n == 0 { f64::NAN } else { sum / n as f64 }).collect();
+                Some(plot::MapPanel { object: class.clone(), outline, values })
+            })
+            .collect();
+        if panels.iter().any(|p| p.values.iter().any(|v| v.is_finite())) {
+            out.push((k, f64::from_bits(bits), panels));
+        }
+    }
+    Ok(out)
+}
+
+/// Live episodes to draw: per live series and threshold, the first `per_object` of each object.
+fn timeline_groups<'a>(
+    inputs: &'a Inputs,
+    all: &[Series],
+    per_object: usize,
+) -> Vec<(SeriesKey, f64, Vec<&'a LiveEpisode>)> {
+    let mut out = Vec::new();
+    if per_object == 0 {
+        return out;
+    }
+    for s in all.iter().filter(|s| s.key.mode == Mode::Live) {
+        for p in &s.points {
+            let mut chosen: Vec<&LiveEpisode> = Vec::new();
+            let mut objects: Vec<&str> = Vec::new();
+            let mut matching: Vec<&LiveEpisode> = inputs
+                .live
+                .iter()
+                .filter(|e| {
+                    e.policy == s.key.policy
+                        && e.threshold.to_bits() == p.threshold.to_bits()
+                        && (s.key.model.is_empty() || e.model_blake3 == s.key.model)
+                })
+                .collect();
+            let rank = |o: &str| e_rank(&inputs.classes(), o);
+            matching.sort_by(|a, b| {
+                (rank(&a.object), a.session, a.episode, &a.path).cmp(&(
+                    rank(&b.object),
+                    b.session,
+                    b.episode,
+                    &b.path,
+                ))
+            });
+            for e in matching {
+                if objects.iter().filter(|o| **o == e.object).count() < per_object {
+                    objects.push(&e.object);
+                    chosen.push(e);
+                }
+            }
+            if !chosen.is_empty() {
+                out.push((s.key.clone(), p.threshold, chosen));
+            }
+        }
+    }
+    out
+}
+
+fn e_rank(classes: &[String], object: &str) -> usize {
+    classes.iter().position(|c| c == object).unwrap_or(usize::MAX)
+}
+
+fn json_text(value: Option<&Value>) -> String {
+    match value {
+        None | Some(Value::Null) => "—".into(),
+        Some(Value::String(s)) => s.clone(),
+        Some(v) => v.to_string(),
+    }
+}
+
+fn provenance(inputs: &Inputs, options: &ReportOptions, blocks: &mut Vec<Block>) {
+    blocks.push(Block::Text(format!(
+        "Report written by feel {}; confusion matrices and maps at β = {}; {} timeline(s) per object; mixed models {}.",
+        if options.feel_version.is_empty() { "(unknown version)" } else { &options.feel_version },
+        options.at.iter().map(|b| format!("{b:.2}")).collect::<Vec<_>>().join(", "),
+        options.timelines_per_object,
+        if options.allow_mixed { "allowed" } else { "refused" }
+    )));
+    for run in &inputs.offline {
+        let r = &run.run;
+        blocks.push(Block::Heading(3, format!("Off-line results: {}", run.dir.display())));
+        let fields = [
+            ("feel version", json_text(r.get("feel_version"))),
+            ("model", json_text(r.pointer("/model/path"))),
+            ("model BLAKE3", run.model_blake3.clone()),
+            ("model options", json_text(r.get("model_options"))),
+            ("split", json_text(r.get("split"))),
+            ("policies", json_text(r.get("policies"))),
+            ("thresholds", json_text(r.get("thresholds"))),
+            ("repetitions", json_text(r.get("repeats"))),
+            ("seed", json_text(r.get("seed"))),
+            ("cap", json_text(r.get("cap"))),
+            ("steps kept", json_text(r.get("steps_repeats"))),
+        ];
+        blocks.push(Block::Table(
+            vec!["".into(), "value".into()],
+            fields.into_iter().map(|(k, v)| vec![k.to_owned(), v]).collect(),
+        ));
+        let recordings: Vec<Vec<String>> = r
+            .get("recordings")
+            .and_then(Value::as_array)
+            .map(|list| {
+                list.iter()
+                    .map(|s| {
+                        vec![
+                            json_text(s.get("path")),
+                            json_text(s.get("object")),
+                            json_text(s.get("session")),
+                            if s.get("test").and_then(Value::as_bool) == Some(true) {
+                                "test"
+                            } else {
+                                "train"
+                            }
+                            .into(),
+                            json_text(s.get("blake3")),
+                        ]
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        blocks.push(Block::Details(
+            format!("{} recordings", recordings.len()),
+            vec![Block::Table(
+                ["recording", "object", "session", "role", "BLAKE3"].map(String::from).to_vec(),
+                recordings,
+            )],
+        ));
+    }
+    if !inputs.live.is_empty() {
+        blocks.push(Block::Heading(3, "Live sessions".into()));
+        let rows: Vec<Vec<String>> = inputs
+            .live
+            .iter()
+            .map(|e| {
+                vec![
+                    e.path.display().to_string(),
+                    e.object.clone(),
+                    e.session.to_string(),
+                    e.policy.clone(),
+                    format!("{:.2}", e.threshold),
+                    e.decided_class.clone(),
+                    e.steps.len().to_string(),
+                    e.rig_kind.clone(),
+                    e.feel_version.clone(),
+                    short(&e.model_blake3).to_owned(),
+                    e.file_blake3.clone(),
+                ]
+            })
+            .collect();
+        blocks.push(Block::Details(
+            format!("{} live episodes", rows.len()),
+            vec![Block::Table(
+                [
+                    "session file",
+                    "object",
+                    "session",
+                    "policy",
+                    "β",
+                    "decided",
+                    "contacts",
+                    "rig",
+                    "feel",
+                    "model",
+                    "file BLAKE3",
+                ]
+                .map(String::from)
+                .to_vec(),
+                rows,
+            )],
+        ));
+        let models: Vec<String> = inputs
+            .live
+            .iter()
+            .map(|e| e.model_blake3.clone())
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        blocks.push(Block::Text(format!("Live sessions' model BLAKE3: {}.", models.join(", "))));
+    }
+}

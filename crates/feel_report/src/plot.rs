@@ -1,0 +1,492 @@
+//! The figures, drawn with plotters into SVG strings. Colours are the
+//! Okabe–Ito palette (distinguishable with the common colour-vision
+//! deficiencies) and every series also has its own marker; shaded maps use a
+//! single-hue blue scale, as the paper's Fig. 7.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::stats::{Point, Series};
+
+type DrawResult<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+const FONT: &str = "sans-serif";
+
+/// Okabe–Ito: orange, blue, bluish green, reddish purple, vermillion, sky blue, black.
+const PALETTE: [RGBColor; 7] = [
+    RGBColor(0xE6, 0x9F, 0x00),
+    RGBColor(0x00, 0x72, 0xB2),
+    RGBColor(0x00, 0x9E, 0x73),
+    RGBColor(0xCC, 0x79, 0xA7),
+    RGBColor(0xD5, 0x5E, 0x00),
+    RGBColor(0x56, 0xB4, 0xE9),
+    RGBColor(0x00, 0x00, 0x00),
+];
+
+fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// ColorBrewer "Blues", white to dark blue.
+const BLUES: [(u8, u8, u8); 9] = [
+    (0xf7, 0xfb, 0xff),
+    (0xde, 0xeb, 0xf7),
+    (0xc6, 0xdb, 0xef),
+    (0x9e, 0xca, 0xe1),
+    (0x6b, 0xae, 0xd6),
+    (0x42, 0x92, 0xc6),
+    (0x21, 0x71, 0xb5),
+    (0x08, 0x51, 0x9c),
+    (0x08, 0x30, 0x6b),
+];
+
+/// The blue scale at `t` in [0, 1].
+fn blues(t: f64) -> RGBColor {
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let x = t * (BLUES.len() - 1) as f64;
+    let i = (x.floor() as usize).min(BLUES.len() - 2);
+    let f = x - i as f64;
+    let mix = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * f).round() as u8;
+    let (a, b) = (BLUES[i], BLUES[i + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Draws a marker of kind `kind` (circle, triangle, square, diamond, …).
+fn marker<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    kind: usize,
+    at: (i32, i32),
+    size: i32,
+    colour: RGBColor,
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (x, y) = at;
+    let style = colour.filled();
+    match kind % 4 {
+        0 => area.draw(&Circle::new(at, size, style))?,
+        1 => area.draw(&Polygon::new(
+            vec![(x, y - size - 1), (x - size - 1, y + size), (x + size + 1, y + size)],
+            style,
+        ))?,
+        2 => area.draw(&Rectangle::new([(x - size, y - size), (x + size, y + size)], style))?,
+        _ => area.draw(&Polygon::new(
+            vec![(x, y - size - 2), (x + size + 1, y), (x, y + size + 2), (x - size - 1, y)],
+            style,
+        ))?,
+    }
+    Ok(())
+}
+
+fn svg(
+    width: u32,
+    height: u32,
+    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> DrawResult<()>,
+) -> DrawResult<String> {
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (width, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        draw(&root)?;
+        root.present()?;
+    }
+    Ok(out)
+}
+
+/// A curve's point: x, y and the ± sd drawn dashed around y, if any.
+pub type XY = (f64, f64, Option<f64>);
+
+/// A line figure: one curve per series (solid), optional ± band (dashed).
+pub struct Curves<'a> {
+    /// Figure title.
+    pub title: String,
+    /// X axis label, with unit.
+    pub x_label: &'a str,
+    /// Y axis label, with unit.
+    pub y_label: &'a str,
+    /// The series.
+    pub series: &'a [&'a Series],
+    /// Point → (x, y, ±sd) (y ± sd dashed when `Some`).
+    pub value: &'a dyn Fn(&Point) -> XY,
+    /// X range; `None` to fit the data.
+    pub x_range: Option<(f64, f64)>,
+    /// Label the first and last point of each curve with its β.
+    pub label_thresholds: bool,
+    /// Highest y the axis needs (100 for an error in %).
+    pub y_max: Option<f64>,
+}
+
+fn nice_max(value: f64) -> f64 {
+    if !value.is_finite() || value <= 0.0 {
+        return 1.0;
+    }
+    let magnitude = 10f64.powf(value.log10().floor());
+    for step in [1.0, 2.0, 2.5, 5.0, 10.0] {
+        if step * magnitude >= value {
+            return step * magnitude;
+        }
+    }
+    10.0 * magnitude
+}
+
+/// Error against threshold, contacts against threshold, speed–accuracy.
+pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
+    svg(860, 540, |root| {
+        let points: Vec<(usize, Vec<XY>)> = spec
+            .series
+            .iter()
+            .map(|s| (s.key.policy_rank, s.points.iter().map(|p| (spec.value)(p)).collect()))
+            .collect();
+        let finite = |v: &f64| v.is_finite();
+        let y_top = points
+            .iter()
+            .flat_map(|(_, p)| p.iter().map(|(_, y, sd)| y + sd.unwrap_or(0.0)))
+            .filter(finite)
+            .fold(0.0, f64::max);
+        let (x_lo, x_hi) = spec.x_range.unwrap_or_else(|| {
+            let hi =
+                points.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).filter(finite).fold(0.0, f64::max);
+            (0.0, nice_max(hi * 1.05))
+        });
+        let y_hi = spec.y_max.map_or(nice_max(y_top * 1.05), |cap| nice_max(y_top * 1.05).min(cap));
+        let mut chart = ChartBuilder::on(root)
+            .caption(&spec.title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x_lo..x_hi, 0.0..y_hi)?;
+        let y_format = |v: &f64| if y_hi > 10.0 { format!("{v:.0}") } else { format!("{v:.1}") };
+        let x_format = |v: &f64| if x_hi > 10.0 { format!("{v:.0}") } else { format!("{v:.1}") };
+        chart
+            .configure_mesh()
+            .y_label_formatter(&y_format)
+            .x_label_formatter(&x_format)
+            .x_desc(spec.x_label)
+            .y_desc(spec.y_label)
+            .axis_desc_style((FONT, 16))
+            .label_style((FONT, 14))
+            .light_line_style(RGBColor(0xee, 0xee, 0xee))
+            .bold_line_style(RGBColor(0xcc, 0xcc, 0xcc))
+            .draw()?;
+        for (i, (series, (rank, pts))) in spec.series.iter().zip(&points).enumerate() {
+            let c = colour(*rank);
+            let line: Vec<(f64, f64)> =
+                pts.iter().map(|p| (p.0, p.1)).filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            let kind = *rank;
+            chart
+                .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))?
+                .label(series.key.label())
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(-4, 0), (18, 0)], c.stroke_width(2))
+                        + match kind % 4 {
+                            0 => Circle::new((7, 0), 4, c.filled()).into_dyn(),
+                            1 => Polygon::new(vec![(7, -5), (2, 4), (12, 4)], c.filled()).into_dyn(),
+                            2 => Rectangle::new([(3, -4), (11, 4)], c.filled()).into_dyn(),
+                            _ => Polygon::new(vec![(7, -6), (12, 0), (7, 6), (2, 0)], c.filled()).into_dyn(),
+                        }
+                });
+            for sign in [-1.0, 1.0] {
+                let band: Vec<(f64, f64)> = pts
+                    .iter()
+                    .filter_map(|&(x, y, sd)| sd.map(|sd| (x, (y + sign * sd).max(0.0))))
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                    .collect();
+                if !band.is_empty() {
+                    chart.draw_series(DashedLineSeries::new(band, 6, 4, c.stroke_width(1)))?;
+                }
+            }
+            // Markers and labels in backend pixels, so on the whole canvas.
+            let area = root;
+            for &(x, y) in &line {
+                marker(area, kind, chart.backend_coord(&(x, y)), 4, c)?;
+            }
+            if spec.label_thresholds && !line.is_empty() {
+                for (p, (x, y)) in
+                    [(series.points.first(), line[0]), (series.points.last(), line[line.len() - 1])]
+                {
+                    if let Some(p) = p {
+                        let (px, py) = chart.backend_coord(&(x, y));
+                        let style = (FONT, 13).into_font().color(&c).pos(Pos::new(HPos::Left, VPos::Bottom));
+                        area.draw(&Text::new(
+                            format!("β {:.2}", p.threshold),
+                            (px + 6, py - 4 - 12 * (i as i32 % 2)),
+                            style,
+                        ))?;
+                    }
+                }
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(RGBColor(0x88, 0x88, 0x88))
+            .label_font((FONT, 15))
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// A confusion matrix: rows true class, columns decided class, cells shaded
+/// by the row's share and labelled with the count.
+pub fn confusion(title: &str, classes: &[String], counts: &[Vec<u64>]) -> DrawResult<String> {
+    let k = classes.len();
+    svg(620, 600, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 20))
+            .margin(14)
+            .margin_left(24)
+            .x_label_area_size(70)
+            .y_label_area_size(90)
+            .build_cartesian_2d(0.0..k as f64, 0.0..k as f64)?;
+        chart.configure_mesh().disable_mesh().disable_x_axis().disable_y_axis().draw()?;
+        let area = root;
+        for t in 0..k {
+            let total: u64 = counts[t].iter().sum();
+            for d in 0..k {
+                let share = if total == 0 { 0.0 } else { counts[t][d] as f64 / total as f64 };
+                let y = (k - 1 - t) as f64;
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(d as f64, y), (d as f64 + 1.0, y + 1.0)],
+                    blues(share).filled(),
+                )))?;
+                let ink = if share > 0.55 { WHITE } else { BLACK };
+                let at = chart.backend_coord(&(d as f64 + 0.5, y + 0.5));
+                let style = (FONT, 15).into_font().color(&ink).pos(Pos::new(HPos::Center, VPos::Center));
+                area.draw(&Text::new(counts[t][d].to_string(), at, style))?;
+            }
+        }
+        for (i, class) in classes.iter().enumerate() {
+            let (x, y) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
+            let style = (FONT, 14).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
+            root.draw(&Text::new(class.clone(), (x, y + 8), style))?;
+            let (x, y) = chart.backend_coord(&(0.0, (k - 1 - i) as f64 + 0.5));
+            let style = (FONT, 14).into_font().color(&BLACK).pos(Pos::new(HPos::Right, VPos::Center));
+            root.draw(&Text::new(class.clone(), (x - 8, y), style))?;
+        }
+        let (x0, y0) = chart.backend_coord(&(k as f64 / 2.0, 0.0));
+        let style = (FONT, 16).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
+        root.draw(&Text::new("decided class", (x0, y0 + 34), style))?;
+        let (x1, y1) = chart.backend_coord(&(0.0, k as f64 / 2.0));
+        let style = (FONT, 16)
+            .into_font()
+            .transform(FontTransform::Rotate270)
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Center, VPos::Bottom));
+        root.draw(&Text::new("true class", (x1 - 80, y1), style))?;
+        Ok(())
+    })
+}
+
+/// One object's panel of an interestingness map.
+pub struct MapPanel {
+    /// Object.
+    pub object: String,
+    /// Outline seen from above, mm.
+    pub outline: Vec<[f64; 2]>,
+    /// Mean interestingness per location (NaN: no data).
+    pub values: Vec<f64>,
+}
+
+/// Interestingness maps (Fig. 7): per object, the locations around its
+/// outline shaded by mean interestingness; one colour scale for the figure.
+pub fn interestingness(title: &str, panels: &[MapPanel]) -> DrawResult<String> {
+    let columns = 3usize;
+    let rows = panels.len().div_ceil(columns).max(1);
+    let (panel_w, panel_h) = (300u32, 320u32);
+    let bar_w = 110u32;
+    let width = panel_w * columns as u32 + bar_w;
+    let height = panel_h * rows as u32 + 50;
+    let values: Vec<f64> =
+        panels.iter().flat_map(|p| p.values.iter().copied()).filter(|v| v.is_finite()).collect();
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0), lo.max(0.0) + 1.0) };
+    let scale = move |v: f64| (v - lo) / (hi - lo);
+    svg(width, height, |canvas| {
+        let root = canvas.titled(title, (FONT, 22))?;
+        let (maps, bar) = root.split_horizontally(panel_w * columns as u32);
+        let cells = maps.split_evenly((rows, columns));
+        for (panel, area) in panels.iter().zip(&cells) {
+            let reach = panel.outline.iter().map(|[x, y]| x.hypot(*y)).fold(0.0, f64::max);
+            let ring = reach + 22.0;
+            let extent = ring + 24.0;
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.object, (FONT, 18))
+                .margin(6)
+                .build_cartesian_2d(-extent..extent, -extent..extent)?;
+            let mut outline: Vec<(f64, f64)> = panel.outline.iter().map(|[x, y]| (*x, *y)).collect();
+            chart.draw_series(std::iter::once(Polygon::new(
+                outline.clone(),
+                RGBColor(0xdd, 0xdd, 0xdd).filled(),
+            )))?;
+            if let Some(first) = outline.first().copied() {
+                outline.push(first);
+            }
+            chart.draw_series(std::iter::once(PathElement::new(
+                outline,
+                RGBColor(0x55, 0x55, 0x55).stroke_width(2),
+            )))?;
+            let n = panel.values.len();
+            // Circles and labels in backend pixels, so on the whole canvas.
+            let plot = canvas;
+            for (s, &v) in panel.values.iter().enumerate() {
+                let theta = 2.0 * std::f64::consts::PI * s as f64 / n as f64;
+                let at = chart.backend_coord(&(ring * theta.cos(), ring * theta.sin()));
+                if v.is_finite() {
+                    plot.draw(&Circle::new(at, 8, blues(scale(v)).filled()))?;
+                } else {
+                    plot.draw(&Circle::new(at, 8, RGBColor(0xbb, 0xbb, 0xbb).stroke_width(1)))?;
+                }
+                plot.draw(&Circle::new(at, 8, RGBColor(0x33, 0x33, 0x33).stroke_width(1)))?;
+                if s % 5 == 0 {
+                    let label =
+                        chart.backend_coord(&((ring + 16.0) * theta.cos(), (ring + 16.0) * theta.sin()));
+                    let style =
+                        (FONT, 11).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center));
+                    plot.draw(&Text::new(s.to_string(), label, style))?;
+                }
+            }
+        }
+        // The colour bar.
+        let (bx, by, bh) = (20, 40, (panel_h * rows as u32).saturating_sub(80) as i32);
+        let steps = 64;
+        for i in 0..steps {
+            let t0 = i as f64 / steps as f64;
+            let y0 = by + bh - ((i + 1) * bh / steps);
+            let y1 = by + bh - (i * bh / steps);
+            bar.draw(&Rectangle::new([(bx, y0), (bx + 22, y1)], blues(t0 + 0.5 / steps as f64).filled()))?;
+        }
+        bar.draw(&Rectangle::new([(bx, by), (bx + 22, by + bh)], BLACK.stroke_width(1)))?;
+        for (t, v) in [(0.0, lo), (0.5, (lo + hi) / 2.0), (1.0, hi)] {
+            let y = by + bh - (t * f64::from(bh)) as i32;
+            let style = (FONT, 12).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+            bar.draw(&Text::new(format!("{v:.3}"), (bx + 28, y), style))?;
+        }
+        let style = (FONT, 13).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Bottom));
+        bar.draw(&Text::new("mean I", (bx - 4, by - 10), style))?;
+        Ok(())
+    })
+}
+
+/// One live episode's panel of a timeline figure.
+pub struct TimelinePanel {
+    /// Panel title.
+    pub title: String,
+    /// Posterior per class after each contact ([step][class]).
+    pub posterior: Vec<Vec<f64>>,
+    /// Location of each contact.
+    pub locations: Vec<u8>,
+}
+
+/// Timelines of live sessions: the posterior over classes after each
+/// contact, the threshold, and the location of each contact along the top.
+pub fn timelines(
+    title: &str,
+    classes: &[String],
+    threshold: f64,
+    panels: &[TimelinePanel],
+) -> DrawResult<String> {
+    let columns = panels.len().clamp(1, 3);
+    let rows = panels.len().div_ceil(columns).max(1);
+    let (panel_w, panel_h) = (440u32, 300u32);
+    let width = panel_w * columns as u32;
+    let height = panel_h * rows as u32 + 70;
+    svg(width, height, |canvas| {
+        let root = canvas.titled(title, (FONT, 20))?;
+        let (legend, body) = root.split_vertically(34);
+        let mut x = 12;
+        for (n, class) in classes.iter().enumerate() {
+            let c = colour(n);
+            legend.draw(&PathElement::new(vec![(x, 16), (x + 24, 16)], c.stroke_width(2)))?;
+            marker(&legend, n, (x + 12, 16), 4, c)?;
+            let style = (FONT, 14).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+            legend.draw(&Text::new(class.clone(), (x + 30, 16), style))?;
+            x += 40 + 9 * class.chars().count() as i32;
+        }
+        let style = (FONT, 14).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+        legend.draw(&PathElement::new(vec![(x, 16), (x + 24, 16)], BLACK.stroke_width(1)))?;
+        legend.draw(&Text::new(
+            format!("threshold β = {threshold:.2}; numbers: location"),
+            (x + 30, 16),
+            style,
+        ))?;
+        let cells = body.split_evenly((rows, columns));
+        for (panel, area) in panels.iter().zip(&cells) {
+            let steps = panel.posterior.len();
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, (FONT, 14))
+                .margin(8)
+                .x_label_area_size(36)
+                .y_label_area_size(44)
+                .build_cartesian_2d(0.5..steps as f64 + 0.5, 0.0..1.12)?;
+            chart
+                .configure_mesh()
+                .x_desc("contact")
+                .y_desc("posterior")
+                .axis_desc_style((FONT, 13))
+                .label_style((FONT, 11))
+                .x_labels(steps.min(10))
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .y_labels(6)
+                .light_line_style(RGBColor(0xf0, 0xf0, 0xf0))
+                .bold_line_style(RGBColor(0xdd, 0xdd, 0xdd))
+                .draw()?;
+            chart.draw_series(DashedLineSeries::new(
+                vec![(0.5, threshold), (steps as f64 + 0.5, threshold)],
+                5,
+                4,
+                BLACK.stroke_width(1),
+            ))?;
+            // Markers and labels in backend pixels, so on the whole canvas.
+            let plot = canvas;
+            for n in 0..classes.len() {
+                let c = colour(n);
+                let line: Vec<(f64, f64)> =
+                    panel.posterior.iter().enumerate().map(|(i, p)| ((i + 1) as f64, p[n])).collect();
+                chart.draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))?;
+                if steps <= 40 {
+                    for p in &line {
+                        marker(plot, n, chart.backend_coord(p), 3, c)?;
+                    }
+                }
+            }
+            let every = steps.div_ceil(15).max(1);
+            for (i, location) in panel.locations.iter().enumerate() {
+                if i % every == 0 {
+                    let at = chart.backend_coord(&((i + 1) as f64, 1.07));
+                    let style =
+                        (FONT, 10).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center));
+                    plot.draw(&Text::new(location.to_string(), at, style))?;
+                }
+            }
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blue_scale_runs_from_white_to_dark_blue() {
+        assert_eq!(blues(0.0), RGBColor(0xf7, 0xfb, 0xff));
+        assert_eq!(blues(1.0), RGBColor(0x08, 0x30, 0x6b));
+        assert_eq!(blues(f64::NAN), blues(0.0));
+        // Monotone in darkness.
+        let lum = |c: RGBColor| u32::from(c.0) + u32::from(c.1) + u32::from(c.2);
+        assert!((1..=20).all(|i| lum(blues(f64::from(i) / 20.0)) <= lum(blues(f64::from(i - 1) / 20.0))));
+    }
+
+    #[test]
+    fn nice_maxima() {
+        assert_eq!(nice_max(37.0), 50.0);
+        assert_eq!(nice_max(9.5), 10.0);
+        assert_eq!(nice_max(0.0), 1.0);
+        assert_eq!(nice_max(1.8), 2.0);
+    }
+}

@@ -1,0 +1,570 @@
+//! `feel view`: recordings, live sessions and replay results in the Rerun
+//! viewer.
+//!
+//! Per session (entity `sessions/<object>-<session>`):
+//! - `world/object`: the object as a mesh, where the simulator put it (from
+//!   the session's recorded parameters and seed; at the origin for other rigs);
+//! - `world/hand`: the palm and the three fingers' links from forward
+//!   kinematics of every joint-state sample, turning with the wrist;
+//! - `world/contacts/NN`: the fingertips at the end of each hold window;
+//! - `joints/<joint>`, `strain/<joint>`, `wrist/yaw_deg`: the joint time series;
+//! - `events`: hold windows as text events (start, end, why each finger stopped);
+//! - live sessions also `decision/posterior/<class>` and `decision/posterior`
+//!   (bar chart) after each contact, and `world/interestingness`: the 30
+//!   locations around the object coloured by their interestingness.
+//!
+//! Replay results (entity `replay/<policy>/b<β>`): the posterior per class
+//! over the steps of the first episodes kept in `steps.parquet`, on the
+//! `step` timeline, and the mean interestingness of every location around
+//! each object (`maps/…`). Timelines: `session_time` (rig clock) and `step`.
+
+use std::path::{Path, PathBuf};
+
+use feel_log::{MATRIX_COLUMNS, Recording, TABLE_JOINTS};
+use feel_sim::{HandPose, SimOptions, SimRig, finger_links, object_model, top_outline_mm};
+use feel_tables::ReadTable;
+use parry3d_f64::math::{Pose, Vector};
+use rerun::RecordingStream;
+use thiserror::Error;
+
+pub use rerun::RecordingStreamBuilder;
+
+/// What can go wrong.
+#[derive(Debug, Error)]
+pub enum ViewError {
+    /// An input is missing or malformed.
+    #[error("{path}: {reason}")]
+    Input {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A recording could not be read.
+    #[error(transparent)]
+    Log(#[from] feel_log::LogError),
+    /// A results table could not be read.
+    #[error(transparent)]
+    Table(#[from] feel_tables::TableError),
+    /// Rerun refused the data or the sink.
+    #[error("rerun: {0}")]
+    Rerun(String),
+    /// No viewer to spawn.
+    #[error(
+        "no Rerun viewer found on PATH ({0}). Install the one matching feel's Rerun 0.36 with `pip install rerun-sdk==0.36.*` (or `cargo binstall rerun-cli@0.36.3`), or write a file with --out FILE.rrd and open it later with `rerun FILE.rrd`"
+    )]
+    NoViewer(String),
+}
+
+impl From<rerun::RecordingStreamError> for ViewError {
+    fn from(e: rerun::RecordingStreamError) -> ViewError {
+        ViewError::Rerun(e.to_string())
+    }
+}
+
+/// Options of a view.
+#[derive(Debug, Clone)]
+pub struct ViewOptions {
+    /// Episodes per policy and threshold drawn from replay results.
+    pub episodes: u32,
+}
+
+impl Default for ViewOptions {
+    fn default() -> ViewOptions {
+        ViewOptions { episodes: 3 }
+    }
+}
+
+/// Opens a stream to `out` (an `.rrd` file) or to a spawned viewer.
+pub fn open(out: Option<&Path>, spawn: bool) -> Result<RecordingStream, ViewError> {
+    // A fixed recording id: the same inputs make the same recording, whichever viewer opens it.
+    let builder = RecordingStreamBuilder::new("feel").recording_id("feel-view");
+    if spawn {
+        return builder.spawn().map_err(|e| match e {
+            rerun::RecordingStreamError::SpawnViewer(inner) => ViewError::NoViewer(inner.to_string()),
+            other => ViewError::from(other),
+        });
+    }
+    let Some(out) = out else {
+        return Err(ViewError::Rerun("neither an output file nor --spawn was given".into()));
+    };
+    Ok(builder.save(out)?)
+}
+
+/// What was logged.
+#[derive(Debug, Clone, Default)]
+pub struct Logged {
+    /// Sessions (recordings and live sessions).
+    pub sessions: usize,
+    /// Hand samples drawn.
+    pub samples: usize,
+    /// Contacts.
+    pub contacts: usize,
+    /// Decisions of live sessions.
+    pub decisions: usize,
+    /// Replay episodes.
+    pub episodes: usize,
+}
+
+fn colour(i: usize) -> rerun::Color {
+    // Okabe–Ito, as in the report.
+    const P: [(u8, u8, u8); 7] = [
+        (230, 159, 0),
+        (0, 114, 178),
+        (0, 158, 115),
+        (204, 121, 167),
+        (213, 94, 0),
+        (86, 180, 233),
+        (0, 0, 0),
+    ];
+    let (r, g, b) = P[i % P.len()];
+    rerun::Color::from_rgb(r, g, b)
+}
+
+/// Light to dark blue for `t` in [0, 1] (the report's interestingness scale).
+fn blue(t: f64) -> rerun::Color {
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let mix = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
+    rerun::Color::from_rgb(mix(247.0, 8.0), mix(251.0, 48.0), mix(255.0, 107.0))
+}
+
+fn p3(v: Vector) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Where the object sat: rebuilt from a simulated session's parameters and
+/// seed (exactly where the simulator put it), else at the origin.
+fn object_pose(recording: &Recording) -> Option<(feel_sim::ObjectModel, Pose)> {
+    let meta = &recording.meta;
+    let model = object_model(&meta.object)?;
+    if meta.rig_kind == "sim"
+        && let Ok(options) = SimOptions::from_params(&meta.rig_params)
+        && let Ok(rig) = SimRig::new(&meta.object, meta.session, meta.seed, options)
+    {
+        return Some((model, rig.object_pose()));
+    }
+    let pose = model.pose(0.0, 0.0, 0.0);
+    Some((model, pose))
+}
+
+fn mesh(model: &feel_sim::ObjectModel, pose: &Pose) -> Option<rerun::Mesh3D> {
+    let shape = model.shape.as_ref();
+    let (vertices, triangles) = if let Some(ball) = shape.as_ball() {
+        ball.to_trimesh(24, 12)
+    } else if let Some(cuboid) = shape.as_cuboid() {
+        cuboid.to_trimesh()
+    } else if let Some(cylinder) = shape.as_cylinder() {
+        cylinder.to_trimesh(32)
+    } else if let Some(hull) = shape.as_convex_polyhedron() {
+        hull.to_trimesh()
+    } else {
+        return None;
+    };
+    let vertices: Vec<[f32; 3]> = vertices.into_iter().map(|v| p3(pose.transform_point(v))).collect();
+    Some(
+        rerun::Mesh3D::new(vertices)
+            .with_triangle_indices(triangles)
+            .with_albedo_factor(rerun::datatypes::Rgba32::from_unmultiplied_rgba(170, 170, 170, 200)),
+    )
+}
+
+/// The 30 locations as points on a ring around the object at palm-contact height.
+fn ring(object: &str, pose: Option<&Pose>, locations: usize) -> Vec<[f32; 3]> {
+    let reach =
+        top_outline_mm(object).map_or(60.0, |o| o.iter().map(|[x, y]| x.hypot(*y)).fold(0.0, f64::max));
+    let r = (reach + 20.0) / 1000.0;
+    let (cx, cy, z) = pose.map_or((0.0, 0.0, 0.0), |p| (p.translation.x, p.translation.y, 0.005));
+    (0..locations)
+        .map(|s| {
+            let theta = 2.0 * std::f64::consts::PI * s as f64 / locations as f64;
+            [(cx + r * theta.cos()) as f32, (cy + r * theta.sin()) as f32, z as f32]
+        })
+        .collect()
+}
+
+fn colours_for(values: &[f64]) -> Vec<rerun::Color> {
+    let finite = values.iter().copied().filter(|v| v.is_finite());
+    let lo = finite.clone().fold(f64::INFINITY, f64::min);
+    let hi = finite.fold(f64::NEG_INFINITY, f64::max);
+    values.iter().map(|&v| if hi > lo { blue((v - lo) / (hi - lo)) } else { blue(0.5) }).collect()
+}
+
+/// Logs one recording (or live session) under `sessions/<name>`.
+pub fn log_recording(
+    rec: &RecordingStream,
+    recording: &Recording,
+    logged: &mut Logged,
+) -> Result<(), ViewError> {
+    let meta = &recording.meta;
+    let base = format!("sessions/{}-{:02}", meta.object, meta.session);
+    rec.log_static(format!("{base}/world"), &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+    let placed = object_pose(recording);
+    if let Some((model, pose)) = &placed
+        && let Some(mesh) = mesh(model, pose)
+    {
+        rec.log_static(format!("{base}/world/object"), &mesh)?;
+    }
+    rec.log_static(
+        format!("{base}/info"),
+        &rerun::TextDocument::new(format!(
+            "{}\n\nobject {} · session {} · rig {} · seed {} · feel {}\n{} contacts{}",
+            recording.path.display(),
+            meta.object,
+            meta.session,
+            meta.rig_kind,
+            meta.seed,
+            meta.feel_version,
+            recording.contacts.len(),
+            if recording.decisions.is_empty() {
+                String::new()
+            } else {
+                format!(", {} decisions", recording.decisions.len())
+            }
+        )),
+    )?;
+
+    let hand = &recording.hand;
+    let table = &recording.table;
+    let joint = |name: &str| hand.joint(name);
+    // The matrix columns name finger 1–3's inner links, the spread and the wrist yaw.
+    let [f1, f2, f3, spread_name, yaw_name] = MATRIX_COLUMNS;
+    let (spread, inner) = (joint(spread_name), [joint(f1), joint(f2), joint(f3)]);
+    let yaw_joint = table.joint(yaw_name);
+    let [x_name, y_name, z_name, _] = TABLE_JOINTS;
+    let (tx, ty, tz) = (table.joint(x_name), table.joint(y_name), table.joint(z_name));
+    for name in &hand.names {
+        rec.log_static(
+            format!("{base}/joints/{name}"),
+            &rerun::SeriesLines::new().with_names([name.as_str()]),
+        )?;
+    }
+    for i in 0..hand.len() {
+        let stamp = hand.stamps_nanos[i];
+        rec.set_duration_secs("session_time", stamp as f64 * 1e-9);
+        for (j, name) in hand.names.iter().enumerate() {
+            let position = hand.position(i, j);
+            if position.is_finite() {
+                rec.log(format!("{base}/joints/{name}"), &rerun::Scalars::single(position))?;
+            }
+            let effort = hand.efforts[i * hand.names.len() + j];
+            if effort.is_finite() && effort != 0.0 {
+                rec.log(format!("{base}/strain/{name}"), &rerun::Scalars::single(effort))?;
+            }
+        }
+        let Some(t) = table.at(stamp) else { continue };
+        let get = |j: Option<usize>| j.map_or(f64::NAN, |j| table.position(t, j));
+        let yaw = get(yaw_joint);
+        if yaw.is_finite() {
+            rec.log(format!("{base}/wrist/yaw_deg"), &rerun::Scalars::single(yaw.to_degrees()))?;
+        }
+        let palm = Vector::new(get(tx), get(ty), get(tz));
+        let spread_rad = spread.map_or(f64::NAN, |j| hand.position(i, j));
+        if !(palm.is_finite() && yaw.is_finite() && spread_rad.is_finite()) {
+            continue;
+        }
+        let pose = HandPose { palm, yaw_rad: yaw };
+        let mut strips: Vec<Vec<[f32; 3]>> = Vec::new();
+        for (f, j) in inner.iter().enumerate() {
+            let Some(j) = j else { continue };
+            let links = finger_links(pose, spread_rad, f, hand.position(i, *j));
+            strips.push(vec![p3(links.knuckle), p3(links.joint), p3(links.tip)]);
+        }
+        let disc: Vec<[f32; 3]> = (0..=24)
+            .map(|k| {
+                let a = f64::from(k) * std::f64::consts::PI / 12.0;
+                p3(palm + Vector::new(0.045 * a.cos(), 0.045 * a.sin(), 0.0))
+            })
+            .collect();
+        rec.log(
+            format!("{base}/world/hand/fingers"),
+            &rerun::LineStrips3D::new(strips).with_radii([feel_sim::LINK_RADIUS_M as f32]).with_colors([
+                colour(0),
+                colour(1),
+                colour(2),
+            ]),
+        )?;
+        rec.log(
+            format!("{base}/world/hand/palm"),
+            &rerun::LineStrips3D::new([disc])
+                .with_radii([0.004])
+                .with_colors([rerun::Color::from_rgb(80, 80, 80)]),
+        )?;
+        logged.samples += 1;
+    }
+
+    for c in &recording.contacts {
+        rec.set_duration_secs("session_time", c.start_nanos as f64 * 1e-9);
+        rec.log(
+            format!("{base}/events"),
+            &rerun::TextLog::new(format!(
+                "contact {} at location {} (wrist yaw {:.0}°): hold starts",
+                c.contact_index,
+                c.location,
+                c.wrist_yaw_rad.to_degrees()
+            ))
+            .with_level(rerun::TextLogLevel::INFO),
+        )?;
+        rec.set_duration_secs("session_time", c.end_nanos as f64 * 1e-9);
+        let stops: Vec<&str> = c.finger_stop.iter().map(|s| s.name()).collect();
+        rec.log(
+            format!("{base}/events"),
+            &rerun::TextLog::new(format!(
+                "contact {} at location {}: hold ends; fingers stopped by {}",
+                c.contact_index,
+                c.location,
+                stops.join(", ")
+            ))
+            .with_level(rerun::TextLogLevel::DEBUG),
+        )?;
+        // Fingertips at the end of the hold (from the last hold sample).
+        if let (Some(i), Some(t)) = (hand.at(c.end_nanos), table.at(c.end_nanos)) {
+            let get = |j: Option<usize>| j.map_or(f64::NAN, |j| table.position(t, j));
+            let pose = HandPose { palm: Vector::new(get(tx), get(ty), get(tz)), yaw_rad: get(yaw_joint) };
+            let spread_rad = spread.map_or(f64::NAN, |j| hand.position(i, j));
+            let tips: Vec<[f32; 3]> = inner
+                .iter()
+                .enumerate()
+                .filter_map(|(f, j)| {
+                    j.map(|j| p3(finger_links(pose, spread_rad, f, hand.position(i, j)).tip))
+                })
+                .filter(|p| p.iter().all(|v| v.is_finite()))
+                .collect();
+            if !tips.is_empty() {
+                rec.log(
+                    format!("{base}/world/contacts/{:02}", c.contact_index),
+                    &rerun::Points3D::new(tips)
+                        .with_radii([0.004])
+                        .with_colors([colour(0), colour(1), colour(2)])
+                        .with_labels([format!("{}", c.location)]),
+                )?;
+            }
+        }
+        logged.contacts += 1;
+    }
+
+    if let Some(first) = recording.decisions.first() {
+        for (n, class) in first.classes.iter().enumerate() {
+            rec.log_static(
+                format!("{base}/decision/posterior/{class}"),
+                &rerun::SeriesLines::new().with_names([class.as_str()]).with_colors([colour(n)]),
+            )?;
+        }
+    }
+    for d in &recording.decisions {
+        rec.set_duration_secs("session_time", d.header.stamp.to_nanos().unwrap_or(0) as f64 * 1e-9);
+        rec.set_time_sequence("step", i64::from(d.step));
+        for (class, p) in d.classes.iter().zip(&d.posterior) {
+            rec.log(format!("{base}/decision/posterior/{class}"), &rerun::Scalars::single(*p))?;
+        }
+        rec.log(format!("{base}/decision/posterior"), &rerun::BarChart::new(d.posterior.clone()))?;
+        rec.log(format!("{base}/decision/location"), &rerun::Scalars::single(f64::from(d.location_index)))?;
+        if !d.interestingness.is_empty() {
+            let points = ring(&meta.object, placed.as_ref().map(|(_, p)| p), d.interestingness.len());
+            let labels: Vec<String> =
+                d.interestingness.iter().enumerate().map(|(s, v)| format!("{s}: {v:.3}")).collect();
+            rec.log(
+                format!("{base}/world/interestingness"),
+                &rerun::Points3D::new(points)
+                    .with_radii([0.006])
+                    .with_colors(colours_for(&d.interestingness))
+                    .with_labels(labels)
+                    .with_show_labels(false),
+            )?;
+        }
+        let text = if d.done {
+            format!(
+                "step {} at location {}: decided {}{}",
+                d.step,
+                d.location_index,
+                d.decided_class,
+                if d.capped { " (capped)" } else { "" }
+            )
+        } else {
+            format!("step {} at location {}: next location {}", d.step, d.location_index, d.next_location)
+        };
+        let level = if d.done { rerun::TextLogLevel::WARN } else { rerun::TextLogLevel::INFO };
+        rec.log(format!("{base}/events"), &rerun::TextLog::new(text).with_level(level))?;
+        logged.decisions += 1;
+    }
+    rec.reset_time();
+    logged.sessions += 1;
+    Ok(())
+}
+
+/// Logs a replay results folder: the first `options.episodes` episodes of
+/// each policy and threshold in `steps.parquet`, and the mean
+/// interestingness maps of `interestingness.parquet`.
+pub fn log_results(
+    rec: &RecordingStream,
+    dir: &Path,
+    options: &ViewOptions,
+    logged: &mut Logged,
+) -> Result<(), ViewError> {
+    let bad = |reason: String| ViewError::Input { path: dir.to_path_buf(), reason };
+    let run_path = dir.join("run.json");
+    let text = std::fs::read_to_string(&run_path).map_err(|e| bad(format!("run.json: {e}")))?;
+    let run: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| bad(format!("run.json is not JSON: {e}")))?;
+    let classes: Vec<String> = run
+        .get("classes")
+        .and_then(|c| c.as_array())
+        .map(|a| a.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect())
+        .ok_or_else(|| bad("run.json has no classes".into()))?;
+
+    let episodes = ReadTable::open(&dir.join("episodes.parquet"))?;
+    let (e_policy, e_threshold, e_rep, e_truth) = (
+        episodes.str("policy")?,
+        episodes.f64("threshold")?,
+        episodes.u32("repetition")?,
+        episodes.str("true_class")?,
+    );
+    let truth_of = |policy: &str, threshold: f64, rep: u32| -> Option<&str> {
+        (0..e_policy.len())
+            .find(|&i| {
+                e_rep[i] == rep && e_threshold[i].to_bits() == threshold.to_bits() && e_policy[i] == policy
+            })
+            .map(|i| e_truth[i].as_str())
+    };
+
+    let steps = ReadTable::open(&dir.join("steps.parquet"))?;
+    let (policy, threshold, repetition, step, location) = (
+        steps.str("policy")?,
+        steps.f64("threshold")?,
+        steps.u32("repetition")?,
+        steps.u32("step")?,
+        steps.u32("location")?,
+    );
+    let posterior: Vec<Vec<f64>> =
+        classes.iter().map(|c| steps.f64(&format!("posterior_{c}"))).collect::<Result<_, _>>()?;
+    let mut seen: Vec<(String, u64, u32)> = Vec::new();
+    for i in 0..policy.len() {
+        if repetition[i] >= options.episodes {
+            continue;
+        }
+        let base = format!("replay/{}/b{:.2}/episode-{:03}", policy[i], threshold[i], repetition[i]);
+        let key = (policy[i].clone(), threshold[i].to_bits(), repetition[i]);
+        if !seen.contains(&key) {
+            let truth = truth_of(&policy[i], threshold[i], repetition[i]).unwrap_or("?");
+            rec.log_static(
+                format!("{base}/info"),
+                &rerun::TextDocument::new(format!(
+                    "{} at β {:.2}, repetition {}: true object {truth}",
+                    policy[i], threshold[i], repetition[i]
+                )),
+            )?;
+            for (n, class) in classes.iter().enumerate() {
+                rec.log_static(
+                    format!("{base}/posterior/{class}"),
+                    &rerun::SeriesLines::new().with_names([class.as_str()]).with_colors([colour(n)]),
+                )?;
+            }
+            seen.push(key);
+            logged.episodes += 1;
+        }
+        rec.set_time_sequence("step", i64::from(step[i]));
+        for (n, class) in classes.iter().enumerate() {
+            rec.log(format!("{base}/posterior/{class}"), &rerun::Scalars::single(posterior[n][i]))?;
+        }
+        rec.log(format!("{base}/location"), &rerun::Scalars::single(f64::from(location[i])))?;
+    }
+    rec.reset_time();
+
+    let interest_path = dir.join("interestingness.parquet");
+    if interest_path.exists() {
+        let table = ReadTable::open(&interest_path)?;
+        let (policy, threshold, class, loc, mean) = (
+            table.str("policy")?,
+            table.f64("threshold")?,
+            table.str("class")?,
+            table.u32("location")?,
+            table.f64("mean_interestingness")?,
+        );
+        // (policy, β bits, class) → (location, mean) in file order.
+        type Group = ((String, u64, String), Vec<(u32, f64)>);
+        let mut groups: Vec<Group> = Vec::new();
+        for i in 0..policy.len() {
+            let key = (policy[i].clone(), threshold[i].to_bits(), class[i].clone());
+            match groups.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, cells)) => cells.push((loc[i], mean[i])),
+                None => groups.push((key, vec![(loc[i], mean[i])])),
+            }
+        }
+        for ((policy, bits, class), mut cells) in groups {
+            cells.sort_by_key(|c| c.0);
+            let values: Vec<f64> = cells.iter().map(|c| c.1).collect();
+            if !values.iter().any(|v| v.is_finite()) {
+                continue;
+            }
+            let base = format!("maps/{policy}/b{:.2}/{class}", f64::from_bits(bits));
+            let (cx, cy) = (0.0, 0.0);
+            if let Some(outline) = top_outline_mm(&class) {
+                let mut strip: Vec<[f32; 3]> = outline
+                    .iter()
+                    .map(|[x, y]| [(cx + x / 1000.0) as f32, (cy + y / 1000.0) as f32, 0.0])
+                    .collect();
+                if let Some(first) = strip.first().copied() {
+                    strip.push(first);
+                }
+                rec.log_static(
+                    format!("{base}/outline"),
+                    &rerun::LineStrips3D::new([strip]).with_radii([0.001]),
+                )?;
+            }
+            let labels: Vec<String> =
+                values.iter().enumerate().map(|(s, v)| format!("{s}: {v:.3}")).collect();
+            rec.log_static(
+                format!("{base}/locations"),
+                &rerun::Points3D::new(ring(&class, None, values.len()))
+                    .with_radii([0.006])
+                    .with_colors(colours_for(&values))
+                    .with_labels(labels)
+                    .with_show_labels(false),
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Logs every input: recordings and live sessions (`.mcap`, or folders of
+/// them) and replay results folders (with `run.json`).
+pub fn log_inputs(
+    rec: &RecordingStream,
+    inputs: &[PathBuf],
+    options: &ViewOptions,
+) -> Result<Logged, ViewError> {
+    let mut logged = Logged::default();
+    for path in inputs {
+        if path.is_dir() && path.join("run.json").is_file() {
+            log_results(rec, path, options, &mut logged)?;
+        } else if path.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+                .map_err(|e| ViewError::Input { path: path.clone(), reason: e.to_string() })?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+                .collect();
+            if files.is_empty() {
+                return Err(ViewError::Input {
+                    path: path.clone(),
+                    reason:
+                        "neither a results folder (no run.json) nor a folder of recordings (no .mcap files)"
+                            .into(),
+                });
+            }
+            files.sort();
+            for file in files {
+                log_recording(rec, &Recording::open(&file)?, &mut logged)?;
+            }
+        } else if path.extension().is_some_and(|e| e == "mcap") {
+            log_recording(rec, &Recording::open(path)?, &mut logged)?;
+        } else if !path.exists() {
+            return Err(ViewError::Input { path: path.clone(), reason: "no such file or folder".into() });
+        } else {
+            return Err(ViewError::Input {
+                path: path.clone(),
+                reason: "not a recording (.mcap) or a replay results folder".into(),
+            });
+        }
+    }
+    rec.flush_blocking().map_err(|e| ViewError::Rerun(e.to_string()))?;
+    Ok(logged)
+}
