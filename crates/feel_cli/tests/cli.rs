@@ -658,14 +658,25 @@ fn yarp_dump(dir: &Path) -> (PathBuf, PathBuf) {
 #[test]
 fn yarp_dumps_import_as_sessions() {
     let (joints, contacts) = yarp_dump(&scratch("yarp"));
+    let import = |out: &Path| {
+        run(feel()
+            .args(["import", "yarp"])
+            .arg(&joints)
+            .arg("--contacts")
+            .arg(&contacts)
+            .args([
+                "--columns",
+                "f1=1,f2=2,f3=3,spread=0,yaw=5",
+                "--object",
+                "ball2",
+                "--session",
+                "4",
+                "--out",
+            ])
+            .arg(out))
+    };
     let out = scratch("yarp.mcap");
-    let output = run(feel()
-        .args(["import", "yarp"])
-        .arg(&joints)
-        .arg("--contacts")
-        .arg(&contacts)
-        .args(["--columns", "f1=1,f2=2,f3=3,spread=0,yaw=5", "--object", "ball2", "--session", "4", "--out"])
-        .arg(&out));
+    let output = import(&out);
     assert!(output.status.success(), "{}", text(&output.stderr));
     assert!(
         text(&output.stdout).contains("2 contacts from 400 joint samples at 100 Hz"),
@@ -694,23 +705,11 @@ fn yarp_dumps_import_as_sessions() {
 
     // Bad dumps name the file and line.
     std::fs::write(contacts.join("data.log"), "0 1700000000.5 3 start\n1 1700000000.6 3 end\n").unwrap();
-    let output = run(feel()
-        .args(["import", "yarp"])
-        .arg(&joints)
-        .arg("--contacts")
-        .arg(&contacts)
-        .args(["--columns", "f1=1,f2=2,f3=3,spread=0,yaw=5", "--object", "ball2", "--session", "4", "--out"])
-        .arg(scratch("yarp-bad.mcap")));
+    let output = import(&scratch("yarp-bad.mcap"));
     assert_eq!(output.status.code(), Some(1));
     assert!(text(&output.stderr).contains("fewer than --samples 50"), "{}", text(&output.stderr));
     std::fs::write(joints.join("data.log"), "0 1700000000.0 1 2 3\nnot-a-counter 1.0 2\n").unwrap();
-    let output = run(feel()
-        .args(["import", "yarp"])
-        .arg(&joints)
-        .arg("--contacts")
-        .arg(&contacts)
-        .args(["--columns", "f1=1,f2=2,f3=3,spread=0,yaw=5", "--object", "ball2", "--session", "4", "--out"])
-        .arg(scratch("yarp-bad.mcap")));
+    let output = import(&scratch("yarp-bad.mcap"));
     assert_eq!(output.status.code(), Some(1));
     assert!(text(&output.stderr).contains("hand/data.log:2"), "{}", text(&output.stderr));
     assert_no_panic(&output);

@@ -19,4 +19,4 @@ pub use engine::{
     ReplayResults, Step, StepView, TestContact, TestSet, Touch, Touched, episode_rng, replay, run_episode,
 };
 pub use from_model::{likelihoods, training_likelihoods};
-pub use summary::{Row, summarise};
+pub use summary::{Row, mean_sd, summarise};

@@ -24,7 +24,8 @@ pub struct Row {
     pub capped: u64,
 }
 
-fn mean_sd(values: &[f64]) -> (f64, f64) {
+/// Mean and sample standard deviation (n − 1; 0 for a single value).
+pub fn mean_sd(values: &[f64]) -> (f64, f64) {
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;
     let sd = if values.len() > 1 {

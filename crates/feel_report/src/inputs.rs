@@ -82,6 +82,17 @@ pub struct Inputs {
     pub live: Vec<LiveEpisode>,
 }
 
+/// The distinct values, in the order they first appear.
+fn first_seen<'a>(values: impl Iterator<Item = &'a String>) -> Vec<String> {
+    let mut seen: Vec<String> = Vec::new();
+    for value in values {
+        if !seen.contains(value) {
+            seen.push(value.clone());
+        }
+    }
+    seen
+}
+
 fn bad(path: &Path, reason: impl Into<String>) -> ReportError {
     ReportError::Input { path: path.to_path_buf(), reason: reason.into() }
 }
@@ -131,28 +142,16 @@ impl Inputs {
 
     /// The distinct models the results came from, in first-seen order.
     pub fn models(&self) -> Vec<String> {
-        let mut seen: Vec<String> = Vec::new();
-        let all =
-            self.offline.iter().map(|r| &r.model_blake3).chain(self.live.iter().map(|e| &e.model_blake3));
-        for hash in all {
-            if !seen.contains(hash) {
-                seen.push(hash.clone());
-            }
-        }
-        seen
+        first_seen(
+            self.offline.iter().map(|r| &r.model_blake3).chain(self.live.iter().map(|e| &e.model_blake3)),
+        )
     }
 
     /// The class names of every input, in first-seen order.
     pub fn classes(&self) -> Vec<String> {
-        let mut seen: Vec<String> = Vec::new();
-        let all =
-            self.offline.iter().flat_map(|r| &r.classes).chain(self.live.iter().flat_map(|e| &e.classes));
-        for class in all {
-            if !seen.contains(class) {
-                seen.push(class.clone());
-            }
-        }
-        seen
+        first_seen(
+            self.offline.iter().flat_map(|r| &r.classes).chain(self.live.iter().flat_map(|e| &e.classes)),
+        )
     }
 
     /// The live episodes as a table with `episodes.parquet`'s columns, for

@@ -5,6 +5,7 @@
 
 mod doc;
 pub mod inputs;
+pub mod palette;
 mod plot;
 mod png;
 pub mod stats;
@@ -238,51 +239,50 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
         blocks.push(Block::Heading(2, format!("{} results", capitalise(title))));
         blocks.push(full_table(&series));
         let slug = mode.slug();
-        let error = |p: &Point| (p.threshold, p.error_mean, Some(p.error_sd));
-        blocks.push(figures.add(
-            format!("{slug}_error_vs_threshold"),
-            format!("Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (dashed)."),
-            plot::curves(&plot::Curves {
-                title: format!("Error vs belief threshold ({title})"),
-                x_label: "belief threshold β",
-                y_label: "error (%)",
-                series: &series,
-                value: &error,
-                x_range: Some((0.0, 1.0)),
-                label_thresholds: false,
-                y_max: Some(100.0),
-            }),
-        )?);
         let contacts = |p: &Point| (p.threshold, p.contacts_mean, Some(p.contacts_sd));
-        blocks.push(figures.add(
-            format!("{slug}_reaction_time"),
-            format!("Reaction time against belief threshold, {title} (paper Fig. 5B): mean contacts to decision over objects (solid), ± sd (dashed)."),
-            plot::curves(&plot::Curves {
-                title: format!("Reaction time vs belief threshold ({title})"),
-                x_label: "belief threshold β",
-                y_label: "contacts to decision",
-                series: &series,
-                value: &contacts,
-                x_range: Some((0.0, 1.0)),
-                label_thresholds: false,
-                y_max: None,
-            }),
-        )?);
         let trade = |p: &Point| (p.contacts_mean, p.error_mean, None);
-        blocks.push(figures.add(
-            format!("{slug}_speed_accuracy"),
-            format!("Speed–accuracy trade-off, {title}: mean error against mean contacts, one point per belief threshold; the first and last thresholds are labelled."),
-            plot::curves(&plot::Curves {
-                title: format!("Speed–accuracy trade-off ({title})"),
-                x_label: "mean contacts to decision",
-                y_label: "error (%)",
-                series: &series,
-                value: &trade,
-                x_range: None,
-                label_thresholds: true,
-                y_max: Some(100.0),
-            }),
-        )?);
+        let curves = [
+            (
+                "error_vs_threshold",
+                format!(
+                    "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (dashed)."
+                ),
+                plot::Curves {
+                    title: format!("Error vs belief threshold ({title})"),
+                    ..plot::Curves::default_for(&series)
+                },
+            ),
+            (
+                "reaction_time",
+                format!(
+                    "Reaction time against belief threshold, {title} (paper Fig. 5B): mean contacts to decision over objects (solid), ± sd (dashed)."
+                ),
+                plot::Curves {
+                    title: format!("Reaction time vs belief threshold ({title})"),
+                    y_label: "contacts to decision",
+                    value: &contacts,
+                    y_max: None,
+                    ..plot::Curves::default_for(&series)
+                },
+            ),
+            (
+                "speed_accuracy",
+                format!(
+                    "Speed–accuracy trade-off, {title}: mean error against mean contacts, one point per belief threshold (the curves start together at the lowest threshold, labelled once; each ends at its highest, labelled)."
+                ),
+                plot::Curves {
+                    title: format!("Speed–accuracy trade-off ({title})"),
+                    x_label: "mean contacts to decision",
+                    value: &trade,
+                    x_range: None,
+                    label_thresholds: true,
+                    ..plot::Curves::default_for(&series)
+                },
+            ),
+        ];
+        for (name, caption, spec) in &curves {
+            blocks.push(figures.add(format!("{slug}_{name}"), caption.clone(), plot::curves(spec))?);
+        }
         for &threshold in &options.at {
             for s in &series {
                 let Some(point) = s.at(threshold) else { continue };

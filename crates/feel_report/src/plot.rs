@@ -13,43 +13,14 @@ type DrawResult<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
 const FONT: &str = "sans-serif";
 
-/// Okabe–Ito: orange, blue, bluish green, reddish purple, vermillion, sky blue, black.
-const PALETTE: [RGBColor; 7] = [
-    RGBColor(0xE6, 0x9F, 0x00),
-    RGBColor(0x00, 0x72, 0xB2),
-    RGBColor(0x00, 0x9E, 0x73),
-    RGBColor(0xCC, 0x79, 0xA7),
-    RGBColor(0xD5, 0x5E, 0x00),
-    RGBColor(0x56, 0xB4, 0xE9),
-    RGBColor(0x00, 0x00, 0x00),
-];
-
 fn colour(i: usize) -> RGBColor {
-    PALETTE[i % PALETTE.len()]
+    let (r, g, b) = crate::palette::series(i);
+    RGBColor(r, g, b)
 }
 
-/// ColorBrewer "Blues", white to dark blue.
-const BLUES: [(u8, u8, u8); 9] = [
-    (0xf7, 0xfb, 0xff),
-    (0xde, 0xeb, 0xf7),
-    (0xc6, 0xdb, 0xef),
-    (0x9e, 0xca, 0xe1),
-    (0x6b, 0xae, 0xd6),
-    (0x42, 0x92, 0xc6),
-    (0x21, 0x71, 0xb5),
-    (0x08, 0x51, 0x9c),
-    (0x08, 0x30, 0x6b),
-];
-
-/// The blue scale at `t` in [0, 1].
 fn blues(t: f64) -> RGBColor {
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
-    let x = t * (BLUES.len() - 1) as f64;
-    let i = (x.floor() as usize).min(BLUES.len() - 2);
-    let f = x - i as f64;
-    let mix = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * f).round() as u8;
-    let (a, b) = (BLUES[i], BLUES[i + 1]);
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+    let (r, g, b) = crate::palette::blues(t);
+    RGBColor(r, g, b)
 }
 
 /// Draws a marker of kind `kind` (circle, triangle, square, diamond, …).
@@ -116,6 +87,27 @@ pub struct Curves<'a> {
     pub label_thresholds: bool,
     /// Highest y the axis needs (100 for an error in %).
     pub y_max: Option<f64>,
+}
+
+fn error_against_threshold(p: &Point) -> XY {
+    (p.threshold, p.error_mean, Some(p.error_sd))
+}
+
+impl<'a> Curves<'a> {
+    /// Error (%) against belief threshold for `series`: the common case,
+    /// which other figures override field by field.
+    pub fn default_for(series: &'a [&'a Series]) -> Curves<'a> {
+        Curves {
+            title: String::new(),
+            x_label: "belief threshold β",
+            y_label: "error (%)",
+            series,
+            value: &error_against_threshold,
+            x_range: Some((0.0, 1.0)),
+            label_thresholds: false,
+            y_max: Some(100.0),
+        }
+    }
 }
 
 fn nice_max(value: f64) -> f64 {
@@ -204,17 +196,14 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
                 marker(area, kind, chart.backend_coord(&(x, y)), 4, c)?;
             }
             if spec.label_thresholds && !line.is_empty() {
-                for (p, (x, y)) in
-                    [(series.points.first(), line[0]), (series.points.last(), line[line.len() - 1])]
-                {
+                // Every curve's last threshold; the first only once (the curves start together).
+                let first = (i == 0).then(|| (series.points.first(), line[0]));
+                let last = Some((series.points.last(), line[line.len() - 1]));
+                for (p, (x, y)) in first.into_iter().chain(last) {
                     if let Some(p) = p {
                         let (px, py) = chart.backend_coord(&(x, y));
                         let style = (FONT, 13).into_font().color(&c).pos(Pos::new(HPos::Left, VPos::Bottom));
-                        area.draw(&Text::new(
-                            format!("β {:.2}", p.threshold),
-                            (px + 6, py - 4 - 12 * (i as i32 % 2)),
-                            style,
-                        ))?;
+                        area.draw(&Text::new(format!("β {:.2}", p.threshold), (px + 8, py - 6), style))?;
                     }
                 }
             }

@@ -132,19 +132,9 @@ impl Series {
     }
 }
 
-/// Mean and sample standard deviation (n − 1; 0 for one value).
-pub fn mean_sd(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    if values.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let mean = values.iter().sum::<f64>() / n;
-    let sd = if values.len() > 1 {
-        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (mean, sd)
+/// Mean and sd over objects, exactly as `feel replay` prints them (NaN for none).
+fn mean_sd(values: &[f64]) -> (f64, f64) {
+    if values.is_empty() { (f64::NAN, f64::NAN) } else { feel_replay::mean_sd(values) }
 }
 
 /// 95 % Wilson score interval for `k` successes in `n` trials, as fractions.

@@ -106,26 +106,16 @@ pub struct Logged {
     pub episodes: usize,
 }
 
+/// The report's colours, so a policy or class looks the same in both.
 fn colour(i: usize) -> rerun::Color {
-    // Okabe–Ito, as in the report.
-    const P: [(u8, u8, u8); 7] = [
-        (230, 159, 0),
-        (0, 114, 178),
-        (0, 158, 115),
-        (204, 121, 167),
-        (213, 94, 0),
-        (86, 180, 233),
-        (0, 0, 0),
-    ];
-    let (r, g, b) = P[i % P.len()];
+    let (r, g, b) = feel_report::palette::series(i);
     rerun::Color::from_rgb(r, g, b)
 }
 
 /// Light to dark blue for `t` in [0, 1] (the report's interestingness scale).
 fn blue(t: f64) -> rerun::Color {
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
-    let mix = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
-    rerun::Color::from_rgb(mix(247.0, 8.0), mix(251.0, 48.0), mix(255.0, 107.0))
+    let (r, g, b) = feel_report::palette::blues(t);
+    rerun::Color::from_rgb(r, g, b)
 }
 
 fn p3(v: Vector) -> [f32; 3] {
