@@ -281,6 +281,16 @@ impl ReadTable {
         Ok(c.f64().map_err(|e| self.typed_error(name, e))?.into_no_null_iter().collect())
     }
 
+    /// A nullable `f64` column (`None` where missing).
+    pub fn opt_f64(&self, name: &str) -> Result<Vec<Option<f64>>, TableError> {
+        let found = self.frame.column(name).map_err(|_| TableError::Polars {
+            path: self.path.clone(),
+            reason: format!("no column '{name}'"),
+        })?;
+        let cast = found.cast(&DataType::Float64).map_err(|e| self.typed_error(name, e))?;
+        Ok(cast.f64().map_err(|e| self.typed_error(name, e))?.iter().collect())
+    }
+
     /// A column as booleans.
     pub fn bool(&self, name: &str) -> Result<Vec<bool>, TableError> {
         let c = self.column(name, &DataType::Boolean)?;
@@ -326,6 +336,11 @@ mod tests {
         assert_eq!(g.u64("ok_sum").unwrap(), [2, 1]);
         assert_eq!(g.f64("n_mean").unwrap(), [3.0, 3.0]);
         let err = read.group(&["q"], &[Agg::Count("rows")]).unwrap_err().to_string();
+        let mut t = Table::new();
+        t.opt_f64("x", vec![Some(1.5), None]);
+        let read = t.into_read(Path::new("memory")).unwrap();
+        assert_eq!(read.opt_f64("x").unwrap(), [Some(1.5), None]);
+        assert!(read.f64("x").unwrap_err().to_string().contains("missing values"));
         assert!(err.contains("memory") && err.contains("no column 'q'"), "{err}");
     }
 

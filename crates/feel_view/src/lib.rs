@@ -426,6 +426,11 @@ pub fn log_results(
     );
     let posterior: Vec<Vec<f64>> =
         classes.iter().map(|c| steps.f64(&format!("posterior_{c}"))).collect::<Result<_, _>>()?;
+    // interestingness_00, _01, … (missing for policies that do not use it).
+    let mut interest: Vec<Vec<Option<f64>>> = Vec::new();
+    while let Ok(column) = steps.opt_f64(&format!("interestingness_{:02}", interest.len())) {
+        interest.push(column);
+    }
     let mut seen: Vec<(String, u64, u32)> = Vec::new();
     for i in 0..policy.len() {
         if repetition[i] >= options.episodes {
@@ -456,6 +461,19 @@ pub fn log_results(
             rec.log(format!("{base}/posterior/{class}"), &rerun::Scalars::single(posterior[n][i]))?;
         }
         rec.log(format!("{base}/location"), &rerun::Scalars::single(f64::from(location[i])))?;
+        let values: Option<Vec<f64>> = interest.iter().map(|c| c[i]).collect();
+        if let (Some(values), Some(truth)) = (values, truth_of(&policy[i], threshold[i], repetition[i])) {
+            let labels: Vec<String> =
+                values.iter().enumerate().map(|(s, v)| format!("{s}: {v:.3}")).collect();
+            rec.log(
+                format!("{base}/interestingness"),
+                &rerun::Points3D::new(ring(truth, None, values.len()))
+                    .with_radii([0.006])
+                    .with_colors(colours_for(&values))
+                    .with_labels(labels)
+                    .with_show_labels(false),
+            )?;
+        }
     }
     rec.reset_time();
 
