@@ -179,6 +179,17 @@ fn colours_for(values: &[f64]) -> Vec<rerun::Color> {
     values.iter().map(|&v| if hi > lo { blue((v - lo) / (hi - lo)) } else { blue(0.5) }).collect()
 }
 
+/// The locations as points shaded by `values` (interestingness), each
+/// labelled with its location and value (shown on hover).
+fn shaded_ring(points: Vec<[f32; 3]>, values: &[f64]) -> rerun::Points3D {
+    let labels: Vec<String> = values.iter().enumerate().map(|(s, v)| format!("{s}: {v:.3}")).collect();
+    rerun::Points3D::new(points)
+        .with_radii([0.006])
+        .with_colors(colours_for(values))
+        .with_labels(labels)
+        .with_show_labels(false)
+}
+
 /// Logs one recording (or live session) under `sessions/<name>`.
 pub fn log_recording(
     rec: &RecordingStream,
@@ -350,16 +361,7 @@ pub fn log_recording(
         rec.log(format!("{base}/decision/location"), &rerun::Scalars::single(f64::from(d.location_index)))?;
         if !d.interestingness.is_empty() {
             let points = ring(&meta.object, placed.as_ref().map(|(_, p)| p), d.interestingness.len());
-            let labels: Vec<String> =
-                d.interestingness.iter().enumerate().map(|(s, v)| format!("{s}: {v:.3}")).collect();
-            rec.log(
-                format!("{base}/world/interestingness"),
-                &rerun::Points3D::new(points)
-                    .with_radii([0.006])
-                    .with_colors(colours_for(&d.interestingness))
-                    .with_labels(labels)
-                    .with_show_labels(false),
-            )?;
+            rec.log(format!("{base}/world/interestingness"), &shaded_ring(points, &d.interestingness))?;
         }
         let text = if d.done {
             format!(
@@ -463,15 +465,9 @@ pub fn log_results(
         rec.log(format!("{base}/location"), &rerun::Scalars::single(f64::from(location[i])))?;
         let values: Option<Vec<f64>> = interest.iter().map(|c| c[i]).collect();
         if let (Some(values), Some(truth)) = (values, truth_of(&policy[i], threshold[i], repetition[i])) {
-            let labels: Vec<String> =
-                values.iter().enumerate().map(|(s, v)| format!("{s}: {v:.3}")).collect();
             rec.log(
                 format!("{base}/interestingness"),
-                &rerun::Points3D::new(ring(truth, None, values.len()))
-                    .with_radii([0.006])
-                    .with_colors(colours_for(&values))
-                    .with_labels(labels)
-                    .with_show_labels(false),
+                &shaded_ring(ring(truth, None, values.len()), &values),
             )?;
         }
     }
@@ -518,15 +514,9 @@ pub fn log_results(
                     &rerun::LineStrips3D::new([strip]).with_radii([0.001]),
                 )?;
             }
-            let labels: Vec<String> =
-                values.iter().enumerate().map(|(s, v)| format!("{s}: {v:.3}")).collect();
             rec.log_static(
                 format!("{base}/locations"),
-                &rerun::Points3D::new(ring(&class, None, values.len()))
-                    .with_radii([0.006])
-                    .with_colors(colours_for(&values))
-                    .with_labels(labels)
-                    .with_show_labels(false),
+                &shaded_ring(ring(&class, None, values.len()), &values),
             )?;
         }
     }
