@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feel_log::Recording;
-use feel_model::blake3_hex;
+use feel_model::{ModelError, blake3_hex, expand_inputs};
 use feel_tables::{ReadTable, Table};
 use serde_json::Value;
 
@@ -108,27 +108,16 @@ impl Inputs {
         for path in paths {
             if path.is_dir() {
                 if path.join("run.json").is_file() {
-                    inputs.offline.push(read_offline(path)?);
+                    inputs.offline.push(OfflineRun::read(path)?);
                     continue;
                 }
-                let mut sessions: Vec<PathBuf> = std::fs::read_dir(path)
-                    .map_err(|e| bad(path, e.to_string()))?
-                    .filter_map(|entry| entry.ok().map(|e| e.path()))
-                    .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
-                    .collect();
-                if sessions.is_empty() {
-                    return Err(bad(
-                        path,
-                        "neither a results folder (no run.json) nor a folder of live sessions (no .mcap files)",
-                    ));
-                }
-                sessions.sort();
+                let sessions = sessions_in(path).map_err(|reason| bad(path, reason))?;
                 for session in sessions {
                     inputs.live.extend(read_live(&session)?);
                 }
             } else if path.file_name().is_some_and(|n| n == "run.json") {
                 let dir = path.parent().unwrap_or(Path::new("."));
-                inputs.offline.push(read_offline(dir)?);
+                inputs.offline.push(OfflineRun::read(dir)?);
             } else if path.extension().is_some_and(|e| e == "mcap") {
                 inputs.live.extend(read_live(path)?);
             } else if !path.exists() {
@@ -172,45 +161,63 @@ impl Inputs {
     }
 }
 
-fn read_offline(dir: &Path) -> Result<OfflineRun, ReportError> {
-    let run_path = dir.join("run.json");
-    let text = std::fs::read_to_string(&run_path).map_err(|e| bad(&run_path, e.to_string()))?;
-    let run: Value = serde_json::from_str(&text).map_err(|e| bad(&run_path, format!("not JSON: {e}")))?;
-    if run.get("command").and_then(Value::as_str) != Some("replay") {
-        return Err(bad(&run_path, "not written by feel replay (no \"command\": \"replay\")"));
+/// The `.mcap` files below a folder that is not a results folder, searched
+/// as `feel info` and `feel train` search folders.
+pub fn sessions_in(folder: &Path) -> Result<Vec<PathBuf>, String> {
+    match expand_inputs(&[folder.to_path_buf()]) {
+        Ok(files) => Ok(files),
+        Err(ModelError::Mismatch(_)) => Err(
+            "neither a results folder (no run.json) nor a folder of recordings or live sessions (no .mcap files)"
+                .into(),
+        ),
+        Err(e) => Err(e.to_string()),
     }
-    let model_blake3 = run
-        .pointer("/model/blake3")
-        .and_then(Value::as_str)
-        .ok_or_else(|| bad(&run_path, "no model.blake3"))?
-        .to_owned();
-    let classes: Vec<String> = run
-        .get("classes")
-        .and_then(Value::as_array)
-        .map(|a| a.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect())
-        .filter(|c: &Vec<String>| !c.is_empty())
-        .ok_or_else(|| bad(&run_path, "no classes"))?;
-    let episodes = ReadTable::open(&dir.join("episodes.parquet"))?;
-    for column in ["policy", "threshold", "true_class", "decided_class", "correct", "contacts", "capped"] {
-        // Typed reads report a missing or mistyped column with the file's name.
-        match column {
-            "threshold" => drop(episodes.f64(column)?),
-            "contacts" => drop(episodes.u32(column)?),
-            "correct" | "capped" => drop(episodes.bool(column)?),
-            _ => drop(episodes.str(column)?),
+}
+
+impl OfflineRun {
+    /// Reads a results folder as `feel replay` writes it.
+    pub fn read(dir: &Path) -> Result<OfflineRun, ReportError> {
+        let run_path = dir.join("run.json");
+        let text = std::fs::read_to_string(&run_path).map_err(|e| bad(&run_path, e.to_string()))?;
+        let run: Value = serde_json::from_str(&text).map_err(|e| bad(&run_path, format!("not JSON: {e}")))?;
+        if run.get("command").and_then(Value::as_str) != Some("replay") {
+            return Err(bad(&run_path, "not written by feel replay (no \"command\": \"replay\")"));
         }
-    }
-    for class in episodes.str("true_class")?.iter().chain(&episodes.str("decided_class")?) {
-        if !classes.contains(class) {
-            return Err(bad(
-                &dir.join("episodes.parquet"),
-                format!("class '{class}' is not in run.json's classes"),
-            ));
+        let model_blake3 = run
+            .pointer("/model/blake3")
+            .and_then(Value::as_str)
+            .ok_or_else(|| bad(&run_path, "no model.blake3"))?
+            .to_owned();
+        let classes: Vec<String> = run
+            .get("classes")
+            .and_then(Value::as_array)
+            .map(|a| a.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect())
+            .filter(|c: &Vec<String>| !c.is_empty())
+            .ok_or_else(|| bad(&run_path, "no classes"))?;
+        let episodes = ReadTable::open(&dir.join("episodes.parquet"))?;
+        for column in ["policy", "threshold", "true_class", "decided_class", "correct", "contacts", "capped"]
+        {
+            // Typed reads report a missing or mistyped column with the file's name.
+            match column {
+                "threshold" => drop(episodes.f64(column)?),
+                "contacts" => drop(episodes.u32(column)?),
+                "correct" | "capped" => drop(episodes.bool(column)?),
+                _ => drop(episodes.str(column)?),
+            }
         }
+        for class in episodes.str("true_class")?.iter().chain(&episodes.str("decided_class")?) {
+            if !classes.contains(class) {
+                return Err(bad(
+                    &dir.join("episodes.parquet"),
+                    format!("class '{class}' is not in run.json's classes"),
+                ));
+            }
+        }
+        let interest_path = dir.join("interestingness.parquet");
+        let interestingness =
+            if interest_path.exists() { Some(ReadTable::open(&interest_path)?) } else { None };
+        Ok(OfflineRun { dir: dir.to_path_buf(), run, model_blake3, classes, episodes, interestingness })
     }
-    let interest_path = dir.join("interestingness.parquet");
-    let interestingness = if interest_path.exists() { Some(ReadTable::open(&interest_path)?) } else { None };
-    Ok(OfflineRun { dir: dir.to_path_buf(), run, model_blake3, classes, episodes, interestingness })
 }
 
 fn read_live(path: &Path) -> Result<Vec<LiveEpisode>, ReportError> {

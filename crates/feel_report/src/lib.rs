@@ -301,7 +301,7 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
                 )?);
             }
         }
-        for (key, threshold, panels) in maps(inputs, mode, &options.at, &classes)? {
+        for (key, threshold, panels) in maps(inputs, mode, &options.at, &classes, models.len() > 1)? {
             blocks.push(figures.add(
                 format!("{}_interestingness_{}", key.slug(), threshold_slug(threshold)),
                 format!(
@@ -315,7 +315,9 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
             )?);
         }
         if mode == Mode::Live {
-            for (key, threshold, episodes) in timeline_groups(inputs, &all, options.timelines_per_object) {
+            for (key, threshold, episodes) in
+                timeline_groups(inputs, &all, &classes, options.timelines_per_object)
+            {
                 let panels: Vec<plot::TimelinePanel> = episodes
                     .iter()
                     .map(|e| plot::TimelinePanel {
@@ -450,14 +452,9 @@ fn maps(
     mode: Mode,
     at: &[f64],
     classes: &[String],
+    mixed: bool,
 ) -> Result<Vec<(SeriesKey, f64, Vec<plot::MapPanel>)>, ReportError> {
-    let mixed = inputs.models().len() > 1;
-    let key = |policy: &str, model: &str| SeriesKey {
-        mode,
-        policy_rank: feel_policy::POLICY_NAMES.iter().position(|p| *p == policy).unwrap_or(usize::MAX),
-        policy: policy.to_owned(),
-        model: if mixed { model.to_owned() } else { String::new() },
-    };
+    let key = |policy: &str, model: &str| SeriesKey::new(mode, policy, model, mixed);
     let wanted = |b: f64| at.iter().any(|a| (a - b).abs() < 1e-9);
     let mut sums = MapSums::new();
     let mut add = |k: SeriesKey, b: f64, class: &str, location: usize, value: f64, steps: u64| {
@@ -520,6 +517,7 @@ fn maps(
 fn timeline_groups<'a>(
     inputs: &'a Inputs,
     all: &[Series],
+    classes: &[String],
     per_object: usize,
 ) -> Vec<(SeriesKey, f64, Vec<&'a LiveEpisode>)> {
     let mut out = Vec::new();
@@ -539,7 +537,7 @@ fn timeline_groups<'a>(
                         && (s.key.model.is_empty() || e.model_blake3 == s.key.model)
                 })
                 .collect();
-            let rank = |o: &str| e_rank(&inputs.classes(), o);
+            let rank = |o: &str| classes.iter().position(|c| c == o).unwrap_or(usize::MAX);
             matching.sort_by(|a, b| {
                 (rank(&a.object), a.session, a.episode, &a.path).cmp(&(
                     rank(&b.object),
@@ -560,10 +558,6 @@ fn timeline_groups<'a>(
         }
     }
     out
-}
-
-fn e_rank(classes: &[String], object: &str) -> usize {
-    classes.iter().position(|c| c == object).unwrap_or(usize::MAX)
 }
 
 fn json_text(value: Option<&Value>) -> String {

@@ -53,7 +53,9 @@ pub struct SeriesKey {
 }
 
 impl SeriesKey {
-    fn new(mode: Mode, policy: &str, model: &str, mixed: bool) -> SeriesKey {
+    /// The key of `policy`'s curve in `mode`; the model is part of it only
+    /// when the results mix models.
+    pub(crate) fn new(mode: Mode, policy: &str, model: &str, mixed: bool) -> SeriesKey {
         SeriesKey {
             mode,
             policy_rank: POLICY_NAMES.iter().position(|p| *p == policy).unwrap_or(POLICY_NAMES.len()),

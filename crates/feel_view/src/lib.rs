@@ -18,9 +18,11 @@
 //! `step` timeline, and the mean interestingness of every location around
 //! each object (`maps/…`). Timelines: `session_time` (rig clock) and `step`.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feel_log::{MATRIX_COLUMNS, Recording, TABLE_JOINTS};
+use feel_report::inputs::{OfflineRun, sessions_in};
 use feel_sim::{HandPose, SimOptions, SimRig, finger_links, object_model, top_outline_mm};
 use feel_tables::ReadTable;
 use parry3d_f64::math::{Pose, Vector};
@@ -46,6 +48,9 @@ pub enum ViewError {
     /// A results table could not be read.
     #[error(transparent)]
     Table(#[from] feel_tables::TableError),
+    /// A results folder is missing or malformed.
+    #[error(transparent)]
+    Results(#[from] feel_report::ReportError),
     /// Rerun refused the data or the sink.
     #[error("rerun: {0}")]
     Rerun(String),
@@ -392,31 +397,22 @@ pub fn log_results(
     options: &ViewOptions,
     logged: &mut Logged,
 ) -> Result<(), ViewError> {
-    let bad = |reason: String| ViewError::Input { path: dir.to_path_buf(), reason };
-    let run_path = dir.join("run.json");
-    let text = std::fs::read_to_string(&run_path).map_err(|e| bad(format!("run.json: {e}")))?;
-    let run: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| bad(format!("run.json is not JSON: {e}")))?;
-    let classes: Vec<String> = run
-        .get("classes")
-        .and_then(|c| c.as_array())
-        .map(|a| a.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect())
-        .ok_or_else(|| bad("run.json has no classes".into()))?;
-
-    let episodes = ReadTable::open(&dir.join("episodes.parquet"))?;
+    let run = OfflineRun::read(dir)?;
+    let classes = &run.classes;
+    // The true object of each episode drawn (the first `options.episodes` repetitions).
+    let episodes = &run.episodes;
     let (e_policy, e_threshold, e_rep, e_truth) = (
         episodes.str("policy")?,
         episodes.f64("threshold")?,
         episodes.u32("repetition")?,
         episodes.str("true_class")?,
     );
-    let truth_of = |policy: &str, threshold: f64, rep: u32| -> Option<&str> {
-        (0..e_policy.len())
-            .find(|&i| {
-                e_rep[i] == rep && e_threshold[i].to_bits() == threshold.to_bits() && e_policy[i] == policy
-            })
-            .map(|i| e_truth[i].as_str())
-    };
+    let truth: BTreeMap<(&str, u64, u32), &str> = (0..e_policy.len())
+        .filter(|&i| e_rep[i] < options.episodes)
+        .map(|i| ((e_policy[i].as_str(), e_threshold[i].to_bits(), e_rep[i]), e_truth[i].as_str()))
+        .collect();
+    let truth_of =
+        |policy: &str, threshold: f64, rep: u32| truth.get(&(policy, threshold.to_bits(), rep)).copied();
 
     let steps = ReadTable::open(&dir.join("steps.parquet"))?;
     let (policy, threshold, repetition, step, location) = (
@@ -473,9 +469,7 @@ pub fn log_results(
     }
     rec.reset_time();
 
-    let interest_path = dir.join("interestingness.parquet");
-    if interest_path.exists() {
-        let table = ReadTable::open(&interest_path)?;
+    if let Some(table) = &run.interestingness {
         let (policy, threshold, class, loc, mean) = (
             table.str("policy")?,
             table.f64("threshold")?,
@@ -483,15 +477,14 @@ pub fn log_results(
             table.u32("location")?,
             table.f64("mean_interestingness")?,
         );
-        // (policy, β bits, class) → (location, mean) in file order.
-        type Group = ((String, u64, String), Vec<(u32, f64)>);
-        let mut groups: Vec<Group> = Vec::new();
+        // (policy, β bits, class) → (location, mean).
+        type Cells = Vec<(u32, f64)>;
+        let mut groups: BTreeMap<(&str, u64, &str), Cells> = BTreeMap::new();
         for i in 0..policy.len() {
-            let key = (policy[i].clone(), threshold[i].to_bits(), class[i].clone());
-            match groups.iter_mut().find(|(k, _)| *k == key) {
-                Some((_, cells)) => cells.push((loc[i], mean[i])),
-                None => groups.push((key, vec![(loc[i], mean[i])])),
-            }
+            groups
+                .entry((policy[i].as_str(), threshold[i].to_bits(), class[i].as_str()))
+                .or_default()
+                .push((loc[i], mean[i]));
         }
         for ((policy, bits, class), mut cells) in groups {
             cells.sort_by_key(|c| c.0);
@@ -500,12 +493,9 @@ pub fn log_results(
                 continue;
             }
             let base = format!("maps/{policy}/b{:.2}/{class}", f64::from_bits(bits));
-            let (cx, cy) = (0.0, 0.0);
-            if let Some(outline) = top_outline_mm(&class) {
-                let mut strip: Vec<[f32; 3]> = outline
-                    .iter()
-                    .map(|[x, y]| [(cx + x / 1000.0) as f32, (cy + y / 1000.0) as f32, 0.0])
-                    .collect();
+            if let Some(outline) = top_outline_mm(class) {
+                let mut strip: Vec<[f32; 3]> =
+                    outline.iter().map(|[x, y]| [(x / 1000.0) as f32, (y / 1000.0) as f32, 0.0]).collect();
                 if let Some(first) = strip.first().copied() {
                     strip.push(first);
                 }
@@ -516,7 +506,7 @@ pub fn log_results(
             }
             rec.log_static(
                 format!("{base}/locations"),
-                &shaded_ring(ring(&class, None, values.len()), &values),
+                &shaded_ring(ring(class, None, values.len()), &values),
             )?;
         }
     }
@@ -535,20 +525,8 @@ pub fn log_inputs(
         if path.is_dir() && path.join("run.json").is_file() {
             log_results(rec, path, options, &mut logged)?;
         } else if path.is_dir() {
-            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-                .map_err(|e| ViewError::Input { path: path.clone(), reason: e.to_string() })?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
-                .collect();
-            if files.is_empty() {
-                return Err(ViewError::Input {
-                    path: path.clone(),
-                    reason:
-                        "neither a results folder (no run.json) nor a folder of recordings (no .mcap files)"
-                            .into(),
-                });
-            }
-            files.sort();
+            let files =
+                sessions_in(path).map_err(|reason| ViewError::Input { path: path.clone(), reason })?;
             for file in files {
                 log_recording(rec, &Recording::open(&file)?, &mut logged)?;
             }
