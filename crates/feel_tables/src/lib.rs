@@ -216,12 +216,7 @@ impl ReadTable {
             Agg::Count(_) => None,
             Agg::Sum { column, .. } | Agg::Mean { column, .. } => Some(*column),
         })) {
-            if self.frame.column(name).is_err() {
-                return Err(TableError::Polars {
-                    path: self.path.clone(),
-                    reason: format!("no column '{name}'"),
-                });
-            }
+            self.find(name)?;
         }
         let exprs: Vec<Expr> = aggs
             .iter()
@@ -243,10 +238,7 @@ impl ReadTable {
     }
 
     fn column(&self, name: &str, dtype: &DataType) -> Result<Column, TableError> {
-        let found = self.frame.column(name).map_err(|_| TableError::Polars {
-            path: self.path.clone(),
-            reason: format!("no column '{name}'"),
-        })?;
+        let found = self.find(name)?;
         if found.null_count() > 0 {
             return Err(TableError::Polars {
                 path: self.path.clone(),
@@ -256,6 +248,14 @@ impl ReadTable {
         found.cast(dtype).map_err(|e| TableError::Polars {
             path: self.path.clone(),
             reason: format!("column '{name}' is not {dtype}: {e}"),
+        })
+    }
+
+    /// The column `name`, or an error naming it and the file.
+    fn find(&self, name: &str) -> Result<&Column, TableError> {
+        self.frame.column(name).map_err(|_| TableError::Polars {
+            path: self.path.clone(),
+            reason: format!("no column '{name}'"),
         })
     }
 
@@ -283,10 +283,7 @@ impl ReadTable {
 
     /// A nullable `f64` column (`None` where missing).
     pub fn opt_f64(&self, name: &str) -> Result<Vec<Option<f64>>, TableError> {
-        let found = self.frame.column(name).map_err(|_| TableError::Polars {
-            path: self.path.clone(),
-            reason: format!("no column '{name}'"),
-        })?;
+        let found = self.find(name)?;
         let cast = found.cast(&DataType::Float64).map_err(|e| self.typed_error(name, e))?;
         Ok(cast.f64().map_err(|e| self.typed_error(name, e))?.iter().collect())
     }
