@@ -92,6 +92,14 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(root.join("recordings/box1/session-07.mcap"))
             .arg(root.join("recordings/triangle/session-02.mcap")),
     )?;
+    step(
+        "third-party: rosbags writes bags, feel import rosbag segments them",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_rosbag_import.py"))
+            .arg(&feel)
+            .arg(root.join("recordings"))
+            .arg(scratch.join("rosbag")),
+    )?;
     // Live sessions (with /feel/decision) through the same third-party readers.
     let live = scratch.join("live");
     step(

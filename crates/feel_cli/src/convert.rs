@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use feel_log::{Recording, SessionMeta, SessionWriter, WriterOptions};
+use feel_import::session::{ImportedContact, ImportedSession, evenly_stamped, session_path};
+use feel_log::Recording;
 use feel_model::expand_inputs;
-use feel_rig::{ContactRun, FINGERS, FingerStop, HandState, Protocol, RigSample, TableState};
+use feel_rig::{FINGERS, FingerStop};
 use feel_tables::{ReadTable, Table};
 
 use crate::Outcome;
@@ -214,21 +215,10 @@ pub enum ImportCommand {
     /// values are `location start|end` (or 0|1), marking each hold window.
     /// Each window's samples are resampled to --samples rows, evenly spaced.
     Yarp(crate::yarp::YarpArgs),
-}
-
-/// One imported contact: where, when, and its matrix.
-pub(crate) struct ImportedContact {
-    pub index: u32,
-    pub location: usize,
-    pub wrist_yaw_rad: f64,
-    /// Stamp of each matrix row.
-    pub stamps_nanos: Vec<u64>,
-    pub finger_stop: [FingerStop; FINGERS],
-    pub matrix: Vec<[f64; 5]>,
-}
-
-fn evenly_stamped(start: u64, period: u64, rows: usize) -> Vec<u64> {
-    (0..rows as u64).map(|j| start + j * period).collect()
+    /// rosbag2 bags (MCAP or SQLite3 storage, a bag folder or its storage
+    /// file): the hand's joint states cut into contacts, by markers or by the
+    /// joint states alone. One session per bag: OUT/OBJECT/session-NN.mcap.
+    Rosbag(crate::rosbag::RosbagArgs),
 }
 
 fn stop_from_name(name: &str) -> Result<FingerStop> {
@@ -238,8 +228,7 @@ fn stop_from_name(name: &str) -> Result<FingerStop> {
         .with_context(|| format!("unknown finger stop '{name}' (expected force, travel-limit or timeout)"))
 }
 
-/// Writes imported contacts as a feel session. Joints the source does not
-/// have (outer links, finger 2's spread, strains, table x/y/z) are NaN.
+/// Writes imported contacts as one session at `out`.
 pub(crate) fn write_session(
     out: &Path,
     object: &str,
@@ -247,73 +236,18 @@ pub(crate) fn write_session(
     source: &Path,
     locations: usize,
     rate_hz: u32,
-    contacts: &[ImportedContact],
+    contacts: Vec<ImportedContact>,
 ) -> Result<()> {
-    let samples_per_contact = contacts.first().map_or(0, |c| c.matrix.len());
-    let meta = SessionMeta {
+    let imported = ImportedSession {
         object: object.to_owned(),
         session,
-        rig_kind: "import".into(),
-        rig_params: BTreeMap::from([("source".to_owned(), source.display().to_string())]),
-        seed: 0,
-        protocol: Protocol { locations, location_step_deg: 360.0 / locations as f64, samples_per_contact },
+        source: source.display().to_string(),
+        locations,
         rate_hz,
-        feel_version: env!("CARGO_PKG_VERSION").into(),
         extra: BTreeMap::new(),
+        contacts,
     };
-    if let Some(parent) = out.parent() {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    }
-    let mut writer = SessionWriter::create(out, &meta, WriterOptions::default())?;
-    let mut last_stamp: Option<u64> = None;
-    for c in contacts {
-        if c.matrix.len() != samples_per_contact {
-            bail!(
-                "{}: contact {} has {} samples, the first {samples_per_contact}",
-                source.display(),
-                c.index,
-                c.matrix.len()
-            );
-        }
-        if c.location >= locations {
-            bail!(
-                "{}: contact {} is at location {}, outside 0..{locations}",
-                source.display(),
-                c.index,
-                c.location
-            );
-        }
-        let samples: Vec<RigSample> = c
-            .matrix
-            .iter()
-            .enumerate()
-            .map(|(j, row)| RigSample {
-                stamp_nanos: c.stamps_nanos[j],
-                hand: HandState {
-                    spread_rad: [row[3], f64::NAN],
-                    inner_rad: [row[0], row[1], row[2]],
-                    outer_rad: [f64::NAN; FINGERS],
-                    strain: [f64::NAN; FINGERS],
-                },
-                table: TableState { x_m: f64::NAN, y_m: f64::NAN, z_m: f64::NAN, yaw_rad: row[4] },
-            })
-            .collect();
-        if let (Some(last), Some(first)) = (last_stamp, samples.first())
-            && first.stamp_nanos <= last
-        {
-            bail!("{}: contact {} starts before the previous one ends", source.display(), c.index);
-        }
-        last_stamp = samples.last().map(|s| s.stamp_nanos);
-        let run = ContactRun {
-            location: c.location,
-            yaw_rad: c.wrist_yaw_rad,
-            hold: 0..samples.len(),
-            samples,
-            finger_stop: c.finger_stop,
-        };
-        writer.write_contact(&run, c.index)?;
-    }
-    writer.finish()?;
+    feel_import::session::write_session(out, &imported)?;
     Ok(())
 }
 
@@ -324,6 +258,7 @@ pub fn import(command: ImportCommand) -> Result<Outcome> {
             import_matrices(&folder, object, session, locations, rate_hz, &out)
         }
         ImportCommand::Yarp(args) => crate::yarp::import(&args),
+        ImportCommand::Rosbag(args) => crate::rosbag::import(&args),
     }
 }
 
@@ -382,9 +317,10 @@ fn import_contacts(path: &Path, locations: usize, out: &Path) -> Result<Outcome>
             .first()
             .and_then(|c| c.stamps_nanos.get(..2))
             .map_or(50, |s| (1_000_000_000 / (s[1] - s[0]).max(1)) as u32);
-        let file = out.join(object).join(format!("session-{session:02}.mcap"));
-        write_session(&file, object, *session, path, locations, rate, &contacts)?;
-        out!("{}: {object} session {session}, {} contacts", file.display(), contacts.len());
+        let file = session_path(out, object, *session)?;
+        let count = contacts.len();
+        write_session(&file, object, *session, path, locations, rate, contacts)?;
+        out!("{}: {object} session {session}, {count} contacts", file.display());
         written += 1;
     }
     if written == 0 {
@@ -482,8 +418,9 @@ fn import_matrices(
             matrix,
         });
     }
-    write_session(out, &object, session, folder, locations, rate_hz, &contacts)?;
-    out!("{}: {object} session {session}, {} contacts", out.display(), contacts.len());
+    let count = contacts.len();
+    write_session(out, &object, session, folder, locations, rate_hz, contacts)?;
+    out!("{}: {object} session {session}, {count} contacts", out.display());
     Ok(Outcome::Ok)
 }
 

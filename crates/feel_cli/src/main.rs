@@ -29,6 +29,7 @@ mod model;
 mod record;
 mod replay;
 mod report;
+mod rosbag;
 mod train;
 mod view;
 mod yarp;
@@ -74,6 +75,19 @@ enum Command {
     Import(convert::ImportCommand),
 }
 
+/// A command line that parses but cannot be run (a value out of range, an
+/// unknown name): exit code 2, like clap's own usage errors.
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
 /// Outcome of a command that ran to the end.
 pub enum Outcome {
     /// Everything as expected.
@@ -101,6 +115,10 @@ fn main() -> ExitCode {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,
         Ok(Outcome::DataLoss) => ExitCode::from(3),
         Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
+        Err(error) if error.chain().any(|c| c.downcast_ref::<UsageError>().is_some()) => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
         Err(error) => {
             eprintln!("error: {error:#}");
             ExitCode::from(1)

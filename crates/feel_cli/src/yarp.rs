@@ -14,7 +14,8 @@ use clap::{Args, ValueEnum};
 use feel_rig::{FINGERS, FingerStop};
 
 use crate::Outcome;
-use crate::convert::{ImportedContact, write_session};
+use crate::convert::write_session;
+use feel_import::session::ImportedContact;
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum Unit {
@@ -260,13 +261,13 @@ pub fn import(args: &YarpArgs) -> Result<Outcome> {
         Some(port) => PathBuf::from(format!("{} (port {port})", joints_file.display())),
         None => joints_file.clone(),
     };
-    write_session(&args.out, &args.object, args.session, &source, args.locations, rate_hz, &contacts)?;
+    let count = contacts.len();
+    write_session(&args.out, &args.object, args.session, &source, args.locations, rate_hz, contacts)?;
     out!(
-        "{}: {} session {}, {} contacts from {} joint samples at {rate_hz} Hz",
+        "{}: {} session {}, {count} contacts from {} joint samples at {rate_hz} Hz",
         args.out.display(),
         args.object,
         args.session,
-        contacts.len(),
         joints.len()
     );
     Ok(Outcome::Ok)

@@ -714,3 +714,109 @@ fn yarp_dumps_import_as_sessions() {
     assert!(text(&output.stderr).contains("hand/data.log:2"), "{}", text(&output.stderr));
     assert_no_panic(&output);
 }
+
+#[test]
+fn rosbag_import_by_markers_and_by_joints() {
+    let source = reference_recordings().join("box1/session-07.mcap");
+    let original = Recording::open(&source).unwrap();
+    // A feel recording is a rosbag2 MCAP file: its own markers give the
+    // windows, and every hold sample comes back unchanged.
+    let by_markers = scratch("rosbag-markers");
+    let output = run(feel()
+        .args(["import", "rosbag"])
+        .arg(&source)
+        .args(["--object", "box1", "--session", "7", "--out"])
+        .arg(&by_markers));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stdout).contains("30 contacts (mcap storage, segmented by markers"),
+        "{}",
+        text(&output.stdout)
+    );
+    let imported = Recording::open(&by_markers.join("box1/session-07.mcap")).unwrap();
+    assert!(imported.problems.is_empty(), "{:?}", imported.problems);
+    assert_eq!(imported.meta.rig_kind, "import");
+    assert_eq!(imported.meta.extra.get("import.segment").map(String::as_str), Some("markers"));
+    assert_eq!(imported.meta.extra.get("import.source_blake3").map(String::len), Some(64));
+    for (a, b) in original.contacts.iter().zip(&imported.contacts) {
+        assert_eq!((a.location, &a.matrix, a.finger_stop), (b.location, &b.matrix, b.finger_stop));
+    }
+    // The joints alone find the same 30 holds, at the same locations.
+    let by_joints = scratch("rosbag-joints");
+    let output = run(feel()
+        .args(["import", "rosbag"])
+        .arg(&source)
+        .args(["--object", "box1", "--session", "7", "--segment", "joints", "-o"])
+        .arg(&by_joints));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let imported = Recording::open(&by_joints.join("box1/session-07.mcap")).unwrap();
+    assert_eq!(imported.contacts.len(), 30);
+    for (a, b) in original.contacts.iter().zip(&imported.contacts) {
+        assert_eq!(a.location, b.location);
+        // From the last finger's stop (a few samples before the hold) to the hold's end.
+        assert!(
+            b.start_nanos <= a.start_nanos && a.start_nanos - b.start_nanos <= 100_000_000,
+            "{a:?} {b:?}"
+        );
+        assert!(b.end_nanos.abs_diff(a.end_nanos) <= 20_000_000, "{} vs {}", b.end_nanos, a.end_nanos);
+    }
+    // The output exists now: refused without --force.
+    let again = run(feel()
+        .args(["import", "rosbag"])
+        .arg(&source)
+        .args(["--object", "box1", "--session", "7", "--out"])
+        .arg(&by_markers));
+    assert_eq!(again.status.code(), Some(1));
+    assert!(text(&again.stderr).contains("exists; give --force"), "{}", text(&again.stderr));
+}
+
+#[test]
+fn rosbag_import_names_what_is_missing() {
+    let source = reference_recordings().join("box1/session-07.mcap");
+    let import = |extra: &[&str]| {
+        let output = run(feel()
+            .args(["import", "rosbag"])
+            .arg(&source)
+            .args(["--out"])
+            .arg(scratch("rosbag-never"))
+            .args(extra));
+        assert_no_panic(&output);
+        output
+    };
+    let output = import(&["--object", "box1", "--session", "7", "--hand-topic", "/barrett/joint_states"]);
+    assert_eq!(output.status.code(), Some(1));
+    let err = text(&output.stderr);
+    assert!(err.contains("session-07.mcap") && err.contains("no topic /barrett/joint_states"), "{err}");
+    assert!(err.contains("/hand/joint_states"), "the topics it has are listed: {err}");
+    let output = import(&["--object", "box1", "--session", "7", "--joints", "f1=knuckle,f2=b,f3=c,spread=d"]);
+    assert_eq!(output.status.code(), Some(1));
+    let err = text(&output.stderr);
+    assert!(
+        err.contains("topic /hand/joint_states: no joint 'knuckle' in the message stamped 0.000000000 s"),
+        "{err}"
+    );
+    assert!(err.contains("bh_j12_joint"), "the joints it has are listed: {err}");
+    // Usage: exit 2.
+    for bad in [
+        &["--object", "box1", "--session", "7", "--samples", "0"][..],
+        &["--object", "box1", "--session", "7", "--yaw", "table_yaw"],
+        &["--object", "box1", "--session", "7", "--joints", "f1=a"],
+        &["--object", "../box1", "--session", "7"],
+        &[],
+    ] {
+        let output = import(bad);
+        assert!(matches!(output.status.code(), Some(1 | 2)), "{bad:?}: {:?}", output.status);
+        assert!(!text(&output.stderr).is_empty());
+    }
+    assert_eq!(import(&["--object", "box1", "--session", "7", "--samples", "0"]).status.code(), Some(2));
+    let err = text(&import(&["--object", "../box1", "--session", "7"]).stderr);
+    assert!(err.contains("object label '../box1'"), "{err}");
+    // Labels that do not name the bag.
+    let labels = scratch("labels.csv");
+    std::fs::write(&labels, "bag,object,session\nother.mcap,box1,7\n").unwrap();
+    let err = text(&import(&["--labels", labels.to_str().unwrap()]).stderr);
+    assert!(err.contains("labels.csv: no row for the bag"), "{err}");
+    std::fs::write(&labels, "bag,object,session\nsession-07.mcap,box1,7.5\n").unwrap();
+    let err = text(&import(&["--labels", labels.to_str().unwrap()]).stderr);
+    assert!(err.contains("labels.csv:2: session '7.5' is not a whole number"), "{err}");
+}

@@ -29,6 +29,15 @@ pub enum LogError {
         /// What is missing or wrong.
         reason: String,
     },
+    /// A message in an intact part of the file is wrong (its channel's type,
+    /// or it does not decode).
+    #[error("{path}: {reason}")]
+    Content {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong, naming the channel.
+        reason: String,
+    },
     /// A channel has the wrong schema, encoding or contents.
     #[error("{path}: channel {topic}: {reason}")]
     Channel {

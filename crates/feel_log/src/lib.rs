@@ -19,17 +19,19 @@
 //! }
 //! ```
 
+pub mod cdr_read;
 mod error;
 mod meta;
 mod msgs;
 mod reader;
+pub mod scan;
 pub mod schema;
 mod writer;
 
 pub use error::LogError;
-pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta};
-pub use msgs::{Contact, Decision, Header, JointState, Time, decode, encode};
-pub use reader::{ContactWindow, JointSeries, Recording, TopicStats};
+pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
+pub use msgs::{Contact, Decision, Header, JointState, Time, encode};
+pub use reader::{ContactWindow, FileStats, JointSeries, Recording, TopicStats};
 pub use writer::{SessionWriter, WriterOptions};
 
 /// Hand joint states.

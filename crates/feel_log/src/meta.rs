@@ -36,7 +36,34 @@ pub struct SessionMeta {
 }
 
 /// Keys of [`SessionMeta::extra`] start with one of these.
-pub const EXTRA_PREFIXES: [&str; 1] = ["explore."];
+pub const EXTRA_PREFIXES: [&str; 2] = ["explore.", "import."];
+
+/// The key of the record's own checksum: CRC-32 of every other pair. MCAP
+/// metadata records carry no CRC of their own, and a recorder that is
+/// killed never writes the data section's.
+pub const CHECKSUM_KEY: &str = "crc32";
+
+/// CRC-32 of the pairs of `map` other than [`CHECKSUM_KEY`], each key and
+/// value length-prefixed, in key order.
+fn checksum(map: &BTreeMap<String, String>) -> u32 {
+    let mut hasher = crc32fast::Hasher::new();
+    for (key, value) in map.iter().filter(|(k, _)| *k != CHECKSUM_KEY) {
+        for text in [key, value] {
+            hasher.update(&(text.len() as u64).to_le_bytes());
+            hasher.update(text.as_bytes());
+        }
+    }
+    hasher.finalize()
+}
+
+/// True if `label` can name an object class or a file: 1–64 characters of
+/// ASCII letters, digits, `_` and `-`, starting with a letter or digit.
+pub fn valid_label(label: &str) -> bool {
+    let mut chars = label.chars();
+    chars.next().is_some_and(|c| c.is_ascii_alphanumeric())
+        && label.len() <= 64
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
 
 impl SessionMeta {
     /// As the flat string map of an MCAP metadata record.
@@ -58,6 +85,8 @@ impl SessionMeta {
         for (key, value) in &self.extra {
             map.insert(key.clone(), value.clone());
         }
+        let crc = checksum(&map);
+        map.insert(CHECKSUM_KEY.into(), format!("{crc:08x}"));
         map
     }
 
@@ -69,6 +98,14 @@ impl SessionMeta {
         fn parse<T: std::str::FromStr>(map: &BTreeMap<String, String>, key: &str) -> Result<T, String> {
             let text = get(map, key)?;
             text.parse().map_err(|_| format!("metadata '{key}' = '{text}' is not a valid value"))
+        }
+        if let Some(saved) = map.get(CHECKSUM_KEY) {
+            let crc = checksum(map);
+            if *saved != format!("{crc:08x}") {
+                return Err(format!(
+                    "the metadata is damaged: its checksum is {saved}, its contents give {crc:08x}"
+                ));
+            }
         }
         let version: u32 = parse(map, "format_version")?;
         if version != FORMAT_VERSION {
@@ -89,14 +126,32 @@ impl SessionMeta {
                 protocol.locations, protocol.samples_per_contact
             ));
         }
+        if !(protocol.location_step_deg.is_finite() && protocol.location_step_deg > 0.0)
+            || protocol.samples_per_contact > 100_000
+        {
+            return Err(format!(
+                "protocol of {}° steps and {} samples per contact is not usable",
+                protocol.location_step_deg, protocol.samples_per_contact
+            ));
+        }
+        let object = get(map, "object")?;
+        if !valid_label(object) {
+            return Err(format!(
+                "object label '{object}' is not 1–64 letters, digits, '_' or '-' starting with a letter or digit"
+            ));
+        }
+        let rate_hz: u32 = parse(map, "protocol.rate_hz")?;
+        if rate_hz == 0 || rate_hz > 1_000_000 {
+            return Err(format!("metadata 'protocol.rate_hz' = {rate_hz} is not a usable rate"));
+        }
         Ok(SessionMeta {
-            object: get(map, "object")?.to_owned(),
+            object: object.to_owned(),
             session: parse(map, "session")?,
             rig_kind: get(map, "rig")?.to_owned(),
             rig_params,
             seed: parse(map, "seed")?,
             protocol,
-            rate_hz: parse(map, "protocol.rate_hz")?,
+            rate_hz,
             feel_version: get(map, "feel_version")?.to_owned(),
             extra: map
                 .iter()
@@ -125,6 +180,56 @@ mod tests {
             extra: [("explore.policy".to_owned(), "novelty".to_owned())].into(),
         };
         assert_eq!(SessionMeta::from_map(&meta.to_map()).unwrap(), meta);
+    }
+
+    #[test]
+    fn a_changed_value_fails_the_checksum() {
+        let meta = SessionMeta {
+            object: "box1".into(),
+            session: 7,
+            rig_kind: "sim".into(),
+            rig_params: BTreeMap::new(),
+            seed: 1,
+            protocol: Protocol::default(),
+            rate_hz: 50,
+            feel_version: "0.1.0".into(),
+            extra: BTreeMap::new(),
+        };
+        let mut map = meta.to_map();
+        map.insert("object".into(), "box3".into());
+        let err = SessionMeta::from_map(&map).unwrap_err();
+        assert!(err.contains("metadata is damaged"), "{err}");
+        // Files written before the checksum existed still read.
+        map.remove(CHECKSUM_KEY);
+        assert_eq!(SessionMeta::from_map(&map).unwrap().object, "box3");
+    }
+
+    #[test]
+    fn unusable_values_are_refused() {
+        let meta = SessionMeta {
+            object: "box1".into(),
+            session: 7,
+            rig_kind: "sim".into(),
+            rig_params: BTreeMap::new(),
+            seed: 1,
+            protocol: Protocol::default(),
+            rate_hz: 50,
+            feel_version: "0.1.0".into(),
+            extra: BTreeMap::new(),
+        };
+        for (key, value, expected) in [
+            ("object", "", "object label ''"),
+            ("object", "../x", "object label '../x'"),
+            ("protocol.rate_hz", "0", "not a usable rate"),
+            ("session", "-1", "'session' = '-1'"),
+        ] {
+            let mut map = meta.to_map();
+            map.remove(CHECKSUM_KEY);
+            map.insert(key.into(), value.into());
+            let err = SessionMeta::from_map(&map).unwrap_err();
+            assert!(err.contains(expected), "{key}={value}: {err}");
+        }
+        assert!(valid_label("ball2") && valid_label("mug_3-b") && !valid_label("a/b") && !valid_label("-x"));
     }
 
     #[test]

@@ -1,10 +1,10 @@
 //! Rust mirrors of the ROS 2 messages in `schemas/`, field for field in
 //! declaration order, for CDR encoding with serde.
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 /// `builtin_interfaces/msg/Time`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Time {
     /// Seconds.
     pub sec: i32,
@@ -25,7 +25,7 @@ impl Time {
 }
 
 /// `std_msgs/msg/Header`.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct Header {
     /// Stamp.
     pub stamp: Time,
@@ -34,7 +34,7 @@ pub struct Header {
 }
 
 /// `sensor_msgs/msg/JointState`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JointState {
     /// Header.
     pub header: Header,
@@ -49,7 +49,7 @@ pub struct JointState {
 }
 
 /// `feel_msgs/msg/Contact`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Contact {
     /// Stamp of the first (start) or last (end) hold sample.
     pub header: Header,
@@ -73,7 +73,7 @@ impl Contact {
 }
 
 /// `feel_msgs/msg/Decision`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Decision {
     /// Stamp of the step's last hold sample.
     pub header: Header,
@@ -110,11 +110,6 @@ pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr::Error> {
     cdr::serialize::<_, _, cdr::CdrLe>(message, cdr::Infinite)
 }
 
-/// Decodes a CDR message.
-pub fn decode<'de, T: Deserialize<'de>>(bytes: &[u8]) -> Result<T, cdr::Error> {
-    cdr::deserialize::<T>(bytes)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,6 +134,6 @@ mod tests {
         let bytes = encode(&contact).unwrap();
         // Encapsulation header: CDR little endian.
         assert_eq!(&bytes[..4], &[0, 1, 0, 0]);
-        assert_eq!(decode::<Contact>(&bytes).unwrap(), contact);
+        assert_eq!(crate::cdr_read::read_contact(&bytes).unwrap(), contact);
     }
 }

@@ -2,15 +2,14 @@
 //! segmented from their hold windows. A file whose recorder was killed is read
 //! up to the last complete chunk, and what was lost is said.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use enumset::enum_set;
 use feel_rig::{FINGERS, FingerStop};
-use mcap::read::Options as ReadOption;
-use mcap::records::Record;
 
-use crate::msgs::{self, Contact, Decision, JointState};
+use crate::cdr_read::{self, JointStateView};
+use crate::msgs::{Contact, Decision};
+use crate::scan::{self, Damage, Ending, ScanError};
 use crate::{
     CONTACT_TOPIC, CONTACT_TYPE, HAND_TOPIC, JOINT_STATE_TYPE, LogError, MATRIX_COLUMNS, SESSION_METADATA,
     SessionMeta, TABLE_TOPIC,
@@ -56,10 +55,11 @@ impl JointSeries {
         self.stamps_nanos.binary_search(&stamp_nanos).ok()
     }
 
-    fn push(&mut self, stamp_nanos: u64, state: JointState) -> Result<(), String> {
-        if self.names.is_empty() {
-            self.names = state.name;
-        } else if state.name != self.names {
+    /// Appends one joint state; its names must be the series' names.
+    pub fn push(&mut self, stamp_nanos: u64, state: &JointStateView) -> Result<(), String> {
+        if self.stamps_nanos.is_empty() {
+            self.names = state.names.iter().map(str::to_owned).collect();
+        } else if !state.names.equals(&self.names) {
             return Err(format!("joint names changed at stamp {stamp_nanos}"));
         }
         let joints = self.names.len();
@@ -82,8 +82,8 @@ impl JointSeries {
             return Err(format!("efforts missing at stamp {stamp_nanos}"));
         }
         self.stamps_nanos.push(stamp_nanos);
-        self.positions.extend(state.position);
-        self.efforts.extend(state.effort);
+        self.positions.extend(state.position.iter());
+        self.efforts.extend(state.effort.iter());
         Ok(())
     }
 }
@@ -119,6 +119,25 @@ pub struct TopicStats {
     pub last_nanos: u64,
 }
 
+/// The file as a container: size, chunks, compression, integrity.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileStats {
+    /// Size, bytes.
+    pub bytes: u64,
+    /// The MCAP header's profile.
+    pub profile: String,
+    /// The library that wrote it.
+    pub library: String,
+    /// Intact chunks.
+    pub chunks: usize,
+    /// Damaged parts that were skipped.
+    pub damaged: usize,
+    /// Chunk compression formats.
+    pub compression: Vec<String>,
+    /// The data section's CRC was verified (false: the file has none).
+    pub data_crc_verified: bool,
+}
+
 /// A feel recording, read back.
 #[derive(Debug, Clone)]
 pub struct Recording {
@@ -136,6 +155,8 @@ pub struct Recording {
     pub decisions: Vec<Decision>,
     /// Message counts per topic.
     pub topics: BTreeMap<String, TopicStats>,
+    /// The file as a container.
+    pub file: FileStats,
     /// True if the file ends with its summary and footer (it was finished).
     pub finished: bool,
     /// Everything wrong with the file that did not stop it being read.
@@ -163,16 +184,106 @@ impl Recording {
 
     /// Reads a recording from its bytes; `path` names it in messages.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
-        let not_mcap = |reason: String| LogError::NotMcap { path: path.into(), reason };
-        if bytes.len() < mcap::MAGIC.len() || &bytes[..mcap::MAGIC.len()] != mcap::MAGIC {
-            return Err(not_mcap(if bytes.is_empty() {
-                "the file is empty".into()
-            } else {
-                "it does not start with the MCAP magic bytes".into()
-            }));
+        let mut hand = JointSeries::default();
+        let mut table = JointSeries::default();
+        let mut markers: Vec<Contact> = Vec::new();
+        let mut decisions: Vec<Decision> = Vec::new();
+        let mut topics: BTreeMap<String, TopicStats> = BTreeMap::new();
+        let mut other_topics: BTreeSet<String> = BTreeSet::new();
+        let mut visit = |message: scan::MessageRef| -> Result<(), String> {
+            let channel = message.channel;
+            let topic = channel.topic.as_str();
+            let expected_type = match topic {
+                HAND_TOPIC | TABLE_TOPIC => JOINT_STATE_TYPE,
+                CONTACT_TOPIC => CONTACT_TYPE,
+                DECISION_TOPIC => DECISION_TYPE,
+                _ => {
+                    other_topics.insert(topic.to_owned());
+                    return Ok(());
+                }
+            };
+            let in_channel = |reason: String| format!("channel {topic}: {reason}");
+            if channel.schema_name != expected_type || channel.message_encoding != "cdr" {
+                return Err(in_channel(format!(
+                    "expected {expected_type} in cdr, found {:?} in {:?}",
+                    channel.schema_name, channel.message_encoding
+                )));
+            }
+            match topics.get_mut(topic) {
+                Some(stats) => {
+                    stats.messages += 1;
+                    stats.first_nanos = stats.first_nanos.min(message.log_time);
+                    stats.last_nanos = stats.last_nanos.max(message.log_time);
+                }
+                None => {
+                    let first = TopicStats {
+                        messages: 1,
+                        first_nanos: message.log_time,
+                        last_nanos: message.log_time,
+                    };
+                    topics.insert(topic.to_owned(), first);
+                }
+            }
+            let undecodable =
+                |e: String| in_channel(format!("message {} does not decode: {e}", message.sequence));
+            match topic {
+                HAND_TOPIC | TABLE_TOPIC => {
+                    let state = JointStateView::read(message.data).map_err(undecodable)?;
+                    let stamp = state.stamp.to_nanos().ok_or_else(|| {
+                        in_channel(format!("message {} has a negative stamp", message.sequence))
+                    })?;
+                    let series = if topic == HAND_TOPIC { &mut hand } else { &mut table };
+                    series.push(stamp, &state).map_err(in_channel)
+                }
+                CONTACT_TOPIC => {
+                    markers.push(cdr_read::read_contact(message.data).map_err(undecodable)?);
+                    Ok(())
+                }
+                _ => {
+                    decisions.push(cdr_read::read_decision(message.data).map_err(undecodable)?);
+                    Ok(())
+                }
+            }
+        };
+        let scanned = scan::scan(bytes, &mut visit).map_err(|e| match e {
+            ScanError::NotMcap(reason) => LogError::NotMcap { path: path.into(), reason },
+            ScanError::Visit(reason) => LogError::Content { path: path.into(), reason },
+        })?;
+        let not_feel = |reason: String| LogError::NotFeel { path: path.into(), reason };
+        let sessions: Vec<_> = scanned.metadata.iter().filter(|m| m.name == SESSION_METADATA).collect();
+        let meta = match sessions[..] {
+            [] if scanned.damage.is_empty() => {
+                return Err(not_feel(format!("no '{SESSION_METADATA}' metadata record")));
+            }
+            [] => {
+                return Err(not_feel(format!(
+                    "no readable '{SESSION_METADATA}' metadata record ({})",
+                    describe_damage(&scanned.damage[0])
+                )));
+            }
+            [one] => SessionMeta::from_map(&one.map).map_err(not_feel)?,
+            [first, second, ..] => {
+                return Err(not_feel(format!(
+                    "{} '{SESSION_METADATA}' metadata records (at offsets {} and {}): which one is the truth is unknown",
+                    sessions.len(),
+                    first.offset,
+                    second.offset
+                )));
+            }
+        };
+        if scanned.data_crc_ok == Some(false)
+            && scanned.damage.is_empty()
+            && !sessions[0].map.contains_key(crate::meta::CHECKSUM_KEY)
+        {
+            return Err(not_feel(
+                "the data section's CRC does not match although every chunk checks out: the damage is in \
+                 the metadata or channel records, so the session's labels cannot be trusted"
+                    .into(),
+            ));
         }
+
         let mut problems = Vec::new();
-        let finished = matches!(mcap::read::Summary::read(bytes), Ok(Some(_)));
+        let finished = scanned.ending == Ending::Finished;
         if !finished {
             problems.push(
                 "the file has no summary: the recorder stopped before finishing it; \
@@ -180,76 +291,23 @@ impl Recording {
                     .to_owned(),
             );
         }
-        let meta = read_meta(path, bytes)?;
-
-        let mut hand = JointSeries::default();
-        let mut table = JointSeries::default();
-        let mut markers: Vec<Contact> = Vec::new();
-        let mut decisions: Vec<Decision> = Vec::new();
-        let mut topics: BTreeMap<String, TopicStats> = BTreeMap::new();
-        let stream = mcap::MessageStream::new_with_options(bytes, enum_set!(ReadOption::IgnoreEndMagic))
-            .map_err(|e| not_mcap(e.to_string()))?;
-        for message in stream {
-            let message = match message {
-                Ok(m) => m,
-                Err(e) => {
-                    problems.push(format!("reading stopped early: {e}"));
-                    break;
-                }
-            };
-            let topic = message.channel.topic.as_str();
-            let channel_error =
-                |reason: String| LogError::Channel { path: path.into(), topic: topic.to_owned(), reason };
-            let expected_type = match topic {
-                HAND_TOPIC | TABLE_TOPIC => JOINT_STATE_TYPE,
-                CONTACT_TOPIC => CONTACT_TYPE,
-                DECISION_TOPIC => DECISION_TYPE,
-                _ => "",
-            };
-            if !expected_type.is_empty() {
-                let schema = message.channel.schema.as_ref().map(|s| s.name.as_str()).unwrap_or("");
-                if schema != expected_type || message.channel.message_encoding != "cdr" {
-                    return Err(channel_error(format!(
-                        "expected {expected_type} in cdr, found {schema:?} in {:?}",
-                        message.channel.message_encoding
-                    )));
-                }
-            }
-            let stats = topics.entry(topic.to_owned()).or_insert(TopicStats {
-                messages: 0,
-                first_nanos: message.log_time,
-                last_nanos: message.log_time,
-            });
-            stats.messages += 1;
-            stats.first_nanos = stats.first_nanos.min(message.log_time);
-            stats.last_nanos = stats.last_nanos.max(message.log_time);
-            match topic {
-                HAND_TOPIC | TABLE_TOPIC => {
-                    let state: JointState = msgs::decode(&message.data).map_err(|e| {
-                        channel_error(format!("message {} does not decode: {e}", message.sequence))
-                    })?;
-                    let stamp = state.header.stamp.to_nanos().ok_or_else(|| {
-                        channel_error(format!("message {} has a negative stamp", message.sequence))
-                    })?;
-                    let series = if topic == HAND_TOPIC { &mut hand } else { &mut table };
-                    series.push(stamp, state).map_err(channel_error)?;
-                }
-                CONTACT_TOPIC => {
-                    let contact: Contact = msgs::decode(&message.data).map_err(|e| {
-                        channel_error(format!("message {} does not decode: {e}", message.sequence))
-                    })?;
-                    markers.push(contact);
-                }
-                DECISION_TOPIC => {
-                    let decision: Decision = msgs::decode(&message.data).map_err(|e| {
-                        channel_error(format!("message {} does not decode: {e}", message.sequence))
-                    })?;
-                    decisions.push(decision);
-                }
-                _ => {}
-            }
+        if scanned.data_crc_ok == Some(false) {
+            problems.push("the data section's CRC does not match its contents".to_owned());
         }
-        let contacts = segment_contacts(path, &meta, &hand, &table, &markers, &mut problems)?;
+        for (channel, count) in &scanned.undeclared {
+            problems.push(format!(
+                "{count} messages on channel {channel}, which the file never declares (its declaration was lost); skipped"
+            ));
+        }
+        for topic in &other_topics {
+            problems.push(format!("channel {topic} is not one of feel's; its messages were not read"));
+        }
+        let mut contacts = segment_contacts(path, &meta, &hand, &table, &markers, &mut problems)?;
+        for damage in &scanned.damage {
+            problems.push(format!("{}: {}", describe_damage(damage), lost_contacts(damage, &contacts)));
+        }
+        drop_duplicate_contacts(&mut contacts, &mut problems);
+        check_finite(&contacts, &mut problems);
         Ok(Recording {
             path: path.into(),
             meta,
@@ -258,28 +316,77 @@ impl Recording {
             table,
             decisions,
             topics,
+            file: FileStats {
+                bytes: bytes.len() as u64,
+                profile: scanned.profile,
+                library: scanned.library,
+                chunks: scanned.chunks,
+                damaged: scanned.damage.len(),
+                compression: scanned.compression,
+                data_crc_verified: scanned.data_crc_ok.is_some(),
+            },
             finished,
             problems,
         })
     }
 }
 
-fn read_meta(path: &Path, bytes: &[u8]) -> Result<SessionMeta, LogError> {
-    let not_feel = |reason: String| LogError::NotFeel { path: path.into(), reason };
-    let records = mcap::read::LinearReader::new_with_options(bytes, enum_set!(ReadOption::IgnoreEndMagic))
-        .map_err(|e| LogError::NotMcap { path: path.into(), reason: e.to_string() })?;
-    for record in records {
-        match record {
-            Ok(Record::Metadata(m)) if m.name == SESSION_METADATA => {
-                return SessionMeta::from_map(&m.metadata).map_err(not_feel);
-            }
-            Ok(_) => {}
-            Err(e) => {
-                return Err(not_feel(format!("no '{SESSION_METADATA}' metadata before the file ends ({e})")));
-            }
+fn describe_damage(damage: &Damage) -> String {
+    let times = damage
+        .log_times
+        .map(|(a, b)| format!(", messages stamped {:.3}–{:.3} s", a as f64 / 1e9, b as f64 / 1e9))
+        .unwrap_or_default();
+    format!(
+        "damaged data at offset {} ({} bytes skipped{times}): {}",
+        damage.offset, damage.skipped_bytes, damage.reason
+    )
+}
+
+/// Which contacts a damaged part took with it: those whose index is missing
+/// between the intact contacts around it.
+fn lost_contacts(damage: &Damage, contacts: &[ContactWindow]) -> String {
+    let Some((first, last)) = damage.log_times else {
+        return "the contacts it held are lost".into();
+    };
+    let before = contacts.iter().filter(|c| c.end_nanos < first).map(|c| c.contact_index).max();
+    let after = contacts.iter().filter(|c| c.start_nanos > last).map(|c| c.contact_index).min();
+    let from = before.map_or(0, |b| b + 1);
+    match after {
+        Some(to) if to > from => {
+            let lost: Vec<String> = (from..to).map(|c| c.to_string()).collect();
+            format!("lost contact{} {}", if lost.len() == 1 { "" } else { "s" }, lost.join(", "))
+        }
+        Some(_) => "no contact lost (it held no complete contact)".into(),
+        None => format!("lost the contacts from {from} on that it held"),
+    }
+}
+
+/// A contact index seen twice keeps its first occurrence.
+fn drop_duplicate_contacts(contacts: &mut Vec<ContactWindow>, problems: &mut Vec<String>) {
+    let mut seen = BTreeSet::new();
+    contacts.retain(|c| {
+        let first = seen.insert(c.contact_index);
+        if !first {
+            problems.push(format!(
+                "contact {} appears twice; the second (location {}) was dropped",
+                c.contact_index, c.location
+            ));
+        }
+        first
+    });
+}
+
+/// A NaN or infinite value inside a hold window cannot be binned.
+fn check_finite(contacts: &[ContactWindow], problems: &mut Vec<String>) {
+    for c in contacts {
+        let bad = c.matrix.iter().flatten().filter(|v| !v.is_finite()).count();
+        if bad > 0 {
+            problems.push(format!(
+                "contact {} (location {}): {bad} of its matrix values are NaN or infinite",
+                c.contact_index, c.location
+            ));
         }
     }
-    Err(not_feel(format!("no '{SESSION_METADATA}' metadata record")))
 }
 
 /// Pairs start and end markers and cuts each hold window out of the series.
@@ -318,6 +425,16 @@ fn segment_contacts(
                 problems
                     .push(format!("contact {}: started but never ended; dropped", previous.contact_index));
                 open = Some(marker);
+            }
+            (Contact::PHASE_END, Some(start))
+                if start.contact_index == marker.contact_index
+                    && start.location_index != marker.location_index =>
+            {
+                open = None;
+                problems.push(format!(
+                    "contact {}: starts at location {} but ends at location {}; dropped",
+                    marker.contact_index, start.location_index, marker.location_index
+                ));
             }
             (Contact::PHASE_END, Some(start)) if start.contact_index == marker.contact_index => {
                 open = None;

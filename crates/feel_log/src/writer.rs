@@ -87,6 +87,9 @@ impl<W: Write + Seek> SessionWriter<W> {
             mcap.add_channel(joint_state, TABLE_TOPIC, "cdr", &none).map_err(fail)?,
             mcap.add_channel(contact, CONTACT_TOPIC, "cdr", &none).map_err(fail)?,
         ];
+        // The declarations get a chunk of their own, so that a damaged
+        // contact chunk never takes them (and every later message) with it.
+        mcap.flush().map_err(fail)?;
         Ok(SessionWriter {
             path,
             mcap,
@@ -226,6 +229,7 @@ impl<W: Write + Seek> SessionWriter<W> {
             let channel =
                 self.mcap.add_channel(schema_id, DECISION_TOPIC, "cdr", &BTreeMap::new()).map_err(fail)?;
             self.decision_channel = Some(channel);
+            self.flush()?;
         }
         let mut decision = decision.clone();
         decision.header = Header { stamp: Time::from_nanos(stamp_nanos), frame_id: String::new() };

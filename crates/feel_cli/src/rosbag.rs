@@ -1,0 +1,295 @@
+//! `feel import rosbag`: rosbag2 bags into feel sessions.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use feel_import::bag::Bag;
+use feel_import::rosbag::{JointMap, RosbagOptions, Segmentation, import_bag};
+use feel_import::segment::JointSegmentOptions;
+use feel_import::session::{session_path, write_session};
+
+use crate::Outcome;
+use crate::yarp::Unit;
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum SegmentBy {
+    /// feel's /feel/contact markers if the bag has them, a --contacts-topic if given, else the joints.
+    Auto,
+    /// feel's /feel/contact markers.
+    Markers,
+    /// The joint states alone: each grasp's still-closed phase (see --closed-above, --settle, --min-grasp).
+    Joints,
+}
+
+#[derive(Args)]
+pub struct RosbagArgs {
+    /// Bags: folders with metadata.yaml, or .mcap / .db3 files.
+    #[arg(required = true)]
+    bags: Vec<PathBuf>,
+    /// Output folder: OUT/OBJECT/session-NN.mcap per bag.
+    #[arg(long, short = 'o')]
+    out: PathBuf,
+    /// Object label (with a single bag; for several, --labels).
+    #[arg(long, requires = "session", conflicts_with = "labels")]
+    object: Option<String>,
+    /// Session number (with --object).
+    #[arg(long, requires = "object")]
+    session: Option<u32>,
+    /// A CSV file with a header row `bag,object,session`: one row per bag, the bag
+    /// as given on the command line or its file or folder name.
+    #[arg(long)]
+    labels: Option<PathBuf>,
+    /// The hand's sensor_msgs/msg/JointState topic.
+    #[arg(long, default_value = feel_log::HAND_TOPIC)]
+    hand_topic: String,
+    /// Joint names of fingers 1–3 (inner links) and the spread, f1=NAME,f2=NAME,f3=NAME,spread=NAME
+    /// [default: feel's BH8 names f1=bh_j12_joint,f2=bh_j22_joint,f3=bh_j32_joint,spread=bh_j11_joint].
+    #[arg(long)]
+    joints: Option<String>,
+    /// The wrist yaw's topic and joint, TOPIC:JOINT.
+    #[arg(long, default_value = "/table/joint_states:table_yaw")]
+    yaw: String,
+    /// Unit of the joint positions.
+    #[arg(long, value_enum, default_value_t = Unit::Rad)]
+    unit: Unit,
+    /// How hold windows are found.
+    #[arg(long, value_enum, default_value_t = SegmentBy::Auto)]
+    segment: SegmentBy,
+    /// A std_msgs/msg/Bool topic, true while the hand holds the object (matched on receive times).
+    #[arg(long, conflicts_with = "segment")]
+    contacts_topic: Option<String>,
+    /// --segment joints: a finger closed further than this (rad) means the hand is grasping.
+    #[arg(long, default_value_t = JointSegmentOptions::default().closed_above_rad)]
+    closed_above: f64,
+    /// --segment joints: seconds after the last finger stops before the hold starts.
+    #[arg(long, default_value_t = JointSegmentOptions::default().settle_s)]
+    settle: f64,
+    /// --segment joints: shortest grasp that counts as a contact, s.
+    #[arg(long, default_value_t = JointSegmentOptions::default().min_grasp_s)]
+    min_grasp: f64,
+    /// Locations of the protocol.
+    #[arg(long, default_value_t = 30)]
+    locations: usize,
+    /// Wrist yaw between locations, degrees.
+    #[arg(long, default_value_t = 12.0)]
+    step_deg: f64,
+    /// A hold whose yaw is further than this from every location's is skipped, degrees.
+    #[arg(long, default_value_t = 3.0)]
+    yaw_tolerance_deg: f64,
+    /// Rows per contact: each hold window's samples are resampled to this many, evenly spaced.
+    #[arg(long, default_value_t = 50)]
+    samples: usize,
+    /// Replace sessions that already exist in the output folder.
+    #[arg(long)]
+    force: bool,
+}
+
+fn usage(message: String) -> anyhow::Error {
+    crate::UsageError(message).into()
+}
+
+/// `f1=a,f2=b,f3=c,spread=d` into the four names.
+fn parse_joints(text: &str) -> Result<[String; 4]> {
+    const NAMES: [&str; 4] = ["f1", "f2", "f3", "spread"];
+    let mut found: [Option<String>; 4] = Default::default();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (key, name) =
+            part.split_once('=').ok_or_else(|| usage(format!("--joints: '{part}' is not KEY=JOINT")))?;
+        let slot = NAMES
+            .iter()
+            .position(|n| *n == key.trim())
+            .ok_or_else(|| usage(format!("--joints: unknown key '{key}' (expected f1, f2, f3, spread)")))?;
+        if name.trim().is_empty() {
+            return Err(usage(format!("--joints: no joint name for {key}")));
+        }
+        found[slot] = Some(name.trim().to_owned());
+    }
+    let mut out: [String; 4] = Default::default();
+    for (i, f) in found.into_iter().enumerate() {
+        out[i] = f.ok_or_else(|| usage(format!("--joints: no joint given for {}", NAMES[i])))?;
+    }
+    Ok(out)
+}
+
+/// `(bag, object, session)` rows of a labels file.
+fn read_labels(path: &Path) -> Result<Vec<(String, String, u32)>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().with_context(|| format!("{}: empty", path.display()))?;
+    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+    let column = |name: &str| {
+        columns.iter().position(|c| *c == name).with_context(|| {
+            format!("{}:1: the header has no column '{name}' (expected bag,object,session)", path.display())
+        })
+    };
+    let (bag, object, session) = (column("bag")?, column("object")?, column("session")?);
+    let mut rows = Vec::new();
+    for (i, line) in lines {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != columns.len() {
+            bail!("{}:{}: {} fields, the header has {}", path.display(), i + 1, fields.len(), columns.len());
+        }
+        let number: u32 = fields[session].parse().with_context(|| {
+            format!(
+                "{}:{}: session '{}' is not a whole number from 0 to 2^32−1",
+                path.display(),
+                i + 1,
+                fields[session]
+            )
+        })?;
+        rows.push((fields[bag].to_owned(), fields[object].to_owned(), number));
+    }
+    Ok(rows)
+}
+
+/// The labels of `bag`: the row naming it as given, or by its last component.
+fn labels_for(bag: &Path, rows: &[(String, String, u32)], file: &Path) -> Result<(String, u32)> {
+    let given = bag.display().to_string();
+    let name = bag.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let matching: Vec<_> = rows.iter().filter(|(b, _, _)| *b == given || *b == name).collect();
+    match matching[..] {
+        [(_, object, session)] => Ok((object.clone(), *session)),
+        [] => bail!("{}: no row for the bag {given}", file.display()),
+        _ => bail!("{}: {} rows for the bag {given}", file.display(), matching.len()),
+    }
+}
+
+pub fn import(args: &RosbagArgs) -> Result<Outcome> {
+    let joints = match &args.joints {
+        Some(text) => parse_joints(text)?,
+        None => JointMap::default().joints,
+    };
+    let (yaw_topic, yaw_joint) = args
+        .yaw
+        .rsplit_once(':')
+        .filter(|(t, j)| !t.is_empty() && !j.is_empty())
+        .ok_or_else(|| usage(format!("--yaw: '{}' is not TOPIC:JOINT", args.yaw)))?;
+    for (name, value, ok) in [
+        ("--closed-above", args.closed_above, args.closed_above.is_finite() && args.closed_above > 0.0),
+        ("--settle", args.settle, args.settle.is_finite() && (0.0..=60.0).contains(&args.settle)),
+        ("--min-grasp", args.min_grasp, args.min_grasp.is_finite() && (0.0..=60.0).contains(&args.min_grasp)),
+        (
+            "--step-deg",
+            args.step_deg,
+            args.step_deg.is_finite() && args.step_deg > 0.0 && args.step_deg <= 360.0,
+        ),
+        (
+            "--yaw-tolerance-deg",
+            args.yaw_tolerance_deg,
+            args.yaw_tolerance_deg.is_finite() && args.yaw_tolerance_deg >= 0.0,
+        ),
+    ] {
+        if !ok {
+            return Err(usage(format!("{name} {value} is out of range")));
+        }
+    }
+    if !(1..=256).contains(&args.locations) {
+        return Err(usage(format!("--locations {} is not 1..=256", args.locations)));
+    }
+    if !(1..=100_000).contains(&args.samples) {
+        return Err(usage(format!("--samples {} is not 1..=100000", args.samples)));
+    }
+    let labels = match (&args.labels, &args.object, args.session) {
+        (Some(file), _, _) => Some((read_labels(file)?, file.clone())),
+        (None, Some(_), Some(_)) if args.bags.len() == 1 => None,
+        (None, Some(_), Some(_)) => {
+            return Err(usage(format!(
+                "{} bags need --labels FILE.csv (one --object/--session names one bag)",
+                args.bags.len()
+            )));
+        }
+        _ => return Err(usage("give --object and --session, or --labels FILE.csv".into())),
+    };
+    let segmentation = match (&args.contacts_topic, args.segment) {
+        (Some(topic), _) => Segmentation::BoolTopic(topic.clone()),
+        (None, SegmentBy::Auto) => Segmentation::Auto,
+        (None, SegmentBy::Markers) => Segmentation::FeelMarkers,
+        (None, SegmentBy::Joints) => Segmentation::Joints(JointSegmentOptions {
+            closed_above_rad: args.closed_above,
+            settle_s: args.settle,
+            min_grasp_s: args.min_grasp,
+        }),
+    };
+    let options = RosbagOptions {
+        map: JointMap {
+            hand_topic: args.hand_topic.clone(),
+            joints,
+            yaw_topic: yaw_topic.to_owned(),
+            yaw_joint: yaw_joint.to_owned(),
+            scale: if args.unit == Unit::Deg { std::f64::consts::PI / 180.0 } else { 1.0 },
+        },
+        segmentation,
+        locations: args.locations,
+        step_deg: args.step_deg,
+        yaw_tolerance_deg: args.yaw_tolerance_deg,
+        samples: args.samples,
+    };
+    // Every label and output path is known good before anything is written.
+    let mut plan = Vec::new();
+    for bag in &args.bags {
+        let (object, session) = match &labels {
+            Some((rows, file)) => labels_for(bag, rows, file)?,
+            None => (args.object.clone().unwrap_or_default(), args.session.unwrap_or_default()),
+        };
+        let out = session_path(&args.out, &object, session)?;
+        if out.exists() && !args.force {
+            bail!("{} exists; give --force to replace it", out.display());
+        }
+        if plan.iter().any(|(_, _, _, o): &(&PathBuf, String, u32, PathBuf)| *o == out) {
+            bail!("two bags would be written to {} ({object} session {session})", out.display());
+        }
+        plan.push((bag, object, session, out));
+    }
+    let mut lossy = false;
+    for (bag_path, object, session, out) in plan {
+        let bag = Bag::open(bag_path)?;
+        let mut imported = import_bag(&bag, &options)?;
+        for problem in &imported.skipped {
+            eprintln!("warning: {problem}");
+        }
+        lossy |= !imported.skipped.is_empty();
+        if imported.session.contacts.is_empty() {
+            bail!(
+                "{}: no contacts found ({} joint states on {}, segmented by {})",
+                bag_path.display(),
+                imported.hand_samples,
+                args.hand_topic,
+                imported.segmented_by
+            );
+        }
+        imported.session.object = object.clone();
+        imported.session.session = session;
+        write_session(&out, &imported.session)?;
+        let n = imported.session.contacts.len();
+        out!(
+            "{}: {object} session {session}, {n} contact{} ({} storage, segmented by {}, {} joint states at {} Hz{})",
+            out.display(),
+            if n == 1 { "" } else { "s" },
+            bag.storage.name(),
+            imported.segmented_by,
+            imported.hand_samples,
+            imported.session.rate_hz,
+            if imported.skipped.is_empty() {
+                String::new()
+            } else {
+                format!(", {} skipped", imported.skipped.len())
+            }
+        );
+    }
+    Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joints_parse_and_missing_ones_are_named() {
+        assert_eq!(parse_joints("f1=a, f2=b,f3=c,spread=d").unwrap(), ["a", "b", "c", "d"]);
+        assert!(
+            parse_joints("f1=a,f2=b,f3=c").unwrap_err().to_string().contains("no joint given for spread")
+        );
+        assert!(parse_joints("thumb=a").unwrap_err().to_string().contains("unknown key 'thumb'"));
+    }
+}

@@ -1,0 +1,426 @@
+//! rosbag2 bags as `ros2 bag record` writes them: a folder with
+//! `metadata.yaml` and storage files (`.mcap` or `.db3`, optionally
+//! compressed with zstd per file or per message), or a storage file alone.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use feel_log::scan::{self, ScanError};
+use rusqlite::{Connection, OpenFlags};
+
+use crate::ImportError;
+
+/// A bag's storage format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Storage {
+    /// MCAP files (profile `ros2`).
+    Mcap,
+    /// SQLite3 databases.
+    Sqlite3,
+}
+
+impl Storage {
+    /// As `metadata.yaml` names it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Storage::Mcap => "mcap",
+            Storage::Sqlite3 => "sqlite3",
+        }
+    }
+}
+
+/// Bag-level compression (`ros2 bag record --compression-mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compression {
+    /// None.
+    None,
+    /// Each storage file is a zstd stream.
+    File,
+    /// Each message's data is a zstd stream.
+    Message,
+}
+
+/// One topic of a bag.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BagTopic {
+    /// Topic name.
+    pub name: String,
+    /// ROS 2 type (`sensor_msgs/msg/JointState`).
+    pub type_name: String,
+    /// Serialization format (`cdr`).
+    pub serialization_format: String,
+}
+
+/// One message of a bag, borrowed.
+#[derive(Debug, Clone, Copy)]
+pub struct BagMessage<'a> {
+    /// Its topic.
+    pub topic: &'a BagTopic,
+    /// When the recorder received it, ns.
+    pub receive_nanos: u64,
+    /// The serialized message.
+    pub data: &'a [u8],
+}
+
+/// A bag, opened: which files, what storage, what compression.
+#[derive(Debug, Clone)]
+pub struct Bag {
+    /// The path as given (a folder or a file).
+    pub path: PathBuf,
+    /// Storage files, in order.
+    pub files: Vec<PathBuf>,
+    /// Storage format.
+    pub storage: Storage,
+    /// Bag-level compression.
+    pub compression: Compression,
+    /// BLAKE3 of the bag: each file (`metadata.yaml` first, then the storage
+    /// files in order) as its name, its length and its bytes.
+    pub blake3: String,
+}
+
+/// What reading a bag left unread.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BagReport {
+    /// Damaged parts of MCAP storage files, each naming the file and offset.
+    pub damage: Vec<String>,
+}
+
+fn bag_error(path: &Path, reason: impl Into<String>) -> ImportError {
+    ImportError::Bag { path: path.into(), reason: reason.into() }
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, ImportError> {
+    std::fs::read(path).map_err(|source| ImportError::Io { path: path.into(), source })
+}
+
+fn storage_of(file: &Path) -> Option<Storage> {
+    let name = file.file_name()?.to_string_lossy().to_lowercase();
+    let name = name.strip_suffix(".zstd").unwrap_or(&name);
+    if name.ends_with(".mcap") {
+        Some(Storage::Mcap)
+    } else if name.ends_with(".db3") {
+        Some(Storage::Sqlite3)
+    } else {
+        None
+    }
+}
+
+impl Bag {
+    /// Opens a bag folder (with `metadata.yaml`) or a single `.mcap`/`.db3` file.
+    pub fn open(path: &Path) -> Result<Bag, ImportError> {
+        let mut hasher = blake3::Hasher::new();
+        let mut hash = |name: &str, bytes: &[u8]| {
+            hasher.update(&(name.len() as u64).to_le_bytes());
+            hasher.update(name.as_bytes());
+            hasher.update(&(bytes.len() as u64).to_le_bytes());
+            hasher.update(bytes);
+        };
+        let (files, storage, compression) = if path.is_dir() {
+            let metadata = path.join("metadata.yaml");
+            if !metadata.exists() {
+                return Err(bag_error(
+                    path,
+                    "a folder without metadata.yaml is not a rosbag2 bag (give the .mcap or .db3 file itself)",
+                ));
+            }
+            let text = read(&metadata)?;
+            hash("metadata.yaml", &text);
+            let text = String::from_utf8(text).map_err(|_| bag_error(&metadata, "not UTF-8"))?;
+            let (names, storage, compression) = parse_metadata(&text).map_err(|e| bag_error(&metadata, e))?;
+            (names.iter().map(|n| path.join(n)).collect::<Vec<_>>(), storage, compression)
+        } else if path.is_file() {
+            let storage = storage_of(path).ok_or_else(|| {
+                bag_error(path, "not a rosbag2 storage file (expected .mcap or .db3, or a bag folder)")
+            })?;
+            (vec![path.to_path_buf()], storage, Compression::None)
+        } else {
+            return Err(ImportError::Io {
+                path: path.into(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or folder"),
+            });
+        };
+        for file in &files {
+            let name = file.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            hash(&name, &read(file)?);
+        }
+        Ok(Bag {
+            path: path.into(),
+            files,
+            storage,
+            compression,
+            blake3: hasher.finalize().to_hex().to_string(),
+        })
+    }
+
+    /// Calls `visit` for every message on one of `topics`, file by file, in
+    /// each file's order.
+    pub fn read(
+        &self,
+        topics: &[&str],
+        visit: &mut dyn FnMut(BagMessage<'_>) -> Result<(), String>,
+    ) -> Result<BagReport, ImportError> {
+        let mut report = BagReport::default();
+        let mut inflated = Vec::new();
+        for file in &self.files {
+            let bytes = read(file)?;
+            let mut visit_one = |message: BagMessage<'_>| -> Result<(), String> {
+                if self.compression == Compression::Message {
+                    inflated = zstd::stream::decode_all(message.data).map_err(|e| {
+                        format!("{}: a message does not decompress (zstd): {e}", message.topic.name)
+                    })?;
+                    visit(BagMessage { data: &inflated, ..message })
+                } else {
+                    visit(message)
+                }
+            };
+            match self.storage {
+                Storage::Mcap => {
+                    let bytes = inflate_file(file, bytes, self.compression)?;
+                    read_mcap(file, &bytes, topics, &mut visit_one, &mut report)?
+                }
+                Storage::Sqlite3 => read_sqlite(file, bytes, self.compression, topics, &mut visit_one)?,
+            }
+        }
+        Ok(report)
+    }
+
+    /// Every topic of the bag.
+    pub fn topics(&self) -> Result<Vec<BagTopic>, ImportError> {
+        let mut all: BTreeMap<String, BagTopic> = BTreeMap::new();
+        for file in &self.files {
+            let topics = match self.storage {
+                Storage::Mcap => mcap_topics(file, &inflate_file(file, read(file)?, self.compression)?)?,
+                Storage::Sqlite3 => {
+                    with_database(file, read(file)?, self.compression, |db| sqlite_topics(file, db))?
+                }
+            };
+            for topic in topics {
+                all.entry(topic.name.clone()).or_insert(topic);
+            }
+        }
+        Ok(all.into_values().collect())
+    }
+}
+
+/// A storage file's bytes, decompressed if the bag compresses whole files.
+fn inflate_file(file: &Path, bytes: Vec<u8>, compression: Compression) -> Result<Vec<u8>, ImportError> {
+    if compression != Compression::File {
+        return Ok(bytes);
+    }
+    zstd::stream::decode_all(&bytes[..])
+        .map_err(|e| bag_error(file, format!("does not decompress (zstd): {e}")))
+}
+
+/// Storage file names, storage and compression from `metadata.yaml`.
+fn parse_metadata(text: &str) -> Result<(Vec<String>, Storage, Compression), String> {
+    let docs = yaml_rust2::YamlLoader::load_from_str(text).map_err(|e| format!("not YAML: {e}"))?;
+    let info = docs
+        .first()
+        .map(|d| &d["rosbag2_bagfile_information"])
+        .filter(|i| !i.is_badvalue())
+        .ok_or("no 'rosbag2_bagfile_information'")?;
+    let storage = match info["storage_identifier"].as_str() {
+        Some("mcap") => Storage::Mcap,
+        Some("sqlite3") => Storage::Sqlite3,
+        Some(other) => return Err(format!("storage '{other}': feel reads mcap and sqlite3 bags")),
+        None => return Err("no 'storage_identifier'".into()),
+    };
+    let files: Vec<String> = info["relative_file_paths"]
+        .as_vec()
+        .ok_or("no 'relative_file_paths'")?
+        .iter()
+        .map(|f| f.as_str().map(str::to_owned).ok_or("a relative file path is not a string"))
+        .collect::<Result<_, _>>()?;
+    if files.is_empty() {
+        return Err("'relative_file_paths' is empty".into());
+    }
+    for f in &files {
+        if f.contains("..") || f.starts_with('/') {
+            return Err(format!("relative file path '{f}' points outside the bag"));
+        }
+    }
+    let format = info["compression_format"].as_str().unwrap_or("");
+    let compression = match info["compression_mode"].as_str().unwrap_or("").to_lowercase().as_str() {
+        "" | "none" => Compression::None,
+        mode if format != "zstd" => {
+            return Err(format!("compression '{format}' ({mode}): feel reads zstd-compressed bags"));
+        }
+        "file" => Compression::File,
+        "message" => Compression::Message,
+        other => return Err(format!("compression mode '{other}' is not file or message")),
+    };
+    Ok((files, storage, compression))
+}
+
+fn scan_error(file: &Path, error: ScanError) -> ImportError {
+    match error {
+        ScanError::NotMcap(reason) => bag_error(file, format!("not an MCAP file: {reason}")),
+        ScanError::Visit(reason) => bag_error(file, reason),
+    }
+}
+
+fn topic_of(channel: &scan::ChannelInfo) -> BagTopic {
+    BagTopic {
+        name: channel.topic.clone(),
+        type_name: channel.schema_name.clone(),
+        serialization_format: channel.message_encoding.clone(),
+    }
+}
+
+fn mcap_topics(file: &Path, bytes: &[u8]) -> Result<Vec<BagTopic>, ImportError> {
+    let scanned = scan::scan(bytes, &mut |_| Ok(())).map_err(|e| scan_error(file, e))?;
+    Ok(scanned.channels.values().map(|c| topic_of(c)).collect())
+}
+
+fn read_mcap(
+    file: &Path,
+    bytes: &[u8],
+    topics: &[&str],
+    visit: &mut dyn FnMut(BagMessage<'_>) -> Result<(), String>,
+    report: &mut BagReport,
+) -> Result<(), ImportError> {
+    let mut known: BTreeMap<u16, BagTopic> = BTreeMap::new();
+    let scanned = scan::scan(bytes, &mut |message| {
+        if !topics.contains(&message.channel.topic.as_str()) {
+            return Ok(());
+        }
+        let topic = known.entry(message.channel.id).or_insert_with(|| topic_of(message.channel));
+        visit(BagMessage { topic, receive_nanos: message.log_time, data: message.data })
+    })
+    .map_err(|e| scan_error(file, e))?;
+    for damage in &scanned.damage {
+        report.damage.push(format!(
+            "{}: damaged data at offset {} ({} bytes skipped): {}",
+            file.display(),
+            damage.offset,
+            damage.skipped_bytes,
+            damage.reason
+        ));
+    }
+    for (channel, count) in &scanned.undeclared {
+        report.damage.push(format!("{}: {count} messages on undeclared channel {channel}", file.display()));
+    }
+    Ok(())
+}
+
+/// Opens a storage database read-only; a file-compressed one is inflated
+/// into a temporary file first (SQLite reads only files).
+fn with_database<T>(
+    file: &Path,
+    bytes: Vec<u8>,
+    compression: Compression,
+    body: impl FnOnce(&Connection) -> Result<T, ImportError>,
+) -> Result<T, ImportError> {
+    let sqlite = |e: rusqlite::Error| bag_error(file, format!("SQLite: {e}"));
+    let temporary = if compression == Compression::File {
+        let inflated = inflate_file(file, bytes, compression)?;
+        let path = std::env::temp_dir().join(format!(
+            "feel-import-{}-{}.db3",
+            std::process::id(),
+            blake3::hash(&inflated).to_hex().as_str().get(..16).unwrap_or("bag")
+        ));
+        std::fs::write(&path, &inflated).map_err(|source| ImportError::Io { path: path.clone(), source })?;
+        Some(path)
+    } else {
+        None
+    };
+    let open = temporary.as_deref().unwrap_or(file);
+    let result =
+        Connection::open_with_flags(open, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
+            .map_err(sqlite)
+            .and_then(|db| body(&db));
+    if let Some(path) = temporary {
+        let _ = std::fs::remove_file(path);
+    }
+    result
+}
+
+fn sqlite_topics(file: &Path, db: &Connection) -> Result<Vec<BagTopic>, ImportError> {
+    let sqlite = |e: rusqlite::Error| bag_error(file, format!("SQLite: {e}"));
+    let mut statement =
+        db.prepare("SELECT name, type, serialization_format FROM topics ORDER BY id").map_err(sqlite)?;
+    let rows = statement
+        .query_map([], |row| {
+            Ok(BagTopic { name: row.get(0)?, type_name: row.get(1)?, serialization_format: row.get(2)? })
+        })
+        .map_err(sqlite)?;
+    rows.collect::<Result<Vec<_>, _>>().map_err(sqlite)
+}
+
+fn read_sqlite(
+    file: &Path,
+    bytes: Vec<u8>,
+    compression: Compression,
+    topics: &[&str],
+    visit: &mut dyn FnMut(BagMessage<'_>) -> Result<(), String>,
+) -> Result<(), ImportError> {
+    with_database(file, bytes, compression, |db| {
+        let sqlite = |e: rusqlite::Error| bag_error(file, format!("SQLite: {e}"));
+        let mut by_id: BTreeMap<i64, BagTopic> = BTreeMap::new();
+        {
+            let mut statement =
+                db.prepare("SELECT id, name, type, serialization_format FROM topics").map_err(sqlite)?;
+            let mut rows = statement.query([]).map_err(sqlite)?;
+            while let Some(row) = rows.next().map_err(sqlite)? {
+                let topic = BagTopic {
+                    name: row.get(1).map_err(sqlite)?,
+                    type_name: row.get(2).map_err(sqlite)?,
+                    serialization_format: row.get(3).map_err(sqlite)?,
+                };
+                if topics.contains(&topic.name.as_str()) {
+                    by_id.insert(row.get(0).map_err(sqlite)?, topic);
+                }
+            }
+        }
+        if by_id.is_empty() {
+            return Ok(());
+        }
+        let ids: Vec<String> = by_id.keys().map(i64::to_string).collect();
+        let mut statement = db
+            .prepare(&format!(
+                "SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({}) ORDER BY timestamp, id",
+                ids.join(",")
+            ))
+            .map_err(sqlite)?;
+        let mut rows = statement.query([]).map_err(sqlite)?;
+        while let Some(row) = rows.next().map_err(sqlite)? {
+            let id: i64 = row.get(0).map_err(sqlite)?;
+            let stamp: i64 = row.get(1).map_err(sqlite)?;
+            let data = row
+                .get_ref(2)
+                .map_err(sqlite)?
+                .as_blob()
+                .map_err(|e| bag_error(file, format!("SQLite: {e}")))?;
+            let Some(topic) = by_id.get(&id) else { continue };
+            let receive_nanos = u64::try_from(stamp).map_err(|_| {
+                bag_error(file, format!("{}: a message has the negative timestamp {stamp}", topic.name))
+            })?;
+            visit(BagMessage { topic, receive_nanos, data }).map_err(|e| bag_error(file, e))?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metadata_names_files_storage_and_compression() {
+        let text = "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: sqlite3\n  \
+                    relative_file_paths:\n    - run_0.db3\n    - run_1.db3\n  compression_format: \"\"\n  \
+                    compression_mode: \"\"\n";
+        let (files, storage, compression) = parse_metadata(text).unwrap();
+        assert_eq!(files, ["run_0.db3", "run_1.db3"]);
+        assert_eq!((storage, compression), (Storage::Sqlite3, Compression::None));
+        let zstd = text
+            .replace("compression_format: \"\"", "compression_format: zstd")
+            .replace("compression_mode: \"\"", "compression_mode: MESSAGE");
+        assert_eq!(parse_metadata(&zstd).unwrap().2, Compression::Message);
+        let err = parse_metadata(&text.replace("sqlite3", "rosbag_v2")).unwrap_err();
+        assert!(err.contains("storage 'rosbag_v2'"), "{err}");
+        let err = parse_metadata(&text.replace("run_1.db3", "../../etc/passwd")).unwrap_err();
+        assert!(err.contains("outside the bag"), "{err}");
+        assert!(parse_metadata("other: 1\n").unwrap_err().contains("rosbag2_bagfile_information"));
+    }
+}

@@ -1,0 +1,172 @@
+//! The session writer every importer shares: imported contacts become a
+//! feel recording whose hold windows hold exactly the imported matrices.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use feel_log::{SessionMeta, SessionWriter, WriterOptions, valid_label};
+use feel_rig::{ContactRun, FINGERS, FingerStop, HandState, Protocol, RigSample, TableState};
+
+use crate::ImportError;
+
+/// Feel's version, as the recorder writes it.
+const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// One imported contact: where, when, and its matrix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportedContact {
+    /// Contact index within the session.
+    pub index: u32,
+    /// Location.
+    pub location: usize,
+    /// Wrist yaw, rad.
+    pub wrist_yaw_rad: f64,
+    /// Stamp of each matrix row, ns.
+    pub stamps_nanos: Vec<u64>,
+    /// Why each finger stopped (as far as the source says).
+    pub finger_stop: [FingerStop; FINGERS],
+    /// Rows: finger 1–3, spread, wrist yaw.
+    pub matrix: Vec<[f64; 5]>,
+}
+
+/// Everything an imported session's file says about itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportedSession {
+    /// Object label.
+    pub object: String,
+    /// Session number.
+    pub session: u32,
+    /// Where the data came from (a path, a port name), for the metadata.
+    pub source: String,
+    /// Locations of the protocol.
+    pub locations: usize,
+    /// The source's sampling rate, Hz.
+    pub rate_hz: u32,
+    /// Further metadata, keys starting `import.`.
+    pub extra: BTreeMap<String, String>,
+    /// The contacts, in order.
+    pub contacts: Vec<ImportedContact>,
+}
+
+/// `out/OBJECT/session-NN.mcap`, once the label is known to be safe to put
+/// in a path (it can never reach outside `out`).
+pub fn session_path(out: &Path, object: &str, session: u32) -> Result<PathBuf, ImportError> {
+    check_label(object, &out.display().to_string())?;
+    Ok(out.join(object).join(format!("session-{session:02}.mcap")))
+}
+
+fn check_label(object: &str, source: &str) -> Result<(), ImportError> {
+    if valid_label(object) {
+        Ok(())
+    } else {
+        Err(ImportError::Invalid {
+            source_name: source.to_owned(),
+            reason: format!(
+                "object label '{object}' is not 1–64 letters, digits, '_' or '-' starting with a letter or digit"
+            ),
+        })
+    }
+}
+
+/// Writes imported contacts as a feel session at `out`. Joints the source
+/// does not have (outer links, finger 2's spread, strains, table x/y/z) are
+/// NaN in the joint states; the matrices are exactly the imported ones.
+pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), ImportError> {
+    let source = imported.source.as_str();
+    let invalid = |reason: String| ImportError::Invalid { source_name: source.to_owned(), reason };
+    check_label(&imported.object, source)?;
+    let Some(first) = imported.contacts.first() else {
+        return Err(invalid("no contacts to write".into()));
+    };
+    let samples_per_contact = first.matrix.len();
+    if samples_per_contact == 0 {
+        return Err(invalid(format!("contact {} has no samples", first.index)));
+    }
+    if imported.locations == 0 || imported.locations > 256 {
+        return Err(invalid(format!("{} locations is not a usable protocol", imported.locations)));
+    }
+    let meta = SessionMeta {
+        object: imported.object.clone(),
+        session: imported.session,
+        rig_kind: "import".into(),
+        rig_params: BTreeMap::from([("source".to_owned(), source.to_owned())]),
+        seed: 0,
+        protocol: Protocol {
+            locations: imported.locations,
+            location_step_deg: 360.0 / imported.locations as f64,
+            samples_per_contact,
+        },
+        rate_hz: imported.rate_hz.max(1),
+        feel_version: FEEL_VERSION.into(),
+        extra: imported.extra.clone(),
+    };
+    let mut runs = Vec::with_capacity(imported.contacts.len());
+    let mut last_stamp: Option<u64> = None;
+    for c in &imported.contacts {
+        if c.matrix.len() != samples_per_contact || c.stamps_nanos.len() != c.matrix.len() {
+            return Err(invalid(format!(
+                "contact {} has {} samples and {} stamps, the first contact {samples_per_contact}",
+                c.index,
+                c.matrix.len(),
+                c.stamps_nanos.len()
+            )));
+        }
+        if c.location >= imported.locations {
+            return Err(invalid(format!(
+                "contact {} is at location {}, outside 0..{}",
+                c.index, c.location, imported.locations
+            )));
+        }
+        if c.stamps_nanos.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(invalid(format!("contact {}: its stamps do not increase", c.index)));
+        }
+        if c.stamps_nanos.last().is_some_and(|&s| s > i32::MAX as u64 * 1_000_000_000) {
+            return Err(invalid(format!("contact {}: stamps after 2^31 s do not fit a ROS 2 time", c.index)));
+        }
+        if let (Some(last), Some(&first)) = (last_stamp, c.stamps_nanos.first())
+            && first <= last
+        {
+            return Err(invalid(format!("contact {} starts before the previous one ends", c.index)));
+        }
+        last_stamp = c.stamps_nanos.last().copied();
+        let samples: Vec<RigSample> = c
+            .matrix
+            .iter()
+            .zip(&c.stamps_nanos)
+            .map(|(row, &stamp_nanos)| RigSample {
+                stamp_nanos,
+                hand: HandState {
+                    spread_rad: [row[3], f64::NAN],
+                    inner_rad: [row[0], row[1], row[2]],
+                    outer_rad: [f64::NAN; FINGERS],
+                    strain: [f64::NAN; FINGERS],
+                },
+                table: TableState { x_m: f64::NAN, y_m: f64::NAN, z_m: f64::NAN, yaw_rad: row[4] },
+            })
+            .collect();
+        runs.push((
+            ContactRun {
+                location: c.location,
+                yaw_rad: c.wrist_yaw_rad,
+                hold: 0..samples.len(),
+                samples,
+                finger_stop: c.finger_stop,
+            },
+            c.index,
+        ));
+    }
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).map_err(|source| ImportError::Io { path: parent.into(), source })?;
+    }
+    let mut writer = SessionWriter::create(out, &meta, WriterOptions::default())?;
+    for (run, index) in &runs {
+        writer.write_contact(run, *index)?;
+    }
+    writer.finish()?;
+    Ok(())
+}
+
+/// `n` stamps from `start`, `period` apart.
+pub fn evenly_stamped(start: u64, period: u64, n: usize) -> Vec<u64> {
+    (0..n as u64).map(|j| start + j * period).collect()
+}

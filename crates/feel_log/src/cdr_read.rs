@@ -1,0 +1,383 @@
+//! Bounded CDR decoding of the messages feel reads, without allocating per
+//! message where it matters.
+//!
+//! A length inside a message (a string, a sequence) is never trusted beyond
+//! the bytes the message still has, so a damaged length is an error, not an
+//! allocation. Joint states are read as a borrowed view: names are compared
+//! in place and positions read straight from the buffer.
+
+use crate::msgs::{Contact, Decision, Header, Time};
+
+/// A cursor over one CDR message (XCDR1, plain CDR, either byte order).
+/// Alignment is relative to the end of the 4-byte encapsulation header.
+#[derive(Clone)]
+pub struct CdrReader<'a> {
+    body: &'a [u8],
+    at: usize,
+    little: bool,
+}
+
+impl<'a> CdrReader<'a> {
+    /// Reads the encapsulation header.
+    pub fn new(message: &'a [u8]) -> Result<Self, String> {
+        if message.len() < 4 {
+            return Err(format!("{} bytes, too short for the CDR encapsulation header", message.len()));
+        }
+        let little = match (message[0], message[1]) {
+            (0, 0) => false,
+            (0, 1) => true,
+            (a, b) => return Err(format!("encapsulation {a:02x}{b:02x} is not plain CDR")),
+        };
+        Ok(CdrReader { body: &message[4..], at: 0, little })
+    }
+
+    fn align(&mut self, to: usize) -> Result<(), String> {
+        let pad = (to - self.at % to) % to;
+        self.take(pad).map(|_| ())
+    }
+
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        let left = self.body.len() - self.at;
+        if n > left {
+            return Err(format!("needs {n} more bytes at offset {}, the message has {left}", self.at + 4));
+        }
+        let out = &self.body[self.at..self.at + n];
+        self.at += n;
+        Ok(out)
+    }
+
+    fn fixed<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        self.align(N)?;
+        let mut out = [0u8; N];
+        out.copy_from_slice(self.take(N)?);
+        if !self.little {
+            out.reverse();
+        }
+        Ok(out)
+    }
+
+    /// A `uint8` (or `bool`, `char`).
+    pub fn u8(&mut self) -> Result<u8, String> {
+        Ok(self.take(1)?[0])
+    }
+
+    /// A `bool`.
+    pub fn bool(&mut self) -> Result<bool, String> {
+        match self.u8()? {
+            0 => Ok(false),
+            1 => Ok(true),
+            other => Err(format!("bool of value {other}")),
+        }
+    }
+
+    /// An `int16`.
+    pub fn i16(&mut self) -> Result<i16, String> {
+        Ok(i16::from_le_bytes(self.fixed()?))
+    }
+
+    /// A `uint32`.
+    pub fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.fixed()?))
+    }
+
+    /// An `int32`.
+    pub fn i32(&mut self) -> Result<i32, String> {
+        Ok(i32::from_le_bytes(self.fixed()?))
+    }
+
+    /// A `float64`.
+    pub fn f64(&mut self) -> Result<f64, String> {
+        Ok(f64::from_le_bytes(self.fixed()?))
+    }
+
+    /// A `string`, borrowed (its terminating NUL dropped).
+    pub fn str(&mut self) -> Result<&'a str, String> {
+        let len = self.u32()? as usize;
+        let bytes = self.take(len)?;
+        let bytes = match bytes.split_last() {
+            Some((0, text)) => text,
+            Some(_) => return Err("string without its terminating NUL".into()),
+            None => bytes,
+        };
+        std::str::from_utf8(bytes).map_err(|_| "string is not UTF-8".to_owned())
+    }
+
+    /// A sequence length whose elements take at least `min_bytes` each,
+    /// checked against what is left.
+    fn count(&mut self, min_bytes: usize) -> Result<usize, String> {
+        let n = self.u32()? as usize;
+        let left = self.body.len() - self.at;
+        if n.saturating_mul(min_bytes) > left {
+            return Err(format!(
+                "sequence of {n} elements at offset {}, the message has {left} bytes",
+                self.at
+            ));
+        }
+        Ok(n)
+    }
+
+    /// A `float64[]`, borrowed.
+    pub fn f64_seq(&mut self) -> Result<F64Seq<'a>, String> {
+        let n = self.count(8)?;
+        if n > 0 {
+            self.align(8)?;
+        }
+        Ok(F64Seq { bytes: self.take(n * 8)?, little: self.little })
+    }
+
+    /// A `float64[]`, copied.
+    pub fn f64_vec(&mut self) -> Result<Vec<f64>, String> {
+        Ok(self.f64_seq()?.iter().collect())
+    }
+
+    /// A `string[]`, borrowed.
+    pub fn str_seq(&mut self) -> Result<StrSeq<'a>, String> {
+        let n = self.count(4)?;
+        let start = self.at;
+        for _ in 0..n {
+            self.str()?;
+        }
+        Ok(StrSeq {
+            reader: CdrReader { body: &self.body[..self.at], at: start, little: self.little },
+            len: n,
+        })
+    }
+
+    /// A `builtin_interfaces/Time`.
+    pub fn time(&mut self) -> Result<Time, String> {
+        Ok(Time { sec: self.i32()?, nanosec: self.u32()? })
+    }
+}
+
+/// A borrowed `float64[]`.
+#[derive(Debug, Clone, Copy)]
+pub struct F64Seq<'a> {
+    bytes: &'a [u8],
+    little: bool,
+}
+
+impl<'a> F64Seq<'a> {
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        self.bytes.len() / 8
+    }
+
+    /// True if empty.
+    pub fn is_empty(&self) -> bool {
+        self.bytes.is_empty()
+    }
+
+    /// Value `i` (panics if out of range, as slices do).
+    pub fn get(&self, i: usize) -> f64 {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&self.bytes[i * 8..i * 8 + 8]);
+        if self.little { f64::from_le_bytes(b) } else { f64::from_be_bytes(b) }
+    }
+
+    /// Every value in order.
+    pub fn iter(&self) -> impl Iterator<Item = f64> + 'a {
+        let little = self.little;
+        self.bytes.chunks_exact(8).map(move |c| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(c);
+            if little { f64::from_le_bytes(b) } else { f64::from_be_bytes(b) }
+        })
+    }
+}
+
+/// A borrowed `string[]`, already checked.
+#[derive(Clone)]
+pub struct StrSeq<'a> {
+    reader: CdrReader<'a>,
+    len: usize,
+}
+
+impl<'a> StrSeq<'a> {
+    /// Number of strings.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True if empty.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Every string in order.
+    pub fn iter(&self) -> impl Iterator<Item = &'a str> + 'a {
+        let mut reader = self.reader.clone();
+        // Checked when the sequence was read.
+        (0..self.len).map_while(move |_| reader.str().ok())
+    }
+
+    /// True if the strings are exactly `names`.
+    pub fn equals<S: AsRef<str>>(&self, names: &[S]) -> bool {
+        self.len == names.len() && self.iter().zip(names).all(|(a, b)| a == b.as_ref())
+    }
+}
+
+/// A `sensor_msgs/msg/JointState`, borrowed from its message bytes.
+#[derive(Clone)]
+pub struct JointStateView<'a> {
+    /// Header stamp.
+    pub stamp: Time,
+    /// Header frame.
+    pub frame_id: &'a str,
+    /// Joint names.
+    pub names: StrSeq<'a>,
+    /// Positions.
+    pub position: F64Seq<'a>,
+    /// Velocities (may be empty).
+    pub velocity: F64Seq<'a>,
+    /// Efforts (may be empty).
+    pub effort: F64Seq<'a>,
+}
+
+impl<'a> JointStateView<'a> {
+    /// Reads a joint state; every length is checked against the message.
+    pub fn read(message: &'a [u8]) -> Result<Self, String> {
+        let mut r = CdrReader::new(message)?;
+        let stamp = r.time()?;
+        let frame_id = r.str()?;
+        let names = r.str_seq()?;
+        let position = r.f64_seq()?;
+        let velocity = r.f64_seq()?;
+        let effort = r.f64_seq()?;
+        Ok(JointStateView { stamp, frame_id, names, position, velocity, effort })
+    }
+}
+
+fn header(r: &mut CdrReader) -> Result<Header, String> {
+    Ok(Header { stamp: r.time()?, frame_id: r.str()?.to_owned() })
+}
+
+/// Reads a `feel_msgs/msg/Contact`.
+pub fn read_contact(message: &[u8]) -> Result<Contact, String> {
+    let mut r = CdrReader::new(message)?;
+    Ok(Contact {
+        header: header(&mut r)?,
+        contact_index: r.u32()?,
+        location_index: r.u8()?,
+        wrist_yaw_rad: r.f64()?,
+        phase: r.u8()?,
+        finger_stop: [r.u8()?, r.u8()?, r.u8()?],
+    })
+}
+
+/// Reads a `feel_msgs/msg/Decision`.
+pub fn read_decision(message: &[u8]) -> Result<Decision, String> {
+    let mut r = CdrReader::new(message)?;
+    Ok(Decision {
+        header: header(&mut r)?,
+        episode: r.u32()?,
+        step: r.u32()?,
+        contact_index: r.u32()?,
+        location_index: r.u8()?,
+        policy: r.str()?.to_owned(),
+        threshold: r.f64()?,
+        classes: r.str_seq()?.iter().map(str::to_owned).collect(),
+        posterior: r.f64_vec()?,
+        interestingness: r.f64_vec()?,
+        done: r.bool()?,
+        capped: r.bool()?,
+        next_location: r.i16()?,
+        decided_class: r.str()?.to_owned(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::{JointState, encode};
+
+    fn joint_state() -> JointState {
+        JointState {
+            header: Header { stamp: Time { sec: 3, nanosec: 20 }, frame_id: "palm".into() },
+            name: vec!["a".into(), "bee".into()],
+            position: vec![1.5, -2.0],
+            velocity: vec![],
+            effort: vec![0.25, 4.0],
+        }
+    }
+
+    #[test]
+    fn joint_state_view_reads_what_serde_wrote() {
+        let bytes = encode(&joint_state()).unwrap();
+        let view = JointStateView::read(&bytes).unwrap();
+        assert_eq!(view.stamp, Time { sec: 3, nanosec: 20 });
+        assert_eq!(view.frame_id, "palm");
+        assert!(view.names.equals(&["a", "bee"]));
+        assert!(!view.names.equals(&["a", "be"]));
+        assert_eq!(view.position.iter().collect::<Vec<_>>(), [1.5, -2.0]);
+        assert!(view.velocity.is_empty());
+        assert_eq!(view.effort.get(1), 4.0);
+    }
+
+    #[test]
+    fn contact_and_decision_read_what_serde_wrote() {
+        let contact = Contact {
+            header: Header { stamp: Time::from_nanos(42), frame_id: String::new() },
+            contact_index: 7,
+            location_index: 29,
+            wrist_yaw_rad: 1.25,
+            phase: Contact::PHASE_END,
+            finger_stop: [0, 1, 2],
+        };
+        assert_eq!(read_contact(&encode(&contact).unwrap()).unwrap(), contact);
+        let decision = Decision {
+            header: Header { stamp: Time::from_nanos(9), frame_id: String::new() },
+            episode: 1,
+            step: 2,
+            contact_index: 3,
+            location_index: 4,
+            policy: "novelty".into(),
+            threshold: 0.99,
+            classes: vec!["box1".into(), "box2".into()],
+            posterior: vec![0.25, 0.75],
+            interestingness: vec![0.5; 30],
+            done: true,
+            capped: false,
+            next_location: -1,
+            decided_class: "box2".into(),
+        };
+        assert_eq!(read_decision(&encode(&decision).unwrap()).unwrap(), decision);
+    }
+
+    #[test]
+    fn a_damaged_length_is_an_error_not_an_allocation() {
+        // A 20-byte message whose frame_id claims 0xFFFFFFF0 bytes.
+        let mut bytes = vec![0, 1, 0, 0];
+        bytes.extend_from_slice(&3i32.to_le_bytes());
+        bytes.extend_from_slice(&0u32.to_le_bytes());
+        bytes.extend_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+        bytes.extend_from_slice(&[0; 4]);
+        let err = JointStateView::read(&bytes).err().unwrap();
+        assert!(err.contains("needs 4294967280 more bytes"), "{err}");
+        // A sequence that claims more elements than the bytes left can hold.
+        let mut good = encode(&joint_state()).unwrap();
+        let at = 4 + 8 + 4 + 5 + 3; // stamp, frame_id "palm\0", padding to 4
+        good[at..at + 4].copy_from_slice(&1_000_000u32.to_le_bytes());
+        let err = JointStateView::read(&good).err().unwrap();
+        assert!(err.contains("sequence of 1000000 elements"), "{err}");
+    }
+
+    #[test]
+    fn big_endian_messages_read_too() {
+        // Time(1, 2), "", [], [], [], [] in CDR_BE.
+        let mut bytes = vec![0, 0, 0, 0];
+        bytes.extend_from_slice(&1i32.to_be_bytes());
+        bytes.extend_from_slice(&2u32.to_be_bytes());
+        bytes.extend_from_slice(&1u32.to_be_bytes());
+        bytes.extend_from_slice(&[0, 0, 0, 0]);
+        bytes.extend_from_slice(&1u32.to_be_bytes());
+        bytes.extend_from_slice(&2u32.to_be_bytes());
+        bytes.extend_from_slice(b"j\0\0\0");
+        bytes.extend_from_slice(&1u32.to_be_bytes());
+        bytes.extend_from_slice(&0.5f64.to_be_bytes());
+        bytes.extend_from_slice(&[0; 8]);
+        let view = JointStateView::read(&bytes).unwrap();
+        assert_eq!(view.stamp, Time { sec: 1, nanosec: 2 });
+        assert!(view.names.equals(&["j"]));
+        assert_eq!(view.position.get(0), 0.5);
+    }
+}
