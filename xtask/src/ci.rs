@@ -100,6 +100,14 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(root.join("recordings"))
             .arg(scratch.join("rosbag")),
     )?;
+    step(
+        "third-party: a Python ROS 2 peer (eclipse-zenoh, rosbags) against feel's ROS 2 rig and feel rig serve",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_ros2.py"))
+            .arg(&feel)
+            .arg(root.join("recordings/box1/session-07.mcap"))
+            .arg(scratch.join("ros2")),
+    )?;
     // Live sessions (with /feel/decision) through the same third-party readers.
     let live = scratch.join("live");
     step(
@@ -122,6 +130,13 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
         .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().contains("novelty")))
         .min()
         .ok_or_else(|| format!("{}: no novelty session", live.display()))?;
+    step(
+        "third-party: rosbags parses schemas/, feel_msgs is a ROS 2 package",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_schemas.py"))
+            .arg(root.join("schemas"))
+            .arg(&novelty),
+    )?;
     step(
         "third-party: rerun on feel view and recordings",
         Command::new(&python)

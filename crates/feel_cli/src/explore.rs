@@ -5,17 +5,15 @@ use clap::Args;
 use feel_explore::{ExploreSpec, explore};
 use feel_model::{ModelFile, blake3_hex};
 use feel_record::SessionLabel;
-use feel_sim::{SimOptions, SimRig};
 
 use crate::Outcome;
-use crate::record::RigKind;
 use crate::replay::{live_policy, policy_names};
+use crate::rig::{RigArgs, Rigs};
 
 #[derive(Args)]
 pub struct ExploreArgs {
-    /// Which rig to drive.
-    #[arg(long, value_enum, default_value = "sim")]
-    rig: RigKind,
+    #[command(flatten)]
+    rig: RigArgs,
     /// The model file.
     #[arg(long)]
     model: PathBuf,
@@ -71,6 +69,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
         std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     }
     let hash = blake3_hex(&model_bytes);
+    let mut rigs = Rigs::new(&args.rig)?;
     // (policy, threshold) → per object (wrong, episodes, contacts)
     let mut tally =
         vec![vec![vec![(0u32, 0u32, 0usize); args.objects.len()]; args.thresholds.len()]; names.len()];
@@ -85,9 +84,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                     } else {
                         args.out.join(format!("{object}-{name}-b{threshold:.2}-s{session:03}.mcap"))
                     };
-                    let mut rig = match args.rig {
-                        RigKind::Sim => SimRig::new(object, session, args.seed, SimOptions::default())?,
-                    };
+                    let mut rig = rigs.get(object, session, args.seed)?;
                     let spec = ExploreSpec {
                         label: SessionLabel { object: object.clone(), session, seed: args.seed },
                         policy: policy.as_ref(),
@@ -96,7 +93,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                         classes: model.classes.clone(),
                         model_blake3: hash.clone(),
                     };
-                    let end = explore(&mut rig, &spec, &log_model, &out)
+                    let end = explore(rig.as_mut(), &spec, &log_model, &out)
                         .with_context(|| format!("exploring into {}", out.display()))?;
                     let decided = &model.classes[end.decided_class];
                     eprintln!(

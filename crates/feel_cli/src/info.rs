@@ -66,7 +66,14 @@ fn print_text(recording: &Recording) -> Result<()> {
         meta.protocol.locations,
         meta.protocol.samples_per_contact
     );
-    out!("  duration   {:.2} s", recording.duration_nanos() as f64 / 1e9);
+    let first = recording.topics.values().map(|t| t.first_nanos).min().unwrap_or(0);
+    let last = recording.topics.values().map(|t| t.last_nanos).max().unwrap_or(0);
+    out!(
+        "  duration   {:.2} s, {} to {}",
+        recording.duration_nanos() as f64 / 1e9,
+        feel_log::utc_text(first),
+        feel_log::utc_text(last)
+    );
     out!("  channels");
     for (topic, stats) in &recording.topics {
         out!("    {topic:24} {:>7} messages", stats.messages);
@@ -111,6 +118,8 @@ fn to_json(recording: &Recording, matrices: bool) -> Value {
         "feel_version": meta.feel_version,
         "finished": recording.finished,
         "duration_nanos": recording.duration_nanos(),
+        "start_utc": feel_log::utc_text(recording.topics.values().map(|t| t.first_nanos).min().unwrap_or(0)),
+        "end_utc": feel_log::utc_text(recording.topics.values().map(|t| t.last_nanos).max().unwrap_or(0)),
         "channels": recording.topics.iter().map(|(t, s)| (t.clone(), json!(s.messages))).collect::<serde_json::Map<_, _>>(),
         "contacts": contacts,
         "problems": recording.problems,

@@ -29,6 +29,7 @@ mod model;
 mod record;
 mod replay;
 mod report;
+mod rig;
 mod rosbag;
 mod train;
 mod view;
@@ -70,6 +71,9 @@ enum Command {
     Convert(convert::ConvertArgs),
     /// Show recordings, live sessions and replay results in the Rerun viewer (or write an .rrd file).
     View(view::ViewArgs),
+    /// Rigs: serve the simulator as a ROS 2 node.
+    #[command(subcommand)]
+    Rig(rig::RigCommand),
     /// Bring data from elsewhere into feel's MCAP format.
     #[command(subcommand)]
     Import(convert::ImportCommand),
@@ -110,6 +114,7 @@ fn main() -> ExitCode {
         Command::Convert(args) => convert::convert(args),
         Command::Import(command) => convert::import(command),
         Command::View(args) => view::run(args),
+        Command::Rig(command) => rig::run(command),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

@@ -1,26 +1,19 @@
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
+use anyhow::{Result, bail};
+use clap::Args;
 use feel_log::WriterOptions;
-use feel_record::{Pacing, RecordOptions, SessionLabel, record_session};
+use feel_record::{Pacing, RecordError, RecordOptions, SessionLabel, record_session};
 use feel_rig::OBJECT_NAMES;
-use feel_sim::{SimOptions, SimRig};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::Outcome;
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum RigKind {
-    /// The built-in BH8 simulator.
-    Sim,
-}
+use crate::rig::{RigArgs, Rigs};
 
 #[derive(Args)]
 pub struct RecordArgs {
-    /// Which rig to drive.
-    #[arg(long, value_enum, default_value = "sim")]
-    rig: RigKind,
+    #[command(flatten)]
+    rig: RigArgs,
     /// Object on the base: triangle, cylinder, ball1, ball2, box1 or box2.
     #[arg(long)]
     object: String,
@@ -39,6 +32,11 @@ pub struct RecordArgs {
     /// With --realtime: rig seconds per wall second.
     #[arg(long, default_value_t = 1.0, requires = "realtime")]
     speed: f64,
+    /// Where the simulator's virtual clock starts, s since the Unix epoch (its stamps count
+    /// from 0, 1970-01-01T00:00:00Z, by default; e.g. 1765000000 for late 2025). A real rig
+    /// keeps its driver's stamps.
+    #[arg(long, default_value_t = 0)]
+    stamp_base: u64,
     /// zstd compression level of the chunks (0: zstd's default).
     #[arg(long, default_value_t = 0)]
     compression_level: u32,
@@ -51,12 +49,25 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
     if !(args.speed.is_finite() && args.speed > 0.0) {
         bail!("--speed must be a positive number, got {}", args.speed);
     }
-    let mut rig = match args.rig {
-        RigKind::Sim => SimRig::new(&args.object, args.session, args.seed, SimOptions::default())?,
-    };
+    let mut rigs = Rigs::new(&args.rig)?;
+    if args.stamp_base != 0 && rigs.kind() != crate::rig::RigKind::Sim {
+        return Err(crate::UsageError(
+            "--stamp-base sets the simulator's clock; a real rig keeps its driver's stamps".into(),
+        )
+        .into());
+    }
+    let stamp_base_nanos = args
+        .stamp_base
+        .checked_mul(1_000_000_000)
+        .filter(|n| *n <= i32::MAX as u64 * 1_000_000_000 / 2)
+        .ok_or_else(|| {
+            crate::UsageError(format!("--stamp-base {} s is beyond what a ROS 2 time holds", args.stamp_base))
+        })?;
+    let mut rig = rigs.get(&args.object, args.session, args.seed)?;
     let options = RecordOptions {
         writer: WriterOptions { compression_level: args.compression_level },
         pacing: if args.realtime { Pacing::Realtime { speed: args.speed } } else { Pacing::Virtual },
+        stamp_base_nanos,
         ..RecordOptions::default()
     };
     let label = SessionLabel { object: args.object.clone(), session: args.session, seed: args.seed };
@@ -66,10 +77,21 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
             .progress_chars("=> "),
     );
     bar.set_prefix(format!("recording {} session {}", args.object, args.session));
-    let summary =
-        record_session(&mut rig, &label, &options, &args.out, &mut |done, _| bar.set_position(done as u64))
-            .with_context(|| format!("recording {}", args.out.display()))?;
+    let recorded = record_session(rig.as_mut(), &label, &options, &args.out, &mut |done, _| {
+        bar.set_position(done as u64)
+    });
     bar.finish_and_clear();
+    let summary = match recorded {
+        Ok(summary) => summary,
+        // The rig failed part way: what was recorded is in the file.
+        Err(error @ RecordError::ContactFailed { contact, .. }) if contact > 0 => {
+            eprintln!("error: {error}");
+            return Ok(Outcome::DataLoss);
+        }
+        Err(error) => {
+            return Err(anyhow::Error::new(error).context(format!("recording {}", args.out.display())));
+        }
+    };
     let bytes = std::fs::metadata(&summary.path).map(|m| m.len()).unwrap_or(0);
     out!(
         "{}: {} session {}, {} contacts, {} samples per channel, {:.1} s of rig time, {:.1} KiB",

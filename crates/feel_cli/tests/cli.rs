@@ -820,3 +820,134 @@ fn rosbag_import_names_what_is_missing() {
     let err = text(&import(&["--labels", labels.to_str().unwrap()]).stderr);
     assert!(err.contains("labels.csv:2: session '7.5' is not a whole number"), "{err}");
 }
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// `feel rig serve` on a free loopback port, killed when dropped.
+struct Served(std::process::Child, String);
+
+impl Served {
+    fn start(object: &str, session: u32) -> Served {
+        let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+        let child = feel()
+            .args([
+                "rig",
+                "serve",
+                "--object",
+                object,
+                "--session",
+                &session.to_string(),
+                "--zenoh-listen",
+                &endpoint,
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        Served(child, endpoint)
+    }
+}
+
+impl Drop for Served {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn ros2_rig_records_against_the_served_simulator() {
+    let served = Served::start("box1", 7);
+    let out = scratch("ros2-box1-07.mcap");
+    let output = run(feel()
+        .args(["record", "--rig", "ros2", "--zenoh-connect", &served.1])
+        .args(["--object", "box1", "--session", "7", "--out"])
+        .arg(&out));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let recording = Recording::open(&out).unwrap();
+    assert!(recording.problems.is_empty(), "{:?}", recording.problems);
+    assert_eq!(recording.meta.rig_kind, "ros2");
+    assert_eq!(recording.contacts.len(), 30);
+    for (i, contact) in recording.contacts.iter().enumerate() {
+        assert_eq!((contact.location, contact.matrix.len()), (i, 50));
+        // The wrist is at the location's yaw; fingers pressed on the box.
+        assert!((contact.matrix[0][4] - contact.wrist_yaw_rad).abs() < 0.01);
+        assert!(
+            contact.finger_stop.iter().all(|s| *s == feel_rig::FingerStop::ForceThreshold),
+            "{:?}",
+            contact.finger_stop
+        );
+    }
+    // It trains and classifies like any session.
+    let model = scratch("ros2.feel");
+    let output = run(feel().arg("train").arg(&out).args(["--train-sessions", "7", "--out"]).arg(&model));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    // Against the reference model, its contacts score like the simulator's own
+    // session of the same object and noise.
+    let reference = scratch("reference-for-ros2.feel");
+    let output = run(feel().arg("train").arg(reference_recordings()).arg("--out").arg(&reference));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let accuracy = |session: &Path| {
+        let classified = run(feel().arg("classify").arg(&reference).arg(session));
+        let shown = text(&classified.stdout);
+        assert!(classified.status.success(), "{}{}", shown, text(&classified.stderr));
+        let value =
+            shown.split("single-contact accuracy: ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
+        value.parse::<f64>().unwrap()
+    };
+    let (live, simulated) = (accuracy(&out), accuracy(&reference_recordings().join("box1/session-07.mcap")));
+    assert!((live - simulated).abs() <= 30.0, "ROS 2 session {live} % vs simulator session {simulated} %");
+}
+
+#[test]
+fn ros2_rig_faults_are_clear_and_keep_what_was_recorded() {
+    // The driver stops publishing part way: the completed contacts stay, exit 3.
+    let mut served = Served::start("ball1", 2);
+    let out = scratch("ros2-killed.mcap");
+    let record = feel()
+        .args(["record", "--rig", "ros2", "--zenoh-connect", &served.1])
+        .args(["--object", "ball1", "--session", "2", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while Recording::open(&out).map_or(0, |r| r.contacts.len()) < 3
+        && started.elapsed() < Duration::from_secs(120)
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    served.0.kill().unwrap();
+    let output = record.wait_with_output().unwrap();
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("no joint state on /hand/joint_states") && err.contains("stopped publishing"),
+        "{err}"
+    );
+    let recording = Recording::open(&out).unwrap();
+    assert!(recording.finished);
+    assert!(recording.contacts.len() >= 3, "{}", recording.contacts.len());
+
+    // Joint names the rig file does not know: the error lists what the topic has.
+    let served = Served::start("ball1", 2);
+    let rig = scratch("wrong-joints.toml");
+    std::fs::write(&rig, "[hand]\nfingers = [\"knuckle_1\", \"knuckle_2\", \"knuckle_3\"]\n").unwrap();
+    let output = run(feel()
+        .args(["record", "--rig", "ros2", "--rig-config"])
+        .arg(&rig)
+        .args(["--zenoh-connect", &served.1, "--object", "ball1", "--session", "2", "--out"])
+        .arg(scratch("never-ros2.mcap")));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert!(err.contains("not 'knuckle_1' that the rig file names") && err.contains("bh_j12_joint"), "{err}");
+    assert_no_panic(&output);
+    // ROS 2 options without the ROS 2 rig are a usage error.
+    let output = run(feel()
+        .args(["record", "--zenoh-connect", "tcp/127.0.0.1:1", "--object", "box1", "--session", "1", "--out"])
+        .arg(scratch("never.mcap")));
+    assert_eq!(output.status.code(), Some(2));
+}

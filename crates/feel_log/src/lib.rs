@@ -30,7 +30,7 @@ mod writer;
 
 pub use error::LogError;
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
-pub use msgs::{Contact, Decision, Header, JointState, Time, encode};
+pub use msgs::{Contact, Decision, Header, JointState, Time, encode, utc_text};
 pub use reader::{ContactWindow, FileStats, JointSeries, Recording, TopicStats};
 pub use writer::{SessionWriter, WriterOptions};
 

@@ -36,7 +36,7 @@ pub struct SessionMeta {
 }
 
 /// Keys of [`SessionMeta::extra`] start with one of these.
-pub const EXTRA_PREFIXES: [&str; 2] = ["explore.", "import."];
+pub const EXTRA_PREFIXES: [&str; 3] = ["explore.", "import.", "record."];
 
 /// The key of the record's own checksum: CRC-32 of every other pair. MCAP
 /// metadata records carry no CRC of their own, and a recorder that is

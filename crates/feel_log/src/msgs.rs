@@ -24,6 +24,30 @@ impl Time {
     }
 }
 
+/// A stamp as UTC, RFC 3339 with milliseconds: `2025-12-06T05:46:40.000Z`
+/// (stamps count from the Unix epoch; the simulator's start at 0).
+pub fn utc_text(stamp_nanos: u64) -> String {
+    let seconds = stamp_nanos / 1_000_000_000;
+    let millis = (stamp_nanos % 1_000_000_000) / 1_000_000;
+    let (days, day_seconds) = (seconds / 86_400, seconds % 86_400);
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}.{millis:03}Z",
+        day_seconds / 3600,
+        (day_seconds / 60) % 60,
+        day_seconds % 60
+    )
+}
+
 /// `std_msgs/msg/Header`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct Header {
@@ -113,6 +137,13 @@ pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr::Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stamps_print_as_utc() {
+        assert_eq!(utc_text(0), "1970-01-01T00:00:00.000Z");
+        assert_eq!(utc_text(1_765_000_000_123_456_789), "2025-12-06T05:46:40.123Z");
+        assert_eq!(utc_text(951_782_400_000_000_000), "2000-02-29T00:00:00.000Z");
+    }
 
     #[test]
     fn time_round_trips_nanoseconds() {

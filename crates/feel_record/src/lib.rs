@@ -45,6 +45,10 @@ pub struct RecordOptions {
     pub writer: WriterOptions,
     /// Clock pacing.
     pub pacing: Pacing,
+    /// Added to every stamp, ns: where a virtual clock (the simulator's,
+    /// which starts at 0, the Unix epoch) starts. Recorded in the metadata
+    /// as `record.stamp_base_nanos` when it is not 0.
+    pub stamp_base_nanos: u64,
 }
 
 impl Default for RecordOptions {
@@ -53,6 +57,7 @@ impl Default for RecordOptions {
             protocol: Protocol::default(),
             writer: WriterOptions::default(),
             pacing: Pacing::Virtual,
+            stamp_base_nanos: 0,
         }
     }
 }
@@ -135,10 +140,13 @@ pub fn record_session(
     out: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RecordSummary, RecordError> {
-    let meta = session_meta(rig, label, &options.protocol);
+    let mut meta = session_meta(rig, label, &options.protocol);
+    if options.stamp_base_nanos != 0 {
+        meta.extra.insert("record.stamp_base_nanos".into(), options.stamp_base_nanos.to_string());
+    }
     let mut writer = SessionWriter::create(out, &meta, options.writer)?;
     let started = Instant::now();
-    let mut pace = |stamp_nanos: u64| {
+    let pace = |stamp_nanos: u64| {
         if let Pacing::Realtime { speed } = options.pacing {
             let due = Duration::from_secs_f64(stamp_nanos as f64 / 1e9 / speed.max(1e-9));
             if let Some(wait) = due.checked_sub(started.elapsed()) {
@@ -150,7 +158,7 @@ pub fn record_session(
     let mut samples = 0;
     let (mut first, mut last) = (None, 0);
     for location in 0..total {
-        let run = match perform_contact(rig, &options.protocol, location) {
+        let mut run = match perform_contact(rig, &options.protocol, location) {
             Ok(run) => run,
             Err(source) => {
                 // Keep what was recorded: close the file properly first.
@@ -163,7 +171,18 @@ pub fn record_session(
                 });
             }
         };
-        writer.write_contact_paced(&run, location as u32, &mut pace)?;
+        for sample in &mut run.samples {
+            sample.stamp_nanos =
+                sample.stamp_nanos.checked_add(options.stamp_base_nanos).ok_or_else(|| {
+                    RecordError::Rig(RigError::InvalidCommand(format!(
+                        "stamp base {} ns overflows the clock",
+                        options.stamp_base_nanos
+                    )))
+                })?;
+        }
+        writer.write_contact_paced(&run, location as u32, &mut |stamp| {
+            pace(stamp - options.stamp_base_nanos)
+        })?;
         samples += run.samples.len();
         first = first.or(run.samples.first().map(|s| s.stamp_nanos));
         last = run.samples.last().map_or(last, |s| s.stamp_nanos);

@@ -4,7 +4,9 @@
 use crate::{Protocol, Rig, perform_contact};
 
 /// Drives `rig` through `contacts` contacts at the given locations and checks
-/// the contract: stamps strictly increase at the rig's rate with no gaps, the
+/// the contract: stamps strictly increase at the rig's rate with no gaps
+/// (each step within a quarter period of the rate: a driver's clock may
+/// jitter, but no sample may be missing), the
 /// hold window has exactly the protocol's sample count, the wrist is at the
 /// commanded yaw during the hold, and the rig holds still while it holds.
 /// Returns a description of the first violation.
@@ -16,12 +18,16 @@ pub fn check_rig(rig: &mut dyn Rig, locations: &[usize]) -> Result<(), String> {
         let run = perform_contact(rig, &protocol, location).map_err(|e| e.to_string())?;
         for sample in &run.samples {
             if let Some(last) = last_stamp
-                && sample.stamp_nanos != last + period_nanos
+                && sample
+                    .stamp_nanos
+                    .checked_sub(last)
+                    .is_none_or(|step| step.abs_diff(period_nanos) > period_nanos / 4)
             {
                 return Err(format!(
-                    "location {location}: stamp {} follows {last}, expected {}",
+                    "location {location}: stamp {} follows {last}, expected {} (± {})",
                     sample.stamp_nanos,
-                    last + period_nanos
+                    last + period_nanos,
+                    period_nanos / 4
                 ));
             }
             last_stamp = Some(sample.stamp_nanos);

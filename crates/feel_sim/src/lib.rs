@@ -257,7 +257,24 @@ pub struct SimRig {
     /// Creep of each pressing finger, and of the spread, rad (AR(1)).
     creep_rad: [f64; FINGERS],
     spread_creep_rad: f64,
+    /// Commanded spread, rad (the option's, unless driven).
+    spread_command_rad: f64,
+    /// Under [`SimRig::drive`]: a contact is under way.
+    driving_contact: bool,
     current: ContactNoise,
+}
+
+/// Joint position commands for [`SimRig::drive`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveCommand {
+    /// Inner links of fingers 1–3, rad.
+    pub fingers_rad: [f64; FINGERS],
+    /// Spread of fingers 1 and 2, rad.
+    pub spread_rad: f64,
+    /// Wrist yaw, rad.
+    pub table_yaw_rad: f64,
+    /// Palm height above the base, m (the table's z).
+    pub table_z_m: f64,
 }
 
 impl SimRig {
@@ -295,6 +312,8 @@ impl SimRig {
             strain: [0.0; FINGERS],
             creep_rad: [0.0; FINGERS],
             spread_creep_rad: 0.0,
+            spread_command_rad: options.spread_rad,
+            driving_contact: false,
             current: ContactNoise {
                 landing_x_m: 0.0,
                 landing_y_m: 0.0,
@@ -316,6 +335,71 @@ impl SimRig {
         self.object_pose
     }
 
+    /// Where the hand lands this contact, and the fingers' thresholds.
+    fn draw_contact_noise(&mut self) {
+        let o = &self.options;
+        let n = &mut self.contact_noise;
+        let mut threshold = [0.0; FINGERS];
+        for t in &mut threshold {
+            *t = o.force_threshold * (1.0 + n.normal(o.threshold_sd_fraction)).max(0.2);
+        }
+        self.current = ContactNoise {
+            landing_x_m: n.normal(o.landing_sd_m),
+            landing_y_m: n.normal(o.landing_sd_m),
+            landing_yaw_rad: n.normal(o.landing_yaw_sd_rad),
+            spread_error_rad: n.normal(o.spread_sd_rad),
+            threshold,
+        };
+    }
+
+    /// Palm height at home and at the target, m.
+    pub fn heights_m(&self) -> (f64, f64) {
+        (self.options.palm_height_m + self.options.home_lift_m, self.options.palm_height_m)
+    }
+
+    /// One sample period under joint position commands, as a hardware
+    /// driver with position controllers runs it: the table moves toward its
+    /// commanded yaw and height at its speeds, each finger toward its
+    /// commanded angle at the closing or opening speed. A finger commanded
+    /// into the object presses into it (its strain is the gain times the
+    /// depth); stopping it at a force threshold is the commander's job. Each
+    /// descent from home starts a contact (where the hand lands is drawn
+    /// then). Returns the sample read at the end of the period.
+    pub fn drive(&mut self, command: &DriveCommand) -> Result<RigSample, RigError> {
+        let finite = command.fingers_rad.iter().chain([
+            &command.spread_rad,
+            &command.table_yaw_rad,
+            &command.table_z_m,
+        ]);
+        if finite.into_iter().any(|v| !v.is_finite()) {
+            return Err(RigError::InvalidCommand(format!("{command:?} is not finite")));
+        }
+        let (home_z, _) = self.heights_m();
+        let descending = command.table_z_m < home_z - 1e-6;
+        if descending && !self.driving_contact {
+            self.draw_contact_noise();
+        }
+        self.driving_contact = descending || self.inner_rad.iter().any(|&a| a > 1e-9);
+        let dt = self.dt_s();
+        let toward = |from: f64, to: f64, step: f64| from + (to - from).clamp(-step, step);
+        self.yaw_rad = toward(self.yaw_rad, command.table_yaw_rad, self.options.yaw_speed_rad_s * dt);
+        self.z_m = toward(self.z_m, command.table_z_m, self.options.lift_speed_m_s * dt);
+        self.spread_command_rad = command.spread_rad.clamp(0.0, hand::SPREAD_MAX_RAD);
+        let pose = self.hand_pose();
+        for f in 0..FINGERS {
+            let target = command.fingers_rad[f].clamp(0.0, hand::INNER_MAX_RAD);
+            let speed = if target > self.inner_rad[f] {
+                self.options.close_speed_rad_s
+            } else {
+                self.options.open_speed_rad_s
+            };
+            self.inner_rad[f] = toward(self.inner_rad[f], target, speed * dt);
+            let depth = self.penetration_m(pose, f, self.inner_rad[f])?;
+            self.strain[f] = self.options.strain_per_m * depth.max(0.0);
+        }
+        Ok(self.sample())
+    }
+
     fn dt_s(&self) -> f64 {
         1.0 / f64::from(self.options.rate_hz)
     }
@@ -325,7 +409,7 @@ impl SimRig {
     }
 
     fn spread_true_rad(&self) -> f64 {
-        self.options.spread_rad + self.current.spread_error_rad
+        self.spread_command_rad + self.current.spread_error_rad
     }
 
     fn hand_pose(&self) -> HandPose {
@@ -437,7 +521,7 @@ impl SimRig {
         } else {
             0.0
         };
-        let spread_true = o.spread_rad + self.current.spread_error_rad + self.spread_creep_rad;
+        let spread_true = self.spread_command_rad + self.current.spread_error_rad + self.spread_creep_rad;
         let mut spread = [0.0; 2];
         for s in &mut spread {
             let reading = spread_true + n.normal(o.encoder_sd_counts) * o.spread_rad_per_count;
@@ -495,19 +579,7 @@ impl Rig for SimRig {
         if !yaw_rad.is_finite() {
             return Err(RigError::InvalidCommand(format!("wrist yaw {yaw_rad} is not finite")));
         }
-        let o = &self.options;
-        let n = &mut self.contact_noise;
-        let mut threshold = [0.0; FINGERS];
-        for t in &mut threshold {
-            *t = o.force_threshold * (1.0 + n.normal(o.threshold_sd_fraction)).max(0.2);
-        }
-        self.current = ContactNoise {
-            landing_x_m: n.normal(o.landing_sd_m),
-            landing_y_m: n.normal(o.landing_sd_m),
-            landing_yaw_rad: n.normal(o.landing_yaw_sd_rad),
-            spread_error_rad: n.normal(o.spread_sd_rad),
-            threshold,
-        };
+        self.draw_contact_noise();
         let mut out = Vec::new();
         let home_z = self.options.palm_height_m + self.options.home_lift_m;
         self.move_table(yaw_rad, home_z, &mut out);

@@ -1,0 +1,232 @@
+//! Which rig a command drives (`--rig sim|ros2` and the ROS 2 options), and
+//! `feel rig serve`: the simulator as a ROS 2 node.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand, ValueEnum};
+use feel_rig::{OBJECT_NAMES, Rig};
+use feel_ros2::config::RigConfig;
+use feel_ros2::node::ZenohOptions;
+use feel_ros2::rig::Ros2Rig;
+use feel_ros2::serve::{Pace, serve};
+use feel_sim::{SimOptions, SimRig};
+
+use crate::{Outcome, UsageError};
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum RigKind {
+    /// The built-in BH8 simulator.
+    Sim,
+    /// A hand and a table behind ROS 2 drivers, over rmw_zenoh (see docs/ros2.md).
+    Ros2,
+}
+
+/// Where a ROS 2 node's Zenoh session connects.
+#[derive(Args, Clone, Debug, Default)]
+pub struct ZenohArgs {
+    /// The ROS 2 rig file (topics, joints, rates, thresholds, timeouts; docs/rig-ros2.toml).
+    #[arg(long)]
+    rig_config: Option<PathBuf>,
+    /// Zenoh endpoint to connect to (repeatable) [default: rmw_zenoh's router, tcp/localhost:7447].
+    #[arg(long = "zenoh-connect")]
+    zenoh_connect: Vec<String>,
+    /// Zenoh endpoint to listen on (repeatable) [default: a free port of 127.0.0.1].
+    #[arg(long = "zenoh-listen")]
+    zenoh_listen: Vec<String>,
+    /// Be the Zenoh router in this process (on tcp/127.0.0.1:7447 unless --zenoh-listen).
+    #[arg(long)]
+    zenoh_router: bool,
+}
+
+impl ZenohArgs {
+    /// The rig file (or the defaults) and the endpoints, the command line first.
+    pub fn resolve(&self) -> Result<(RigConfig, ZenohOptions)> {
+        let config = match &self.rig_config {
+            Some(path) => RigConfig::read(path)?,
+            None => RigConfig::default(),
+        };
+        let defaults = ZenohOptions::default();
+        let zenoh = ZenohOptions {
+            connect: if !self.zenoh_connect.is_empty() {
+                self.zenoh_connect.clone()
+            } else {
+                config.zenoh.connect.clone().unwrap_or(defaults.connect)
+            },
+            listen: if !self.zenoh_listen.is_empty() {
+                self.zenoh_listen.clone()
+            } else {
+                config.zenoh.listen.clone().unwrap_or_default()
+            },
+            router: self.zenoh_router,
+            domain_id: config.zenoh.domain_id.unwrap_or(defaults.domain_id),
+        };
+        for endpoint in zenoh.connect.iter().chain(&zenoh.listen) {
+            if !endpoint.contains('/') {
+                return Err(UsageError(format!(
+                    "'{endpoint}' is not a Zenoh endpoint such as tcp/127.0.0.1:7447"
+                ))
+                .into());
+            }
+        }
+        Ok((config, zenoh))
+    }
+}
+
+/// The rig options of `record` and `explore`.
+#[derive(Args, Clone, Debug)]
+pub struct RigArgs {
+    /// Which rig to drive.
+    #[arg(long, value_enum, default_value = "sim")]
+    rig: RigKind,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+/// Rigs for one or more sessions: a fresh simulator per session (its noise is
+/// keyed by object and session), one connection to the ROS 2 drivers for all.
+pub struct Rigs {
+    args: RigArgs,
+    ros2: Option<Ros2Rig>,
+}
+
+impl Rigs {
+    pub fn new(args: &RigArgs) -> Result<Rigs> {
+        let uses_ros2 = args.rig == RigKind::Ros2;
+        let zenoh = &args.zenoh;
+        let gave_ros2_options = zenoh.rig_config.is_some()
+            || !zenoh.zenoh_connect.is_empty()
+            || !zenoh.zenoh_listen.is_empty()
+            || zenoh.zenoh_router;
+        if !uses_ros2 && gave_ros2_options {
+            return Err(UsageError("--rig-config and --zenoh-* go with --rig ros2".into()).into());
+        }
+        Ok(Rigs { args: args.clone(), ros2: None })
+    }
+
+    pub fn kind(&self) -> RigKind {
+        self.args.rig
+    }
+
+    /// The rig for `object`'s session `session`.
+    pub fn get(&mut self, object: &str, session: u32, seed: u64) -> Result<Box<dyn Rig + '_>> {
+        match self.args.rig {
+            RigKind::Sim => Ok(Box::new(SimRig::new(object, session, seed, SimOptions::default())?)),
+            RigKind::Ros2 => {
+                if self.ros2.is_none() {
+                    let (config, zenoh) = self.args.zenoh.resolve()?;
+                    let endpoints = zenoh.connect.join(", ");
+                    self.ros2 = Some(
+                        Ros2Rig::connect(config, zenoh)
+                            .with_context(|| format!("connecting to the ROS 2 rig at {endpoints}"))?,
+                    );
+                }
+                match self.ros2.as_mut() {
+                    Some(rig) => Ok(Box::new(RigRef(rig))),
+                    None => bail!("no ROS 2 rig"),
+                }
+            }
+        }
+    }
+}
+
+/// A borrowed rig as a boxed one.
+struct RigRef<'a>(&'a mut Ros2Rig);
+
+impl Rig for RigRef<'_> {
+    fn description(&self) -> feel_rig::RigDescription {
+        self.0.description()
+    }
+    fn rate_hz(&self) -> u32 {
+        self.0.rate_hz()
+    }
+    fn approach(&mut self, yaw_rad: f64) -> Result<Vec<feel_rig::RigSample>, feel_rig::RigError> {
+        self.0.approach(yaw_rad)
+    }
+    fn close_fingers(
+        &mut self,
+    ) -> Result<(Vec<feel_rig::RigSample>, [feel_rig::FingerStop; 3]), feel_rig::RigError> {
+        self.0.close_fingers()
+    }
+    fn hold(&mut self, samples: usize) -> Result<Vec<feel_rig::RigSample>, feel_rig::RigError> {
+        self.0.hold(samples)
+    }
+    fn release(&mut self) -> Result<Vec<feel_rig::RigSample>, feel_rig::RigError> {
+        self.0.release()
+    }
+}
+
+#[derive(Subcommand)]
+pub enum RigCommand {
+    /// Serve the simulator as a ROS 2 node (rmw_zenoh): joint states on the rig file's state
+    /// topics, position commands taken on its command topics. Lock-step by default: the
+    /// simulator steps once per hand command; --realtime steps at its rate.
+    Serve(ServeArgs),
+}
+
+#[derive(Args)]
+pub struct ServeArgs {
+    /// Object on the base: triangle, cylinder, ball1, ball2, box1 or box2.
+    #[arg(long)]
+    object: String,
+    /// Session number (selects the simulator's placement noise).
+    #[arg(long, default_value_t = 1)]
+    session: u32,
+    /// Seed of the simulator's noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Step at the simulator's rate, whatever arrives, as hardware does.
+    #[arg(long)]
+    realtime: bool,
+    /// With --realtime: rig seconds per wall second.
+    #[arg(long, default_value_t = 1.0, requires = "realtime")]
+    speed: f64,
+    /// Stop after publishing this many samples.
+    #[arg(long)]
+    samples: Option<u64>,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+pub fn run(command: RigCommand) -> Result<Outcome> {
+    let RigCommand::Serve(args) = command;
+    if !OBJECT_NAMES.contains(&args.object.as_str()) {
+        return Err(UsageError(format!(
+            "unknown object '{}': expected one of {}",
+            args.object,
+            OBJECT_NAMES.join(", ")
+        ))
+        .into());
+    }
+    if !(args.speed.is_finite() && (1e-3..=1e6).contains(&args.speed)) {
+        return Err(UsageError(format!("--speed {} is not in 0.001..=1000000", args.speed)).into());
+    }
+    let (config, mut zenoh) = args.zenoh.resolve()?;
+    if args.zenoh.zenoh_connect.is_empty() && config.zenoh.connect.is_none() && !zenoh.listen.is_empty() {
+        // Listening for the commander: nothing to connect to.
+        zenoh.connect.clear();
+    }
+    let rig = SimRig::new(&args.object, args.session, args.seed, SimOptions::default())?;
+    let pace = if args.realtime { Pace::Realtime { speed: args.speed } } else { Pace::LockStep };
+    eprintln!(
+        "serving the simulator ({} session {}, seed {}) on {} and {}, commands on {} and {}{}",
+        args.object,
+        args.session,
+        args.seed,
+        config.hand.state_topic,
+        config.table.state_topic,
+        config.hand.command_topic,
+        config.table.command_topic,
+        if zenoh.listen.is_empty() {
+            String::new()
+        } else {
+            format!("; listening on {}", zenoh.listen.join(", "))
+        }
+    );
+    let stop = AtomicBool::new(false);
+    let summary =
+        serve(rig, &config, &zenoh, pace, args.samples, &stop, &mut |line| eprintln!("warning: {line}"))?;
+    out!("served {} samples, {} commands", summary.samples, summary.commands);
+    Ok(Outcome::Ok)
+}

@@ -1,0 +1,271 @@
+//! The rig file (`--rig-config FILE.toml`): topics, joints, rates,
+//! thresholds and timeouts of a hand and a table behind ROS 2 drivers. Every
+//! key has a default (a BH8 on feel's simulated table, as `feel rig serve`
+//! offers it); `docs/rig-ros2.toml` is the commented example.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::Ros2Error;
+
+/// The hand: its state and command topics and how feel closes it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HandConfig {
+    /// `sensor_msgs/msg/JointState` of the hand.
+    pub state_topic: String,
+    /// `std_msgs/msg/Float64MultiArray` to the hand's forward position controller.
+    pub command_topic: String,
+    /// The controller's joints, in its order: a finger's name gets the
+    /// finger's command, any other joint the spread.
+    pub command_joints: Vec<String>,
+    /// Inner-link joints of fingers 1–3 (positions are the matrix's finger
+    /// columns, efforts the strain the force threshold is compared with).
+    pub fingers: [String; 3],
+    /// The spread joint (the matrix's spread column).
+    pub spread: String,
+    /// A second spread joint, if the driver reports one.
+    pub spread_2: Option<String>,
+    /// Outer-link joints of fingers 1–3, if the driver reports them.
+    pub outer: Option<[String; 3]>,
+    /// Joint-state rate, Hz.
+    pub rate_hz: u32,
+    /// Commanded spread, rad.
+    pub spread_rad: f64,
+    /// A finger stops closing once its effort exceeds this.
+    pub force_threshold: f64,
+    /// How far a closing finger's command advances per joint state, rad.
+    pub close_step_rad: f64,
+    /// A finger at this angle has closed fully (travel limit), rad.
+    pub travel_limit_rad: f64,
+    /// Fingers below this angle are open, rad.
+    pub open_below_rad: f64,
+    /// Joint states between the last finger stopping and the hold.
+    pub settle_samples: usize,
+}
+
+impl Default for HandConfig {
+    fn default() -> Self {
+        let names = feel_log::HAND_JOINTS;
+        HandConfig {
+            state_topic: feel_log::HAND_TOPIC.into(),
+            command_topic: "/hand_controller/commands".into(),
+            command_joints: [names[2], names[3], names[4], names[0], names[1]].map(str::to_owned).to_vec(),
+            fingers: [names[2], names[3], names[4]].map(str::to_owned),
+            spread: names[0].into(),
+            spread_2: Some(names[1].into()),
+            outer: Some([names[5], names[6], names[7]].map(str::to_owned)),
+            rate_hz: 50,
+            spread_rad: 60f64.to_radians(),
+            force_threshold: 600.0,
+            close_step_rad: 0.016,
+            travel_limit_rad: 140f64.to_radians(),
+            open_below_rad: 0.02,
+            settle_samples: 1,
+        }
+    }
+}
+
+/// The positioning table.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TableConfig {
+    /// `sensor_msgs/msg/JointState` of the table.
+    pub state_topic: String,
+    /// `std_msgs/msg/Float64MultiArray` to the table's forward position controller.
+    pub command_topic: String,
+    /// x, y, z and yaw joints, in the controller's order.
+    pub joints: [String; 4],
+    /// x and y the table holds, m.
+    pub x_m: f64,
+    /// See `x_m`.
+    pub y_m: f64,
+    /// Height of home (fingers clear of the object), m.
+    pub home_z_m: f64,
+    /// Height of the target (the hand around the object), m.
+    pub target_z_m: f64,
+    /// The table has reached its yaw within this, rad.
+    pub yaw_tolerance_rad: f64,
+    /// The table has reached its height within this, m.
+    pub z_tolerance_m: f64,
+}
+
+impl Default for TableConfig {
+    fn default() -> Self {
+        TableConfig {
+            state_topic: feel_log::TABLE_TOPIC.into(),
+            command_topic: "/table_controller/commands".into(),
+            joints: feel_log::TABLE_JOINTS.map(str::to_owned),
+            x_m: 0.0,
+            y_m: 0.0,
+            home_z_m: 0.18,
+            target_z_m: 0.15,
+            yaw_tolerance_rad: 0.1f64.to_radians(),
+            z_tolerance_m: 0.0005,
+        }
+    }
+}
+
+/// How long feel waits.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TimeoutConfig {
+    /// No joint state for this long: the driver has stopped, s.
+    pub state_s: f64,
+    /// A table move or the opening of the fingers, at most, s of rig time.
+    pub move_s: f64,
+    /// Closing the fingers, at most, s of rig time.
+    pub close_s: f64,
+}
+
+impl Default for TimeoutConfig {
+    fn default() -> Self {
+        TimeoutConfig { state_s: 2.0, move_s: 20.0, close_s: 10.0 }
+    }
+}
+
+/// Zenoh endpoints in the rig file (the command line overrides them).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ZenohConfig {
+    /// Endpoints to connect to.
+    pub connect: Option<Vec<String>>,
+    /// Endpoints to listen on.
+    pub listen: Option<Vec<String>>,
+    /// ROS domain id.
+    pub domain_id: Option<u32>,
+}
+
+/// A whole rig file.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RigConfig {
+    /// Zenoh endpoints.
+    pub zenoh: ZenohConfig,
+    /// The hand.
+    pub hand: HandConfig,
+    /// The table.
+    pub table: TableConfig,
+    /// Timeouts.
+    pub timeouts: TimeoutConfig,
+}
+
+impl RigConfig {
+    /// Reads and checks a rig file.
+    pub fn read(path: &Path) -> Result<RigConfig, Ros2Error> {
+        let bad = |reason: String| Ros2Error::Config { path: path.into(), reason };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+        let config: RigConfig = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        config.check().map_err(bad)?;
+        Ok(config)
+    }
+
+    /// Every value usable.
+    pub fn check(&self) -> Result<(), String> {
+        let h = &self.hand;
+        let t = &self.table;
+        let positive = [
+            ("hand.force_threshold", h.force_threshold),
+            ("hand.close_step_rad", h.close_step_rad),
+            ("hand.travel_limit_rad", h.travel_limit_rad),
+            ("hand.open_below_rad", h.open_below_rad),
+            ("table.yaw_tolerance_rad", t.yaw_tolerance_rad),
+            ("table.z_tolerance_m", t.z_tolerance_m),
+            ("timeouts.state_s", self.timeouts.state_s),
+            ("timeouts.move_s", self.timeouts.move_s),
+            ("timeouts.close_s", self.timeouts.close_s),
+        ];
+        for (key, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(format!("{key} = {value} must be a positive number"));
+            }
+        }
+        for (key, value) in [
+            ("table.home_z_m", t.home_z_m),
+            ("table.target_z_m", t.target_z_m),
+            ("hand.spread_rad", h.spread_rad),
+        ] {
+            if !value.is_finite() {
+                return Err(format!("{key} = {value} is not a number"));
+            }
+        }
+        if !(1..=10_000).contains(&h.rate_hz) {
+            return Err(format!("hand.rate_hz = {} is not 1..=10000", h.rate_hz));
+        }
+        if h.settle_samples > 1000 {
+            return Err(format!("hand.settle_samples = {} is more than 1000", h.settle_samples));
+        }
+        if h.command_joints.is_empty() {
+            return Err("hand.command_joints is empty".into());
+        }
+        for topic in [&h.state_topic, &h.command_topic, &t.state_topic, &t.command_topic] {
+            if !topic.starts_with('/') || topic.len() < 2 || topic.contains(['*', '$', '?', '#', ' ']) {
+                return Err(format!("topic '{topic}' is not an absolute ROS 2 topic name"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The file's values as sorted key–value pairs, for the session metadata.
+    pub fn params(&self) -> BTreeMap<String, String> {
+        let h = &self.hand;
+        let t = &self.table;
+        let mut p = BTreeMap::new();
+        let mut put = |k: &str, v: String| {
+            p.insert(k.to_owned(), v);
+        };
+        put("hand.state_topic", h.state_topic.clone());
+        put("hand.command_topic", h.command_topic.clone());
+        put("hand.command_joints", h.command_joints.join(","));
+        put("hand.fingers", h.fingers.join(","));
+        put("hand.spread", h.spread.clone());
+        put("hand.rate_hz", h.rate_hz.to_string());
+        put("hand.spread_rad", format!("{:e}", h.spread_rad));
+        put("hand.force_threshold", format!("{:e}", h.force_threshold));
+        put("hand.close_step_rad", format!("{:e}", h.close_step_rad));
+        put("hand.travel_limit_rad", format!("{:e}", h.travel_limit_rad));
+        put("hand.open_below_rad", format!("{:e}", h.open_below_rad));
+        put("hand.settle_samples", h.settle_samples.to_string());
+        put("table.state_topic", t.state_topic.clone());
+        put("table.command_topic", t.command_topic.clone());
+        put("table.joints", t.joints.join(","));
+        put("table.home_z_m", format!("{:e}", t.home_z_m));
+        put("table.target_z_m", format!("{:e}", t.target_z_m));
+        put("table.yaw_tolerance_rad", format!("{:e}", t.yaw_tolerance_rad));
+        put("table.z_tolerance_m", format!("{:e}", t.z_tolerance_m));
+        p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_example_file_is_the_defaults() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/rig-ros2.toml");
+        let read = RigConfig::read(&path).unwrap();
+        assert_eq!(read.hand, HandConfig::default());
+        assert_eq!(read.table, TableConfig::default());
+        assert_eq!(read.timeouts, TimeoutConfig::default());
+    }
+
+    #[test]
+    fn bad_files_name_the_key() {
+        let dir = std::env::temp_dir().join(format!("feel-ros2-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (text, expected) in [
+            ("[hand]\nforce_threshold = -1\n", "hand.force_threshold = -1"),
+            ("[hand]\nthreshold = 5\n", "unknown field `threshold`"),
+            ("[table]\nstate_topic = \"joint_states\"\n", "'joint_states' is not an absolute"),
+            ("[hand\n", "TOML parse error"),
+        ] {
+            let path = dir.join("rig.toml");
+            std::fs::write(&path, text).unwrap();
+            let err = RigConfig::read(&path).unwrap_err().to_string();
+            assert!(err.contains("rig.toml") && err.contains(expected), "{text}: {err}");
+        }
+    }
+}

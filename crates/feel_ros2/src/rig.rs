@@ -1,0 +1,355 @@
+//! [`Ros2Rig`]: the [`Rig`] trait on a hand and a table behind ROS 2
+//! drivers.
+//!
+//! feel runs the control loop: after each hand joint state it sends both
+//! position controllers their current command (a command stream, as
+//! ros2_control's forward position controllers take it), and it reads the
+//! state that follows. A closing finger's command advances by
+//! `hand.close_step_rad` per state until its effort exceeds
+//! `hand.force_threshold` (it touches the object), it reaches
+//! `hand.travel_limit_rad`, or closing times out — what the BH8's firmware
+//! does. Each [`RigSample`] is a hand joint state, with the driver's stamp,
+//! and the latest table state received before it.
+
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+use feel_log::cdr_read::JointStateView;
+use feel_rig::{FINGERS, FingerStop, HandState, Rig, RigDescription, RigError, RigSample, TableState};
+
+use crate::Ros2Error;
+use crate::config::RigConfig;
+use crate::msgs::encode_command;
+use crate::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE, Node, Publisher, Subscriber, ZenohOptions};
+
+/// Where the rig file's joints are in a joint-state message.
+#[derive(Debug, Clone)]
+struct HandIndexes {
+    names: Vec<String>,
+    fingers: [usize; FINGERS],
+    spread: usize,
+    spread_2: Option<usize>,
+    outer: Option<[usize; FINGERS]>,
+}
+
+#[derive(Debug, Clone)]
+struct TableIndexes {
+    names: Vec<String>,
+    joints: [usize; 4],
+}
+
+fn index_of(names: &[String], wanted: &str, topic: &str) -> Result<usize, RigError> {
+    names.iter().position(|n| n == wanted).ok_or_else(|| {
+        RigError::Fault(format!(
+            "{topic} has the joints [{}], not '{wanted}' that the rig file names",
+            names.join(", ")
+        ))
+    })
+}
+
+/// A hand and a table over ROS 2.
+pub struct Ros2Rig {
+    config: RigConfig,
+    zenoh: ZenohOptions,
+    _node: Node,
+    hand_state: Subscriber,
+    table_state: Subscriber,
+    hand_command: Publisher,
+    table_command: Publisher,
+    hand_indexes: Option<HandIndexes>,
+    table_indexes: Option<TableIndexes>,
+    latest_table: Option<TableState>,
+    last_stamp: Option<u64>,
+    /// Current commands: fingers 1–3, spread; table x, y, z, yaw.
+    fingers_rad: [f64; FINGERS],
+    table: [f64; 4],
+}
+
+impl Ros2Rig {
+    /// Connects to the drivers. Waits (up to `timeouts.state_s`) until both
+    /// command topics have a subscriber.
+    pub fn connect(config: RigConfig, zenoh: ZenohOptions) -> Result<Ros2Rig, Ros2Error> {
+        let mut node = Node::open(&zenoh, "feel")?;
+        let hand_state = node.subscriber(&config.hand.state_topic, &JOINT_STATE)?;
+        let table_state = node.subscriber(&config.table.state_topic, &JOINT_STATE)?;
+        let hand_command = node.publisher(&config.hand.command_topic, &FLOAT64_MULTI_ARRAY)?;
+        let table_command = node.publisher(&config.table.command_topic, &FLOAT64_MULTI_ARRAY)?;
+        let wait = Duration::from_secs_f64(config.timeouts.state_s.max(1.0) * 5.0);
+        for (publisher, topic) in
+            [(&hand_command, &config.hand.command_topic), (&table_command, &config.table.command_topic)]
+        {
+            if !publisher.wait_for_subscriber(wait)? {
+                return Err(Ros2Error::Zenoh(format!(
+                    "no driver subscribes to {topic} (waited {:.0} s; connected to {:?})",
+                    wait.as_secs_f64(),
+                    zenoh.connect
+                )));
+            }
+        }
+        let t = &config.table;
+        let table = [t.x_m, t.y_m, t.home_z_m, 0.0];
+        Ok(Ros2Rig {
+            zenoh,
+            _node: node,
+            hand_state,
+            table_state,
+            hand_command,
+            table_command,
+            hand_indexes: None,
+            table_indexes: None,
+            latest_table: None,
+            last_stamp: None,
+            fingers_rad: [0.0; FINGERS],
+            table,
+            config,
+        })
+    }
+
+    fn send_commands(&self) -> Result<(), RigError> {
+        let h = &self.config.hand;
+        let hand: Vec<f64> = h
+            .command_joints
+            .iter()
+            .map(|joint| match h.fingers.iter().position(|f| f == joint) {
+                Some(f) => self.fingers_rad[f],
+                None => h.spread_rad,
+            })
+            .collect();
+        let fault = |e: String| RigError::Fault(format!("encoding a command: {e}"));
+        let table = encode_command(&self.table).map_err(fault)?;
+        let hand = encode_command(&hand).map_err(fault)?;
+        // The table first: a driver stepping on the hand's command sees both.
+        self.table_command.put(table).map_err(|e| RigError::Fault(e.to_string()))?;
+        self.hand_command.put(hand).map_err(|e| RigError::Fault(e.to_string()))
+    }
+
+    fn table_from(&mut self, bytes: &[u8]) -> Result<(), RigError> {
+        let topic = &self.config.table.state_topic;
+        let state = JointStateView::read(bytes)
+            .map_err(|e| RigError::Fault(format!("{topic}: a joint state does not decode: {e}")))?;
+        let fresh = self.table_indexes.as_ref().is_none_or(|t| !state.names.equals(&t.names));
+        if fresh {
+            let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
+            let mut joints = [0; 4];
+            for (slot, joint) in joints.iter_mut().zip(&self.config.table.joints) {
+                *slot = index_of(&names, joint, topic)?;
+            }
+            self.table_indexes = Some(TableIndexes { names, joints });
+        }
+        let Some(t) = &self.table_indexes else { return Ok(()) };
+        if state.position.len() != t.names.len() {
+            return Err(RigError::Fault(format!(
+                "{topic}: {} positions for {} joints",
+                state.position.len(),
+                t.names.len()
+            )));
+        }
+        let [x, y, z, yaw] = t.joints.map(|i| state.position.get(i));
+        self.latest_table = Some(TableState { x_m: x, y_m: y, z_m: z, yaw_rad: yaw });
+        Ok(())
+    }
+
+    fn hand_from(&mut self, bytes: &[u8]) -> Result<RigSample, RigError> {
+        let topic = self.config.hand.state_topic.clone();
+        let state = JointStateView::read(bytes)
+            .map_err(|e| RigError::Fault(format!("{topic}: a joint state does not decode: {e}")))?;
+        let stamp =
+            state.stamp.to_nanos().ok_or_else(|| RigError::Fault(format!("{topic}: a negative stamp")))?;
+        if let Some(last) = self.last_stamp
+            && stamp <= last
+        {
+            return Err(RigError::Fault(format!(
+                "{topic}: the stamp goes backwards ({}.{:09} s after {}.{:09} s)",
+                stamp / 1_000_000_000,
+                stamp % 1_000_000_000,
+                last / 1_000_000_000,
+                last % 1_000_000_000
+            )));
+        }
+        let fresh = self.hand_indexes.as_ref().is_none_or(|h| !state.names.equals(&h.names));
+        if fresh {
+            let h = &self.config.hand;
+            let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
+            let mut fingers = [0; FINGERS];
+            for (slot, joint) in fingers.iter_mut().zip(&h.fingers) {
+                *slot = index_of(&names, joint, &topic)?;
+            }
+            let spread = index_of(&names, &h.spread, &topic)?;
+            let spread_2 = h.spread_2.as_ref().and_then(|j| names.iter().position(|n| n == j));
+            let outer = match &h.outer {
+                Some(joints) => {
+                    let found: Vec<usize> =
+                        joints.iter().filter_map(|j| names.iter().position(|n| n == j)).collect();
+                    <[usize; FINGERS]>::try_from(found).ok()
+                }
+                None => None,
+            };
+            self.hand_indexes = Some(HandIndexes { names, fingers, spread, spread_2, outer });
+        }
+        let Some(h) = &self.hand_indexes else { return Err(RigError::Fault(format!("{topic}: no joints"))) };
+        if state.position.len() != h.names.len() {
+            return Err(RigError::Fault(format!(
+                "{topic}: {} positions for {} joints",
+                state.position.len(),
+                h.names.len()
+            )));
+        }
+        let position = |i: usize| state.position.get(i);
+        let effort =
+            |i: usize| if state.effort.len() == h.names.len() { state.effort.get(i) } else { f64::NAN };
+        let hand = HandState {
+            spread_rad: [position(h.spread), h.spread_2.map_or(f64::NAN, position)],
+            inner_rad: h.fingers.map(position),
+            outer_rad: h.outer.map_or([f64::NAN; FINGERS], |o| o.map(position)),
+            strain: h.fingers.map(effort),
+        };
+        let table = self.latest_table.ok_or_else(|| {
+            RigError::Fault(format!("{topic} arrived before any {}", self.config.table.state_topic))
+        })?;
+        self.last_stamp = Some(stamp);
+        Ok(RigSample { stamp_nanos: stamp, hand, table })
+    }
+
+    /// Sends the commands and returns the next hand joint state.
+    fn step(&mut self) -> Result<RigSample, RigError> {
+        self.send_commands()?;
+        let timeout = Duration::from_secs_f64(self.config.timeouts.state_s);
+        let started = std::time::Instant::now();
+        loop {
+            while let Some(bytes) = self.table_state.try_recv().map_err(|e| RigError::Fault(e.to_string()))? {
+                self.table_from(&bytes)?;
+            }
+            let left = timeout.saturating_sub(started.elapsed());
+            let slice = left.min(Duration::from_millis(20));
+            if let Some(bytes) =
+                self.hand_state.recv_timeout(slice).map_err(|e| RigError::Fault(e.to_string()))?
+            {
+                while let Some(bytes) =
+                    self.table_state.try_recv().map_err(|e| RigError::Fault(e.to_string()))?
+                {
+                    self.table_from(&bytes)?;
+                }
+                return self.hand_from(&bytes);
+            }
+            if started.elapsed() >= timeout {
+                return Err(RigError::Fault(format!(
+                    "no joint state on {} for {:.1} s: the driver has stopped publishing",
+                    self.hand_state.topic(),
+                    timeout.as_secs_f64()
+                )));
+            }
+        }
+    }
+
+    fn samples_for(&self, seconds: f64) -> usize {
+        (seconds * f64::from(self.config.hand.rate_hz)).ceil().max(1.0) as usize
+    }
+
+    /// Steps until `done` holds for a sample, at most `limit` samples.
+    fn step_until(
+        &mut self,
+        limit: usize,
+        what: &str,
+        out: &mut Vec<RigSample>,
+        done: impl Fn(&RigSample) -> bool,
+    ) -> Result<(), RigError> {
+        for _ in 0..limit {
+            let sample = self.step()?;
+            let finished = done(&sample);
+            out.push(sample);
+            if finished {
+                return Ok(());
+            }
+        }
+        Err(RigError::Fault(format!("{what} did not finish within {limit} joint states")))
+    }
+}
+
+impl Rig for Ros2Rig {
+    fn description(&self) -> RigDescription {
+        let mut params: BTreeMap<String, String> = self.config.params();
+        params.insert("zenoh.connect".into(), self.zenoh.connect.join(","));
+        params.insert("zenoh.domain_id".into(), self.zenoh.domain_id.to_string());
+        RigDescription { kind: "ros2".into(), params }
+    }
+
+    fn rate_hz(&self) -> u32 {
+        self.config.hand.rate_hz
+    }
+
+    fn approach(&mut self, yaw_rad: f64) -> Result<Vec<RigSample>, RigError> {
+        if !yaw_rad.is_finite() {
+            return Err(RigError::InvalidCommand(format!("wrist yaw {yaw_rad} is not finite")));
+        }
+        let t = self.config.table.clone();
+        let limit = self.samples_for(self.config.timeouts.move_s);
+        let mut out = Vec::new();
+        self.fingers_rad = [0.0; FINGERS];
+        self.table = [t.x_m, t.y_m, t.home_z_m, yaw_rad];
+        self.step_until(limit, "turning the table at home", &mut out, |s| {
+            (s.table.yaw_rad - yaw_rad).abs() <= t.yaw_tolerance_rad
+                && (s.table.z_m - t.home_z_m).abs() <= t.z_tolerance_m
+        })?;
+        self.table[2] = t.target_z_m;
+        self.step_until(limit, "bringing the hand down to the object", &mut out, |s| {
+            (s.table.z_m - t.target_z_m).abs() <= t.z_tolerance_m
+        })?;
+        Ok(out)
+    }
+
+    fn close_fingers(&mut self) -> Result<(Vec<RigSample>, [FingerStop; FINGERS]), RigError> {
+        let h = self.config.hand.clone();
+        let limit = self.samples_for(self.config.timeouts.close_s);
+        let mut stops: [Option<FingerStop>; FINGERS] = [None; FINGERS];
+        let mut out = Vec::new();
+        let at_limit = h.travel_limit_rad - 0.25 * h.close_step_rad;
+        for _ in 0..limit {
+            for f in 0..FINGERS {
+                if stops[f].is_none() {
+                    self.fingers_rad[f] = (self.fingers_rad[f] + h.close_step_rad).min(h.travel_limit_rad);
+                }
+            }
+            let sample = self.step()?;
+            for f in 0..FINGERS {
+                if stops[f].is_some() {
+                    continue;
+                }
+                // A stopped finger keeps its last command: it presses no further.
+                if sample.hand.strain[f] > h.force_threshold {
+                    stops[f] = Some(FingerStop::ForceThreshold);
+                } else if sample.hand.inner_rad[f] >= at_limit {
+                    stops[f] = Some(FingerStop::TravelLimit);
+                }
+            }
+            out.push(sample);
+            if stops.iter().all(Option::is_some) {
+                break;
+            }
+        }
+        let stops = stops.map(|s| s.unwrap_or(FingerStop::Timeout));
+        for _ in 0..h.settle_samples {
+            out.push(self.step()?);
+        }
+        Ok((out, stops))
+    }
+
+    fn hold(&mut self, samples: usize) -> Result<Vec<RigSample>, RigError> {
+        (0..samples).map(|_| self.step()).collect()
+    }
+
+    fn release(&mut self) -> Result<Vec<RigSample>, RigError> {
+        let t = self.config.table.clone();
+        let open = self.config.hand.open_below_rad;
+        let limit = self.samples_for(self.config.timeouts.move_s);
+        let mut out = Vec::new();
+        self.fingers_rad = [0.0; FINGERS];
+        self.step_until(limit, "opening the fingers", &mut out, |s| {
+            s.hand.inner_rad.iter().all(|&a| a < open)
+        })?;
+        self.table[2] = t.home_z_m;
+        self.step_until(limit, "lifting the hand home", &mut out, |s| {
+            (s.table.z_m - t.home_z_m).abs() <= t.z_tolerance_m
+        })?;
+        Ok(out)
+    }
+}

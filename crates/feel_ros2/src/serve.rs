@@ -1,0 +1,197 @@
+//! `feel rig serve`: the simulator as a ROS 2 node with the topics and
+//! commands of a real rig (the rig file's), so the ROS 2 path can be tried,
+//! and ROS 2 tools pointed at it, without hardware.
+//!
+//! By default the simulator steps once per hand command it receives (lock
+//! step): a session recorded against it is as fast as the network allows
+//! and the same on every run. With `realtime` it steps at its rate whatever
+//! arrives, as hardware does, applying the latest commands.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use feel_log::{HAND_JOINTS, Header, JointState, TABLE_JOINTS, Time, encode};
+use feel_rig::{FINGERS, Rig, RigSample};
+use feel_sim::{DriveCommand, SimRig};
+
+use crate::Ros2Error;
+use crate::config::RigConfig;
+use crate::msgs::decode_command;
+use crate::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE, Node, Publisher, ZenohOptions};
+
+/// How the served simulator keeps time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pace {
+    /// One step per hand command.
+    LockStep,
+    /// At the simulator's rate times `speed`, whatever arrives.
+    Realtime {
+        /// Rig seconds per wall second.
+        speed: f64,
+    },
+}
+
+/// What serving did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServeSummary {
+    /// Samples published.
+    pub samples: u64,
+    /// Commands received and applied.
+    pub commands: u64,
+}
+
+fn joint_states(sample: &RigSample) -> (JointState, JointState) {
+    let header = Header { stamp: Time::from_nanos(sample.stamp_nanos), frame_id: String::new() };
+    let h = &sample.hand;
+    let hand = JointState {
+        header: header.clone(),
+        name: HAND_JOINTS.map(str::to_owned).to_vec(),
+        position: vec![
+            h.spread_rad[0],
+            h.spread_rad[1],
+            h.inner_rad[0],
+            h.inner_rad[1],
+            h.inner_rad[2],
+            h.outer_rad[0],
+            h.outer_rad[1],
+            h.outer_rad[2],
+        ],
+        velocity: Vec::new(),
+        effort: vec![0.0, 0.0, h.strain[0], h.strain[1], h.strain[2], 0.0, 0.0, 0.0],
+    };
+    let t = &sample.table;
+    let table = JointState {
+        header,
+        name: TABLE_JOINTS.map(str::to_owned).to_vec(),
+        position: vec![t.x_m, t.y_m, t.z_m, t.yaw_rad],
+        velocity: Vec::new(),
+        effort: Vec::new(),
+    };
+    (hand, table)
+}
+
+fn publish(hand_pub: &Publisher, table_pub: &Publisher, sample: &RigSample) -> Result<(), Ros2Error> {
+    let (hand, table) = joint_states(sample);
+    let encode =
+        |m: &JointState| encode(m).map_err(|e| Ros2Error::Zenoh(format!("encoding a joint state: {e}")));
+    // The table first: a commander pairing each hand state with the latest
+    // table state sees the same instant.
+    table_pub.put(encode(&table)?)?;
+    hand_pub.put(encode(&hand)?)
+}
+
+/// Applies a hand command (the rig file's command joints) to `command`.
+fn apply_hand(config: &RigConfig, values: &[f64], command: &mut DriveCommand) -> Result<(), String> {
+    let joints = &config.hand.command_joints;
+    if values.len() != joints.len() {
+        return Err(format!(
+            "a hand command of {} values for the {} command joints",
+            values.len(),
+            joints.len()
+        ));
+    }
+    for (joint, &value) in joints.iter().zip(values) {
+        match config.hand.fingers.iter().position(|f| f == joint) {
+            Some(f) if f < FINGERS => command.fingers_rad[f] = value,
+            _ => command.spread_rad = value,
+        }
+    }
+    Ok(())
+}
+
+fn apply_table(values: &[f64], command: &mut DriveCommand) -> Result<(), String> {
+    match values {
+        [_, _, z, yaw] => {
+            command.table_z_m = *z;
+            command.table_yaw_rad = *yaw;
+            Ok(())
+        }
+        _ => Err(format!("a table command of {} values, expected x, y, z, yaw", values.len())),
+    }
+}
+
+/// Serves `rig` until `stop` is set (or `max_samples` have been published).
+pub fn serve(
+    mut rig: SimRig,
+    config: &RigConfig,
+    zenoh: &ZenohOptions,
+    pace: Pace,
+    max_samples: Option<u64>,
+    stop: &AtomicBool,
+    log: &mut dyn FnMut(&str),
+) -> Result<ServeSummary, Ros2Error> {
+    let mut node = Node::open(zenoh, "feel_rig_serve")?;
+    let hand_pub = node.publisher(&config.hand.state_topic, &JOINT_STATE)?;
+    let table_pub = node.publisher(&config.table.state_topic, &JOINT_STATE)?;
+    let hand_sub = node.subscriber(&config.hand.command_topic, &FLOAT64_MULTI_ARRAY)?;
+    let table_sub = node.subscriber(&config.table.command_topic, &FLOAT64_MULTI_ARRAY)?;
+    let (home_z, _) = rig.heights_m();
+    let mut command = DriveCommand {
+        fingers_rad: [0.0; FINGERS],
+        spread_rad: config.hand.spread_rad,
+        table_yaw_rad: 0.0,
+        table_z_m: home_z,
+    };
+    let mut summary = ServeSummary { samples: 0, commands: 0 };
+    let period = Duration::from_secs_f64(1.0 / f64::from(rig.rate_hz()));
+    let started = Instant::now();
+    let done = |summary: &ServeSummary| {
+        stop.load(Ordering::Relaxed) || max_samples.is_some_and(|m| summary.samples >= m)
+    };
+    while !done(&summary) {
+        // Table commands are applied as they come; the hand's command is the step.
+        let drain_table = |command: &mut DriveCommand, log: &mut dyn FnMut(&str)| -> Result<(), Ros2Error> {
+            while let Some(bytes) = table_sub.try_recv()? {
+                match decode_command(&bytes).and_then(|v| apply_table(&v, command)) {
+                    Ok(()) => {}
+                    Err(e) => log(&format!("{}: ignored: {e}", config.table.command_topic)),
+                }
+            }
+            Ok(())
+        };
+        let step = match pace {
+            Pace::LockStep => match hand_sub.recv_timeout(Duration::from_millis(50))? {
+                Some(bytes) => {
+                    drain_table(&mut command, log)?;
+                    match decode_command(&bytes).and_then(|v| apply_hand(config, &v, &mut command)) {
+                        Ok(()) => {
+                            summary.commands += 1;
+                            true
+                        }
+                        Err(e) => {
+                            log(&format!("{}: ignored: {e}", config.hand.command_topic));
+                            false
+                        }
+                    }
+                }
+                None => false,
+            },
+            Pace::Realtime { speed } => {
+                let due = started + period.mul_f64(summary.samples as f64 / speed);
+                if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+                drain_table(&mut command, log)?;
+                while let Some(bytes) = hand_sub.try_recv()? {
+                    match decode_command(&bytes).and_then(|v| apply_hand(config, &v, &mut command)) {
+                        Ok(()) => summary.commands += 1,
+                        Err(e) => log(&format!("{}: ignored: {e}", config.hand.command_topic)),
+                    }
+                }
+                true
+            }
+        };
+        if !step {
+            continue;
+        }
+        if summary.samples == 0 {
+            // The commander's subscriptions must be known before its first state goes out.
+            hand_pub.wait_for_subscriber(Duration::from_secs(5))?;
+            table_pub.wait_for_subscriber(Duration::from_secs(5))?;
+        }
+        let sample = rig.drive(&command)?;
+        publish(&hand_pub, &table_pub, &sample)?;
+        summary.samples += 1;
+    }
+    Ok(summary)
+}
