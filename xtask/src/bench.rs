@@ -135,7 +135,59 @@ fn perception(root: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// `cargo xtask bench [record|perception|replay]…`: all sections, or the named ones.
+/// A session recorded over ROS 2 (Zenoh on loopback) against `feel rig
+/// serve` in lock step: each joint state is one command → state round trip.
+fn ros2(root: &Path) -> Result<(), String> {
+    use std::process::{Command, Stdio};
+    let feel = crate::reproduce::release_feel(root)?;
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map_err(|e| e.to_string())?
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut served = Command::new(&feel)
+        .args(["rig", "serve", "--object", "box1", "--session", "7", "--zenoh-listen", &endpoint])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .map_err(|e| format!("{}: {e}", feel.display()))?;
+    let out = std::env::temp_dir().join(format!("feel-bench-ros2-{}.mcap", std::process::id()));
+    let started = Instant::now();
+    let status = Command::new(&feel)
+        .args([
+            "record",
+            "--rig",
+            "ros2",
+            "--zenoh-connect",
+            &endpoint,
+            "--object",
+            "box1",
+            "--session",
+            "7",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .status();
+    let seconds = started.elapsed().as_secs_f64();
+    served.kill().ok();
+    served.wait().ok();
+    if !status.map_err(|e| e.to_string())?.success() {
+        return Err("feel record --rig ros2 failed".into());
+    }
+    let recording = Recording::open(&out).map_err(|e| e.to_string())?;
+    std::fs::remove_file(&out).ok();
+    let steps = recording.hand.len() as f64;
+    report("ROS 2 rig vs feel rig serve (lock step)", steps, "joint states", seconds);
+    println!(
+        "{:44} {:>12.0} µs per command → joint-state round trip (30 contacts, connection included)",
+        "",
+        seconds * 1e6 / steps
+    );
+    Ok(())
+}
+
+/// `cargo xtask bench [record|perception|replay|ros2]…`: all sections, or the named ones.
 pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     let wanted = |section: &str| args.is_empty() || args.iter().any(|a| a == section);
     println!(
@@ -153,6 +205,9 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     }
     if wanted("perception") {
         perception(root)?;
+    }
+    if wanted("ros2") {
+        ros2(root)?;
     }
     if wanted("replay") {
         replay_sweep(root, &["passive", "familiarity", "novelty"], 10_000)?;

@@ -93,6 +93,14 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(root.join("recordings/triangle/session-02.mcap")),
     )?;
     step(
+        "third-party: feel recover's output in mcap and rosbags",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_recover.py"))
+            .arg(&feel)
+            .arg(root.join("recordings/box1/session-07.mcap"))
+            .arg(scratch.join("recover")),
+    )?;
+    step(
         "third-party: rosbags writes bags, feel import rosbag segments them",
         Command::new(&python)
             .arg(root.join("tests/third_party/check_rosbag_import.py"))

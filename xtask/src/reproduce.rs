@@ -16,12 +16,10 @@ fn feel(binary: &Path, args: &[&str]) -> Result<(), String> {
     if status.success() { Ok(()) } else { Err(format!("feel {} failed ({status})", args.join(" "))) }
 }
 
-pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
-    let started = Instant::now();
-    let out = args.first().map_or_else(|| root.join("out"), PathBuf::from);
-    let repeats = std::env::var("FEEL_REPRODUCE_REPEATS").unwrap_or_else(|_| "10000".into());
+/// Builds the release `feel` (if it is not up to date) and returns its path.
+pub fn release_feel(root: &Path) -> Result<PathBuf, String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    eprintln!("reproduce: building feel (release)");
+    eprintln!("building feel (release)");
     let status = Command::new(&cargo)
         .args(["build", "--release", "--quiet", "-p", "feel_cli"])
         .current_dir(root)
@@ -31,7 +29,14 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
         return Err("building feel failed".into());
     }
     let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
-    let binary = target.join("release").join("feel");
+    Ok(target.join("release").join("feel"))
+}
+
+pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
+    let started = Instant::now();
+    let out = args.first().map_or_else(|| root.join("out"), PathBuf::from);
+    let repeats = std::env::var("FEEL_REPRODUCE_REPEATS").unwrap_or_else(|_| "10000".into());
+    let binary = release_feel(root)?;
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let path = |name: &str| out.join(name).display().to_string();
     let recordings = root.join("recordings").display().to_string();

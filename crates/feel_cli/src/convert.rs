@@ -32,8 +32,11 @@ pub struct ConvertArgs {
     #[arg(long, value_enum, default_value = "parquet")]
     to: Format,
     /// Output folder: samples.parquet and contacts.parquet (or .csv).
-    #[arg(long)]
+    #[arg(long, short = 'o')]
     out: PathBuf,
+    /// Replace the output folder if it exists.
+    #[arg(long)]
+    force: bool,
 }
 
 const MATRIX: [&str; 5] = ["f1", "f2", "f3", "spread", "yaw"];
@@ -48,8 +51,8 @@ fn write(table: &Table, out: &Path, name: &str, format: Format) -> Result<PathBu
 }
 
 pub fn convert(args: ConvertArgs) -> Result<Outcome> {
+    crate::output::refuse_existing(&args.out, args.force)?;
     let files = expand_inputs(&args.recordings)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut samples = SampleColumns::default();
     let mut contacts = ContactColumns::default();
     let mut lossy = false;
@@ -64,8 +67,13 @@ pub fn convert(args: ConvertArgs) -> Result<Outcome> {
     }
     let (sample_rows, contact_rows, contact_count) =
         (samples.session.len(), contacts.session.len(), contacts.count);
-    let samples_path = write(&samples.table(), &args.out, "samples", args.to)?;
-    let contacts_path = write(&contacts.table(), &args.out, "contacts", args.to)?;
+    let partial = crate::output::Partial::folder(&args.out)?;
+    let written = partial.path().to_path_buf();
+    let samples_path = write(&samples.table(), &written, "samples", args.to)?;
+    let contacts_path = write(&contacts.table(), &written, "contacts", args.to)?;
+    partial.commit()?;
+    let in_place = |p: PathBuf| args.out.join(p.file_name().unwrap_or_default());
+    let (samples_path, contacts_path) = (in_place(samples_path), in_place(contacts_path));
     out!("{}: {sample_rows} rows", samples_path.display());
     out!("{}: {contact_rows} rows ({contact_count} contacts)", contacts_path.display());
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
@@ -184,8 +192,11 @@ pub enum ImportCommand {
         #[arg(long, default_value_t = 30)]
         locations: usize,
         /// Output folder (OBJECT/session-NN.mcap).
-        #[arg(long)]
+        #[arg(long, short = 'o')]
         out: PathBuf,
+        /// Replace sessions that exist.
+        #[arg(long)]
+        force: bool,
     },
     /// A folder of per-contact CSV matrices (rows: samples; columns: finger 1-3,
     /// spread, wrist yaw — the paper's layout). The location is the last number
@@ -207,8 +218,11 @@ pub enum ImportCommand {
         #[arg(long, default_value_t = 50)]
         rate_hz: u32,
         /// Output MCAP file.
-        #[arg(long)]
+        #[arg(long, short = 'o')]
         out: PathBuf,
+        /// Replace the output if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// YARP `yarpdatadumper` logs: a joints port's folder (data.log lines
     /// `counter stamp values…`, info.log) and a contacts port's folder whose
@@ -228,9 +242,12 @@ fn stop_from_name(name: &str) -> Result<FingerStop> {
         .with_context(|| format!("unknown finger stop '{name}' (expected force, travel-limit or timeout)"))
 }
 
-/// Writes imported contacts as one session at `out`.
+/// Writes imported contacts as one session at `out` (through a temporary
+/// file; an existing `out` only with `force`).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn write_session(
     out: &Path,
+    force: bool,
     object: &str,
     session: u32,
     source: &Path,
@@ -247,22 +264,26 @@ pub(crate) fn write_session(
         extra: BTreeMap::new(),
         contacts,
     };
-    feel_import::session::write_session(out, &imported)?;
-    Ok(())
+    crate::output::refuse_existing(out, force)?;
+    let partial = crate::output::Partial::new(out)?;
+    feel_import::session::write_session(partial.path(), &imported)?;
+    partial.commit()
 }
 
 pub fn import(command: ImportCommand) -> Result<Outcome> {
     match command {
-        ImportCommand::Contacts { table, locations, out } => import_contacts(&table, locations, &out),
-        ImportCommand::Matrices { folder, object, session, locations, rate_hz, out } => {
-            import_matrices(&folder, object, session, locations, rate_hz, &out)
+        ImportCommand::Contacts { table, locations, out, force } => {
+            import_contacts(&table, locations, &out, force)
+        }
+        ImportCommand::Matrices { folder, object, session, locations, rate_hz, out, force } => {
+            import_matrices(&folder, object, session, locations, rate_hz, &out, force)
         }
         ImportCommand::Yarp(args) => crate::yarp::import(&args),
         ImportCommand::Rosbag(args) => crate::rosbag::import(&args),
     }
 }
 
-fn import_contacts(path: &Path, locations: usize, out: &Path) -> Result<Outcome> {
+fn import_contacts(path: &Path, locations: usize, out: &Path, force: bool) -> Result<Outcome> {
     let t = ReadTable::open(path)?;
     let (session, object, contact, location) =
         (t.u32("session")?, t.str("object")?, t.u32("contact")?, t.u32("location")?);
@@ -280,6 +301,10 @@ fn import_contacts(path: &Path, locations: usize, out: &Path) -> Result<Outcome>
             .or_default()
             .push(row);
     }
+    // Every output is known good before anything is written.
+    for (object, session) in sessions.keys() {
+        crate::output::refuse_existing(&session_path(out, object, *session)?, force)?;
+    }
     let mut written = 0;
     for ((object, session), by_contact) in &sessions {
         let mut contacts = Vec::new();
@@ -295,6 +320,14 @@ fn import_contacts(path: &Path, locations: usize, out: &Path) -> Result<Outcome>
             }
             let first = rows[0];
             let n = rows.len() as u64;
+            if end[first] < start[first] {
+                bail!(
+                    "{}: {object} session {session} contact {index}: it ends ({} ns) before it starts ({} ns)",
+                    path.display(),
+                    end[first],
+                    start[first]
+                );
+            }
             let period = if n > 1 { (end[first] - start[first]) / (n - 1) } else { 20_000_000 };
             let finger_stop = [
                 stop_from_name(&stops[0][first])?,
@@ -319,7 +352,7 @@ fn import_contacts(path: &Path, locations: usize, out: &Path) -> Result<Outcome>
             .map_or(50, |s| (1_000_000_000 / (s[1] - s[0]).max(1)) as u32);
         let file = session_path(out, object, *session)?;
         let count = contacts.len();
-        write_session(&file, object, *session, path, locations, rate, contacts)?;
+        write_session(&file, force, object, *session, path, locations, rate, contacts)?;
         out!("{}: {object} session {session}, {count} contacts", file.display());
         written += 1;
     }
@@ -350,6 +383,7 @@ fn import_matrices(
     locations: usize,
     rate_hz: u32,
     out: &Path,
+    force: bool,
 ) -> Result<Outcome> {
     let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let object = match object {
@@ -419,7 +453,7 @@ fn import_matrices(
         });
     }
     let count = contacts.len();
-    write_session(out, &object, session, folder, locations, rate_hz, contacts)?;
+    write_session(out, force, &object, session, folder, locations, rate_hz, contacts)?;
     out!("{}: {object} session {session}, {count} contacts", out.display());
     Ok(Outcome::Ok)
 }

@@ -1,14 +1,15 @@
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use feel_explore::{ExploreSpec, explore};
 use feel_model::{ModelFile, blake3_hex};
 use feel_record::SessionLabel;
 
-use crate::Outcome;
+use crate::output::refuse_existing;
 use crate::replay::{live_policy, policy_names};
 use crate::rig::{RigArgs, Rigs};
+use crate::{Outcome, usage};
 
 #[derive(Args)]
 pub struct ExploreArgs {
@@ -40,8 +41,11 @@ pub struct ExploreArgs {
     #[arg(long, default_value_t = 100)]
     cap: usize,
     /// Output: an .mcap file for a single episode, else a folder.
-    #[arg(long)]
+    #[arg(long, short = 'o')]
     out: PathBuf,
+    /// Replace outputs that exist.
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(args: ExploreArgs) -> Result<Outcome> {
@@ -52,20 +56,39 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let names = policy_names(&args.policies)?;
     for object in &args.objects {
         if !model.classes.contains(object) {
-            bail!("object '{object}' is not one of the model's classes ({})", model.classes.join(", "));
+            return Err(usage(format!(
+                "object '{object}' is not one of the model's classes ({})",
+                model.classes.join(", ")
+            )));
         }
     }
     for &t in &args.thresholds {
         if !(0.0..1.0).contains(&t) {
-            bail!("threshold {t} is outside [0, 1)");
+            return Err(usage(format!("threshold {t} is outside [0, 1)")));
         }
+    }
+    if !(1..=100_000).contains(&args.cap) {
+        return Err(usage(format!("--cap {} is not 1 to 100,000", args.cap)));
     }
     let episodes = args.objects.len() * names.len() * args.thresholds.len() * args.repeat as usize;
     if episodes == 0 {
-        bail!("--repeat must be at least 1");
+        return Err(usage("--repeat must be at least 1"));
     }
     let single = episodes == 1;
     if !single {
+        if args.out.extension().is_some_and(|e| e == "mcap") {
+            return Err(usage(format!(
+                "{} episodes need a folder for --out, not the file {}",
+                episodes,
+                args.out.display()
+            )));
+        }
+        if args.out.is_file() {
+            return Err(usage(format!(
+                "{} is a file; --out names a folder for {episodes} episodes",
+                args.out.display()
+            )));
+        }
         std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     }
     let hash = blake3_hex(&model_bytes);
@@ -84,6 +107,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                     } else {
                         args.out.join(format!("{object}-{name}-b{threshold:.2}-s{session:03}.mcap"))
                     };
+                    refuse_existing(&out, args.force)?;
                     let mut rig = rigs.get(object, session, args.seed)?;
                     let spec = ExploreSpec {
                         label: SessionLabel { object: object.clone(), session, seed: args.seed },

@@ -26,7 +26,9 @@ mod convert;
 mod explore;
 mod info;
 mod model;
+mod output;
 mod record;
+mod recover;
 mod replay;
 mod report;
 mod rig;
@@ -71,6 +73,9 @@ enum Command {
     Convert(convert::ConvertArgs),
     /// Show recordings, live sessions and replay results in the Rerun viewer (or write an .rrd file).
     View(view::ViewArgs),
+    /// Rewrite a killed or damaged recording as a complete MCAP file (summary, indexes) holding
+    /// every intact contact, so other tools open it. Exit 0 nothing lost, 3 parts lost.
+    Recover(recover::RecoverArgs),
     /// Rigs: serve the simulator as a ROS 2 node.
     #[command(subcommand)]
     Rig(rig::RigCommand),
@@ -91,6 +96,11 @@ impl std::fmt::Display for UsageError {
 }
 
 impl std::error::Error for UsageError {}
+
+/// A usage error (exit 2) saying `message`.
+pub fn usage(message: impl Into<String>) -> anyhow::Error {
+    UsageError(message.into()).into()
+}
 
 /// Outcome of a command that ran to the end.
 pub enum Outcome {
@@ -115,6 +125,7 @@ fn main() -> ExitCode {
         Command::Import(command) => convert::import(command),
         Command::View(args) => view::run(args),
         Command::Rig(command) => rig::run(command),
+        Command::Recover(args) => recover::run(args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

@@ -26,13 +26,21 @@ pub enum ModelCommand {
         /// Output CSV file.
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Replace outputs that exist.
+        #[arg(long)]
+        force: bool,
     },
 }
 
 pub fn run(command: ModelCommand) -> Result<Outcome> {
     match command {
         ModelCommand::Show { model: path } => show(&path),
-        ModelCommand::Export { model, parquet, csv } => export(&model, parquet.as_deref(), csv.as_deref()),
+        ModelCommand::Export { model, parquet, csv, force } => {
+            for out in parquet.iter().chain(&csv) {
+                crate::output::refuse_existing(out, force)?;
+            }
+            export(&model, parquet.as_deref(), csv.as_deref())
+        }
     }
 }
 
@@ -74,11 +82,15 @@ fn export(
         .f64("bin_hi", bin_hi)
         .u32("count", count);
     if let Some(out) = parquet {
-        table.write_parquet(out)?;
+        let partial = crate::output::Partial::new(out)?;
+        table.write_parquet(partial.path())?;
+        partial.commit()?;
         out!("{}: {rows} rows", out.display());
     }
     if let Some(out) = csv {
-        table.write_csv(out)?;
+        let partial = crate::output::Partial::new(out)?;
+        table.write_csv(partial.path())?;
+        partial.commit()?;
         out!("{}: {rows} rows", out.display());
     }
     Ok(Outcome::Ok)

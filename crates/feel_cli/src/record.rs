@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::Args;
 use feel_log::WriterOptions;
 use feel_record::{Pacing, RecordError, RecordOptions, SessionLabel, record_session};
@@ -24,8 +24,11 @@ pub struct RecordArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output MCAP file.
-    #[arg(long)]
+    #[arg(long, short = 'o')]
     out: PathBuf,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
     /// Pace the recording to the wall clock instead of running as fast as possible.
     #[arg(long)]
     realtime: bool,
@@ -44,11 +47,16 @@ pub struct RecordArgs {
 
 pub fn run(args: RecordArgs) -> Result<Outcome> {
     if !OBJECT_NAMES.contains(&args.object.as_str()) {
-        bail!("unknown object '{}': expected one of {}", args.object, OBJECT_NAMES.join(", "));
+        return Err(crate::usage(format!(
+            "unknown object '{}': expected one of {}",
+            args.object,
+            OBJECT_NAMES.join(", ")
+        )));
     }
-    if !(args.speed.is_finite() && args.speed > 0.0) {
-        bail!("--speed must be a positive number, got {}", args.speed);
+    if !(args.speed.is_finite() && (1e-3..=1e6).contains(&args.speed)) {
+        return Err(crate::usage(format!("--speed must be from 0.001 to 1000000, got {}", args.speed)));
     }
+    crate::output::refuse_existing(&args.out, args.force)?;
     let mut rigs = Rigs::new(&args.rig)?;
     if args.stamp_base != 0 && rigs.kind() != crate::rig::RigKind::Sim {
         return Err(crate::UsageError(
@@ -59,7 +67,8 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
     let stamp_base_nanos = args
         .stamp_base
         .checked_mul(1_000_000_000)
-        .filter(|n| *n <= i32::MAX as u64 * 1_000_000_000 / 2)
+        // A ROS 2 time holds 2^31 − 1 s; leave room for the session itself.
+        .filter(|n| *n <= (i32::MAX as u64 - 1_000_000) * 1_000_000_000)
         .ok_or_else(|| {
             crate::UsageError(format!("--stamp-base {} s is beyond what a ROS 2 time holds", args.stamp_base))
         })?;

@@ -9,7 +9,11 @@ use feel_tables::Table;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-use crate::Outcome;
+use crate::output::{Partial, refuse_existing};
+use crate::{Outcome, usage};
+
+/// Most belief thresholds one run may have.
+const MAX_THRESHOLDS: usize = 1000;
 
 /// The paper's thresholds: 0.00, 0.05, …, 0.95 and 0.99.
 const PAPER_THRESHOLDS: &str = "0:0.05:0.95,0.99";
@@ -44,15 +48,18 @@ pub struct ReplayArgs {
     #[arg(long)]
     recordings: Vec<PathBuf>,
     /// Results folder.
-    #[arg(long, required_unless_present = "verify")]
+    #[arg(long, short = 'o', required_unless_present = "verify")]
     out: Option<PathBuf>,
+    /// Replace the results folder if it exists.
+    #[arg(long)]
+    force: bool,
 }
 
 /// Parses `0:0.05:0.95,0.99`.
 pub fn parse_thresholds(text: &str) -> Result<Vec<f64>> {
     let mut values = Vec::new();
     let number = |s: &str| -> Result<f64> {
-        s.trim().parse::<f64>().with_context(|| format!("threshold '{s}' is not a number"))
+        s.trim().parse::<f64>().map_err(|_| usage(format!("threshold '{s}' is not a number")))
     };
     for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         let pieces: Vec<&str> = part.split(':').collect();
@@ -61,23 +68,34 @@ pub fn parse_thresholds(text: &str) -> Result<Vec<f64>> {
             [start, step, end] => {
                 let (start, step, end) = (number(start)?, number(step)?, number(end)?);
                 if step.is_nan() || step <= 0.0 || end < start {
-                    bail!("threshold range '{part}' needs a positive step and end ≥ start");
+                    return Err(usage(format!(
+                        "threshold range '{part}' needs a positive step and end ≥ start"
+                    )));
                 }
-                let count = ((end - start) / step + 1e-9).floor() as u64;
+                let count = ((end - start) / step + 1e-9).floor();
+                if count.is_nan() || count >= MAX_THRESHOLDS as f64 {
+                    return Err(usage(format!(
+                        "threshold range '{part}' has {count} steps; at most {MAX_THRESHOLDS} thresholds"
+                    )));
+                }
+                let count = count as u64;
                 for i in 0..=count {
                     // Rounded so 0.15 is 0.15, not 0.15000000000000002.
                     values.push(((start + step * i as f64) * 1e10).round() / 1e10);
                 }
             }
-            _ => bail!("'{part}' is neither a threshold nor a start:step:end range"),
+            _ => return Err(usage(format!("'{part}' is neither a threshold nor a start:step:end range"))),
         }
     }
     if values.is_empty() {
-        bail!("no thresholds in '{text}'");
+        return Err(usage(format!("no thresholds in '{text}'")));
+    }
+    if values.len() > MAX_THRESHOLDS {
+        return Err(usage(format!("{} thresholds; at most {MAX_THRESHOLDS}", values.len())));
     }
     for &v in &values {
         if !(0.0..1.0).contains(&v) {
-            bail!("threshold {v} is outside [0, 1)");
+            return Err(usage(format!("threshold {v} is outside [0, 1)")));
         }
     }
     values.dedup();
@@ -92,7 +110,10 @@ pub fn policy_names(asked: &[String]) -> Result<Vec<&'static str>> {
         } else if let Some(known) = POLICY_NAMES.iter().find(|n| **n == name) {
             names.push(*known);
         } else {
-            bail!("unknown policy '{name}': expected {} or all", POLICY_NAMES.join(", "));
+            return Err(usage(format!(
+                "unknown policy '{name}': expected {} or all",
+                POLICY_NAMES.join(", ")
+            )));
         }
     }
     let mut unique = Vec::new();
@@ -156,6 +177,7 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
     let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
     let log_model = model.histograms.log_model();
     let hash = blake3_hex(&model_bytes);
+    let mut lossy = false;
     for path in expand_inputs(&args.verify)? {
         let recording = feel_log::Recording::open(&path)?;
         let Some(policy_name) = recording.meta.extra.get("explore.policy").cloned() else {
@@ -167,9 +189,20 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
         let policy = live_policy(&policy_name, &model, &log_model)
             .with_context(|| format!("{}: policy '{policy_name}'", path.display()))?;
         let checked = feel_explore::verify(&recording, policy.as_ref(), &log_model, &model.classes, &hash)?;
-        out!("{}: {checked} decisions re-derived bit for bit", path.display());
+        if recording.is_lossy() {
+            lossy = true;
+            for problem in &recording.problems {
+                eprintln!("warning: {}: {problem}", path.display());
+            }
+            out!(
+                "{}: {checked} decisions re-derived bit for bit, but the recording is incomplete (see the warnings)",
+                path.display()
+            );
+        } else {
+            out!("{}: {checked} decisions re-derived bit for bit", path.display());
+        }
     }
-    Ok(Outcome::Ok)
+    Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
 }
 
 pub fn run(args: ReplayArgs) -> Result<Outcome> {
@@ -177,14 +210,18 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
         return verify(&args);
     }
     let Some(out) = args.out.clone() else { bail!("--out is required") };
+    refuse_existing(&out, args.force)?;
     let thresholds = parse_thresholds(&args.thresholds)?;
     let names = policy_names(&args.policies)?;
     let steps_below = match args.steps_repeats.as_str() {
         "all" => u32::MAX,
         n => n.parse().with_context(|| format!("--steps-repeats '{n}': expected a number or all"))?,
     };
-    if args.repeats == 0 {
-        bail!("--repeats must be at least 1");
+    if !(1..=10_000_000).contains(&args.repeats) {
+        return Err(usage(format!("--repeats {} is not 1 to 10,000,000", args.repeats)));
+    }
+    if !(1..=100_000).contains(&args.cap) {
+        return Err(usage(format!("--cap {} is not 1 to 100,000", args.cap)));
     }
     let model_bytes =
         std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
@@ -212,8 +249,9 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     let results = replay(&policies, &test, &options, &|n| bar.inc(n))?;
     bar.finish_and_clear();
 
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    write_results(&out, &names, &model, &dataset, &options, &results)?;
+    let partial = Partial::folder(&out)?;
+    let folder = partial.path().to_path_buf();
+    write_results(&folder, &names, &model, &dataset, &options, &results)?;
     let run = json!({
         "feel_version": env!("CARGO_PKG_VERSION"),
         "command": "replay",
@@ -235,9 +273,10 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
             "test": model.split.is_test(s.session),
         })).collect::<Vec<_>>(),
     });
-    let run_path = out.join("run.json");
+    let run_path = folder.join("run.json");
     std::fs::write(&run_path, serde_json::to_string_pretty(&run)? + "\n")
         .with_context(|| format!("writing {}", run_path.display()))?;
+    partial.commit()?;
 
     out!("policy        β      error % (mean ± sd over objects)   contacts (mean ± sd)   capped");
     for row in summarise(&results.episodes, names.len(), options.thresholds.len(), model.classes.len()) {

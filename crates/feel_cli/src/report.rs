@@ -13,8 +13,11 @@ pub struct ReportArgs {
     #[arg(required = true)]
     results: Vec<PathBuf>,
     /// Report folder: index.html, summary.md, figures/.
-    #[arg(long)]
+    #[arg(long, short = 'o')]
     out: PathBuf,
+    /// Replace the report folder if it exists.
+    #[arg(long)]
+    force: bool,
     /// Thresholds of the confusion matrices and interestingness maps.
     #[arg(long, default_value = "0.99")]
     at: String,
@@ -32,8 +35,9 @@ pub struct ReportArgs {
 pub fn run(args: ReportArgs) -> Result<Outcome> {
     let at = parse_thresholds(&args.at)?;
     if !(0.25..=8.0).contains(&args.png_scale) {
-        anyhow::bail!("--png-scale {} is outside 0.25–8", args.png_scale);
+        return Err(crate::usage(format!("--png-scale {} is outside 0.25–8", args.png_scale)));
     }
+    crate::output::refuse_existing(&args.out, args.force)?;
     let inputs = Inputs::load(&args.results)?;
     let options = ReportOptions {
         at,
@@ -42,13 +46,16 @@ pub fn run(args: ReportArgs) -> Result<Outcome> {
         png_scale: args.png_scale,
         feel_version: env!("CARGO_PKG_VERSION").to_owned(),
     };
-    let written = report(&inputs, &options, &args.out)?;
+    let partial = crate::output::Partial::folder(&args.out)?;
+    let written = report(&inputs, &options, partial.path())?;
+    partial.commit()?;
+    let (index, summary) = (args.out.join("index.html"), args.out.join("summary.md"));
     out!(
         "report: {} off-line results, {} live episodes, {} figures",
         inputs.offline.len(),
         inputs.live.len(),
         written.figures.len()
     );
-    out!("wrote {} and {}", written.index.display(), written.summary.display());
+    out!("wrote {} and {}", index.display(), summary.display());
     Ok(Outcome::Ok)
 }

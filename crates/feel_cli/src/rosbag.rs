@@ -260,7 +260,9 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         }
         imported.session.object = object.clone();
         imported.session.session = session;
-        write_session(&out, &imported.session)?;
+        let partial = crate::output::Partial::new(&out)?;
+        write_session(partial.path(), &imported.session)?;
+        partial.commit()?;
         let n = imported.session.contacts.len();
         out!(
             "{}: {object} session {session}, {n} contact{} ({} storage, segmented by {}, {} joint states at {} Hz{})",

@@ -1,11 +1,12 @@
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use feel_model::{Dataset, ModelFile, Split, expand_inputs, parse_sessions};
 use feel_perception::{ModelKind, ModelOptions, Normalise, Smoothing};
 
-use crate::Outcome;
+use crate::output::{Partial, refuse_existing};
+use crate::{Outcome, usage};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum KindArg {
@@ -62,7 +63,12 @@ impl ModelArgs {
                 .or_else(|| name.parse::<usize>().ok().filter(|&i| i < CHANNEL_NAMES.len()));
             match index {
                 Some(i) => channels.push(i),
-                None => bail!("unknown channel '{name}': expected {} or 0-4", CHANNEL_NAMES.join(", ")),
+                None => {
+                    return Err(usage(format!(
+                        "unknown channel '{name}': expected {} or 0-4",
+                        CHANNEL_NAMES.join(", ")
+                    )));
+                }
             }
         }
         let options = ModelOptions {
@@ -81,7 +87,7 @@ impl ModelArgs {
                 NormaliseArg::Samples => Normalise::Samples,
             },
         };
-        options.validate()?;
+        options.validate().map_err(|e| usage(e.to_string()))?;
         Ok(options)
     }
 }
@@ -105,8 +111,7 @@ impl SplitArgs {
         match (self.folds, self.fold) {
             (Some(k), Some(i)) => Ok(Split::k_fold(&dataset.session_numbers(), k, i)?),
             _ => Ok(Split::sessions(
-                &parse_sessions(&self.train_sessions)
-                    .map_err(|e| anyhow::anyhow!("--train-sessions: {e}"))?,
+                &parse_sessions(&self.train_sessions).map_err(|e| usage(format!("--train-sessions: {e}")))?,
             )),
         }
     }
@@ -118,8 +123,11 @@ pub struct TrainArgs {
     #[arg(required = true)]
     recordings: Vec<PathBuf>,
     /// Output model file.
-    #[arg(long)]
+    #[arg(long, short = 'o')]
     out: PathBuf,
+    /// Replace the model file if it exists.
+    #[arg(long)]
+    force: bool,
     #[command(flatten)]
     split: SplitArgs,
     #[command(flatten)]
@@ -128,11 +136,14 @@ pub struct TrainArgs {
 
 pub fn run(args: TrainArgs) -> Result<Outcome> {
     let options = args.model.options()?;
+    refuse_existing(&args.out, args.force)?;
     let files = expand_inputs(&args.recordings)?;
     let dataset = Dataset::load(&files)?;
     let split = args.split.split(&dataset)?;
     let model = ModelFile::train(&dataset, &options, &split, env!("CARGO_PKG_VERSION"))?;
-    let bytes = model.save(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
+    let partial = Partial::new(&args.out)?;
+    let bytes = model.save(partial.path()).with_context(|| format!("writing {}", args.out.display()))?;
+    partial.commit()?;
     let lossy: Vec<&feel_model::SessionData> =
         dataset.sessions.iter().filter(|s| !s.problems.is_empty()).collect();
     for session in &lossy {

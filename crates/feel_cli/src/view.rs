@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::Args;
 use feel_view::{ViewOptions, log_inputs, open};
 
@@ -17,6 +17,9 @@ pub struct ViewArgs {
     /// Start a Rerun viewer (the `rerun` executable on PATH) and stream to it.
     #[arg(long)]
     spawn: bool,
+    /// Replace the .rrd file if it exists.
+    #[arg(long)]
+    force: bool,
     /// Episodes per policy and threshold drawn from replay results.
     #[arg(long, default_value_t = 3)]
     episodes: u32,
@@ -28,11 +31,18 @@ pub fn run(args: ViewArgs) -> Result<Outcome> {
     if let Some(out) = &out
         && out.extension().is_none_or(|e| e != "rrd")
     {
-        bail!("{}: the output must be an .rrd file", out.display());
+        return Err(crate::usage(format!("{}: the output must be an .rrd file", out.display())));
     }
-    let rec = open(out.as_deref(), args.spawn)?;
+    if let Some(out) = &out {
+        crate::output::refuse_existing(out, args.force)?;
+    }
+    let partial = out.as_deref().map(crate::output::Partial::new).transpose()?;
+    let rec = open(partial.as_ref().map(|p| p.path()), args.spawn)?;
     let logged = log_inputs(&rec, &args.inputs, &ViewOptions { episodes: args.episodes })?;
     drop(rec);
+    if let Some(partial) = partial {
+        partial.commit()?;
+    }
     out!(
         "logged {} sessions ({} hand samples, {} contacts, {} decisions) and {} replay episodes",
         logged.sessions,

@@ -52,8 +52,11 @@ pub struct YarpArgs {
     #[arg(long, default_value_t = 30)]
     locations: usize,
     /// Output MCAP file.
-    #[arg(long)]
+    #[arg(long, short = 'o')]
     out: PathBuf,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
 }
 
 /// One `data.log` line.
@@ -67,8 +70,37 @@ pub struct Line {
     pub values: Vec<String>,
 }
 
-/// Reads a dumper folder's `data.log` (or the file itself).
+/// True if a dump carries two stamps per line (`yarpdatadumper --txTime
+/// --rxTime`): its `info.log` says so, or every line's first value is a time
+/// within a minute of its stamp.
+fn two_stamps(folder: &Path, lines: &[Line]) -> bool {
+    let info = std::fs::read_to_string(folder.join("info.log")).unwrap_or_default().to_lowercase();
+    let said = info.contains("rx") && info.contains("tx");
+    let looks = !lines.is_empty()
+        && lines.iter().all(|l| {
+            l.values
+                .first()
+                .and_then(|v| v.parse::<f64>().ok())
+                .is_some_and(|second| l.stamp > 1e6 && (second - l.stamp).abs() < 60.0)
+        });
+    said || looks
+}
+
+/// Reads a dumper folder's `data.log` (or the file itself). With two stamps
+/// per line (sender's, then receiver's), the sender's is the stamp and the
+/// receiver's is dropped, so the values start where they do with one.
 pub fn read_data_log(path: &Path) -> Result<(PathBuf, Vec<Line>)> {
+    let (file, mut lines) = read_lines(path)?;
+    if two_stamps(path, &lines) {
+        eprintln!("note: {}: two stamps per line (--txTime --rxTime): the first is used", file.display());
+        for line in &mut lines {
+            line.values.remove(0);
+        }
+    }
+    Ok((file, lines))
+}
+
+fn read_lines(path: &Path) -> Result<(PathBuf, Vec<Line>)> {
     let file = if path.is_dir() { path.join("data.log") } else { path.to_path_buf() };
     let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
     let mut lines = Vec::new();
@@ -85,9 +117,15 @@ pub fn read_data_log(path: &Path) -> Result<(PathBuf, Vec<Line>)> {
         if counter.parse::<u64>().is_err() {
             bail!("{}:{number}: the counter '{counter}' is not a whole number", file.display());
         }
-        let stamp: f64 =
-            stamp.parse().ok().filter(|s: &f64| s.is_finite() && *s >= 0.0).with_context(|| {
-                format!("{}:{number}: the stamp '{stamp}' is not a time in seconds", file.display())
+        let stamp: f64 = stamp
+            .parse()
+            .ok()
+            .filter(|s: &f64| s.is_finite() && *s >= 0.0 && *s < f64::from(i32::MAX))
+            .with_context(|| {
+                format!(
+                    "{}:{number}: the stamp '{stamp}' is not a time in seconds from 0 to 2^31 (what a ROS 2 stamp holds)",
+                    file.display()
+                )
             })?;
         if let Some(last) = lines.last().map(|l: &Line| l.stamp)
             && stamp < last
@@ -262,7 +300,16 @@ pub fn import(args: &YarpArgs) -> Result<Outcome> {
         None => joints_file.clone(),
     };
     let count = contacts.len();
-    write_session(&args.out, &args.object, args.session, &source, args.locations, rate_hz, contacts)?;
+    write_session(
+        &args.out,
+        args.force,
+        &args.object,
+        args.session,
+        &source,
+        args.locations,
+        rate_hz,
+        contacts,
+    )?;
     out!(
         "{}: {} session {}, {count} contacts from {} joint samples at {rate_hz} Hz",
         args.out.display(),

@@ -79,7 +79,7 @@ fn recording_is_byte_identical_for_the_same_inputs() {
 #[test]
 fn unknown_object_is_a_clear_error() {
     let output = record("teapot", 1, &scratch("teapot.mcap"));
-    assert_eq!(output.status.code(), Some(1));
+    assert_eq!(output.status.code(), Some(2));
     let err = text(&output.stderr);
     assert!(err.contains("unknown object 'teapot'") && err.contains("ball1"), "{err}");
     assert_no_panic(&output);
@@ -259,15 +259,16 @@ fn train_options_and_splits() {
 #[test]
 fn train_and_classify_refuse_bad_input() {
     let out = scratch("bad.feel");
-    let cases: [(&[&str], &str); 4] = [
-        (&["--train-sessions", "11-12"], "session(s) 11-12"),
-        (&["--channels", "f1,thumb"], "unknown channel 'thumb'"),
-        (&["--bins", "0"], "bins must be at least 1"),
-        (&["--folds", "20", "--fold", "1"], "fold 1 of 20"),
+    // (arguments, message, exit code: 2 for the command line, 1 for the data)
+    let cases: [(&[&str], &str, i32); 4] = [
+        (&["--train-sessions", "11-12"], "session(s) 11-12", 1),
+        (&["--channels", "f1,thumb"], "unknown channel 'thumb'", 2),
+        (&["--bins", "0"], "bins must be 1 to 100000, got 0", 2),
+        (&["--folds", "20", "--fold", "1"], "fold 1 of 20", 1),
     ];
-    for (args, expected) in cases {
+    for (args, expected, code) in cases {
         let output = run(feel().arg("train").arg(reference_recordings()).args(args).arg("--out").arg(&out));
-        assert_eq!(output.status.code(), Some(1), "{args:?}");
+        assert_eq!(output.status.code(), Some(code), "{args:?}");
         assert!(text(&output.stderr).contains(expected), "{args:?}: {}", text(&output.stderr));
         assert_no_panic(&output);
     }
@@ -522,16 +523,17 @@ fn report_and_view(set: &Path, model: &Path, other: &Path, offline: &Path, batch
 fn replay_refuses_bad_options() {
     let model = scratch("bad-options.feel");
     assert!(run(feel().arg("train").arg(reference_recordings()).arg("--out").arg(&model)).status.success());
+    // feel's own checks of the command line are usage errors: exit 2.
     let cases: [(&[&str], &str); 4] = [
         (&["--policy", "curiosity"], "unknown policy 'curiosity'"),
         (&["--policy", "novelty", "--thresholds", "0.5,1.2"], "outside [0, 1)"),
         (&["--policy", "novelty", "--thresholds", "0:-1:1"], "positive step"),
-        (&["--policy", "novelty", "--repeats", "0"], "at least 1"),
+        (&["--policy", "novelty", "--repeats", "0"], "--repeats 0 is not 1 to 10,000,000"),
     ];
     for (args, expected) in cases {
         let output =
             run(feel().args(["replay", "--model"]).arg(&model).args(args).arg("--out").arg(scratch("never")));
-        assert_eq!(output.status.code(), Some(1), "{args:?}");
+        assert_eq!(output.status.code(), Some(2), "{args:?}");
         assert!(text(&output.stderr).contains(expected), "{args:?}: {}", text(&output.stderr));
         assert_no_panic(&output);
     }
@@ -899,6 +901,20 @@ fn ros2_rig_records_against_the_served_simulator() {
     };
     let (live, simulated) = (accuracy(&out), accuracy(&reference_recordings().join("box1/session-07.mcap")));
     assert!((live - simulated).abs() <= 30.0, "ROS 2 session {live} % vs simulator session {simulated} %");
+
+    // Live exploration on the ROS 2 rig, its decisions verified afterwards.
+    let live = scratch("ros2-live.mcap");
+    let output = run(feel()
+        .args(["explore", "--rig", "ros2", "--zenoh-connect", &served.1, "--model"])
+        .arg(&reference)
+        .args(["--object", "box1", "--policy", "novelty", "--threshold", "0.9", "--out"])
+        .arg(&live));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let explored = Recording::open(&live).unwrap();
+    assert_eq!(explored.meta.rig_kind, "ros2");
+    assert!(!explored.decisions.is_empty() && explored.decisions.last().unwrap().done);
+    let output = run(feel().args(["replay", "--model"]).arg(&reference).arg("--verify").arg(&live));
+    assert!(output.status.success(), "{}{}", text(&output.stdout), text(&output.stderr));
 }
 
 #[test]
@@ -945,9 +961,302 @@ fn ros2_rig_faults_are_clear_and_keep_what_was_recorded() {
     assert_eq!(output.status.code(), Some(1), "{err}");
     assert!(err.contains("not 'knuckle_1' that the rig file names") && err.contains("bh_j12_joint"), "{err}");
     assert_no_panic(&output);
+    // A threshold no finger reaches: every finger closes to its travel limit.
+    let rig = scratch("never-touches.toml");
+    std::fs::write(&rig, "[hand]\nforce_threshold = 1e12\n").unwrap();
+    let out = scratch("ros2-travel.mcap");
+    let served = Served::start("ball1", 2);
+    let mut record = feel()
+        .args(["record", "--rig", "ros2", "--rig-config"])
+        .arg(&rig)
+        .args(["--zenoh-connect", &served.1, "--object", "ball1", "--session", "2", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while Recording::open(&out).map_or(0, |r| r.contacts.len()) < 2
+        && started.elapsed() < Duration::from_secs(120)
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    record.kill().unwrap();
+    let _ = record.wait();
+    let recording = Recording::open(&out).unwrap();
+    assert!(recording.contacts.len() >= 2);
+    for contact in &recording.contacts {
+        assert_eq!(contact.finger_stop, [feel_rig::FingerStop::TravelLimit; 3]);
+    }
+    drop(served);
     // ROS 2 options without the ROS 2 rig are a usage error.
     let output = run(feel()
         .args(["record", "--zenoh-connect", "tcp/127.0.0.1:1", "--object", "box1", "--session", "1", "--out"])
         .arg(scratch("never.mcap")));
     assert_eq!(output.status.code(), Some(2));
+}
+
+#[test]
+fn the_simulators_clock_starts_where_it_is_told() {
+    let out = scratch("stamp-base.mcap");
+    let output = run(feel()
+        .args(["record", "--object", "ball1", "--session", "1", "--stamp-base", "1765000000", "--out"])
+        .arg(&out));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let recording = Recording::open(&out).unwrap();
+    assert_eq!(recording.hand.stamps_nanos[0], 1_765_000_000_000_000_000);
+    assert_eq!(
+        recording.meta.extra.get("record.stamp_base_nanos").map(String::as_str),
+        Some("1765000000000000000")
+    );
+    let info = text(&run(feel().arg("info").arg(&out)).stdout);
+    assert!(info.contains("2025-12-06T05:46:40.000Z to 2025-12-06T05:48:1"), "{info}");
+    // The reference recordings start at the epoch.
+    let info = text(&run(feel().arg("info").arg(reference_recordings().join("box1/session-07.mcap"))).stdout);
+    assert!(info.contains("1970-01-01T00:00:00.000Z to 1970-01-01T00:01:"), "{info}");
+    let output = run(feel()
+        .args(["record", "--object", "ball1", "--session", "1", "--stamp-base", "99999999999", "--out"])
+        .arg(scratch("never.mcap")));
+    assert_eq!(output.status.code(), Some(2));
+}
+
+/// Offsets of the top-level chunk records of a finished file.
+fn chunk_offsets(bytes: &[u8]) -> Vec<usize> {
+    let (mut at, mut out) = (8, Vec::new());
+    while at + 9 <= bytes.len() {
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        match bytes[at] {
+            0x06 => out.push(at),
+            0x0F => break,
+            _ => {}
+        }
+        at += 9 + len;
+    }
+    out
+}
+
+/// A corpus of damaged recordings and live sessions, each through every
+/// command that reads them: none panics, each names the file, exit codes as
+/// documented (1 refused, 3 read in part).
+#[test]
+fn damaged_files_through_every_reader() {
+    let dir = scratch("corpus");
+    std::fs::create_dir_all(&dir).unwrap();
+    let set = small_set();
+    let plain = std::fs::read(set.join("box1/session-01.mcap")).unwrap();
+    let model = scratch("corpus-model.feel");
+    let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "1", "--out"]).arg(&model));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let live_path = scratch("corpus-live.mcap");
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args(["--object", "box1", "--policy", "novelty", "--threshold", "0.9", "--out"])
+        .arg(&live_path));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let live = std::fs::read(&live_path).unwrap();
+
+    let mut corpus: Vec<(String, Vec<u8>, bool)> = Vec::new(); // (name, bytes, is a live session)
+    for (source, bytes, is_live) in [("plain", &plain, false), ("live", &live, true)] {
+        let chunks = chunk_offsets(bytes);
+        let mut flip = |name: &str, at: usize| {
+            let mut b = bytes.clone();
+            b[at] ^= 0x20;
+            corpus.push((format!("{source}-{name}.mcap"), b, is_live));
+        };
+        flip("chunk-bit", chunks[2] + 80);
+        flip("metadata-bit", bytes.windows(4).position(|w| w == b"box1").unwrap() + 2);
+        let mut b = bytes.clone();
+        b[chunks[3] + 1..chunks[3] + 9].copy_from_slice(&u64::MAX.to_le_bytes());
+        corpus.push((format!("{source}-length.mcap"), b, is_live));
+        let mut b = bytes.clone();
+        b[chunks[1] + 9 + 16..chunks[1] + 9 + 24].copy_from_slice(&(1u64 << 62).to_le_bytes());
+        corpus.push((format!("{source}-uncompressed-size.mcap"), b, is_live));
+        corpus.push((format!("{source}-cut.mcap"), bytes[..chunks[4] + 100].to_vec(), is_live));
+        corpus.push((format!("{source}-cut-header.mcap"), bytes[..12].to_vec(), is_live));
+        corpus.push((format!("{source}-empty.mcap"), Vec::new(), is_live));
+    }
+    for (name, bytes, _) in &corpus {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    let check = |output: &Output, name: &str, allowed: &[i32]| {
+        assert_no_panic(output);
+        let code = output.status.code();
+        assert!(
+            code.is_some_and(|c| allowed.contains(&c)),
+            "{name}: exit {code:?}: {}",
+            text(&output.stderr)
+        );
+        if code != Some(0) {
+            let said = text(&output.stderr) + &text(&output.stdout);
+            assert!(said.contains(name), "{name}: the file is not named: {said}");
+        }
+    };
+    for (name, _, is_live) in &corpus {
+        let path = dir.join(name);
+        check(&run(feel().arg("info").arg(&path)), name, &[1, 3]);
+        check(&run(feel().args(["info", "--json", "--matrices"]).arg(&path)), name, &[1, 3]);
+        check(
+            &run(feel()
+                .arg("train")
+                .arg(&path)
+                .args(["--train-sessions", if *is_live { "100" } else { "1" }, "--force", "--out"])
+                .arg(scratch("corpus-m.feel"))),
+            name,
+            &[1, 3],
+        );
+        check(
+            &run(feel().arg("convert").arg(&path).arg("--force").arg("--out").arg(scratch("corpus-tables"))),
+            name,
+            &[1, 3],
+        );
+        check(
+            &run(feel()
+                .args(["import", "rosbag"])
+                .arg(&path)
+                .args(["--object", "box1", "--session", "1", "--force", "--out"])
+                .arg(scratch("corpus-bag"))),
+            name,
+            &[1, 3],
+        );
+        let recovered = scratch(&format!("recovered-{name}"));
+        let output = run(feel().arg("recover").arg(&path).arg("--force").arg("--out").arg(&recovered));
+        check(&output, name, &[0, 1, 3]);
+        if output.status.code() == Some(3) {
+            // What was recovered reads clean.
+            let info = run(feel().arg("info").arg(&recovered));
+            assert_eq!(info.status.code(), Some(0), "{name}: {}", text(&info.stdout));
+        }
+        if *is_live {
+            check(
+                &run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&path)),
+                name,
+                &[1, 3],
+            );
+            check(
+                &run(feel()
+                    .arg("report")
+                    .arg(&path)
+                    .arg("--force")
+                    .arg("--out")
+                    .arg(scratch("corpus-report"))),
+                name,
+                &[0, 1, 3],
+            );
+        }
+    }
+}
+
+#[test]
+fn outputs_are_never_half_written_or_silently_replaced() {
+    let set = small_set();
+    let model = scratch("outputs-model.feel");
+    let train = |extra: &[&str]| {
+        run(feel().arg("train").arg(&set).args(["--train-sessions", "1", "--out"]).arg(&model).args(extra))
+    };
+    assert!(train(&[]).status.success());
+    let again = train(&[]);
+    assert_eq!(again.status.code(), Some(1));
+    assert!(text(&again.stderr).contains("exists; give --force"), "{}", text(&again.stderr));
+    assert!(train(&["--force"]).status.success());
+    // A failure late in the run leaves nothing behind.
+    let never = scratch("never-model.feel");
+    let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "99", "--out"]).arg(&never));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(!never.exists());
+    assert!(!scratch(".never-model.feel.partial").exists());
+    // The same recording twice would count twice.
+    let output = run(feel().arg("train").arg(&set).arg(&set).arg("--out").arg(scratch("twice.feel")));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("same recording"), "{}", text(&output.stderr));
+    // Several episodes need a folder.
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args(["--object", "box1", "--object", "ball1", "--policy", "passive", "--out"])
+        .arg(scratch("two.mcap")));
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output.stderr));
+    assert!(!scratch("two.mcap").exists());
+    // Numeric options out of bounds are usage errors.
+    for args in [&["--bins", "10000000000"][..], &["--smoothing-taps", "1000000000000"]] {
+        let output = run(feel().arg("train").arg(&set).args(args).arg("--out").arg(scratch("bounded.feel")));
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {}", text(&output.stderr));
+    }
+    let output = run(feel()
+        .args(["replay", "--model"])
+        .arg(&model)
+        .args(["--policy", "passive", "--thresholds", "0:1e-12:0.99", "--out"])
+        .arg(scratch("r")));
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output.stderr));
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args(["--object", "box1", "--policy", "passive", "--cap", "0", "--out"])
+        .arg(scratch("cap.mcap")));
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output.stderr));
+    let output = run(feel()
+        .args(["record", "--object", "box1", "--session", "1", "--realtime", "--speed", "1e-300", "--out"])
+        .arg(scratch("slow.mcap")));
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output.stderr));
+    let output = run(feel()
+        .args(["replay", "--model"])
+        .arg(&model)
+        .args(["--policy", "teapot", "--out"])
+        .arg(scratch("r")));
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output.stderr));
+}
+
+#[test]
+fn two_recorders_of_one_file_the_second_is_refused() {
+    let out = scratch("contended.mcap");
+    let first = feel()
+        .args(["record", "--object", "box2", "--session", "1", "--realtime", "--speed", "20", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while !out.exists() && started.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let second =
+        run(feel().args(["record", "--object", "box2", "--session", "1", "--force", "--out"]).arg(&out));
+    let mut first = first;
+    first.kill().unwrap();
+    let _ = first.wait();
+    assert_eq!(second.status.code(), Some(1), "{}", text(&second.stderr));
+    assert!(text(&second.stderr).contains("another process is writing"), "{}", text(&second.stderr));
+}
+
+#[test]
+fn strict_tables_name_the_row_and_column() {
+    let source = reference_recordings().join("box1/session-07.mcap");
+    let tables = scratch("strict-tables");
+    let output =
+        run(feel().arg("convert").arg(&source).args(["--to", "csv", "--force", "--out"]).arg(&tables));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let csv = std::fs::read_to_string(tables.join("contacts.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for (name, value, expected) in [
+        ("f1", "abc", "column 'f1' row 3: \"abc\" is not a number"),
+        ("session", "-1", "column 'session' row 3: -1 is out of range"),
+        ("session", "1099511627776", "column 'session' row 3: 1099511627776 is out of range"),
+        ("session", "3.7", "column 'session' row 3: 3.7 is not a whole number"),
+        ("object", "../x", "object label '../x'"),
+    ] {
+        let mut lines: Vec<String> = csv.lines().map(str::to_owned).collect();
+        let mut fields: Vec<String> = lines[3].split(',').map(str::to_owned).collect();
+        fields[column(name)] = value.to_owned();
+        lines[3] = fields.join(",");
+        let bad = scratch(&format!("bad-{name}.csv"));
+        std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
+        let output =
+            run(feel().args(["import", "contacts"]).arg(&bad).arg("--out").arg(scratch("strict-out")));
+        assert_eq!(output.status.code(), Some(1), "{name}={value}");
+        assert!(text(&output.stderr).contains(expected), "{name}={value}: {}", text(&output.stderr));
+        assert!(!scratch("x").exists() && !Path::new("/tmp/x/session-07.mcap").exists());
+    }
 }

@@ -231,15 +231,22 @@ pub fn verify(
         model: &'a LogModel,
         step: usize,
         likelihood: Vec<f64>,
+        /// What the reader lost, if anything.
+        lost: Option<&'a str>,
     }
     impl Touch for Replayed<'_> {
         type Error = String;
         fn touch(&mut self, location: usize, _rng: &mut EpisodeRng) -> Result<Touched<'_>, String> {
-            let d = self.decisions.get(self.step).ok_or_else(|| {
-                format!(
+            let d = self.decisions.get(self.step).ok_or_else(|| match self.lost {
+                Some(lost) => format!(
+                    "step {}: the policy went on to location {location}, but the recording's decisions stop \
+                     here: {lost}",
+                    self.step + 1
+                ),
+                None => format!(
                     "step {}: the policy went on to location {location}, but the recording ends",
                     self.step + 1
-                )
+                ),
             })?;
             if usize::from(d.location_index) != location {
                 return Err(format!(
@@ -267,6 +274,7 @@ pub fn verify(
         model,
         step: 0,
         likelihood: vec![0.0; classes.len()],
+        lost: recording.problems.first().map(String::as_str),
     };
     let mut rng = episode_rng(recording.meta.seed, policy.name(), threshold, recording.meta.session);
     let config = EpisodeConfig {

@@ -297,6 +297,18 @@ fn read_mcap(
             damage.reason
         ));
     }
+    if scanned.ending != scan::Ending::Finished {
+        report.damage.push(format!(
+            "{}: the file ends without its summary (its recorder stopped early); read up to its last complete chunk",
+            file.display()
+        ));
+    }
+    if scanned.data_crc_ok == Some(false) {
+        report.damage.push(format!(
+            "{}: the data section's CRC does not match its contents (the damage is outside the chunks read)",
+            file.display()
+        ));
+    }
     for (channel, count) in &scanned.undeclared {
         report.damage.push(format!("{}: {count} messages on undeclared channel {channel}", file.display()));
     }

@@ -24,6 +24,7 @@ mod error;
 mod meta;
 mod msgs;
 mod reader;
+mod recover;
 pub mod scan;
 pub mod schema;
 mod writer;
@@ -32,6 +33,7 @@ pub use error::LogError;
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
 pub use msgs::{Contact, Decision, Header, JointState, Time, encode, utc_text};
 pub use reader::{ContactWindow, FileStats, JointSeries, Recording, TopicStats};
+pub use recover::{RecoverReport, recover};
 pub use writer::{SessionWriter, WriterOptions};
 
 /// Hand joint states.

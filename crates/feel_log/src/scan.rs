@@ -134,6 +134,9 @@ pub struct Scan {
     /// Messages on channels the file never declared (a damaged chunk may
     /// have held the declaration), per channel id.
     pub undeclared: BTreeMap<u16, u64>,
+    /// A last record cut off by the end of the file (a writer that
+    /// stopped mid-record), as (offset, bytes present).
+    pub cut: Option<(u64, u64)>,
 }
 
 impl Scan {
@@ -494,6 +497,7 @@ pub fn scan(
         ending: Ending::Unfinished,
         unknown_records: Vec::new(),
         undeclared: BTreeMap::new(),
+        cut: None,
     };
     let mut inflater = Inflater::default();
     let mut deliver =
@@ -533,7 +537,9 @@ pub fn scan(
                         // anything else is damage.
                         let tail = (bytes.len() - at) as u64;
                         let cut = bytes.len() - at < 9 || looks_like_a_cut_record(bytes, at);
-                        if !cut {
+                        if cut {
+                            scan.cut = Some((at as u64, tail));
+                        } else {
                             scan.damage.push(Damage {
                                 offset: at as u64,
                                 skipped_bytes: tail,

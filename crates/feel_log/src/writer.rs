@@ -43,9 +43,22 @@ const DECISION: usize = 3;
 
 impl SessionWriter<BufWriter<File>> {
     /// Creates `path` (replacing any file there) and writes the header and
-    /// session metadata.
+    /// session metadata. The file stays locked while it is written: a second
+    /// writer of the same path is refused rather than mixed in.
     pub fn create(path: &Path, meta: &SessionMeta, options: WriterOptions) -> Result<Self, LogError> {
-        let file = File::create(path).map_err(|source| LogError::Io { path: path.into(), source })?;
+        let io = |source| LogError::Io { path: path.into(), source };
+        let file = File::options().write(true).create(true).truncate(false).open(path).map_err(io)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(io(std::io::Error::new(
+                    std::io::ErrorKind::ResourceBusy,
+                    "another process is writing this recording",
+                )));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+        }
+        file.set_len(0).map_err(io)?;
         SessionWriter::new(BufWriter::new(file), path, meta, options)
     }
 }

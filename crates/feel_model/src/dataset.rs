@@ -52,10 +52,30 @@ impl Dataset {
     pub fn load(files: &[PathBuf]) -> Result<Dataset, ModelError> {
         let mut sessions = Vec::new();
         let mut protocol: Option<(usize, usize, PathBuf)> = None;
+        let mut seen: std::collections::BTreeMap<String, PathBuf> = std::collections::BTreeMap::new();
         for path in files {
             let bytes =
                 std::fs::read(path).map_err(|source| ModelError::Io { path: path.clone(), source })?;
+            let blake3 = crate::blake3_hex(&bytes);
+            if let Some(first) = seen.insert(blake3.clone(), path.clone()) {
+                return Err(ModelError::Mismatch(format!(
+                    "{} and {} are the same recording (BLAKE3 {}): it would count twice",
+                    first.display(),
+                    path.display(),
+                    &blake3[..16]
+                )));
+            }
             let recording = Recording::from_bytes(path, &bytes)?;
+            if let Some(c) =
+                recording.contacts.iter().find(|c| c.matrix.iter().flatten().any(|v| !v.is_finite()))
+            {
+                return Err(ModelError::Mismatch(format!(
+                    "{}: contact {} (location {}) holds NaN or infinite joint values",
+                    path.display(),
+                    c.contact_index,
+                    c.location
+                )));
+            }
             let this = (recording.meta.protocol.locations, recording.meta.protocol.samples_per_contact);
             match &protocol {
                 None => protocol = Some((this.0, this.1, path.clone())),
@@ -72,7 +92,7 @@ impl Dataset {
             }
             sessions.push(SessionData {
                 path: path.clone(),
-                blake3: crate::blake3_hex(&bytes),
+                blake3,
                 object: recording.meta.object.clone(),
                 session: recording.meta.session,
                 problems: recording.problems.clone(),

@@ -1,6 +1,6 @@
-//! The model file: magic, format version, then the postcard encoding of
-//! [`ModelFile`] — options, bin edges, counts and the training inputs with
-//! their BLAKE3 hashes.
+//! The model file: magic, format version, the BLAKE3 of the body (32
+//! bytes), then the body: the postcard encoding of [`ModelFile`] — options,
+//! bin edges, counts and the training inputs with their BLAKE3 hashes.
 
 use std::path::Path;
 
@@ -11,8 +11,9 @@ use crate::{Dataset, ModelError, Split};
 
 /// First bytes of every model file.
 pub const MAGIC: &[u8; 8] = b"FEELMODL";
-/// Version of the model file format; other versions are refused.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the model file format; other versions are refused. Version 2
+/// added the BLAKE3 of the body after the version.
+pub const FORMAT_VERSION: u32 = 2;
 
 /// A recording given to `feel train`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -110,18 +111,15 @@ impl ModelFile {
         bytes.extend(FORMAT_VERSION.to_le_bytes());
         let body = postcard::to_stdvec(self)
             .map_err(|e| ModelError::Mismatch(format!("cannot encode the model: {e}")))?;
+        bytes.extend(blake3::hash(&body).as_bytes());
         bytes.extend(body);
         Ok(bytes)
     }
 
-    /// Writes the model to `path` (through a temporary file, so a failed
-    /// write never leaves half a model).
+    /// Writes the model to `path`.
     pub fn save(&self, path: &Path) -> Result<Vec<u8>, ModelError> {
         let bytes = self.to_bytes()?;
-        let temporary = path.with_extension("partial");
-        let io = |source| ModelError::Io { path: path.into(), source };
-        std::fs::write(&temporary, &bytes).map_err(io)?;
-        std::fs::rename(&temporary, path).map_err(io)?;
+        std::fs::write(path, &bytes).map_err(|source| ModelError::Io { path: path.into(), source })?;
         Ok(bytes)
     }
 
@@ -139,18 +137,50 @@ impl ModelFile {
                 "model format version {version}; this feel reads version {FORMAT_VERSION} (retrain with this feel)"
             )));
         }
-        let model: ModelFile = postcard::from_bytes(&bytes[MAGIC.len() + 4..])
-            .map_err(|e| bad(format!("model file is damaged: {e}")))?;
-        model.histograms.options.validate().map_err(|e| bad(e.to_string()))?;
-        let h = &model.histograms;
-        let expected = h.classes * h.locations * h.options.channels.len() * h.options.bins;
-        if h.counts.len() != expected
-            || h.edges.len() != h.options.channels.len()
-            || h.classes != model.classes.len()
-        {
-            return Err(bad("model file is damaged: its tables do not match its options".into()));
+        let rest = &bytes[MAGIC.len() + 4..];
+        if rest.len() < 32 {
+            return Err(bad("model file is damaged: it ends before its checksum".into()));
         }
+        let (saved, body) = rest.split_at(32);
+        if blake3::hash(body).as_bytes() != saved {
+            return Err(bad("model file is damaged: its checksum does not match its contents".into()));
+        }
+        let model: ModelFile =
+            postcard::from_bytes(body).map_err(|e| bad(format!("model file is damaged: {e}")))?;
+        model.validate().map_err(|reason| bad(format!("model file is inconsistent: {reason}")))?;
         Ok(model)
+    }
+
+    /// Every part of the model agrees with the others.
+    pub fn validate(&self) -> Result<(), String> {
+        self.histograms.validate().map_err(|e| e.to_string())?;
+        if self.histograms.classes != self.classes.len() {
+            return Err(format!(
+                "{} class names for {} classes",
+                self.classes.len(),
+                self.histograms.classes
+            ));
+        }
+        for (i, class) in self.classes.iter().enumerate() {
+            if self.classes[..i].contains(class) {
+                return Err(format!("class '{class}' is named twice"));
+            }
+        }
+        if self.samples_per_contact == 0 || self.samples_per_contact > 100_000 {
+            return Err(format!("{} samples per contact", self.samples_per_contact));
+        }
+        for input in &self.inputs {
+            if input.blake3.len() != 64 || !input.blake3.bytes().all(|b| b.is_ascii_hexdigit()) {
+                return Err(format!(
+                    "the hash of input {} is '{}', not 64 hex digits",
+                    input.path, input.blake3
+                ));
+            }
+            if !self.classes.contains(&input.object) {
+                return Err(format!("input {} is of object '{}', not a class", input.path, input.object));
+            }
+        }
+        Ok(())
     }
 
     /// Reads a model file.

@@ -141,3 +141,66 @@ fn options_are_stored_in_the_file() {
     assert_eq!(back.histograms.options, options);
     assert_eq!(back.histograms.edges.len(), 2);
 }
+
+#[test]
+fn every_byte_flip_is_refused() {
+    let bytes = trained().to_bytes().unwrap();
+    let path = Path::new("flipped.feel");
+    // 300 positions spread over the whole file, each byte changed.
+    for k in 0..300 {
+        let at = (k * 7919) % bytes.len();
+        let mut damaged = bytes.clone();
+        damaged[at] ^= 0x5a;
+        let err =
+            ModelFile::from_bytes(path, &damaged).err().unwrap_or_else(|| panic!("flip at {at} loaded"));
+        assert!(err.to_string().contains("flipped.feel"), "{err}");
+    }
+}
+
+#[test]
+fn an_inconsistent_model_is_refused_when_it_loads() {
+    let good = trained();
+    let resealed =
+        |model: &ModelFile| ModelFile::from_bytes(Path::new("odd.feel"), &model.to_bytes().unwrap());
+    let mut model = good.clone();
+    model.histograms.edges[1].bins = 7;
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("odd.feel") && err.contains("channel 1: 7 bins"), "{err}");
+    let mut model = good.clone();
+    model.inputs[0].blake3 = "abc".into();
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("is 'abc', not 64 hex digits"), "{err}");
+    let mut model = good.clone();
+    model.histograms.counts.pop();
+    assert!(resealed(&model).unwrap_err().to_string().contains("counts"));
+    let mut model = good;
+    model.classes.push("teapot".into());
+    assert!(resealed(&model).unwrap_err().to_string().contains("class names"));
+}
+
+#[test]
+fn the_same_recording_twice_is_refused_by_name() {
+    let first = &recordings()[0];
+    let copy = scratch().join("copy-of-first.mcap");
+    std::fs::copy(first, &copy).unwrap();
+    for files in [vec![first.clone(), first.clone()], vec![first.clone(), copy.clone()]] {
+        let err = Dataset::load(&files).unwrap_err().to_string();
+        assert!(err.contains(&first.display().to_string()) && err.contains("same recording"), "{err}");
+    }
+    let err = Dataset::load(&[first.clone(), copy.clone()]).unwrap_err().to_string();
+    assert!(err.contains("copy-of-first.mcap"), "{err}");
+}
+
+#[test]
+fn options_beyond_their_bounds_are_refused() {
+    for options in [
+        ModelOptions { bins: 10_000_000_000, ..ModelOptions::default() },
+        ModelOptions { bins: 0, ..ModelOptions::default() },
+        ModelOptions {
+            smoothing: Some(feel_perception::Smoothing { sigma_bins: 1.0, half_width: 1_000_000_000_000 }),
+            ..ModelOptions::default()
+        },
+    ] {
+        assert!(options.validate().is_err(), "{options:?}");
+    }
+}

@@ -27,6 +27,9 @@ pub enum Normalise {
     Samples,
 }
 
+/// Most bins per channel a model may have.
+pub const MAX_BINS: usize = 100_000;
+
 /// Gaussian smoothing of each histogram over its bins, renormalised.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Smoothing {
@@ -70,8 +73,8 @@ impl ModelOptions {
     /// Checks the options make sense on their own.
     pub fn validate(&self) -> Result<(), PerceptionError> {
         let bad = |m: String| Err(PerceptionError::InvalidOptions(m));
-        if self.bins == 0 {
-            return bad("bins must be at least 1".into());
+        if !(1..=MAX_BINS).contains(&self.bins) {
+            return bad(format!("bins must be 1 to {MAX_BINS}, got {}", self.bins));
         }
         if self.channels.is_empty() {
             return bad("at least one channel is needed".into());
@@ -87,10 +90,19 @@ impl ModelOptions {
         if !(self.floor.is_finite() && self.floor > 0.0) {
             return bad(format!("the empty-bin floor must be positive, got {}", self.floor));
         }
-        if let Some(s) = self.smoothing
-            && !(s.sigma_bins.is_finite() && s.sigma_bins > 0.0)
-        {
-            return bad(format!("smoothing sigma must be positive, got {}", s.sigma_bins));
+        if let Some(s) = self.smoothing {
+            if !(s.sigma_bins.is_finite() && s.sigma_bins > 0.0 && s.sigma_bins <= MAX_BINS as f64) {
+                return bad(format!(
+                    "smoothing sigma must be positive and at most {MAX_BINS} bins, got {}",
+                    s.sigma_bins
+                ));
+            }
+            if s.half_width > self.bins {
+                return bad(format!(
+                    "smoothing taps must be at most the number of bins ({}), got {}",
+                    self.bins, s.half_width
+                ));
+            }
         }
         Ok(())
     }
@@ -166,6 +178,40 @@ pub struct Histograms {
 }
 
 impl Histograms {
+    /// Checks the tables agree with the options and with each other (a
+    /// model read from a file must not make scoring index out of range).
+    pub fn validate(&self) -> Result<(), PerceptionError> {
+        let bad = |m: String| Err(PerceptionError::InvalidOptions(m));
+        self.options.validate()?;
+        if self.classes == 0 || self.locations == 0 || self.locations > 256 {
+            return bad(format!("{} classes and {} locations", self.classes, self.locations));
+        }
+        if self.edges.len() != self.options.channels.len() {
+            return bad(format!(
+                "{} bin edges for {} channels",
+                self.edges.len(),
+                self.options.channels.len()
+            ));
+        }
+        for (c, e) in self.edges.iter().enumerate() {
+            if e.bins != self.options.bins || !(e.lo.is_finite() && e.hi.is_finite() && e.hi > e.lo) {
+                return bad(format!(
+                    "channel {c}: {} bins over [{}, {}], the options say {} bins",
+                    e.bins, e.lo, e.hi, self.options.bins
+                ));
+            }
+        }
+        let expected = self
+            .classes
+            .checked_mul(self.locations)
+            .and_then(|n| n.checked_mul(self.options.channels.len()))
+            .and_then(|n| n.checked_mul(self.options.bins));
+        if expected != Some(self.counts.len()) {
+            return bad(format!("{} counts, the tables need {expected:?}", self.counts.len()));
+        }
+        Ok(())
+    }
+
     fn index(&self, class: usize, location: usize, channel: usize, bin: usize) -> usize {
         ((class * self.locations + location) * self.options.channels.len() + channel) * self.options.bins
             + bin

@@ -126,7 +126,57 @@ impl Inputs {
                 return Err(bad(path, "not a results folder, run.json or live session (.mcap)"));
             }
         }
+        inputs.refuse_counting_twice()?;
         Ok(inputs)
+    }
+
+    /// The same episodes twice would narrow every interval: two runs of one
+    /// model and seed that share a policy and threshold, or one live session
+    /// given twice.
+    fn refuse_counting_twice(&self) -> Result<(), ReportError> {
+        let cells = |run: &OfflineRun| -> Vec<(String, u64)> {
+            let policies = run.run["policies"].as_array().cloned().unwrap_or_default();
+            let thresholds = run.run["thresholds"].as_array().cloned().unwrap_or_default();
+            policies
+                .iter()
+                .filter_map(|p| p.as_str())
+                .flat_map(|p| {
+                    thresholds.iter().filter_map(|t| t.as_f64()).map(move |t| (p.to_owned(), t.to_bits()))
+                })
+                .collect()
+        };
+        for (i, a) in self.offline.iter().enumerate() {
+            for b in &self.offline[..i] {
+                if a.model_blake3 != b.model_blake3 || a.run["seed"] != b.run["seed"] {
+                    continue;
+                }
+                let theirs = cells(b);
+                if let Some((policy, threshold)) = cells(a).into_iter().find(|c| theirs.contains(c)) {
+                    return Err(bad(
+                        &a.dir,
+                        format!(
+                            "holds the same episodes as {} (same model, seed {}, {policy} at β {}): they would \
+                             count twice; replay with another --seed to pool runs",
+                            b.dir.display(),
+                            a.run["seed"],
+                            f64::from_bits(threshold)
+                        ),
+                    ));
+                }
+            }
+        }
+        let mut seen: BTreeMap<&str, &Path> = BTreeMap::new();
+        for e in &self.live {
+            if let Some(first) = seen.insert(&e.file_blake3, &e.path)
+                && first != e.path
+            {
+                return Err(bad(
+                    &e.path,
+                    format!("is the same session as {}: it would count twice", first.display()),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The distinct models the results came from, in first-seen order.

@@ -36,3 +36,76 @@ fn ros2_rig_keeps_the_contract_against_the_served_simulator() {
     assert!(served.samples > 5 * 50, "{served:?}");
     assert_eq!(served.samples, served.commands);
 }
+
+/// A driver that answers each hand command with the next of `stamps`
+/// (joint names `names`), for fault tests.
+fn fake_driver(
+    endpoint: String,
+    names: Vec<&'static str>,
+    stamps: Vec<u64>,
+    stop: Arc<AtomicBool>,
+) -> std::thread::JoinHandle<()> {
+    use feel_log::{Header, JointState, Time, encode};
+    use feel_ros2::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE, Node};
+    std::thread::spawn(move || {
+        let zenoh = ZenohOptions { connect: vec![], listen: vec![endpoint], ..ZenohOptions::default() };
+        let mut node = Node::open(&zenoh, "fake_driver").unwrap();
+        let hand = node.publisher("/hand/joint_states", &JOINT_STATE).unwrap();
+        let table = node.publisher("/table/joint_states", &JOINT_STATE).unwrap();
+        let commands = node.subscriber("/hand_controller/commands", &FLOAT64_MULTI_ARRAY).unwrap();
+        let _table_commands = node.subscriber("/table_controller/commands", &FLOAT64_MULTI_ARRAY).unwrap();
+        let mut next = stamps.into_iter();
+        while !stop.load(Ordering::Relaxed) {
+            if commands.recv_timeout(std::time::Duration::from_millis(20)).unwrap().is_none() {
+                continue;
+            }
+            let Some(stamp) = next.next() else { continue };
+            let header = Header { stamp: Time::from_nanos(stamp), frame_id: String::new() };
+            let state = |name: Vec<String>, n: usize| JointState {
+                header: header.clone(),
+                name,
+                position: vec![0.0; n],
+                velocity: vec![],
+                effort: vec![0.0; n],
+            };
+            let table_names: Vec<String> = feel_log::TABLE_JOINTS.map(str::to_owned).to_vec();
+            let mut table_state = state(table_names, 4);
+            table_state.position[2] = 0.18;
+            table.put(encode(&table_state).unwrap()).unwrap();
+            let hand_names: Vec<String> = names.iter().map(|s| (*s).to_owned()).collect();
+            let n = hand_names.len();
+            hand.put(encode(&state(hand_names, n)).unwrap()).unwrap();
+        }
+    })
+}
+
+#[test]
+fn stamps_going_backwards_are_a_fault_naming_them() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let stop = Arc::new(AtomicBool::new(false));
+    let stamps = vec![0, 20_000_000, 40_000_000, 30_000_000, 60_000_000];
+    let driver = fake_driver(endpoint.clone(), feel_log::HAND_JOINTS.to_vec(), stamps, stop.clone());
+    let zenoh = ZenohOptions { connect: vec![endpoint], ..ZenohOptions::default() };
+    let mut rig = Ros2Rig::connect(RigConfig::default(), zenoh).unwrap();
+    let err = feel_rig::Rig::approach(&mut rig, 0.5).unwrap_err().to_string();
+    stop.store(true, Ordering::Relaxed);
+    driver.join().unwrap();
+    assert!(err.contains("the stamp goes backwards (0.030000000 s after 0.040000000 s)"), "{err}");
+}
+
+#[test]
+fn a_silent_driver_is_a_fault_after_the_timeout() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let stop = Arc::new(AtomicBool::new(false));
+    // Two states, then silence.
+    let driver =
+        fake_driver(endpoint.clone(), feel_log::HAND_JOINTS.to_vec(), vec![0, 20_000_000], stop.clone());
+    let mut config = RigConfig::default();
+    config.timeouts.state_s = 0.3;
+    let zenoh = ZenohOptions { connect: vec![endpoint], ..ZenohOptions::default() };
+    let mut rig = Ros2Rig::connect(config, zenoh).unwrap();
+    let err = feel_rig::Rig::approach(&mut rig, 0.5).unwrap_err().to_string();
+    stop.store(true, Ordering::Relaxed);
+    driver.join().unwrap();
+    assert!(err.contains("no joint state on /hand/joint_states for 0.3 s"), "{err}");
+}

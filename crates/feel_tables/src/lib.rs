@@ -237,17 +237,61 @@ impl ReadTable {
         Ok(ReadTable { path: self.path.clone(), frame })
     }
 
+    /// The column `name` as `dtype`, strictly: a missing value, a value of
+    /// another kind (text in a number column, a fraction in an integer
+    /// column) or one out of the type's range is an error naming the row
+    /// (1-based, not counting a CSV's header) and the value.
     fn column(&self, name: &str, dtype: &DataType) -> Result<Column, TableError> {
         let found = self.find(name)?;
-        if found.null_count() > 0 {
-            return Err(TableError::Polars {
-                path: self.path.clone(),
-                reason: format!("column '{name}' has missing values"),
-            });
-        }
-        found.cast(dtype).map_err(|e| TableError::Polars {
+        let bad = |row: usize, what: String| TableError::Polars {
             path: self.path.clone(),
-            reason: format!("column '{name}' is not {dtype}: {e}"),
+            reason: format!("column '{name}' row {}: {what}", row + 1),
+        };
+        if found.null_count() > 0 {
+            let row = (0..found.len()).find(|&i| found.get(i).is_ok_and(|v| v.is_null())).unwrap_or(0);
+            return Err(bad(row, "missing value".into()));
+        }
+        let source = found.dtype();
+        let kind = match dtype {
+            DataType::UInt32 | DataType::UInt64 => "a whole number",
+            DataType::Float64 => "a number",
+            DataType::Boolean => "true or false",
+            _ => "text",
+        };
+        let compatible = match dtype {
+            DataType::UInt32 | DataType::UInt64 => source.is_integer(),
+            DataType::Float64 => source.is_integer() || source.is_float(),
+            DataType::Boolean => *source == DataType::Boolean,
+            _ => true,
+        };
+        if !compatible {
+            // The first value that is not of the kind wanted.
+            let row = (0..found.len())
+                .find(|&i| {
+                    found.get(i).is_ok_and(|v| match dtype {
+                        DataType::UInt32 | DataType::UInt64 => {
+                            v.extract::<i128>().is_none()
+                                || v.extract::<f64>().is_some_and(|f| f.fract() != 0.0)
+                        }
+                        DataType::Float64 => v.extract::<f64>().is_none(),
+                        _ => true,
+                    })
+                })
+                .unwrap_or(0);
+            let value = found.get(row).map(|v| v.to_string()).unwrap_or_default();
+            return Err(bad(row, format!("{value} is not {kind} (the column is {source})")));
+        }
+        found.strict_cast(dtype).map_err(|_| {
+            let max = if *dtype == DataType::UInt32 { u64::from(u32::MAX) } else { u64::MAX };
+            let row = (0..found.len())
+                .find(|&i| {
+                    found
+                        .get(i)
+                        .is_ok_and(|v| v.extract::<i128>().is_none_or(|n| n < 0 || n > i128::from(max)))
+                })
+                .unwrap_or(0);
+            let value = found.get(row).map(|v| v.to_string()).unwrap_or_default();
+            bad(row, format!("{value} is out of range for {dtype} (0 to {max})"))
         })
     }
 
@@ -284,6 +328,20 @@ impl ReadTable {
     /// A nullable `f64` column (`None` where missing).
     pub fn opt_f64(&self, name: &str) -> Result<Vec<Option<f64>>, TableError> {
         let found = self.find(name)?;
+        let source = found.dtype();
+        if !(source.is_integer() || source.is_float() || *source == DataType::Null) {
+            let row = (0..found.len())
+                .find(|&i| found.get(i).is_ok_and(|v| !v.is_null() && v.extract::<f64>().is_none()))
+                .unwrap_or(0);
+            let value = found.get(row).map(|v| v.to_string()).unwrap_or_default();
+            return Err(TableError::Polars {
+                path: self.path.clone(),
+                reason: format!(
+                    "column '{name}' row {}: {value} is not a number (the column is {source})",
+                    row + 1
+                ),
+            });
+        }
         let cast = found.cast(&DataType::Float64).map_err(|e| self.typed_error(name, e))?;
         Ok(cast.f64().map_err(|e| self.typed_error(name, e))?.iter().collect())
     }
@@ -337,7 +395,7 @@ mod tests {
         t.opt_f64("x", vec![Some(1.5), None]);
         let read = t.into_read(Path::new("memory")).unwrap();
         assert_eq!(read.opt_f64("x").unwrap(), [Some(1.5), None]);
-        assert!(read.f64("x").unwrap_err().to_string().contains("missing values"));
+        assert!(read.f64("x").unwrap_err().to_string().contains("missing value"));
         assert!(err.contains("memory") && err.contains("no column 'q'"), "{err}");
     }
 

@@ -1,0 +1,307 @@
+//! Damaged recordings: every fault is found, named and contained; nothing
+//! panics, nothing is allocated beyond what the file holds, and what is
+//! intact is kept.
+#![allow(clippy::unwrap_used)] // test helpers: a failure here is a test failure
+
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::Path;
+
+use feel_log::{LogError, Recording, SessionMeta, SessionWriter, WriterOptions, recover};
+use feel_rig::{ContactRun, FingerStop, HandState, Protocol, RigSample, TableState};
+
+const CONTACTS: usize = 6;
+const SAMPLES: usize = 5;
+
+fn meta(object: &str) -> SessionMeta {
+    SessionMeta {
+        object: object.into(),
+        session: 3,
+        rig_kind: "sim".into(),
+        rig_params: BTreeMap::new(),
+        seed: 1,
+        protocol: Protocol { locations: 30, location_step_deg: 12.0, samples_per_contact: SAMPLES },
+        rate_hz: 50,
+        feel_version: "0.1.0".into(),
+        extra: BTreeMap::new(),
+    }
+}
+
+fn run(location: usize, first_tick: u64, value: f64) -> ContactRun {
+    let samples = (0..SAMPLES as u64 + 4)
+        .map(|k| RigSample {
+            stamp_nanos: (first_tick + k) * 20_000_000,
+            hand: HandState {
+                spread_rad: [1.0, 1.0],
+                inner_rad: [value, value + 0.1, value + 0.2],
+                outer_rad: [0.1; 3],
+                strain: [600.0; 3],
+            },
+            table: TableState {
+                x_m: 0.0,
+                y_m: 0.0,
+                z_m: 0.15,
+                yaw_rad: (location as f64 * 12.0).to_radians(),
+            },
+        })
+        .collect();
+    ContactRun {
+        location,
+        yaw_rad: (location as f64 * 12.0).to_radians(),
+        samples,
+        hold: 2..2 + SAMPLES,
+        finger_stop: [FingerStop::ForceThreshold; 3],
+    }
+}
+
+/// A session of six contacts, one chunk each, and where each chunk starts.
+fn session(runs: &[(usize, u32, f64)]) -> Vec<u8> {
+    let mut writer = SessionWriter::new(
+        Cursor::new(Vec::new()),
+        Path::new("mem.mcap"),
+        &meta("box1"),
+        WriterOptions::default(),
+    )
+    .unwrap();
+    for (i, &(location, index, value)) in runs.iter().enumerate() {
+        writer.write_contact(&run(location, i as u64 * 20, value), index).unwrap();
+    }
+    writer.finish().unwrap().into_inner()
+}
+
+fn good() -> Vec<u8> {
+    session(&(0..CONTACTS).map(|i| (i, i as u32, 0.5 + i as f64 * 0.1)).collect::<Vec<_>>())
+}
+
+/// Offsets of every top-level chunk record (opcode 0x06) in a finished file.
+fn chunk_offsets(bytes: &[u8]) -> Vec<usize> {
+    let mut at = 8;
+    let mut out = Vec::new();
+    while at + 9 <= bytes.len() {
+        let opcode = bytes[at];
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        if opcode == 0x06 {
+            out.push(at);
+        }
+        if opcode == 0x0F {
+            break;
+        }
+        at += 9 + len;
+    }
+    out
+}
+
+fn open(bytes: &[u8]) -> Result<Recording, LogError> {
+    Recording::from_bytes(Path::new("damaged.mcap"), bytes)
+}
+
+#[test]
+fn a_flipped_bit_inside_a_chunk_loses_that_contact_only_and_says_so() {
+    let bytes = good();
+    let chunks = chunk_offsets(&bytes);
+    // The first chunk holds the declarations; contact k is chunk k + 1.
+    assert_eq!(chunks.len(), CONTACTS + 1);
+    let mut damaged = bytes.clone();
+    let target = chunks[3] + 60; // inside contact 2's compressed records
+    damaged[target] ^= 0x10;
+    let recording = open(&damaged).unwrap();
+    let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 1, 3, 4, 5]);
+    assert!(recording.is_lossy());
+    let problems = recording.problems.join("\n");
+    assert!(problems.contains(&format!("damaged data at offset {}", chunks[3])), "{problems}");
+    assert!(problems.contains("lost contact 2"), "{problems}");
+    assert!(problems.contains("CRC mismatch") || problems.contains("does not decompress"), "{problems}");
+    // The intact contacts are exactly the originals.
+    let original = open(&bytes).unwrap();
+    for c in &recording.contacts {
+        assert_eq!(Some(c), original.contacts.iter().find(|o| o.contact_index == c.contact_index));
+    }
+}
+
+#[test]
+fn a_damaged_length_field_is_skipped_to_the_next_intact_chunk() {
+    let bytes = good();
+    let chunks = chunk_offsets(&bytes);
+    let mut damaged = bytes.clone();
+    // Contact 1's record length: 2^63, far beyond the file.
+    damaged[chunks[2] + 1..chunks[2] + 9].copy_from_slice(&(1u64 << 63).to_le_bytes());
+    let recording = open(&damaged).unwrap();
+    let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 2, 3, 4, 5]);
+    let problems = recording.problems.join("\n");
+    assert!(problems.contains("declares 9223372036854775808 bytes"), "{problems}");
+    assert!(problems.contains("skipped to the next intact chunk"), "{problems}");
+    // A chunk header that claims an absurd uncompressed size.
+    let mut damaged = bytes.clone();
+    let size_at = chunks[4] + 9 + 16;
+    damaged[size_at..size_at + 8].copy_from_slice(&u64::MAX.to_le_bytes());
+    let recording = open(&damaged).unwrap();
+    assert_eq!(recording.contacts.len(), CONTACTS - 1);
+    assert!(
+        recording.problems.join("\n").contains("more than this reader accepts"),
+        "{:?}",
+        recording.problems
+    );
+}
+
+#[test]
+fn damaged_metadata_is_an_error_not_a_new_label() {
+    let bytes = good();
+    let at = bytes.windows(4).position(|w| w == b"box1").unwrap();
+    let mut damaged = bytes.clone();
+    damaged[at + 3] = b'3'; // box1 → box3
+    let err = open(&damaged).unwrap_err().to_string();
+    assert!(err.contains("damaged.mcap") && err.contains("metadata is damaged"), "{err}");
+}
+
+#[test]
+fn a_file_cut_anywhere_never_panics_and_keeps_complete_contacts() {
+    let bytes = good();
+    let chunks = chunk_offsets(&bytes);
+    for cut in (8..bytes.len()).step_by(7) {
+        match open(&bytes[..cut]) {
+            Ok(recording) => {
+                let complete = chunks.iter().skip(1).filter(|&&c| {
+                    let len = u64::from_le_bytes(bytes[c + 1..c + 9].try_into().unwrap()) as usize;
+                    c + 9 + len <= cut
+                });
+                assert_eq!(recording.contacts.len(), complete.count(), "cut at {cut}");
+                assert!(cut == bytes.len() || recording.is_lossy(), "cut at {cut}");
+            }
+            Err(e) => assert!(e.to_string().contains("damaged.mcap"), "cut at {cut}: {e}"),
+        }
+    }
+}
+
+#[test]
+fn inconsistent_content_is_named() {
+    // Contact 2 appears twice; contact 4's markers disagree on its location.
+    let runs = [(0, 0, 0.5), (1, 1, 0.6), (2, 2, 0.7), (3, 2, 0.8), (4, 4, 0.9)];
+    let recording = open(&session(&runs)).unwrap();
+    let problems = recording.problems.join("\n");
+    assert!(problems.contains("contact 2 appears twice"), "{problems}");
+    assert_eq!(recording.contacts.len(), 4);
+    // Two session records: which is the truth is unknown.
+    let mut writer = SessionWriter::new(
+        Cursor::new(Vec::new()),
+        Path::new("two.mcap"),
+        &meta("box1"),
+        WriterOptions::default(),
+    )
+    .unwrap();
+    writer.write_contact(&run(0, 0, 0.5), 0).unwrap();
+    let mut bytes = writer.finish().unwrap().into_inner();
+    let first = bytes.windows(12).position(|w| w == b"feel.session").unwrap() - 4 - 9;
+    let len = u64::from_le_bytes(bytes[first + 1..first + 9].try_into().unwrap()) as usize;
+    let record = bytes[first..first + 9 + len].to_vec();
+    bytes.splice(first..first, record);
+    let err = open(&bytes).unwrap_err().to_string();
+    assert!(err.contains("2 'feel.session' metadata records"), "{err}");
+}
+
+#[test]
+fn non_finite_values_in_a_hold_are_a_problem() {
+    let runs = [(0, 0, 0.5), (1, 1, f64::NAN)];
+    let recording = open(&session(&runs)).unwrap();
+    let problems = recording.problems.join("\n");
+    assert!(
+        problems.contains("contact 1 (location 1): 15 of its matrix values are NaN or infinite"),
+        "{problems}"
+    );
+}
+
+#[test]
+fn recover_writes_a_complete_file_of_every_intact_contact() {
+    let bytes = good();
+    let chunks = chunk_offsets(&bytes);
+    let dir = std::env::temp_dir().join(format!("feel-log-recover-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // Killed mid-contact 4, with contact 1 damaged too.
+    let mut damaged = bytes[..chunks[5] + 40].to_vec();
+    damaged[chunks[2] + 70] ^= 0x01;
+    let out = dir.join("recovered.mcap");
+    let report = recover(Path::new("killed.mcap"), &damaged, &out).unwrap();
+    assert!(!report.lossless() && report.unfinished);
+    let recovered = Recording::open(&out).unwrap();
+    assert!(recovered.finished, "the recovered file has its summary");
+    assert!(recovered.problems.is_empty(), "{:?}", recovered.problems);
+    let kept: Vec<u32> = recovered.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 2, 3]);
+    assert_eq!(recovered.meta, open(&bytes).unwrap().meta);
+    let summary = mcap::read::Summary::read(&std::fs::read(&out).unwrap()).unwrap();
+    assert!(summary.is_some_and(|s| !s.chunk_indexes.is_empty()));
+}
+
+#[test]
+fn markers_that_disagree_on_the_location_drop_the_contact() {
+    use feel_log::{Contact, Header, JointState, Time, encode, schema};
+    let mut w = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
+    w.write_metadata(&mcap::records::Metadata {
+        name: "feel.session".into(),
+        metadata: meta("box1").to_map(),
+    })
+    .unwrap();
+    let js = w
+        .add_schema(
+            "sensor_msgs/msg/JointState",
+            "ros2msg",
+            schema::ros2msg_schema("sensor_msgs/msg/JointState").unwrap().as_bytes(),
+        )
+        .unwrap();
+    let cs = w
+        .add_schema(
+            "feel_msgs/msg/Contact",
+            "ros2msg",
+            schema::ros2msg_schema("feel_msgs/msg/Contact").unwrap().as_bytes(),
+        )
+        .unwrap();
+    let none = BTreeMap::new();
+    let hand = w.add_channel(js, feel_log::HAND_TOPIC, "cdr", &none).unwrap();
+    let table = w.add_channel(js, feel_log::TABLE_TOPIC, "cdr", &none).unwrap();
+    let contact = w.add_channel(cs, feel_log::CONTACT_TOPIC, "cdr", &none).unwrap();
+    let put = |w: &mut mcap::Writer<Cursor<Vec<u8>>>, channel: u16, stamp: u64, data: Vec<u8>| {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: 0,
+            log_time: stamp,
+            publish_time: stamp,
+        };
+        w.write_to_known_channel(&header, &data).unwrap();
+    };
+    let marker = |stamp: u64, location: u8, phase: u8| Contact {
+        header: Header { stamp: Time::from_nanos(stamp), frame_id: String::new() },
+        contact_index: 0,
+        location_index: location,
+        wrist_yaw_rad: 0.0,
+        phase,
+        finger_stop: [0; 3],
+    };
+    for k in 0..SAMPLES as u64 {
+        let stamp = k * 20_000_000;
+        if k == 0 {
+            put(&mut w, contact, stamp, encode(&marker(stamp, 3, Contact::PHASE_START)).unwrap());
+        }
+        let state = |names: &[&str]| JointState {
+            header: Header { stamp: Time::from_nanos(stamp), frame_id: String::new() },
+            name: names.iter().map(|s| (*s).to_owned()).collect(),
+            position: vec![0.5; names.len()],
+            velocity: vec![],
+            effort: vec![],
+        };
+        put(&mut w, hand, stamp, encode(&state(&feel_log::HAND_JOINTS)).unwrap());
+        put(&mut w, table, stamp, encode(&state(&feel_log::TABLE_JOINTS)).unwrap());
+        if k + 1 == SAMPLES as u64 {
+            put(&mut w, contact, stamp, encode(&marker(stamp, 4, Contact::PHASE_END)).unwrap());
+        }
+    }
+    w.finish().unwrap();
+    let bytes = w.into_inner().into_inner();
+    let recording = open(&bytes).unwrap();
+    assert!(recording.contacts.is_empty());
+    let problems = recording.problems.join("\n");
+    assert!(
+        problems.contains("contact 0: starts at location 3 but ends at location 4; dropped"),
+        "{problems}"
+    );
+}
