@@ -74,7 +74,11 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(&feel)
             .arg(root.join("recordings")),
     )?;
+    // Fresh every run: feel refuses to replace outputs it did not make now.
     let scratch = target_dir(root).join("ci-results-check");
+    if scratch.exists() {
+        std::fs::remove_dir_all(&scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
+    }
     step(
         "third-party: polars on replay results",
         Command::new(&python)

@@ -40,7 +40,8 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let path = |name: &str| out.join(name).display().to_string();
     let recordings = root.join("recordings").display().to_string();
-    feel(&binary, &["train", &recordings, "--out", &path("model.feel")])?;
+    // A rerun replaces what the last one wrote (feel refuses otherwise).
+    feel(&binary, &["train", &recordings, "--force", "--out", &path("model.feel")])?;
     feel(&binary, &["classify", &path("model.feel"), &recordings])?;
     feel(
         &binary,
@@ -52,6 +53,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
             "all",
             "--repeats",
             &repeats,
+            "--force",
             "--out",
             &path("offline"),
         ],
@@ -75,13 +77,14 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
         "0.99",
         "--repeat",
         "5",
+        "--force",
         "--out",
         &realtime,
     ]);
     feel(&binary, &live)?;
     feel(&binary, &["replay", "--model", &model, "--verify", &realtime])?;
     let report = path("report");
-    feel(&binary, &["report", &path("offline"), &realtime, "--out", &report])?;
+    feel(&binary, &["report", &path("offline"), &realtime, "--force", "--out", &report])?;
     println!(
         "reproduce: done in {:.0} s; model, off-line results ({}) and real-time sessions ({}) are in {}",
         started.elapsed().as_secs_f64(),
