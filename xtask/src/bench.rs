@@ -79,6 +79,54 @@ fn read_back(scratch: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// Where reading a recording's time goes: the file, its hash, the MCAP walk
+/// (zstd and CRCs), and the whole reader (messages decoded, contacts cut).
+fn decode(root: &Path) -> Result<(), String> {
+    use feel_model::expand_inputs;
+    let files = expand_inputs(&[root.join("recordings")]).map_err(|e| e.to_string())?;
+    let rounds = 5;
+    let timed = |what: &str, f: &mut dyn FnMut(&[u8]) -> Result<(), String>| -> Result<(), String> {
+        let contents: Vec<Vec<u8>> =
+            files.iter().map(std::fs::read).collect::<Result<_, _>>().map_err(|e| e.to_string())?;
+        let bytes: usize = contents.iter().map(Vec::len).sum();
+        let started = Instant::now();
+        for _ in 0..rounds {
+            for c in &contents {
+                f(c)?;
+            }
+        }
+        let seconds = started.elapsed().as_secs_f64() / f64::from(rounds);
+        report(what, bytes as f64 / 1e6, "MB", seconds);
+        Ok(())
+    };
+    timed("decode: BLAKE3 of the file", &mut |b| {
+        std::hint::black_box(blake3::hash(b));
+        Ok(())
+    })?;
+    timed("decode: MCAP walk (zstd, every CRC)", &mut |b| {
+        feel_log::scan::scan(b, &mut |m| {
+            std::hint::black_box(m.data.len());
+            Ok(())
+        })
+        .map(|_| ())
+        .map_err(|e| format!("{e:?}"))
+    })?;
+    timed("decode: whole reader (messages, contacts)", &mut |b| {
+        Recording::from_bytes(Path::new("bench.mcap"), b).map(|_| ()).map_err(|e| e.to_string())
+    })?;
+    let started = Instant::now();
+    let dataset = feel_model::Dataset::load(&files).map_err(|e| e.to_string())?;
+    let seconds = started.elapsed().as_secs_f64();
+    let bytes: u64 = files.iter().filter_map(|f| std::fs::metadata(f).ok()).map(|m| m.len()).sum();
+    report(
+        &format!("decode: data set of {} files, end to end", dataset.sessions.len()),
+        bytes as f64 / 1e6,
+        "MB",
+        seconds,
+    );
+    Ok(())
+}
+
 /// Training (MCAP → model) and scoring (contact → log-likelihood of every class).
 fn perception(root: &Path) -> Result<(), String> {
     use feel_model::{Dataset, ModelFile, Split, expand_inputs};
@@ -187,7 +235,7 @@ fn ros2(root: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// `cargo xtask bench [record|perception|replay|ros2]…`: all sections, or the named ones.
+/// `cargo xtask bench [record|decode|perception|replay|ros2]…`: all sections, or the named ones.
 pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     let wanted = |section: &str| args.is_empty() || args.iter().any(|a| a == section);
     println!(
@@ -202,6 +250,9 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
         record(2, 19, &scratch)?;
         read_back(&scratch)?;
         std::fs::remove_dir_all(&scratch).ok();
+    }
+    if wanted("decode") {
+        decode(root)?;
     }
     if wanted("perception") {
         perception(root)?;

@@ -130,15 +130,28 @@ impl<'a> CdrReader<'a> {
         Ok(self.f64_seq()?.iter().collect())
     }
 
-    /// A `string[]`, borrowed.
+    /// A string's bytes (its terminating NUL dropped), not yet checked to be UTF-8.
+    fn raw_str(&mut self) -> Result<&'a [u8], String> {
+        let len = self.u32()? as usize;
+        let bytes = self.take(len)?;
+        match bytes.split_last() {
+            Some((0, text)) => Ok(text),
+            Some(_) => Err("string without its terminating NUL".into()),
+            None => Ok(bytes),
+        }
+    }
+
+    /// A `string[]`, borrowed; its lengths are checked now, its UTF-8 when
+    /// it is read as text.
     pub fn str_seq(&mut self) -> Result<StrSeq<'a>, String> {
         let n = self.count(4)?;
         let start = self.at;
         for _ in 0..n {
-            self.str()?;
+            self.raw_str()?;
         }
         Ok(StrSeq {
             reader: CdrReader { body: &self.body[..self.at], at: start, little: self.little },
+            raw: &self.body[start..self.at],
             len: n,
         })
     }
@@ -185,10 +198,13 @@ impl<'a> F64Seq<'a> {
     }
 }
 
-/// A borrowed `string[]`, already checked.
+/// A borrowed `string[]`, its lengths already checked.
 #[derive(Clone)]
 pub struct StrSeq<'a> {
     reader: CdrReader<'a>,
+    /// The encoded strings as in the message (padding included), for
+    /// comparing two sequences without decoding either.
+    raw: &'a [u8],
     len: usize,
 }
 
@@ -203,16 +219,28 @@ impl<'a> StrSeq<'a> {
         self.len == 0
     }
 
-    /// Every string in order.
+    /// Every string in order (one that is not UTF-8 ends it early:
+    /// [`StrSeq::all_utf8`] tells).
     pub fn iter(&self) -> impl Iterator<Item = &'a str> + 'a {
         let mut reader = self.reader.clone();
-        // Checked when the sequence was read.
         (0..self.len).map_while(move |_| reader.str().ok())
+    }
+
+    /// True if every string is UTF-8.
+    pub fn all_utf8(&self) -> bool {
+        self.iter().count() == self.len
+    }
+
+    /// The encoded strings, byte for byte as in the message.
+    pub fn raw(&self) -> &'a [u8] {
+        self.raw
     }
 
     /// True if the strings are exactly `names`.
     pub fn equals<S: AsRef<str>>(&self, names: &[S]) -> bool {
-        self.len == names.len() && self.iter().zip(names).all(|(a, b)| a == b.as_ref())
+        let mut reader = self.reader.clone();
+        self.len == names.len()
+            && names.iter().all(|name| reader.raw_str().is_ok_and(|s| s == name.as_ref().as_bytes()))
     }
 }
 

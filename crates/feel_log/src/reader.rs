@@ -27,6 +27,9 @@ pub struct JointSeries {
     pub positions: Vec<f64>,
     /// Efforts, `names.len()` per sample, or empty if the channel has none.
     pub efforts: Vec<f64>,
+    /// The names as encoded in the first message, to recognise them in the
+    /// next ones without decoding.
+    encoded_names: Vec<u8>,
 }
 
 impl JointSeries {
@@ -58,8 +61,12 @@ impl JointSeries {
     /// Appends one joint state; its names must be the series' names.
     pub fn push(&mut self, stamp_nanos: u64, state: &JointStateView) -> Result<(), String> {
         if self.stamps_nanos.is_empty() {
+            if !state.names.all_utf8() {
+                return Err(format!("a joint name at stamp {stamp_nanos} is not UTF-8"));
+            }
             self.names = state.names.iter().map(str::to_owned).collect();
-        } else if !state.names.equals(&self.names) {
+            self.encoded_names = state.names.raw().to_vec();
+        } else if state.names.raw() != self.encoded_names.as_slice() && !state.names.equals(&self.names) {
             return Err(format!("joint names changed at stamp {stamp_nanos}"));
         }
         let joints = self.names.len();
@@ -188,54 +195,78 @@ impl Recording {
         let mut table = JointSeries::default();
         let mut markers: Vec<Contact> = Vec::new();
         let mut decisions: Vec<Decision> = Vec::new();
-        let mut topics: BTreeMap<String, TopicStats> = BTreeMap::new();
         let mut other_topics: BTreeSet<String> = BTreeSet::new();
+        // What each channel is, worked out at its first message.
+        #[derive(Clone, Copy, PartialEq)]
+        enum Kind {
+            Hand,
+            Table,
+            Contact,
+            Decision,
+            Other,
+        }
+        let mut kinds: Vec<Option<(Kind, usize)>> = Vec::new();
+        let mut stats: Vec<(String, TopicStats)> = Vec::new();
         let mut visit = |message: scan::MessageRef| -> Result<(), String> {
             let channel = message.channel;
-            let topic = channel.topic.as_str();
-            let expected_type = match topic {
-                HAND_TOPIC | TABLE_TOPIC => JOINT_STATE_TYPE,
-                CONTACT_TOPIC => CONTACT_TYPE,
-                DECISION_TOPIC => DECISION_TYPE,
-                _ => {
-                    other_topics.insert(topic.to_owned());
-                    return Ok(());
+            let id = usize::from(channel.id);
+            if kinds.len() <= id {
+                kinds.resize(id + 1, None);
+            }
+            let (kind, slot) = match kinds[id] {
+                Some(known) => known,
+                None => {
+                    let topic = channel.topic.as_str();
+                    let (kind, expected_type) = match topic {
+                        HAND_TOPIC => (Kind::Hand, JOINT_STATE_TYPE),
+                        TABLE_TOPIC => (Kind::Table, JOINT_STATE_TYPE),
+                        CONTACT_TOPIC => (Kind::Contact, CONTACT_TYPE),
+                        DECISION_TOPIC => (Kind::Decision, DECISION_TYPE),
+                        _ => (Kind::Other, ""),
+                    };
+                    if kind == Kind::Other {
+                        other_topics.insert(topic.to_owned());
+                    } else if channel.schema_name != expected_type || channel.message_encoding != "cdr" {
+                        return Err(format!(
+                            "channel {topic}: expected {expected_type} in cdr, found {:?} in {:?}",
+                            channel.schema_name, channel.message_encoding
+                        ));
+                    }
+                    let slot = match stats.iter().position(|(t, _)| t == topic) {
+                        Some(slot) => slot,
+                        None => {
+                            let t = message.log_time;
+                            stats.push((
+                                topic.to_owned(),
+                                TopicStats { messages: 0, first_nanos: t, last_nanos: t },
+                            ));
+                            stats.len() - 1
+                        }
+                    };
+                    kinds[id] = Some((kind, slot));
+                    (kind, slot)
                 }
             };
-            let in_channel = |reason: String| format!("channel {topic}: {reason}");
-            if channel.schema_name != expected_type || channel.message_encoding != "cdr" {
-                return Err(in_channel(format!(
-                    "expected {expected_type} in cdr, found {:?} in {:?}",
-                    channel.schema_name, channel.message_encoding
-                )));
+            if kind == Kind::Other {
+                return Ok(());
             }
-            match topics.get_mut(topic) {
-                Some(stats) => {
-                    stats.messages += 1;
-                    stats.first_nanos = stats.first_nanos.min(message.log_time);
-                    stats.last_nanos = stats.last_nanos.max(message.log_time);
-                }
-                None => {
-                    let first = TopicStats {
-                        messages: 1,
-                        first_nanos: message.log_time,
-                        last_nanos: message.log_time,
-                    };
-                    topics.insert(topic.to_owned(), first);
-                }
-            }
+            let entry = &mut stats[slot].1;
+            entry.messages += 1;
+            entry.first_nanos = entry.first_nanos.min(message.log_time);
+            entry.last_nanos = entry.last_nanos.max(message.log_time);
+            let in_channel = |reason: String| format!("channel {}: {reason}", channel.topic);
             let undecodable =
                 |e: String| in_channel(format!("message {} does not decode: {e}", message.sequence));
-            match topic {
-                HAND_TOPIC | TABLE_TOPIC => {
+            match kind {
+                Kind::Hand | Kind::Table => {
                     let state = JointStateView::read(message.data).map_err(undecodable)?;
                     let stamp = state.stamp.to_nanos().ok_or_else(|| {
                         in_channel(format!("message {} has a negative stamp", message.sequence))
                     })?;
-                    let series = if topic == HAND_TOPIC { &mut hand } else { &mut table };
+                    let series = if kind == Kind::Hand { &mut hand } else { &mut table };
                     series.push(stamp, &state).map_err(in_channel)
                 }
-                CONTACT_TOPIC => {
+                Kind::Contact => {
                     markers.push(cdr_read::read_contact(message.data).map_err(undecodable)?);
                     Ok(())
                 }
@@ -249,6 +280,7 @@ impl Recording {
             ScanError::NotMcap(reason) => LogError::NotMcap { path: path.into(), reason },
             ScanError::Visit(reason) => LogError::Content { path: path.into(), reason },
         })?;
+        let topics: BTreeMap<String, TopicStats> = stats.into_iter().collect();
         let not_feel = |reason: String| LogError::NotFeel { path: path.into(), reason };
         let sessions: Vec<_> = scanned.metadata.iter().filter(|m| m.name == SESSION_METADATA).collect();
         let meta = match sessions[..] {
