@@ -264,6 +264,120 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
         replay_sweep(root, &["passive", "familiarity", "novelty"], 10_000)?;
         replay_sweep(root, &["infogain"], 10_000)?;
     }
+    if wanted("readings") {
+        readings(root)?;
+    }
+    if wanted("study") {
+        study(root)?;
+    }
+    Ok(())
+}
+
+/// Reference model and data set for the replay benches.
+fn reference_model(root: &Path) -> Result<(feel_model::Dataset, feel_model::ModelFile), String> {
+    use feel_model::{Dataset, ModelFile, Split, expand_inputs};
+    let files = expand_inputs(&[root.join("recordings")]).map_err(|e| e.to_string())?;
+    let dataset = Dataset::load(&files).map_err(|e| e.to_string())?;
+    let split = Split::sessions(&[1, 2, 3, 4, 5]);
+    let model = ModelFile::train(&dataset, &feel_perception::ModelOptions::default(), &split, "bench")
+        .map_err(|e| e.to_string())?;
+    Ok((dataset, model))
+}
+
+/// Per-step cost of each reading and of what-where perception against the
+/// located reading: novelty (which reads Eq. 9) at 21 β × 2,000.
+fn readings(root: &Path) -> Result<(), String> {
+    use feel_policy::{ExplorationOptions, Perception, Reading};
+    let (dataset, model) = reference_model(root)?;
+    let log_model = model.histograms.log_model();
+    let test = feel_replay::test_set(&model, &log_model, &dataset, feel_replay::Scoring::all(), false)?;
+    let novelty = feel_policy::policy_by_name("novelty", None).ok_or("no novelty")?;
+    let mut thresholds: Vec<f64> = (0..20).map(|i| f64::from(i) * 0.05).collect();
+    thresholds.push(0.99);
+    let mut cases: Vec<(String, ExplorationOptions)> = Reading::ALL
+        .iter()
+        .map(|&reading| (reading.name().to_owned(), ExplorationOptions { reading, ..Default::default() }))
+        .collect();
+    cases.push((
+        "located + what-where".into(),
+        ExplorationOptions { perception: Perception::what_where(30, 30), ..Default::default() },
+    ));
+    let mut located_ns = f64::NAN;
+    for (name, exploration) in cases {
+        let options = feel_replay::ReplayOptions {
+            thresholds: thresholds.clone(),
+            repeats: 2000,
+            seed: 1,
+            cap: 100,
+            steps_below_repetition: 0,
+            exploration,
+            draws: feel_replay::Draws::WithReplacement,
+        };
+        let started = Instant::now();
+        let results =
+            feel_replay::replay(&[novelty.as_ref()], &test, &options, &|_| {}).map_err(|e| e.to_string())?;
+        let seconds = started.elapsed().as_secs_f64();
+        let steps: usize = results.episodes.iter().map(|e| e.contacts).sum();
+        let ns = seconds * 1e9 / steps as f64;
+        if name == "located" {
+            located_ns = ns;
+        }
+        println!(
+            "reading {name:22} novelty × 21 β × 2000: {steps} steps in {seconds:.3} s, {ns:.0} ns per step ({:.2}× located)",
+            ns / located_ns
+        );
+    }
+    Ok(())
+}
+
+/// The whole study grid at β 0.99 (reference regime only: the offset regime
+/// doubles it), 10,000 episodes a cell, engine only.
+fn study(root: &Path) -> Result<(), String> {
+    use feel_policy::{ExplorationOptions, Perception, Reading};
+    let (dataset, model) = reference_model(root)?;
+    let log_model = model.histograms.log_model();
+    let started = Instant::now();
+    let test = feel_replay::test_set(&model, &log_model, &dataset, feel_replay::Scoring::all(), false)?;
+    let training = feel_replay::training_likelihoods(&model, &log_model, &dataset)?;
+    let precompute = started.elapsed().as_secs_f64();
+    let boxed: Vec<Box<dyn feel_policy::Policy>> = feel_policy::POLICY_NAMES
+        .iter()
+        .filter_map(|n| feel_policy::policy_by_name(n, Some(&training)))
+        .collect();
+    let (free, bound): (Vec<&dyn feel_policy::Policy>, Vec<&dyn feel_policy::Policy>) =
+        boxed.iter().map(|b| b.as_ref()).partition(|p| !p.uses_interestingness());
+    let started = Instant::now();
+    let (mut cells, mut episodes) = (0usize, 0usize);
+    for perception in [Perception::Located, Perception::what_where(30, 30)] {
+        for draws in [feel_replay::Draws::WithReplacement, feel_replay::Draws::WithoutReplacement] {
+            let mut runs: Vec<(Reading, &Vec<&dyn feel_policy::Policy>)> = vec![(Reading::Located, &free)];
+            runs.extend(Reading::ALL.iter().map(|&r| (r, &bound)));
+            for (reading, policies) in runs {
+                let options = feel_replay::ReplayOptions {
+                    thresholds: vec![0.99],
+                    repeats: 10_000,
+                    seed: 1,
+                    cap: 100,
+                    steps_below_repetition: 0,
+                    exploration: ExplorationOptions {
+                        reading,
+                        joint_wrist: false,
+                        perception: perception.clone(),
+                    },
+                    draws,
+                };
+                let results =
+                    feel_replay::replay(policies, &test, &options, &|_| {}).map_err(|e| e.to_string())?;
+                cells += policies.len();
+                episodes += results.episodes.len();
+            }
+        }
+    }
+    println!(
+        "study grid (reference regime) at β 0.99: {cells} cells, {episodes} episodes in {:.2} s (precompute {precompute:.2} s; {} threads)",
+        started.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    );
     Ok(())
 }
 
@@ -279,7 +393,7 @@ pub fn replay_sweep(root: &Path, policies: &[&str], repeats: u32) -> Result<(), 
         ModelFile::train(&dataset, &ModelOptions::default(), &split, "bench").map_err(|e| e.to_string())?;
     let log_model = model.histograms.log_model();
     let started = Instant::now();
-    let (test, training) = feel_replay::likelihoods(&model, &log_model, &dataset)?;
+    let (test, training) = feel_replay::likelihoods(&model, &log_model, &dataset, &Default::default())?;
     let precompute = started.elapsed().as_secs_f64();
     let boxed: Vec<Box<dyn feel_policy::Policy>> = policies
         .iter()
@@ -288,12 +402,25 @@ pub fn replay_sweep(root: &Path, policies: &[&str], repeats: u32) -> Result<(), 
     let refs: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
     let mut thresholds: Vec<f64> = (0..20).map(|i| f64::from(i) * 0.05).collect();
     thresholds.push(0.99);
-    let options =
-        feel_replay::ReplayOptions { thresholds, repeats, seed: 1, cap: 100, steps_below_repetition: 0 };
+    let options = feel_replay::ReplayOptions {
+        thresholds,
+        repeats,
+        seed: 1,
+        cap: 100,
+        steps_below_repetition: 0,
+        ..Default::default()
+    };
     let started = Instant::now();
     let results = feel_replay::replay(&refs, &test, &options, &|_| {}).map_err(|e| e.to_string())?;
     let seconds = started.elapsed().as_secs_f64();
     let steps: usize = results.episodes.iter().map(|e| e.contacts).sum();
+    // A digest of every episode's outcome, to compare builds.
+    let digest = results.episodes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, e| {
+        [e.true_class, e.decided_class, e.contacts, e.first_location, usize::from(e.capped)]
+            .iter()
+            .fold(h, |h, &v| (h ^ v as u64).wrapping_mul(0x100_0000_01b3))
+    });
+    println!("replay outcome digest {digest:016x}");
     println!(
         "replay {:?} × 21 β × {repeats}: {} episodes, {steps} steps in {seconds:.3} s ({:.0} ns per step; precompute {precompute:.3} s; {} threads)",
         policies,

@@ -115,7 +115,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         for (session, per_location) in sessions.into_iter().enumerate() {
             for (location, log_likelihood) in per_location.into_iter().enumerate() {
                 let source = ContactRef { recording: session as u32, contact: location as u32 };
-                test[class][location].push(TestContact { source, log_likelihood });
+                test[class][location].push(TestContact::located(source, log_likelihood));
             }
         }
     }
@@ -128,6 +128,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         seed,
         cap: 100,
         steps_below_repetition: 0,
+        ..ReplayOptions::default()
     };
     let results = replay(&[passive.as_ref()], &test, &options, &|_| {}).map_err(|e| e.to_string())?;
     for row in summarise(&results.episodes, 1, options.thresholds.len(), classes) {

@@ -16,6 +16,22 @@ fn feel(binary: &Path, args: &[&str]) -> Result<(), String> {
     if status.success() { Ok(()) } else { Err(format!("feel {} failed ({status})", args.join(" "))) }
 }
 
+/// As [`feel`], without echoing the command or its output (many small runs).
+fn feel_quiet(binary: &Path, args: &[&str]) -> Result<(), String> {
+    let output =
+        Command::new(binary).args(args).output().map_err(|e| format!("{}: {e}", binary.display()))?;
+    if output.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "feel {} failed ({}): {}",
+            args.join(" "),
+            output.status,
+            String::from_utf8_lossy(&output.stderr).trim()
+        ))
+    }
+}
+
 /// Builds the release `feel` (if it is not up to date) and returns its path.
 pub fn release_feel(root: &Path) -> Result<PathBuf, String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
@@ -83,8 +99,47 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     ]);
     feel(&binary, &live)?;
     feel(&binary, &["replay", "--model", &model, "--verify", &realtime])?;
+    // The offset placement regime: the test sessions recorded again with every
+    // object rotated one location step (12°) on its base, then the study.
+    let offset = out.join("offset");
+    let step_rad = format!("yaw_offset_rad={}", std::f64::consts::TAU / 30.0);
+    for object in ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"] {
+        for session in 6..=10 {
+            let file = offset.join(format!("{object}-{session:02}.mcap")).display().to_string();
+            let session = session.to_string();
+            let args = [
+                "record",
+                "--object",
+                object,
+                "--session",
+                &session,
+                "--sim",
+                &step_rad,
+                "--force",
+                "--out",
+                &file,
+            ];
+            feel_quiet(&binary, &args)?;
+        }
+    }
+    let regime = format!("offset={}", offset.display());
+    feel(
+        &binary,
+        &[
+            "study",
+            "--model",
+            &model,
+            "--regime",
+            &regime,
+            "--repeats",
+            &repeats,
+            "--force",
+            "--out",
+            &path("study"),
+        ],
+    )?;
     let report = path("report");
-    feel(&binary, &["report", &path("offline"), &realtime, "--force", "--out", &report])?;
+    feel(&binary, &["report", &path("offline"), &realtime, &path("study"), "--force", "--out", &report])?;
     println!(
         "reproduce: done in {:.0} s; model, off-line results ({}) and real-time sessions ({}) are in {}",
         started.elapsed().as_secs_f64(),

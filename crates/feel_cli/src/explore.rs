@@ -41,6 +41,8 @@ pub struct ExploreArgs {
     #[arg(long, default_value_t = 100)]
     cap: usize,
     /// Output: an .mcap file for a single episode, else a folder.
+    #[command(flatten)]
+    perceive: crate::perceive::PerceiveArgs,
     #[arg(long, short = 'o')]
     out: PathBuf,
     /// Replace outputs that exist.
@@ -113,6 +115,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                         label: SessionLabel { object: object.clone(), session, seed: args.seed },
                         policy: policy.as_ref(),
                         threshold,
+                        exploration: args.perceive.options(feel_rig::Protocol::default().locations),
                         cap: args.cap,
                         classes: model.classes.clone(),
                         model_blake3: hash.clone(),

@@ -27,12 +27,14 @@ mod explore;
 mod info;
 mod model;
 mod output;
+mod perceive;
 mod record;
 mod recover;
 mod replay;
 mod report;
 mod rig;
 mod rosbag;
+mod study;
 mod train;
 mod view;
 mod yarp;
@@ -65,6 +67,8 @@ enum Command {
     /// Replay recorded test sessions under exploration policies and belief thresholds (off-line),
     /// or --verify the decisions of a live session.
     Replay(replay::ReplayArgs),
+    /// Why results differ from the paper: one grid of off-line replays at one β over readings × policies × draws × placement regimes × perception (docs/METHOD.md §5).
+    Study(study::StudyArgs),
     /// Figures, tables beside the paper's and provenance from results: index.html, summary.md, SVG/PNG.
     Report(report::ReportArgs),
     /// Explore live on a rig: every contact performed and recorded, with each decision.
@@ -119,6 +123,7 @@ fn main() -> ExitCode {
         Command::Model(command) => model::run(command),
         Command::Classify(args) => classify::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Study(args) => study::run(args),
         Command::Report(args) => report::run(args),
         Command::Explore(args) => explore::run(args),
         Command::Convert(args) => convert::convert(args),
@@ -132,14 +137,31 @@ fn main() -> ExitCode {
         Ok(Outcome::DataLoss) => ExitCode::from(3),
         Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
         Err(error) if error.chain().any(|c| c.downcast_ref::<UsageError>().is_some()) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", error_text(&error));
             ExitCode::from(2)
         }
         Err(error) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", error_text(&error));
             ExitCode::from(1)
         }
     }
+}
+
+/// The error and its causes, each said once: a cause whose text the message
+/// before it already ends with (`file: No such file…`) is not repeated.
+fn error_text(error: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in error.chain() {
+        let part = cause.to_string();
+        if text.ends_with(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
 }
 
 /// A reader that stopped reading our output is not an error of ours.

@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::Args;
 use feel_log::WriterOptions;
 use feel_record::{Pacing, RecordError, RecordOptions, SessionLabel, record_session};
@@ -57,6 +57,10 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
         return Err(crate::usage(format!("--speed must be from 0.001 to 1000000, got {}", args.speed)));
     }
     crate::output::refuse_existing(&args.out, args.force)?;
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("{}: creating its folder {}", args.out.display(), parent.display()))?;
+    }
     let mut rigs = Rigs::new(&args.rig)?;
     if args.stamp_base != 0 && rigs.kind() != crate::rig::RigKind::Sim {
         return Err(crate::UsageError(

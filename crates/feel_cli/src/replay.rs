@@ -4,12 +4,13 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use feel_model::{Dataset, ModelFile, blake3_hex, expand_inputs};
 use feel_policy::{POLICY_NAMES, Policy, policy_by_name};
-use feel_replay::{ReplayOptions, ReplayResults, likelihoods, replay, summarise};
+use feel_replay::{Draws, ReplayOptions, ReplayResults, likelihoods, replay, summarise};
 use feel_tables::Table;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 use crate::output::{Partial, refuse_existing};
+use crate::perceive::{PerceiveArgs, options_json};
 use crate::{Outcome, usage};
 
 /// Most belief thresholds one run may have.
@@ -47,12 +48,38 @@ pub struct ReplayArgs {
     /// Recordings to replay instead of the files named in the model (same contents required).
     #[arg(long)]
     recordings: Vec<PathBuf>,
+    /// Test on these recordings (every session in them) instead of the model's test sessions: e.g. sessions recorded with the object placed differently (feel record --sim yaw_offset_rad=…).
+    #[arg(long, value_name = "PATH")]
+    test_recordings: Vec<PathBuf>,
+    #[command(flatten)]
+    perceive: PerceiveArgs,
+    /// How a test contact is drawn at a location: with replacement, or a per-episode permutation.
+    #[arg(long, value_enum, default_value = "with-replacement")]
+    draws: DrawsArg,
     /// Results folder.
     #[arg(long, short = 'o', required_unless_present = "verify")]
     out: Option<PathBuf>,
     /// Replace the results folder if it exists.
     #[arg(long)]
     force: bool,
+}
+
+/// How off-line replay draws test contacts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DrawsArg {
+    /// Uniformly among the true object's test contacts at the location, each time (default).
+    WithReplacement,
+    /// A per-episode random permutation of them, recycled when exhausted.
+    WithoutReplacement,
+}
+
+impl DrawsArg {
+    pub fn draws(self) -> Draws {
+        match self {
+            DrawsArg::WithReplacement => Draws::WithReplacement,
+            DrawsArg::WithoutReplacement => Draws::WithoutReplacement,
+        }
+    }
 }
 
 /// Parses `0:0.05:0.95,0.99`.
@@ -205,6 +232,24 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
 }
 
+/// The bounds every replay-like command puts on repetitions and the cap.
+pub fn check_repeats_and_cap(repeats: u32, cap: usize) -> Result<()> {
+    if !(1..=10_000_000).contains(&repeats) {
+        return Err(usage(format!("--repeats {repeats} is not 1 to 10,000,000")));
+    }
+    if !(1..=100_000).contains(&cap) {
+        return Err(usage(format!("--cap {cap} is not 1 to 100,000")));
+    }
+    Ok(())
+}
+
+/// A model file and its bytes (whose BLAKE3 results record).
+pub fn read_model(path: &Path) -> Result<(ModelFile, Vec<u8>)> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let model = ModelFile::from_bytes(path, &bytes)?;
+    Ok((model, bytes))
+}
+
 pub fn run(args: ReplayArgs) -> Result<Outcome> {
     if !args.verify.is_empty() {
         return verify(&args);
@@ -217,18 +262,26 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
         "all" => u32::MAX,
         n => n.parse().with_context(|| format!("--steps-repeats '{n}': expected a number or all"))?,
     };
-    if !(1..=10_000_000).contains(&args.repeats) {
-        return Err(usage(format!("--repeats {} is not 1 to 10,000,000", args.repeats)));
-    }
-    if !(1..=100_000).contains(&args.cap) {
-        return Err(usage(format!("--cap {} is not 1 to 100,000", args.cap)));
-    }
-    let model_bytes =
-        std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
-    let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
+    check_repeats_and_cap(args.repeats, args.cap)?;
+    let (model, model_bytes) = read_model(&args.model)?;
     let dataset = model_recordings(&model, &args.recordings)?;
     let log_model = model.histograms.log_model();
-    let (test, training) = likelihoods(&model, &log_model, &dataset).map_err(anyhow::Error::msg)?;
+    let exploration = args.perceive.options(dataset.locations);
+    let (test, training, test_dataset) = if args.test_recordings.is_empty() {
+        let (test, training) =
+            likelihoods(&model, &log_model, &dataset, &exploration).map_err(anyhow::Error::msg)?;
+        (test, training, None)
+    } else {
+        let test_dataset = Dataset::load(&expand_inputs(&args.test_recordings)?)?;
+        let scoring = feel_replay::Scoring::for_options(&exploration);
+        let test = feel_replay::test_set(&model, &log_model, &test_dataset, scoring, true)
+            .map_err(anyhow::Error::msg)?;
+        let training =
+            feel_replay::training_likelihoods(&model, &log_model, &dataset).map_err(anyhow::Error::msg)?;
+        (test, training, Some(test_dataset))
+    };
+    let separate_tests = test_dataset.is_some();
+    let dataset = test_dataset.unwrap_or(dataset);
     let boxed: Vec<Box<dyn Policy>> =
         names.iter().filter_map(|n| policy_by_name(n, Some(&training))).collect();
     let policies: Vec<&dyn Policy> = boxed.iter().map(|b| b.as_ref()).collect();
@@ -238,6 +291,8 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
         seed: args.seed,
         cap: args.cap,
         steps_below_repetition: steps_below,
+        exploration,
+        draws: args.draws.draws(),
     };
 
     let total = (policies.len() * options.thresholds.len()) as u64 * u64::from(options.repeats);
@@ -256,21 +311,24 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
         "feel_version": env!("CARGO_PKG_VERSION"),
         "command": "replay",
         "model": { "path": args.model.display().to_string(), "blake3": blake3_hex(&model_bytes) },
-        "model_options": format!("{:?}", model.histograms.options),
-        "split": model.split.description,
+        "model_options": serde_json::to_value(&model.histograms.options)?,
+        "split": if separate_tests { "the model's training sessions; tested on --test-recordings".to_owned() } else { model.split.description.clone() },
         "policies": names,
         "thresholds": options.thresholds,
         "repeats": options.repeats,
         "seed": options.seed,
         "cap": options.cap,
         "steps_repeats": args.steps_repeats,
+        "exploration": options_json(&options.exploration),
+        "draws": options.draws.name(),
         "classes": model.classes,
         "recordings": dataset.sessions.iter().map(|s| json!({
             "path": s.path.display().to_string(),
             "blake3": s.blake3,
             "object": s.object,
             "session": s.session,
-            "test": model.split.is_test(s.session),
+            "rig": s.rig_kind,
+            "test": separate_tests || model.split.is_test(s.session),
         })).collect::<Vec<_>>(),
     });
     let run_path = folder.join("run.json");
@@ -278,6 +336,12 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
         .with_context(|| format!("writing {}", run_path.display()))?;
     partial.commit()?;
 
+    out!(
+        "reading {}, perception {}, draws {}",
+        options.exploration.reading.name(),
+        options.exploration.perception.name(),
+        options.draws.name()
+    );
     out!("policy        β      error % (mean ± sd over objects)   contacts (mean ± sd)   capped");
     for row in summarise(&results.episodes, names.len(), options.thresholds.len(), model.classes.len()) {
         out!(
@@ -315,7 +379,15 @@ fn write_results(
         .bool("correct", e.iter().map(|x| x.true_class == x.decided_class).collect())
         .u32("contacts", e.iter().map(|x| x.contacts as u32).collect())
         .bool("capped", e.iter().map(|x| x.capped).collect())
-        .u32("first_location", e.iter().map(|x| x.first_location as u32).collect());
+        .u32("first_location", e.iter().map(|x| x.first_location as u32).collect())
+        .u32("distinct_locations", e.iter().map(|x| x.diagnostics.distinct_locations).collect())
+        .u32("map_changes", e.iter().map(|x| x.diagnostics.map_changes).collect())
+        .str("reading", e.iter().map(|_| options.exploration.reading.name().to_owned()).collect())
+        .str("perception", e.iter().map(|_| options.exploration.perception.name().to_owned()).collect())
+        .str("draws", e.iter().map(|_| options.draws.name().to_owned()).collect());
+    if matches!(options.exploration.perception, feel_policy::Perception::WhatWhere { .. }) {
+        episodes.i64("yaw_offset", e.iter().map(|x| x.diagnostics.yaw_offset.unwrap_or(0)).collect());
+    }
     episodes.write_parquet(&out.join("episodes.parquet"))?;
 
     // One row per step of the episodes whose steps were kept.
@@ -389,6 +461,35 @@ fn write_results(
         .f64("mean_interestingness", rows.iter().map(|r| r.mean).collect())
         .u64("steps", rows.iter().map(|r| r.steps).collect());
     interest.write_parquet(&out.join("interestingness.parquet"))?;
+
+    // One row per (policy, β, class, location): how often it was touched.
+    let mut visit_rows: Vec<(&str, f64, &str, u32, u64, f64)> = Vec::new();
+    for v in &results.visits {
+        for (n, class) in classes.iter().enumerate() {
+            let total: u64 = v.contacts[n].iter().sum();
+            for (location, &count) in v.contacts[n].iter().enumerate() {
+                let fraction = if total == 0 { f64::NAN } else { count as f64 / total as f64 };
+                let row = (
+                    names[v.policy],
+                    options.thresholds[v.threshold],
+                    class.as_str(),
+                    location as u32,
+                    count,
+                    fraction,
+                );
+                visit_rows.push(row);
+            }
+        }
+    }
+    let mut visits = Table::new();
+    visits
+        .str("policy", visit_rows.iter().map(|r| r.0.to_owned()).collect())
+        .f64("threshold", visit_rows.iter().map(|r| r.1).collect())
+        .str("class", visit_rows.iter().map(|r| r.2.to_owned()).collect())
+        .u32("location", visit_rows.iter().map(|r| r.3).collect())
+        .u64("contacts", visit_rows.iter().map(|r| r.4).collect())
+        .f64("fraction", visit_rows.iter().map(|r| r.5).collect());
+    visits.write_parquet(&out.join("visits.parquet"))?;
     Ok(())
 }
 

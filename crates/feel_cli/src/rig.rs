@@ -80,6 +80,9 @@ pub struct RigArgs {
     /// Which rig to drive.
     #[arg(long, value_enum, default_value = "sim")]
     rig: RigKind,
+    /// Simulator parameter NAME=VALUE, repeatable (e.g. yaw_offset_rad=0.2094 places the object rotated 12°); recorded in the metadata.
+    #[arg(long = "sim", value_name = "NAME=VALUE")]
+    sim: Vec<String>,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -88,6 +91,7 @@ pub struct RigArgs {
 /// keyed by object and session), one connection to the ROS 2 drivers for all.
 pub struct Rigs {
     args: RigArgs,
+    sim: SimOptions,
     ros2: Option<Ros2Rig>,
 }
 
@@ -102,7 +106,23 @@ impl Rigs {
         if !uses_ros2 && gave_ros2_options {
             return Err(UsageError("--rig-config and --zenoh-* go with --rig ros2".into()).into());
         }
-        Ok(Rigs { args: args.clone(), ros2: None })
+        if uses_ros2 && !args.sim.is_empty() {
+            return Err(
+                UsageError("--sim sets simulator parameters; it does not go with --rig ros2".into()).into()
+            );
+        }
+        let mut sim = SimOptions::default();
+        for setting in &args.sim {
+            let Some((name, value)) = setting.split_once('=') else {
+                return Err(UsageError(format!("--sim '{setting}': expected NAME=VALUE")).into());
+            };
+            let value: f64 = value
+                .trim()
+                .parse()
+                .map_err(|_| UsageError(format!("--sim '{setting}': '{value}' is not a number")))?;
+            sim.set(name.trim(), value).map_err(UsageError)?;
+        }
+        Ok(Rigs { args: args.clone(), sim, ros2: None })
     }
 
     pub fn kind(&self) -> RigKind {
@@ -112,7 +132,7 @@ impl Rigs {
     /// The rig for `object`'s session `session`.
     pub fn get(&mut self, object: &str, session: u32, seed: u64) -> Result<Box<dyn Rig + '_>> {
         match self.args.rig {
-            RigKind::Sim => Ok(Box::new(SimRig::new(object, session, seed, SimOptions::default())?)),
+            RigKind::Sim => Ok(Box::new(SimRig::new(object, session, seed, self.sim.clone())?)),
             RigKind::Ros2 => {
                 if self.ros2.is_none() {
                     let (config, zenoh) = self.args.zenoh.resolve()?;

@@ -87,9 +87,15 @@ fn unknown_object_is_a_clear_error() {
 
 #[test]
 fn unwritable_output_names_the_file() {
-    let output = record("box1", 1, Path::new("/nonexistent-folder/box1.mcap"));
+    // A missing folder is made; one that cannot be (a file is in the way) is named.
+    let blocker = scratch("a-file");
+    std::fs::write(&blocker, b"not a folder").unwrap();
+    let out = blocker.join("box1.mcap");
+    let output = record("box1", 1, &out);
     assert_eq!(output.status.code(), Some(1));
-    assert!(text(&output.stderr).contains("/nonexistent-folder/box1.mcap"), "{}", text(&output.stderr));
+    assert!(text(&output.stderr).contains(&out.display().to_string()), "{}", text(&output.stderr));
+    let made = scratch("made-for-it").join("deeper").join("box1.mcap");
+    assert!(record("box1", 1, &made).status.success());
     assert_no_panic(&output);
 }
 
@@ -232,7 +238,7 @@ fn train_show_classify_on_the_reference_recordings() {
     assert!(report.contains("of 900 contacts"), "{report}");
     let error: f64 =
         report.split("error ").nth(1).and_then(|s| s.split(' ').next()).and_then(|s| s.parse().ok()).unwrap();
-    // The calibrated regime of the simulator (SPEC §7, issue: 20–40 %).
+    // The calibrated regime of the simulator (METHOD.md §7, issue: 20–40 %).
     assert!((20.0..=40.0).contains(&error), "single-contact error {error} %");
     assert_eq!(report.lines().filter(|l| l.trim_start().starts_with(char::is_numeric)).count(), 30);
 }
@@ -331,15 +337,16 @@ fn record_train_replay_explore_verify() {
     let first = replay_into(&model, &a, Some("1"));
     assert!(first.status.success(), "{}", text(&first.stderr));
     assert!(replay_into(&model, &b, None).status.success());
-    for file in ["episodes.parquet", "steps.parquet", "interestingness.parquet", "run.json"] {
+    for file in ["episodes.parquet", "steps.parquet", "interestingness.parquet", "visits.parquet", "run.json"]
+    {
         let (x, y) = (std::fs::read(a.join(file)).unwrap(), std::fs::read(b.join(file)).unwrap());
         assert!(!x.is_empty());
         assert_eq!(x, y, "{file} differs between RAYON_NUM_THREADS=1 and the default");
     }
     let summary = text(&first.stdout);
-    // 4 policies × 4 thresholds, one summary row each.
-    assert_eq!(summary.lines().skip(1).filter(|l| l.contains(" ± ")).count(), 16, "{summary}");
-    for policy in ["passive", "familiarity", "novelty", "infogain"] {
+    // 5 policies × 4 thresholds, one summary row each.
+    assert_eq!(summary.lines().skip(2).filter(|l| l.contains(" ± ")).count(), 20, "{summary}");
+    for policy in ["passive", "sweep", "familiarity", "novelty", "infogain"] {
         assert!(summary.contains(policy), "{summary}");
     }
     let run_json: serde_json::Value =
@@ -504,7 +511,7 @@ fn report_and_view(set: &Path, model: &Path, other: &Path, offline: &Path, batch
         .arg(&rrd));
     assert!(output.status.success(), "{}", text(&output.stderr));
     let said = text(&output.stdout);
-    assert!(said.contains("logged 2 sessions") && said.contains("16 replay episodes"), "{said}");
+    assert!(said.contains("logged 2 sessions") && said.contains("20 replay episodes"), "{said}");
     let bytes = std::fs::read(&rrd).unwrap();
     assert!(
         bytes.len() > 10_000 && bytes.starts_with(b"RRF2"),
@@ -1259,4 +1266,125 @@ fn strict_tables_name_the_row_and_column() {
         assert!(text(&output.stderr).contains(expected), "{name}={value}: {}", text(&output.stderr));
         assert!(!scratch("x").exists() && !Path::new("/tmp/x/session-07.mcap").exists());
     }
+}
+
+#[test]
+fn readings_what_where_regimes_and_the_study() {
+    // Sessions 1–3 of every object; train on 1–2, test on 3; session 3 again
+    // with every object rotated one location step on its base.
+    let set = scratch("study-set");
+    let offset = scratch("study-offset");
+    let step = format!("yaw_offset_rad={}", std::f64::consts::TAU / 30.0);
+    for object in ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"] {
+        for session in 1..=3 {
+            let output = record(object, session, &set.join(format!("{object}-{session}.mcap")));
+            assert!(output.status.success(), "{}", text(&output.stderr));
+        }
+        let out = offset.join(format!("{object}-3.mcap"));
+        let output = run(feel()
+            .args(["record", "--object", object, "--session", "3", "--sim", &step, "--out"])
+            .arg(&out));
+        assert!(output.status.success(), "{}", text(&output.stderr));
+        let meta = Recording::open(&out).unwrap().meta;
+        assert_eq!(meta.rig_params["yaw_offset_rad"].parse::<f64>().unwrap(), std::f64::consts::TAU / 30.0);
+    }
+    // The default regime records no offset parameter at all.
+    assert!(
+        !Recording::open(&set.join("box1-3.mcap")).unwrap().meta.rig_params.contains_key("yaw_offset_rad")
+    );
+    let bad = run(feel()
+        .args(["record", "--object", "box1", "--session", "1", "--sim", "no_such=1", "--out"])
+        .arg(scratch("x.mcap")));
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
+    assert!(text(&bad.stderr).contains("unknown sim parameter 'no_such'"), "{}", text(&bad.stderr));
+
+    let model = scratch("study.feel");
+    let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "1-2", "--out"]).arg(&model));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+
+    // A reading, what-where perception and draws without replacement, twice
+    // with different thread counts: identical bytes, options recorded.
+    let replay = |out: &Path, threads: &str| {
+        run(feel()
+            .args(["replay", "--model"])
+            .arg(&model)
+            .args(["--policy", "all", "--thresholds", "0.5,0.99", "--repeats", "200"])
+            .args(["--reading", "joint-pair", "--perception", "what-where", "--draws", "without-replacement"])
+            .arg("--test-recordings")
+            .arg(&offset)
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("--out")
+            .arg(out))
+    };
+    let (a, b) = (scratch("ww-a"), scratch("ww-b"));
+    let output = replay(&a, "1");
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert!(replay(&b, "2").status.success());
+    for file in ["episodes.parquet", "steps.parquet", "visits.parquet", "run.json"] {
+        assert_eq!(std::fs::read(a.join(file)).unwrap(), std::fs::read(b.join(file)).unwrap(), "{file}");
+    }
+    let run_json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run_json["exploration"]["reading"], "joint-pair");
+    assert_eq!(run_json["exploration"]["perception"], "what-where");
+    assert_eq!(run_json["draws"], "without-replacement");
+    assert_eq!(run_json["model_options"]["bins"], 100, "model options are a JSON object");
+    assert!(
+        run_json["recordings"].as_array().unwrap().iter().all(|r| r["test"] == true && r["rig"] == "sim")
+    );
+    let episodes = feel_tables::ReadTable::open(&a.join("episodes.parquet")).unwrap();
+    let offsets = episodes.i64("yaw_offset").unwrap();
+    assert_eq!(offsets.len(), 5 * 2 * 200);
+    let distinct = episodes.u32("distinct_locations").unwrap();
+    let contacts = episodes.u32("contacts").unwrap();
+    assert!(distinct.iter().zip(&contacts).all(|(d, c)| d <= c && *d >= 1));
+
+    // Live exploration under a reading and what-where, verified bit for bit.
+    let live = scratch("ww-live.mcap");
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args(["--object", "triangle", "--policy", "novelty", "--threshold", "0.9"])
+        .args(["--reading", "location-max", "--perception", "what-where", "--out"])
+        .arg(&live));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let recording = Recording::open(&live).unwrap();
+    assert_eq!(recording.meta.extra["explore.reading"], "location-max");
+    assert!(recording.decisions.iter().all(|d| d.reading == "location-max" && d.perception == "what-where"));
+    let verify = run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&live));
+    assert!(verify.status.success(), "{}", text(&verify.stderr));
+
+    // The study: 2 regimes × 2 perceptions × 2 draws × (3 + 2 policies × 4 readings).
+    let study = scratch("study");
+    let regime = format!("offset={}", offset.display());
+    let output = run(feel()
+        .args(["study", "--model"])
+        .arg(&model)
+        .args(["--regime", &regime, "--repeats", "60", "--out"])
+        .arg(&study));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let table = feel_tables::ReadTable::open(&study.join("study.parquet")).unwrap();
+    assert_eq!(table.rows(), 2 * 2 * 2 * (3 + 2 * 4));
+    let (policy, reading, distinct) = (
+        table.str("policy").unwrap(),
+        table.str("reading").unwrap(),
+        table.f64("distinct_locations_mean").unwrap(),
+    );
+    for i in 0..table.rows() {
+        if policy[i] == "familiarity" && reading[i] == "located" {
+            assert_eq!(
+                distinct[i], 1.0,
+                "familiarity under the located reading never leaves its first location"
+            );
+        }
+    }
+    // The report says where results come from and why they differ.
+    let report = scratch("study-report");
+    let output = run(feel().arg("report").arg(&a).arg(&study).arg("--out").arg(&report));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let summary = std::fs::read_to_string(report.join("summary.md")).unwrap();
+    assert!(summary.contains("## Why results differ from the paper"), "{summary}");
+    assert!(summary.contains("comes from feel's simulator"), "{summary}");
+    assert!(summary.contains("In the offset regime"), "{summary}");
+    assert!(!summary.contains("SPEC"), "{summary}");
 }

@@ -1,4 +1,4 @@
-//! The real-time experiment (paper §IV-B, SPEC §5): the exploration loop of
+//! The real-time experiment (paper §IV-B, METHOD.md §5): the exploration loop of
 //! [`feel_replay::run_episode`] driving a live rig. Every contact is really
 //! performed and recorded with the usual channels, and each step's decision
 //! state is recorded on `/feel/decision`, so [`verify`] can re-derive every
@@ -10,10 +10,11 @@ use std::path::{Path, PathBuf};
 
 use feel_log::{Decision, Header, LogError, Recording, SessionWriter, Time, WriterOptions};
 use feel_perception::LogModel;
-use feel_policy::{EpisodeRng, Policy};
+use feel_policy::{EpisodeRng, ExplorationOptions, Perception, Policy, Reading};
 use feel_record::{SessionLabel, session_meta};
 use feel_replay::{
-    ContactRef, EpisodeConfig, EpisodeEnd, StepView, Touch, Touched, episode_rng, run_episode,
+    ContactRef, EpisodeConfig, EpisodeEnd, Scoring, StepView, TestContact, Touch, Touched, episode_rng,
+    run_episode, score_contact,
 };
 use feel_rig::{Protocol, Rig, RigError, perform_contact};
 use thiserror::Error;
@@ -55,6 +56,8 @@ pub struct ExploreSpec<'a> {
     pub policy: &'a dyn Policy,
     /// Belief threshold.
     pub threshold: f64,
+    /// Reading and perception.
+    pub exploration: ExplorationOptions,
     /// Most contacts.
     pub cap: usize,
     /// The model's class names.
@@ -68,8 +71,9 @@ struct LiveRig<'a> {
     writer: &'a RefCell<SessionWriter<std::io::BufWriter<std::fs::File>>>,
     protocol: Protocol,
     model: &'a LogModel,
+    options: &'a ExplorationOptions,
     contacts: u32,
-    likelihood: Vec<f64>,
+    scored: Option<TestContact>,
     /// Stamp of the last sample written; the step's decision carries it.
     last_stamp: &'a Cell<u64>,
 }
@@ -85,10 +89,12 @@ impl Touch for LiveRig<'_> {
         if let Some(last) = run.samples.last() {
             self.last_stamp.set(last.stamp_nanos);
         }
-        self.model
-            .contact_log_likelihood_into(location, &run.matrix(), &mut self.likelihood)
-            .map_err(|e| ExploreError::Score { contact: index, reason: e.to_string() })?;
-        Ok(Touched { log_likelihood: &self.likelihood, source: ContactRef { recording: 0, contact: index } })
+        let source = ContactRef { recording: 0, contact: index };
+        let scored =
+            score_contact(self.model, location, &run.matrix(), Scoring::for_options(self.options), source)
+                .map_err(|e| ExploreError::Score { contact: index, reason: e.to_string() })?;
+        let scored = self.scored.insert(scored);
+        Ok(Touched { evidence: scored.evidence(), source })
     }
 }
 
@@ -99,6 +105,9 @@ fn decision(
     episode: u32,
     view: &StepView<'_>,
 ) -> Decision {
+    let exploration = view.exploration;
+    let options = exploration.options();
+    let map = exploration.posterior().map_class();
     Decision {
         header: Header { stamp: Time::from_nanos(0), frame_id: String::new() },
         episode,
@@ -114,7 +123,50 @@ fn decision(
         capped: view.done.is_some_and(|(_, capped)| capped),
         next_location: view.next_location.map_or(-1, |l| l as i16),
         decided_class: view.done.map_or(String::new(), |(c, _)| classes[c].clone()),
+        reading: options.reading.name().into(),
+        perception: options.perception.name().into(),
+        yaw_offset: exploration.yaw_offset(map).map_or(0, |k| k as i16),
     }
+}
+
+/// The metadata keys that record how a live episode perceived and read its
+/// beliefs.
+pub fn exploration_meta(options: &ExplorationOptions) -> Vec<(String, String)> {
+    let mut keys = vec![
+        ("explore.reading".to_owned(), options.reading.name().to_owned()),
+        ("explore.joint_wrist".to_owned(), options.joint_wrist.to_string()),
+        ("explore.perception".to_owned(), options.perception.name().to_owned()),
+    ];
+    if let Perception::WhatWhere { offsets } = &options.perception {
+        let text: Vec<String> = offsets.iter().map(i64::to_string).collect();
+        keys.push(("explore.yaw_offsets".to_owned(), text.join(",")));
+    }
+    keys
+}
+
+/// The options recorded by [`exploration_meta`]; a session recorded before
+/// they existed reads as the located reading and perception.
+pub fn exploration_options_from_meta(extra: &BTreeMap<String, String>) -> Result<ExplorationOptions, String> {
+    let mut options = ExplorationOptions::default();
+    if let Some(r) = extra.get("explore.reading") {
+        options.reading = Reading::from_name(r).ok_or_else(|| format!("unknown explore.reading '{r}'"))?;
+    }
+    if let Some(w) = extra.get("explore.joint_wrist") {
+        options.joint_wrist = w.parse().map_err(|_| format!("bad explore.joint_wrist '{w}'"))?;
+    }
+    match extra.get("explore.perception").map(String::as_str) {
+        None | Some("located") => {}
+        Some("what-where") => {
+            let text = extra.get("explore.yaw_offsets").ok_or("what-where without explore.yaw_offsets")?;
+            let offsets = text
+                .split(',')
+                .map(|k| k.trim().parse::<i64>().map_err(|_| format!("bad yaw offset '{k}'")))
+                .collect::<Result<Vec<_>, _>>()?;
+            options.perception = Perception::WhatWhere { offsets };
+        }
+        Some(other) => return Err(format!("unknown explore.perception '{other}'")),
+    }
+    Ok(options)
 }
 
 /// Runs one live episode on `rig` and records it, with its decisions, to `out`.
@@ -133,6 +185,7 @@ pub fn explore(
         ("explore.model_blake3".to_owned(), spec.model_blake3.clone()),
         ("explore.stream".to_owned(), "seed, policy, threshold, session".to_owned()),
     ]);
+    meta.extra.extend(exploration_meta(&spec.exploration));
     let writer = RefCell::new(SessionWriter::create(out, &meta, WriterOptions::default())?);
     let mut rng = episode_rng(spec.label.seed, spec.policy.name(), spec.threshold, spec.label.session);
     let config = EpisodeConfig {
@@ -141,6 +194,7 @@ pub fn explore(
         cap: spec.cap,
         classes: spec.classes.len(),
         locations: protocol.locations,
+        exploration: &spec.exploration,
     };
     let last_stamp = Cell::new(0u64);
     let mut live = LiveRig {
@@ -148,8 +202,9 @@ pub fn explore(
         writer: &writer,
         protocol: protocol.clone(),
         model,
+        options: &spec.exploration,
         contacts: 0,
-        likelihood: vec![0.0; spec.classes.len()],
+        scored: None,
         last_stamp: &last_stamp,
     };
     let mut failure: Option<LogError> = None;
@@ -157,7 +212,7 @@ pub fn explore(
     let mut on_step = |view: &StepView<'_>| {
         let mut d = decision(spec.policy.name(), spec.threshold, &spec.classes, 0, view);
         if uses_interest {
-            d.interestingness = view.exploration.interestingness().to_vec();
+            d.interestingness = view.exploration.location_interestingness().to_vec();
         }
         // Stamped with the last sample of the step's contact.
         if failure.is_none()
@@ -219,6 +274,7 @@ pub fn verify(
     let threshold: f64 =
         get("explore.threshold")?.parse().map_err(|_| mismatch("bad explore.threshold".into()))?;
     let cap: usize = get("explore.cap")?.parse().map_err(|_| mismatch("bad explore.cap".into()))?;
+    let options = exploration_options_from_meta(extra).map_err(&mismatch)?;
     if recording.decisions.is_empty() {
         return Err(mismatch("it holds no /feel/decision messages".into()));
     }
@@ -229,8 +285,9 @@ pub fn verify(
         decisions: &'a [Decision],
         contacts: &'a BTreeMap<u32, &'a feel_log::ContactWindow>,
         model: &'a LogModel,
+        options: &'a ExplorationOptions,
         step: usize,
-        likelihood: Vec<f64>,
+        scored: Option<TestContact>,
         /// What the reader lost, if anything.
         lost: Option<&'a str>,
     }
@@ -258,22 +315,27 @@ pub fn verify(
             let contact = self.contacts.get(&d.contact_index).ok_or_else(|| {
                 format!("step {}: contact {} is not in the recording", self.step + 1, d.contact_index)
             })?;
-            self.model
-                .contact_log_likelihood_into(location, &contact.matrix, &mut self.likelihood)
-                .map_err(|e| e.to_string())?;
+            let source = ContactRef { recording: 0, contact: d.contact_index };
+            let scored = score_contact(
+                self.model,
+                location,
+                &contact.matrix,
+                Scoring::for_options(self.options),
+                source,
+            )
+            .map_err(|e| e.to_string())?;
             self.step += 1;
-            Ok(Touched {
-                log_likelihood: &self.likelihood,
-                source: ContactRef { recording: 0, contact: d.contact_index },
-            })
+            let scored = self.scored.insert(scored);
+            Ok(Touched { evidence: scored.evidence(), source })
         }
     }
     let mut replayed = Replayed {
         decisions: &recording.decisions,
         contacts: &contacts,
         model,
+        options: &options,
         step: 0,
-        likelihood: vec![0.0; classes.len()],
+        scored: None,
         lost: recording.problems.first().map(String::as_str),
     };
     let mut rng = episode_rng(recording.meta.seed, policy.name(), threshold, recording.meta.session);
@@ -283,6 +345,7 @@ pub fn verify(
         cap,
         classes: classes.len(),
         locations: recording.meta.protocol.locations,
+        exploration: &options,
     };
     let mut first_difference: Option<String> = None;
     let decisions = &recording.decisions;
@@ -294,7 +357,7 @@ pub fn verify(
         let Some(recorded) = decisions.get(view.step - 1) else { return };
         let mut derived = decision(policy.name(), threshold, classes, recorded.episode, view);
         if uses_interest {
-            derived.interestingness = view.exploration.interestingness().to_vec();
+            derived.interestingness = view.exploration.location_interestingness().to_vec();
         }
         derived.header = recorded.header.clone();
         if derived != *recorded {
@@ -367,6 +430,7 @@ mod tests {
             label: SessionLabel { object: "box1".into(), session: 200, seed: 1 },
             policy: policy.as_ref(),
             threshold: 0.99,
+            exploration: ExplorationOptions::default(),
             cap: 100,
             classes: classes.clone(),
             model_blake3: "ab".repeat(32),

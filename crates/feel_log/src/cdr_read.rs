@@ -36,6 +36,11 @@ impl<'a> CdrReader<'a> {
         self.take(pad).map(|_| ())
     }
 
+    /// True once nothing but alignment padding is left.
+    pub fn at_end(&self) -> bool {
+        self.body.len() - self.at < 4
+    }
+
     fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
         let left = self.body.len() - self.at;
         if n > left {
@@ -295,7 +300,7 @@ pub fn read_contact(message: &[u8]) -> Result<Contact, String> {
 /// Reads a `feel_msgs/msg/Decision`.
 pub fn read_decision(message: &[u8]) -> Result<Decision, String> {
     let mut r = CdrReader::new(message)?;
-    Ok(Decision {
+    let mut d = Decision {
         header: header(&mut r)?,
         episode: r.u32()?,
         step: r.u32()?,
@@ -310,7 +315,20 @@ pub fn read_decision(message: &[u8]) -> Result<Decision, String> {
         capped: r.bool()?,
         next_location: r.i16()?,
         decided_class: r.str()?.to_owned(),
-    })
+        reading: String::new(),
+        perception: String::new(),
+        yaw_offset: 0,
+    };
+    // Fields added later: absent in older recordings.
+    if r.at_end() {
+        d.reading = "located".into();
+        d.perception = "located".into();
+    } else {
+        d.reading = r.str()?.to_owned();
+        d.perception = r.str()?.to_owned();
+        d.yaw_offset = r.i16()?;
+    }
+    Ok(d)
 }
 
 #[cfg(test)]
@@ -367,8 +385,51 @@ mod tests {
             capped: false,
             next_location: -1,
             decided_class: "box2".into(),
+            reading: "joint-pair".into(),
+            perception: "what-where".into(),
+            yaw_offset: -1,
         };
         assert_eq!(read_decision(&encode(&decision).unwrap()).unwrap(), decision);
+    }
+
+    #[test]
+    fn a_decision_recorded_before_the_reading_fields_reads_as_located() {
+        #[derive(serde::Serialize)]
+        struct Old {
+            header: Header,
+            episode: u32,
+            step: u32,
+            contact_index: u32,
+            location_index: u8,
+            policy: String,
+            threshold: f64,
+            classes: Vec<String>,
+            posterior: Vec<f64>,
+            interestingness: Vec<f64>,
+            done: bool,
+            capped: bool,
+            next_location: i16,
+            decided_class: String,
+        }
+        let old = Old {
+            header: Header { stamp: Time { sec: 1, nanosec: 0 }, frame_id: String::new() },
+            episode: 0,
+            step: 1,
+            contact_index: 0,
+            location_index: 3,
+            policy: "passive".into(),
+            threshold: 0.5,
+            classes: vec!["a".into()],
+            posterior: vec![1.0],
+            interestingness: vec![],
+            done: true,
+            capped: false,
+            next_location: -1,
+            decided_class: "a".into(),
+        };
+        let d = read_decision(&encode(&old).unwrap()).unwrap();
+        assert_eq!((d.reading.as_str(), d.perception.as_str(), d.yaw_offset), ("located", "located", 0));
+        assert_eq!(d.decided_class, "a");
     }
 
     #[test]

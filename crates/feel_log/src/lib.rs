@@ -68,7 +68,7 @@ pub const HAND_JOINTS: [&str; 8] = [
 /// Table joints, in message order.
 pub const TABLE_JOINTS: [&str; 4] = ["table_x", "table_y", "table_z", "table_yaw"];
 
-/// The columns of a contact matrix (SPEC §1): finger 1, finger 2, finger 3,
+/// The columns of a contact matrix (METHOD.md §1): finger 1, finger 2, finger 3,
 /// spread (from `/hand/joint_states`), wrist yaw (from `/table/joint_states`).
 pub const MATRIX_COLUMNS: [&str; 5] =
     ["bh_j12_joint", "bh_j22_joint", "bh_j32_joint", "bh_j11_joint", "table_yaw"];

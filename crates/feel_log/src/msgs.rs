@@ -127,6 +127,12 @@ pub struct Decision {
     pub next_location: i16,
     /// Decided class when done, else empty.
     pub decided_class: String,
+    /// Reading of Eq. 9 (`located` when recorded before the field existed).
+    pub reading: String,
+    /// `located` or `what-where`.
+    pub perception: String,
+    /// What-where: MAP yaw offset of the MAP class, location steps.
+    pub yaw_offset: i16,
 }
 
 /// Encodes a message as CDR (little endian, with the encapsulation header).

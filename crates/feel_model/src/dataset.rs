@@ -22,6 +22,10 @@ pub struct SessionData {
     pub session: u32,
     /// Problems the reader reported (a partly recovered file).
     pub problems: Vec<String>,
+    /// The rig it was recorded on (`sim`, `ros2`, `import`, …).
+    pub rig_kind: String,
+    /// The rig's parameters, as recorded.
+    pub rig_params: std::collections::BTreeMap<String, String>,
     /// Complete contacts: (contact index, location, matrix).
     pub contacts: Vec<(u32, usize, Vec<[f64; CHANNELS]>)>,
 }
@@ -39,7 +43,7 @@ pub struct Dataset {
     pub sessions: Vec<SessionData>,
 }
 
-/// Class order: the paper's six first (SPEC §1), then any others by name.
+/// Class order: the paper's six first (METHOD.md §1), then any others by name.
 fn class_order(names: &BTreeSet<String>) -> Vec<String> {
     let mut classes: Vec<String> =
         OBJECT_NAMES.iter().filter(|n| names.contains(**n)).map(|n| (*n).to_owned()).collect();
@@ -50,13 +54,24 @@ fn class_order(names: &BTreeSet<String>) -> Vec<String> {
 impl Dataset {
     /// Reads every file. All must share one protocol.
     pub fn load(files: &[PathBuf]) -> Result<Dataset, ModelError> {
+        use rayon::prelude::*;
+        // Files are read in parallel; everything that depends on their
+        // order (the first error, duplicates, the protocol) is decided in
+        // the order given, so the result is the same on any thread count.
+        let read: Vec<Result<(Recording, String), ModelError>> = files
+            .par_iter()
+            .map(|path| {
+                let bytes =
+                    std::fs::read(path).map_err(|source| ModelError::Io { path: path.clone(), source })?;
+                let blake3 = crate::blake3_hex(&bytes);
+                Ok((Recording::from_bytes(path, &bytes)?, blake3))
+            })
+            .collect();
         let mut sessions = Vec::new();
         let mut protocol: Option<(usize, usize, PathBuf)> = None;
         let mut seen: std::collections::BTreeMap<String, PathBuf> = std::collections::BTreeMap::new();
-        for path in files {
-            let bytes =
-                std::fs::read(path).map_err(|source| ModelError::Io { path: path.clone(), source })?;
-            let blake3 = crate::blake3_hex(&bytes);
+        for (path, read) in files.iter().zip(read) {
+            let (recording, blake3) = read?;
             if let Some(first) = seen.insert(blake3.clone(), path.clone()) {
                 return Err(ModelError::Mismatch(format!(
                     "{} and {} are the same recording (BLAKE3 {}): it would count twice",
@@ -65,7 +80,6 @@ impl Dataset {
                     &blake3[..16]
                 )));
             }
-            let recording = Recording::from_bytes(path, &bytes)?;
             if let Some(c) =
                 recording.contacts.iter().find(|c| c.matrix.iter().flatten().any(|v| !v.is_finite()))
             {
@@ -96,6 +110,8 @@ impl Dataset {
                 object: recording.meta.object.clone(),
                 session: recording.meta.session,
                 problems: recording.problems.clone(),
+                rig_kind: recording.meta.rig_kind.clone(),
+                rig_params: recording.meta.rig_params.clone(),
                 contacts: recording
                     .contacts
                     .into_iter()

@@ -36,7 +36,7 @@ impl Evaluation {
     }
 }
 
-/// Argmax with ties toward the lowest index (SPEC §3).
+/// Argmax with ties toward the lowest index (METHOD.md §3).
 pub fn argmax(values: &[f64]) -> usize {
     let mut best = 0;
     for (i, &v) in values.iter().enumerate() {

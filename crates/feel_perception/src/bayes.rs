@@ -23,6 +23,19 @@ impl Posterior {
         Posterior { log_probabilities: vec![-(classes as f64).ln(); classes] }
     }
 
+    /// From unnormalised log weights (normalised here).
+    pub fn from_log_weights(log_weights: &[f64]) -> Posterior {
+        let norm = log_sum_exp(log_weights);
+        Posterior { log_probabilities: log_weights.iter().map(|w| w - norm).collect() }
+    }
+
+    /// Sets it from positive weights (normalised here), in place.
+    pub fn set_from_weights(&mut self, weights: &[f64]) {
+        let sum: f64 = weights.iter().sum();
+        self.log_probabilities.clear();
+        self.log_probabilities.extend(weights.iter().map(|w| (w / sum).ln()));
+    }
+
     /// Adds one contact's evidence (Eqs. 1, 5): log P(n | z_1..t) =
     /// log P(z_t | n) + log P(n | z_1..t−1) − log Σ_n (…).
     pub fn update(&mut self, log_likelihood: &[f64]) {
@@ -45,7 +58,7 @@ impl Posterior {
         self.log_probabilities.iter().map(|p| p.exp()).collect()
     }
 
-    /// The MAP class; ties break toward the lowest index (SPEC §3).
+    /// The MAP class; ties break toward the lowest index (METHOD.md §3).
     pub fn map_class(&self) -> usize {
         let mut best = 0;
         for (n, &p) in self.log_probabilities.iter().enumerate() {

@@ -1,4 +1,4 @@
-//! The measurement model (SPEC §2): uniform bins per channel, histograms of
+//! The measurement model (METHOD.md §2): uniform bins per channel, histograms of
 //! training samples per class (and location), floored log probabilities, and
 //! the per-contact log-likelihood of Eq. 4.
 
@@ -8,6 +8,9 @@ use crate::PerceptionError;
 
 /// Columns of a contact matrix: finger 1, finger 2, finger 3, spread, wrist yaw.
 pub const CHANNELS: usize = 5;
+
+/// The wrist-yaw channel's column.
+pub const WRIST_CHANNEL: usize = 4;
 
 /// Whether likelihoods depend on the location the contact was made at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -39,7 +42,7 @@ pub struct Smoothing {
     pub half_width: usize,
 }
 
-/// Every option of the measurement model (SPEC §2–3).
+/// Every option of the measurement model (METHOD.md §2–3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelOptions {
     /// Bins per channel.
@@ -223,7 +226,7 @@ impl Histograms {
         self.counts[self.index(class, location, channel, bin)]
     }
 
-    /// Builds the histograms from training contacts (SPEC §2). Bin edges span
+    /// Builds the histograms from training contacts (METHOD.md §2). Bin edges span
     /// all training samples of all classes.
     pub fn train(
         options: &ModelOptions,
@@ -458,6 +461,54 @@ impl LogModel {
         }
         Ok(())
     }
+
+    /// Eq. 4 for a contact scored against the histograms of *every*
+    /// location s′, as the joint readings and what-where perception need
+    /// (METHOD.md §4): `[class][s′]`, flattened. With `wrist` false the
+    /// wrist-yaw channel is left out (and M counts the channels used), so the
+    /// score says nothing about where the wrist was.
+    pub fn contact_log_likelihood_everywhere(
+        &self,
+        matrix: &[[f64; CHANNELS]],
+        wrist: bool,
+    ) -> Result<Vec<f64>, PerceptionError> {
+        if matrix.is_empty() {
+            return Err(PerceptionError::Contact("no samples".into()));
+        }
+        let used: Vec<usize> =
+            (0..self.channels.len()).filter(|&m| wrist || self.channels[m] != WRIST_CHANNEL).collect();
+        if used.is_empty() {
+            return Err(PerceptionError::Contact("no channel left once the wrist is left out".into()));
+        }
+        let channels = self.channels.len();
+        let mut bins = Vec::with_capacity(matrix.len() * used.len());
+        for (j, row) in matrix.iter().enumerate() {
+            for &m in &used {
+                let c = self.channels[m];
+                let x = row[c];
+                if !x.is_finite() {
+                    return Err(PerceptionError::Contact(format!(
+                        "sample {j}, channel {c}: {x} is not finite"
+                    )));
+                }
+                bins.push(m * self.bins + self.edges[m].bin(x));
+            }
+        }
+        let scale = match self.normalise {
+            Normalise::SamplesTimesChannels => 1.0 / (used.len() * matrix.len()) as f64,
+            Normalise::Samples => 1.0 / matrix.len() as f64,
+        };
+        let per_class = if self.located { self.locations } else { 1 };
+        let mut out = Vec::with_capacity(self.classes * self.locations);
+        for n in 0..self.classes {
+            for s in 0..self.locations {
+                let s = if self.located { s } else { 0 };
+                let table = &self.log_p[(n * per_class + s) * channels * self.bins..][..channels * self.bins];
+                out.push(bins.iter().map(|&i| table[i]).sum::<f64>() * scale);
+            }
+        }
+        Ok(out)
+    }
 }
 
 #[cfg(test)]
@@ -511,6 +562,38 @@ mod tests {
         let expected1 = ((0.25 + eps).ln() + (0.0 + eps).ln()) / 2.0;
         assert!((l[0] - expected0).abs() < 1e-12);
         assert!((l[1] - expected1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn scoring_everywhere_agrees_with_the_located_score_and_can_leave_the_wrist_out() {
+        // Two classes, two locations, all five channels, four bins.
+        let a: Vec<[f64; CHANNELS]> = vec![[0.1, 0.2, 0.3, 0.4, 0.0], [0.9, 0.8, 0.7, 0.6, 0.1]];
+        let b: Vec<[f64; CHANNELS]> = vec![[0.5, 0.5, 0.5, 0.5, 0.9], [0.6, 0.6, 0.6, 0.6, 1.0]];
+        let training = [
+            TrainingContact { class: 0, location: 0, matrix: &a },
+            TrainingContact { class: 1, location: 1, matrix: &b },
+            TrainingContact { class: 0, location: 1, matrix: &b },
+        ];
+        let model = Histograms::train(&options(4, vec![0, 1, 2, 3, 4]), 2, 2, &training).unwrap().log_model();
+        let everywhere = model.contact_log_likelihood_everywhere(&a, true).unwrap();
+        assert_eq!(everywhere.len(), 4);
+        for s in 0..2 {
+            let located = model.contact_log_likelihood(s, &a).unwrap();
+            for n in 0..2 {
+                assert_eq!(everywhere[n * 2 + s].to_bits(), located[n].to_bits(), "n {n} s {s}");
+            }
+        }
+        // Without the wrist: the same as a model trained on channels 0–3 only.
+        let no_wrist = Histograms::train(&options(4, vec![0, 1, 2, 3]), 2, 2, &training).unwrap().log_model();
+        let without = model.contact_log_likelihood_everywhere(&a, false).unwrap();
+        for s in 0..2 {
+            let expected = no_wrist.contact_log_likelihood(s, &a).unwrap();
+            for n in 0..2 {
+                assert!((without[n * 2 + s] - expected[n]).abs() < 1e-12);
+            }
+        }
+        let wrist_only = Histograms::train(&options(4, vec![4]), 2, 2, &training).unwrap().log_model();
+        assert!(wrist_only.contact_log_likelihood_everywhere(&a, false).is_err());
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! Bayesian perception of touch (paper §III-C, SPEC §2–3): histogram
+//! Bayesian perception of touch (paper §III-C, METHOD.md §2–3): histogram
 //! likelihoods over the hand's finger, spread and wrist positions, a
 //! log-space posterior update and the belief-threshold decision.
 //!
@@ -26,4 +26,5 @@ pub use bayes::{Posterior, log_sum_exp};
 pub use error::PerceptionError;
 pub use histogram::{
     BinEdges, CHANNELS, Histograms, LogModel, ModelKind, ModelOptions, Normalise, Smoothing, TrainingContact,
+    WRIST_CHANNEL,
 };

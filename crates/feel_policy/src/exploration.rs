@@ -1,69 +1,373 @@
-use feel_perception::Posterior;
+use feel_perception::{Posterior, log_sum_exp};
 
-/// The state of one episode that policies read (SPEC §4).
+/// Which reading of the paper's prediction error (Eq. 9) the interestingness
+/// is built on (METHOD.md §4, option `--reading`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Reading {
+    /// e_t(s) = B_t[s][ĉ_t] − β: the location's own belief in the MAP class.
+    #[default]
+    Located,
+    /// e_t(s) = max_n B_t[s][n] − β: the location's own confidence.
+    LocationMax,
+    /// e_t(s) = P(s′ = s | z_1..t) − β: the location marginal of a joint
+    /// posterior over (class, location hypothesis).
+    JointMarginal,
+    /// e_t(n, s′) = P(n, s′ | z_1..t) − β per pair; the policy chooses a pair
+    /// and goes to its location.
+    JointPair,
+}
+
+impl Reading {
+    /// Every reading, in the order studies list them.
+    pub const ALL: [Reading; 4] =
+        [Reading::Located, Reading::LocationMax, Reading::JointMarginal, Reading::JointPair];
+
+    /// The name on the command line and in results.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reading::Located => "located",
+            Reading::LocationMax => "location-max",
+            Reading::JointMarginal => "joint-marginal",
+            Reading::JointPair => "joint-pair",
+        }
+    }
+
+    /// The reading called `name`.
+    pub fn from_name(name: &str) -> Option<Reading> {
+        Reading::ALL.into_iter().find(|r| r.name() == name)
+    }
+
+    /// True for the readings built on the joint (class, location) posterior.
+    pub fn is_joint(self) -> bool {
+        matches!(self, Reading::JointMarginal | Reading::JointPair)
+    }
+}
+
+/// What the class decision is made on (METHOD.md §3–4, option `--perception`).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Perception {
+    /// Each contact scored at the location it was made (the paper).
+    #[default]
+    Located,
+    /// The object's yaw on the base is unknown: hypotheses (class n, yaw
+    /// offset k) over these offsets in location steps; a contact at s under
+    /// (n, k) is scored with the histograms of location (s − k) mod L, the
+    /// wrist channel left out; decisions on the class marginal.
+    WhatWhere {
+        /// The offsets k considered.
+        offsets: Vec<i64>,
+    },
+}
+
+impl Perception {
+    /// What-where over offsets −K..K (all L locations when `half_width` ≥ L/2).
+    pub fn what_where(half_width: usize, locations: usize) -> Perception {
+        let offsets = if 2 * half_width + 1 >= locations {
+            (0..locations as i64).collect()
+        } else {
+            (-(half_width as i64)..=half_width as i64).collect()
+        };
+        Perception::WhatWhere { offsets }
+    }
+
+    /// `located` or `what-where`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Perception::Located => "located",
+            Perception::WhatWhere { .. } => "what-where",
+        }
+    }
+}
+
+/// How an episode perceives and reads its beliefs.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct ExplorationOptions {
+    /// The reading of Eq. 9.
+    pub reading: Reading,
+    /// For the joint readings: score with the wrist-yaw channel too.
+    pub joint_wrist: bool,
+    /// Located or what-where perception.
+    pub perception: Perception,
+}
+
+impl ExplorationOptions {
+    /// True if contacts must come with their score against every location
+    /// with the wrist channel ([`Evidence::everywhere`]).
+    pub fn needs_everywhere(&self) -> bool {
+        self.reading.is_joint() && self.joint_wrist
+    }
+
+    /// True if contacts must come with their score against every location
+    /// without the wrist channel ([`Evidence::everywhere_without_wrist`]).
+    pub fn needs_everywhere_without_wrist(&self) -> bool {
+        (self.reading.is_joint() && !self.joint_wrist)
+            || matches!(self.perception, Perception::WhatWhere { .. })
+    }
+}
+
+/// What one contact tells: its Eq. 4 score at the location it was made and,
+/// when the options need them, against every location `[class][s′]` as
+/// relative likelihoods exp(ℓ − max ℓ) (in (0, 1], so that the joint
+/// posteriors update by products, without logarithms).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Evidence<'a> {
+    /// log P(z | n, s) at the touched location s, per class.
+    pub located: &'a [f64],
+    /// P(z | n, s′) / max for every s′, every channel.
+    pub everywhere: Option<&'a [f64]>,
+    /// P(z | n, s′) / max for every s′, the wrist channel left out.
+    pub everywhere_without_wrist: Option<&'a [f64]>,
+}
+
+/// Multiplies `weights` by `likelihood` and normalises them to sum 1.
+fn update_linear(weights: &mut [f64], likelihood: impl Iterator<Item = f64>) {
+    let mut sum = 0.0;
+    for (w, l) in weights.iter_mut().zip(likelihood) {
+        *w *= l;
+        sum += *w;
+    }
+    let scale = 1.0 / sum;
+    for w in weights.iter_mut() {
+        *w *= scale;
+    }
+}
+
+/// The state of one episode that policies read (METHOD.md §3–4).
 #[derive(Debug, Clone)]
 pub struct Exploration {
+    options: ExplorationOptions,
     threshold: f64,
     contacts: usize,
+    classes: usize,
+    locations: usize,
+    /// The class posterior the decision is made on.
     posterior: Posterior,
+    /// What-where: P(n, k | z), flattened [n][k].
+    hypotheses: Vec<f64>,
+    /// What-where: the class marginal, reused.
+    class_weights: Vec<f64>,
+    /// What-where: this contact's likelihood per hypothesis, reused.
+    scratch: Vec<f64>,
     /// B_t[s][n], as normalised probabilities, flattened [s][n].
     location_beliefs: Vec<f64>,
-    /// Location beliefs in log space, flattened [s][n].
+    /// Location beliefs in log space, flattened [s][n] (located perception),
+    /// or P(n, k | the location's contacts) flattened [s][n][k] (what-where).
     location_log_beliefs: Vec<f64>,
-    classes: usize,
-    /// e_{t−1}(s) and e_t(s).
+    /// Joint readings: P(n, s′ | z), flattened [n][s′].
+    joint: Vec<f64>,
+    /// Contacts per location.
+    visits: Vec<u32>,
+    /// How often the MAP class changed from one contact to the next.
+    map_changes: u32,
+    /// e_{t−1} and e_t: per location, or per (n, s′) pair for joint-pair.
     previous_error: Vec<f64>,
     error: Vec<f64>,
-    /// I_t(s).
+    /// I_t, as `error`.
     interestingness: Vec<f64>,
+    /// Joint-pair: I_t averaged over classes, per location (for maps).
+    location_interestingness: Vec<f64>,
+}
+
+fn fill(v: &mut Vec<f64>, n: usize, x: f64) {
+    v.clear();
+    v.resize(n, x);
 }
 
 impl Exploration {
-    /// Before the first contact: uniform posterior and beliefs, e_0(s) = 1/N − β.
+    /// Before the first contact, located reading and perception.
     pub fn new(classes: usize, locations: usize, threshold: f64) -> Exploration {
-        let uniform = 1.0 / classes as f64;
-        let e0 = uniform - threshold;
-        Exploration {
+        Exploration::with_options(ExplorationOptions::default(), classes, locations, threshold)
+    }
+
+    /// Before the first contact: uniform posterior and beliefs, e_0 the
+    /// reading's value under the uniform prior (1/N − β for the per-location
+    /// readings, 1/L − β for joint-marginal, 1/(N·L) − β for joint-pair).
+    pub fn with_options(
+        options: ExplorationOptions,
+        classes: usize,
+        locations: usize,
+        threshold: f64,
+    ) -> Exploration {
+        let mut e = Exploration {
+            options,
             threshold,
             contacts: 0,
-            posterior: Posterior::uniform(classes),
-            location_beliefs: vec![uniform; classes * locations],
-            location_log_beliefs: vec![-(classes as f64).ln(); classes * locations],
             classes,
-            previous_error: vec![e0; locations],
-            error: vec![e0; locations],
-            interestingness: vec![e0 * e0; locations],
+            locations,
+            posterior: Posterior::uniform(classes),
+            hypotheses: Vec::new(),
+            class_weights: Vec::new(),
+            scratch: Vec::new(),
+            location_beliefs: Vec::new(),
+            location_log_beliefs: Vec::new(),
+            joint: Vec::new(),
+            visits: Vec::new(),
+            map_changes: 0,
+            previous_error: Vec::new(),
+            error: Vec::new(),
+            interestingness: Vec::new(),
+            location_interestingness: Vec::new(),
+        };
+        e.reset(classes, locations, threshold);
+        e
+    }
+
+    /// Back to the state before the first contact, keeping the options and
+    /// the buffers (an off-line sweep runs hundreds of thousands of episodes).
+    pub fn reset(&mut self, classes: usize, locations: usize, threshold: f64) {
+        let uniform = 1.0 / classes as f64;
+        self.threshold = threshold;
+        self.contacts = 0;
+        self.classes = classes;
+        self.locations = locations;
+        self.map_changes = 0;
+        self.posterior = Posterior::uniform(classes);
+        fill(&mut self.location_beliefs, classes * locations, uniform);
+        match &self.options.perception {
+            Perception::Located => {
+                fill(&mut self.location_log_beliefs, classes * locations, -(classes as f64).ln());
+                self.hypotheses.clear();
+            }
+            Perception::WhatWhere { offsets } => {
+                let k = offsets.len();
+                let uniform_pair = 1.0 / (classes * k) as f64;
+                fill(&mut self.location_log_beliefs, classes * locations * k, uniform_pair);
+                fill(&mut self.hypotheses, classes * k, uniform_pair);
+                fill(&mut self.class_weights, classes, uniform);
+            }
+        }
+        self.visits.clear();
+        self.visits.resize(locations, 0);
+        let (choices, e0) = match self.options.reading {
+            Reading::Located | Reading::LocationMax => (locations, uniform - threshold),
+            Reading::JointMarginal => (locations, 1.0 / locations as f64 - threshold),
+            Reading::JointPair => (classes * locations, 1.0 / (classes * locations) as f64 - threshold),
+        };
+        if self.options.reading.is_joint() {
+            fill(&mut self.joint, classes * locations, 1.0 / (classes * locations) as f64);
+        } else {
+            self.joint.clear();
+        }
+        fill(&mut self.previous_error, choices, e0);
+        fill(&mut self.error, choices, e0);
+        fill(&mut self.interestingness, choices, e0 * e0);
+        if self.options.reading == Reading::JointPair {
+            fill(&mut self.location_interestingness, locations, e0 * e0);
+        } else {
+            self.location_interestingness.clear();
         }
     }
 
     /// Adds a contact at `location` with per-class log-likelihood
-    /// `log_likelihood` (Eq. 4): updates the posterior (Eqs. 1, 5), the
-    /// location's belief, the prediction errors (Eq. 9) and the
-    /// interestingness (Eq. 8).
+    /// `log_likelihood` (Eq. 4), for the located reading and perception.
     pub fn observe(&mut self, location: usize, log_likelihood: &[f64]) {
+        self.observe_evidence(location, Evidence { located: log_likelihood, ..Evidence::default() });
+    }
+
+    /// Adds a contact at `location`: updates the posterior (Eqs. 1, 5), the
+    /// location's belief, the joint posterior if the reading needs it, the
+    /// prediction errors (Eq. 9) and the interestingness (Eq. 8).
+    ///
+    /// # Panics
+    /// If the options need a score against every location that `evidence`
+    /// does not carry (a caller's bug: [`ExplorationOptions::needs_everywhere`]).
+    pub fn observe_evidence(&mut self, location: usize, evidence: Evidence<'_>) {
+        let previous_map = self.posterior.map_class();
         self.contacts += 1;
-        self.posterior.update(log_likelihood);
-        let n = self.classes;
-        let logs = &mut self.location_log_beliefs[location * n..(location + 1) * n];
-        for (b, l) in logs.iter_mut().zip(log_likelihood) {
-            *b += l;
+        self.visits[location] += 1;
+        let (n, l) = (self.classes, self.locations);
+        match &self.options.perception {
+            Perception::Located => {
+                self.posterior.update(evidence.located);
+                let logs = &mut self.location_log_beliefs[location * n..(location + 1) * n];
+                for (b, x) in logs.iter_mut().zip(evidence.located) {
+                    *b += x;
+                }
+                let norm = log_sum_exp(logs);
+                let probabilities = &mut self.location_beliefs[location * n..(location + 1) * n];
+                for (p, b) in probabilities.iter_mut().zip(logs.iter_mut()) {
+                    *b -= norm;
+                    *p = b.exp();
+                }
+            }
+            Perception::WhatWhere { offsets } => {
+                let table = evidence
+                    .everywhere_without_wrist
+                    .expect("what-where perception needs each contact scored at every location");
+                let k = offsets.len();
+                // Hypothesis (class, i) scores the histograms of (s − k_i) mod L.
+                self.scratch.clear();
+                for c in 0..n {
+                    let row = &table[c * l..(c + 1) * l];
+                    self.scratch.extend(
+                        offsets.iter().map(|&o| row[(location as i64 - o).rem_euclid(l as i64) as usize]),
+                    );
+                }
+                update_linear(&mut self.hypotheses, self.scratch.iter().copied());
+                for (c, w) in self.class_weights.iter_mut().enumerate() {
+                    *w = self.hypotheses[c * k..(c + 1) * k].iter().sum();
+                }
+                self.posterior.set_from_weights(&self.class_weights);
+                let local = &mut self.location_log_beliefs[location * n * k..(location + 1) * n * k];
+                update_linear(local, self.scratch.iter().copied());
+                for (c, p) in self.location_beliefs[location * n..(location + 1) * n].iter_mut().enumerate() {
+                    *p = local[c * k..(c + 1) * k].iter().sum();
+                }
+            }
         }
-        let norm = feel_perception::log_sum_exp(logs);
-        let probabilities = &mut self.location_beliefs[location * n..(location + 1) * n];
-        for (p, b) in probabilities.iter_mut().zip(logs.iter_mut()) {
-            *b -= norm;
-            *p = b.exp();
+        if self.options.reading.is_joint() {
+            let table = if self.options.joint_wrist {
+                evidence.everywhere.expect("the joint readings need each contact scored at every location")
+            } else {
+                evidence
+                    .everywhere_without_wrist
+                    .expect("the joint readings need each contact scored at every location")
+            };
+            update_linear(&mut self.joint, table.iter().copied());
         }
         let map = self.posterior.map_class();
+        if self.contacts > 1 && map != previous_map {
+            self.map_changes += 1;
+        }
         std::mem::swap(&mut self.previous_error, &mut self.error);
-        for (s, e) in self.error.iter_mut().enumerate() {
-            *e = self.location_beliefs[s * n + map] - self.threshold;
+        let beta = self.threshold;
+        match self.options.reading {
+            Reading::Located => {
+                for (s, e) in self.error.iter_mut().enumerate() {
+                    *e = self.location_beliefs[s * n + map] - beta;
+                }
+            }
+            Reading::LocationMax => {
+                for (e, belief) in self.error.iter_mut().zip(self.location_beliefs.chunks_exact(n)) {
+                    *e = belief.iter().copied().fold(f64::NEG_INFINITY, f64::max) - beta;
+                }
+            }
+            Reading::JointMarginal => {
+                for (s, e) in self.error.iter_mut().enumerate() {
+                    *e = (0..n).map(|c| self.joint[c * l + s]).sum::<f64>() - beta;
+                }
+            }
+            Reading::JointPair => {
+                for (e, j) in self.error.iter_mut().zip(&self.joint) {
+                    *e = j - beta;
+                }
+            }
         }
         for (i, (prev, now)) in
             self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error))
         {
             *i = prev * now;
         }
+        if self.options.reading == Reading::JointPair {
+            for (s, v) in self.location_interestingness.iter_mut().enumerate() {
+                *v = (0..n).map(|c| self.interestingness[c * l + s]).sum::<f64>() / n as f64;
+            }
+        }
+    }
+
+    /// The options the episode runs under.
+    pub fn options(&self) -> &ExplorationOptions {
+        &self.options
     }
 
     /// The belief threshold β.
@@ -78,7 +382,7 @@ impl Exploration {
 
     /// Number of locations.
     pub fn locations(&self) -> usize {
-        self.error.len()
+        self.locations
     }
 
     /// Number of classes.
@@ -86,9 +390,23 @@ impl Exploration {
         self.classes
     }
 
-    /// The global posterior P(n | z_1..t).
+    /// The class posterior P(n | z_1..t) the decision is made on.
     pub fn posterior(&self) -> &Posterior {
         &self.posterior
+    }
+
+    /// What-where: the most probable yaw offset (location steps) of `class`.
+    pub fn yaw_offset(&self, class: usize) -> Option<i64> {
+        let Perception::WhatWhere { offsets } = &self.options.perception else { return None };
+        let k = offsets.len();
+        let row = &self.hypotheses[class * k..(class + 1) * k];
+        let mut best = 0;
+        for (i, &h) in row.iter().enumerate() {
+            if h > row[best] {
+                best = i;
+            }
+        }
+        Some(offsets[best])
     }
 
     /// B_t[location][·] as probabilities.
@@ -96,14 +414,45 @@ impl Exploration {
         &self.location_beliefs[location * self.classes..(location + 1) * self.classes]
     }
 
-    /// e_t(s) for every location.
+    /// e_t for every choice (a location, or a (class, location) pair under
+    /// joint-pair, flattened [n][s′]).
     pub fn prediction_error(&self) -> &[f64] {
         &self.error
     }
 
-    /// I_t(s) for every location.
+    /// I_t for every choice, as [`Exploration::prediction_error`].
     pub fn interestingness(&self) -> &[f64] {
         &self.interestingness
+    }
+
+    /// I_t per location, for maps: the choices' values, averaged over classes
+    /// under joint-pair.
+    pub fn location_interestingness(&self) -> &[f64] {
+        if self.options.reading == Reading::JointPair {
+            &self.location_interestingness
+        } else {
+            &self.interestingness
+        }
+    }
+
+    /// The location a choice index stands for.
+    pub fn location_of_choice(&self, choice: usize) -> usize {
+        choice % self.locations
+    }
+
+    /// Contacts made at each location.
+    pub fn visits(&self) -> &[u32] {
+        &self.visits
+    }
+
+    /// Locations touched at least once.
+    pub fn distinct_locations(&self) -> usize {
+        self.visits.iter().filter(|&&v| v > 0).count()
+    }
+
+    /// How often the MAP class changed between consecutive contacts.
+    pub fn map_changes(&self) -> u32 {
+        self.map_changes
     }
 }
 

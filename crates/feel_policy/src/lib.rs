@@ -1,4 +1,4 @@
-//! Where to touch next (paper §III-D, SPEC §4).
+//! Where to touch next (paper §III-D, METHOD.md §4).
 //!
 //! An [`Exploration`] holds what a policy may look at: the global posterior,
 //! the location-resolved beliefs B_t[s][n] (the posterior from the contacts
@@ -23,7 +23,7 @@
 mod exploration;
 pub mod policies;
 
-pub use exploration::Exploration;
+pub use exploration::{Evidence, Exploration, ExplorationOptions, Perception, Reading};
 pub use policies::{POLICY_NAMES, TrainingLikelihoods, policy_by_name};
 
 /// The random stream of one episode (portable, seeded).

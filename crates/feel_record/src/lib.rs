@@ -1,5 +1,5 @@
 //! The recorder: drives a [`Rig`] through one session of the protocol (every
-//! location in order, SPEC §1) and writes it with [`feel_log::SessionWriter`].
+//! location in order, METHOD.md §1) and writes it with [`feel_log::SessionWriter`].
 //!
 //! Each contact is flushed to the file as soon as it is done, so a recorder
 //! that is killed loses at most the contact in progress. A rig that fails

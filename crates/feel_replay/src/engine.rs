@@ -1,4 +1,4 @@
-use feel_policy::{EpisodeRng, Exploration, Policy};
+use feel_policy::{EpisodeRng, Evidence, Exploration, ExplorationOptions, Policy};
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -20,6 +20,49 @@ pub struct TestContact {
     pub source: ContactRef,
     /// log P(z | n) for each class n (Eq. 4).
     pub log_likelihood: Vec<f64>,
+    /// P(z | n, s′) against every location relative to its maximum,
+    /// `[n][s′]`, every channel (the joint readings with the wrist), if
+    /// computed.
+    pub everywhere: Option<Vec<f64>>,
+    /// As `everywhere` with the wrist channel left out (what-where, the
+    /// joint readings without the wrist), if computed.
+    pub everywhere_without_wrist: Option<Vec<f64>>,
+}
+
+impl TestContact {
+    /// A contact scored at its own location only.
+    pub fn located(source: ContactRef, log_likelihood: Vec<f64>) -> TestContact {
+        TestContact { source, log_likelihood, everywhere: None, everywhere_without_wrist: None }
+    }
+
+    /// The evidence it carries.
+    pub fn evidence(&self) -> Evidence<'_> {
+        Evidence {
+            located: &self.log_likelihood,
+            everywhere: self.everywhere.as_deref(),
+            everywhere_without_wrist: self.everywhere_without_wrist.as_deref(),
+        }
+    }
+}
+
+/// How off-line replay draws a test contact at a location (METHOD.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Draws {
+    /// Uniformly among the true object's test contacts there, each time.
+    #[default]
+    WithReplacement,
+    /// A per-episode random permutation of them, recycled when exhausted.
+    WithoutReplacement,
+}
+
+impl Draws {
+    /// The name on the command line and in results.
+    pub fn name(self) -> &'static str {
+        match self {
+            Draws::WithReplacement => "with-replacement",
+            Draws::WithoutReplacement => "without-replacement",
+        }
+    }
 }
 
 /// What the recorded rig can return: `[class][location]` → test contacts.
@@ -81,7 +124,7 @@ impl TestSet {
 }
 
 /// Options of a replay run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ReplayOptions {
     /// Belief thresholds β.
     pub thresholds: Vec<f64>,
@@ -93,6 +136,10 @@ pub struct ReplayOptions {
     pub cap: usize,
     /// Steps are kept for repetitions below this (all: `u32::MAX`).
     pub steps_below_repetition: u32,
+    /// Reading and perception.
+    pub exploration: ExplorationOptions,
+    /// How test contacts are drawn.
+    pub draws: Draws,
 }
 
 /// One step of an episode: where, which recorded contact, the posterior
@@ -128,8 +175,21 @@ pub struct EpisodeResult {
     pub capped: bool,
     /// First location.
     pub first_location: usize,
+    /// Diagnostics of the path it took.
+    pub diagnostics: Diagnostics,
     /// Steps, if kept.
     pub steps: Option<Vec<Step>>,
+}
+
+/// What an episode's path looked like (METHOD.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Diagnostics {
+    /// Locations touched at least once.
+    pub distinct_locations: u32,
+    /// How often the MAP class changed between consecutive contacts.
+    pub map_changes: u32,
+    /// What-where: the MAP yaw offset (location steps) of the decided class.
+    pub yaw_offset: Option<i64>,
 }
 
 /// Interestingness summed per (class, location) over every step of every
@@ -146,6 +206,18 @@ pub struct Interestingness {
     pub steps: Vec<u64>,
 }
 
+/// Contacts made per (class, location) over every episode of one
+/// (policy, β): how often each location was touched.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Visits {
+    /// Index into the run's policies.
+    pub policy: usize,
+    /// Index into `thresholds`.
+    pub threshold: usize,
+    /// `[class][location]` contacts.
+    pub contacts: Vec<Vec<u64>>,
+}
+
 /// Everything a replay produced, ordered by (policy, β, repetition).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayResults {
@@ -153,6 +225,8 @@ pub struct ReplayResults {
     pub episodes: Vec<EpisodeResult>,
     /// Interestingness per (policy, β), for policies that use it.
     pub interestingness: Vec<Interestingness>,
+    /// Contacts per location, for every (policy, β).
+    pub visits: Vec<Visits>,
 }
 
 fn mix(mut z: u64) -> u64 {
@@ -187,14 +261,19 @@ struct Block {
     episodes: Vec<EpisodeResult>,
     sum: Vec<Vec<f64>>,
     steps: Vec<u64>,
+    visits: Vec<Vec<u64>>,
+    /// Reused by every episode of the block.
+    exploration: Exploration,
+    /// Reused draw orders (without replacement).
+    orders: Vec<(Vec<u32>, usize)>,
 }
 
 /// What touching a location produced: the contact's log-likelihood against
 /// every class, and where it came from.
 #[derive(Debug, Clone, Copy)]
 pub struct Touched<'a> {
-    /// log P(z | n) for each class n (Eq. 4).
-    pub log_likelihood: &'a [f64],
+    /// Its scores (Eq. 4).
+    pub evidence: Evidence<'a>,
     /// The contact.
     pub source: ContactRef,
 }
@@ -236,6 +315,8 @@ pub struct EpisodeEnd {
     pub capped: bool,
     /// First location.
     pub first_location: usize,
+    /// Its path.
+    pub diagnostics: Diagnostics,
 }
 
 /// What defines an episode besides its random stream and what it touches.
@@ -251,9 +332,11 @@ pub struct EpisodeConfig<'a> {
     pub classes: usize,
     /// Number of locations.
     pub locations: usize,
+    /// Reading and perception.
+    pub exploration: &'a ExplorationOptions,
 }
 
-/// The exploration loop, written once (SPEC §3–§5): draw the first location
+/// The exploration loop, written once (METHOD.md §3–§5): draw the first location
 /// uniformly, then touch → update the posterior → decide (max P > β, or the
 /// cap) or let the policy choose the next location.
 pub fn run_episode<T: Touch>(
@@ -262,35 +345,60 @@ pub fn run_episode<T: Touch>(
     source: &mut T,
     on_step: &mut dyn FnMut(&StepView<'_>),
 ) -> Result<EpisodeEnd, T::Error> {
-    let EpisodeConfig { policy, threshold, cap, classes, locations } = config;
+    let mut exploration = Exploration::with_options(
+        config.exploration.clone(),
+        config.classes,
+        config.locations,
+        config.threshold,
+    );
+    run_episode_in(&mut exploration, config, rng, source, on_step)
+}
+
+/// [`run_episode`] in a reused exploration state (reset first; made with
+/// the same options as `config`): the same episode, without allocating.
+pub fn run_episode_in<T: Touch>(
+    exploration: &mut Exploration,
+    config: EpisodeConfig<'_>,
+    rng: &mut EpisodeRng,
+    source: &mut T,
+    on_step: &mut dyn FnMut(&StepView<'_>),
+) -> Result<EpisodeEnd, T::Error> {
+    let EpisodeConfig { policy, threshold, cap, classes, locations, exploration: _ } = config;
     let first_location = rng.random_range(0..locations);
-    let mut exploration = Exploration::new(classes, locations, threshold);
+    exploration.reset(classes, locations, threshold);
+    let exploration = &mut *exploration;
     let mut location = first_location;
     loop {
         let touched = source.touch(location, rng)?;
         let contact = touched.source;
-        exploration.observe(location, touched.log_likelihood);
+        exploration.observe_evidence(location, touched.evidence);
         let done = match exploration.posterior().decision(threshold) {
             Some(decided) => Some((decided, false)),
             None if exploration.contacts() >= cap => Some((exploration.posterior().map_class(), true)),
             None => None,
         };
-        let next_location = done.is_none().then(|| policy.choose(&exploration, rng));
+        let next_location = done.is_none().then(|| policy.choose(exploration, rng));
         on_step(&StepView {
             step: exploration.contacts(),
             location,
             source: contact,
-            exploration: &exploration,
+            exploration,
             done,
             next_location,
         });
         match (done, next_location) {
             (Some((decided_class, capped)), _) => {
+                let diagnostics = Diagnostics {
+                    distinct_locations: exploration.distinct_locations() as u32,
+                    map_changes: exploration.map_changes(),
+                    yaw_offset: exploration.yaw_offset(decided_class),
+                };
                 return Ok(EpisodeEnd {
                     decided_class,
                     contacts: exploration.contacts(),
                     capped,
                     first_location,
+                    diagnostics,
                 });
             }
             (None, Some(next)) => location = next,
@@ -301,18 +409,39 @@ pub fn run_episode<T: Touch>(
 
 /// The recorded rig of the off-line mode: a touch at location s returns one
 /// of the true object's recorded test contacts at s, drawn uniformly.
-struct RecordedRig<'a> {
+struct RecordedRig<'a, 'b> {
     test: &'a TestSet,
     truth: usize,
+    draws: Draws,
+    /// Without replacement: per location, the episode's permutation of its
+    /// test contacts (empty until first touched) and the next position.
+    orders: &'b mut Vec<(Vec<u32>, usize)>,
 }
 
-impl Touch for RecordedRig<'_> {
+impl Touch for RecordedRig<'_, '_> {
     type Error = std::convert::Infallible;
 
     fn touch(&mut self, location: usize, rng: &mut EpisodeRng) -> Result<Touched<'_>, Self::Error> {
         let candidates = &self.test.contacts[self.truth][location];
-        let drawn = &candidates[rng.random_range(0..candidates.len())];
-        Ok(Touched { log_likelihood: &drawn.log_likelihood, source: drawn.source })
+        let index = match self.draws {
+            Draws::WithReplacement => rng.random_range(0..candidates.len()),
+            Draws::WithoutReplacement => {
+                let (order, next) = &mut self.orders[location];
+                if order.is_empty() {
+                    // Fisher–Yates, drawn from the episode's stream.
+                    order.extend(0..candidates.len() as u32);
+                    for i in (1..order.len()).rev() {
+                        order.swap(i, rng.random_range(0..=i));
+                    }
+                    *next = 0;
+                }
+                let index = order[*next % order.len()] as usize;
+                *next += 1;
+                index
+            }
+        };
+        let drawn = &candidates[index];
+        Ok(Touched { evidence: drawn.evidence(), source: drawn.source })
     }
 }
 
@@ -329,9 +458,15 @@ fn episode(
     let keep_steps = repetition < options.steps_below_repetition;
     let tracks_interest = policy.uses_interestingness();
     let mut steps = keep_steps.then(Vec::new);
-    let mut rig = RecordedRig { test, truth };
+    for (order, _) in block.orders.iter_mut() {
+        order.clear();
+    }
+    block.orders.resize(test.locations, (Vec::new(), 0));
+    let mut orders = std::mem::take(&mut block.orders);
+    let mut rig = RecordedRig { test, truth, draws: options.draws, orders: &mut orders };
     let mut on_step = |view: &StepView<'_>| {
-        let interestingness = view.exploration.interestingness();
+        let interestingness = view.exploration.location_interestingness();
+        block.visits[truth][view.location] += 1;
         if tracks_interest {
             for (sum, i) in block.sum[truth].iter_mut().zip(interestingness) {
                 *sum += i;
@@ -353,8 +488,13 @@ fn episode(
         cap: options.cap,
         classes: test.classes,
         locations: test.locations,
+        exploration: &options.exploration,
     };
-    let end = match run_episode(config, &mut rng, &mut rig, &mut on_step) {
+    let mut exploration = std::mem::replace(&mut block.exploration, Exploration::new(0, 0, 0.0));
+    let end = run_episode_in(&mut exploration, config, &mut rng, &mut rig, &mut on_step);
+    block.exploration = exploration;
+    block.orders = orders;
+    let end = match end {
         Ok(end) => end,
         Err(never) => match never {},
     };
@@ -367,6 +507,7 @@ fn episode(
         contacts: end.contacts,
         capped: end.capped,
         first_location: end.first_location,
+        diagnostics: end.diagnostics,
         steps,
     }
 }
@@ -385,7 +526,16 @@ pub fn replay(
     if let Some(bad) = options.thresholds.iter().find(|b| !(0.0..1.0).contains(*b)) {
         return Err(ReplayError::Options(format!("threshold {bad} is outside [0, 1)")));
     }
-    let mut results = ReplayResults { episodes: Vec::new(), interestingness: Vec::new() };
+    if options.exploration.needs_everywhere()
+        && test.contacts.iter().flatten().flatten().any(|c| c.everywhere.is_none())
+        || options.exploration.needs_everywhere_without_wrist()
+            && test.contacts.iter().flatten().flatten().any(|c| c.everywhere_without_wrist.is_none())
+    {
+        return Err(ReplayError::Options(
+            "the reading or perception needs every contact scored at every location".into(),
+        ));
+    }
+    let mut results = ReplayResults { episodes: Vec::new(), interestingness: Vec::new(), visits: Vec::new() };
     for (p, policy) in policies.iter().enumerate() {
         for (t, &threshold) in options.thresholds.iter().enumerate() {
             let blocks: Vec<Block> = (0..options.repeats.div_ceil(BLOCK))
@@ -395,6 +545,14 @@ pub fn replay(
                         episodes: Vec::new(),
                         sum: vec![vec![0.0; test.locations]; test.classes],
                         steps: vec![0; test.classes],
+                        visits: vec![vec![0; test.locations]; test.classes],
+                        exploration: Exploration::with_options(
+                            options.exploration.clone(),
+                            test.classes,
+                            test.locations,
+                            threshold,
+                        ),
+                        orders: Vec::new(),
                     };
                     let end = ((b + 1) * BLOCK).min(options.repeats);
                     for repetition in b * BLOCK..end {
@@ -412,7 +570,14 @@ pub fn replay(
                 sum: vec![vec![0.0; test.locations]; test.classes],
                 steps: vec![0; test.classes],
             };
+            let mut visits =
+                Visits { policy: p, threshold: t, contacts: vec![vec![0; test.locations]; test.classes] };
             for block in blocks {
+                for (total_row, row) in visits.contacts.iter_mut().zip(&block.visits) {
+                    for (a, b) in total_row.iter_mut().zip(row) {
+                        *a += b;
+                    }
+                }
                 for (total_row, row) in total.sum.iter_mut().zip(&block.sum) {
                     for (a, b) in total_row.iter_mut().zip(row) {
                         *a += b;
@@ -426,6 +591,7 @@ pub fn replay(
             if policy.uses_interestingness() {
                 results.interestingness.push(total);
             }
+            results.visits.push(visits);
         }
     }
     Ok(results)

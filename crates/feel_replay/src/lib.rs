@@ -1,4 +1,4 @@
-//! The off-line experiment (paper §IV-A, SPEC §5): the rig is the recorded
+//! The off-line experiment (paper §IV-A, METHOD.md §5): the rig is the recorded
 //! test sessions. A contact at location s of true object n is one of that
 //! object's recorded test contacts at s, drawn uniformly with the episode's
 //! own random stream. Each contact's log-likelihood against every class is
@@ -15,8 +15,9 @@ mod from_model;
 mod summary;
 
 pub use engine::{
-    ContactRef, EpisodeConfig, EpisodeEnd, EpisodeResult, Interestingness, ReplayError, ReplayOptions,
-    ReplayResults, Step, StepView, TestContact, TestSet, Touch, Touched, episode_rng, replay, run_episode,
+    ContactRef, Diagnostics, Draws, EpisodeConfig, EpisodeEnd, EpisodeResult, Interestingness, ReplayError,
+    ReplayOptions, ReplayResults, Step, StepView, TestContact, TestSet, Touch, Touched, Visits, episode_rng,
+    replay, run_episode, run_episode_in,
 };
-pub use from_model::{likelihoods, training_likelihoods};
+pub use from_model::{Scoring, likelihoods, score_contact, test_set, training_likelihoods};
 pub use summary::{Row, mean_sd, summarise};

@@ -1,5 +1,5 @@
 //! Per (policy, β): error and reaction time per object, then mean and sd over
-//! objects, as the paper reports them (SPEC §5).
+//! objects, as the paper reports them (METHOD.md §5).
 
 use crate::EpisodeResult;
 
@@ -22,6 +22,14 @@ pub struct Row {
     pub contacts_sd: f64,
     /// Episodes stopped by the cap.
     pub capped: u64,
+    /// Error among the capped episodes, % (NaN when none was capped).
+    pub capped_error_percent: f64,
+    /// Mean distinct locations touched per episode.
+    pub distinct_locations_mean: f64,
+    /// Fraction of all contacts that returned to a location already touched.
+    pub revisit_fraction: f64,
+    /// Mean MAP-class changes per episode.
+    pub map_changes_mean: f64,
 }
 
 /// Mean and sample standard deviation (n − 1; 0 for a single value).
@@ -40,12 +48,19 @@ pub fn mean_sd(values: &[f64]) -> (f64, f64) {
 pub fn summarise(episodes: &[EpisodeResult], policies: usize, thresholds: usize, classes: usize) -> Vec<Row> {
     // [policy][threshold][class] → (episodes, wrong, contacts, capped)
     let mut cells = vec![vec![vec![(0u64, 0u64, 0u64, 0u64); classes]; thresholds]; policies];
+    // [policy][threshold] → (capped wrong, distinct locations, map changes)
+    let mut paths = vec![vec![(0u64, 0u64, 0u64); thresholds]; policies];
     for e in episodes {
         let cell = &mut cells[e.policy][e.threshold][e.true_class];
+        let wrong = e.decided_class != e.true_class;
         cell.0 += 1;
-        cell.1 += u64::from(e.decided_class != e.true_class);
+        cell.1 += u64::from(wrong);
         cell.2 += e.contacts as u64;
         cell.3 += u64::from(e.capped);
+        let path = &mut paths[e.policy][e.threshold];
+        path.0 += u64::from(e.capped && wrong);
+        path.1 += u64::from(e.diagnostics.distinct_locations);
+        path.2 += u64::from(e.diagnostics.map_changes);
     }
     let mut rows = Vec::new();
     for (p, per_threshold) in cells.iter().enumerate() {
@@ -58,15 +73,23 @@ pub fn summarise(episodes: &[EpisodeResult], policies: usize, thresholds: usize,
             let contacts: Vec<f64> = seen.iter().map(|c| c.2 as f64 / c.0 as f64).collect();
             let (error_mean_percent, error_sd_percent) = mean_sd(&errors);
             let (contacts_mean, contacts_sd) = mean_sd(&contacts);
+            let episodes: u64 = seen.iter().map(|c| c.0).sum();
+            let all_contacts: u64 = seen.iter().map(|c| c.2).sum();
+            let capped: u64 = seen.iter().map(|c| c.3).sum();
+            let (capped_wrong, distinct, changes) = paths[p][t];
             rows.push(Row {
                 policy: p,
                 threshold: t,
-                episodes: seen.iter().map(|c| c.0).sum(),
+                episodes,
                 error_mean_percent,
                 error_sd_percent,
                 contacts_mean,
                 contacts_sd,
-                capped: seen.iter().map(|c| c.3).sum(),
+                capped,
+                capped_error_percent: 100.0 * capped_wrong as f64 / capped as f64,
+                distinct_locations_mean: distinct as f64 / episodes as f64,
+                revisit_fraction: (all_contacts - distinct) as f64 / all_contacts as f64,
+                map_changes_mean: changes as f64 / episodes as f64,
             });
         }
     }
@@ -87,6 +110,11 @@ mod tests {
             contacts,
             capped: contacts == 100,
             first_location: 0,
+            diagnostics: crate::Diagnostics {
+                distinct_locations: contacts.min(30) as u32,
+                map_changes: 1,
+                yaw_offset: None,
+            },
             steps: None,
         }
     }
@@ -102,5 +130,10 @@ mod tests {
         assert!((row.error_sd_percent - (2.0f64 * 25.0 * 25.0).sqrt()).abs() < 1e-12);
         assert!((row.contacts_mean - 51.5).abs() < 1e-12);
         assert_eq!(row.capped, 1);
+        assert_eq!(row.capped_error_percent, 0.0);
+        // Distinct 2, 4, 30 of 106 contacts.
+        assert!((row.distinct_locations_mean - 12.0).abs() < 1e-12);
+        assert!((row.revisit_fraction - 70.0 / 106.0).abs() < 1e-12);
+        assert_eq!(row.map_changes_mean, 1.0);
     }
 }

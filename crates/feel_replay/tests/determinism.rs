@@ -3,7 +3,7 @@
 //! and each episode depends only on (seed, policy, β, repetition).
 
 use feel_policy::{POLICY_NAMES, TrainingLikelihoods, policy_by_name};
-use feel_replay::{ContactRef, ReplayOptions, TestContact, TestSet, replay, summarise};
+use feel_replay::{ContactRef, Draws, ReplayOptions, TestContact, TestSet, replay, summarise};
 
 const CLASSES: usize = 3;
 const LOCATIONS: usize = 5;
@@ -21,10 +21,23 @@ fn test_set() -> (TestSet, TrainingLikelihoods) {
                     })
                     .collect();
                 training[s][n].push(l.clone());
-                contacts[n][s].push(TestContact {
-                    source: ContactRef { recording: n as u32, contact: s as u32 * 3 + k },
-                    log_likelihood: l,
-                });
+                let source = ContactRef { recording: n as u32, contact: s as u32 * 3 + k };
+                let mut contact = TestContact::located(source, l);
+                // Against every (class, location), relative likelihoods: favours its own pair.
+                let everywhere: Vec<f64> = (0..CLASSES * LOCATIONS)
+                    .map(|i| {
+                        let (c, at) = (i / LOCATIONS, i % LOCATIONS);
+                        let log = if c == n && at == s {
+                            -1.0 - 0.1 * f64::from(k)
+                        } else {
+                            -1.3 + 0.02 * at as f64
+                        };
+                        log.exp()
+                    })
+                    .collect();
+                contact.everywhere = Some(everywhere.clone());
+                contact.everywhere_without_wrist = Some(everywhere);
+                contacts[n][s].push(contact);
             }
         }
     }
@@ -33,10 +46,15 @@ fn test_set() -> (TestSet, TrainingLikelihoods) {
 }
 
 fn run(threads: usize, thresholds: Vec<f64>) -> feel_replay::ReplayResults {
+    run_with(threads, thresholds, ReplayOptions::default())
+}
+
+fn run_with(threads: usize, thresholds: Vec<f64>, other: ReplayOptions) -> feel_replay::ReplayResults {
     let (test, training) = test_set();
     let boxed: Vec<_> = POLICY_NAMES.iter().map(|n| policy_by_name(n, Some(&training)).unwrap()).collect();
     let policies: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
-    let options = ReplayOptions { thresholds, repeats: 700, seed: 42, cap: 30, steps_below_repetition: 50 };
+    let options =
+        ReplayOptions { thresholds, repeats: 700, seed: 42, cap: 30, steps_below_repetition: 50, ..other };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| replay(&policies, &test, &options, &|_| {})).unwrap()
 }
@@ -46,10 +64,39 @@ fn results_do_not_depend_on_the_thread_count() {
     let one = run(1, vec![0.0, 0.5, 0.9]);
     let three = run(3, vec![0.0, 0.5, 0.9]);
     assert_eq!(one, three);
-    assert_eq!(one.episodes.len(), 4 * 3 * 700);
-    assert!(one.episodes.iter().filter(|e| e.steps.is_some()).count() == 4 * 3 * 50);
+    let policies = POLICY_NAMES.len();
+    assert_eq!(one.episodes.len(), policies * 3 * 700);
+    assert!(one.episodes.iter().filter(|e| e.steps.is_some()).count() == policies * 3 * 50);
     // Interestingness sums are bit-identical too (combined in a fixed order).
     assert_eq!(one.interestingness.len(), 2 * 3);
+}
+
+#[test]
+fn every_reading_perception_and_draw_is_independent_of_the_thread_count() {
+    use feel_policy::{ExplorationOptions, Perception, Reading};
+    for reading in Reading::ALL {
+        for perception in [Perception::Located, Perception::what_where(2, LOCATIONS)] {
+            for draws in [Draws::WithReplacement, Draws::WithoutReplacement] {
+                let other = ReplayOptions {
+                    exploration: ExplorationOptions {
+                        reading,
+                        joint_wrist: false,
+                        perception: perception.clone(),
+                    },
+                    draws,
+                    ..ReplayOptions::default()
+                };
+                let one = run_with(1, vec![0.5, 0.9], other.clone());
+                let three = run_with(3, vec![0.5, 0.9], other);
+                assert_eq!(one, three, "{reading:?} {perception:?} {draws:?}");
+                // Sweep never revisits before touching every location.
+                let sweep = POLICY_NAMES.iter().position(|p| *p == "sweep").unwrap();
+                for e in one.episodes.iter().filter(|e| e.policy == sweep) {
+                    assert_eq!(e.diagnostics.distinct_locations as usize, e.contacts.min(LOCATIONS));
+                }
+            }
+        }
+    }
 }
 
 #[test]
@@ -70,7 +117,7 @@ fn an_episode_depends_only_on_its_own_coordinates() {
 #[test]
 fn threshold_zero_decides_after_one_contact_and_higher_thresholds_take_longer() {
     let results = run(2, vec![0.0, 0.9]);
-    let rows = summarise(&results.episodes, 4, 2, CLASSES);
+    let rows = summarise(&results.episodes, POLICY_NAMES.len(), 2, CLASSES);
     for row in &rows {
         if row.threshold == 0 {
             assert_eq!(row.contacts_mean, 1.0);

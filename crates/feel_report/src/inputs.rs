@@ -80,6 +80,8 @@ pub struct Inputs {
     pub offline: Vec<OfflineRun>,
     /// Finished live episodes, in the order given (files sorted within a folder).
     pub live: Vec<LiveEpisode>,
+    /// Study folders (`feel study`), in the order given.
+    pub studies: Vec<crate::study::StudyRun>,
 }
 
 /// The distinct values, in the order they first appear.
@@ -109,6 +111,10 @@ impl Inputs {
             if path.is_dir() {
                 if path.join("run.json").is_file() {
                     inputs.offline.push(OfflineRun::read(path)?);
+                    continue;
+                }
+                if path.join("study.json").is_file() {
+                    inputs.studies.push(crate::study::StudyRun::read(path)?);
                     continue;
                 }
                 let sessions = sessions_in(path).map_err(|reason| bad(path, reason))?;
@@ -177,6 +183,39 @@ impl Inputs {
             }
         }
         Ok(())
+    }
+
+    /// The rigs every input was recorded on, with how many recordings or
+    /// sessions each (off-line runs list their recordings' rigs in run.json;
+    /// older ones without it count as `unknown`).
+    pub fn rigs(&self) -> BTreeMap<String, usize> {
+        let mut rigs = BTreeMap::new();
+        for run in &self.offline {
+            for r in run.run.get("recordings").and_then(Value::as_array).into_iter().flatten() {
+                let rig = r.get("rig").and_then(Value::as_str).unwrap_or("unknown");
+                *rigs.entry(rig.to_owned()).or_insert(0) += 1;
+            }
+        }
+        let mut sessions: BTreeMap<&Path, &str> = BTreeMap::new();
+        for e in &self.live {
+            sessions.insert(&e.path, &e.rig_kind);
+        }
+        for rig in sessions.values() {
+            *rigs.entry((*rig).to_owned()).or_insert(0) += 1;
+        }
+        for study in &self.studies {
+            for regime in study.study.get("regimes").and_then(Value::as_array).into_iter().flatten() {
+                let count = regime.get("recordings").and_then(Value::as_array).map_or(0, Vec::len);
+                let kinds: Vec<&str> = regime
+                    .pointer("/rig/kinds")
+                    .and_then(Value::as_array)
+                    .map(|k| k.iter().filter_map(Value::as_str).collect())
+                    .unwrap_or_default();
+                let kind = if kinds.len() == 1 { kinds[0] } else { "mixed" };
+                *rigs.entry(kind.to_owned()).or_insert(0) += count;
+            }
+        }
+        rigs
     }
 
     /// The distinct models the results came from, in first-seen order.

@@ -9,6 +9,7 @@ pub mod palette;
 mod plot;
 mod png;
 pub mod stats;
+pub mod study;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -105,7 +106,7 @@ pub struct Written {
     pub figures: Vec<String>,
 }
 
-/// The paper's numbers (SPEC §7), as text: (error %, contacts).
+/// The paper's numbers, as text: (error %, contacts).
 fn paper(mode: Mode, policy: &str, threshold: f64) -> Option<(&'static str, &'static str)> {
     let at = |b: f64| (threshold - b).abs() < 1e-9;
     match mode {
@@ -220,15 +221,23 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
     let mut figures = Figures { out: out.to_path_buf(), scale: options.png_scale, stems: Vec::new() };
     let mut blocks = vec![Block::Heading(1, "feel report".into())];
     blocks.push(Block::Text(format!(
-        "{} off-line results folder(s), {} live episode(s), {} model(s), classes: {}. Error rates are per object, then mean ± sd over objects (SPEC §5); the 95 % interval is the Wilson score interval of the pooled error rate over all episodes of the row.",
+        "{} off-line results folder(s), {} live episode(s), {} model(s), classes: {}. Error rates are per object, then mean ± sd over objects (docs/METHOD.md §5); the 95 % interval is the Wilson score interval of the pooled error rate over all episodes of the row.",
         inputs.offline.len(),
         inputs.live.len(),
         models.len(),
         classes.join(", ")
     )));
 
+    let rigs = rig_statement(inputs);
     blocks.push(Block::Heading(2, "Beside the paper".into()));
+    blocks.push(Block::Text(rigs.clone()));
     comparison(&all, &mut blocks);
+    match inputs.studies.first() {
+        Some(study) => blocks.extend(study::why_section(study, &rigs)),
+        None => blocks.push(Block::Text(
+            "Why ours differ from the paper's: give the report a study folder (feel study; cargo xtask reproduce writes one) for the evidence: readings, draws, placement regimes and diagnostics.".into(),
+        )),
+    }
 
     for mode in [Mode::Offline, Mode::Live] {
         let series: Vec<&Series> = all.iter().filter(|s| s.key.mode == mode).collect();
@@ -245,7 +254,7 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
             (
                 "error_vs_threshold",
                 format!(
-                    "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (dashed)."
+                    "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (shaded)."
                 ),
                 plot::Curves {
                     title: format!("Error vs belief threshold ({title})"),
@@ -255,7 +264,7 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
             (
                 "reaction_time",
                 format!(
-                    "Reaction time against belief threshold, {title} (paper Fig. 5B): mean contacts to decision over objects (solid), ± sd (dashed)."
+                    "Reaction time against belief threshold, {title} (paper Fig. 5B): mean contacts to decision over objects (solid), ± sd (shaded)."
                 ),
                 plot::Curves {
                     title: format!("Reaction time vs belief threshold ({title})"),
@@ -359,6 +368,21 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
     Ok(Written { index, summary, figures: figures.stems })
 }
 
+/// Which rigs the inputs were recorded on, said plainly.
+fn rig_statement(inputs: &Inputs) -> String {
+    let rigs = inputs.rigs();
+    let list = rigs.iter().map(|(rig, n)| format!("{rig} ({n})")).collect::<Vec<_>>().join(", ");
+    let total: usize = rigs.values().sum();
+    let paper = "the paper's numbers are from a real Barrett BH8 hand on a positioning table";
+    match rigs.keys().map(String::as_str).collect::<Vec<_>>()[..] {
+        [] => format!("No input names its rig; {paper}."),
+        ["sim"] => format!(
+            "Every result here comes from feel's simulator (all {total} recordings and live sessions behind it are rig sim), not from a robot; {paper}."
+        ),
+        _ => format!("Inputs by rig (recordings or sessions): {list}; {paper}."),
+    }
+}
+
 fn capitalise(text: &str) -> String {
     let mut chars = text.chars();
     chars.next().map_or_else(String::new, |c| c.to_uppercase().collect::<String>() + chars.as_str())
@@ -376,6 +400,7 @@ fn comparison(all: &[Series], blocks: &mut Vec<Block>) {
             "contacts (mean ± sd)",
             "paper error %",
             "paper contacts",
+            "paper vs ours",
         ]
         .map(String::from)
         .to_vec()
@@ -388,12 +413,13 @@ fn comparison(all: &[Series], blocks: &mut Vec<Block>) {
                 let Some(p) = s.at(b) else {
                     if let Some((e, c)) = paper {
                         let mut row = vec![mode.title().into(), s.key.label(), format!("{b:.2}")];
-                        row.extend(["—", "—", "—", "—", e, c].map(String::from));
+                        row.extend(["—", "—", "—", "—", e, c, "—"].map(String::from));
                         rows.push(row);
                     }
                     continue;
                 };
                 let (e, c) = paper.unwrap_or(("—", "—"));
+                let versus = e.parse::<f64>().map_or("—", |paper| study::versus_paper(paper, p.error_ci));
                 rows.push(vec![
                     mode.title().into(),
                     s.key.label(),
@@ -404,6 +430,7 @@ fn comparison(all: &[Series], blocks: &mut Vec<Block>) {
                     pm(p.contacts_mean, p.contacts_sd, 1),
                     e.into(),
                     c.into(),
+                    versus.into(),
                 ]);
             }
         }
@@ -416,7 +443,7 @@ fn comparison(all: &[Series], blocks: &mut Vec<Block>) {
         blocks.push(Block::Table(header("mode"), rows));
     }
     blocks.push(Block::Text(
-        "Paper (SPEC §7): off-line, smallest error at β = 0.99: passive 12.5 %, familiarity 5 %, novelty 2 %, reaction time up to about 9 contacts (passive, novelty), larger for familiarity. Real-time, at β = 0.0 / 0.5 / 0.99: passive 28.5 / 18.3 / 10.0 %, familiarity 24 / 12.2 / 4 %, novelty 13.3 / 9.8 / 1 %; about 2 contacts at β = 0 and 15–16 at β = 0.99. The paper's figures are from the real robot and give no intervals; infogain is not in the paper.".into(),
+        "Paper (Martinez-Hernandez, Dodd and Prescott, §IV): off-line, smallest error at β = 0.99: passive 12.5 %, familiarity 5 %, novelty 2 %, reaction time up to about 9 contacts (passive, novelty), larger for familiarity. Real-time, at β = 0.0 / 0.5 / 0.99: passive 28.5 / 18.3 / 10.0 %, familiarity 24 / 12.2 / 4 %, novelty 13.3 / 9.8 / 1 %; about 2 contacts at β = 0 and 15–16 at β = 0.99. The paper's figures are from the real robot and give no intervals; infogain is not in the paper.".into(),
     ));
 }
 
@@ -576,6 +603,38 @@ fn provenance(inputs: &Inputs, options: &ReportOptions, blocks: &mut Vec<Block>)
         options.timelines_per_object,
         if options.allow_mixed { "allowed" } else { "refused" }
     )));
+    for study in &inputs.studies {
+        let s = &study.study;
+        blocks.push(Block::Heading(3, format!("Study: {}", study.dir.display())));
+        let regimes: Vec<String> = s
+            .get("regimes")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .map(|r| {
+                format!(
+                    "{} ({} recordings, rig {}, yaw offset {} rad)",
+                    json_text(r.get("name")),
+                    r.get("recordings").and_then(Value::as_array).map_or(0, Vec::len),
+                    json_text(r.pointer("/rig/kinds")),
+                    json_text(r.pointer("/rig/yaw_offset_rad"))
+                )
+            })
+            .collect();
+        let fields = [
+            ("feel version", json_text(s.get("feel_version"))),
+            ("model BLAKE3", json_text(s.pointer("/model/blake3"))),
+            ("threshold", json_text(s.get("threshold"))),
+            ("episodes per cell", json_text(s.get("repeats"))),
+            ("seed", json_text(s.get("seed"))),
+            ("cap", json_text(s.get("cap"))),
+            ("regimes", regimes.join("; ")),
+        ];
+        blocks.push(Block::Table(
+            vec!["".into(), "value".into()],
+            fields.into_iter().map(|(k, v)| vec![k.to_owned(), v]).collect(),
+        ));
+    }
     for run in &inputs.offline {
         let r = &run.run;
         blocks.push(Block::Heading(3, format!("Off-line results: {}", run.dir.display())));
@@ -591,6 +650,8 @@ fn provenance(inputs: &Inputs, options: &ReportOptions, blocks: &mut Vec<Block>)
             ("seed", json_text(r.get("seed"))),
             ("cap", json_text(r.get("cap"))),
             ("steps kept", json_text(r.get("steps_repeats"))),
+            ("exploration", json_text(r.get("exploration"))),
+            ("draws", json_text(r.get("draws"))),
         ];
         blocks.push(Block::Table(
             vec!["".into(), "value".into()],

@@ -66,10 +66,10 @@ fn svg(
     Ok(out)
 }
 
-/// A curve's point: x, y and the ± sd drawn dashed around y, if any.
+/// A curve's point: x, y and the ± sd shaded around y, if any.
 pub type XY = (f64, f64, Option<f64>);
 
-/// A line figure: one curve per series (solid), optional ± band (dashed).
+/// A line figure: one curve per series (solid), optional ± sd band (shaded).
 pub struct Curves<'a> {
     /// Figure title.
     pub title: String,
@@ -79,7 +79,7 @@ pub struct Curves<'a> {
     pub y_label: &'a str,
     /// The series.
     pub series: &'a [&'a Series],
-    /// Point → (x, y, ±sd) (y ± sd dashed when `Some`).
+    /// Point → (x, y, ±sd) (y ± sd shaded when `Some`).
     pub value: &'a dyn Fn(&Point) -> XY,
     /// X range; `None` to fit the data.
     pub x_range: Option<(f64, f64)>,
@@ -159,8 +159,10 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
             .y_desc(spec.y_label)
             .axis_desc_style((FONT, 16))
             .label_style((FONT, 14))
-            .light_line_style(RGBColor(0xee, 0xee, 0xee))
-            .bold_line_style(RGBColor(0xcc, 0xcc, 0xcc))
+            // A light grid at the labelled values only: a dense minor grid
+            // is noise to the eye and most of a PNG's bytes.
+            .max_light_lines(0)
+            .bold_line_style(RGBColor(0xe4, 0xe4, 0xe4))
             .draw()?;
         for (i, (series, (rank, pts))) in spec.series.iter().zip(&points).enumerate() {
             let c = colour(*rank);
@@ -180,15 +182,18 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
                             _ => Polygon::new(vec![(7, -6), (12, 0), (7, 6), (2, 0)], c.filled()).into_dyn(),
                         }
                 });
-            for sign in [-1.0, 1.0] {
-                let band: Vec<(f64, f64)> = pts
-                    .iter()
-                    .filter_map(|&(x, y, sd)| sd.map(|sd| (x, (y + sign * sd).max(0.0))))
+            // ± sd as a shaded band: the upper edge out, the lower edge back.
+            let edge = |sign: f64| -> Vec<(f64, f64)> {
+                pts.iter()
+                    .filter_map(|&(x, y, sd)| sd.map(|sd| (x, (y + sign * sd).clamp(0.0, y_hi))))
                     .filter(|p| p.0.is_finite() && p.1.is_finite())
-                    .collect();
-                if !band.is_empty() {
-                    chart.draw_series(DashedLineSeries::new(band, 6, 4, c.stroke_width(1)))?;
-                }
+                    .collect()
+            };
+            let (upper, mut lower) = (edge(1.0), edge(-1.0));
+            if upper.len() > 1 {
+                lower.reverse();
+                let band: Vec<(f64, f64)> = upper.into_iter().chain(lower).collect();
+                chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.14).filled())))?;
             }
             // Markers and labels in backend pixels, so on the whole canvas.
             let area = root;

@@ -1,6 +1,6 @@
 //! Aggregation: per series (mode, policy, model) and belief threshold, the
 //! error and reaction time per object, their mean and sd over objects
-//! (SPEC §5, as `feel replay` prints them), a 95 % interval on the error and
+//! (METHOD.md §5, as `feel replay` prints them), a 95 % interval on the error and
 //! the confusion matrix. The grouping itself is polars' (`feel_tables`).
 
 use std::collections::BTreeMap;

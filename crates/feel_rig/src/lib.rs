@@ -1,5 +1,5 @@
 //! The rig contract: a Barrett BH8 hand on a 4-DoF positioning table, driven
-//! through the exploration protocol of the paper (SPEC §1).
+//! through the exploration protocol of the paper (METHOD.md §1).
 //!
 //! This crate has no I/O. A [`Rig`] executes motion primitives and returns the
 //! joint-state samples it produced, stamped by the rig's own clock, so the same

@@ -2,7 +2,7 @@ use std::ops::Range;
 
 use crate::{FINGERS, FingerStop, Rig, RigError, RigSample};
 
-/// The exploration protocol (SPEC §1): locations around the object, samples per
+/// The exploration protocol (METHOD.md §1): locations around the object, samples per
 /// contact and the sampling rate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Protocol {
@@ -49,7 +49,7 @@ impl ContactRun {
         &self.samples[self.hold.clone()]
     }
 
-    /// The contact's matrix (SPEC §1): one row per hold sample, columns
+    /// The contact's matrix (METHOD.md §1): one row per hold sample, columns
     /// finger 1, finger 2, finger 3 (inner links), spread (finger 1's spread
     /// joint), wrist yaw. The log reader cuts the same matrix from the file.
     pub fn matrix(&self) -> Vec<[f64; 5]> {
@@ -68,7 +68,7 @@ impl ContactRun {
     }
 }
 
-/// One contact (SPEC §1): from home, move to the target at the location's
+/// One contact (METHOD.md §1): from home, move to the target at the location's
 /// yaw, close the fingers, hold while sampling, open, return home.
 pub fn perform_contact(
     rig: &mut dyn Rig,

@@ -1,6 +1,6 @@
 use std::collections::BTreeMap;
 
-/// The six object classes of the paper, in class order (SPEC §1).
+/// The six object classes of the paper, in class order (METHOD.md §1).
 pub const OBJECT_NAMES: [&str; 6] = ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"];
 
 /// Number of fingers on the BH8.

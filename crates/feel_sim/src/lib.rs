@@ -1,5 +1,5 @@
 //! A simulated Barrett BH8 hand on a positioning table, exploring one of the
-//! six objects of SPEC §1. It is the default rig everywhere.
+//! six objects of METHOD.md §1. It is the default rig everywhere.
 //!
 //! The hand approaches from above, palm down, at a fixed height over the base;
 //! the table turns the wrist to each location's yaw. Each finger closes until
@@ -68,6 +68,10 @@ pub struct SimOptions {
     pub placement_sd_m: f64,
     /// Per session: sd of the object's yaw on the base, rad.
     pub placement_yaw_sd_rad: f64,
+    /// A systematic yaw of the object on the base, rad, added to every
+    /// session's placement: the object sits rotated relative to where it sat
+    /// when the model was trained (a placement regime, METHOD.md §5).
+    pub yaw_offset_rad: f64,
     /// Per contact: sd of where the hand lands relative to the object, m.
     pub landing_sd_m: f64,
     /// Per contact: sd of the unmeasured wrist yaw error (backlash), rad.
@@ -117,6 +121,7 @@ impl Default for SimOptions {
             force_threshold: 600.0,
             placement_sd_m: 0.003,
             placement_yaw_sd_rad: 3.0 * deg,
+            yaw_offset_rad: 0.0,
             landing_sd_m: 0.002,
             landing_yaw_sd_rad: 0.5 * deg,
             spread_sd_rad: 0.3 * deg,
@@ -141,7 +146,7 @@ impl Default for SimOptions {
 
 impl SimOptions {
     /// Every parameter but the rate, by name, for descriptions and overrides.
-    fn fields_mut(&mut self) -> [(&'static str, &mut f64); 26] {
+    fn fields_mut(&mut self) -> [(&'static str, &mut f64); 27] {
         [
             ("spread_rad", &mut self.spread_rad),
             ("palm_height_m", &mut self.palm_height_m),
@@ -155,6 +160,7 @@ impl SimOptions {
             ("force_threshold", &mut self.force_threshold),
             ("placement_sd_m", &mut self.placement_sd_m),
             ("placement_yaw_sd_rad", &mut self.placement_yaw_sd_rad),
+            ("yaw_offset_rad", &mut self.yaw_offset_rad),
             ("landing_sd_m", &mut self.landing_sd_m),
             ("landing_yaw_sd_rad", &mut self.landing_yaw_sd_rad),
             ("spread_sd_rad", &mut self.spread_sd_rad),
@@ -176,6 +182,11 @@ impl SimOptions {
         let mut copy = self.clone();
         let mut params: BTreeMap<String, String> =
             copy.fields_mut().into_iter().map(|(k, v)| (k.to_owned(), format!("{v:e}"))).collect();
+        // Recorded only when set, so recordings of the default regime keep
+        // the metadata they always had.
+        if self.yaw_offset_rad == 0.0 {
+            params.remove("yaw_offset_rad");
+        }
         params.insert("rate_hz".into(), self.rate_hz.to_string());
         params
     }
@@ -295,7 +306,7 @@ impl SimRig {
         let object_pose = model.pose(
             placement.normal(options.placement_sd_m),
             placement.normal(options.placement_sd_m),
-            placement.normal(options.placement_yaw_sd_rad),
+            placement.normal(options.placement_yaw_sd_rad) + options.yaw_offset_rad,
         );
         let home_z = options.palm_height_m + options.home_lift_m;
         Ok(SimRig {

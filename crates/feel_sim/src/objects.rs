@@ -1,4 +1,4 @@
-//! The six objects of SPEC §1 as solids on the base, sized for the BH8.
+//! The six objects of METHOD.md §1 as solids on the base, sized for the BH8.
 //!
 //! World frame: z up, origin at the centre of the base's top surface, where
 //! the object is placed. Each solid is convex and given in its own frame

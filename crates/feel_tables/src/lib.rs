@@ -218,22 +218,37 @@ impl ReadTable {
         })) {
             self.find(name)?;
         }
-        let exprs: Vec<Expr> = aggs
-            .iter()
-            .map(|a| match *a {
-                Agg::Count(out) => len().cast(DataType::UInt64).alias(out),
-                Agg::Sum { column, out } => col(column).cast(DataType::UInt64).sum().alias(out),
-                Agg::Mean { column, out } => col(column).cast(DataType::Float64).mean().alias(out),
-            })
-            .collect();
-        let frame = self
-            .frame
-            .clone()
-            .lazy()
-            .group_by_stable(keys.iter().map(|k| col(*k)).collect::<Vec<_>>())
-            .agg(exprs)
-            .collect()
-            .map_err(|e| TableError::Polars { path: self.path.clone(), reason: e.to_string() })?;
+        let polars = |e: PolarsError| TableError::Polars { path: self.path.clone(), reason: e.to_string() };
+        // polars' eager group-by: the lazy engine is a large build for these
+        // few aggregates.
+        let grouped = self.frame.group_by_stable(keys.iter().copied()).map_err(polars)?;
+        let mut columns = grouped.keys();
+        for agg in aggs {
+            let column = match *agg {
+                Agg::Count(out) => {
+                    let sizes: Vec<u64> = grouped.get_groups().iter().map(|g| g.len() as u64).collect();
+                    Column::new(out.into(), sizes)
+                }
+                Agg::Sum { column, out } | Agg::Mean { column, out } => {
+                    let mean = matches!(agg, Agg::Mean { .. });
+                    let dtype = if mean { DataType::Float64 } else { DataType::UInt64 };
+                    let mut frame = self.frame.clone();
+                    frame.with_column(self.find(column)?.cast(&dtype).map_err(polars)?).map_err(polars)?;
+                    let regrouped =
+                        frame.group_by_stable(keys.iter().copied()).map_err(polars)?.select([column]);
+                    #[allow(deprecated)] // polars' eager aggregates, without the lazy engine
+                    let aggregated = if mean { regrouped.mean() } else { regrouped.sum() }.map_err(polars)?;
+                    let mut result = aggregated
+                        .column(&format!("{column}_{}", if mean { "mean" } else { "sum" }))
+                        .map_err(polars)?
+                        .clone();
+                    result.rename(out.into());
+                    result
+                }
+            };
+            columns.push(column);
+        }
+        let frame = DataFrame::new_infer_height(columns).map_err(polars)?;
         Ok(ReadTable { path: self.path.clone(), frame })
     }
 
@@ -317,6 +332,12 @@ impl ReadTable {
     pub fn u64(&self, name: &str) -> Result<Vec<u64>, TableError> {
         let c = self.column(name, &DataType::UInt64)?;
         Ok(c.u64().map_err(|e| self.typed_error(name, e))?.into_no_null_iter().collect())
+    }
+
+    /// A column as `i64`.
+    pub fn i64(&self, name: &str) -> Result<Vec<i64>, TableError> {
+        let c = self.column(name, &DataType::Int64)?;
+        Ok(c.i64().map_err(|e| self.typed_error(name, e))?.into_no_null_iter().collect())
     }
 
     /// A column as `f64`.

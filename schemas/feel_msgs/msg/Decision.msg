@@ -38,3 +38,14 @@ int16 next_location
 
 # The decided class when done, else empty.
 string decided_class
+
+# The reading of the prediction error (Eq. 9) the interestingness is built
+# on, and the perception the posterior comes from ("located" or
+# "what-where"). Recordings made before these fields existed lack them: read
+# as "located", "located".
+string reading
+string perception
+
+# What-where perception: the most probable yaw offset of the object, in
+# location steps, for the MAP class; 0 under located perception.
+int16 yaw_offset

@@ -8,19 +8,55 @@ use std::sync::Arc;
 use crate::{EpisodeRng, Exploration, Policy, pick_best};
 
 /// Per-class log-likelihood vectors (Eq. 4) of every training contact,
-/// grouped by location and true class.
+/// grouped by location and true class, with what the look-ahead needs of
+/// them precomputed.
 #[derive(Debug, Clone)]
 pub struct TrainingLikelihoods {
     classes: usize,
-    /// `[location][class]` → that class's training contacts at the location,
-    /// each a vector of `classes` log-likelihoods.
-    by_location: Arc<Vec<Vec<Vec<Vec<f64>>>>>,
+    /// Per location, every training contact as `classes` pairs, contiguous.
+    by_location: Arc<Vec<LocationContacts>>,
+}
+
+/// The training contacts of one location. For contact c with
+/// log-likelihoods ℓ_c and m_c = max_k ℓ_ck: L_ck = exp(ℓ_ck − m_c) and
+/// A_ck = L_ck · (ℓ_ck − m_c), so that after the contact the posterior
+/// q ∝ p · L_c and its entropy is H = ln Z − S / Z with Z = Σ_k p_k L_ck and
+/// S = Σ_k L_ck p_k ln p_k + Σ_k p_k A_ck: two dot products and one
+/// logarithm per contact, whatever the posterior.
+#[derive(Debug, Clone, Default)]
+struct LocationContacts {
+    /// `[contact][class]`, flattened.
+    linear: Vec<f64>,
+    /// `[contact][class]`, flattened.
+    weighted: Vec<f64>,
+    /// Per true class, its contacts' range (in contacts).
+    by_truth: Vec<std::ops::Range<usize>>,
 }
 
 impl TrainingLikelihoods {
     /// From `by_location[location][class][contact][class']`.
     pub fn new(classes: usize, by_location: Vec<Vec<Vec<Vec<f64>>>>) -> TrainingLikelihoods {
-        TrainingLikelihoods { classes, by_location: Arc::new(by_location) }
+        let tables = by_location
+            .iter()
+            .map(|by_truth| {
+                let mut table = LocationContacts::default();
+                for contacts in by_truth {
+                    let first = table.linear.len() / classes.max(1);
+                    for likelihood in contacts {
+                        let max = likelihood.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                        for &l in likelihood {
+                            let shifted = l - max;
+                            let linear = shifted.exp();
+                            table.linear.push(linear);
+                            table.weighted.push(linear * shifted);
+                        }
+                    }
+                    table.by_truth.push(first..first + contacts.len());
+                }
+                table
+            })
+            .collect();
+        TrainingLikelihoods { classes, by_location: Arc::new(tables) }
     }
 }
 
@@ -33,27 +69,26 @@ impl InfoGain {
         InfoGain { training }
     }
 
-    /// Expected posterior entropy after one more contact at `location`.
-    fn expected_entropy(&self, log_posterior: &[f64], posterior: &[f64], location: usize) -> f64 {
+    /// Expected posterior entropy after one more contact at `location`,
+    /// given the posterior `p` and `p_log_p` = p_k ln p_k.
+    fn expected_entropy(&self, posterior: &[f64], p_log_p: &[f64], location: usize) -> f64 {
         let n = self.training.classes;
+        let table = &self.training.by_location[location];
         let mut expected = 0.0;
-        let mut updated = vec![0.0; n];
-        for (truth, contacts) in self.training.by_location[location].iter().enumerate() {
+        for (truth, contacts) in table.by_truth.iter().enumerate() {
             if contacts.is_empty() || posterior[truth] == 0.0 {
                 continue;
             }
             let mut mean_entropy = 0.0;
-            for likelihood in contacts {
+            for c in contacts.clone() {
+                let linear = &table.linear[c * n..(c + 1) * n];
+                let weighted = &table.weighted[c * n..(c + 1) * n];
+                let (mut z, mut s) = (0.0, 0.0);
                 for k in 0..n {
-                    updated[k] = log_posterior[k] + likelihood[k];
+                    z += posterior[k] * linear[k];
+                    s += linear[k] * p_log_p[k] + posterior[k] * weighted[k];
                 }
-                let norm = feel_perception::log_sum_exp(&updated);
-                let mut h = 0.0;
-                for &u in &updated {
-                    let log_p = u - norm;
-                    h -= log_p.exp() * log_p;
-                }
-                mean_entropy += h;
+                mean_entropy += z.ln() - s / z;
             }
             expected += posterior[truth] * mean_entropy / contacts.len() as f64;
         }
@@ -69,10 +104,12 @@ impl Policy for InfoGain {
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize {
         let log_posterior = exploration.posterior().log_probabilities();
         let posterior = exploration.posterior().probabilities();
+        // p ln p, 0 where p underflows to 0.
+        let p_log_p: Vec<f64> =
+            posterior.iter().zip(log_posterior).map(|(&p, &l)| if p == 0.0 { 0.0 } else { p * l }).collect();
         // Maximising the expected reduction H(P) − E[H] is minimising E[H].
-        let expected: Vec<f64> = (0..exploration.locations())
-            .map(|s| self.expected_entropy(log_posterior, &posterior, s))
-            .collect();
+        let expected: Vec<f64> =
+            (0..exploration.locations()).map(|s| self.expected_entropy(&posterior, &p_log_p, s)).collect();
         pick_best(&expected, |a, b| a < b, rng)
     }
 }
@@ -95,12 +132,12 @@ mod tests {
         let e = Exploration::new(2, 2, 0.9);
         let mut rng = EpisodeRng::seed_from_u64(1);
         assert_eq!(policy.choose(&e, &mut rng), 1);
-        let log_p = e.posterior().log_probabilities();
         let p = e.posterior().probabilities();
-        assert!((policy.expected_entropy(log_p, &p, 0) - 2f64.ln()).abs() < 1e-12);
+        let p_log_p: Vec<f64> = p.iter().zip(e.posterior().log_probabilities()).map(|(p, l)| p * l).collect();
+        assert!((policy.expected_entropy(&p, &p_log_p, 0) - 2f64.ln()).abs() < 1e-12);
         // Either class's contact leaves P = (1, e^−2.9) / (1 + e^−2.9) or its mirror.
         let q = 1.0 / (1.0 + (-2.9f64).exp());
         let h = -(q * q.ln() + (1.0 - q) * (1.0 - q).ln());
-        assert!((policy.expected_entropy(log_p, &p, 1) - h).abs() < 1e-12);
+        assert!((policy.expected_entropy(&p, &p_log_p, 1) - h).abs() < 1e-12);
     }
 }

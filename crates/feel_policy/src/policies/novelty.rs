@@ -14,7 +14,7 @@ impl Policy for Novelty {
     }
 
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize {
-        pick_best(exploration.interestingness(), |a, b| a > b, rng)
+        exploration.location_of_choice(pick_best(exploration.interestingness(), |a, b| a > b, rng))
     }
 }
 
