@@ -158,7 +158,8 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(root.join("recordings/box1/session-07.mcap"))
             .arg(&novelty)
             .arg(scratch.join("results"))
-            .arg(scratch.join("view")),
+            .arg(scratch.join("view"))
+            .arg(&live),
     )?;
     // The test suite runs last, so its summary closes the output.
     if nextest {

@@ -2,7 +2,7 @@
 //! contact tables and folders of per-contact CSV matrices back into feel's
 //! MCAP format, so data from elsewhere flows through the same pipeline.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -31,7 +31,7 @@ pub struct ConvertArgs {
     /// Table format.
     #[arg(long, value_enum, default_value = "parquet")]
     to: Format,
-    /// Output folder: samples.parquet and contacts.parquet (or .csv).
+    /// Output folder: samples, contacts and (for live sessions) decisions tables, .parquet or .csv, and manifest.json.
     #[arg(long, short = 'o')]
     out: PathBuf,
     /// Replace the output folder if it exists.
@@ -55,33 +55,210 @@ pub fn convert(args: ConvertArgs) -> Result<Outcome> {
     let files = expand_inputs(&args.recordings)?;
     let mut samples = SampleColumns::default();
     let mut contacts = ContactColumns::default();
+    let mut decisions = DecisionColumns::default();
     let mut lossy = false;
+    let mut manifest = Vec::new();
+    let bar = indicatif::ProgressBar::new(files.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("convert [{bar:30}] {pos}/{len} files {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
     for path in &files {
         let recording = Recording::open(path)?;
         for problem in &recording.problems {
-            eprintln!("warning: {}: {problem}", path.display());
+            bar.suspend(|| eprintln!("warning: {}: {problem}", path.display()));
         }
         lossy |= recording.is_lossy();
-        samples.add(&recording);
-        contacts.add(&recording);
+        let file = FileKeys::of(&recording);
+        samples.add(&recording, &file);
+        contacts.add(&recording, &file);
+        decisions.add(&recording, &file);
+        let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+        manifest.push(serde_json::json!({
+            "path": crate::output::shown_path(path),
+            "blake3": feel_model::blake3_hex(&bytes),
+            "object": recording.meta.object,
+            "session": recording.meta.session,
+            "rig": recording.meta.rig_kind,
+            "seed": recording.meta.seed,
+            "policy": file.policy,
+            "threshold": file.threshold,
+            "problems": recording.problems,
+        }));
+        bar.inc(1);
     }
-    let (sample_rows, contact_rows, contact_count) =
-        (samples.session.len(), contacts.session.len(), contacts.count);
+    bar.finish_and_clear();
+    let (sample_rows, contact_rows, contact_count, decision_rows) =
+        (samples.session.len(), contacts.session.len(), contacts.count, decisions.step.len());
     let partial = crate::output::Partial::folder(&args.out)?;
     let written = partial.path().to_path_buf();
     let samples_path = write(&samples.table(), &written, "samples", args.to)?;
     let contacts_path = write(&contacts.table(), &written, "contacts", args.to)?;
+    let decisions_path = if decision_rows > 0 {
+        Some(write(&decisions.table(), &written, "decisions", args.to)?)
+    } else {
+        None
+    };
+    let manifest_json = serde_json::json!({
+        "feel_version": env!("CARGO_PKG_VERSION"),
+        "feel_commit": crate::output::GIT_COMMIT,
+        "command": "convert",
+        "format": if args.to == Format::Parquet { "parquet" } else { "csv" },
+        "inputs": manifest,
+    });
+    let manifest_path = written.join("manifest.json");
+    std::fs::write(&manifest_path, serde_json::to_string_pretty(&manifest_json)? + "\n")
+        .with_context(|| format!("writing {}", manifest_path.display()))?;
     partial.commit()?;
     let in_place = |p: PathBuf| args.out.join(p.file_name().unwrap_or_default());
     let (samples_path, contacts_path) = (in_place(samples_path), in_place(contacts_path));
     out!("{}: {sample_rows} rows", samples_path.display());
     out!("{}: {contact_rows} rows ({contact_count} contacts)", contacts_path.display());
+    if let Some(path) = decisions_path {
+        out!("{}: {decision_rows} rows (one per live decision)", in_place(path).display());
+    }
+    out!("{}: {} inputs with their BLAKE3", args.out.join("manifest.json").display(), files.len());
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
+}
+
+/// What identifies a file's rows: its path and, for a live session, the
+/// policy and β that drove it (a batch shares session numbers).
+struct FileKeys {
+    path: String,
+    policy: String,
+    threshold: Option<f64>,
+    seed: u64,
+}
+
+impl FileKeys {
+    fn of(recording: &Recording) -> FileKeys {
+        let extra = &recording.meta.extra;
+        FileKeys {
+            path: recording.path.display().to_string(),
+            policy: extra.get("explore.policy").cloned().unwrap_or_default(),
+            threshold: extra.get("explore.threshold").and_then(|t| t.parse().ok()),
+            seed: recording.meta.seed,
+        }
+    }
+}
+
+/// The file, policy, threshold and seed columns every table starts with.
+#[derive(Default)]
+struct KeyColumns {
+    file: Vec<String>,
+    policy: Vec<String>,
+    threshold: Vec<Option<f64>>,
+    seed: Vec<u64>,
+}
+
+impl KeyColumns {
+    fn push(&mut self, keys: &FileKeys) {
+        self.file.push(keys.path.clone());
+        self.policy.push(keys.policy.clone());
+        self.threshold.push(keys.threshold);
+        self.seed.push(keys.seed);
+    }
+
+    fn into_table(self, t: &mut Table) {
+        t.str("file", self.file)
+            .str("policy", self.policy)
+            .opt_f64("threshold", self.threshold)
+            .u64("seed", self.seed);
+    }
+}
+
+/// `decisions`: one row per `/feel/decision` of live sessions (the live
+/// counterpart of replay's steps.parquet).
+#[derive(Default)]
+struct DecisionColumns {
+    keys: KeyColumns,
+    object: Vec<String>,
+    session: Vec<u32>,
+    episode: Vec<u32>,
+    step: Vec<u32>,
+    contact: Vec<u32>,
+    location: Vec<u32>,
+    reading: Vec<String>,
+    perception: Vec<String>,
+    done: Vec<bool>,
+    capped: Vec<bool>,
+    next_location: Vec<i64>,
+    decided_class: Vec<String>,
+    yaw_offset: Vec<i64>,
+    /// Per class name: P(class) per row (None where a session lacks it).
+    posterior: BTreeMap<String, Vec<Option<f64>>>,
+    /// Per location: I_t(s) per row (None where unused).
+    interestingness: Vec<Vec<Option<f64>>>,
+}
+
+impl DecisionColumns {
+    fn add(&mut self, recording: &Recording, keys: &FileKeys) {
+        let locations = recording.meta.protocol.locations;
+        if self.interestingness.len() < locations {
+            let rows = self.step.len();
+            self.interestingness.resize(locations, vec![None; rows]);
+        }
+        for d in &recording.decisions {
+            let row = self.step.len();
+            self.keys.push(keys);
+            self.object.push(recording.meta.object.clone());
+            self.session.push(recording.meta.session);
+            self.episode.push(d.episode);
+            self.step.push(d.step);
+            self.contact.push(d.contact_index);
+            self.location.push(u32::from(d.location_index));
+            self.reading.push(d.reading.clone());
+            self.perception.push(d.perception.clone());
+            self.done.push(d.done);
+            self.capped.push(d.capped);
+            self.next_location.push(i64::from(d.next_location));
+            self.decided_class.push(d.decided_class.clone());
+            self.yaw_offset.push(i64::from(d.yaw_offset));
+            for (class, p) in d.classes.iter().zip(&d.posterior) {
+                let column = self.posterior.entry(class.clone()).or_insert_with(|| vec![None; row]);
+                column.resize(row, None);
+                column.push(Some(*p));
+            }
+            for (s, column) in self.interestingness.iter_mut().enumerate() {
+                column.resize(row, None);
+                column.push(d.interestingness.get(s).copied());
+            }
+        }
+    }
+
+    fn table(self) -> Table {
+        let rows = self.step.len();
+        let mut t = Table::new();
+        self.keys.into_table(&mut t);
+        t.str("object", self.object)
+            .u32("session", self.session)
+            .u32("episode", self.episode)
+            .u32("step", self.step)
+            .u32("contact", self.contact)
+            .u32("location", self.location)
+            .str("reading", self.reading)
+            .str("perception", self.perception)
+            .bool("done", self.done)
+            .bool("capped", self.capped)
+            .i64("next_location", self.next_location)
+            .str("decided_class", self.decided_class)
+            .i64("yaw_offset", self.yaw_offset);
+        for (class, mut column) in self.posterior {
+            column.resize(rows, None);
+            t.opt_f64(&format!("posterior_{class}"), column);
+        }
+        for (s, mut column) in self.interestingness.into_iter().enumerate() {
+            column.resize(rows, None);
+            t.opt_f64(&format!("interestingness_{s:02}"), column);
+        }
+        t
+    }
 }
 
 /// `samples`: one row per joint per joint-state message.
 #[derive(Default)]
 struct SampleColumns {
+    keys: KeyColumns,
     session: Vec<u32>,
     object: Vec<String>,
     stamp_nanos: Vec<u64>,
@@ -92,13 +269,14 @@ struct SampleColumns {
 }
 
 impl SampleColumns {
-    fn add(&mut self, recording: &Recording) {
+    fn add(&mut self, recording: &Recording, keys: &FileKeys) {
         for (topic, series) in
             [(feel_log::HAND_TOPIC, &recording.hand), (feel_log::TABLE_TOPIC, &recording.table)]
         {
             let joints = series.names.len();
             for (i, &stamp) in series.stamps_nanos.iter().enumerate() {
                 for (j, name) in series.names.iter().enumerate() {
+                    self.keys.push(keys);
                     self.session.push(recording.meta.session);
                     self.object.push(recording.meta.object.clone());
                     self.stamp_nanos.push(stamp);
@@ -113,6 +291,7 @@ impl SampleColumns {
 
     fn table(self) -> Table {
         let mut t = Table::new();
+        self.keys.into_table(&mut t);
         t.u32("session", self.session)
             .str("object", self.object)
             .u64("stamp_nanos", self.stamp_nanos)
@@ -127,6 +306,7 @@ impl SampleColumns {
 /// `contacts`: one row per hold sample of every contact, with its matrix row.
 #[derive(Default)]
 struct ContactColumns {
+    keys: KeyColumns,
     session: Vec<u32>,
     object: Vec<String>,
     contact: Vec<u32>,
@@ -142,10 +322,11 @@ struct ContactColumns {
 }
 
 impl ContactColumns {
-    fn add(&mut self, recording: &Recording) {
+    fn add(&mut self, recording: &Recording, keys: &FileKeys) {
         for c in &recording.contacts {
             self.count += 1;
             for (j, row) in c.matrix.iter().enumerate() {
+                self.keys.push(keys);
                 self.session.push(recording.meta.session);
                 self.object.push(recording.meta.object.clone());
                 self.contact.push(c.contact_index);
@@ -166,6 +347,7 @@ impl ContactColumns {
 
     fn table(self) -> Table {
         let mut t = Table::new();
+        self.keys.into_table(&mut t);
         t.u32("session", self.session)
             .str("object", self.object)
             .u32("contact", self.contact)
@@ -300,6 +482,25 @@ fn import_contacts(path: &Path, locations: usize, out: &Path, force: bool) -> Re
             .entry(contact[row])
             .or_default()
             .push(row);
+    }
+    // Rows of one (object, session) from several files (a live batch shares
+    // session numbers across policies and thresholds) cannot make one session.
+    if t.has("file") {
+        let file = t.str("file")?;
+        let mut sources: BTreeMap<(&str, u32), BTreeSet<&str>> = BTreeMap::new();
+        for row in 0..t.rows() {
+            sources.entry((&object[row], session[row])).or_default().insert(&file[row]);
+        }
+        if let Some(((o, s), files)) = sources.iter().find(|(_, f)| f.len() > 1) {
+            let list: Vec<&str> = files.iter().copied().take(3).collect();
+            bail!(
+                "{}: {o} session {s} comes from {} files ({}{}): import one file's rows at a time (filter the table on its file column)",
+                path.display(),
+                files.len(),
+                list.join(", "),
+                if files.len() > 3 { ", …" } else { "" }
+            );
+        }
     }
     // Every output is known good before anything is written.
     for (object, session) in sessions.keys() {

@@ -16,19 +16,19 @@ pub struct ExploreArgs {
     #[command(flatten)]
     rig: RigArgs,
     /// The model file.
-    #[arg(long)]
+    #[arg(long, short = 'm')]
     model: PathBuf,
-    /// Object on the base. Repeatable: the batch runs every object.
+    /// Object on the base, or all (the model's classes). Repeatable: the batch runs every object.
     #[arg(long = "object", required = true)]
     objects: Vec<String>,
-    /// Exploration policy (passive, familiarity, novelty, infogain). Repeatable.
+    /// Exploration policy (passive, sweep, familiarity, novelty, infogain, or all). Repeatable.
     #[arg(long = "policy", required = true)]
     policies: Vec<String>,
-    /// Belief threshold. Repeatable (the paper's real-time batch: 0.0, 0.5, 0.99).
-    #[arg(long = "threshold", default_value = "0.99")]
-    thresholds: Vec<f64>,
+    /// Belief thresholds: values and start:step:end ranges, comma-separated; repeatable (the paper's real-time batch: 0,0.5,0.99).
+    #[arg(long = "threshold", visible_alias = "thresholds", default_value = "0.99")]
+    thresholds: Vec<String>,
     /// Episodes per object, policy and threshold.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long = "repeats", visible_alias = "repeat", default_value_t = 1)]
     repeat: u32,
     /// Session number of the first episode; episode r uses session + r (it keys the
     /// simulator's placement noise and the episode's random stream).
@@ -40,9 +40,9 @@ pub struct ExploreArgs {
     /// Most contacts per episode.
     #[arg(long, default_value_t = 100)]
     cap: usize,
-    /// Output: an .mcap file for a single episode, else a folder.
     #[command(flatten)]
     perceive: crate::perceive::PerceiveArgs,
+    /// Output: an .mcap file for a single episode, else a folder.
     #[arg(long, short = 'o')]
     out: PathBuf,
     /// Replace outputs that exist.
@@ -56,7 +56,10 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
     let log_model = model.histograms.log_model();
     let names = policy_names(&args.policies)?;
-    for object in &args.objects {
+    let objects: Vec<String> =
+        if args.objects.iter().any(|o| o == "all") { model.classes.clone() } else { args.objects.clone() };
+    let thresholds = crate::replay::parse_thresholds(&args.thresholds.join(","))?;
+    for object in &objects {
         if !model.classes.contains(object) {
             return Err(usage(format!(
                 "object '{object}' is not one of the model's classes ({})",
@@ -64,17 +67,12 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
             )));
         }
     }
-    for &t in &args.thresholds {
-        if !(0.0..1.0).contains(&t) {
-            return Err(usage(format!("threshold {t} is outside [0, 1)")));
-        }
-    }
     if !(1..=100_000).contains(&args.cap) {
         return Err(usage(format!("--cap {} is not 1 to 100,000", args.cap)));
     }
-    let episodes = args.objects.len() * names.len() * args.thresholds.len() * args.repeat as usize;
+    let episodes = objects.len() * names.len() * thresholds.len() * args.repeat as usize;
     if episodes == 0 {
-        return Err(usage("--repeat must be at least 1"));
+        return Err(usage("--repeats must be at least 1"));
     }
     let single = episodes == 1;
     if !single {
@@ -96,12 +94,12 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let hash = blake3_hex(&model_bytes);
     let mut rigs = Rigs::new(&args.rig)?;
     // (policy, threshold) → per object (wrong, episodes, contacts)
-    let mut tally =
-        vec![vec![vec![(0u32, 0u32, 0usize); args.objects.len()]; args.thresholds.len()]; names.len()];
+    let mut tally = vec![vec![vec![(0u32, 0u32, 0usize); objects.len()]; thresholds.len()]; names.len()];
+    let mut done = 0usize;
     for (p, name) in names.iter().enumerate() {
         let policy = live_policy(name, &model, &log_model)?;
-        for (t, &threshold) in args.thresholds.iter().enumerate() {
-            for (o, object) in args.objects.iter().enumerate() {
+        for (t, &threshold) in thresholds.iter().enumerate() {
+            for (o, object) in objects.iter().enumerate() {
                 for r in 0..args.repeat {
                     let session = args.session + r;
                     let out = if single {
@@ -123,10 +121,13 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                     let end = explore(rig.as_mut(), &spec, &log_model, &out)
                         .with_context(|| format!("exploring into {}", out.display()))?;
                     let decided = &model.classes[end.decided_class];
+                    done += 1;
+                    let progress = if single { String::new() } else { format!("[{done} of {episodes}] ") };
                     eprintln!(
-                        "{}: {object}, {name}, β {threshold}: decided {decided} after {} contacts{}",
+                        "{progress}{}: {object}, {name}, β {threshold}: decided {decided} after {} contact{}{}",
                         out.display(),
                         end.contacts,
+                        if end.contacts == 1 { "" } else { "s" },
                         if end.capped { " (capped)" } else { "" }
                     );
                     let cell = &mut tally[p][t][o];
@@ -139,7 +140,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     }
     out!("policy        β      error %   mean contacts   episodes");
     for (p, name) in names.iter().enumerate() {
-        for (t, threshold) in args.thresholds.iter().enumerate() {
+        for (t, threshold) in thresholds.iter().enumerate() {
             let cells = &tally[p][t];
             let episodes: u32 = cells.iter().map(|c| c.1).sum();
             let wrong: u32 = cells.iter().map(|c| c.0).sum();

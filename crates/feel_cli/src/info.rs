@@ -1,3 +1,4 @@
+use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
@@ -16,24 +17,86 @@ pub struct InfoArgs {
     /// Print JSON (one object per file, in a list) instead of text.
     #[arg(long)]
     json: bool,
-    /// With --json: include every contact's samples × 5 matrix.
-    #[arg(long, requires = "json")]
+    /// Include every contact's samples × 5 matrix (text or JSON).
+    #[arg(long)]
     matrices: bool,
+    /// Every file in full (the default for a single file); several files otherwise get one line each and totals.
+    #[arg(long)]
+    long: bool,
+}
+
+fn plural(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
+fn size_text(bytes: u64) -> String {
+    match bytes {
+        b if b >= 1 << 30 => format!("{:.1} GiB", b as f64 / f64::from(1u32 << 30)),
+        b if b >= 1 << 20 => format!("{:.1} MiB", b as f64 / f64::from(1u32 << 20)),
+        b => format!("{:.1} KiB", b as f64 / 1024.0),
+    }
+}
+
+fn distinct_locations(recording: &Recording) -> usize {
+    recording.contacts.iter().map(|c| c.location).collect::<BTreeSet<_>>().len()
+}
+
+/// "30 contacts at 30 of 30 locations".
+fn contacts_text(recording: &Recording) -> String {
+    format!(
+        "{} at {} of {} locations",
+        plural(recording.contacts.len(), "contact", "contacts"),
+        distinct_locations(recording),
+        recording.meta.protocol.locations
+    )
+}
+
+/// For a live session: how it explored and what it decided.
+fn live_text(recording: &Recording) -> Option<String> {
+    let extra = &recording.meta.extra;
+    let policy = extra.get("explore.policy")?;
+    let get = |k: &str| extra.get(k).map_or("?", String::as_str);
+    let model = get("explore.model_blake3");
+    let decided = match recording.decisions.last() {
+        Some(d) if d.done => format!(
+            "decided {} after {}{}",
+            d.decided_class,
+            plural(d.step as usize, "contact", "contacts"),
+            if d.capped { " (capped)" } else { "" }
+        ),
+        Some(d) => format!("undecided after {}", plural(d.step as usize, "contact", "contacts")),
+        None => "no decisions".into(),
+    };
+    Some(format!(
+        "policy {policy}, β {}, reading {}, perception {}, model {}…; {decided}",
+        get("explore.threshold"),
+        extra.get("explore.reading").map_or("located", String::as_str),
+        extra.get("explore.perception").map_or("located", String::as_str),
+        &model[..model.len().min(12)]
+    ))
 }
 
 pub fn run(args: InfoArgs) -> Result<Outcome> {
     let files = expand_inputs(&args.files)?;
+    let long = args.long || files.len() == 1;
     let mut lossy = false;
     let mut failed = 0;
     let mut reports = Vec::new();
+    let (mut contacts, mut bytes, mut nanos, mut damaged) = (0usize, 0u64, 0u64, 0usize);
     for path in &files {
         match Recording::open(path) {
             Ok(recording) => {
                 lossy |= recording.is_lossy();
+                contacts += recording.contacts.len();
+                bytes += recording.file.bytes;
+                nanos += recording.duration_nanos();
+                damaged += usize::from(!recording.problems.is_empty());
                 if args.json {
                     reports.push(to_json(&recording, args.matrices));
+                } else if long {
+                    print_text(&recording, args.matrices)?;
                 } else {
-                    print_text(&recording)?;
+                    print_line(&recording)?;
                 }
             }
             Err(error) => {
@@ -47,6 +110,16 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
     }
     if args.json {
         out!("{}", Value::Array(reports));
+    } else if files.len() > 1 {
+        out!(
+            "{}: {}, {}, {:.1} min of rig time, {} with problems{}",
+            plural(files.len(), "file", "files"),
+            plural(contacts, "contact", "contacts"),
+            size_text(bytes),
+            nanos as f64 / 60e9,
+            damaged,
+            if failed > 0 { format!(", {failed} unreadable") } else { String::new() }
+        );
     }
     if failed > 0 {
         bail!("{failed} of {} files could not be read", files.len());
@@ -54,18 +127,48 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
 }
 
-fn print_text(recording: &Recording) -> Result<()> {
+/// One line per file, for folders.
+fn print_line(recording: &Recording) -> Result<()> {
     let meta = &recording.meta;
+    let live = live_text(recording).map_or_else(String::new, |l| format!("  [{l}]"));
+    let problems = match recording.problems.len() {
+        0 => String::new(),
+        n => format!("  ({})", plural(n, "problem", "problems")),
+    };
+    out!(
+        "{}  {} #{}  {}  {}  {:.1} s  {}{live}{problems}",
+        recording.path.display(),
+        meta.object,
+        meta.session,
+        meta.rig_kind,
+        contacts_text(recording),
+        recording.duration_nanos() as f64 / 1e9,
+        size_text(recording.file.bytes)
+    );
+    Ok(())
+}
+
+fn print_text(recording: &Recording, matrices: bool) -> Result<()> {
+    let meta = &recording.meta;
+    let file = &recording.file;
     out!("{}", recording.path.display());
     out!("  object     {}", meta.object);
     out!("  session    {}", meta.session);
-    out!("  rig        {} (seed {})", meta.rig_kind, meta.seed);
+    out!("  rig        {} (seed {}), recorded by feel {}", meta.rig_kind, meta.seed, meta.feel_version);
+    let compression = if file.compression.iter().all(String::is_empty) {
+        "uncompressed".to_owned()
+    } else {
+        file.compression.iter().filter(|c| !c.is_empty()).cloned().collect::<Vec<_>>().join(", ")
+    };
     out!(
-        "  contacts   {} of {} locations, {} samples each",
-        recording.contacts.len(),
-        meta.protocol.locations,
-        meta.protocol.samples_per_contact
+        "  file       {}, MCAP profile {}, {}, {}{}",
+        size_text(file.bytes),
+        if file.profile.is_empty() { "(none)" } else { &file.profile },
+        compression,
+        plural(file.chunks, "chunk", "chunks"),
+        if file.damaged > 0 { format!(", {} damaged and skipped", file.damaged) } else { String::new() }
     );
+    out!("  contacts   {}, {} samples each", contacts_text(recording), meta.protocol.samples_per_contact);
     let first = recording.topics.values().map(|t| t.first_nanos).min().unwrap_or(0);
     let last = recording.topics.values().map(|t| t.last_nanos).max().unwrap_or(0);
     out!(
@@ -74,9 +177,12 @@ fn print_text(recording: &Recording) -> Result<()> {
         feel_log::utc_text(first),
         feel_log::utc_text(last)
     );
-    out!("  channels");
+    if let Some(live) = live_text(recording) {
+        out!("  live       {live}");
+    }
+    out!("  topics");
     for (topic, stats) in &recording.topics {
-        out!("    {topic:24} {:>7} messages", stats.messages);
+        out!("    {topic:22} {:28} {:>7} messages  {}", stats.message_type, stats.messages, rate_text(stats));
     }
     if recording.problems.is_empty() {
         out!("  problems   none");
@@ -86,11 +192,31 @@ fn print_text(recording: &Recording) -> Result<()> {
             out!("    - {problem}");
         }
     }
+    if matrices {
+        for c in &recording.contacts {
+            out!("  contact {} at location {} (f1, f2, f3, spread, yaw; rad)", c.contact_index, c.location);
+            for row in &c.matrix {
+                let cells: Vec<String> = row.iter().map(|v| format!("{v:>10.6}")).collect();
+                out!("    {}", cells.join(" "));
+            }
+        }
+    }
     Ok(())
+}
+
+/// Messages per second over the channel's span.
+fn rate(stats: &feel_log::TopicStats) -> Option<f64> {
+    let span = stats.last_nanos.saturating_sub(stats.first_nanos);
+    (stats.messages > 1 && span > 0).then(|| (stats.messages - 1) as f64 / (span as f64 / 1e9))
+}
+
+fn rate_text(stats: &feel_log::TopicStats) -> String {
+    rate(stats).map_or_else(|| "—".into(), |r| format!("{r:.1} Hz"))
 }
 
 fn to_json(recording: &Recording, matrices: bool) -> Value {
     let meta = &recording.meta;
+    let file = &recording.file;
     let contacts: Vec<Value> = recording
         .contacts
         .iter()
@@ -109,19 +235,49 @@ fn to_json(recording: &Recording, matrices: bool) -> Value {
             v
         })
         .collect();
+    let live = meta.extra.get("explore.policy").map(|policy| {
+        let last = recording.decisions.last();
+        json!({
+            "policy": policy,
+            "threshold": meta.extra.get("explore.threshold").and_then(|t| t.parse::<f64>().ok()),
+            "reading": meta.extra.get("explore.reading").map_or("located", String::as_str),
+            "perception": meta.extra.get("explore.perception").map_or("located", String::as_str),
+            "model_blake3": meta.extra.get("explore.model_blake3"),
+            "decided_class": last.filter(|d| d.done).map(|d| d.decided_class.clone()),
+            "contacts_to_decision": last.filter(|d| d.done).map(|d| d.step),
+            "capped": last.is_some_and(|d| d.capped),
+        })
+    });
     json!({
         "path": recording.path.display().to_string(),
         "object": meta.object,
         "session": meta.session,
         "rig": meta.rig_kind,
+        "rig_params": meta.rig_params,
         "seed": meta.seed,
         "feel_version": meta.feel_version,
         "finished": recording.finished,
+        "file": {
+            "bytes": file.bytes,
+            "profile": file.profile,
+            "library": file.library,
+            "chunks": file.chunks,
+            "damaged": file.damaged,
+            "compression": file.compression,
+            "data_crc_verified": file.data_crc_verified,
+        },
         "duration_nanos": recording.duration_nanos(),
         "start_utc": feel_log::utc_text(recording.topics.values().map(|t| t.first_nanos).min().unwrap_or(0)),
         "end_utc": feel_log::utc_text(recording.topics.values().map(|t| t.last_nanos).max().unwrap_or(0)),
         "channels": recording.topics.iter().map(|(t, s)| (t.clone(), json!(s.messages))).collect::<serde_json::Map<_, _>>(),
+        "topics": recording.topics.iter().map(|(t, s)| (t.clone(), json!({
+            "type": s.message_type,
+            "messages": s.messages,
+            "rate_hz": rate(s),
+        }))).collect::<serde_json::Map<_, _>>(),
+        "distinct_locations": distinct_locations(recording),
         "contacts": contacts,
+        "live": live,
         "problems": recording.problems,
     })
 }

@@ -86,6 +86,11 @@ enum Command {
     /// Bring data from elsewhere into feel's MCAP format.
     #[command(subcommand)]
     Import(convert::ImportCommand),
+    /// Print a shell completion script: feel completions bash > ~/.local/share/bash-completion/completions/feel
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
 }
 
 /// A command line that parses but cannot be run (a value out of range, an
@@ -131,6 +136,11 @@ fn main() -> ExitCode {
         Command::View(args) => view::run(args),
         Command::Rig(command) => rig::run(command),
         Command::Recover(args) => recover::run(args),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(shell, &mut Cli::command(), "feel", &mut std::io::stdout());
+            Ok(Outcome::Ok)
+        }
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

@@ -16,7 +16,10 @@ pub enum ModelCommand {
         model: PathBuf,
     },
     /// Write the histogram counts as a tidy table
-    /// (class, location, channel, bin, bin_lo, bin_hi, count).
+    /// (class, location, channel, bin, bin_lo, bin_hi, count): --parquet FILE, --csv FILE, or both.
+    #[command(
+        override_usage = "feel model export MODEL --parquet FILE [--csv FILE]\n       feel model export MODEL --csv FILE"
+    )]
     Export {
         /// The model file.
         model: PathBuf,

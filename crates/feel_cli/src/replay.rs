@@ -1,3 +1,4 @@
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -20,19 +21,23 @@ const MAX_THRESHOLDS: usize = 1000;
 const PAPER_THRESHOLDS: &str = "0:0.05:0.95,0.99";
 
 #[derive(Args)]
+#[command(
+    override_usage = "feel replay --model MODEL --policy POLICY… --out DIR [OPTIONS]\n       feel replay --model MODEL --verify SESSION…",
+    after_help = "Replay re-runs perception and the exploration policies over recorded contacts, off-line (the paper's §IV-A): it computes episodes, it does not publish messages or play a bag back in time (for that, ros2 bag play or the mcap CLI). Results: episodes.parquet, steps.parquet, interestingness.parquet, visits.parquet, run.json (docs/METHOD.md §5)."
+)]
 pub struct ReplayArgs {
-    /// The model file (its test sessions are replayed).
-    #[arg(long)]
-    model: PathBuf,
-    /// Exploration policy: passive, familiarity, novelty, infogain, or all. Repeatable.
+    /// The model file (its test sessions are replayed). With --verify it may be left out: the model whose BLAKE3 the session recorded is looked for beside the sessions, in their parent folders and in the current folder.
+    #[arg(long, short = 'm', required_unless_present = "verify")]
+    model: Option<PathBuf>,
+    /// Exploration policy: passive, sweep, familiarity, novelty, infogain, or all. Repeatable.
     #[arg(long = "policy", required_unless_present = "verify")]
     policies: Vec<String>,
     /// Instead of replaying: re-derive every decision of these live sessions and check them bit for bit.
     #[arg(long, num_args = 1.., conflicts_with_all = ["policies", "out"])]
     verify: Vec<PathBuf>,
-    /// Belief thresholds: values and start:step:end ranges, comma-separated.
-    #[arg(long, default_value = PAPER_THRESHOLDS)]
-    thresholds: String,
+    /// Belief thresholds: values and start:step:end ranges, comma-separated; repeatable.
+    #[arg(long = "threshold", visible_alias = "thresholds", default_value = PAPER_THRESHOLDS)]
+    thresholds: Vec<String>,
     /// Repetitions per policy and threshold.
     #[arg(long, default_value_t = 10_000)]
     repeats: u32,
@@ -198,22 +203,71 @@ pub fn model_recordings(model: &ModelFile, given: &[PathBuf]) -> Result<Dataset>
     Ok(dataset)
 }
 
+/// The `.feel` file whose BLAKE3 is `hash`, looked for beside `session`, in
+/// its parent folders (up to three) and in the current folder.
+fn find_model(session: &Path, hash: &str) -> Option<PathBuf> {
+    let mut folders: Vec<PathBuf> = session.ancestors().skip(1).take(4).map(Path::to_path_buf).collect();
+    folders.push(PathBuf::from("."));
+    for folder in folders {
+        let folder = if folder.as_os_str().is_empty() { PathBuf::from(".") } else { folder };
+        let Ok(entries) = std::fs::read_dir(&folder) else { continue };
+        let mut candidates: Vec<PathBuf> = entries
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|e| e == "feel"))
+            .collect();
+        candidates.sort();
+        for candidate in candidates {
+            if std::fs::read(&candidate).is_ok_and(|bytes| blake3_hex(&bytes) == hash) {
+                return Some(candidate);
+            }
+        }
+    }
+    None
+}
+
 fn verify(args: &ReplayArgs) -> Result<Outcome> {
-    let model_bytes =
-        std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
-    let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
-    let log_model = model.histograms.log_model();
-    let hash = blake3_hex(&model_bytes);
+    let given = args.model.as_ref().map(|path| read_model(path)).transpose()?;
+    let mut found: BTreeMap<String, (ModelFile, Vec<u8>)> = BTreeMap::new();
     let mut lossy = false;
-    for path in expand_inputs(&args.verify)? {
+    let sessions = expand_inputs(&args.verify)?;
+    for path in &sessions {
+        let path = path.clone();
         let recording = feel_log::Recording::open(&path)?;
+        let (model, model_bytes) = match &given {
+            Some((model, bytes)) => (model, bytes),
+            None => {
+                let recorded =
+                    recording.meta.extra.get("explore.model_blake3").cloned().with_context(|| {
+                        format!(
+                            "{}: not a live exploration session (no explore.model_blake3)",
+                            path.display()
+                        )
+                    })?;
+                if !found.contains_key(&recorded) {
+                    let model_path = find_model(&path, &recorded).with_context(|| {
+                        format!(
+                            "{}: no model with its BLAKE3 {}… beside it, in its parent folders or here; give it with --model",
+                            path.display(),
+                            &recorded[..recorded.len().min(16)]
+                        )
+                    })?;
+                    eprintln!("{}: model {}", path.display(), model_path.display());
+                    found.insert(recorded.clone(), read_model(&model_path)?);
+                }
+                let (m, b) = &found[&recorded];
+                (m, b)
+            }
+        };
+        let log_model = model.histograms.log_model();
+        let hash = blake3_hex(model_bytes);
         let Some(policy_name) = recording.meta.extra.get("explore.policy").cloned() else {
             bail!(
                 "{}: not a live exploration session (its metadata has no explore.policy; record one with feel explore)",
                 path.display()
             );
         };
-        let policy = live_policy(&policy_name, &model, &log_model)
+        let policy = live_policy(&policy_name, model, &log_model)
             .with_context(|| format!("{}: policy '{policy_name}'", path.display()))?;
         let checked = feel_explore::verify(&recording, policy.as_ref(), &log_model, &model.classes, &hash)?;
         if recording.is_lossy() {
@@ -229,6 +283,12 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
             out!("{}: {checked} decisions re-derived bit for bit", path.display());
         }
     }
+    out!(
+        "{} of {} verified{}",
+        sessions.len(),
+        sessions.len(),
+        if lossy { " (some recordings incomplete)" } else { "" }
+    );
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
 }
 
@@ -256,14 +316,15 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     }
     let Some(out) = args.out.clone() else { bail!("--out is required") };
     refuse_existing(&out, args.force)?;
-    let thresholds = parse_thresholds(&args.thresholds)?;
+    let thresholds = parse_thresholds(&args.thresholds.join(","))?;
     let names = policy_names(&args.policies)?;
     let steps_below = match args.steps_repeats.as_str() {
         "all" => u32::MAX,
         n => n.parse().with_context(|| format!("--steps-repeats '{n}': expected a number or all"))?,
     };
     check_repeats_and_cap(args.repeats, args.cap)?;
-    let (model, model_bytes) = read_model(&args.model)?;
+    let Some(model_path) = args.model.clone() else { bail!("--model is required") };
+    let (model, model_bytes) = read_model(&model_path)?;
     let dataset = model_recordings(&model, &args.recordings)?;
     let log_model = model.histograms.log_model();
     let exploration = args.perceive.options(dataset.locations);
@@ -309,8 +370,9 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     write_results(&folder, &names, &model, &dataset, &options, &results)?;
     let run = json!({
         "feel_version": env!("CARGO_PKG_VERSION"),
+        "feel_commit": crate::output::GIT_COMMIT,
         "command": "replay",
-        "model": { "path": args.model.display().to_string(), "blake3": blake3_hex(&model_bytes) },
+        "model": { "path": crate::output::shown_path(&model_path), "blake3": blake3_hex(&model_bytes) },
         "model_options": serde_json::to_value(&model.histograms.options)?,
         "split": if separate_tests { "the model's training sessions; tested on --test-recordings".to_owned() } else { model.split.description.clone() },
         "policies": names,
@@ -323,7 +385,7 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
         "draws": options.draws.name(),
         "classes": model.classes,
         "recordings": dataset.sessions.iter().map(|s| json!({
-            "path": s.path.display().to_string(),
+            "path": crate::output::shown_path(&s.path),
             "blake3": s.blake3,
             "object": s.object,
             "session": s.session,

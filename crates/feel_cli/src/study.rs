@@ -230,8 +230,9 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
     table.write_csv(&folder.join("study.csv"))?;
     let study = json!({
         "feel_version": env!("CARGO_PKG_VERSION"),
+        "feel_commit": crate::output::GIT_COMMIT,
         "command": "study",
-        "model": { "path": args.model.display().to_string(), "blake3": blake3_hex(&model_bytes) },
+        "model": { "path": crate::output::shown_path(&args.model), "blake3": blake3_hex(&model_bytes) },
         "threshold": args.threshold,
         "repeats": args.repeats,
         "seed": args.seed,
@@ -242,7 +243,7 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
             "name": name,
             "rig": regime_rig(dataset),
             "recordings": dataset.sessions.iter().map(|s| json!({
-                "path": s.path.display().to_string(),
+                "path": crate::output::shown_path(&s.path),
                 "blake3": s.blake3,
                 "object": s.object,
                 "session": s.session,

@@ -37,7 +37,7 @@ pub struct ModelArgs {
     #[arg(long, value_enum, default_value = "located")]
     pub model: KindArg,
     /// Empty-bin floor ε: log P is taken of P + ε.
-    #[arg(long, default_value_t = f64::EPSILON)]
+    #[arg(long, default_value = "2.220446049250313e-16")]
     pub floor: f64,
     /// Smooth each histogram with a Gaussian of this many taps each side (off by default).
     #[arg(long)]

@@ -38,7 +38,17 @@ pub fn run(args: ViewArgs) -> Result<Outcome> {
     }
     let partial = out.as_deref().map(crate::output::Partial::new).transpose()?;
     let rec = open(partial.as_ref().map(|p| p.path()), args.spawn)?;
-    let logged = log_inputs(&rec, &args.inputs, &ViewOptions { episodes: args.episodes })?;
+    let bar = indicatif::ProgressBar::new(0).with_style(
+        indicatif::ProgressStyle::with_template("view [{bar:30}] {pos}/{len} inputs {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let logged =
+        log_inputs(&rec, &args.inputs, &ViewOptions { episodes: args.episodes }, &mut |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        })?;
+    bar.finish_and_clear();
     drop(rec);
     if let Some(partial) = partial {
         partial.commit()?;

@@ -48,12 +48,18 @@ fn record_then_info_round_trip() {
     for expected in [
         "object     triangle",
         "session    2",
-        "contacts   30 of 30",
-        "/hand/joint_states",
+        "contacts   30 contacts at 30 of 30 locations",
+        "/hand/joint_states     sensor_msgs/msg/JointState",
+        "50.0 Hz",
+        "MCAP profile ros2, zstd",
         "problems   none",
     ] {
         assert!(shown.contains(expected), "missing '{expected}' in:\n{shown}");
     }
+    // The matrices in text too, without --json.
+    let with_matrices = text(&run(feel().args(["info", "--matrices"]).arg(&path)).stdout);
+    assert!(with_matrices.contains("contact 29 at location 29"), "{with_matrices}");
+    assert_eq!(with_matrices.lines().count(), shown.lines().count() + 30 * 51);
 
     let json = run(feel().args(["info", "--json", "--matrices"]).arg(&path));
     let value: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
@@ -201,9 +207,16 @@ fn info_reads_folders() {
     let dir = scratch("folder");
     std::fs::create_dir_all(dir.join("nested")).unwrap();
     assert!(record("box1", 1, &dir.join("nested/a.mcap")).status.success());
+    assert!(record("box2", 2, &dir.join("b.mcap")).status.success());
+    // Several files: one line each, then the totals.
     let output = run(feel().arg("info").arg(&dir));
     assert!(output.status.success(), "{}", text(&output.stderr));
-    assert!(text(&output.stdout).contains("nested/a.mcap"));
+    let said = text(&output.stdout);
+    assert_eq!(said.lines().count(), 3, "{said}");
+    assert!(said.contains("nested/a.mcap  box1 #1  sim  30 contacts at 30 of 30 locations"), "{said}");
+    assert!(said.lines().last().unwrap().starts_with("2 files: 60 contacts"), "{said}");
+    let long = text(&run(feel().args(["info", "--long"]).arg(&dir)).stdout);
+    assert!(long.contains("object     box2") && long.contains("object     box1"), "{long}");
     let empty = scratch("empty-folder");
     std::fs::create_dir_all(&empty).unwrap();
     let output = run(feel().arg("info").arg(&empty));
@@ -370,6 +383,14 @@ fn record_train_replay_explore_verify() {
     let verify = run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&live));
     assert!(verify.status.success(), "{}", text(&verify.stderr));
     assert!(text(&verify.stdout).contains("re-derived bit for bit"));
+    // feel info names the live episode's policy and decision, and counts distinct locations.
+    let shown = text(&run(feel().arg("info").arg(&live)).stdout);
+    let distinct: std::collections::BTreeSet<usize> = recording.contacts.iter().map(|c| c.location).collect();
+    let n = recording.contacts.len();
+    let expected =
+        format!("{n} contact{} at {} of 30 locations", if n == 1 { "" } else { "s" }, distinct.len());
+    assert!(shown.contains(&expected), "{expected} in {shown}");
+    assert!(shown.contains("live       policy familiarity, β 0.9, reading located"), "{shown}");
 
     // Infogain live reads the model's training recordings for its look-ahead.
     let lookahead = scratch("live-infogain.mcap");
@@ -396,7 +417,42 @@ fn record_train_replay_explore_verify() {
     assert_eq!(text(&output.stdout).lines().count(), 1 + 2 * 2);
     let verify = run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&batch));
     assert!(verify.status.success(), "{}", text(&verify.stderr));
-    assert_eq!(text(&verify.stdout).lines().count(), 16);
+    let said = text(&verify.stdout);
+    assert_eq!(said.lines().count(), 16 + 1, "{said}");
+    assert!(said.ends_with("16 of 16 verified\n"), "{said}");
+    // feel convert of a live batch: rows keyed by file, policy and β; one
+    // decisions row per /feel/decision; a manifest; sessions that share a
+    // number across files are refused by import, naming them.
+    let tables = scratch("batch-tables");
+    let output = run(feel().arg("convert").arg(&batch).arg("--out").arg(&tables));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let decisions = feel_tables::ReadTable::open(&tables.join("decisions.parquet")).unwrap();
+    let recorded: usize = std::fs::read_dir(&batch)
+        .unwrap()
+        .map(|e| Recording::open(&e.unwrap().path()).unwrap().decisions.len())
+        .sum();
+    assert_eq!(decisions.rows(), recorded);
+    let files: std::collections::BTreeSet<String> = decisions.str("file").unwrap().into_iter().collect();
+    assert_eq!(files.len(), 16);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tables.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["inputs"].as_array().unwrap().len(), 16);
+    assert_eq!(manifest["inputs"][0]["blake3"].as_str().unwrap().len(), 64);
+    let contacts = feel_tables::ReadTable::open(&tables.join("contacts.parquet")).unwrap();
+    assert!(contacts.str("policy").unwrap().iter().all(|p| p == "passive" || p == "novelty"));
+    let output = run(feel()
+        .args(["import", "contacts"])
+        .arg(tables.join("contacts.parquet"))
+        .arg("--out")
+        .arg(scratch("batch-imported")));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("comes from 4 files"), "{}", text(&output.stderr));
+
+    // Without --model: the model with the sessions' recorded BLAKE3 is found
+    // (the batch's parent folder holds small.feel).
+    let verify = run(feel().args(["replay", "--verify"]).arg(&batch));
+    assert!(verify.status.success(), "{}", text(&verify.stderr));
+    assert!(text(&verify.stdout).ends_with("16 of 16 verified\n"));
 
     // Verifying against another model is refused, naming the model.
     let other = scratch("other.feel");
@@ -443,7 +499,9 @@ fn report_and_view(set: &Path, model: &Path, other: &Path, offline: &Path, batch
         "offline_speed_accuracy.svg",
         "offline_infogain_confusion_b0.99.svg",
         "offline_familiarity_interestingness_b0.90.png",
-        "realtime_error_vs_threshold.svg",
+        "realtime_error_bars.svg",
+        "realtime_contact_bars.png",
+        "offline_familiarity_visits_b0.90.svg",
         "realtime_familiarity_confusion_b0.90.svg",
         "realtime_familiarity_interestingness_b0.90.svg",
         "realtime_passive_timeline_b0.50.png",
@@ -1387,4 +1445,38 @@ fn readings_what_where_regimes_and_the_study() {
     assert!(summary.contains("comes from feel's simulator"), "{summary}");
     assert!(summary.contains("In the offset regime"), "{summary}");
     assert!(!summary.contains("SPEC"), "{summary}");
+}
+
+#[test]
+fn the_readmes_sample_inputs_import_as_written() {
+    let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let out = scratch("example-matrices.mcap");
+    let output = run(feel()
+        .args(["import", "matrices"])
+        .arg(examples.join("data/box1/session-03"))
+        .arg("--out")
+        .arg(&out));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let recording = Recording::open(&out).unwrap();
+    assert_eq!(
+        (recording.meta.object.as_str(), recording.meta.session, recording.contacts.len()),
+        ("box1", 3, 30)
+    );
+    // The same matrices as the recording they came from, to the digits written.
+    let original = Recording::open(&reference_recordings().join("box1/session-03.mcap")).unwrap();
+    for (a, b) in recording.contacts.iter().zip(&original.contacts) {
+        for (x, y) in a.matrix.iter().flatten().zip(b.matrix.iter().flatten()) {
+            assert!((x - y).abs() < 1e-8, "{x} vs {y}");
+        }
+    }
+    let out = scratch("example-yarp.mcap");
+    let output = run(feel()
+        .args(["import", "yarp"])
+        .arg(examples.join("dumps/hand"))
+        .arg("--contacts")
+        .arg(examples.join("dumps/contact"))
+        .args(["--columns", "f1=7,f2=8,f3=9,spread=10,yaw=15", "--object", "box1", "--session", "3", "--out"])
+        .arg(&out));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert_eq!(Recording::open(&out).unwrap().contacts.len(), 5);
 }

@@ -116,8 +116,10 @@ pub struct ContactWindow {
 }
 
 /// Count and time span of one channel's messages.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TopicStats {
+    /// Message type (the channel's schema name).
+    pub message_type: String,
     /// Messages read.
     pub messages: u64,
     /// First log time, ns.
@@ -238,7 +240,12 @@ impl Recording {
                             let t = message.log_time;
                             stats.push((
                                 topic.to_owned(),
-                                TopicStats { messages: 0, first_nanos: t, last_nanos: t },
+                                TopicStats {
+                                    message_type: channel.schema_name.clone(),
+                                    messages: 0,
+                                    first_nanos: t,
+                                    last_nanos: t,
+                                },
                             ));
                             stats.len() - 1
                         }

@@ -24,46 +24,85 @@ fn md_cell(text: &str) -> String {
     text.replace('|', "\\|")
 }
 
-/// Renders as Markdown.
+/// A heading's anchor: lower case, letters and digits, words joined by `-`
+/// (as GitHub's Markdown anchors).
+pub fn slug(text: &str) -> String {
+    let mut out = String::new();
+    for c in text.to_lowercase().chars() {
+        if c.is_alphanumeric() {
+            out.push(c);
+        } else if (c == ' ' || c == '-') && !out.ends_with('-') {
+            out.push('-');
+        }
+    }
+    out.trim_matches('-').to_owned()
+}
+
+/// The level-2 headings, for a table of contents.
+fn sections(blocks: &[Block]) -> Vec<&str> {
+    blocks
+        .iter()
+        .filter_map(|b| match b {
+            Block::Heading(2, text) => Some(text.as_str()),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Renders as Markdown, with a table of contents after the title.
 pub fn markdown(blocks: &[Block]) -> String {
     let mut out = String::new();
-    for block in blocks {
-        match block {
-            Block::Heading(level, text) => {
-                out.push_str(&format!("{} {text}\n\n", "#".repeat(usize::from(*level))));
-            }
-            Block::Text(text) => out.push_str(&format!("{text}\n\n")),
-            Block::Table(header, rows) => {
-                out.push_str(&format!(
-                    "| {} |\n",
-                    header.iter().map(|h| md_cell(h)).collect::<Vec<_>>().join(" | ")
-                ));
-                let align: Vec<&str> = (0..header.len())
+    let contents = sections(blocks);
+    for (i, block) in blocks.iter().enumerate() {
+        markdown_block(block, &mut out);
+        if i == 0 && matches!(block, Block::Heading(1, _)) && contents.len() > 1 {
+            out.push_str("Contents: ");
+            let links: Vec<String> = contents.iter().map(|h| format!("[{h}](#{})", slug(h))).collect();
+            out.push_str(&links.join(" · "));
+            out.push_str("\n\n");
+        }
+    }
+    out
+}
+
+fn markdown_block(block: &Block, out: &mut String) {
+    match block {
+        Block::Heading(level, text) => {
+            out.push_str(&format!("{} {text}\n\n", "#".repeat(usize::from(*level))));
+        }
+        Block::Text(text) => out.push_str(&format!("{text}\n\n")),
+        Block::Table(header, rows) => {
+            out.push_str(&format!(
+                "| {} |\n",
+                header.iter().map(|h| md_cell(h)).collect::<Vec<_>>().join(" | ")
+            ));
+            let align: Vec<&str> =
+                (0..header.len())
                     .map(|c| {
                         if rows.iter().all(|r| r.get(c).is_some_and(|v| numeric(v))) { "---:" } else { "---" }
                     })
                     .collect();
-                out.push_str(&format!("| {} |\n", align.join(" | ")));
-                for row in rows {
-                    out.push_str(&format!(
-                        "| {} |\n",
-                        row.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")
-                    ));
-                }
-                out.push('\n');
-            }
-            Block::Figure(stem, caption, _) => {
+            out.push_str(&format!("| {} |\n", align.join(" | ")));
+            for row in rows {
                 out.push_str(&format!(
-                    "![{stem}](figures/{stem}.png)\n\n*{caption}* ([SVG](figures/{stem}.svg))\n\n"
+                    "| {} |\n",
+                    row.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")
                 ));
             }
-            Block::Details(summary, inner) => {
-                out.push_str(&format!("**{summary}**\n\n"));
-                out.push_str(&markdown(inner));
+            out.push('\n');
+        }
+        Block::Figure(stem, caption, _) => {
+            out.push_str(&format!(
+                "![{stem}](figures/{stem}.png)\n\n*{caption}* ([SVG](figures/{stem}.svg))\n\n"
+            ));
+        }
+        Block::Details(summary, inner) => {
+            out.push_str(&format!("**{summary}**\n\n"));
+            for b in inner {
+                markdown_block(b, out);
             }
         }
     }
-    out
 }
 
 fn numeric(cell: &str) -> bool {
@@ -80,7 +119,9 @@ pre{background:#f7f7f7;padding:0.8em;overflow-x:auto;font-size:0.85em}details{ma
 fn html_blocks(blocks: &[Block], out: &mut String) {
     for block in blocks {
         match block {
-            Block::Heading(level, text) => out.push_str(&format!("<h{level}>{}</h{level}>\n", escape(text))),
+            Block::Heading(level, text) => {
+                out.push_str(&format!("<h{level} id=\"{}\">{}</h{level}>\n", slug(text), escape(text)));
+            }
             Block::Text(text) => out.push_str(&format!("<p>{}</p>\n", escape(text))),
             Block::Table(header, rows) => {
                 out.push_str("<table>\n<tr>");
@@ -121,7 +162,19 @@ pub fn html(title: &str, blocks: &[Block]) -> String {
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n",
         escape(title)
     );
-    html_blocks(blocks, &mut out);
+    let contents = sections(blocks);
+    match blocks.split_first() {
+        Some((first @ Block::Heading(1, _), rest)) if contents.len() > 1 => {
+            html_blocks(std::slice::from_ref(first), &mut out);
+            out.push_str("<nav><b>Contents</b><ul>");
+            for h in contents {
+                out.push_str(&format!("<li><a href=\"#{}\">{}</a></li>", slug(h), escape(h)));
+            }
+            out.push_str("</ul></nav>\n");
+            html_blocks(rest, &mut out);
+        }
+        _ => html_blocks(blocks, &mut out),
+    }
     out.push_str("</body>\n</html>\n");
     out
 }
@@ -139,7 +192,7 @@ mod tests {
         let md = markdown(&blocks);
         assert_eq!(md, "## R & D\n\n| policy | error % |\n| --- | ---: |\n| a\\|b | 1.5 |\n\n");
         let page = html("t", &blocks);
-        assert!(page.contains("<h2>R &amp; D</h2>"));
+        assert!(page.contains("<h2 id=\"r-d\">R &amp; D</h2>"));
         assert!(page.contains("<td>a|b</td><td class=\"n\">1.5</td>"));
         assert!(!page.contains("<script"));
     }

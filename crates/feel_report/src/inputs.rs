@@ -27,6 +27,8 @@ pub struct OfflineRun {
     pub episodes: ReadTable,
     /// `interestingness.parquet`, if present.
     pub interestingness: Option<ReadTable>,
+    /// `visits.parquet`, if present.
+    pub visits: Option<ReadTable>,
 }
 
 /// One decision step of a live episode.
@@ -305,7 +307,17 @@ impl OfflineRun {
         let interest_path = dir.join("interestingness.parquet");
         let interestingness =
             if interest_path.exists() { Some(ReadTable::open(&interest_path)?) } else { None };
-        Ok(OfflineRun { dir: dir.to_path_buf(), run, model_blake3, classes, episodes, interestingness })
+        let visits_path = dir.join("visits.parquet");
+        let visits = if visits_path.is_file() { Some(ReadTable::open(&visits_path)?) } else { None };
+        Ok(OfflineRun {
+            dir: dir.to_path_buf(),
+            run,
+            model_blake3,
+            classes,
+            episodes,
+            interestingness,
+            visits,
+        })
     }
 }
 

@@ -233,7 +233,13 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
     blocks.push(Block::Text(rigs.clone()));
     comparison(&all, &mut blocks);
     match inputs.studies.first() {
-        Some(study) => blocks.extend(study::why_section(study, &rigs)),
+        Some(study) => {
+            let mut charts = Vec::new();
+            for (stem, caption, chart) in study::charts(study) {
+                charts.push(figures.add(stem, caption, plot::bars(&chart))?);
+            }
+            blocks.extend(study::why_section(study, &rigs, charts));
+        }
         None => blocks.push(Block::Text(
             "Why ours differ from the paper's: give the report a study folder (feel study; cargo xtask reproduce writes one) for the evidence: readings, draws, placement regimes and diagnostics.".into(),
         )),
@@ -246,22 +252,34 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
         }
         let title = mode.title();
         blocks.push(Block::Heading(2, format!("{} results", capitalise(title))));
-        blocks.push(full_table(&series));
         let slug = mode.slug();
         let contacts = |p: &Point| (p.threshold, p.contacts_mean, Some(p.contacts_sd));
         let trade = |p: &Point| (p.contacts_mean, p.error_mean, None);
-        let curves = [
-            (
+        // The paper's error at its thresholds, as numbers, per series.
+        let paper_thresholds: &[f64] = if mode == Mode::Live { &[0.0, 0.5, 0.99] } else { &[0.99] };
+        let paper_points: Vec<(usize, f64, f64)> = series
+            .iter()
+            .flat_map(|s| {
+                paper_thresholds.iter().filter_map(move |&b| {
+                    let (e, _) = paper(mode, &s.key.policy, b)?;
+                    Some((s.key.policy_rank, b, e.parse::<f64>().ok()?))
+                })
+            })
+            .collect();
+        let mut curves = Vec::new();
+        if mode == Mode::Offline {
+            curves.push((
                 "error_vs_threshold",
                 format!(
-                    "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (shaded)."
+                    "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (shaded); the paper's values at β = 0.99 as hollow circles."
                 ),
                 plot::Curves {
                     title: format!("Error vs belief threshold ({title})"),
+                    paper: paper_points.clone(),
                     ..plot::Curves::default_for(&series)
                 },
-            ),
-            (
+            ));
+            curves.push((
                 "reaction_time",
                 format!(
                     "Reaction time against belief threshold, {title} (paper Fig. 5B): mean contacts to decision over objects (solid), ± sd (shaded)."
@@ -273,22 +291,75 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
                     y_max: None,
                     ..plot::Curves::default_for(&series)
                 },
+            ));
+        } else {
+            // Real-time as the paper shows it: bars at its thresholds.
+            let shown: Vec<f64> = paper_thresholds
+                .iter()
+                .copied()
+                .filter(|&b| series.iter().any(|s| s.at(b).is_some()))
+                .collect();
+            let shown = if shown.is_empty() {
+                let mut all: Vec<f64> =
+                    series.iter().flat_map(|s| s.points.iter().map(|p| p.threshold)).collect();
+                all.sort_by(f64::total_cmp);
+                all.dedup();
+                all
+            } else {
+                shown
+            };
+            let group = |b: f64| shown.iter().position(|&x| (x - b).abs() < 1e-9);
+            let bar_series = |f: &dyn Fn(&Point) -> (f64, f64, f64)| -> Vec<plot::BarSeries> {
+                series
+                    .iter()
+                    .map(|s| {
+                        (s.key.label(), s.key.policy_rank, shown.iter().map(|&b| s.at(b).map(f)).collect())
+                    })
+                    .collect()
+            };
+            let error_bars = plot::Bars {
+                title: format!("Error at the paper's thresholds ({title})"),
+                y_label: "error (%)",
+                x_label: "belief threshold",
+                groups: shown.iter().map(|b| format!("β = {b:.2}")).collect(),
+                series: bar_series(&|p: &Point| (p.error_mean, p.error_ci.0, p.error_ci.1)),
+                paper: paper_points.iter().filter_map(|&(r, b, y)| Some((r, group(b)?, y))).collect(),
+            };
+            blocks.push(figures.add(
+                format!("{slug}_error_bars"),
+                "Error of the real-time sessions at each belief threshold (paper Fig. 6A): mean over objects (bars), the 95 % interval of the pooled error (whiskers), the paper's values (hollow circles).".to_owned(),
+                plot::bars(&error_bars),
+            )?);
+            let contact_bars = plot::Bars {
+                title: format!("Contacts to decision at the paper's thresholds ({title})"),
+                y_label: "contacts to decision",
+                x_label: "belief threshold",
+                groups: shown.iter().map(|b| format!("β = {b:.2}")).collect(),
+                series: bar_series(&|p: &Point| {
+                    (p.contacts_mean, p.contacts_mean - p.contacts_sd, p.contacts_mean + p.contacts_sd)
+                }),
+                paper: Vec::new(),
+            };
+            blocks.push(figures.add(
+                format!("{slug}_contact_bars"),
+                "Contacts to decision of the real-time sessions (paper Fig. 6B): mean over objects (bars) ± sd over objects (whiskers); the paper reports about 2 at β = 0 and 15–16 at β = 0.99.".to_owned(),
+                plot::bars(&contact_bars),
+            )?);
+        }
+        curves.push((
+            "speed_accuracy",
+            format!(
+                "Speed–accuracy trade-off, {title}: mean error against mean contacts, one point per belief threshold (each curve runs from its lowest threshold, fewest contacts, to its highest, labelled at its end)."
             ),
-            (
-                "speed_accuracy",
-                format!(
-                    "Speed–accuracy trade-off, {title}: mean error against mean contacts, one point per belief threshold (the curves start together at the lowest threshold, labelled once; each ends at its highest, labelled)."
-                ),
-                plot::Curves {
-                    title: format!("Speed–accuracy trade-off ({title})"),
-                    x_label: "mean contacts to decision",
-                    value: &trade,
-                    x_range: None,
-                    label_thresholds: true,
-                    ..plot::Curves::default_for(&series)
-                },
-            ),
-        ];
+            plot::Curves {
+                title: format!("Speed–accuracy trade-off ({title})"),
+                x_label: "mean contacts to decision",
+                value: &trade,
+                x_range: None,
+                label_thresholds: true,
+                ..plot::Curves::default_for(&series)
+            },
+        ));
         for (name, caption, spec) in &curves {
             blocks.push(figures.add(format!("{slug}_{name}"), caption.clone(), plot::curves(spec))?);
         }
@@ -298,9 +369,10 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
                 blocks.push(figures.add(
                     format!("{}_confusion_{}", s.key.slug(), threshold_slug(threshold)),
                     format!(
-                        "Confusion matrix, {}, {title}, β = {threshold:.2} ({} episodes; rows: true object, columns: decision; paper Fig. 6C–E).",
+                        "Confusion matrix, {}, {title}, β = {threshold:.2} ({} episodes; rows: true object, columns: decision{}).",
                         s.key.label(),
-                        point.episodes
+                        point.episodes,
+                        if mode == Mode::Live { "; paper Fig. 6C–E, real-time" } else { "" }
                     ),
                     plot::confusion(
                         &format!("{} ({title}), β = {threshold:.2}: error {:.1} %", s.key.label(), point.error_mean),
@@ -310,18 +382,45 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
                 )?);
             }
         }
-        for (key, threshold, panels) in maps(inputs, mode, &options.at, &classes, models.len() > 1)? {
+        let all_maps = maps(inputs, mode, &options.at, &classes, models.len() > 1)?;
+        let visit_maps = visits(inputs, mode, &options.at, &classes, models.len() > 1)?;
+        // One colour scale per policy, across its thresholds.
+        let range_of = |key: &SeriesKey| {
+            let values = all_maps
+                .iter()
+                .filter(|(k, _, _)| k == key)
+                .flat_map(|(_, _, panels)| panels.iter().flat_map(|p| p.values.iter().copied()))
+                .filter(|v| v.is_finite());
+            values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+        };
+        for (key, threshold, panels) in &all_maps {
+            let threshold = *threshold;
             blocks.push(figures.add(
                 format!("{}_interestingness_{}", key.slug(), threshold_slug(threshold)),
                 format!(
-                    "Interestingness maps, {}, {title}, β = {threshold:.2} (paper Fig. 7): the 30 locations (wrist yaw 12° apart; each marker in the direction of fingers 1 and 2) around each object's outline seen from above, shaded by the mean interestingness over all steps of episodes on that object; darker is higher.",
+                    "Interestingness maps, {}, {title}, β = {threshold:.2} (paper Fig. 7): the 30 locations (wrist yaw 12° apart; each marker in the direction of fingers 1 and 2) around each object's outline seen from above (the cylinder lies on its side), shaded by the mean interestingness over all steps of episodes on that object; darker is higher; one colour scale for every threshold of this policy.",
                     key.label()
                 ),
                 plot::interestingness(
                     &format!("Mean interestingness per location: {} ({title}), β = {threshold:.2}", key.label()),
-                    &panels,
+                    panels,
+                    Some(range_of(key)),
                 ),
             )?);
+            if let Some((_, _, touched)) = visit_maps.iter().find(|(k, b, _)| k == key && *b == threshold) {
+                blocks.push(figures.add(
+                    format!("{}_visits_{}", key.slug(), threshold_slug(threshold)),
+                    format!(
+                        "How often each location was touched, {}, {title}, β = {threshold:.2}: the share of all contacts of episodes on that object made at each location (the same layout as the interestingness maps); darker is more often.",
+                        key.label()
+                    ),
+                    plot::interestingness(
+                        &format!("Share of contacts per location: {} ({title}), β = {threshold:.2}", key.label()),
+                        touched,
+                        None,
+                    ),
+                )?);
+            }
         }
         if mode == Mode::Live {
             for (key, threshold, episodes) in
@@ -356,10 +455,16 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
                 )?);
             }
         }
+        blocks.push(Block::Details(
+            format!("Every threshold, {title}: error, interval, contacts, capped"),
+            vec![full_table(&series)],
+        ));
     }
 
     blocks.push(Block::Heading(2, "Provenance".into()));
-    provenance(inputs, options, &mut blocks);
+    let mut details = Vec::new();
+    provenance(inputs, options, &mut details);
+    blocks.push(Block::Details("Versions, options, seeds and hashes of every input".into(), details));
 
     let summary = out.join("summary.md");
     write(&summary, doc::markdown(&blocks).as_bytes())?;
@@ -396,7 +501,7 @@ fn comparison(all: &[Series], blocks: &mut Vec<Block>) {
             "β",
             "episodes",
             "error % (mean ± sd)",
-            "95 % CI",
+            "95 % CI (pooled)",
             "contacts (mean ± sd)",
             "paper error %",
             "paper contacts",
@@ -448,10 +553,17 @@ fn comparison(all: &[Series], blocks: &mut Vec<Block>) {
 }
 
 fn full_table(series: &[&Series]) -> Block {
-    let header =
-        ["policy", "β", "episodes", "error % (mean ± sd)", "95 % CI", "contacts (mean ± sd)", "capped"]
-            .map(String::from)
-            .to_vec();
+    let header = [
+        "policy",
+        "β",
+        "episodes",
+        "error % (mean ± sd)",
+        "95 % CI (pooled)",
+        "contacts (mean ± sd)",
+        "capped",
+    ]
+    .map(String::from)
+    .to_vec();
     let rows = series
         .iter()
         .flat_map(|s| {
@@ -540,6 +652,79 @@ fn maps(
     Ok(out)
 }
 
+/// How often each location was touched per (series, β): per class, the
+/// share of its contacts at each location (visits.parquet off-line; the
+/// decisions' locations live).
+fn visits(
+    inputs: &Inputs,
+    mode: Mode,
+    at: &[f64],
+    classes: &[String],
+    mixed: bool,
+) -> Result<Vec<(SeriesKey, f64, Vec<plot::MapPanel>)>, ReportError> {
+    let key = |policy: &str, model: &str| SeriesKey::new(mode, policy, model, mixed);
+    let wanted = |b: f64| at.iter().any(|a| (a - b).abs() < 1e-9);
+    let mut counts: BTreeMap<(SeriesKey, u64), BTreeMap<String, Vec<u64>>> = BTreeMap::new();
+    let mut add = |k: SeriesKey, b: f64, class: &str, location: usize, n: u64| {
+        let cells = counts.entry((k, b.to_bits())).or_default().entry(class.to_owned()).or_default();
+        if cells.len() <= location {
+            cells.resize(location + 1, 0);
+        }
+        cells[location] += n;
+    };
+    match mode {
+        Mode::Offline => {
+            for run in &inputs.offline {
+                let Some(table) = &run.visits else { continue };
+                let (policy, threshold, class) =
+                    (table.str("policy")?, table.f64("threshold")?, table.str("class")?);
+                let (location, contacts) = (table.u32("location")?, table.u64("contacts")?);
+                for i in 0..policy.len() {
+                    if wanted(threshold[i]) {
+                        let k = key(&policy[i], &run.model_blake3);
+                        add(k, threshold[i], &class[i], location[i] as usize, contacts[i]);
+                    }
+                }
+            }
+        }
+        Mode::Live => {
+            for e in inputs.live.iter().filter(|e| wanted(e.threshold)) {
+                for step in &e.steps {
+                    add(
+                        key(&e.policy, &e.model_blake3),
+                        e.threshold,
+                        &e.object,
+                        usize::from(step.location),
+                        1,
+                    );
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for ((k, bits), per_class) in counts {
+        let panels: Vec<plot::MapPanel> = classes
+            .iter()
+            .filter_map(|class| {
+                let cells = per_class.get(class)?;
+                let outline = feel_sim::top_outline_mm(class)?;
+                let total: u64 = cells.iter().sum();
+                let values = cells
+                    .iter()
+                    .map(|&n| if total == 0 { f64::NAN } else { n as f64 / total as f64 })
+                    .chain(std::iter::repeat(0.0))
+                    .take(cells.len().max(30))
+                    .collect();
+                Some(plot::MapPanel { object: class.clone(), outline, values })
+            })
+            .collect();
+        if !panels.is_empty() {
+            out.push((k, f64::from_bits(bits), panels));
+        }
+    }
+    Ok(out)
+}
+
 /// Live episodes to draw: per live series and threshold, the first `per_object` of each object.
 fn timeline_groups<'a>(
     inputs: &'a Inputs,
@@ -590,6 +775,7 @@ fn timeline_groups<'a>(
 fn json_text(value: Option<&Value>) -> String {
     match value {
         None | Some(Value::Null) => "—".into(),
+        Some(Value::String(s)) if s.is_empty() => "—".into(),
         Some(Value::String(s)) => s.clone(),
         Some(v) => v.to_string(),
     }
@@ -640,6 +826,7 @@ fn provenance(inputs: &Inputs, options: &ReportOptions, blocks: &mut Vec<Block>)
         blocks.push(Block::Heading(3, format!("Off-line results: {}", run.dir.display())));
         let fields = [
             ("feel version", json_text(r.get("feel_version"))),
+            ("feel commit", json_text(r.get("feel_commit"))),
             ("model", json_text(r.pointer("/model/path"))),
             ("model BLAKE3", run.model_blake3.clone()),
             ("model options", json_text(r.get("model_options"))),

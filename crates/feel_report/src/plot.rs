@@ -87,6 +87,8 @@ pub struct Curves<'a> {
     pub label_thresholds: bool,
     /// Highest y the axis needs (100 for an error in %).
     pub y_max: Option<f64>,
+    /// The paper's values, drawn as hollow markers: (policy rank, x, y).
+    pub paper: Vec<(usize, f64, f64)>,
 }
 
 fn error_against_threshold(p: &Point) -> XY {
@@ -106,6 +108,7 @@ impl<'a> Curves<'a> {
             x_range: Some((0.0, 1.0)),
             label_thresholds: false,
             y_max: Some(100.0),
+            paper: Vec::new(),
         }
     }
 }
@@ -135,6 +138,7 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
         let y_top = points
             .iter()
             .flat_map(|(_, p)| p.iter().map(|(_, y, sd)| y + sd.unwrap_or(0.0)))
+            .chain(spec.paper.iter().map(|p| p.2))
             .filter(finite)
             .fold(0.0, f64::max);
         let (x_lo, x_hi) = spec.x_range.unwrap_or_else(|| {
@@ -164,7 +168,7 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
             .max_light_lines(0)
             .bold_line_style(RGBColor(0xe4, 0xe4, 0xe4))
             .draw()?;
-        for (i, (series, (rank, pts))) in spec.series.iter().zip(&points).enumerate() {
+        for (series, (rank, pts)) in spec.series.iter().zip(&points) {
             let c = colour(*rank);
             let line: Vec<(f64, f64)> =
                 pts.iter().map(|p| (p.0, p.1)).filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
@@ -201,18 +205,149 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
                 marker(area, kind, chart.backend_coord(&(x, y)), 4, c)?;
             }
             if spec.label_thresholds && !line.is_empty() {
-                // Every curve's last threshold; the first only once (the curves start together).
-                let first = (i == 0).then(|| (series.points.first(), line[0]));
-                let last = Some((series.points.last(), line[line.len() - 1]));
-                for (p, (x, y)) in first.into_iter().chain(last) {
-                    if let Some(p) = p {
-                        let (px, py) = chart.backend_coord(&(x, y));
-                        let style = (FONT, 13).into_font().color(&c).pos(Pos::new(HPos::Left, VPos::Bottom));
-                        area.draw(&Text::new(format!("β {:.2}", p.threshold), (px + 8, py - 6), style))?;
-                    }
+                // Every curve's last threshold (the first is β's lowest, at the left).
+                if let Some(p) = series.points.last() {
+                    let (x, y) = line[line.len() - 1];
+                    let (px, py) = chart.backend_coord(&(x, y));
+                    let style = (FONT, 13).into_font().color(&c).pos(Pos::new(HPos::Left, VPos::Bottom));
+                    area.draw(&Text::new(format!("β {:.2}", p.threshold), (px + 8, py - 6), style))?;
                 }
             }
         }
+        paper_markers(&mut chart, &spec.paper)?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(RGBColor(0x88, 0x88, 0x88))
+            .label_font((FONT, 15))
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// The paper's values as hollow circles in each policy's colour, with one
+/// legend entry.
+fn paper_markers<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    paper: &[(usize, f64, f64)],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    if paper.is_empty() {
+        return Ok(());
+    }
+    let grey = RGBColor(0x44, 0x44, 0x44);
+    chart
+        .draw_series(paper.iter().map(|&(rank, x, y)| Circle::new((x, y), 8, colour(rank).stroke_width(3))))?
+        .label("paper (real robot)")
+        .legend(move |(x, y)| Circle::new((x + 7, y), 6, grey.stroke_width(2)));
+    Ok(())
+}
+
+/// One series of bars: label, policy rank, per group (value, whisker low,
+/// whisker high) or nothing.
+pub type BarSeries = (String, usize, Vec<Option<(f64, f64, f64)>>);
+
+/// One bar group per threshold, one bar per series: the error with its 95 %
+/// interval as whiskers, and the paper's values as hollow markers.
+pub struct Bars<'a> {
+    /// Figure title.
+    pub title: String,
+    /// Y axis label.
+    pub y_label: &'a str,
+    /// X axis label.
+    pub x_label: &'a str,
+    /// The groups' labels (thresholds, readings, …).
+    pub groups: Vec<String>,
+    /// Per series: label, policy rank, and per group (value, whisker low, whisker high).
+    pub series: Vec<BarSeries>,
+    /// The paper's values: (policy rank, threshold index, value).
+    pub paper: Vec<(usize, usize, f64)>,
+}
+
+/// Grouped bars with whiskers (the paper's real-time figures).
+pub fn bars(spec: &Bars<'_>) -> DrawResult<String> {
+    svg(860, 540, |root| {
+        let groups = spec.groups.len().max(1);
+        let per = spec.series.len().max(1);
+        let top = spec
+            .series
+            .iter()
+            .flat_map(|(_, _, v)| v.iter().flatten().map(|b| b.2))
+            .chain(spec.paper.iter().map(|p| p.2))
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max);
+        let y_hi = nice_max(top * 1.1);
+        let mut chart = ChartBuilder::on(root)
+            .caption(&spec.title, (FONT, 22))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..groups as f64, 0.0..y_hi)?;
+        let labels = spec.groups.clone();
+        let x_format = move |v: &f64| {
+            let g = v.floor() as usize;
+            if (v - g as f64 - 0.5).abs() < 1e-9 && g < labels.len() {
+                labels[g].clone()
+            } else {
+                String::new()
+            }
+        };
+        chart
+            .configure_mesh()
+            .x_labels(groups * 2 + 1)
+            .x_label_formatter(&x_format)
+            .disable_x_mesh()
+            .y_desc(spec.y_label)
+            .x_desc(spec.x_label)
+            .axis_desc_style((FONT, 16))
+            .label_style((FONT, 14))
+            .max_light_lines(0)
+            .bold_line_style(RGBColor(0xe4, 0xe4, 0xe4))
+            .draw()?;
+        let width = 0.8 / per as f64;
+        let x_of = |g: usize, i: usize| g as f64 + 0.1 + width * (i as f64 + 0.5);
+        for (i, (label, rank, values)) in spec.series.iter().enumerate() {
+            let c = colour(*rank);
+            let rects: Vec<_> = values
+                .iter()
+                .enumerate()
+                .filter_map(|(g, v)| v.map(|(y, _, _)| (g, y)))
+                .map(|(g, y)| {
+                    let x = x_of(g, i);
+                    Rectangle::new([(x - width * 0.45, 0.0), (x + width * 0.45, y)], c.mix(0.75).filled())
+                })
+                .collect();
+            chart
+                .draw_series(rects)?
+                .label(label.clone())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.mix(0.75).filled()));
+            for (g, v) in values.iter().enumerate() {
+                let Some((_, lo, hi)) = v else { continue };
+                let x = x_of(g, i);
+                let cap = width * 0.2;
+                let black = RGBColor(0x22, 0x22, 0x22).stroke_width(2);
+                chart.draw_series(std::iter::once(PathElement::new(vec![(x, *lo), (x, *hi)], black)))?;
+                for y in [*lo, *hi] {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(x - cap, y), (x + cap, y)],
+                        black,
+                    )))?;
+                }
+            }
+        }
+        let paper: Vec<(usize, f64, f64)> = spec
+            .paper
+            .iter()
+            .filter_map(|&(rank, g, y)| {
+                let i = spec.series.iter().position(|s| s.1 == rank)?;
+                Some((rank, x_of(g, i), y))
+            })
+            .collect();
+        paper_markers(&mut chart, &paper)?;
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
@@ -286,8 +421,9 @@ pub struct MapPanel {
 }
 
 /// Interestingness maps (Fig. 7): per object, the locations around its
-/// outline shaded by mean interestingness; one colour scale for the figure.
-pub fn interestingness(title: &str, panels: &[MapPanel]) -> DrawResult<String> {
+/// outline shaded by mean interestingness; one colour scale for the figure,
+/// or `range` when given (so figures of one policy share a scale).
+pub fn interestingness(title: &str, panels: &[MapPanel], range: Option<(f64, f64)>) -> DrawResult<String> {
     let columns = 3usize;
     let rows = panels.len().div_ceil(columns).max(1);
     let (panel_w, panel_h) = (300u32, 320u32);
@@ -298,6 +434,7 @@ pub fn interestingness(title: &str, panels: &[MapPanel]) -> DrawResult<String> {
         panels.iter().flat_map(|p| p.values.iter().copied()).filter(|v| v.is_finite()).collect();
     let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = range.unwrap_or((lo, hi));
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0), lo.max(0.0) + 1.0) };
     let scale = move |v: f64| (v - lo) / (hi - lo);
     svg(width, height, |canvas| {
@@ -340,7 +477,7 @@ pub fn interestingness(title: &str, panels: &[MapPanel]) -> DrawResult<String> {
                     let label =
                         chart.backend_coord(&((ring + 16.0) * theta.cos(), (ring + 16.0) * theta.sin()));
                     let style =
-                        (FONT, 11).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center));
+                        (FONT, 12).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center));
                     plot.draw(&Text::new(s.to_string(), label, style))?;
                 }
             }
@@ -386,7 +523,7 @@ pub fn timelines(
 ) -> DrawResult<String> {
     let columns = panels.len().clamp(1, 3);
     let rows = panels.len().div_ceil(columns).max(1);
-    let (panel_w, panel_h) = (440u32, 300u32);
+    let (panel_w, panel_h) = (390u32, 300u32); // three across fit the page (1180 px) unscaled
     let width = panel_w * columns as u32;
     let height = panel_h * rows as u32 + 70;
     svg(width, height, |canvas| {
@@ -422,7 +559,7 @@ pub fn timelines(
                 .x_desc("contact")
                 .y_desc("posterior")
                 .axis_desc_style((FONT, 13))
-                .label_style((FONT, 11))
+                .label_style((FONT, 12))
                 .x_labels(steps.min(10))
                 .x_label_formatter(&|v| format!("{v:.0}"))
                 .y_labels(6)
@@ -453,7 +590,7 @@ pub fn timelines(
                 if i % every == 0 {
                     let at = chart.backend_coord(&((i + 1) as f64, 1.07));
                     let style =
-                        (FONT, 10).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center));
+                        (FONT, 12).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center));
                     plot.draw(&Text::new(location.to_string(), at, style))?;
                 }
             }

@@ -199,8 +199,9 @@ fn cells_table(study: &StudyRun, rows: &[&StudyRow]) -> Block {
     Block::Table(header, body)
 }
 
-/// The section "Why results differ from the paper", from one study.
-pub fn why_section(study: &StudyRun, rigs: &str) -> Vec<Block> {
+/// The section "Why results differ from the paper", from one study, with
+/// its `figures` between the findings and the tables.
+pub fn why_section(study: &StudyRun, rigs: &str, figures: Vec<Block>) -> Vec<Block> {
     let mut blocks = vec![Block::Heading(2, "Why results differ from the paper".into())];
     let beta = study.threshold();
     blocks.push(Block::Text(format!(
@@ -215,8 +216,13 @@ pub fn why_section(study: &StudyRun, rigs: &str) -> Vec<Block> {
 
     // 1. Familiarity under the paper's reading stays where it started.
     if let Some(f) = base("familiarity", "located") {
+        let why = if f.distinct == 1.0 {
+            "it never leaves its first location: after one contact at s₀, I(s₀) ≤ (1/N − β)², the value of every untouched location, so argmin I stays at s₀ (docs/METHOD.md §4)"
+        } else {
+            "after one contact at s₀, I(s₀) ≤ (1/N − β)², the value of every untouched location (docs/METHOD.md §4)"
+        };
         let mut text = format!(
-            "Familiarity under the located reading touches {:.2} distinct locations per episode ({:.0} % of its contacts revisit): after one contact at s₀, I(s₀) ≤ (1/N − β)², the value of every untouched location, so argmin I never leaves s₀ (docs/METHOD.md §4). Its error is {:.1} % against the paper's 5 %.",
+            "Familiarity under the located reading touches {:.2} distinct locations per episode ({:.0} % of its contacts revisit): {why}. Its error is {:.1} % against the paper's 5 %.",
             f.distinct,
             100.0 * f.revisits,
             f.error_mean
@@ -250,11 +256,19 @@ pub fn why_section(study: &StudyRun, rigs: &str) -> Vec<Block> {
             s.contacts_mean
         );
         if let Some(m) = base("novelty", "location-max") {
-            text.push_str(&format!(
-                " Under location-max, novelty sweeps untouched locations ({:.0} % revisits) and errs {:.1} %: its gain comes from not resampling, as the sweep's.",
-                100.0 * m.revisits,
-                m.error_mean
-            ));
+            if m.revisits < 0.05 {
+                text.push_str(&format!(
+                    " Under location-max, novelty sweeps untouched locations ({:.0} % revisits) and errs {:.1} % — as the sweep does: its gain comes from not resampling.",
+                    100.0 * m.revisits,
+                    m.error_mean
+                ));
+            } else {
+                text.push_str(&format!(
+                    " Under location-max, novelty revisits {:.0} % of the time and errs {:.1} %.",
+                    100.0 * m.revisits,
+                    m.error_mean
+                ));
+            }
         }
         findings.push(text);
     }
@@ -312,6 +326,7 @@ pub fn why_section(study: &StudyRun, rigs: &str) -> Vec<Block> {
     for f in findings {
         blocks.push(Block::Text(f));
     }
+    blocks.extend(figures);
 
     // The paper's policies, every reading, reference and other regimes.
     let main: Vec<&StudyRow> = study
@@ -329,4 +344,98 @@ pub fn why_section(study: &StudyRun, rigs: &str) -> Vec<Block> {
     let all: Vec<&StudyRow> = study.rows.iter().collect();
     blocks.push(Block::Details("Every cell of the study".into(), vec![cells_table(study, &all)]));
     blocks
+}
+
+/// The study's figures: (file stem, caption, chart).
+pub fn charts(study: &StudyRun) -> Vec<(String, String, crate::plot::Bars<'static>)> {
+    let rank = |policy: &str| feel_policy::POLICY_NAMES.iter().position(|p| *p == policy).unwrap_or(9);
+    let beta = study.threshold();
+    let at_099 = (beta - 0.99).abs() < 1e-9;
+    let bar = |r: Option<&StudyRow>| {
+        r.map(|r| {
+            let (lo, hi) = ci(r);
+            (r.error_mean, lo, hi)
+        })
+    };
+    let mut out = Vec::new();
+    let policies = ["passive", "sweep", "familiarity", "novelty"];
+    let paper_for = |groups: usize| -> Vec<(usize, usize, f64)> {
+        if !at_099 {
+            return Vec::new();
+        }
+        policies
+            .iter()
+            .filter_map(|p| paper_error(p).map(|e| (rank(p), e)))
+            .flat_map(|(r, e)| (0..groups).map(move |g| (r, g, e)))
+            .collect()
+    };
+
+    // Error by reading, reference placement, located perception.
+    let readings = ["located", "location-max", "joint-marginal", "joint-pair"];
+    let series: Vec<_> = policies
+        .iter()
+        .map(|p| {
+            let values = readings
+                .iter()
+                .map(|r| bar(study.cell("reference", "located", "with-replacement", r, p)))
+                .collect::<Vec<_>>();
+            ((*p).to_owned(), rank(p), values)
+        })
+        .filter(|(_, _, v)| v.iter().any(Option::is_some))
+        .collect();
+    if !series.is_empty() {
+        out.push((
+            "study_readings".to_owned(),
+            format!(
+                "Error at β = {beta:.2} under each reading of the prediction error (Eq. 9), reference placement, located perception, draws with replacement: mean over objects (bars), 95 % interval of the pooled error (whiskers), the paper's values (hollow circles). Passive and sweep do not read Eq. 9: their bars repeat."
+            ),
+            crate::plot::Bars {
+                title: format!("Error by reading of Eq. 9 (study, β = {beta:.2})"),
+                y_label: "error (%)",
+                x_label: "reading",
+                groups: readings.iter().map(|r| (*r).to_owned()).collect(),
+                series,
+                paper: paper_for(readings.len()),
+            },
+        ));
+    }
+
+    // Error by placement regime and perception, the paper's reading.
+    let mut cells: Vec<(String, String)> = Vec::new();
+    for r in &study.rows {
+        let key = (r.regime.clone(), r.perception.clone());
+        if !cells.contains(&key) {
+            cells.push(key);
+        }
+    }
+    let series: Vec<_> = policies
+        .iter()
+        .map(|p| {
+            let values = cells
+                .iter()
+                .map(|(regime, perception)| {
+                    bar(study.cell(regime, perception, "with-replacement", "located", p))
+                })
+                .collect::<Vec<_>>();
+            ((*p).to_owned(), rank(p), values)
+        })
+        .filter(|(_, _, v)| v.iter().any(Option::is_some))
+        .collect();
+    if cells.len() > 1 && !series.is_empty() {
+        out.push((
+            "study_regimes".to_owned(),
+            format!(
+                "Error at β = {beta:.2} by placement regime and perception (located reading, draws with replacement): mean over objects (bars), 95 % interval of the pooled error (whiskers), the paper's values (hollow circles)."
+            ),
+            crate::plot::Bars {
+                title: format!("Error by placement and perception (study, β = {beta:.2})"),
+                y_label: "error (%)",
+                x_label: "placement regime / perception",
+                groups: cells.iter().map(|(r, p)| format!("{r} / {p}")).collect(),
+                series,
+                paper: paper_for(cells.len()),
+            },
+        ));
+    }
+    out
 }

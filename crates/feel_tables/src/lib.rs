@@ -310,6 +310,11 @@ impl ReadTable {
         })
     }
 
+    /// True if the table has a column called `name`.
+    pub fn has(&self, name: &str) -> bool {
+        self.frame.column(name).is_ok()
+    }
+
     /// The column `name`, or an error naming it and the file.
     fn find(&self, name: &str) -> Result<&Column, TableError> {
         self.frame.column(name).map_err(|_| TableError::Polars {

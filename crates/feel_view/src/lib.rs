@@ -1,7 +1,9 @@
 //! `feel view`: recordings, live sessions and replay results in the Rerun
 //! viewer.
 //!
-//! Per session (entity `sessions/<object>-<session>`):
+//! Per session (entity `sessions/<object>-<session>`; live sessions
+//! `sessions/<object>-<session>-<policy>-b<β>`; a name met twice gets the
+//! file's stem, so every file has its own entity):
 //! - `world/object`: the object as a mesh, where the simulator put it (from
 //!   the session's recorded parameters and seed; at the origin for other rigs);
 //! - `world/hand`: the palm and the three fingers' links from forward
@@ -109,6 +111,32 @@ pub struct Logged {
     pub decisions: usize,
     /// Replay episodes.
     pub episodes: usize,
+    /// Session entity names used so far (each file gets its own).
+    pub names: std::collections::BTreeSet<String>,
+}
+
+/// The entity name of a recording: `<object>-<session>`, and for a live
+/// session also its policy and β (a batch shares session numbers across
+/// policies and thresholds); a name already taken in this view gets the
+/// file's stem, so every file has an entity of its own.
+fn session_name(recording: &Recording, taken: &std::collections::BTreeSet<String>) -> String {
+    let meta = &recording.meta;
+    let mut name = format!("{}-{:02}", meta.object, meta.session);
+    if let Some(policy) = meta.extra.get("explore.policy") {
+        let beta = meta.extra.get("explore.threshold").map_or("?", String::as_str);
+        name = format!("{name}-{policy}-b{beta}");
+    }
+    if taken.contains(&name) {
+        let stem = recording.path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+        let with_stem = format!("{name}-{stem}");
+        name = with_stem.clone();
+        let mut n = 2;
+        while taken.contains(&name) {
+            name = format!("{with_stem}-{n}");
+            n += 1;
+        }
+    }
+    name
 }
 
 /// The report's colours, so a policy or class looks the same in both.
@@ -202,7 +230,9 @@ pub fn log_recording(
     logged: &mut Logged,
 ) -> Result<(), ViewError> {
     let meta = &recording.meta;
-    let base = format!("sessions/{}-{:02}", meta.object, meta.session);
+    let name = session_name(recording, &logged.names);
+    logged.names.insert(name.clone());
+    let base = format!("sessions/{name}");
     rec.log_static(format!("{base}/world"), &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     let placed = object_pose(recording);
     if let Some((model, pose)) = &placed
@@ -519,19 +549,23 @@ pub fn log_inputs(
     rec: &RecordingStream,
     inputs: &[PathBuf],
     options: &ViewOptions,
+    progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Logged, ViewError> {
-    let mut logged = Logged::default();
+    // Everything to log, known (and checked) before anything is logged.
+    enum Item {
+        Results(PathBuf),
+        Recording(PathBuf),
+    }
+    let mut items = Vec::new();
     for path in inputs {
         if path.is_dir() && path.join("run.json").is_file() {
-            log_results(rec, path, options, &mut logged)?;
+            items.push(Item::Results(path.clone()));
         } else if path.is_dir() {
             let files =
                 sessions_in(path).map_err(|reason| ViewError::Input { path: path.clone(), reason })?;
-            for file in files {
-                log_recording(rec, &Recording::open(&file)?, &mut logged)?;
-            }
+            items.extend(files.into_iter().map(Item::Recording));
         } else if path.extension().is_some_and(|e| e == "mcap") {
-            log_recording(rec, &Recording::open(path)?, &mut logged)?;
+            items.push(Item::Recording(path.clone()));
         } else if !path.exists() {
             return Err(ViewError::Input { path: path.clone(), reason: "no such file or folder".into() });
         } else {
@@ -541,6 +575,15 @@ pub fn log_inputs(
             });
         }
     }
+    let mut logged = Logged::default();
+    for (done, item) in items.iter().enumerate() {
+        progress(done, items.len());
+        match item {
+            Item::Results(dir) => log_results(rec, dir, options, &mut logged)?,
+            Item::Recording(file) => log_recording(rec, &Recording::open(file)?, &mut logged)?,
+        }
+    }
+    progress(items.len(), items.len());
     rec.flush_blocking().map_err(|e| ViewError::Rerun(e.to_string()))?;
     Ok(logged)
 }
