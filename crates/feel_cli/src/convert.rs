@@ -134,7 +134,7 @@ impl FileKeys {
     fn of(recording: &Recording) -> FileKeys {
         let extra = &recording.meta.extra;
         FileKeys {
-            path: recording.path.display().to_string(),
+            path: crate::output::shown_path(&recording.path),
             policy: extra.get("explore.policy").cloned().unwrap_or_default(),
             threshold: extra.get("explore.threshold").and_then(|t| t.parse().ok()),
             seed: recording.meta.seed,

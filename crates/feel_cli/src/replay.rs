@@ -468,7 +468,9 @@ fn write_results(
         .str(
             "recording",
             kept.iter()
-                .map(|(_, _, s)| dataset.sessions[s.source.recording as usize].path.display().to_string())
+                .map(|(_, _, s)| {
+                    crate::output::shown_path(&dataset.sessions[s.source.recording as usize].path)
+                })
                 .collect(),
         )
         .str(

@@ -191,31 +191,35 @@ impl Inputs {
     /// sessions each (off-line runs list their recordings' rigs in run.json;
     /// older ones without it count as `unknown`).
     pub fn rigs(&self) -> BTreeMap<String, usize> {
-        let mut rigs = BTreeMap::new();
+        // Each recording or session once, by path, whichever inputs name it.
+        let mut by_path: BTreeMap<String, String> = BTreeMap::new();
         for run in &self.offline {
             for r in run.run.get("recordings").and_then(Value::as_array).into_iter().flatten() {
                 let rig = r.get("rig").and_then(Value::as_str).unwrap_or("unknown");
-                *rigs.entry(rig.to_owned()).or_insert(0) += 1;
+                let path = r.get("path").and_then(Value::as_str).unwrap_or_default();
+                by_path.insert(path.to_owned(), rig.to_owned());
             }
         }
-        let mut sessions: BTreeMap<&Path, &str> = BTreeMap::new();
         for e in &self.live {
-            sessions.insert(&e.path, &e.rig_kind);
-        }
-        for rig in sessions.values() {
-            *rigs.entry((*rig).to_owned()).or_insert(0) += 1;
+            by_path.insert(e.path.display().to_string(), e.rig_kind.clone());
         }
         for study in &self.studies {
             for regime in study.study.get("regimes").and_then(Value::as_array).into_iter().flatten() {
-                let count = regime.get("recordings").and_then(Value::as_array).map_or(0, Vec::len);
                 let kinds: Vec<&str> = regime
                     .pointer("/rig/kinds")
                     .and_then(Value::as_array)
                     .map(|k| k.iter().filter_map(Value::as_str).collect())
                     .unwrap_or_default();
                 let kind = if kinds.len() == 1 { kinds[0] } else { "mixed" };
-                *rigs.entry(kind.to_owned()).or_insert(0) += count;
+                for r in regime.get("recordings").and_then(Value::as_array).into_iter().flatten() {
+                    let path = r.get("path").and_then(Value::as_str).unwrap_or_default();
+                    by_path.insert(path.to_owned(), kind.to_owned());
+                }
             }
+        }
+        let mut rigs = BTreeMap::new();
+        for rig in by_path.into_values() {
+            *rigs.entry(rig).or_insert(0) += 1;
         }
         rigs
     }

@@ -118,7 +118,8 @@ fn nice_max(value: f64) -> f64 {
         return 1.0;
     }
     let magnitude = 10f64.powf(value.log10().floor());
-    for step in [1.0, 2.0, 2.5, 5.0, 10.0] {
+    // Fine enough steps that the data fill most of the axis.
+    for step in [1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0] {
         if step * magnitude >= value {
             return step * magnitude;
         }
@@ -423,7 +424,12 @@ pub struct MapPanel {
 /// Interestingness maps (Fig. 7): per object, the locations around its
 /// outline shaded by mean interestingness; one colour scale for the figure,
 /// or `range` when given (so figures of one policy share a scale).
-pub fn interestingness(title: &str, panels: &[MapPanel], range: Option<(f64, f64)>) -> DrawResult<String> {
+pub fn interestingness(
+    title: &str,
+    panels: &[MapPanel],
+    range: Option<(f64, f64)>,
+    scale_label: &str,
+) -> DrawResult<String> {
     let columns = 3usize;
     let rows = panels.len().div_ceil(columns).max(1);
     let (panel_w, panel_h) = (300u32, 320u32);
@@ -498,7 +504,7 @@ pub fn interestingness(title: &str, panels: &[MapPanel], range: Option<(f64, f64
             bar.draw(&Text::new(format!("{v:.3}"), (bx + 28, y), style))?;
         }
         let style = (FONT, 13).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Bottom));
-        bar.draw(&Text::new("mean I", (bx - 4, by - 10), style))?;
+        bar.draw(&Text::new(scale_label, (bx - 4, by - 10), style))?;
         Ok(())
     })
 }
@@ -615,7 +621,9 @@ mod tests {
 
     #[test]
     fn nice_maxima() {
-        assert_eq!(nice_max(37.0), 50.0);
+        assert_eq!(nice_max(37.0), 40.0);
+        assert_eq!(nice_max(27.5), 30.0);
+        assert_eq!(nice_max(73.0), 80.0);
         assert_eq!(nice_max(9.5), 10.0);
         assert_eq!(nice_max(0.0), 1.0);
         assert_eq!(nice_max(1.8), 2.0);
