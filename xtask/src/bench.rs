@@ -187,7 +187,7 @@ fn perception(root: &Path) -> Result<(), String> {
 /// serve` in lock step: each joint state is one command → state round trip.
 fn ros2(root: &Path) -> Result<(), String> {
     use std::process::{Command, Stdio};
-    let feel = crate::reproduce::release_feel(root)?;
+    let feel = crate::reproduce::release_feel(root, false)?;
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
         .map_err(|e| e.to_string())?
@@ -264,12 +264,133 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
         replay_sweep(root, &["passive", "familiarity", "novelty"], 10_000)?;
         replay_sweep(root, &["infogain"], 10_000)?;
     }
+    if wanted("commands") {
+        commands(root)?;
+    }
     if wanted("readings") {
         readings(root)?;
     }
     if wanted("study") {
         study(root)?;
     }
+    Ok(())
+}
+
+/// Whole commands as a user runs them (release build, files on disk):
+/// `feel info` and `feel train` of the 60 reference recordings, the paper's
+/// replay sweep, and `feel view` of a session, a live batch and a replay
+/// folder, with the .rrd's size against its inputs'.
+fn commands(root: &Path) -> Result<(), String> {
+    use std::process::{Command, Stdio};
+    let feel = crate::reproduce::release_feel(root, true)?;
+    let scratch = std::env::temp_dir().join(format!("feel-bench-commands-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).map_err(|e| e.to_string())?;
+    let recordings = root.join("recordings");
+    let timed = |what: &str, args: &[&std::ffi::OsStr]| -> Result<f64, String> {
+        let started = Instant::now();
+        let status = Command::new(&feel)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .map_err(|e| e.to_string())?;
+        let seconds = started.elapsed().as_secs_f64();
+        if !status.success() {
+            return Err(format!("{what} failed ({status})"));
+        }
+        println!("{what:44} {seconds:>9.3} s");
+        Ok(seconds)
+    };
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let path = |p: &Path| p.as_os_str().to_owned();
+    let model = scratch.join("model.feel");
+    let bytes: u64 = feel_model::expand_inputs(std::slice::from_ref(&recordings))
+        .map_err(|e| e.to_string())?
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok().map(|m| m.len()))
+        .sum();
+    let info = timed("feel info recordings/ (60 files)", &[&os("info"), &path(&recordings)])?;
+    println!("{:44} {:>9.0} MB/s of MCAP", "", bytes as f64 / 1e6 / info);
+    timed("feel train recordings/", &[&os("train"), &path(&recordings), &os("--out"), &path(&model)])?;
+    let offline = scratch.join("offline");
+    let args = ["replay", "--model"].map(os);
+    let rest = [
+        "--policy",
+        "passive",
+        "--policy",
+        "familiarity",
+        "--policy",
+        "novelty",
+        "--steps-repeats",
+        "0",
+        "--out",
+    ]
+    .map(os);
+    let mut all: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    let model_arg = path(&model);
+    let offline_arg = path(&offline);
+    all.push(&model_arg);
+    all.extend(rest.iter().map(|a| a.as_os_str()));
+    all.push(&offline_arg);
+    timed("feel replay, the paper's sweep (630,000 ep.)", &all)?;
+    // A live batch of 12 episodes, then the view.
+    let live = scratch.join("live");
+    let explore = ["explore", "--model"].map(os);
+    let tail = [
+        "--object",
+        "box1",
+        "--object",
+        "ball2",
+        "--policy",
+        "passive",
+        "--policy",
+        "novelty",
+        "--threshold",
+        "0.5,0.99",
+        "--repeats",
+        "3",
+        "--out",
+    ]
+    .map(os);
+    let mut all: Vec<&std::ffi::OsStr> = explore.iter().map(|a| a.as_os_str()).collect();
+    all.push(&model_arg);
+    all.extend(tail.iter().map(|a| a.as_os_str()));
+    let live_arg = path(&live);
+    all.push(&live_arg);
+    timed("feel explore, 24 live episodes", &all)?;
+    let session = recordings.join("box1/session-07.mcap");
+    let replay_small = scratch.join("replay-small");
+    let small = ["replay", "--model"].map(os);
+    let small_tail = ["--policy", "all", "--threshold", "0.5,0.99", "--repeats", "1000", "--out"].map(os);
+    let mut all: Vec<&std::ffi::OsStr> = small.iter().map(|a| a.as_os_str()).collect();
+    all.push(&model_arg);
+    all.extend(small_tail.iter().map(|a| a.as_os_str()));
+    let small_arg = path(&replay_small);
+    all.push(&small_arg);
+    timed("feel replay, a small run for the view", &all)?;
+    let rrd = scratch.join("view.rrd");
+    let view_args = [os("view"), path(&session), path(&live), path(&replay_small), os("--out"), path(&rrd)];
+    let refs: Vec<&std::ffi::OsStr> = view_args.iter().map(|a| a.as_os_str()).collect();
+    timed("feel view: a session, 24 live, a replay folder", &refs)?;
+    let size = |p: &Path| -> u64 {
+        if p.is_dir() {
+            std::fs::read_dir(p)
+                .map(|d| d.flatten().filter_map(|e| e.metadata().ok().map(|m| m.len())).sum())
+                .unwrap_or(0)
+        } else {
+            std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)
+        }
+    };
+    let input = size(&session) + size(&live) + size(&replay_small);
+    let output = size(&rrd);
+    println!(
+        "{:44} {:>9.1} MB .rrd for {:.1} MB of input ({:.2}×)",
+        "",
+        output as f64 / 1e6,
+        input as f64 / 1e6,
+        output as f64 / input as f64
+    );
+    std::fs::remove_dir_all(&scratch).ok();
     Ok(())
 }
 

@@ -32,12 +32,16 @@ fn feel_quiet(binary: &Path, args: &[&str]) -> Result<(), String> {
     }
 }
 
-/// Builds the release `feel` (if it is not up to date) and returns its path.
-pub fn release_feel(root: &Path) -> Result<PathBuf, String> {
+/// Builds the release `feel` (if it is not up to date) and returns its path;
+/// without `view` (Rerun) unless asked, so a first build does not wait for
+/// Rerun's.
+pub fn release_feel(root: &Path, view: bool) -> Result<PathBuf, String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    eprintln!("building feel (release)");
+    eprintln!("building feel (release{})", if view { "" } else { ", without the Rerun viewer" });
+    let features: &[&str] = if view { &[] } else { &["--no-default-features"] };
     let status = Command::new(&cargo)
         .args(["build", "--release", "--quiet", "-p", "feel_cli"])
+        .args(features)
         .current_dir(root)
         .status()
         .map_err(|e| e.to_string())?;
@@ -52,7 +56,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     let started = Instant::now();
     let out = args.first().map_or_else(|| root.join("out"), PathBuf::from);
     let repeats = std::env::var("FEEL_REPRODUCE_REPEATS").unwrap_or_else(|_| "10000".into());
-    let binary = release_feel(root)?;
+    let binary = release_feel(root, false)?;
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let path = |name: &str| out.join(name).display().to_string();
     let recordings = root.join("recordings").display().to_string();

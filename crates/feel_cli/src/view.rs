@@ -2,7 +2,6 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use feel_view::{ViewOptions, log_inputs, open};
 
 use crate::Outcome;
 
@@ -25,7 +24,19 @@ pub struct ViewArgs {
     episodes: u32,
 }
 
+/// Without the `view` feature (how `cargo xtask reproduce` builds feel, so
+/// that it does not wait for Rerun's build): say how to get the viewer.
+#[cfg(not(feature = "view"))]
+pub fn run(_args: ViewArgs) -> Result<Outcome> {
+    anyhow::bail!(
+        "this feel was built without the Rerun viewer (cargo xtask reproduce builds it so, to skip Rerun's long \
+         first build); build the full feel with `cargo build --release -p feel_cli` and run target/release/feel view"
+    )
+}
+
+#[cfg(feature = "view")]
 pub fn run(args: ViewArgs) -> Result<Outcome> {
+    use feel_view::{ViewOptions, log_inputs, open};
     let out =
         if args.spawn { None } else { Some(args.out.clone().unwrap_or_else(|| PathBuf::from("feel.rrd"))) };
     if let Some(out) = &out

@@ -274,24 +274,36 @@ pub fn log_recording(
             &rerun::SeriesLines::new().with_names([name.as_str()]),
         )?;
     }
+    // Every sample's values gathered per entity and sent as columns: one
+    // chunk per series instead of one row per call (smaller, faster).
+    let names = hand.names.len();
+    let mut joints: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); names];
+    let mut strains: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); names];
+    let mut yaws: (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+    let mut pose_times: Vec<f64> = Vec::new();
+    let mut strips: Vec<Vec<[f32; 3]>> = Vec::new();
+    let mut palms: Vec<[f32; 3]> = Vec::new();
     for i in 0..hand.len() {
         let stamp = hand.stamps_nanos[i];
-        rec.set_duration_secs("session_time", stamp as f64 * 1e-9);
-        for (j, name) in hand.names.iter().enumerate() {
+        let time = stamp as f64 * 1e-9;
+        for (j, (joint, strain)) in joints.iter_mut().zip(strains.iter_mut()).enumerate() {
             let position = hand.position(i, j);
             if position.is_finite() {
-                rec.log(format!("{base}/joints/{name}"), &rerun::Scalars::single(position))?;
+                joint.0.push(time);
+                joint.1.push(position);
             }
-            let effort = hand.efforts[i * hand.names.len() + j];
+            let effort = hand.efforts[i * names + j];
             if effort.is_finite() && effort != 0.0 {
-                rec.log(format!("{base}/strain/{name}"), &rerun::Scalars::single(effort))?;
+                strain.0.push(time);
+                strain.1.push(effort);
             }
         }
         let Some(t) = table.at(stamp) else { continue };
         let get = |j: Option<usize>| j.map_or(f64::NAN, |j| table.position(t, j));
         let yaw = get(yaw_joint);
         if yaw.is_finite() {
-            rec.log(format!("{base}/wrist/yaw_deg"), &rerun::Scalars::single(yaw.to_degrees()))?;
+            yaws.0.push(time);
+            yaws.1.push(yaw.to_degrees());
         }
         let palm = Vector::new(get(tx), get(ty), get(tz));
         let spread_rad = spread.map_or(f64::NAN, |j| hand.position(i, j));
@@ -299,33 +311,76 @@ pub fn log_recording(
             continue;
         }
         let pose = HandPose { palm, yaw_rad: yaw };
-        let mut strips: Vec<Vec<[f32; 3]>> = Vec::new();
+        pose_times.push(time);
         for (f, j) in inner.iter().enumerate() {
-            let Some(j) = j else { continue };
-            let links = finger_links(pose, spread_rad, f, hand.position(i, *j));
-            strips.push(vec![p3(links.knuckle), p3(links.joint), p3(links.tip)]);
+            // A missing finger joint keeps its strip, degenerate at the palm.
+            let links = j.map(|j| finger_links(pose, spread_rad, f, hand.position(i, j)));
+            strips.push(
+                links.map_or_else(|| vec![p3(palm); 3], |l| vec![p3(l.knuckle), p3(l.joint), p3(l.tip)]),
+            );
         }
-        let disc: Vec<[f32; 3]> = (0..=24)
-            .map(|k| {
-                let a = f64::from(k) * std::f64::consts::PI / 12.0;
-                p3(palm + Vector::new(0.045 * a.cos(), 0.045 * a.sin(), 0.0))
-            })
-            .collect();
-        rec.log(
-            format!("{base}/world/hand/fingers"),
-            &rerun::LineStrips3D::new(strips).with_radii([feel_sim::LINK_RADIUS_M as f32]).with_colors([
+        palms.push(p3(palm));
+        logged.samples += 1;
+    }
+    let column = |path: String, (times, values): (Vec<f64>, Vec<f64>)| -> Result<(), ViewError> {
+        if times.is_empty() {
+            return Ok(());
+        }
+        let scalars = rerun::Scalars::update_fields()
+            .with_scalars(values)
+            .columns_of_unit_batches()
+            .map_err(|e| ViewError::Rerun(e.to_string()))?;
+        rec.send_columns(path, [rerun::TimeColumn::new_duration_secs("session_time", times)], scalars)?;
+        Ok(())
+    };
+    for ((name, joint), strain) in hand.names.iter().zip(joints).zip(strains) {
+        column(format!("{base}/joints/{name}"), joint)?;
+        column(format!("{base}/strain/{name}"), strain)?;
+    }
+    column(format!("{base}/wrist/yaw_deg"), yaws)?;
+    if !pose_times.is_empty() {
+        let fingers = format!("{base}/world/hand/fingers");
+        rec.log_static(
+            fingers.clone(),
+            &rerun::LineStrips3D::update_fields().with_radii([feel_sim::LINK_RADIUS_M as f32]).with_colors([
                 colour(0),
                 colour(1),
                 colour(2),
             ]),
         )?;
-        rec.log(
-            format!("{base}/world/hand/palm"),
+        let per_sample = inner.len();
+        let lines = rerun::LineStrips3D::update_fields()
+            .with_strips(strips)
+            .columns(std::iter::repeat_n(per_sample, pose_times.len()))
+            .map_err(|e| ViewError::Rerun(e.to_string()))?;
+        rec.send_columns(
+            fingers,
+            [rerun::TimeColumn::new_duration_secs("session_time", pose_times.clone())],
+            lines,
+        )?;
+        // The palm: a disc drawn once, moved by a translation per sample.
+        let palm_path = format!("{base}/world/hand/palm");
+        let disc: Vec<[f32; 3]> = (0..=24)
+            .map(|k| {
+                let a = f64::from(k) * std::f64::consts::PI / 12.0;
+                [(0.045 * a.cos()) as f32, (0.045 * a.sin()) as f32, 0.0]
+            })
+            .collect();
+        rec.log_static(
+            format!("{palm_path}/disc"),
             &rerun::LineStrips3D::new([disc])
                 .with_radii([0.004])
                 .with_colors([rerun::Color::from_rgb(80, 80, 80)]),
         )?;
-        logged.samples += 1;
+        let moves = rerun::Transform3D::update_fields()
+            .with_many_translation(palms)
+            .columns_of_unit_batches()
+            .map_err(|e| ViewError::Rerun(e.to_string()))?;
+        rec.send_columns(
+            palm_path,
+            [rerun::TimeColumn::new_duration_secs("session_time", pose_times)],
+            moves,
+        )?;
     }
 
     for c in &recording.contacts {
