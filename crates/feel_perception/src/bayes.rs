@@ -23,6 +23,12 @@ impl Posterior {
         Posterior { log_probabilities: vec![-(classes as f64).ln(); classes] }
     }
 
+    /// Back to the uniform prior, keeping the buffer.
+    pub fn reset_uniform(&mut self, classes: usize) {
+        self.log_probabilities.clear();
+        self.log_probabilities.resize(classes, -(classes as f64).ln());
+    }
+
     /// From unnormalised log weights (normalised here).
     pub fn from_log_weights(log_weights: &[f64]) -> Posterior {
         let norm = log_sum_exp(log_weights);

@@ -221,7 +221,7 @@ impl Exploration {
         self.classes = classes;
         self.locations = locations;
         self.map_changes = 0;
-        self.posterior = Posterior::uniform(classes);
+        self.posterior.reset_uniform(classes);
         fill(&mut self.location_beliefs, classes * locations, uniform);
         match &self.options.perception {
             Perception::Located => {
