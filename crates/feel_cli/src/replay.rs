@@ -22,7 +22,7 @@ const PAPER_THRESHOLDS: &str = "0:0.05:0.95,0.99";
 
 #[derive(Args)]
 #[command(
-    override_usage = "feel replay --model MODEL --policy POLICY… --out DIR [OPTIONS]\n       feel replay --model MODEL --verify SESSION…",
+    override_usage = "feel replay --model MODEL --policy POLICY… --out DIR [OPTIONS]\n       feel replay [--model MODEL] --verify SESSION…",
     after_help = "Replay re-runs perception and the exploration policies over recorded contacts, off-line (the paper's §IV-A): it computes episodes, it does not publish messages or play a bag back in time (for that, ros2 bag play or the mcap CLI). Results: episodes.parquet, steps.parquet, interestingness.parquet, visits.parquet, run.json (docs/METHOD.md §5)."
 )]
 pub struct ReplayArgs {

@@ -169,6 +169,7 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
             .max_light_lines(0)
             .bold_line_style(RGBColor(0xe4, 0xe4, 0xe4))
             .draw()?;
+        let mut labels: Vec<(i32, i32, RGBColor, String)> = Vec::new();
         for (series, (rank, pts)) in spec.series.iter().zip(&points) {
             let c = colour(*rank);
             let line: Vec<(f64, f64)> =
@@ -210,10 +211,21 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
                 if let Some(p) = series.points.last() {
                     let (x, y) = line[line.len() - 1];
                     let (px, py) = chart.backend_coord(&(x, y));
-                    let style = (FONT, 13).into_font().color(&c).pos(Pos::new(HPos::Left, VPos::Bottom));
-                    area.draw(&Text::new(format!("β {:.2}", p.threshold), (px + 8, py - 6), style))?;
+                    labels.push((px + 8, py - 6, c, format!("β {:.2}", p.threshold)));
                 }
             }
+        }
+        // Labels that would overlap are moved apart vertically (15 px a line).
+        labels.sort_by_key(|l| (l.1, l.0));
+        for i in 1..labels.len() {
+            let (above_x, above_y) = (labels[i - 1].0, labels[i - 1].1);
+            if (labels[i].0 - above_x).abs() < 70 && labels[i].1 - above_y < 15 {
+                labels[i].1 = above_y + 15;
+            }
+        }
+        for (px, py, c, text) in &labels {
+            let style = (FONT, 13).into_font().color(c).pos(Pos::new(HPos::Left, VPos::Bottom));
+            root.draw(&Text::new(text.clone(), (*px, *py), style))?;
         }
         paper_markers(&mut chart, &spec.paper)?;
         chart
