@@ -228,25 +228,34 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
             root.draw(&Text::new(text.clone(), (*px, *py), style))?;
         }
         paper_markers(&mut chart, &spec.paper)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(RGBColor(0x88, 0x88, 0x88))
-            .label_font((FONT, 15))
-            .draw()?;
+        legend(&mut chart)?;
         Ok(())
     })
+}
+
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The series legend, upper right, as every line and bar figure has it.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(0x88, 0x88, 0x88))
+        .label_font((FONT, 15))
+        .draw()
 }
 
 /// The paper's values as hollow circles in each policy's colour, with one
 /// legend entry.
 fn paper_markers<'a, DB: DrawingBackend + 'a>(
-    chart: &mut ChartContext<
-        'a,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
+    chart: &mut Chart<'a, DB>,
     paper: &[(usize, f64, f64)],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     if paper.is_empty() {
@@ -361,13 +370,7 @@ pub fn bars(spec: &Bars<'_>) -> DrawResult<String> {
             })
             .collect();
         paper_markers(&mut chart, &paper)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(RGBColor(0x88, 0x88, 0x88))
-            .label_font((FONT, 15))
-            .draw()?;
+        legend(&mut chart)?;
         Ok(())
     })
 }
