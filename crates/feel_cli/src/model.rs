@@ -110,7 +110,7 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
     out!("  classes       {}", model.classes.join(", "));
     out!("  locations     {}", h.locations);
     out!(
-        "  model         {}, {} bins, floor {:e}, normalise {}, smoothing {}",
+        "  model         {}, {} bins, floor {:.2e}, normalise {}, smoothing {}",
         match o.kind {
             ModelKind::Located => "located",
             ModelKind::Pooled => "pooled",
@@ -131,7 +131,7 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
             .map(|(n, s, b)| u64::from(h.count(n, s, m, b)))
             .sum();
         out!(
-            "    {:7} [{:.6}, {:.6}] bin width {:.6}, {samples} training samples",
+            "    {:7} [{:.6}, {:.6}] rad, bin width {:.6} rad, {samples} training samples",
             CHANNEL_NAMES[c],
             edges.lo,
             edges.hi,
