@@ -64,7 +64,7 @@ pub fn convert(args: ConvertArgs) -> Result<Outcome> {
             .progress_chars("=> "),
     );
     for path in &files {
-        let recording = Recording::open(path)?;
+        let (recording, blake3) = feel_model::open_recording(path)?;
         for problem in &recording.problems {
             bar.suspend(|| eprintln!("warning: {}: {problem}", path.display()));
         }
@@ -73,10 +73,9 @@ pub fn convert(args: ConvertArgs) -> Result<Outcome> {
         samples.add(&recording, &file);
         contacts.add(&recording, &file);
         decisions.add(&recording, &file);
-        let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
         manifest.push(serde_json::json!({
             "path": crate::output::shown_path(path),
-            "blake3": feel_model::blake3_hex(&bytes),
+            "blake3": blake3,
             "object": recording.meta.object,
             "session": recording.meta.session,
             "rig": recording.meta.rig_kind,

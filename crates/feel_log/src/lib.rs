@@ -31,7 +31,7 @@ mod writer;
 
 pub use error::LogError;
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
-pub use msgs::{Contact, Decision, Header, JointState, Time, encode, utc_text};
+pub use msgs::{Contact, Decision, Header, JointState, Time, encode, joint_states, utc_text};
 pub use reader::{ContactWindow, FileStats, JointSeries, Recording, TopicStats};
 pub use recover::{RecoverReport, recover};
 pub use writer::{SessionWriter, WriterOptions};

@@ -140,6 +140,40 @@ pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr::Error> {
     cdr::serialize::<_, _, cdr::CdrLe>(message, cdr::Infinite)
 }
 
+/// One rig sample as the hand's and the table's `sensor_msgs/msg/JointState`
+/// (feel's joint names; one strain gauge per finger, at its base, reported
+/// as the inner joint's effort) — what recordings hold and what
+/// `feel rig serve` publishes.
+pub fn joint_states(sample: &feel_rig::RigSample) -> (JointState, JointState) {
+    let header = Header { stamp: Time::from_nanos(sample.stamp_nanos), frame_id: String::new() };
+    let h = &sample.hand;
+    let hand = JointState {
+        header: header.clone(),
+        name: crate::HAND_JOINTS.map(str::to_owned).to_vec(),
+        position: vec![
+            h.spread_rad[0],
+            h.spread_rad[1],
+            h.inner_rad[0],
+            h.inner_rad[1],
+            h.inner_rad[2],
+            h.outer_rad[0],
+            h.outer_rad[1],
+            h.outer_rad[2],
+        ],
+        velocity: Vec::new(),
+        effort: vec![0.0, 0.0, h.strain[0], h.strain[1], h.strain[2], 0.0, 0.0, 0.0],
+    };
+    let t = &sample.table;
+    let table = JointState {
+        header,
+        name: crate::TABLE_JOINTS.map(str::to_owned).to_vec(),
+        position: vec![t.x_m, t.y_m, t.z_m, t.yaw_rad],
+        velocity: Vec::new(),
+        effort: Vec::new(),
+    };
+    (hand, table)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

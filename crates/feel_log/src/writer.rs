@@ -11,8 +11,8 @@ use feel_rig::{ContactRun, RigSample};
 
 use crate::msgs::{self, Contact, Decision, Header, JointState, Time};
 use crate::{
-    CONTACT_TOPIC, CONTACT_TYPE, HAND_JOINTS, HAND_TOPIC, JOINT_STATE_TYPE, LogError, SESSION_METADATA,
-    SessionMeta, TABLE_JOINTS, TABLE_TOPIC, schema,
+    CONTACT_TOPIC, CONTACT_TYPE, HAND_TOPIC, JOINT_STATE_TYPE, LogError, SESSION_METADATA, SessionMeta,
+    TABLE_TOPIC, schema,
 };
 use crate::{DECISION_TOPIC, DECISION_TYPE};
 
@@ -32,8 +32,6 @@ pub struct SessionWriter<W: Write + Seek> {
     sequences: [u32; 4],
     /// Added on the first decision, so plain recordings have no such channel.
     decision_channel: Option<u16>,
-    hand_names: Vec<String>,
-    table_names: Vec<String>,
 }
 
 const HAND: usize = 0;
@@ -103,15 +101,7 @@ impl<W: Write + Seek> SessionWriter<W> {
         // The declarations get a chunk of their own, so that a damaged
         // contact chunk never takes them (and every later message) with it.
         mcap.flush().map_err(fail)?;
-        Ok(SessionWriter {
-            path,
-            mcap,
-            channels,
-            sequences: [0; 4],
-            decision_channel: None,
-            hand_names: HAND_JOINTS.iter().map(|s| (*s).to_owned()).collect(),
-            table_names: TABLE_JOINTS.iter().map(|s| (*s).to_owned()).collect(),
-        })
+        Ok(SessionWriter { path, mcap, channels, sequences: [0; 4], decision_channel: None })
     }
 
     fn write(&mut self, channel: usize, stamp_nanos: u64, bytes: &[u8]) -> Result<(), LogError> {
@@ -133,33 +123,7 @@ impl<W: Write + Seek> SessionWriter<W> {
 
     /// Writes one sample of the hand and of the table.
     pub fn write_sample(&mut self, sample: &RigSample) -> Result<(), LogError> {
-        let header = Header { stamp: Time::from_nanos(sample.stamp_nanos), frame_id: String::new() };
-        let h = &sample.hand;
-        let hand = JointState {
-            header: header.clone(),
-            name: self.hand_names.clone(),
-            position: vec![
-                h.spread_rad[0],
-                h.spread_rad[1],
-                h.inner_rad[0],
-                h.inner_rad[1],
-                h.inner_rad[2],
-                h.outer_rad[0],
-                h.outer_rad[1],
-                h.outer_rad[2],
-            ],
-            velocity: Vec::new(),
-            // One strain gauge per finger, at its base: reported on the inner joint.
-            effort: vec![0.0, 0.0, h.strain[0], h.strain[1], h.strain[2], 0.0, 0.0, 0.0],
-        };
-        let t = &sample.table;
-        let table = JointState {
-            header,
-            name: self.table_names.clone(),
-            position: vec![t.x_m, t.y_m, t.z_m, t.yaw_rad],
-            velocity: Vec::new(),
-            effort: Vec::new(),
-        };
+        let (hand, table) = msgs::joint_states(sample);
         let encode = |m: &JointState| {
             msgs::encode(m).map_err(|source| LogError::Encode { type_name: JOINT_STATE_TYPE, source })
         };

@@ -58,15 +58,8 @@ impl Dataset {
         // Files are read in parallel; everything that depends on their
         // order (the first error, duplicates, the protocol) is decided in
         // the order given, so the result is the same on any thread count.
-        let read: Vec<Result<(Recording, String), ModelError>> = files
-            .par_iter()
-            .map(|path| {
-                let bytes =
-                    std::fs::read(path).map_err(|source| ModelError::Io { path: path.clone(), source })?;
-                let blake3 = crate::blake3_hex(&bytes);
-                Ok((Recording::from_bytes(path, &bytes)?, blake3))
-            })
-            .collect();
+        let read: Vec<Result<(Recording, String), ModelError>> =
+            files.par_iter().map(|path| Ok(crate::open_recording(path)?)).collect();
         let mut sessions = Vec::new();
         let mut protocol: Option<(usize, usize, PathBuf)> = None;
         let mut seen: std::collections::BTreeMap<String, PathBuf> = std::collections::BTreeMap::new();

@@ -429,37 +429,58 @@ impl LogModel {
                 self.classes
             )));
         }
-        let channels = self.channels.len();
         // Bins once per sample and channel, then one table walk per class.
-        let mut bins = Vec::with_capacity(matrix.len() * channels);
+        let cells = self.table_cells(matrix, |_| true)?;
+        let scale = self.scale(self.channels.len(), matrix.len());
+        for (n, o) in out.iter_mut().enumerate() {
+            *o = self.walk(n, location, &cells) * scale;
+        }
+        Ok(())
+    }
+
+    /// Where each sample's value of each selected channel `m` that `used(m)`
+    /// keeps falls in a class–location table (`m · bins + b`), sample by
+    /// sample; an error names a value that is not finite.
+    fn table_cells(
+        &self,
+        matrix: &[[f64; CHANNELS]],
+        used: impl Fn(usize) -> bool,
+    ) -> Result<Vec<usize>, PerceptionError> {
+        let mut cells = Vec::with_capacity(matrix.len() * self.channels.len());
         for (j, row) in matrix.iter().enumerate() {
-            for (edges, &c) in self.edges.iter().zip(&self.channels) {
+            for m in (0..self.channels.len()).filter(|&m| used(m)) {
+                let c = self.channels[m];
                 let x = row[c];
                 if !x.is_finite() {
                     return Err(PerceptionError::Contact(format!(
                         "sample {j}, channel {c}: {x} is not finite"
                     )));
                 }
-                bins.push(edges.bin(x));
+                cells.push(m * self.bins + self.edges[m].bin(x));
             }
         }
-        let scale = match self.normalise {
-            Normalise::SamplesTimesChannels => 1.0 / (channels * matrix.len()) as f64,
-            Normalise::Samples => 1.0 / matrix.len() as f64,
-        };
+        Ok(cells)
+    }
+
+    /// Eq. 4's factor for `channels` channels and `samples` samples.
+    fn scale(&self, channels: usize, samples: usize) -> f64 {
+        match self.normalise {
+            Normalise::SamplesTimesChannels => 1.0 / (channels * samples) as f64,
+            Normalise::Samples => 1.0 / samples as f64,
+        }
+    }
+
+    /// Σ log P over `cells` in class `n`'s table at `location`, in order.
+    fn walk(&self, n: usize, location: usize, cells: &[usize]) -> f64 {
+        let width = self.channels.len() * self.bins;
         let s = if self.located { location } else { 0 };
         let per_class = if self.located { self.locations } else { 1 };
-        for (n, o) in out.iter_mut().enumerate() {
-            let table = &self.log_p[(n * per_class + s) * channels * self.bins..][..channels * self.bins];
-            let mut sum = 0.0;
-            for sample in bins.chunks_exact(channels) {
-                for (m, &b) in sample.iter().enumerate() {
-                    sum += table[m * self.bins + b];
-                }
-            }
-            *o = sum * scale;
+        let table = &self.log_p[(n * per_class + s) * width..][..width];
+        let mut sum = 0.0;
+        for &i in cells {
+            sum += table[i];
         }
-        Ok(())
+        sum
     }
 
     /// Eq. 4 for a contact scored against the histograms of *every*
@@ -475,36 +496,17 @@ impl LogModel {
         if matrix.is_empty() {
             return Err(PerceptionError::Contact("no samples".into()));
         }
-        let used: Vec<usize> =
-            (0..self.channels.len()).filter(|&m| wrist || self.channels[m] != WRIST_CHANNEL).collect();
-        if used.is_empty() {
+        let keep = |m: usize| wrist || self.channels[m] != WRIST_CHANNEL;
+        let used = (0..self.channels.len()).filter(|&m| keep(m)).count();
+        if used == 0 {
             return Err(PerceptionError::Contact("no channel left once the wrist is left out".into()));
         }
-        let channels = self.channels.len();
-        let mut bins = Vec::with_capacity(matrix.len() * used.len());
-        for (j, row) in matrix.iter().enumerate() {
-            for &m in &used {
-                let c = self.channels[m];
-                let x = row[c];
-                if !x.is_finite() {
-                    return Err(PerceptionError::Contact(format!(
-                        "sample {j}, channel {c}: {x} is not finite"
-                    )));
-                }
-                bins.push(m * self.bins + self.edges[m].bin(x));
-            }
-        }
-        let scale = match self.normalise {
-            Normalise::SamplesTimesChannels => 1.0 / (used.len() * matrix.len()) as f64,
-            Normalise::Samples => 1.0 / matrix.len() as f64,
-        };
-        let per_class = if self.located { self.locations } else { 1 };
+        let cells = self.table_cells(matrix, keep)?;
+        let scale = self.scale(used, matrix.len());
         let mut out = Vec::with_capacity(self.classes * self.locations);
         for n in 0..self.classes {
             for s in 0..self.locations {
-                let s = if self.located { s } else { 0 };
-                let table = &self.log_p[(n * per_class + s) * channels * self.bins..][..channels * self.bins];
-                out.push(bins.iter().map(|&i| table[i]).sum::<f64>() * scale);
+                out.push(self.walk(n, s, &cells) * scale);
             }
         }
         Ok(out)

@@ -5,8 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use feel_log::Recording;
-use feel_model::{ModelError, blake3_hex, expand_inputs};
+use feel_model::{ModelError, expand_inputs};
 use feel_tables::{ReadTable, Table};
 use serde_json::Value;
 
@@ -71,6 +70,8 @@ pub struct LiveEpisode {
     pub capped: bool,
     /// Rig kind and feel version, from the session metadata.
     pub rig_kind: String,
+    /// Locations of the session's protocol.
+    pub locations: usize,
     /// feel version that recorded it.
     pub feel_version: String,
 }
@@ -326,8 +327,7 @@ impl OfflineRun {
 }
 
 fn read_live(path: &Path) -> Result<Vec<LiveEpisode>, ReportError> {
-    let bytes = std::fs::read(path).map_err(|e| bad(path, e.to_string()))?;
-    let recording = Recording::from_bytes(path, &bytes)?;
+    let (recording, file_blake3) = feel_model::open_recording(path)?;
     if recording.decisions.is_empty() {
         return Err(bad(path, "no /feel/decision messages: a recording, not a live exploration session"));
     }
@@ -337,7 +337,6 @@ fn read_live(path: &Path) -> Result<Vec<LiveEpisode>, ReportError> {
         .get("explore.model_blake3")
         .cloned()
         .ok_or_else(|| bad(path, "metadata has no explore.model_blake3"))?;
-    let file_blake3 = blake3_hex(&bytes);
     let mut episodes: BTreeMap<u32, LiveEpisode> = BTreeMap::new();
     for d in &recording.decisions {
         if d.posterior.len() != d.classes.len() {
@@ -366,6 +365,7 @@ fn read_live(path: &Path) -> Result<Vec<LiveEpisode>, ReportError> {
             decided_class: String::new(),
             capped: false,
             rig_kind: meta.rig_kind.clone(),
+            locations: meta.protocol.locations,
             feel_version: meta.feel_version.clone(),
         });
         if d.step as usize != episode.steps.len() + 1 {

@@ -107,7 +107,7 @@ pub struct Written {
 }
 
 /// The paper's numbers, as text: (error %, contacts).
-fn paper(mode: Mode, policy: &str, threshold: f64) -> Option<(&'static str, &'static str)> {
+pub(crate) fn paper(mode: Mode, policy: &str, threshold: f64) -> Option<(&'static str, &'static str)> {
     let at = |b: f64| (threshold - b).abs() < 1e-9;
     match mode {
         Mode::Offline if at(0.99) => match policy {
@@ -645,21 +645,31 @@ fn maps(
     }
     let mut out = Vec::new();
     for ((k, bits), per_class) in sums {
-        let panels: Vec<plot::MapPanel> = classes
-            .iter()
-            .filter_map(|class| {
-                let cells = per_class.get(class)?;
-                let outline = feel_sim::top_outline_mm(class)?;
-                let values =
-                    cells.iter().map(|&(sum, n)| if n == 0 { f64::NAN } else { sum / n as f64 }).collect();
-                Some(plot::MapPanel { object: class.clone(), outline, values })
-            })
-            .collect();
+        let panels = map_panels(classes, &per_class, |cells| {
+            cells.iter().map(|&(sum, n)| if n == 0 { f64::NAN } else { sum / n as f64 }).collect()
+        });
         if panels.iter().any(|p| p.values.iter().any(|v| v.is_finite())) {
             out.push((k, f64::from_bits(bits), panels));
         }
     }
     Ok(out)
+}
+
+/// One map panel per class that has cells and an outline, in class order,
+/// its per-location values made from the class's cells by `values`.
+fn map_panels<C>(
+    classes: &[String],
+    per_class: &BTreeMap<String, C>,
+    values: impl Fn(&C) -> Vec<f64>,
+) -> Vec<plot::MapPanel> {
+    classes
+        .iter()
+        .filter_map(|class| {
+            let cells = per_class.get(class)?;
+            let outline = feel_sim::top_outline_mm(class)?;
+            Some(plot::MapPanel { object: class.clone(), outline, values: values(cells) })
+        })
+        .collect()
 }
 
 /// Distinct locations, revisits, MAP changes and capped error per (policy,
@@ -766,6 +776,14 @@ fn visits(
         }
         Mode::Live => {
             for e in inputs.live.iter().filter(|e| wanted(e.threshold)) {
+                // Every location of the protocol has a cell, touched or not.
+                add(
+                    key(&e.policy, &e.model_blake3),
+                    e.threshold,
+                    &e.object,
+                    e.locations.saturating_sub(1),
+                    0,
+                );
                 for step in &e.steps {
                     add(
                         key(&e.policy, &e.model_blake3),
@@ -780,21 +798,10 @@ fn visits(
     }
     let mut out = Vec::new();
     for ((k, bits), per_class) in counts {
-        let panels: Vec<plot::MapPanel> = classes
-            .iter()
-            .filter_map(|class| {
-                let cells = per_class.get(class)?;
-                let outline = feel_sim::top_outline_mm(class)?;
-                let total: u64 = cells.iter().sum();
-                let values = cells
-                    .iter()
-                    .map(|&n| if total == 0 { f64::NAN } else { n as f64 / total as f64 })
-                    .chain(std::iter::repeat(0.0))
-                    .take(cells.len().max(30))
-                    .collect();
-                Some(plot::MapPanel { object: class.clone(), outline, values })
-            })
-            .collect();
+        let panels = map_panels(classes, &per_class, |cells: &Vec<u64>| {
+            let total: u64 = cells.iter().sum();
+            cells.iter().map(|&n| if total == 0 { f64::NAN } else { n as f64 / total as f64 }).collect()
+        });
         if !panels.is_empty() {
             out.push((k, f64::from_bits(bits), panels));
         }

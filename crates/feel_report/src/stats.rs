@@ -52,13 +52,19 @@ pub struct SeriesKey {
     pub model: String,
 }
 
+/// A policy's place in [`POLICY_NAMES`] (unknown names after them): its
+/// colour and marker in every figure.
+pub fn policy_rank(policy: &str) -> usize {
+    POLICY_NAMES.iter().position(|p| *p == policy).unwrap_or(POLICY_NAMES.len())
+}
+
 impl SeriesKey {
     /// The key of `policy`'s curve in `mode`; the model is part of it only
     /// when the results mix models.
     pub(crate) fn new(mode: Mode, policy: &str, model: &str, mixed: bool) -> SeriesKey {
         SeriesKey {
             mode,
-            policy_rank: POLICY_NAMES.iter().position(|p| *p == policy).unwrap_or(POLICY_NAMES.len()),
+            policy_rank: policy_rank(policy),
             policy: policy.to_owned(),
             model: if mixed { model.to_owned() } else { String::new() },
         }

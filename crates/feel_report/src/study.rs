@@ -129,12 +129,7 @@ impl StudyRun {
 
 /// The paper's off-line error at β 0.99, %.
 pub fn paper_error(policy: &str) -> Option<f64> {
-    match policy {
-        "passive" => Some(12.5),
-        "familiarity" => Some(5.0),
-        "novelty" => Some(2.0),
-        _ => None,
-    }
+    crate::paper(crate::stats::Mode::Offline, policy, 0.99)?.0.parse().ok()
 }
 
 /// Where the paper's value lies against our pooled 95 % interval.
@@ -346,44 +341,55 @@ pub fn why_section(study: &StudyRun, rigs: &str, figures: Vec<Block>) -> Vec<Blo
     blocks
 }
 
+/// The policies the study's figures show.
+const CHART_POLICIES: [&str; 4] = ["passive", "sweep", "familiarity", "novelty"];
+
+/// One series of bars per chart policy over `groups`, the cell of each group
+/// found by `cell`: the error with its pooled 95 % interval; policies with no
+/// cell at all are left out.
+fn bar_series<'s>(
+    groups: usize,
+    cell: impl Fn(usize, &str) -> Option<&'s StudyRow>,
+) -> Vec<crate::plot::BarSeries> {
+    CHART_POLICIES
+        .iter()
+        .map(|p| {
+            let values = (0..groups)
+                .map(|g| {
+                    cell(g, p).map(|r| {
+                        let (lo, hi) = ci(r);
+                        (r.error_mean, lo, hi)
+                    })
+                })
+                .collect::<Vec<_>>();
+            ((*p).to_owned(), crate::stats::policy_rank(p), values)
+        })
+        .filter(|(_, _, v)| v.iter().any(Option::is_some))
+        .collect()
+}
+
 /// The study's figures: (file stem, caption, chart).
 pub fn charts(study: &StudyRun) -> Vec<(String, String, crate::plot::Bars<'static>)> {
-    let rank = |policy: &str| feel_policy::POLICY_NAMES.iter().position(|p| *p == policy).unwrap_or(9);
     let beta = study.threshold();
     let at_099 = (beta - 0.99).abs() < 1e-9;
-    let bar = |r: Option<&StudyRow>| {
-        r.map(|r| {
-            let (lo, hi) = ci(r);
-            (r.error_mean, lo, hi)
-        })
-    };
     let mut out = Vec::new();
-    let policies = ["passive", "sweep", "familiarity", "novelty"];
     let paper_for = |groups: usize| -> Vec<(usize, usize, f64)> {
         if !at_099 {
             return Vec::new();
         }
-        policies
+        CHART_POLICIES
             .iter()
-            .filter_map(|p| paper_error(p).map(|e| (rank(p), e)))
+            .filter_map(|p| paper_error(p).map(|e| (crate::stats::policy_rank(p), e)))
             .flat_map(|(r, e)| (0..groups).map(move |g| (r, g, e)))
             .collect()
     };
 
     // Error by reading, reference placement, located perception.
     let readings = ["located", "location-max", "joint-marginal", "joint-pair"];
-    let series: Vec<_> = policies
-        .iter()
-        .map(|p| {
-            let values = readings
-                .iter()
-                .map(|r| bar(study.cell("reference", "located", "with-replacement", r, p)))
-                .collect::<Vec<_>>();
-            ((*p).to_owned(), rank(p), values)
-        })
-        .filter(|(_, _, v)| v.iter().any(Option::is_some))
-        .collect();
-    if !series.is_empty() {
+    let by_reading = bar_series(readings.len(), |g, p| {
+        study.cell("reference", "located", "with-replacement", readings[g], p)
+    });
+    if !by_reading.is_empty() {
         out.push((
             "study_readings".to_owned(),
             format!(
@@ -394,7 +400,7 @@ pub fn charts(study: &StudyRun) -> Vec<(String, String, crate::plot::Bars<'stati
                 y_label: "error (%)",
                 x_label: "reading",
                 groups: readings.iter().map(|r| (*r).to_owned()).collect(),
-                series,
+                series: by_reading,
                 paper: paper_for(readings.len()),
             },
         ));
@@ -408,20 +414,11 @@ pub fn charts(study: &StudyRun) -> Vec<(String, String, crate::plot::Bars<'stati
             cells.push(key);
         }
     }
-    let series: Vec<_> = policies
-        .iter()
-        .map(|p| {
-            let values = cells
-                .iter()
-                .map(|(regime, perception)| {
-                    bar(study.cell(regime, perception, "with-replacement", "located", p))
-                })
-                .collect::<Vec<_>>();
-            ((*p).to_owned(), rank(p), values)
-        })
-        .filter(|(_, _, v)| v.iter().any(Option::is_some))
-        .collect();
-    if cells.len() > 1 && !series.is_empty() {
+    let by_regime = bar_series(cells.len(), |g, p| {
+        let (regime, perception) = &cells[g];
+        study.cell(regime, perception, "with-replacement", "located", p)
+    });
+    if cells.len() > 1 && !by_regime.is_empty() {
         out.push((
             "study_regimes".to_owned(),
             format!(
@@ -432,7 +429,7 @@ pub fn charts(study: &StudyRun) -> Vec<(String, String, crate::plot::Bars<'stati
                 y_label: "error (%)",
                 x_label: "placement regime / perception",
                 groups: cells.iter().map(|(r, p)| format!("{r} / {p}")).collect(),
-                series,
+                series: by_regime,
                 paper: paper_for(cells.len()),
             },
         ));

@@ -10,7 +10,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use feel_log::{HAND_JOINTS, Header, JointState, TABLE_JOINTS, Time, encode};
+use feel_log::{JointState, encode, joint_states};
 use feel_rig::{FINGERS, Rig, RigSample};
 use feel_sim::{DriveCommand, SimRig};
 
@@ -38,36 +38,6 @@ pub struct ServeSummary {
     pub samples: u64,
     /// Commands received and applied.
     pub commands: u64,
-}
-
-fn joint_states(sample: &RigSample) -> (JointState, JointState) {
-    let header = Header { stamp: Time::from_nanos(sample.stamp_nanos), frame_id: String::new() };
-    let h = &sample.hand;
-    let hand = JointState {
-        header: header.clone(),
-        name: HAND_JOINTS.map(str::to_owned).to_vec(),
-        position: vec![
-            h.spread_rad[0],
-            h.spread_rad[1],
-            h.inner_rad[0],
-            h.inner_rad[1],
-            h.inner_rad[2],
-            h.outer_rad[0],
-            h.outer_rad[1],
-            h.outer_rad[2],
-        ],
-        velocity: Vec::new(),
-        effort: vec![0.0, 0.0, h.strain[0], h.strain[1], h.strain[2], 0.0, 0.0, 0.0],
-    };
-    let t = &sample.table;
-    let table = JointState {
-        header,
-        name: TABLE_JOINTS.map(str::to_owned).to_vec(),
-        position: vec![t.x_m, t.y_m, t.z_m, t.yaw_rad],
-        velocity: Vec::new(),
-        effort: Vec::new(),
-    };
-    (hand, table)
 }
 
 fn publish(hand_pub: &Publisher, table_pub: &Publisher, sample: &RigSample) -> Result<(), Ros2Error> {
