@@ -286,7 +286,8 @@ fn commands(root: &Path) -> Result<(), String> {
     let scratch = std::env::temp_dir().join(format!("feel-bench-commands-{}", std::process::id()));
     std::fs::create_dir_all(&scratch).map_err(|e| e.to_string())?;
     let recordings = root.join("recordings");
-    let timed = |what: &str, args: &[&std::ffi::OsStr]| -> Result<f64, String> {
+    // Arguments: words and paths alike.
+    let timed = |what: &str, args: &[&dyn AsRef<std::ffi::OsStr>]| -> Result<f64, String> {
         let started = Instant::now();
         let status = Command::new(&feel)
             .args(args)
@@ -301,77 +302,81 @@ fn commands(root: &Path) -> Result<(), String> {
         println!("{what:44} {seconds:>9.3} s");
         Ok(seconds)
     };
-    let os = |s: &str| std::ffi::OsString::from(s);
-    let path = |p: &Path| p.as_os_str().to_owned();
     let model = scratch.join("model.feel");
     let bytes: u64 = feel_model::expand_inputs(std::slice::from_ref(&recordings))
         .map_err(|e| e.to_string())?
         .iter()
         .filter_map(|f| std::fs::metadata(f).ok().map(|m| m.len()))
         .sum();
-    let info = timed("feel info recordings/ (60 files)", &[&os("info"), &path(&recordings)])?;
+    let info = timed("feel info recordings/ (60 files)", &[&"info", &recordings])?;
     println!("{:44} {:>9.0} MB/s of MCAP", "", bytes as f64 / 1e6 / info);
-    timed("feel train recordings/", &[&os("train"), &path(&recordings), &os("--out"), &path(&model)])?;
+    timed("feel train recordings/", &[&"train", &recordings, &"--out", &model])?;
     let offline = scratch.join("offline");
-    let args = ["replay", "--model"].map(os);
-    let rest = [
-        "--policy",
-        "passive",
-        "--policy",
-        "familiarity",
-        "--policy",
-        "novelty",
-        "--steps-repeats",
-        "0",
-        "--out",
-    ]
-    .map(os);
-    let mut all: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
-    let model_arg = path(&model);
-    let offline_arg = path(&offline);
-    all.push(&model_arg);
-    all.extend(rest.iter().map(|a| a.as_os_str()));
-    all.push(&offline_arg);
-    timed("feel replay, the paper's sweep (630,000 ep.)", &all)?;
-    // A live batch of 12 episodes, then the view.
+    timed(
+        "feel replay, the paper's sweep (630,000 ep.)",
+        &[
+            &"replay",
+            &"--model",
+            &model,
+            &"--policy",
+            &"passive",
+            &"--policy",
+            &"familiarity",
+            &"--policy",
+            &"novelty",
+            &"--steps-repeats",
+            &"0",
+            &"--out",
+            &offline,
+        ],
+    )?;
+    // A live batch of 24 episodes and a small replay, then the view.
     let live = scratch.join("live");
-    let explore = ["explore", "--model"].map(os);
-    let tail = [
-        "--object",
-        "box1",
-        "--object",
-        "ball2",
-        "--policy",
-        "passive",
-        "--policy",
-        "novelty",
-        "--threshold",
-        "0.5,0.99",
-        "--repeats",
-        "3",
-        "--out",
-    ]
-    .map(os);
-    let mut all: Vec<&std::ffi::OsStr> = explore.iter().map(|a| a.as_os_str()).collect();
-    all.push(&model_arg);
-    all.extend(tail.iter().map(|a| a.as_os_str()));
-    let live_arg = path(&live);
-    all.push(&live_arg);
-    timed("feel explore, 24 live episodes", &all)?;
+    timed(
+        "feel explore, 24 live episodes",
+        &[
+            &"explore",
+            &"--model",
+            &model,
+            &"--object",
+            &"box1",
+            &"--object",
+            &"ball2",
+            &"--policy",
+            &"passive",
+            &"--policy",
+            &"novelty",
+            &"--threshold",
+            &"0.5,0.99",
+            &"--repeats",
+            &"3",
+            &"--out",
+            &live,
+        ],
+    )?;
     let session = recordings.join("box1/session-07.mcap");
     let replay_small = scratch.join("replay-small");
-    let small = ["replay", "--model"].map(os);
-    let small_tail = ["--policy", "all", "--threshold", "0.5,0.99", "--repeats", "1000", "--out"].map(os);
-    let mut all: Vec<&std::ffi::OsStr> = small.iter().map(|a| a.as_os_str()).collect();
-    all.push(&model_arg);
-    all.extend(small_tail.iter().map(|a| a.as_os_str()));
-    let small_arg = path(&replay_small);
-    all.push(&small_arg);
-    timed("feel replay, a small run for the view", &all)?;
+    timed(
+        "feel replay, a small run for the view",
+        &[
+            &"replay",
+            &"--model",
+            &model,
+            &"--policy",
+            &"all",
+            &"--threshold",
+            &"0.5,0.99",
+            &"--repeats",
+            &"1000",
+            &"--out",
+            &replay_small,
+        ],
+    )?;
     let rrd = scratch.join("view.rrd");
-    let view_args = [os("view"), path(&session), path(&live), path(&replay_small), os("--out"), path(&rrd)];
-    let refs: Vec<&std::ffi::OsStr> = view_args.iter().map(|a| a.as_os_str()).collect();
-    timed("feel view: a session, 24 live, a replay folder", &refs)?;
+    timed(
+        "feel view: a session, 24 live, a replay folder",
+        &[&"view", &session, &live, &replay_small, &"--out", &rrd],
+    )?;
     let size = |p: &Path| -> u64 {
         if p.is_dir() {
             std::fs::read_dir(p)

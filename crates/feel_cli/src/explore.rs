@@ -92,6 +92,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
         std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     }
     let hash = blake3_hex(&model_bytes);
+    let exploration = args.perceive.options(feel_rig::Protocol::default().locations);
     let mut rigs = Rigs::new(&args.rig)?;
     // (policy, threshold) → per object (wrong, episodes, contacts)
     let mut tally = vec![vec![vec![(0u32, 0u32, 0usize); objects.len()]; thresholds.len()]; names.len()];
@@ -113,7 +114,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                         label: SessionLabel { object: object.clone(), session, seed: args.seed },
                         policy: policy.as_ref(),
                         threshold,
-                        exploration: args.perceive.options(feel_rig::Protocol::default().locations),
+                        exploration: exploration.clone(),
                         cap: args.cap,
                         classes: model.classes.clone(),
                         model_blake3: hash.clone(),

@@ -51,13 +51,36 @@ fn contacts_text(recording: &Recording) -> String {
     )
 }
 
+/// What a live session's metadata says of how it explored (sessions
+/// recorded before readings existed read as located).
+struct Live<'a> {
+    policy: &'a str,
+    threshold: Option<&'a str>,
+    reading: &'a str,
+    perception: &'a str,
+    model_blake3: Option<&'a str>,
+    /// The last decision, if any.
+    last: Option<&'a feel_log::Decision>,
+}
+
+fn live_of(recording: &Recording) -> Option<Live<'_>> {
+    let extra = &recording.meta.extra;
+    let get = |k: &str| extra.get(k).map(String::as_str);
+    Some(Live {
+        policy: get("explore.policy")?,
+        threshold: get("explore.threshold"),
+        reading: get("explore.reading").unwrap_or("located"),
+        perception: get("explore.perception").unwrap_or("located"),
+        model_blake3: get("explore.model_blake3"),
+        last: recording.decisions.last(),
+    })
+}
+
 /// For a live session: how it explored and what it decided.
 fn live_text(recording: &Recording) -> Option<String> {
-    let extra = &recording.meta.extra;
-    let policy = extra.get("explore.policy")?;
-    let get = |k: &str| extra.get(k).map_or("?", String::as_str);
-    let model = get("explore.model_blake3");
-    let decided = match recording.decisions.last() {
+    let live = live_of(recording)?;
+    let model = live.model_blake3.unwrap_or("?");
+    let decided = match live.last {
         Some(d) if d.done => format!(
             "decided {} after {}{}",
             d.decided_class,
@@ -68,10 +91,11 @@ fn live_text(recording: &Recording) -> Option<String> {
         None => "no decisions".into(),
     };
     Some(format!(
-        "policy {policy}, β {}, reading {}, perception {}, model {}…; {decided}",
-        get("explore.threshold"),
-        extra.get("explore.reading").map_or("located", String::as_str),
-        extra.get("explore.perception").map_or("located", String::as_str),
+        "policy {}, β {}, reading {}, perception {}, model {}…; {decided}",
+        live.policy,
+        live.threshold.unwrap_or("?"),
+        live.reading,
+        live.perception,
         &model[..model.len().min(12)]
     ))
 }
@@ -235,17 +259,17 @@ fn to_json(recording: &Recording, matrices: bool) -> Value {
             v
         })
         .collect();
-    let live = meta.extra.get("explore.policy").map(|policy| {
-        let last = recording.decisions.last();
+    let live = live_of(recording).map(|live| {
+        let decided = live.last.filter(|d| d.done);
         json!({
-            "policy": policy,
-            "threshold": meta.extra.get("explore.threshold").and_then(|t| t.parse::<f64>().ok()),
-            "reading": meta.extra.get("explore.reading").map_or("located", String::as_str),
-            "perception": meta.extra.get("explore.perception").map_or("located", String::as_str),
-            "model_blake3": meta.extra.get("explore.model_blake3"),
-            "decided_class": last.filter(|d| d.done).map(|d| d.decided_class.clone()),
-            "contacts_to_decision": last.filter(|d| d.done).map(|d| d.step),
-            "capped": last.is_some_and(|d| d.capped),
+            "policy": live.policy,
+            "threshold": live.threshold.and_then(|t| t.parse::<f64>().ok()),
+            "reading": live.reading,
+            "perception": live.perception,
+            "model_blake3": live.model_blake3,
+            "decided_class": decided.map(|d| d.decided_class.clone()),
+            "contacts_to_decision": decided.map(|d| d.step),
+            "capped": live.last.is_some_and(|d| d.capped),
         })
     });
     json!({

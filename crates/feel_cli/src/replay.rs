@@ -232,8 +232,7 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
     let mut lossy = false;
     let sessions = expand_inputs(&args.verify)?;
     for path in &sessions {
-        let path = path.clone();
-        let recording = feel_log::Recording::open(&path)?;
+        let recording = feel_log::Recording::open(path)?;
         let (model, model_bytes) = match &given {
             Some((model, bytes)) => (model, bytes),
             None => {
@@ -245,7 +244,7 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
                         )
                     })?;
                 if !found.contains_key(&recorded) {
-                    let model_path = find_model(&path, &recorded).with_context(|| {
+                    let model_path = find_model(path, &recorded).with_context(|| {
                         format!(
                             "{}: no model with its BLAKE3 {}… beside it, in its parent folders or here; give it with --model",
                             path.display(),

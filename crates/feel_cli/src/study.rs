@@ -111,6 +111,10 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
         sets.push((name.to_owned(), dataset, test));
     }
     let locations = sets[0].1.locations;
+    // Each regime's placement offset, in location steps mod L.
+    let l = locations as i64;
+    let offsets: Vec<i64> =
+        sets.iter().map(|(_, d, _)| expected_offset(d, locations).rem_euclid(l)).collect();
     let perceptions =
         [Perception::Located, Perception::what_where(args.yaw_offsets.unwrap_or(locations), locations)];
     let boxed: Vec<Box<dyn Policy>> =
@@ -158,13 +162,9 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
             let of_cell: Vec<_> = results.episodes.iter().filter(|e| e.policy == row.policy).collect();
             let wrong = of_cell.iter().filter(|e| e.decided_class != e.true_class).count() as u64;
             let yaw_right = matches!(perception, Perception::WhatWhere { .. }).then(|| {
-                let expected = expected_offset(&sets[set].1, locations);
-                let l = locations as i64;
                 of_cell
                     .iter()
-                    .filter(|e| {
-                        e.diagnostics.yaw_offset.is_some_and(|k| k.rem_euclid(l) == expected.rem_euclid(l))
-                    })
+                    .filter(|e| e.diagnostics.yaw_offset.is_some_and(|k| k.rem_euclid(l) == offsets[set]))
                     .count() as f64
                     / of_cell.len() as f64
             });

@@ -150,9 +150,10 @@ pub struct Exploration {
     scratch: Vec<f64>,
     /// B_t[s][n], as normalised probabilities, flattened [s][n].
     location_beliefs: Vec<f64>,
-    /// Location beliefs in log space, flattened [s][n] (located perception),
-    /// or P(n, k | the location's contacts) flattened [s][n][k] (what-where).
-    location_log_beliefs: Vec<f64>,
+    /// What each location's belief is made from: its log beliefs, flattened
+    /// [s][n] (located perception), or P(n, k | the location's contacts),
+    /// flattened [s][n][k] (what-where).
+    location_state: Vec<f64>,
     /// Joint readings: P(n, s′ | z), flattened [n][s′].
     joint: Vec<f64>,
     /// Contacts per location.
@@ -199,7 +200,7 @@ impl Exploration {
             class_weights: Vec::new(),
             scratch: Vec::new(),
             location_beliefs: Vec::new(),
-            location_log_beliefs: Vec::new(),
+            location_state: Vec::new(),
             joint: Vec::new(),
             visits: Vec::new(),
             map_changes: 0,
@@ -225,13 +226,13 @@ impl Exploration {
         fill(&mut self.location_beliefs, classes * locations, uniform);
         match &self.options.perception {
             Perception::Located => {
-                fill(&mut self.location_log_beliefs, classes * locations, -(classes as f64).ln());
+                fill(&mut self.location_state, classes * locations, -(classes as f64).ln());
                 self.hypotheses.clear();
             }
             Perception::WhatWhere { offsets } => {
                 let k = offsets.len();
                 let uniform_pair = 1.0 / (classes * k) as f64;
-                fill(&mut self.location_log_beliefs, classes * locations * k, uniform_pair);
+                fill(&mut self.location_state, classes * locations * k, uniform_pair);
                 fill(&mut self.hypotheses, classes * k, uniform_pair);
                 fill(&mut self.class_weights, classes, uniform);
             }
@@ -279,7 +280,7 @@ impl Exploration {
         match &self.options.perception {
             Perception::Located => {
                 self.posterior.update(evidence.located);
-                let logs = &mut self.location_log_beliefs[location * n..(location + 1) * n];
+                let logs = &mut self.location_state[location * n..(location + 1) * n];
                 for (b, x) in logs.iter_mut().zip(evidence.located) {
                     *b += x;
                 }
@@ -308,7 +309,7 @@ impl Exploration {
                     *w = self.hypotheses[c * k..(c + 1) * k].iter().sum();
                 }
                 self.posterior.set_from_weights(&self.class_weights);
-                let local = &mut self.location_log_beliefs[location * n * k..(location + 1) * n * k];
+                let local = &mut self.location_state[location * n * k..(location + 1) * n * k];
                 update_linear(local, self.scratch.iter().copied());
                 for (c, p) in self.location_beliefs[location * n..(location + 1) * n].iter_mut().enumerate() {
                     *p = local[c * k..(c + 1) * k].iter().sum();
