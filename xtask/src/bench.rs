@@ -45,7 +45,7 @@ fn record(sessions: u32, level: u32, scratch: &Path) -> Result<u64, String> {
                 SimRig::new(object, session, 1, SimOptions::default()).map_err(|e| e.to_string())?;
             let label = SessionLabel { object: object.into(), session, seed: 1 };
             let options = RecordOptions {
-                writer: WriterOptions { compression_level: level },
+                writer: WriterOptions { compression_level: level, ..WriterOptions::default() },
                 ..RecordOptions::default()
             };
             let summary = record_session(&mut rig, &label, &options, &path, &mut |_, _| {})
@@ -311,6 +311,11 @@ fn commands(root: &Path) -> Result<(), String> {
     let info = timed("feel info recordings/ (60 files)", &[&"info", &recordings])?;
     println!("{:44} {:>9.0} MB/s of MCAP", "", bytes as f64 / 1e6 / info);
     timed("feel train recordings/", &[&"train", &recordings, &"--out", &model])?;
+    let tables = scratch.join("tables");
+    timed(
+        "feel convert recordings/ (3.5 M sample rows)",
+        &[&"convert", &recordings, &"--to", &"parquet", &"--out", &tables],
+    )?;
     let offline = scratch.join("offline");
     timed(
         "feel replay, the paper's sweep (630,000 ep.)",

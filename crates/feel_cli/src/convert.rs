@@ -11,7 +11,7 @@ use feel_import::session::{ImportedContact, ImportedSession, evenly_stamped, ses
 use feel_log::Recording;
 use feel_model::expand_inputs;
 use feel_rig::{FINGERS, FingerStop};
-use feel_tables::{ReadTable, Table};
+use feel_tables::{ReadTable, StrColumn, Table};
 
 use crate::Outcome;
 
@@ -144,23 +144,27 @@ impl FileKeys {
 /// The file, policy, threshold and seed columns every table starts with.
 #[derive(Default)]
 struct KeyColumns {
-    file: Vec<String>,
-    policy: Vec<String>,
+    file: StrColumn,
+    policy: StrColumn,
     threshold: Vec<Option<f64>>,
     seed: Vec<u64>,
 }
 
 impl KeyColumns {
     fn push(&mut self, keys: &FileKeys) {
-        self.file.push(keys.path.clone());
-        self.policy.push(keys.policy.clone());
-        self.threshold.push(keys.threshold);
-        self.seed.push(keys.seed);
+        self.push_repeat(keys, 1);
+    }
+
+    fn push_repeat(&mut self, keys: &FileKeys, rows: usize) {
+        self.file.push_repeat(&keys.path, rows);
+        self.policy.push_repeat(&keys.policy, rows);
+        self.threshold.extend(std::iter::repeat_n(keys.threshold, rows));
+        self.seed.extend(std::iter::repeat_n(keys.seed, rows));
     }
 
     fn into_table(self, t: &mut Table) {
-        t.str("file", self.file)
-            .str("policy", self.policy)
+        t.strs("file", self.file)
+            .strs("policy", self.policy)
             .opt_f64("threshold", self.threshold)
             .u64("seed", self.seed);
     }
@@ -171,18 +175,18 @@ impl KeyColumns {
 #[derive(Default)]
 struct DecisionColumns {
     keys: KeyColumns,
-    object: Vec<String>,
+    object: StrColumn,
     session: Vec<u32>,
     episode: Vec<u32>,
     step: Vec<u32>,
     contact: Vec<u32>,
     location: Vec<u32>,
-    reading: Vec<String>,
-    perception: Vec<String>,
+    reading: StrColumn,
+    perception: StrColumn,
     done: Vec<bool>,
     capped: Vec<bool>,
     next_location: Vec<i64>,
-    decided_class: Vec<String>,
+    decided_class: StrColumn,
     yaw_offset: Vec<i64>,
     /// Per class name: P(class) per row (None where a session lacks it).
     posterior: BTreeMap<String, Vec<Option<f64>>>,
@@ -200,18 +204,18 @@ impl DecisionColumns {
         for d in &recording.decisions {
             let row = self.step.len();
             self.keys.push(keys);
-            self.object.push(recording.meta.object.clone());
+            self.object.push(&recording.meta.object);
             self.session.push(recording.meta.session);
             self.episode.push(d.episode);
             self.step.push(d.step);
             self.contact.push(d.contact_index);
             self.location.push(u32::from(d.location_index));
-            self.reading.push(d.reading.clone());
-            self.perception.push(d.perception.clone());
+            self.reading.push(&d.reading);
+            self.perception.push(&d.perception);
             self.done.push(d.done);
             self.capped.push(d.capped);
             self.next_location.push(i64::from(d.next_location));
-            self.decided_class.push(d.decided_class.clone());
+            self.decided_class.push(&d.decided_class);
             self.yaw_offset.push(i64::from(d.yaw_offset));
             for (class, p) in d.classes.iter().zip(&d.posterior) {
                 let column = self.posterior.entry(class.clone()).or_insert_with(|| vec![None; row]);
@@ -229,18 +233,18 @@ impl DecisionColumns {
         let rows = self.step.len();
         let mut t = Table::new();
         self.keys.into_table(&mut t);
-        t.str("object", self.object)
+        t.strs("object", self.object)
             .u32("session", self.session)
             .u32("episode", self.episode)
             .u32("step", self.step)
             .u32("contact", self.contact)
             .u32("location", self.location)
-            .str("reading", self.reading)
-            .str("perception", self.perception)
+            .strs("reading", self.reading)
+            .strs("perception", self.perception)
             .bool("done", self.done)
             .bool("capped", self.capped)
             .i64("next_location", self.next_location)
-            .str("decided_class", self.decided_class)
+            .strs("decided_class", self.decided_class)
             .i64("yaw_offset", self.yaw_offset);
         for (class, mut column) in self.posterior {
             column.resize(rows, None);
@@ -259,10 +263,10 @@ impl DecisionColumns {
 struct SampleColumns {
     keys: KeyColumns,
     session: Vec<u32>,
-    object: Vec<String>,
+    object: StrColumn,
     stamp_nanos: Vec<u64>,
-    topic: Vec<String>,
-    joint: Vec<String>,
+    topic: StrColumn,
+    joint: StrColumn,
     position: Vec<f64>,
     effort: Vec<Option<f64>>,
 }
@@ -273,14 +277,17 @@ impl SampleColumns {
             [(feel_log::HAND_TOPIC, &recording.hand), (feel_log::TABLE_TOPIC, &recording.table)]
         {
             let joints = series.names.len();
+            let rows = series.stamps_nanos.len() * joints;
+            // Columns constant over the series in one go; the joints by code.
+            self.keys.push_repeat(keys, rows);
+            self.session.extend(std::iter::repeat_n(recording.meta.session, rows));
+            self.object.push_repeat(&recording.meta.object, rows);
+            self.topic.push_repeat(topic, rows);
+            let codes: Vec<u32> = series.names.iter().map(|name| self.joint.code(name)).collect();
             for (i, &stamp) in series.stamps_nanos.iter().enumerate() {
-                for (j, name) in series.names.iter().enumerate() {
-                    self.keys.push(keys);
-                    self.session.push(recording.meta.session);
-                    self.object.push(recording.meta.object.clone());
+                for (j, &code) in codes.iter().enumerate() {
                     self.stamp_nanos.push(stamp);
-                    self.topic.push(topic.to_owned());
-                    self.joint.push(name.clone());
+                    self.joint.push_code(code);
                     self.position.push(series.positions[i * joints + j]);
                     self.effort.push(series.efforts.get(i * joints + j).copied());
                 }
@@ -292,10 +299,10 @@ impl SampleColumns {
         let mut t = Table::new();
         self.keys.into_table(&mut t);
         t.u32("session", self.session)
-            .str("object", self.object)
+            .strs("object", self.object)
             .u64("stamp_nanos", self.stamp_nanos)
-            .str("topic", self.topic)
-            .str("joint", self.joint)
+            .strs("topic", self.topic)
+            .strs("joint", self.joint)
             .f64("position", self.position)
             .opt_f64("effort", self.effort);
         t
@@ -307,13 +314,13 @@ impl SampleColumns {
 struct ContactColumns {
     keys: KeyColumns,
     session: Vec<u32>,
-    object: Vec<String>,
+    object: StrColumn,
     contact: Vec<u32>,
     location: Vec<u32>,
     wrist_yaw_rad: Vec<f64>,
     start_nanos: Vec<u64>,
     end_nanos: Vec<u64>,
-    stops: [Vec<String>; FINGERS],
+    stops: [StrColumn; FINGERS],
     sample: Vec<u32>,
     matrix: [Vec<f64>; 5],
     /// Contacts added.
@@ -327,14 +334,14 @@ impl ContactColumns {
             for (j, row) in c.matrix.iter().enumerate() {
                 self.keys.push(keys);
                 self.session.push(recording.meta.session);
-                self.object.push(recording.meta.object.clone());
+                self.object.push(&recording.meta.object);
                 self.contact.push(c.contact_index);
                 self.location.push(c.location as u32);
                 self.wrist_yaw_rad.push(c.wrist_yaw_rad);
                 self.start_nanos.push(c.start_nanos);
                 self.end_nanos.push(c.end_nanos);
                 for f in 0..FINGERS {
-                    self.stops[f].push(c.finger_stop[f].name().to_owned());
+                    self.stops[f].push(c.finger_stop[f].name());
                 }
                 self.sample.push(j as u32);
                 for (m, v) in row.iter().enumerate() {
@@ -348,14 +355,14 @@ impl ContactColumns {
         let mut t = Table::new();
         self.keys.into_table(&mut t);
         t.u32("session", self.session)
-            .str("object", self.object)
+            .strs("object", self.object)
             .u32("contact", self.contact)
             .u32("location", self.location)
             .f64("wrist_yaw_rad", self.wrist_yaw_rad)
             .u64("start_nanos", self.start_nanos)
             .u64("end_nanos", self.end_nanos);
         let [s1, s2, s3] = self.stops;
-        t.str("stop_f1", s1).str("stop_f2", s2).str("stop_f3", s3).u32("sample", self.sample);
+        t.strs("stop_f1", s1).strs("stop_f2", s2).strs("stop_f3", s3).u32("sample", self.sample);
         for (name, values) in MATRIX.iter().zip(self.matrix) {
             t.f64(name, values);
         }

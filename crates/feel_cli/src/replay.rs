@@ -429,25 +429,51 @@ fn write_results(
     results: &ReplayResults,
 ) -> Result<()> {
     let classes = &model.classes;
+    let class_names: Vec<&str> = classes.iter().map(String::as_str).collect();
     let e = &results.episodes;
+    // One pass over the episodes (hundreds of thousands of them): a pass per
+    // column would read them all again for each.
+    let rows = e.len();
+    let (mut policy, mut threshold, mut repetition) =
+        (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
+    let (mut true_class, mut decided_class, mut correct) =
+        (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
+    let (mut contacts, mut capped, mut first_location) =
+        (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
+    let (mut distinct, mut map_changes, mut yaw_offset) =
+        (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
+    for x in e {
+        policy.push(x.policy);
+        threshold.push(options.thresholds[x.threshold]);
+        repetition.push(x.repetition);
+        true_class.push(x.true_class);
+        decided_class.push(x.decided_class);
+        correct.push(x.true_class == x.decided_class);
+        contacts.push(x.contacts as u32);
+        capped.push(x.capped);
+        first_location.push(x.first_location as u32);
+        distinct.push(x.diagnostics.distinct_locations);
+        map_changes.push(x.diagnostics.map_changes);
+        yaw_offset.push(x.diagnostics.yaw_offset.unwrap_or(0));
+    }
     let mut episodes = Table::new();
     episodes
-        .str("policy", e.iter().map(|x| names[x.policy].to_owned()).collect())
-        .f64("threshold", e.iter().map(|x| options.thresholds[x.threshold]).collect())
-        .u32("repetition", e.iter().map(|x| x.repetition).collect())
-        .str("true_class", e.iter().map(|x| classes[x.true_class].clone()).collect())
-        .str("decided_class", e.iter().map(|x| classes[x.decided_class].clone()).collect())
-        .bool("correct", e.iter().map(|x| x.true_class == x.decided_class).collect())
-        .u32("contacts", e.iter().map(|x| x.contacts as u32).collect())
-        .bool("capped", e.iter().map(|x| x.capped).collect())
-        .u32("first_location", e.iter().map(|x| x.first_location as u32).collect())
-        .u32("distinct_locations", e.iter().map(|x| x.diagnostics.distinct_locations).collect())
-        .u32("map_changes", e.iter().map(|x| x.diagnostics.map_changes).collect())
-        .str("reading", e.iter().map(|_| options.exploration.reading.name().to_owned()).collect())
-        .str("perception", e.iter().map(|_| options.exploration.perception.name().to_owned()).collect())
-        .str("draws", e.iter().map(|_| options.draws.name().to_owned()).collect());
+        .str_of("policy", names, policy.into_iter())
+        .f64("threshold", threshold)
+        .u32("repetition", repetition)
+        .str_of("true_class", &class_names, true_class.into_iter())
+        .str_of("decided_class", &class_names, decided_class.into_iter())
+        .bool("correct", correct)
+        .u32("contacts", contacts)
+        .bool("capped", capped)
+        .u32("first_location", first_location)
+        .u32("distinct_locations", distinct)
+        .u32("map_changes", map_changes)
+        .str_const("reading", options.exploration.reading.name(), rows)
+        .str_const("perception", options.exploration.perception.name(), rows)
+        .str_const("draws", options.draws.name(), rows);
     if matches!(options.exploration.perception, feel_policy::Perception::WhatWhere { .. }) {
-        episodes.i64("yaw_offset", e.iter().map(|x| x.diagnostics.yaw_offset.unwrap_or(0)).collect());
+        episodes.i64("yaw_offset", yaw_offset);
     }
     episodes.write_parquet(&out.join("episodes.parquet"))?;
 
@@ -457,27 +483,18 @@ fn write_results(
         .filter_map(|x| x.steps.as_ref().map(|s| (x, s)))
         .flat_map(|(x, steps)| steps.iter().enumerate().map(move |(i, s)| (x, i + 1, s)))
         .collect();
+    let paths: Vec<String> = dataset.sessions.iter().map(|s| crate::output::shown_path(&s.path)).collect();
+    let paths: Vec<&str> = paths.iter().map(String::as_str).collect();
+    let hashes: Vec<&str> = dataset.sessions.iter().map(|s| s.blake3.as_str()).collect();
     let mut steps = Table::new();
     steps
-        .str("policy", kept.iter().map(|(x, _, _)| names[x.policy].to_owned()).collect())
+        .str_of("policy", names, kept.iter().map(|(x, _, _)| x.policy))
         .f64("threshold", kept.iter().map(|(x, _, _)| options.thresholds[x.threshold]).collect())
         .u32("repetition", kept.iter().map(|(x, _, _)| x.repetition).collect())
         .u32("step", kept.iter().map(|(_, i, _)| *i as u32).collect())
         .u32("location", kept.iter().map(|(_, _, s)| s.location as u32).collect())
-        .str(
-            "recording",
-            kept.iter()
-                .map(|(_, _, s)| {
-                    crate::output::shown_path(&dataset.sessions[s.source.recording as usize].path)
-                })
-                .collect(),
-        )
-        .str(
-            "recording_blake3",
-            kept.iter()
-                .map(|(_, _, s)| dataset.sessions[s.source.recording as usize].blake3.clone())
-                .collect(),
-        )
+        .str_of("recording", &paths, kept.iter().map(|(_, _, s)| s.source.recording as usize))
+        .str_of("recording_blake3", &hashes, kept.iter().map(|(_, _, s)| s.source.recording as usize))
         .u32("contact", kept.iter().map(|(_, _, s)| s.source.contact).collect());
     for (n, class) in classes.iter().enumerate() {
         steps.f64(&format!("posterior_{class}"), kept.iter().map(|(_, _, s)| s.posterior[n]).collect());

@@ -48,6 +48,61 @@ pub enum TableError {
     },
 }
 
+/// A string column built row by row, each distinct value stored once: rows
+/// repeat a few values (a file's path, a joint's name) in runs, and a row
+/// costs a comparison with the previous one, not a string of its own.
+#[derive(Debug, Clone, Default)]
+pub struct StrColumn {
+    values: Vec<String>,
+    codes: Vec<u32>,
+    last: Option<u32>,
+}
+
+impl StrColumn {
+    /// Appends a row.
+    pub fn push(&mut self, value: &str) {
+        let code = self.code(value);
+        self.codes.push(code);
+    }
+
+    /// Appends `rows` rows of one value.
+    pub fn push_repeat(&mut self, value: &str, rows: usize) {
+        let code = self.code(value);
+        self.codes.extend(std::iter::repeat_n(code, rows));
+    }
+
+    /// The code of `value`, stored on first sight, for [`StrColumn::push_code`].
+    pub fn code(&mut self, value: &str) -> u32 {
+        let code = match self.last {
+            Some(code) if self.values[code as usize] == value => code,
+            _ => match self.values.iter().position(|v| v == value) {
+                Some(at) => at as u32,
+                None => {
+                    self.values.push(value.to_owned());
+                    (self.values.len() - 1) as u32
+                }
+            },
+        };
+        self.last = Some(code);
+        code
+    }
+
+    /// Appends a row by a code from [`StrColumn::code`].
+    pub fn push_code(&mut self, code: u32) {
+        self.codes.push(code);
+    }
+
+    /// Rows so far.
+    pub fn len(&self) -> usize {
+        self.codes.len()
+    }
+
+    /// True without rows.
+    pub fn is_empty(&self) -> bool {
+        self.codes.is_empty()
+    }
+}
+
 /// A table of named, flat columns, in order.
 #[derive(Default)]
 pub struct Table {
@@ -107,6 +162,25 @@ impl Table {
         self.push(Column::new(name.into(), values))
     }
 
+    /// Adds a string column built with [`StrColumn`].
+    pub fn strs(&mut self, name: &str, column: StrColumn) -> &mut Table {
+        let values: Vec<&str> = column.values.iter().map(String::as_str).collect();
+        self.str_of(name, &values, column.codes.iter().map(|&c| c as usize))
+    }
+
+    /// Adds a string column of one value in every row.
+    pub fn str_const(&mut self, name: &str, value: &str, rows: usize) -> &mut Table {
+        let scalar = Scalar::new(DataType::String, AnyValue::StringOwned(value.into()));
+        self.push(Column::new_scalar(name.into(), scalar, rows))
+    }
+
+    /// Adds a string column whose rows each name one of a few `values` by
+    /// index (policy, class names): no string is allocated per row.
+    pub fn str_of(&mut self, name: &str, values: &[&str], rows: impl Iterator<Item = usize>) -> &mut Table {
+        let column = StringChunked::from_iter_values(name.into(), rows.map(|i| values[i]));
+        self.push(column.into_column())
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, Column::len)
@@ -141,12 +215,18 @@ impl Table {
 
     /// Writes the table as CSV with a header row.
     pub fn write_csv(&self, path: &Path) -> Result<(), TableError> {
-        let mut frame = self.frame(path)?;
-        let mut file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
-        CsvWriter::new(&mut file)
+        let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
+        self.write_csv_to(path, file)
+    }
+
+    /// Writes the table as CSV with a header row to `sink` (standard output,
+    /// say); `name` names it in errors.
+    pub fn write_csv_to(&self, name: &Path, mut sink: impl std::io::Write) -> Result<(), TableError> {
+        let mut frame = self.frame(name)?;
+        CsvWriter::new(&mut sink)
             .include_header(true)
             .finish(&mut frame)
-            .map_err(|e| TableError::Polars { path: path.into(), reason: e.to_string() })
+            .map_err(|e| TableError::Polars { path: name.into(), reason: e.to_string() })
     }
 }
 
@@ -423,6 +503,43 @@ mod tests {
         assert_eq!(read.opt_f64("x").unwrap(), [Some(1.5), None]);
         assert!(read.f64("x").unwrap_err().to_string().contains("missing value"));
         assert!(err.contains("memory") && err.contains("no column 'q'"), "{err}");
+    }
+
+    #[test]
+    fn interned_indexed_and_constant_strings_write_the_same_bytes_as_owned_ones() {
+        let dir = std::env::temp_dir().join(format!("feel-tables-str-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let joints = ["bh_j11_joint", "bh_j12_joint", "table_yaw"];
+        let rows: Vec<usize> = (0..5000).map(|i| (i * 7 + i / 13) % joints.len()).collect();
+        let mut owned = Table::new();
+        owned
+            .str("joint", rows.iter().map(|&i| joints[i].to_owned()).collect())
+            .str("file", rows.iter().map(|&i| format!("file-{}", i / 2)).collect())
+            .str("draws", vec!["with-replacement".to_owned(); rows.len()]);
+        let mut interned = StrColumn::default();
+        for &i in &rows {
+            interned.push(joints[i]);
+        }
+        let mut files = StrColumn::default();
+        for &i in &rows {
+            files.push_repeat(&format!("file-{}", i / 2), 1);
+        }
+        let mut built = Table::new();
+        built.strs("joint", interned).strs("file", files).str_const("draws", "with-replacement", rows.len());
+        let mut indexed = Table::new();
+        indexed
+            .str_of("joint", &joints, rows.iter().copied())
+            .str_of("file", &["file-0", "file-1"], rows.iter().map(|&i| i / 2))
+            .str_of("draws", &["with-replacement"], rows.iter().map(|_| 0));
+        let bytes = |t: &Table, name: &str| {
+            let path = dir.join(name);
+            t.write_parquet(&path).unwrap();
+            std::fs::read(path).unwrap()
+        };
+        let expected = bytes(&owned, "owned.parquet");
+        assert_eq!(bytes(&built, "built.parquet"), expected);
+        assert_eq!(bytes(&indexed, "indexed.parquet"), expected);
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
