@@ -150,6 +150,14 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(&novelty),
     )?;
     step(
+        "third-party: yourdfpy on the robot description and /tf; the Foxglove layout against the files",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_robot.py"))
+            .arg(root.join("docs/foxglove-layout.json"))
+            .arg(&novelty)
+            .args(feel_rig::OBJECT_NAMES.map(|o| root.join(format!("recordings/{o}/session-07.mcap")))),
+    )?;
+    step(
         "third-party: rerun on feel view and recordings",
         Command::new(&python)
             .arg(root.join("tests/third_party/check_view.py"))

@@ -57,7 +57,7 @@ fn write_one(root: &Path, object: &str, session: u32) -> Result<(), String> {
     let mut rig = SimRig::new(object, session, SEED, SimOptions::default()).map_err(|e| e.to_string())?;
     let label = SessionLabel { object: object.into(), session, seed: SEED };
     let options = RecordOptions {
-        writer: WriterOptions { compression_level: COMPRESSION_LEVEL },
+        writer: WriterOptions { compression_level: COMPRESSION_LEVEL, ..WriterOptions::default() },
         ..RecordOptions::default()
     };
     record_session(&mut rig, &label, &options, &path, &mut |_, _| {}).map_err(|e| e.to_string())?;

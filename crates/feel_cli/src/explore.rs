@@ -45,6 +45,8 @@ pub struct ExploreArgs {
     /// Output: an .mcap file for a single episode, else a folder.
     #[arg(long, short = 'o')]
     out: PathBuf,
+    #[command(flatten)]
+    tf: crate::record::TfArgs,
     /// Replace outputs that exist.
     #[arg(long)]
     force: bool,
@@ -75,6 +77,10 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
         return Err(usage("--repeats must be at least 1"));
     }
     let single = episodes == 1;
+    let writer = feel_log::WriterOptions {
+        tf_period_nanos: args.tf.period_nanos()?,
+        ..feel_log::WriterOptions::default()
+    };
     if !single {
         if args.out.extension().is_some_and(|e| e == "mcap") {
             return Err(usage(format!(
@@ -118,6 +124,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                         cap: args.cap,
                         classes: model.classes.clone(),
                         model_blake3: hash.clone(),
+                        writer,
                     };
                     let end = explore(rig.as_mut(), &spec, &log_model, &out)
                         .with_context(|| format!("exploring into {}", out.display()))?;

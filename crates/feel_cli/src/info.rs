@@ -8,6 +8,7 @@ use feel_model::expand_inputs;
 use serde_json::{Value, json};
 
 use crate::Outcome;
+use crate::plural;
 
 #[derive(Args)]
 pub struct InfoArgs {
@@ -23,10 +24,6 @@ pub struct InfoArgs {
     /// Every file in full (the default for a single file); several files otherwise get one line each and totals.
     #[arg(long)]
     long: bool,
-}
-
-fn plural(n: usize, one: &str, many: &str) -> String {
-    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 fn size_text(bytes: u64) -> String {
@@ -206,7 +203,8 @@ fn print_text(recording: &Recording, matrices: bool) -> Result<()> {
     }
     out!("  topics");
     for (topic, stats) in &recording.topics {
-        out!("    {topic:22} {:28} {:>7} messages  {}", stats.message_type, stats.messages, rate_text(stats));
+        let noun = if stats.messages == 1 { "message " } else { "messages" };
+        out!("    {topic:22} {:34} {:>7} {noun}  {}", stats.message_type, stats.messages, rate_text(stats));
     }
     if recording.problems.is_empty() {
         out!("  problems   none");

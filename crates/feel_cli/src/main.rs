@@ -71,7 +71,9 @@ enum Command {
     Study(study::StudyArgs),
     /// Figures, tables beside the paper's and provenance from results: index.html, summary.md, SVG/PNG.
     Report(report::ReportArgs),
-    /// Explore live on a rig: every contact performed and recorded, with each decision.
+    /// Explore live on a rig: every contact performed and recorded, with each decision. Each
+    /// episode (one run until it decides) is recorded as one live session: an .mcap file with
+    /// its own session number.
     Explore(explore::ExploreArgs),
     /// Write recordings as tidy tables (samples, contacts) for polars: Parquet or CSV.
     Convert(convert::ConvertArgs),
@@ -172,6 +174,11 @@ fn error_text(error: &anyhow::Error) -> String {
         text.push_str(&part);
     }
     text
+}
+
+/// `3 contacts`, `1 contact`.
+pub fn plural(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 /// A reader that stopped reading our output is not an error of ours.

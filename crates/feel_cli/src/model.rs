@@ -26,7 +26,7 @@ pub enum ModelCommand {
         /// Output Parquet file.
         #[arg(long, required_unless_present = "csv")]
         parquet: Option<PathBuf>,
-        /// Output CSV file.
+        /// Output CSV file; `-` writes it to standard output.
         #[arg(long)]
         csv: Option<PathBuf>,
         /// Replace outputs that exist.
@@ -39,7 +39,12 @@ pub fn run(command: ModelCommand) -> Result<Outcome> {
     match command {
         ModelCommand::Show { model: path } => show(&path),
         ModelCommand::Export { model, parquet, csv, force } => {
-            for out in parquet.iter().chain(&csv) {
+            if parquet.as_deref().is_some_and(crate::output::is_stdout) {
+                return Err(crate::usage(
+                    "--parquet -: Parquet is binary; write it to a file (--csv - streams CSV)",
+                ));
+            }
+            for out in parquet.iter().chain(&csv).filter(|p| !crate::output::is_stdout(p)) {
                 crate::output::refuse_existing(out, force)?;
             }
             export(&model, parquet.as_deref(), csv.as_deref())
@@ -88,9 +93,22 @@ fn export(
         let partial = crate::output::Partial::new(out)?;
         table.write_parquet(partial.path())?;
         partial.commit()?;
-        out!("{}: {rows} rows", out.display());
+        if csv.is_some_and(crate::output::is_stdout) {
+            // Standard output carries the CSV.
+            eprintln!("{}: {rows} rows", out.display());
+        } else {
+            out!("{}: {rows} rows", out.display());
+        }
     }
     if let Some(out) = csv {
+        if crate::output::is_stdout(out) {
+            // Whole, then written: a reader that stops early (`| head`) is then a
+            // plain broken pipe, not an error inside the CSV writer.
+            let mut text = Vec::new();
+            table.write_csv_to(std::path::Path::new("standard output"), &mut text)?;
+            std::io::Write::write_all(&mut std::io::stdout().lock(), &text)?;
+            return Ok(Outcome::Ok);
+        }
         let partial = crate::output::Partial::new(out)?;
         table.write_csv(partial.path())?;
         partial.commit()?;

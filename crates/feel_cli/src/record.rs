@@ -43,6 +43,31 @@ pub struct RecordArgs {
     /// zstd compression level of the chunks (0: zstd's default).
     #[arg(long, default_value_t = 0)]
     compression_level: u32,
+    #[command(flatten)]
+    tf: TfArgs,
+}
+
+/// The rig's transforms in what a command records.
+#[derive(Args)]
+pub struct TfArgs {
+    /// Rate of `/tf`, the hand's link transforms for 3-D viewers such as Foxglove, Hz (0: no
+    /// `/tf`, `/tf_static` or `/robot_description`). The joint states stay at the rig's rate.
+    #[arg(long, value_name = "HZ", default_value_t = 10.0)]
+    tf_rate: f64,
+}
+
+impl TfArgs {
+    /// The interval between `/tf` messages, ns (0: none), or a usage error.
+    pub fn period_nanos(&self) -> Result<u64> {
+        let rate = self.tf_rate;
+        if !(rate == 0.0 || (0.01..=10_000.0).contains(&rate)) {
+            return Err(crate::UsageError(format!(
+                "--tf-rate {rate} Hz: give 0 (no transforms) or a rate from 0.01 to 10000 Hz"
+            ))
+            .into());
+        }
+        Ok(if rate == 0.0 { 0 } else { (1e9 / rate).round() as u64 })
+    }
 }
 
 pub fn run(args: RecordArgs) -> Result<Outcome> {
@@ -76,9 +101,10 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
         .ok_or_else(|| {
             crate::UsageError(format!("--stamp-base {} s is beyond what a ROS 2 time holds", args.stamp_base))
         })?;
+    let tf_period_nanos = args.tf.period_nanos()?;
     let mut rig = rigs.get(&args.object, args.session, args.seed)?;
     let options = RecordOptions {
-        writer: WriterOptions { compression_level: args.compression_level },
+        writer: WriterOptions { compression_level: args.compression_level, tf_period_nanos },
         pacing: if args.realtime { Pacing::Realtime { speed: args.speed } } else { Pacing::Virtual },
         stamp_base_nanos,
         ..RecordOptions::default()

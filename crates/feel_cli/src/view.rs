@@ -10,8 +10,9 @@ pub struct ViewArgs {
     /// Recordings and live sessions (.mcap, or folders of them) and replay results folders (with run.json).
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
-    /// The .rrd file to write (default: feel.rrd), to open later with `rerun FILE.rrd`.
-    #[arg(long, conflicts_with = "spawn")]
+    /// The .rrd file to write (default: feel.rrd), to open later with `rerun FILE.rrd`; `-`
+    /// streams it to standard output, for `feel view … --out - | rerun -`.
+    #[arg(short, long, conflicts_with = "spawn")]
     out: Option<PathBuf>,
     /// Start a Rerun viewer (the `rerun` executable on PATH) and stream to it.
     #[arg(long)]
@@ -36,19 +37,35 @@ pub fn run(_args: ViewArgs) -> Result<Outcome> {
 
 #[cfg(feature = "view")]
 pub fn run(args: ViewArgs) -> Result<Outcome> {
-    use feel_view::{ViewOptions, log_inputs, open};
+    use feel_view::{ViewOptions, ViewTarget, log_inputs, open};
+    use std::io::IsTerminal as _;
     let out =
         if args.spawn { None } else { Some(args.out.clone().unwrap_or_else(|| PathBuf::from("feel.rrd"))) };
-    if let Some(out) = &out
+    let to_stdout = out.as_deref().is_some_and(crate::output::is_stdout);
+    if to_stdout && std::io::stdout().is_terminal() {
+        return Err(crate::usage(
+            "--out -: standard output is a terminal; pipe it to a viewer (feel view … --out - | rerun -) or give an .rrd file",
+        ));
+    }
+    let file = out.as_deref().filter(|_| !to_stdout);
+    if let Some(out) = file
         && out.extension().is_none_or(|e| e != "rrd")
     {
-        return Err(crate::usage(format!("{}: the output must be an .rrd file", out.display())));
+        return Err(crate::usage(format!(
+            "{}: the output must be an .rrd file (or - for standard output)",
+            out.display()
+        )));
     }
-    if let Some(out) = &out {
+    if let Some(out) = file {
         crate::output::refuse_existing(out, args.force)?;
     }
-    let partial = out.as_deref().map(crate::output::Partial::new).transpose()?;
-    let rec = open(partial.as_ref().map(|p| p.path()), args.spawn)?;
+    let partial = file.map(crate::output::Partial::new).transpose()?;
+    let target = match (&partial, to_stdout) {
+        (Some(partial), _) => ViewTarget::File(partial.path()),
+        (None, true) => ViewTarget::Stdout,
+        (None, false) => ViewTarget::Spawn,
+    };
+    let rec = open(target)?;
     let bar = indicatif::ProgressBar::new(0).with_style(
         indicatif::ProgressStyle::with_template("view [{bar:30}] {pos}/{len} inputs {elapsed}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
@@ -64,17 +81,26 @@ pub fn run(args: ViewArgs) -> Result<Outcome> {
     if let Some(partial) = partial {
         partial.commit()?;
     }
-    out!(
-        "logged {} sessions ({} hand samples, {} contacts, {} decisions) and {} replay episodes",
-        logged.sessions,
-        logged.samples,
-        logged.contacts,
-        logged.decisions,
-        logged.episodes
+    use crate::plural;
+    let summary = format!(
+        "logged {} ({}, {}, {}) and {}",
+        plural(logged.sessions, "session", "sessions"),
+        plural(logged.samples, "hand sample", "hand samples"),
+        plural(logged.contacts, "contact", "contacts"),
+        plural(logged.decisions, "decision", "decisions"),
+        plural(logged.episodes, "replay episode", "replay episodes")
     );
     match out {
-        Some(out) => out!("wrote {}; open it with `rerun {}`", out.display(), out.display()),
-        None => out!("streamed to the Rerun viewer"),
+        // Standard output carries the recording: say it on standard error.
+        Some(_) if to_stdout => eprintln!("{summary}; streamed to standard output"),
+        Some(out) => {
+            out!("{summary}");
+            out!("wrote {}; open it with `rerun {}`", out.display(), out.display())
+        }
+        None => {
+            out!("{summary}");
+            out!("streamed to the Rerun viewer")
+        }
     }
     Ok(Outcome::Ok)
 }

@@ -11,9 +11,16 @@ fn feel() -> Command {
     Command::new(env!("CARGO_BIN_EXE_feel"))
 }
 
+/// A file in this test process's own folder, emptied at first use: a folder
+/// left by an earlier process with the same id would make outputs "exist".
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("feel-cli-tests-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    let dir = DIR.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("feel-cli-tests-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    });
     dir.join(name)
 }
 
@@ -69,6 +76,45 @@ fn record_then_info_round_trip() {
     assert_eq!(file["contacts"][0]["matrix"].as_array().unwrap().len(), 50);
     assert_eq!(file["contacts"][0]["matrix"][0].as_array().unwrap().len(), 5);
     assert_eq!(file["feel_version"], env!("CARGO_PKG_VERSION"));
+    // The rig for 3-D viewers: one description, one static tree, /tf at 10 Hz.
+    for expected in [
+        "/robot_description     std_msgs/msg/String                      1 message ",
+        "/tf_static             tf2_msgs/msg/TFMessage                   1 message ",
+    ] {
+        assert!(shown.contains(expected), "missing '{expected}' in:\n{shown}");
+    }
+    let tf = shown.lines().find(|l| l.trim_start().starts_with("/tf ")).unwrap_or_default();
+    assert!(tf.ends_with("10.0 Hz"), "{tf}");
+}
+
+#[test]
+fn the_tf_rate_is_an_option_and_zero_leaves_the_rig_out() {
+    let fast = scratch("tf-25.mcap");
+    let none = scratch("tf-0.mcap");
+    for (rate, path) in [("25", &fast), ("0", &none)] {
+        let output = run(feel()
+            .args(["record", "--object", "ball1", "--session", "1", "--tf-rate", rate, "--force", "--out"])
+            .arg(path));
+        assert!(output.status.success(), "{}", text(&output.stderr));
+    }
+    let fast_info = text(&run(feel().arg("info").arg(&fast)).stdout);
+    let tf = fast_info.lines().find(|l| l.trim_start().starts_with("/tf ")).unwrap_or_default();
+    assert!(tf.ends_with("25.0 Hz"), "{fast_info}");
+    let none_info = text(&run(feel().arg("info").arg(&none)).stdout);
+    let rig_topics =
+        none_info.lines().map(str::trim_start).filter(|l| l.starts_with("/tf") || l.starts_with("/robot"));
+    assert_eq!(rig_topics.count(), 0, "{none_info}");
+    // The contacts are the same either way: the transforms are derived data.
+    let matrices = |path: &Path| text(&run(feel().args(["info", "--matrices"]).arg(path)).stdout);
+    let body =
+        |all: String| all.lines().skip_while(|l| !l.contains("contact 0 at")).collect::<Vec<_>>().join("\n");
+    assert_eq!(body(matrices(&fast)), body(matrices(&none)));
+    for bad in ["-1", "20000", "nan"] {
+        let output = run(feel()
+            .args(["record", "--object", "ball1", "--tf-rate", bad, "--out"])
+            .arg(scratch("tf-bad.mcap")));
+        assert_eq!(output.status.code(), Some(2), "--tf-rate {bad}: {}", text(&output.stderr));
+    }
 }
 
 #[test]
@@ -254,6 +300,17 @@ fn train_show_classify_on_the_reference_recordings() {
     // The calibrated regime of the simulator (METHOD.md §7, issue: 20–40 %).
     assert!((20.0..=40.0).contains(&error), "single-contact error {error} %");
     assert_eq!(report.lines().filter(|l| l.trim_start().starts_with(char::is_numeric)).count(), 30);
+
+    // The counts as CSV on standard output, the same bytes as the file.
+    let file = scratch("ref-a-counts.csv");
+    let output = run(feel().args(["model", "export"]).arg(&a).arg("--force").arg("--csv").arg(&file));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let piped = run(feel().args(["model", "export"]).arg(&a).args(["--csv", "-"]));
+    assert!(piped.status.success(), "{}", text(&piped.stderr));
+    assert!(piped.stdout.starts_with(b"class,location,channel,bin,bin_lo,bin_hi,count\n"));
+    assert_eq!(piped.stdout, std::fs::read(&file).unwrap());
+    let binary = run(feel().args(["model", "export"]).arg(&a).args(["--parquet", "-"]));
+    assert_eq!(binary.status.code(), Some(2), "{}", text(&binary.stderr));
 }
 
 #[test]
@@ -383,6 +440,32 @@ fn record_train_replay_explore_verify() {
     let verify = run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&live));
     assert!(verify.status.success(), "{}", text(&verify.stderr));
     assert!(text(&verify.stdout).contains("re-derived bit for bit"));
+    assert!(recording.topics["/tf"].messages > 0, "live sessions carry /tf");
+    // Without transforms: the same decisions, no rig topics.
+    let bare = scratch("live-no-tf.mcap");
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args([
+            "--object",
+            "box2",
+            "--policy",
+            "familiarity",
+            "--threshold",
+            "0.9",
+            "--tf-rate",
+            "0",
+            "--out",
+        ])
+        .arg(&bare));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let bare = Recording::open(&bare).unwrap();
+    assert!(
+        bare.topics.keys().all(|t| !t.starts_with("/tf") && t != "/robot_description"),
+        "{:?}",
+        bare.topics
+    );
+    assert_eq!(bare.decisions, recording.decisions);
     // feel info names the live episode's policy and decision, and counts distinct locations.
     let shown = text(&run(feel().arg("info").arg(&live)).stdout);
     let distinct: std::collections::BTreeSet<usize> = recording.contacts.iter().map(|c| c.location).collect();
@@ -577,6 +660,11 @@ fn report_and_view(set: &Path, model: &Path, other: &Path, offline: &Path, batch
         bytes.len(),
         &bytes[..4]
     );
+    // --out -: the recording on standard output (a pipe here), the summary on standard error.
+    let piped = run(feel().arg("view").arg(set.join("box1/session-03.mcap")).args(["--out", "-"]));
+    assert!(piped.status.success(), "{}", text(&piped.stderr));
+    assert!(piped.stdout.len() > 10_000 && piped.stdout.starts_with(b"RRF2"), "{} bytes", piped.stdout.len());
+    assert!(text(&piped.stderr).contains("logged 1 session ("), "{}", text(&piped.stderr));
     // --spawn without a viewer says how to get one.
     let output = run(feel().arg("view").arg(live).arg("--spawn").env("PATH", ""));
     assert_eq!(output.status.code(), Some(1));
@@ -626,6 +714,9 @@ fn convert_and_import_round_trip_the_matrices() {
         assert!(output.status.success(), "{}", text(&output.stderr));
         let imported = Recording::open(&back.join("box1/session-07.mcap")).unwrap();
         assert!(imported.problems.is_empty(), "{:?}", imported.problems);
+        // A table carries no table x/y/z: no pose, so no NaN transforms either.
+        assert!(!imported.topics.contains_key("/tf"), "{:?}", imported.topics.keys());
+        assert!(imported.topics.contains_key("/robot_description"));
         assert_eq!(imported.meta.object, "box1");
         assert_eq!(imported.contacts.len(), 30);
         for (a, b) in original.contacts.iter().zip(&imported.contacts) {
@@ -1129,15 +1220,17 @@ fn damaged_files_through_every_reader() {
             b[at] ^= 0x20;
             corpus.push((format!("{source}-{name}.mcap"), b, is_live));
         };
-        flip("chunk-bit", chunks[2] + 80);
+        // Declarations, the robot description's, the description: contact k is chunk k + 3.
+        let contact = |k: usize| chunks[k + 3];
+        flip("chunk-bit", contact(1) + 80);
         flip("metadata-bit", bytes.windows(4).position(|w| w == b"box1").unwrap() + 2);
         let mut b = bytes.clone();
-        b[chunks[3] + 1..chunks[3] + 9].copy_from_slice(&u64::MAX.to_le_bytes());
+        b[contact(2) + 1..contact(2) + 9].copy_from_slice(&u64::MAX.to_le_bytes());
         corpus.push((format!("{source}-length.mcap"), b, is_live));
         let mut b = bytes.clone();
-        b[chunks[1] + 9 + 16..chunks[1] + 9 + 24].copy_from_slice(&(1u64 << 62).to_le_bytes());
+        b[contact(0) + 9 + 16..contact(0) + 9 + 24].copy_from_slice(&(1u64 << 62).to_le_bytes());
         corpus.push((format!("{source}-uncompressed-size.mcap"), b, is_live));
-        corpus.push((format!("{source}-cut.mcap"), bytes[..chunks[4] + 100].to_vec(), is_live));
+        corpus.push((format!("{source}-cut.mcap"), bytes[..contact(3) + 100].to_vec(), is_live));
         corpus.push((format!("{source}-cut-header.mcap"), bytes[..12].to_vec(), is_live));
         corpus.push((format!("{source}-empty.mcap"), Vec::new(), is_live));
     }

@@ -64,6 +64,8 @@ pub struct ExploreSpec<'a> {
     pub classes: Vec<String>,
     /// BLAKE3 of the model file, recorded so verification can check it.
     pub model_blake3: String,
+    /// How the file is written (`/tf` rate, compression).
+    pub writer: WriterOptions,
 }
 
 struct LiveRig<'a> {
@@ -186,7 +188,9 @@ pub fn explore(
         ("explore.stream".to_owned(), "seed, policy, threshold, session".to_owned()),
     ]);
     meta.extra.extend(exploration_meta(&spec.exploration));
-    let writer = RefCell::new(SessionWriter::create(out, &meta, WriterOptions::default())?);
+    let mut session_writer = SessionWriter::create(out, &meta, spec.writer)?;
+    session_writer.set_scene_object(rig.scene_object());
+    let writer = RefCell::new(session_writer);
     let mut rng = episode_rng(spec.label.seed, spec.policy.name(), spec.threshold, spec.label.session);
     let config = EpisodeConfig {
         policy: spec.policy,
@@ -434,6 +438,7 @@ mod tests {
             cap: 100,
             classes: classes.clone(),
             model_blake3: "ab".repeat(32),
+            writer: WriterOptions::default(),
         };
         let end = explore(&mut rig, &spec, &model, &path).unwrap();
         let recording = Recording::open(&path).unwrap();

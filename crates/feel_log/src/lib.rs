@@ -7,6 +7,9 @@
 //! | `/table/joint_states` | `sensor_msgs/msg/JointState` | `table_x/y/z` (m), `table_yaw` (rad) at 50 Hz |
 //! | `/feel/contact` | `feel_msgs/msg/Contact` | start and end of every hold window |
 //! | `/feel/decision` | `feel_msgs/msg/Decision` | live exploration only: the decision state after each contact |
+//! | `/robot_description` | `std_msgs/msg/String` | once: the URDF of the BH8 on its table (and the object, where the rig knows it) |
+//! | `/tf_static` | `tf2_msgs/msg/TFMessage` | once: the tree's fixed joints (and where the object sits) |
+//! | `/tf` | `tf2_msgs/msg/TFMessage` | the moving joints' transforms, 10 Hz by default, so 3-D viewers draw the hand |
 //!
 //! The `feel.session` metadata record holds the ground truth (object,
 //! session), the rig and its parameters, the seed and the protocol.
@@ -31,7 +34,10 @@ mod writer;
 
 pub use error::LogError;
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
-pub use msgs::{Contact, Decision, Header, JointState, Time, encode, joint_states, utc_text};
+pub use msgs::{
+    Contact, Decision, Header, JointState, StringMessage, TfMessage, Time, encode, joint_states, tf_message,
+    utc_text,
+};
 pub use reader::{ContactWindow, FileStats, JointSeries, Recording, TopicStats};
 pub use recover::{RecoverReport, recover};
 pub use writer::{SessionWriter, WriterOptions};
@@ -44,6 +50,12 @@ pub const TABLE_TOPIC: &str = "/table/joint_states";
 pub const CONTACT_TOPIC: &str = "/feel/contact";
 /// Live exploration decisions.
 pub const DECISION_TOPIC: &str = "/feel/decision";
+/// The URDF of the rig.
+pub const ROBOT_DESCRIPTION_TOPIC: &str = "/robot_description";
+/// Transforms of the rig's moving joints.
+pub const TF_TOPIC: &str = "/tf";
+/// Transforms of the rig's fixed joints.
+pub const TF_STATIC_TOPIC: &str = "/tf_static";
 
 /// ROS 2 type of the joint-state channels.
 pub const JOINT_STATE_TYPE: &str = "sensor_msgs/msg/JointState";
@@ -51,6 +63,10 @@ pub const JOINT_STATE_TYPE: &str = "sensor_msgs/msg/JointState";
 pub const CONTACT_TYPE: &str = "feel_msgs/msg/Contact";
 /// ROS 2 type of the decision channel.
 pub const DECISION_TYPE: &str = "feel_msgs/msg/Decision";
+/// ROS 2 type of the robot description.
+pub const STRING_TYPE: &str = "std_msgs/msg/String";
+/// ROS 2 type of `/tf` and `/tf_static`.
+pub const TF_TYPE: &str = "tf2_msgs/msg/TFMessage";
 
 /// Hand joints, in message order: spread of fingers 1 and 2, inner links of
 /// fingers 1–3, outer links of fingers 1–3.

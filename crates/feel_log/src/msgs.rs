@@ -135,6 +135,86 @@ pub struct Decision {
     pub yaw_offset: i16,
 }
 
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Quaternion`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+/// `geometry_msgs/msg/Transform`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Transform {
+    /// Translation, m.
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/msg/TransformStamped`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TransformStamped {
+    /// Stamp and parent frame.
+    pub header: Header,
+    /// Child frame.
+    pub child_frame_id: String,
+    /// The child in the parent.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/msg/TFMessage`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TfMessage {
+    /// Transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+
+/// `std_msgs/msg/String`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StringMessage {
+    /// The text.
+    pub data: String,
+}
+
+/// The transforms of a kinematic tree as one `tf2_msgs/msg/TFMessage`.
+pub fn tf_message(stamp_nanos: u64, transforms: &[feel_rig::bh8::FrameTransform]) -> TfMessage {
+    let stamp = Time::from_nanos(stamp_nanos);
+    TfMessage {
+        transforms: transforms
+            .iter()
+            .map(|t| {
+                let [x, y, z] = t.transform.translation;
+                let [qx, qy, qz, qw] = t.transform.rotation;
+                TransformStamped {
+                    header: Header { stamp, frame_id: t.parent.into() },
+                    child_frame_id: t.child.into(),
+                    transform: Transform {
+                        translation: Vector3 { x, y, z },
+                        rotation: Quaternion { x: qx, y: qy, z: qz, w: qw },
+                    },
+                }
+            })
+            .collect(),
+    }
+}
+
 /// Encodes a message as CDR (little endian, with the encapsulation header).
 pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr::Error> {
     cdr::serialize::<_, _, cdr::CdrLe>(message, cdr::Infinite)

@@ -14,7 +14,9 @@ use crate::{
     CONTACT_TOPIC, CONTACT_TYPE, HAND_TOPIC, JOINT_STATE_TYPE, LogError, MATRIX_COLUMNS, SESSION_METADATA,
     SessionMeta, TABLE_TOPIC,
 };
-use crate::{DECISION_TOPIC, DECISION_TYPE};
+use crate::{
+    DECISION_TOPIC, DECISION_TYPE, ROBOT_DESCRIPTION_TOPIC, STRING_TYPE, TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE,
+};
 
 /// All samples of one joint-state channel, in stamp order.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -205,6 +207,8 @@ impl Recording {
             Table,
             Contact,
             Decision,
+            /// The rig's description and transforms: counted, not read.
+            Scene,
             Other,
         }
         let mut kinds: Vec<Option<(Kind, usize)>> = Vec::new();
@@ -224,6 +228,8 @@ impl Recording {
                         TABLE_TOPIC => (Kind::Table, JOINT_STATE_TYPE),
                         CONTACT_TOPIC => (Kind::Contact, CONTACT_TYPE),
                         DECISION_TOPIC => (Kind::Decision, DECISION_TYPE),
+                        ROBOT_DESCRIPTION_TOPIC => (Kind::Scene, STRING_TYPE),
+                        TF_TOPIC | TF_STATIC_TOPIC => (Kind::Scene, TF_TYPE),
                         _ => (Kind::Other, ""),
                     };
                     if kind == Kind::Other {
@@ -273,6 +279,7 @@ impl Recording {
                     let series = if kind == Kind::Hand { &mut hand } else { &mut table };
                     series.push(stamp, &state).map_err(in_channel)
                 }
+                Kind::Scene => Ok(()),
                 Kind::Contact => {
                     markers.push(cdr_read::read_contact(message.data).map_err(undecodable)?);
                     Ok(())

@@ -113,7 +113,7 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
                 schema_id,
                 &channel.topic,
                 &channel.message_encoding,
-                &BTreeMap::new(),
+                &channel.metadata,
             )
             .map_err(fail)?;
     }

@@ -53,6 +53,8 @@ pub struct ChannelInfo {
     pub schema_encoding: String,
     /// Schema text.
     pub schema_data: Vec<u8>,
+    /// Channel metadata (`offered_qos_profiles` under the ros2 profile).
+    pub metadata: BTreeMap<String, String>,
 }
 
 /// One message, borrowed from the file or from its decompressed chunk.
@@ -292,7 +294,7 @@ impl Declarations {
         let schema_id = c.u16("channel schema id")?;
         let topic = c.string("channel topic")?;
         let message_encoding = c.string("channel message encoding")?;
-        let _metadata = c.map("channel metadata")?;
+        let metadata = c.map("channel metadata")?;
         let (schema_name, schema_encoding, schema_data) = match schema_id {
             0 => (String::new(), String::new(), Vec::new()),
             s => {
@@ -303,7 +305,8 @@ impl Declarations {
                 (schema.name.clone(), schema.encoding.clone(), schema.data.clone())
             }
         };
-        let info = ChannelInfo { id, topic, message_encoding, schema_name, schema_encoding, schema_data };
+        let info =
+            ChannelInfo { id, topic, message_encoding, schema_name, schema_encoding, schema_data, metadata };
         if let Some(known) = self.channels.get(&id) {
             if **known != info {
                 return Err(format!("channel {id} is declared twice with different contents"));

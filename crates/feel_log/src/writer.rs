@@ -7,37 +7,86 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
+use feel_rig::bh8::{self, SceneObject};
 use feel_rig::{ContactRun, RigSample};
 
-use crate::msgs::{self, Contact, Decision, Header, JointState, Time};
+use crate::msgs::{self, Contact, Decision, Header, JointState, StringMessage, Time};
 use crate::{
-    CONTACT_TOPIC, CONTACT_TYPE, HAND_TOPIC, JOINT_STATE_TYPE, LogError, SESSION_METADATA, SessionMeta,
-    TABLE_TOPIC, schema,
+    CONTACT_TOPIC, CONTACT_TYPE, DECISION_TOPIC, DECISION_TYPE, HAND_TOPIC, JOINT_STATE_TYPE, LogError,
+    ROBOT_DESCRIPTION_TOPIC, SESSION_METADATA, STRING_TYPE, SessionMeta, TABLE_TOPIC, TF_STATIC_TOPIC,
+    TF_TOPIC, TF_TYPE, schema,
 };
-use crate::{DECISION_TOPIC, DECISION_TYPE};
 
 /// Options of the MCAP writer.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WriterOptions {
     /// zstd level of the chunks (0: zstd's default).
     pub compression_level: u32,
+    /// Interval between `/tf` messages on the rig clock, ns; 0 writes no
+    /// `/tf`, `/tf_static` or `/robot_description`.
+    pub tf_period_nanos: u64,
+}
+
+impl WriterOptions {
+    /// `/tf` at 10 Hz: a 3-D view of the hand moves smoothly (viewers
+    /// interpolate), at a fifth of the joint states' 50 Hz.
+    pub const DEFAULT_TF_PERIOD_NANOS: u64 = 100_000_000;
+}
+
+impl Default for WriterOptions {
+    fn default() -> Self {
+        WriterOptions { compression_level: 0, tf_period_nanos: Self::DEFAULT_TF_PERIOD_NANOS }
+    }
 }
 
 /// Writes a feel session: `/hand/joint_states`, `/table/joint_states`,
-/// `/feel/contact` and the `feel.session` metadata record.
+/// `/feel/contact`, the rig's robot description and transforms, and the
+/// `feel.session` metadata record.
 pub struct SessionWriter<W: Write + Seek> {
     path: PathBuf,
     mcap: mcap::Writer<W>,
-    channels: [u16; 3],
-    sequences: [u32; 4],
-    /// Added on the first decision, so plain recordings have no such channel.
-    decision_channel: Option<u16>,
+    options: WriterOptions,
+    /// Channel ids by slot; the slots after [`CONTACT`] are added at their
+    /// first message, so a file has only the channels it uses.
+    channels: [Option<u16>; 7],
+    sequences: [u32; 7],
+    /// The object for the robot description, until the first sample writes it.
+    scene: Option<Option<SceneObject>>,
+    /// The stamp from which the next `/tf` is due.
+    next_tf_nanos: Option<u64>,
 }
 
 const HAND: usize = 0;
 const TABLE: usize = 1;
 const CONTACT: usize = 2;
 const DECISION: usize = 3;
+const ROBOT_DESCRIPTION: usize = 4;
+const TF_STATIC: usize = 5;
+const TF: usize = 6;
+
+/// The `offered_qos_profiles` channel metadata of the MCAP `ros2` profile
+/// (required there): reliable, keep last; `latched` topics (the robot
+/// description, `/tf_static`) transient local with depth 1, as their ROS
+/// publishers offer them, so `ros2 bag play` latches them again. Numeric
+/// enums: rosbag2 reads a bare MCAP file's profiles as metadata version 2.
+fn qos_metadata(latched: bool) -> BTreeMap<String, String> {
+    let (depth, durability) = if latched { (1, 1) } else { (10, 2) };
+    let infinite = "\n    sec: 9223372036\n    nsec: 854775807";
+    let yaml = format!(
+        "- history: 1\n  depth: {depth}\n  reliability: 1\n  durability: {durability}\n  deadline:{infinite}\n  lifespan:{infinite}\n  liveliness: 1\n  liveliness_lease_duration:{infinite}\n  avoid_ros_namespace_conventions: false"
+    );
+    BTreeMap::from([("offered_qos_profiles".to_owned(), yaml)])
+}
+
+/// Topic and type of each lazily added slot.
+fn lazy_slot(slot: usize) -> (&'static str, &'static str) {
+    match slot {
+        DECISION => (DECISION_TOPIC, DECISION_TYPE),
+        ROBOT_DESCRIPTION => (ROBOT_DESCRIPTION_TOPIC, STRING_TYPE),
+        TF_STATIC => (TF_STATIC_TOPIC, TF_TYPE),
+        _ => (TF_TOPIC, TF_TYPE),
+    }
+}
 
 impl SessionWriter<BufWriter<File>> {
     /// Creates `path` (replacing any file there) and writes the header and
@@ -92,23 +141,54 @@ impl<W: Write + Seek> SessionWriter<W> {
         };
         let joint_state = schema_id(JOINT_STATE_TYPE)?;
         let contact = schema_id(CONTACT_TYPE)?;
-        let none = BTreeMap::new();
+        let qos = qos_metadata(false);
         let channels = [
-            mcap.add_channel(joint_state, HAND_TOPIC, "cdr", &none).map_err(fail)?,
-            mcap.add_channel(joint_state, TABLE_TOPIC, "cdr", &none).map_err(fail)?,
-            mcap.add_channel(contact, CONTACT_TOPIC, "cdr", &none).map_err(fail)?,
+            Some(mcap.add_channel(joint_state, HAND_TOPIC, "cdr", &qos).map_err(fail)?),
+            Some(mcap.add_channel(joint_state, TABLE_TOPIC, "cdr", &qos).map_err(fail)?),
+            Some(mcap.add_channel(contact, CONTACT_TOPIC, "cdr", &qos).map_err(fail)?),
+            None,
+            None,
+            None,
+            None,
         ];
         // The declarations get a chunk of their own, so that a damaged
         // contact chunk never takes them (and every later message) with it.
         mcap.flush().map_err(fail)?;
-        Ok(SessionWriter { path, mcap, channels, sequences: [0; 4], decision_channel: None })
+        let scene = (options.tf_period_nanos > 0).then_some(None);
+        Ok(SessionWriter { path, mcap, options, channels, sequences: [0; 7], scene, next_tf_nanos: None })
+    }
+
+    /// The object on the base, for the robot description written before the
+    /// first sample (a rig's [`feel_rig::Rig::scene_object`]).
+    pub fn set_scene_object(&mut self, object: Option<SceneObject>) {
+        if let Some(scene) = &mut self.scene {
+            *scene = object;
+        }
+    }
+
+    /// The channel of a slot, declared at first use. A caller that declares
+    /// flushes before writing to it, so the declaration has a chunk of its
+    /// own: a damaged message chunk never takes it with it.
+    fn channel(&mut self, slot: usize) -> Result<u16, LogError> {
+        if let Some(id) = self.channels[slot] {
+            return Ok(id);
+        }
+        let (topic, type_name) = lazy_slot(slot);
+        let fail = |source| LogError::Write { path: self.path.clone(), source };
+        let text = schema::ros2msg_schema(type_name).ok_or_else(|| LogError::Channel {
+            path: self.path.clone(),
+            topic: topic.into(),
+            reason: "no embedded definition".into(),
+        })?;
+        let schema_id = self.mcap.add_schema(type_name, "ros2msg", text.as_bytes()).map_err(fail)?;
+        let latched = matches!(slot, ROBOT_DESCRIPTION | TF_STATIC);
+        let id = self.mcap.add_channel(schema_id, topic, "cdr", &qos_metadata(latched)).map_err(fail)?;
+        self.channels[slot] = Some(id);
+        Ok(id)
     }
 
     fn write(&mut self, channel: usize, stamp_nanos: u64, bytes: &[u8]) -> Result<(), LogError> {
-        let channel_id = match channel {
-            DECISION => self.decision_channel.unwrap_or_default(),
-            _ => self.channels[channel],
-        };
+        let channel_id = self.channel(channel)?;
         let header = mcap::records::MessageHeader {
             channel_id,
             sequence: self.sequences[channel],
@@ -121,15 +201,54 @@ impl<W: Write + Seek> SessionWriter<W> {
             .map_err(|source| LogError::Write { path: self.path.clone(), source })
     }
 
-    /// Writes one sample of the hand and of the table.
+    /// Writes one sample of the hand and of the table, and the transforms
+    /// they put the hand's links at when `/tf` is due.
     pub fn write_sample(&mut self, sample: &RigSample) -> Result<(), LogError> {
+        if let Some(object) = self.scene.take() {
+            self.write_scene(sample.stamp_nanos, object.as_ref())?;
+        }
         let (hand, table) = msgs::joint_states(sample);
         let encode = |m: &JointState| {
             msgs::encode(m).map_err(|source| LogError::Encode { type_name: JOINT_STATE_TYPE, source })
         };
         let (hand, table) = (encode(&hand)?, encode(&table)?);
         self.write(HAND, sample.stamp_nanos, &hand)?;
-        self.write(TABLE, sample.stamp_nanos, &table)
+        self.write(TABLE, sample.stamp_nanos, &table)?;
+        if self.options.tf_period_nanos > 0 && self.next_tf_nanos.is_none_or(|due| sample.stamp_nanos >= due)
+        {
+            let transforms = bh8::moving_transforms(sample);
+            // A joint a source did not measure (NaN in an imported table) has no
+            // pose: no transforms for that sample rather than NaN ones.
+            let finite = transforms
+                .iter()
+                .all(|t| t.transform.translation.iter().chain(&t.transform.rotation).all(|v| v.is_finite()));
+            if !finite {
+                return Ok(());
+            }
+            let tf = msgs::tf_message(sample.stamp_nanos, &transforms);
+            let bytes =
+                msgs::encode(&tf).map_err(|source| LogError::Encode { type_name: TF_TYPE, source })?;
+            self.write(TF, sample.stamp_nanos, &bytes)?;
+            self.next_tf_nanos = Some(sample.stamp_nanos.saturating_add(self.options.tf_period_nanos));
+        }
+        Ok(())
+    }
+
+    /// `/robot_description` and `/tf_static`, once, in a chunk of their own
+    /// (like the declarations: no damaged contact takes them with it).
+    fn write_scene(&mut self, stamp_nanos: u64, object: Option<&SceneObject>) -> Result<(), LogError> {
+        for slot in [ROBOT_DESCRIPTION, TF_STATIC, TF] {
+            self.channel(slot)?;
+        }
+        self.flush()?;
+        let description = StringMessage { data: bh8::urdf(object) };
+        let bytes = msgs::encode(&description)
+            .map_err(|source| LogError::Encode { type_name: STRING_TYPE, source })?;
+        self.write(ROBOT_DESCRIPTION, stamp_nanos, &bytes)?;
+        let fixed = msgs::tf_message(stamp_nanos, &bh8::fixed_transforms(object));
+        let bytes = msgs::encode(&fixed).map_err(|source| LogError::Encode { type_name: TF_TYPE, source })?;
+        self.write(TF_STATIC, stamp_nanos, &bytes)?;
+        self.flush()
     }
 
     fn write_marker(
@@ -195,17 +314,8 @@ impl<W: Write + Seek> SessionWriter<W> {
     /// `/feel/decision`, stamped `stamp_nanos` (the step's last hold sample),
     /// then flushes it to the file.
     pub fn write_decision(&mut self, stamp_nanos: u64, decision: &Decision) -> Result<(), LogError> {
-        if self.decision_channel.is_none() {
-            let fail = |source| LogError::Write { path: self.path.clone(), source };
-            let text = schema::ros2msg_schema(DECISION_TYPE).ok_or_else(|| LogError::Channel {
-                path: self.path.clone(),
-                topic: DECISION_TOPIC.into(),
-                reason: "no embedded definition".into(),
-            })?;
-            let schema_id = self.mcap.add_schema(DECISION_TYPE, "ros2msg", text.as_bytes()).map_err(fail)?;
-            let channel =
-                self.mcap.add_channel(schema_id, DECISION_TOPIC, "cdr", &BTreeMap::new()).map_err(fail)?;
-            self.decision_channel = Some(channel);
+        if self.channels[DECISION].is_none() {
+            self.channel(DECISION)?;
             self.flush()?;
         }
         let mut decision = decision.clone();

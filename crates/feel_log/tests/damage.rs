@@ -54,6 +54,9 @@ fn run(location: usize, first_tick: u64, value: f64) -> ContactRun {
     }
 }
 
+/// Chunks before the first contact's.
+const HEAD: usize = 3;
+
 /// A session of six contacts, one chunk each, and where each chunk starts.
 fn session(runs: &[(usize, u32, f64)]) -> Vec<u8> {
     let mut writer = SessionWriter::new(
@@ -99,17 +102,18 @@ fn open(bytes: &[u8]) -> Result<Recording, LogError> {
 fn a_flipped_bit_inside_a_chunk_loses_that_contact_only_and_says_so() {
     let bytes = good();
     let chunks = chunk_offsets(&bytes);
-    // The first chunk holds the declarations; contact k is chunk k + 1.
-    assert_eq!(chunks.len(), CONTACTS + 1);
+    // Declarations, then the robot description's, then the description and
+    // /tf_static: contact k is chunk k + HEAD.
+    assert_eq!(chunks.len(), CONTACTS + HEAD);
     let mut damaged = bytes.clone();
-    let target = chunks[3] + 60; // inside contact 2's compressed records
+    let target = chunks[2 + HEAD] + 60; // inside contact 2's compressed records
     damaged[target] ^= 0x10;
     let recording = open(&damaged).unwrap();
     let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
     assert_eq!(kept, [0, 1, 3, 4, 5]);
     assert!(recording.is_lossy());
     let problems = recording.problems.join("\n");
-    assert!(problems.contains(&format!("damaged data at offset {}", chunks[3])), "{problems}");
+    assert!(problems.contains(&format!("damaged data at offset {}", chunks[2 + HEAD])), "{problems}");
     assert!(problems.contains("lost contact 2"), "{problems}");
     assert!(problems.contains("CRC mismatch") || problems.contains("does not decompress"), "{problems}");
     // The intact contacts are exactly the originals.
@@ -125,7 +129,7 @@ fn a_damaged_length_field_is_skipped_to_the_next_intact_chunk() {
     let chunks = chunk_offsets(&bytes);
     let mut damaged = bytes.clone();
     // Contact 1's record length: 2^63, far beyond the file.
-    damaged[chunks[2] + 1..chunks[2] + 9].copy_from_slice(&(1u64 << 63).to_le_bytes());
+    damaged[chunks[1 + HEAD] + 1..chunks[1 + HEAD] + 9].copy_from_slice(&(1u64 << 63).to_le_bytes());
     let recording = open(&damaged).unwrap();
     let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
     assert_eq!(kept, [0, 2, 3, 4, 5]);
@@ -134,7 +138,7 @@ fn a_damaged_length_field_is_skipped_to_the_next_intact_chunk() {
     assert!(problems.contains("skipped to the next intact chunk"), "{problems}");
     // A chunk header that claims an absurd uncompressed size.
     let mut damaged = bytes.clone();
-    let size_at = chunks[4] + 9 + 16;
+    let size_at = chunks[3 + HEAD] + 9 + 16;
     damaged[size_at..size_at + 8].copy_from_slice(&u64::MAX.to_le_bytes());
     let recording = open(&damaged).unwrap();
     assert_eq!(recording.contacts.len(), CONTACTS - 1);
@@ -162,7 +166,7 @@ fn a_file_cut_anywhere_never_panics_and_keeps_complete_contacts() {
     for cut in (8..bytes.len()).step_by(7) {
         match open(&bytes[..cut]) {
             Ok(recording) => {
-                let complete = chunks.iter().skip(1).filter(|&&c| {
+                let complete = chunks.iter().skip(HEAD).filter(|&&c| {
                     let len = u64::from_le_bytes(bytes[c + 1..c + 9].try_into().unwrap()) as usize;
                     c + 9 + len <= cut
                 });
@@ -218,8 +222,8 @@ fn recover_writes_a_complete_file_of_every_intact_contact() {
     let dir = std::env::temp_dir().join(format!("feel-log-recover-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     // Killed mid-contact 4, with contact 1 damaged too.
-    let mut damaged = bytes[..chunks[5] + 40].to_vec();
-    damaged[chunks[2] + 70] ^= 0x01;
+    let mut damaged = bytes[..chunks[4 + HEAD] + 40].to_vec();
+    damaged[chunks[1 + HEAD] + 70] ^= 0x01;
     let out = dir.join("recovered.mcap");
     let report = recover(Path::new("killed.mcap"), &damaged, &out).unwrap();
     assert!(!report.lossless() && report.unfinished);

@@ -145,6 +145,7 @@ pub fn record_session(
         meta.extra.insert("record.stamp_base_nanos".into(), options.stamp_base_nanos.to_string());
     }
     let mut writer = SessionWriter::create(out, &meta, options.writer)?;
+    writer.set_scene_object(rig.scene_object());
     let started = Instant::now();
     let pace = |stamp_nanos: u64| {
         if let Pacing::Realtime { speed } = options.pacing {

@@ -147,7 +147,7 @@ fn pm(mean: f64, sd: f64, digits: usize) -> String {
 }
 
 fn ci(p: &Point) -> String {
-    format!("{:.1}–{:.1}", p.error_ci.0, p.error_ci.1)
+    format!("{:.1}–{:.1} %", p.error_ci.0, p.error_ci.1)
 }
 
 fn short(hash: &str) -> &str {

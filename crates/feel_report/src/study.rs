@@ -132,6 +132,15 @@ pub fn paper_error(policy: &str) -> Option<f64> {
     crate::paper(crate::stats::Mode::Offline, policy, 0.99)?.0.parse().ok()
 }
 
+/// ", against the paper's 5 %" where the paper gives a value at this β
+/// (off-line, β 0.99 only), else nothing.
+fn paper_clause(policy: &str, beta: f64) -> String {
+    match crate::paper(crate::stats::Mode::Offline, policy, beta) {
+        Some((error, _)) => format!(" against the paper's {error} %"),
+        None => String::new(),
+    }
+}
+
 /// Where the paper's value lies against our pooled 95 % interval.
 pub fn versus_paper(paper: f64, interval: (f64, f64)) -> &'static str {
     if paper < interval.0 {
@@ -180,7 +189,7 @@ fn cells_table(study: &StudyRun, rows: &[&StudyRow]) -> Block {
                 r.reading.clone(),
                 r.policy.clone(),
                 format!("{:.1} ± {:.1}", r.error_mean, r.error_sd),
-                format!("{:.1}–{:.1}", interval.0, interval.1),
+                format!("{:.1}–{:.1} %", interval.0, interval.1),
                 format!("{:.1}", r.contacts_mean),
                 format!("{:.2}", r.distinct),
                 format!("{:.0}", 100.0 * r.revisits),
@@ -217,10 +226,11 @@ pub fn why_section(study: &StudyRun, rigs: &str, figures: Vec<Block>) -> Vec<Blo
             "after one contact at s₀, I(s₀) ≤ (1/N − β)², the value of every untouched location (docs/METHOD.md §4)"
         };
         let mut text = format!(
-            "Familiarity under the located reading touches {:.2} distinct locations per episode ({:.0} % of its contacts revisit): {why}. Its error is {:.1} % against the paper's 5 %.",
+            "Familiarity under the located reading touches {:.2} distinct locations per episode ({:.0} % of its contacts revisit): {why}. Its error is {:.1} %{}.",
             f.distinct,
             100.0 * f.revisits,
-            f.error_mean
+            f.error_mean,
+            paper_clause("familiarity", beta)
         );
         let best = ["location-max", "joint-marginal", "joint-pair"]
             .iter()
@@ -294,8 +304,15 @@ pub fn why_section(study: &StudyRun, rigs: &str, figures: Vec<Block>) -> Vec<Blo
             (base("passive", "located"), cell("located", "passive"), cell("what-where", "passive"))
         {
             let mut text = format!(
-                "In the {regime} regime (objects placed differently from training), passive errs {:.1} % in {:.1} contacts (paper: 12.5 % at about 9; reference placement: {:.1} %). What-where perception, which does not trust the placement, brings it to {:.1} %",
-                p.error_mean, p.contacts_mean, ref_p.error_mean, ww.error_mean
+                "In the {regime} regime (objects placed differently from training), passive errs {:.1} % in {:.1} contacts ({}reference placement: {:.1} %). What-where perception, which does not trust the placement, brings it to {:.1} %",
+                p.error_mean,
+                p.contacts_mean,
+                match crate::paper(crate::stats::Mode::Offline, "passive", beta) {
+                    Some((error, contacts)) => format!("paper: {error} % in {contacts} contacts; "),
+                    None => String::new(),
+                },
+                ref_p.error_mean,
+                ww.error_mean
             );
             if let Some(y) = ww.yaw_right {
                 text.push_str(&format!(

@@ -18,6 +18,7 @@ mod error;
 mod protocol;
 mod types;
 
+pub mod bh8;
 pub mod contract;
 
 pub use error::RigError;
@@ -51,4 +52,11 @@ pub trait Rig {
 
     /// Open the fingers and return the hand to its home position.
     fn release(&mut self) -> Result<Vec<RigSample>, RigError>;
+
+    /// The object on the base and where it sits, if the rig knows (a
+    /// simulator does; a real rig does not), for the recording's robot
+    /// description.
+    fn scene_object(&self) -> Option<bh8::SceneObject> {
+        None
+    }
 }

@@ -3,26 +3,10 @@
 
 use parry3d_f64::math::Vector;
 
-/// Palm centre to each finger's spread axis, m (Barrett's `Aw`).
-pub const PALM_RADIUS_M: f64 = 0.025;
-/// Lateral offset of fingers 1 and 2 from the hand's x axis, m.
-pub const SPREAD_AXIS_OFFSET_M: f64 = 0.025;
-/// Spread axis to inner joint, m (`A1`).
-pub const KNUCKLE_M: f64 = 0.050;
-/// Inner link length, m (`A2`).
-pub const INNER_LINK_M: f64 = 0.070;
-/// Outer link length, m (`A3`).
-pub const OUTER_LINK_M: f64 = 0.050;
-/// Fixed bend of the outer link relative to the inner one, rad (`φ3` = 42°).
-pub const OUTER_OFFSET_RAD: f64 = 42.0 * std::f64::consts::PI / 180.0;
-/// Inner joint travel, rad (0–140°).
-pub const INNER_MAX_RAD: f64 = 140.0 * std::f64::consts::PI / 180.0;
-/// Outer joint travel, rad (0–48°), coupled linearly to the inner joint.
-pub const OUTER_MAX_RAD: f64 = 48.0 * std::f64::consts::PI / 180.0;
-/// Spread travel, rad (0–180°).
-pub const SPREAD_MAX_RAD: f64 = std::f64::consts::PI;
-/// Finger half-thickness: links are capsules of this radius, m.
-pub const LINK_RADIUS_M: f64 = 0.010;
+pub use feel_rig::bh8::{
+    INNER_LINK_M, INNER_MAX_RAD, KNUCKLE_M, LINK_RADIUS_M, OUTER_LINK_M, OUTER_MAX_RAD, OUTER_OFFSET_RAD,
+    PALM_RADIUS_M, SPREAD_AXIS_OFFSET_M, SPREAD_MAX_RAD,
+};
 
 /// Outer joint angle coupled to an inner joint angle.
 pub fn coupled_outer_rad(inner_rad: f64) -> f64 {
@@ -98,6 +82,32 @@ mod tests {
         assert!((half.joint.z - (0.2 - INNER_LINK_M)).abs() < 1e-12);
         // The tip has moved toward the hand's centre line.
         assert!(half.tip.x > half.joint.x);
+    }
+
+    #[test]
+    fn the_robot_description_tree_puts_the_fingertips_where_the_simulator_does() {
+        use feel_rig::{HandState, RigSample, TableState};
+        for (spread, inner, yaw, z) in [(0.0, 0.0, 0.0, 0.15), (0.7, 1.1, 2.5, 0.18), (3.0, 2.3, -1.2, 0.15)]
+        {
+            let sample = RigSample {
+                stamp_nanos: 0,
+                hand: HandState {
+                    spread_rad: [spread; 2],
+                    inner_rad: [inner, inner * 0.9, inner * 0.8],
+                    outer_rad: [inner, inner * 0.9, inner * 0.8].map(coupled_outer_rad),
+                    strain: [0.0; 3],
+                },
+                table: TableState { x_m: 0.0, y_m: 0.0, z_m: z, yaw_rad: yaw },
+            };
+            let pose = HandPose { palm: Vector::new(0.0, 0.0, z), yaw_rad: yaw };
+            for finger in 0..3 {
+                let ours = finger_links(pose, spread, finger, sample.hand.inner_rad[finger]).tip;
+                let tree = feel_rig::bh8::fingertip(&sample, finger);
+                for (a, b) in [ours.x, ours.y, ours.z].into_iter().zip(tree) {
+                    assert!((a - b).abs() < 1e-12, "finger {finger}: simulator {ours:?}, tree {tree:?}");
+                }
+            }
+        }
     }
 
     #[test]

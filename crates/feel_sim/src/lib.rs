@@ -25,6 +25,7 @@ mod objects;
 
 use std::collections::BTreeMap;
 
+use feel_rig::bh8::SceneObject;
 use feel_rig::{
     FINGERS, FingerStop, HandState, OBJECT_NAMES, Rig, RigDescription, RigError, RigSample, TableState,
 };
@@ -253,6 +254,8 @@ pub struct SimRig {
     options: SimOptions,
     object: ObjectModel,
     object_pose: Pose,
+    /// The object as the recording's robot description draws it.
+    scene: SceneObject,
     session: u32,
     seed: u64,
     contact_noise: Noise,
@@ -303,13 +306,19 @@ impl SimRig {
             )));
         }
         let mut placement = noise::stream(seed, class, session, Stream::Session);
-        let object_pose = model.pose(
-            placement.normal(options.placement_sd_m),
-            placement.normal(options.placement_sd_m),
-            placement.normal(options.placement_yaw_sd_rad) + options.yaw_offset_rad,
-        );
+        let (x, y) = (placement.normal(options.placement_sd_m), placement.normal(options.placement_sd_m));
+        let yaw = placement.normal(options.placement_yaw_sd_rad) + options.yaw_offset_rad;
+        let object_pose = model.pose(x, y, yaw);
+        let scene = SceneObject {
+            name: model.name.into(),
+            geometry: model.scene.clone(),
+            centre_m: [x, y, model.centre_height_m],
+            yaw_rad: yaw,
+            roll_rad: model.scene_roll_rad,
+        };
         let home_z = options.palm_height_m + options.home_lift_m;
         Ok(SimRig {
+            scene,
             object_pose,
             object: model,
             session,
@@ -574,6 +583,10 @@ impl SimRig {
 }
 
 impl Rig for SimRig {
+    fn scene_object(&self) -> Option<SceneObject> {
+        Some(self.scene.clone())
+    }
+
     fn description(&self) -> RigDescription {
         let mut params = self.options.as_params();
         params.insert("object_dimensions".into(), self.object.dimensions.into());

@@ -4,6 +4,7 @@
 //! the object is placed. Each solid is convex and given in its own frame
 //! (centred, z up); [`ObjectModel::pose`] puts it on the base.
 
+use feel_rig::bh8::SceneGeometry;
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::shape::{Ball, ConvexPolyhedron, Cuboid, Cylinder, SharedShape};
 
@@ -18,6 +19,10 @@ pub struct ObjectModel {
     pub centre_height_m: f64,
     /// Human-readable dimensions, for the rig description.
     pub dimensions: &'static str,
+    /// The solid as URDF draws it, where a URDF primitive is exact.
+    pub scene: Option<SceneGeometry>,
+    /// Roll about x taking the URDF primitive's axis to the solid's.
+    pub scene_roll_rad: f64,
 }
 
 impl ObjectModel {
@@ -48,6 +53,8 @@ pub fn object_model(name: &str) -> Option<ObjectModel> {
                 shape: convex_hull(&points),
                 centre_height_m: half_height,
                 dimensions: "equilateral prism, side 85 mm, height 100 mm",
+                scene: None,
+                scene_roll_rad: 0.0,
             }
         }
         // Cylinder lying on its side: radius 35 mm, 120 mm long, axis along the object's y.
@@ -57,12 +64,17 @@ pub fn object_model(name: &str) -> Option<ObjectModel> {
             shape: SharedShape::new(Cylinder::new(0.06, 0.035)),
             centre_height_m: 0.035,
             dimensions: "lying cylinder, radius 35 mm, length 120 mm",
+            scene: Some(SceneGeometry::Cylinder { radius_m: 0.035, length_m: 0.12 }),
+            // URDF's cylinder axis is its z; this one lies along y.
+            scene_roll_rad: std::f64::consts::FRAC_PI_2,
         },
         "ball1" => ObjectModel {
             name: "ball1",
             shape: SharedShape::new(Ball::new(0.040)),
             centre_height_m: 0.040,
             dimensions: "sphere, radius 40 mm",
+            scene: Some(SceneGeometry::Sphere(0.040)),
+            scene_roll_rad: 0.0,
         },
         // A slightly oblong ball: like ball1 from some sides, not from others.
         "ball2" => ObjectModel {
@@ -70,18 +82,24 @@ pub fn object_model(name: &str) -> Option<ObjectModel> {
             shape: ellipsoid(0.040, 0.047, 0.042),
             centre_height_m: 0.042,
             dimensions: "ellipsoid, semi-axes 40 x 47 x 42 mm",
+            scene: None,
+            scene_roll_rad: 0.0,
         },
         "box1" => ObjectModel {
             name: "box1",
             shape: SharedShape::new(Cuboid::new(Vector::new(0.030, 0.040, 0.045))),
             centre_height_m: 0.045,
             dimensions: "cuboid, 60 x 80 x 90 mm",
+            scene: Some(SceneGeometry::Box([0.060, 0.080, 0.090])),
+            scene_roll_rad: 0.0,
         },
         "box2" => ObjectModel {
             name: "box2",
             shape: SharedShape::new(Cuboid::new(Vector::new(0.030, 0.046, 0.050))),
             centre_height_m: 0.050,
             dimensions: "cuboid, 60 x 92 x 100 mm",
+            scene: Some(SceneGeometry::Box([0.060, 0.092, 0.100])),
+            scene_roll_rad: 0.0,
         },
         _ => return None,
     };

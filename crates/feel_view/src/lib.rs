@@ -82,20 +82,29 @@ impl Default for ViewOptions {
     }
 }
 
-/// Opens a stream to `out` (an `.rrd` file) or to a spawned viewer.
-pub fn open(out: Option<&Path>, spawn: bool) -> Result<RecordingStream, ViewError> {
+/// Where `feel view` sends its recording.
+#[derive(Debug, Clone, Copy)]
+pub enum ViewTarget<'a> {
+    /// An `.rrd` file.
+    File(&'a Path),
+    /// Standard output, for `rerun -` at the other end of a pipe.
+    Stdout,
+    /// A viewer started from the `rerun` executable on PATH.
+    Spawn,
+}
+
+/// Opens a stream to `target`.
+pub fn open(target: ViewTarget<'_>) -> Result<RecordingStream, ViewError> {
     // A fixed recording id: the same inputs make the same recording, whichever viewer opens it.
     let builder = RecordingStreamBuilder::new("feel").recording_id("feel-view");
-    if spawn {
-        return builder.spawn().map_err(|e| match e {
+    match target {
+        ViewTarget::Spawn => builder.spawn().map_err(|e| match e {
             rerun::RecordingStreamError::SpawnViewer(inner) => ViewError::NoViewer(inner.to_string()),
             other => ViewError::from(other),
-        });
+        }),
+        ViewTarget::Stdout => Ok(builder.stdout()?),
+        ViewTarget::File(out) => Ok(builder.save(out)?),
     }
-    let Some(out) = out else {
-        return Err(ViewError::Rerun("neither an output file nor --spawn was given".into()));
-    };
-    Ok(builder.save(out)?)
 }
 
 /// What was logged.
