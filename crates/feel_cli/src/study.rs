@@ -220,11 +220,7 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
         .opt_f64("yaw_offset_right_fraction", rows.iter().map(|r| r.yaw_right).collect())
         .opt_f64(
             "paper_error_percent",
-            rows.iter()
-                .map(|r| {
-                    if args.threshold == 0.99 { feel_report::study::paper_error(r.cell.policy) } else { None }
-                })
-                .collect(),
+            rows.iter().map(|r| feel_report::study::paper_error(r.cell.policy, args.threshold)).collect(),
         );
     table.write_parquet(&folder.join("study.parquet"))?;
     table.write_csv(&folder.join("study.csv"))?;

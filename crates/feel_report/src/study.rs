@@ -127,18 +127,14 @@ impl StudyRun {
     }
 }
 
-/// The paper's off-line error at β 0.99, %.
-pub fn paper_error(policy: &str) -> Option<f64> {
-    crate::paper(crate::stats::Mode::Offline, policy, 0.99)?.0.parse().ok()
+/// The paper's off-line error at `beta`, %, where it gives one (β 0.99 only).
+pub fn paper_error(policy: &str, beta: f64) -> Option<f64> {
+    crate::paper(crate::stats::Mode::Offline, policy, beta)?.0.parse().ok()
 }
 
-/// ", against the paper's 5 %" where the paper gives a value at this β
-/// (off-line, β 0.99 only), else nothing.
+/// ", against the paper's 5 %" where the paper gives a value at this β, else nothing.
 fn paper_clause(policy: &str, beta: f64) -> String {
-    match crate::paper(crate::stats::Mode::Offline, policy, beta) {
-        Some((error, _)) => format!(" against the paper's {error} %"),
-        None => String::new(),
-    }
+    paper_error(policy, beta).map_or_else(String::new, |error| format!(" against the paper's {error} %"))
 }
 
 /// Where the paper's value lies against our pooled 95 % interval.
@@ -176,12 +172,12 @@ fn cells_table(study: &StudyRun, rows: &[&StudyRow]) -> Block {
     ]
     .map(String::from)
     .to_vec();
-    let at_099 = (study.threshold() - 0.99).abs() < 1e-9;
+    let beta = study.threshold();
     let body = rows
         .iter()
         .map(|r| {
             let interval = ci(r);
-            let paper = paper_error(&r.policy).filter(|_| at_099);
+            let paper = paper_error(&r.policy, beta);
             vec![
                 r.regime.clone(),
                 r.perception.clone(),
@@ -388,15 +384,11 @@ fn bar_series<'s>(
 /// The study's figures: (file stem, caption, chart).
 pub fn charts(study: &StudyRun) -> Vec<(String, String, crate::plot::Bars<'static>)> {
     let beta = study.threshold();
-    let at_099 = (beta - 0.99).abs() < 1e-9;
     let mut out = Vec::new();
     let paper_for = |groups: usize| -> Vec<(usize, usize, f64)> {
-        if !at_099 {
-            return Vec::new();
-        }
         CHART_POLICIES
             .iter()
-            .filter_map(|p| paper_error(p).map(|e| (crate::stats::policy_rank(p), e)))
+            .filter_map(|p| paper_error(p, beta).map(|e| (crate::stats::policy_rank(p), e)))
             .flat_map(|(r, e)| (0..groups).map(move |g| (r, g, e)))
             .collect()
     };
