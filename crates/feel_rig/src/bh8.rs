@@ -244,10 +244,6 @@ impl Joint {
     }
 }
 
-fn tree() -> impl Iterator<Item = Joint> {
-    joints().into_iter()
-}
-
 /// A joint's position in a sample, by the joint-state names recordings use.
 fn position(sample: &RigSample, joint: &str) -> f64 {
     let (h, t) = (&sample.hand, &sample.table);
@@ -271,7 +267,8 @@ fn position(sample: &RigSample, joint: &str) -> f64 {
 /// The moving joints' transforms for one sample, parents first: what
 /// `robot_state_publisher` publishes on `/tf` for the sample's joint states.
 pub fn moving_transforms(sample: &RigSample) -> Vec<FrameTransform> {
-    tree()
+    joints()
+        .into_iter()
         .filter(|j| j.motion != Motion::Fixed)
         .map(|j| FrameTransform {
             parent: j.parent,
@@ -284,7 +281,8 @@ pub fn moving_transforms(sample: &RigSample) -> Vec<FrameTransform> {
 /// The fixed joints' transforms (and the object's, if known): what goes on
 /// `/tf_static`.
 pub fn fixed_transforms(object: Option<&SceneObject>) -> Vec<FrameTransform> {
-    let mut fixed: Vec<FrameTransform> = tree()
+    let mut fixed: Vec<FrameTransform> = joints()
+        .into_iter()
         .filter(|j| j.motion == Motion::Fixed)
         .map(|j| FrameTransform { parent: j.parent, child: j.child, transform: j.at(0.0) })
         .collect();
@@ -302,7 +300,7 @@ pub fn fingertip(sample: &RigSample, finger: usize) -> [f64; 3] {
     let digit = finger.min(FINGERS - 1) + 1;
     let names = [format!("bh_j{digit}1_joint"), format!("bh_j{digit}2_joint"), format!("bh_j{digit}3_joint")];
     let mut pose = Transform::IDENTITY;
-    for joint in tree() {
+    for joint in joints() {
         if chain.contains(&joint.name) || names.iter().any(|n| n == joint.name) {
             pose = pose.then(&joint.at(position(sample, joint.name)));
         }
@@ -385,7 +383,7 @@ pub fn urdf(object: Option<&SceneObject>) -> String {
     // The base plate under the object, its top at z = 0.
     let plate = visual([0.0, 0.0, -0.01], [0.0; 3], "<box size=\"0.4 0.4 0.02\"/>", "base");
     out.push_str(&link(WORLD_FRAME, &plate));
-    for joint in tree() {
+    for joint in joints() {
         let visuals = match joint.child {
             // The palm's body above the palm plane, and the wrist going up to the table.
             PALM_FRAME => {
