@@ -273,9 +273,13 @@ struct SampleColumns {
 
 impl SampleColumns {
     fn add(&mut self, recording: &Recording, keys: &FileKeys) {
-        for (topic, series) in
-            [(feel_log::HAND_TOPIC, &recording.hand), (feel_log::TABLE_TOPIC, &recording.table)]
-        {
+        for (topic, series) in [
+            (recording.hand_topic.as_str(), &recording.hand),
+            (recording.table_topic.as_str(), &recording.table),
+        ] {
+            if topic.is_empty() {
+                continue;
+            }
             let joints = series.names.len();
             let rows = series.stamps_nanos.len() * joints;
             // Columns constant over the series in one go; the joints by code.
@@ -448,6 +452,8 @@ pub(crate) fn write_session(
         session,
         source: source.display().to_string(),
         locations,
+        // These sources name locations by index only: around the whole base.
+        location_step_deg: 360.0 / locations.max(1) as f64,
         rate_hz,
         extra: BTreeMap::new(),
         contacts,

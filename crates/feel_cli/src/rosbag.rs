@@ -7,7 +7,8 @@ use clap::{Args, ValueEnum};
 use feel_import::bag::Bag;
 use feel_import::rosbag::{JointMap, RosbagOptions, Segmentation, import_bag};
 use feel_import::segment::JointSegmentOptions;
-use feel_import::session::{session_path, write_session};
+use feel_import::session::{session_path, write_kept_session};
+use feel_rig::Protocol;
 
 use crate::Outcome;
 use crate::yarp::Unit;
@@ -69,17 +70,24 @@ pub struct RosbagArgs {
     #[arg(long, default_value_t = JointSegmentOptions::default().min_grasp_s)]
     min_grasp: f64,
     /// Locations of the protocol.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = Protocol::default().locations)]
     locations: usize,
     /// Wrist yaw between locations, degrees.
-    #[arg(long, default_value_t = 12.0)]
+    #[arg(long, default_value_t = Protocol::default().location_step_deg)]
     step_deg: f64,
     /// A hold whose yaw is further than this from every location's is skipped, degrees.
     #[arg(long, default_value_t = 3.0)]
     yaw_tolerance_deg: f64,
-    /// Rows per contact: each hold window's samples are resampled to this many, evenly spaced.
-    #[arg(long, default_value_t = 50)]
+    /// Rows per contact (the protocol's samples per hold): a hold window with more samples gives
+    /// this many, picked evenly spaced (every sample when it holds exactly this many); a window with
+    /// fewer is skipped. The recording keeps every sample either way.
+    #[arg(long, default_value_t = Protocol::default().samples_per_contact)]
     samples: usize,
+    /// Copy a further topic unchanged (its schema and messages), e.g. '/rosout' or '/camera/*'
+    /// (`*` any run of characters, `?` one); repeatable. The hand, the wrist yaw, /tf, /tf_static,
+    /// /robot_description and a --contacts-topic are always kept.
+    #[arg(long = "keep-topic", value_name = "PATTERN")]
+    keep_topics: Vec<String>,
     /// Replace sessions that already exist in the output folder.
     #[arg(long)]
     force: bool,
@@ -224,6 +232,7 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         step_deg: args.step_deg,
         yaw_tolerance_deg: args.yaw_tolerance_deg,
         samples: args.samples,
+        keep_topics: args.keep_topics.clone(),
     };
     // Every label and output path is known good before anything is written.
     let mut plan = Vec::new();
@@ -261,7 +270,7 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         imported.session.object = object.clone();
         imported.session.session = session;
         let partial = crate::output::Partial::new(&out)?;
-        write_session(partial.path(), &imported.session)?;
+        write_kept_session(partial.path(), &imported.session, &imported.kept)?;
         partial.commit()?;
         let n = imported.session.contacts.len();
         out!(
@@ -278,6 +287,23 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
                 format!(", {} skipped", imported.skipped.len())
             }
         );
+        if let Some(rows) = imported.rows {
+            out!("  rows: {}", rows.describe());
+        }
+        for topic in &imported.topics {
+            if topic.kept {
+                out!(
+                    "  kept {} ({}, {} message{}): {}",
+                    topic.topic,
+                    topic.type_name,
+                    topic.messages,
+                    if topic.messages == 1 { "" } else { "s" },
+                    topic.why
+                );
+            } else {
+                out!("  left out {} ({}): {}", topic.topic, topic.type_name, topic.why);
+            }
+        }
     }
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
 }

@@ -49,6 +49,13 @@ pub struct BagTopic {
     pub type_name: String,
     /// Serialization format (`cdr`).
     pub serialization_format: String,
+    /// Encoding of its message definition (`ros2msg`, `ros2idl`); empty if
+    /// the bag has none for it.
+    pub schema_encoding: String,
+    /// The message definition, as the bag holds it.
+    pub schema_data: Vec<u8>,
+    /// The QoS profiles its publishers offered, as rosbag2 writes them.
+    pub offered_qos_profiles: Option<String>,
 }
 
 /// One message of a bag, borrowed.
@@ -58,6 +65,9 @@ pub struct BagMessage<'a> {
     pub topic: &'a BagTopic,
     /// When the recorder received it, ns.
     pub receive_nanos: u64,
+    /// When it was published, ns, where the storage says (MCAP); else the
+    /// receive time.
+    pub publish_nanos: u64,
     /// The serialized message.
     pub data: &'a [u8],
 }
@@ -264,6 +274,9 @@ fn topic_of(channel: &scan::ChannelInfo) -> BagTopic {
         name: channel.topic.clone(),
         type_name: channel.schema_name.clone(),
         serialization_format: channel.message_encoding.clone(),
+        schema_encoding: channel.schema_encoding.clone(),
+        schema_data: channel.schema_data.clone(),
+        offered_qos_profiles: channel.metadata.get("offered_qos_profiles").cloned(),
     }
 }
 
@@ -285,7 +298,12 @@ fn read_mcap(
             return Ok(());
         }
         let topic = known.entry(message.channel.id).or_insert_with(|| topic_of(message.channel));
-        visit(BagMessage { topic, receive_nanos: message.log_time, data: message.data })
+        visit(BagMessage {
+            topic,
+            receive_nanos: message.log_time,
+            publish_nanos: message.publish_time,
+            data: message.data,
+        })
     })
     .map_err(|e| scan_error(file, e))?;
     for damage in &scanned.damage {
@@ -347,16 +365,58 @@ fn with_database<T>(
     result
 }
 
-fn sqlite_topics(file: &Path, db: &Connection) -> Result<Vec<BagTopic>, ImportError> {
+/// Every topic of a storage database with its id, its QoS profiles (a
+/// column since Foxy) and its message definition (a table since Iron).
+fn sqlite_topic_rows(file: &Path, db: &Connection) -> Result<Vec<(i64, BagTopic)>, ImportError> {
     let sqlite = |e: rusqlite::Error| bag_error(file, format!("SQLite: {e}"));
-    let mut statement =
-        db.prepare("SELECT name, type, serialization_format FROM topics ORDER BY id").map_err(sqlite)?;
+    let with_qos =
+        "SELECT id, name, type, serialization_format, offered_qos_profiles FROM topics ORDER BY id";
+    let (mut statement, qos) = match db.prepare(with_qos) {
+        Ok(statement) => (statement, true),
+        Err(_) => (
+            db.prepare("SELECT id, name, type, serialization_format FROM topics ORDER BY id")
+                .map_err(sqlite)?,
+            false,
+        ),
+    };
+    let mut definitions: BTreeMap<String, (String, Vec<u8>)> = BTreeMap::new();
+    if let Ok(mut defs) =
+        db.prepare("SELECT topic_type, encoding, encoded_message_definition FROM message_definitions")
+    {
+        let rows = defs
+            .query_map([], |row| {
+                Ok((row.get::<_, String>(0)?, row.get::<_, String>(1)?, row.get::<_, String>(2)?))
+            })
+            .map_err(sqlite)?;
+        for row in rows {
+            let (type_name, encoding, text) = row.map_err(sqlite)?;
+            if !encoding.is_empty() && encoding != "unknown" && !text.is_empty() {
+                definitions.insert(type_name, (encoding, text.into_bytes()));
+            }
+        }
+    }
     let rows = statement
         .query_map([], |row| {
-            Ok(BagTopic { name: row.get(0)?, type_name: row.get(1)?, serialization_format: row.get(2)? })
+            let type_name: String = row.get(2)?;
+            let (schema_encoding, schema_data) = definitions.get(&type_name).cloned().unwrap_or_default();
+            Ok((
+                row.get(0)?,
+                BagTopic {
+                    name: row.get(1)?,
+                    type_name,
+                    serialization_format: row.get(3)?,
+                    schema_encoding,
+                    schema_data,
+                    offered_qos_profiles: if qos { row.get(4)? } else { None },
+                },
+            ))
         })
         .map_err(sqlite)?;
     rows.collect::<Result<Vec<_>, _>>().map_err(sqlite)
+}
+
+fn sqlite_topics(file: &Path, db: &Connection) -> Result<Vec<BagTopic>, ImportError> {
+    Ok(sqlite_topic_rows(file, db)?.into_iter().map(|(_, topic)| topic).collect())
 }
 
 fn read_sqlite(
@@ -368,22 +428,10 @@ fn read_sqlite(
 ) -> Result<(), ImportError> {
     with_database(file, bytes, compression, |db| {
         let sqlite = |e: rusqlite::Error| bag_error(file, format!("SQLite: {e}"));
-        let mut by_id: BTreeMap<i64, BagTopic> = BTreeMap::new();
-        {
-            let mut statement =
-                db.prepare("SELECT id, name, type, serialization_format FROM topics").map_err(sqlite)?;
-            let mut rows = statement.query([]).map_err(sqlite)?;
-            while let Some(row) = rows.next().map_err(sqlite)? {
-                let topic = BagTopic {
-                    name: row.get(1).map_err(sqlite)?,
-                    type_name: row.get(2).map_err(sqlite)?,
-                    serialization_format: row.get(3).map_err(sqlite)?,
-                };
-                if topics.contains(&topic.name.as_str()) {
-                    by_id.insert(row.get(0).map_err(sqlite)?, topic);
-                }
-            }
-        }
+        let by_id: BTreeMap<i64, BagTopic> = sqlite_topic_rows(file, db)?
+            .into_iter()
+            .filter(|(_, topic)| topics.contains(&topic.name.as_str()))
+            .collect();
         if by_id.is_empty() {
             return Ok(());
         }
@@ -407,7 +455,8 @@ fn read_sqlite(
             let receive_nanos = u64::try_from(stamp).map_err(|_| {
                 bag_error(file, format!("{}: a message has the negative timestamp {stamp}", topic.name))
             })?;
-            visit(BagMessage { topic, receive_nanos, data }).map_err(|e| bag_error(file, e))?;
+            visit(BagMessage { topic, receive_nanos, publish_nanos: receive_nanos, data })
+                .map_err(|e| bag_error(file, e))?;
         }
         Ok(())
     })

@@ -1,27 +1,34 @@
-//! `feel import rosbag`: the joint states of a rosbag2 bag, cut into
-//! contacts, as a feel session.
+//! `feel import rosbag`: a rosbag2 bag as a feel session, kept whole.
 //!
-//! The hand's `sensor_msgs/msg/JointState` topic gives fingers 1–3 and the
-//! spread, picked by joint name; the wrist yaw may come from another topic.
-//! Stamps are the messages' header stamps (the driver's clock). Hold windows
-//! come from feel's own `/feel/contact` markers, from a `std_msgs/msg/Bool`
-//! topic that is true while the hand holds (its messages have no header, so
-//! such windows are matched on the bag's receive times), or from the joint
-//! states alone ([`crate::segment`]). Each window's samples are resampled to
-//! a fixed number of rows, evenly spaced, and its location is the protocol
-//! step nearest the wrist yaw.
+//! The recording keeps the bag's hand and wrist joint-state topics message
+//! for message, at the bag's rate, with every joint, position, velocity and
+//! effort as recorded; `/tf`, `/tf_static` and `/robot_description` when the
+//! bag has them, a `--contacts-topic`, and any topic a `--keep-topic` pattern
+//! names, each with its message definition and QoS. feel adds its
+//! `/feel/contact` hold-window markers and the `feel.session` metadata, which
+//! names the topic and joint of each matrix column ([`feel_log::Channels`]).
+//!
+//! Hold windows come from feel's own `/feel/contact` markers, from a
+//! `std_msgs/msg/Bool` topic that is true while the hand holds (its messages
+//! have no header, so such windows are matched on the bag's receive times),
+//! or from the joint states alone ([`crate::segment`]). A window's matrix rows
+//! are its samples picked evenly ([`feel_log::HoldRows::EvenlySpaced`]: every
+//! sample when the window holds exactly the protocol's samples); its
+//! location is the protocol step nearest the wrist yaw, or the marker's.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use feel_log::cdr_read::{self, CdrReader, JointStateView};
-use feel_log::{CONTACT_TOPIC, Contact};
-use feel_rig::{FINGERS, FingerStop};
+use feel_log::{
+    CONTACT_TOPIC, ChannelSource, Channels, Contact, DECISION_TOPIC, Header, HoldRows, JointSeries,
+    KeptChannel, KeptMarker, KeptMessage, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC, Time, channels,
+};
+use feel_rig::{FINGERS, FingerStop, Protocol};
 
 use crate::ImportError;
-use crate::bag::{Bag, BagMessage};
+use crate::bag::{Bag, BagTopic};
 use crate::segment::{self, JointSegmentOptions};
-use crate::session::{ImportedContact, ImportedSession};
+use crate::session::{ImportedContact, ImportedSession, KeptBag};
 
 /// Where the matrix's joints are.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,28 +83,77 @@ pub struct RosbagOptions {
     pub step_deg: f64,
     /// A hold's yaw may be this far from its location's, degrees.
     pub yaw_tolerance_deg: f64,
-    /// Rows per contact.
+    /// Rows per contact (the protocol's samples per hold).
     pub samples: usize,
+    /// Further topics to copy unchanged: patterns where `*` matches any run
+    /// of characters and `?` one.
+    pub keep_topics: Vec<String>,
 }
 
 impl Default for RosbagOptions {
     fn default() -> Self {
+        let protocol = Protocol::default();
         RosbagOptions {
             map: JointMap::default(),
             segmentation: Segmentation::Auto,
-            locations: 30,
-            step_deg: 12.0,
+            locations: protocol.locations,
+            step_deg: protocol.location_step_deg,
             yaw_tolerance_deg: 3.0,
-            samples: 50,
+            samples: protocol.samples_per_contact,
+            keep_topics: Vec::new(),
         }
     }
 }
 
-/// One bag's import: the session (without its labels) and what was skipped.
+/// What became of one of the bag's topics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopicOutcome {
+    /// The topic.
+    pub topic: String,
+    /// Its type.
+    pub type_name: String,
+    /// Messages copied (0 if left out).
+    pub messages: usize,
+    /// Copied into the recording.
+    pub kept: bool,
+    /// Why it was kept or left out.
+    pub why: String,
+}
+
+/// How a hold's rows were chosen from the bag's samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoldRowsUsed {
+    /// Rows per contact.
+    pub rows: usize,
+    /// Fewest and most samples a contact's hold window held.
+    pub held: (usize, usize),
+}
+
+impl HoldRowsUsed {
+    /// In words, for the import's closing line.
+    pub fn describe(&self) -> String {
+        let (least, most) = self.held;
+        let held = if least == most { format!("{least}") } else { format!("{least}–{most}") };
+        if most == self.rows {
+            format!("holds of {held} samples, every one a row")
+        } else {
+            format!(
+                "holds of {held} samples, {} rows each picked evenly spaced (about every {}th; --samples {most} keeps every one)",
+                self.rows,
+                (least as f64 / self.rows as f64).round().max(1.0)
+            )
+        }
+    }
+}
+
+/// One bag's import: the session (without its labels), the bag's kept
+/// topics, and what was skipped.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RosbagImport {
     /// Contacts, the source's rate and the provenance metadata.
     pub session: ImportedSession,
+    /// The bag's topics and markers, as the recording keeps them.
+    pub kept: KeptBag,
     /// Hand samples read.
     pub hand_samples: usize,
     /// Windows that gave no contact, and parts of the bag that could not be
@@ -105,6 +161,10 @@ pub struct RosbagImport {
     pub skipped: Vec<String>,
     /// How the windows were found (`markers`, `bool:/topic`, `joints`).
     pub segmented_by: String,
+    /// Every topic of the bag, kept or not.
+    pub topics: Vec<TopicOutcome>,
+    /// How rows were chosen, if any contact was found.
+    pub rows: Option<HoldRowsUsed>,
 }
 
 /// A time as seconds with nanoseconds.
@@ -112,130 +172,83 @@ fn at(stamp_nanos: u64) -> String {
     format!("{}.{:09} s", stamp_nanos / 1_000_000_000, stamp_nanos % 1_000_000_000)
 }
 
-/// A joint-state topic's samples of chosen joints.
-#[derive(Debug, Default)]
-struct Picked {
-    /// Header stamps, ns.
-    stamps_nanos: Vec<u64>,
-    /// Receive times, ns.
-    receive_nanos: Vec<u64>,
-    /// Values, one row per sample.
-    values: Vec<Vec<f64>>,
+/// True if `topic` matches `pattern` (`*`: any run of characters, `?`: one).
+pub fn topic_matches(pattern: &str, topic: &str) -> bool {
+    let (p, t): (Vec<char>, Vec<char>) = (pattern.chars().collect(), topic.chars().collect());
+    // Where the last `*` was, and the topic position it has matched up to.
+    let (mut pi, mut ti, mut star): (usize, usize, Option<(usize, usize)>) = (0, 0, None);
+    while ti < t.len() {
+        if pi < p.len() && (p[pi] == '?' || p[pi] == t[ti]) {
+            pi += 1;
+            ti += 1;
+        } else if pi < p.len() && p[pi] == '*' {
+            star = Some((pi, ti));
+            pi += 1;
+        } else if let Some((sp, st)) = star {
+            pi = sp + 1;
+            ti = st + 1;
+            star = Some((sp, st + 1));
+        } else {
+            return false;
+        }
+    }
+    p[pi..].iter().all(|&c| c == '*')
 }
 
-/// Collects `joints` from the joint states of `topic`; an error names the
-/// topic, the joint and the time.
-struct JointPicker<'a> {
-    topic: &'a str,
-    joints: Vec<&'a str>,
-    scale: f64,
-    /// Names of the last message and where the joints are among them.
-    cached: Option<(Vec<String>, Vec<usize>)>,
-    picked: Picked,
+/// A joint-state message of a matrix topic, before it is put in stamp order.
+struct Raw {
+    stamp: u64,
+    receive: u64,
+    publish: u64,
+    data: Vec<u8>,
 }
 
-impl<'a> JointPicker<'a> {
-    fn new(topic: &'a str, joints: Vec<&'a str>, scale: f64) -> Self {
-        JointPicker { topic, joints, scale, cached: None, picked: Picked::default() }
-    }
-
-    fn add(&mut self, message: &BagMessage) -> Result<(), String> {
-        if message.topic.type_name != feel_log::JOINT_STATE_TYPE {
-            return Err(format!(
-                "topic {} is {}, not {}",
-                self.topic,
-                message.topic.type_name,
-                feel_log::JOINT_STATE_TYPE
-            ));
-        }
-        let state = JointStateView::read(message.data).map_err(|e| {
-            format!(
-                "topic {}: the message received at {} does not decode: {e}",
-                self.topic,
-                at(message.receive_nanos)
-            )
-        })?;
-        let stamp = state.stamp.to_nanos().ok_or_else(|| {
-            format!(
-                "topic {}: the message received at {} has a negative stamp",
-                self.topic,
-                at(message.receive_nanos)
-            )
-        })?;
-        let fresh = match &self.cached {
-            Some((names, _)) => !state.names.equals(names),
-            None => true,
-        };
-        if fresh {
-            let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
-            let mut indexes = Vec::with_capacity(self.joints.len());
-            for joint in &self.joints {
-                let index = names.iter().position(|n| n == joint).ok_or_else(|| {
-                    format!(
-                        "topic {}: no joint '{joint}' in the message stamped {} (it has: {})",
-                        self.topic,
-                        at(stamp),
-                        names.join(", ")
-                    )
-                })?;
-                indexes.push(index);
-            }
-            self.cached = Some((names, indexes));
-        }
-        let Some((_, indexes)) = &self.cached else { return Ok(()) };
-        if state.position.len() != state.names.len() {
-            return Err(format!(
-                "topic {}: the message stamped {} has {} positions for {} joints",
-                self.topic,
-                at(stamp),
-                state.position.len(),
-                state.names.len()
-            ));
-        }
-        self.picked.stamps_nanos.push(stamp);
-        self.picked.receive_nanos.push(message.receive_nanos);
-        self.picked.values.push(indexes.iter().map(|&i| state.position.get(i) * self.scale).collect());
-        Ok(())
-    }
-
-    /// The samples in stamp order; equal stamps keep the first.
-    fn finish(self, skipped: &mut Vec<String>, bag: &Path) -> Picked {
-        let p = self.picked;
-        let mut order: Vec<usize> = (0..p.stamps_nanos.len()).collect();
-        order.sort_by_key(|&i| (p.stamps_nanos[i], i));
-        let backwards = order.windows(2).filter(|w| w[1] < w[0]).count();
-        if backwards > 0 {
-            skipped.push(format!(
-                "{}: topic {}: {backwards} messages arrived with stamps earlier than the one before; put in stamp order",
-                bag.display(),
-                self.topic
-            ));
-        }
-        let mut out = Picked::default();
-        for i in order {
-            if out.stamps_nanos.last() == Some(&p.stamps_nanos[i]) {
-                skipped.push(format!(
-                    "{}: topic {}: two messages stamped {}; the second was dropped",
-                    bag.display(),
-                    self.topic,
-                    at(p.stamps_nanos[i])
-                ));
-                continue;
-            }
-            out.stamps_nanos.push(p.stamps_nanos[i]);
-            out.receive_nanos.push(p.receive_nanos[i]);
-            out.values.push(p.values[i].clone());
-        }
-        out
-    }
-}
-
-/// A hold window as a range of stamps and, if a marker said, its location
-/// and finger stops.
+/// A hold window as a range of the hand series and, if a marker said, its
+/// location and finger stops.
 struct Window {
     first: usize,
     last: usize,
     marked: Option<(usize, [FingerStop; FINGERS])>,
+}
+
+/// The joint states of a matrix topic: put in stamp order (a second message
+/// with the same stamp is dropped), then read as the recording's reader will.
+fn order_joint_states(
+    bag: &Bag,
+    topic: &str,
+    mut raw: Vec<Raw>,
+    skipped: &mut Vec<String>,
+) -> Result<(JointSeries, Vec<Raw>), ImportError> {
+    let backwards = raw.windows(2).filter(|w| w[1].stamp < w[0].stamp).count();
+    if backwards > 0 {
+        skipped.push(format!(
+            "{}: topic {topic}: {backwards} messages arrived with stamps earlier than the one before; put in stamp order",
+            bag.path.display()
+        ));
+    }
+    raw.sort_by_key(|r| r.stamp);
+    let mut series = JointSeries::default();
+    let mut kept: Vec<Raw> = Vec::with_capacity(raw.len());
+    for r in raw {
+        if kept.last().is_some_and(|k| k.stamp == r.stamp) {
+            skipped.push(format!(
+                "{}: topic {topic}: two messages stamped {}; the second was dropped",
+                bag.path.display(),
+                at(r.stamp)
+            ));
+            continue;
+        }
+        let state = JointStateView::read(&r.data).map_err(|e| ImportError::Bag {
+            path: bag.path.clone(),
+            reason: format!("topic {topic}: the message received at {} does not decode: {e}", at(r.receive)),
+        })?;
+        series.push(r.stamp, &state).map_err(|e| ImportError::Bag {
+            path: bag.path.clone(),
+            reason: format!("topic {topic}: {e} (feel keeps a topic's joint names, and efforts, fixed)"),
+        })?;
+        kept.push(r);
+    }
+    Ok((series, kept))
 }
 
 /// Imports one bag.
@@ -266,82 +279,168 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         }
         other => other.clone(),
     };
-    let marker_topic = match &segmentation {
-        Segmentation::FeelMarkers => Some(CONTACT_TOPIC.to_owned()),
-        Segmentation::BoolTopic(t) => Some(t.clone()),
+    let bool_topic = match &segmentation {
+        Segmentation::BoolTopic(t) => Some(t.as_str()),
         _ => None,
     };
+    let columns = Channels {
+        columns: std::array::from_fn(|i| ChannelSource {
+            topic: if i < 4 { map.hand_topic.clone() } else { map.yaw_topic.clone() },
+            joint: if i < 4 { map.joints[i].clone() } else { map.yaw_joint.clone() },
+            scale: map.scale,
+        }),
+    };
+    let matrix_topics = columns.topics();
 
-    let same_topic = map.yaw_topic == map.hand_topic;
-    let mut hand_joints: Vec<&str> = map.joints.iter().map(String::as_str).collect();
-    if same_topic {
-        hand_joints.push(&map.yaw_joint);
+    // What is copied, and why; feel writes its own markers and decisions.
+    let mut outcomes = Vec::new();
+    let mut kept_topics: Vec<&BagTopic> = Vec::new();
+    for t in &topics {
+        let name = t.name.as_str();
+        let why = if name == CONTACT_TOPIC || name == DECISION_TOPIC {
+            Err("feel's own; the import writes its hold windows anew".to_owned())
+        } else if name == map.hand_topic {
+            Ok("the hand".to_owned())
+        } else if matrix_topics.contains(&name) {
+            Ok("the wrist yaw".to_owned())
+        } else if Some(name) == bool_topic {
+            Ok("the hold windows".to_owned())
+        } else if [TF_TOPIC, TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC].contains(&name) {
+            Ok("for 3-D viewers".to_owned())
+        } else if let Some(p) = options.keep_topics.iter().find(|p| topic_matches(p, name)) {
+            Ok(format!("--keep-topic {p}"))
+        } else {
+            Err("not asked for (--keep-topic)".to_owned())
+        };
+        match why {
+            Ok(why) => {
+                kept_topics.push(t);
+                outcomes.push(TopicOutcome {
+                    topic: t.name.clone(),
+                    type_name: t.type_name.clone(),
+                    messages: 0,
+                    kept: true,
+                    why,
+                });
+            }
+            Err(why) => outcomes.push(TopicOutcome {
+                topic: t.name.clone(),
+                type_name: t.type_name.clone(),
+                messages: 0,
+                kept: false,
+                why,
+            }),
+        }
     }
-    let mut hand = JointPicker::new(&map.hand_topic, hand_joints, map.scale);
-    let mut yaw = JointPicker::new(&map.yaw_topic, vec![map.yaw_joint.as_str()], map.scale);
+    let kept_channels: Vec<KeptChannel> = kept_topics.iter().map(|t| kept_channel(t)).collect();
+    let slot_of = |topic: &str| kept_topics.iter().position(|t| t.name == topic);
+
+    let mut raw: Vec<Vec<Raw>> = matrix_topics.iter().map(|_| Vec::new()).collect();
+    let mut others: Vec<KeptMessage> = Vec::new();
     let mut feel_markers: Vec<Contact> = Vec::new();
     let mut bool_edges: Vec<(u64, bool)> = Vec::new();
-    let mut wanted = vec![map.hand_topic.as_str(), map.yaw_topic.as_str()];
-    if let Some(t) = &marker_topic {
-        wanted.push(t);
-    }
+    let marker_topic = match &segmentation {
+        Segmentation::FeelMarkers => Some(CONTACT_TOPIC),
+        _ => bool_topic,
+    };
+    let mut wanted: Vec<&str> = kept_topics.iter().map(|t| t.name.as_str()).collect();
+    wanted.extend(marker_topic);
     let report = bag.read(&wanted, &mut |message| {
         let topic = message.topic.name.as_str();
-        if topic == map.hand_topic {
-            hand.add(&message)?;
-        } else if topic == map.yaw_topic {
-            yaw.add(&message)?;
+        let undecodable = |e: String| {
+            format!(
+                "topic {topic}: the message received at {} does not decode: {e}",
+                at(message.receive_nanos)
+            )
+        };
+        if let Some(m) = matrix_topics.iter().position(|t| *t == topic) {
+            if message.topic.type_name != feel_log::JOINT_STATE_TYPE {
+                return Err(format!(
+                    "topic {topic} is {}, not {}",
+                    message.topic.type_name,
+                    feel_log::JOINT_STATE_TYPE
+                ));
+            }
+            let state = JointStateView::read(message.data).map_err(undecodable)?;
+            let stamp = state.stamp.to_nanos().ok_or_else(|| {
+                format!(
+                    "topic {topic}: the message received at {} has a negative stamp",
+                    at(message.receive_nanos)
+                )
+            })?;
+            raw[m].push(Raw {
+                stamp,
+                receive: message.receive_nanos,
+                publish: message.publish_nanos,
+                data: message.data.to_vec(),
+            });
+        } else if let Some(slot) = slot_of(topic) {
+            others.push(KeptMessage {
+                channel: slot,
+                log_time: message.receive_nanos,
+                publish_time: message.publish_nanos,
+                data: message.data.to_vec(),
+            });
         }
-        if Some(topic) == marker_topic.as_deref() {
-            match &segmentation {
-                Segmentation::FeelMarkers => {
-                    feel_markers.push(cdr_read::read_contact(message.data).map_err(|e| {
-                        format!(
-                            "topic {topic}: the message received at {} does not decode: {e}",
-                            at(message.receive_nanos)
-                        )
-                    })?)
+        if Some(topic) == marker_topic {
+            if segmentation == Segmentation::FeelMarkers {
+                feel_markers.push(cdr_read::read_contact(message.data).map_err(undecodable)?);
+            } else {
+                if message.topic.type_name != "std_msgs/msg/Bool" {
+                    return Err(format!(
+                        "topic {topic} is {}, not std_msgs/msg/Bool",
+                        message.topic.type_name
+                    ));
                 }
-                _ => {
-                    if message.topic.type_name != "std_msgs/msg/Bool" {
-                        return Err(format!(
-                            "topic {topic} is {}, not std_msgs/msg/Bool",
-                            message.topic.type_name
-                        ));
-                    }
-                    let value = CdrReader::new(message.data).and_then(|mut r| r.bool()).map_err(|e| {
-                        format!(
-                            "topic {topic}: the message received at {} does not decode: {e}",
-                            at(message.receive_nanos)
-                        )
-                    })?;
-                    bool_edges.push((message.receive_nanos, value));
-                }
+                let value = CdrReader::new(message.data).and_then(|mut r| r.bool()).map_err(undecodable)?;
+                bool_edges.push((message.receive_nanos, value));
             }
         }
         Ok(())
     })?;
     let mut skipped: Vec<String> = report.damage;
-    let hand = hand.finish(&mut skipped, &bag.path);
-    let yaw = if same_topic { None } else { Some(yaw.finish(&mut skipped, &bag.path)) };
-    if hand.stamps_nanos.len() < 2 {
+
+    // The matrix topics in stamp order, read as the recording will be.
+    let mut series: Vec<(String, JointSeries)> = Vec::new();
+    let mut ordered: Vec<(usize, Vec<Raw>)> = Vec::new();
+    for (topic, raw) in matrix_topics.iter().zip(raw) {
+        let (s, kept) = order_joint_states(bag, topic, raw, &mut skipped)?;
+        let slot = slot_of(topic).ok_or_else(|| bag_error(format!("topic {topic} is not kept")))?;
+        series.push(((*topic).to_owned(), s));
+        ordered.push((slot, kept));
+    }
+    let hand = &series[0].1;
+    let hand_receive: Vec<u64> = ordered[0].1.iter().map(|r| r.receive).collect();
+    if hand.len() < 2 {
         return Err(bag_error(format!(
             "topic {}: {} joint states, too few to import",
             map.hand_topic,
-            hand.stamps_nanos.len()
+            hand.len()
         )));
     }
-    let yaw_at = |stamp: u64| -> f64 {
-        match &yaw {
-            None => {
-                let i = hand.stamps_nanos.partition_point(|&s| s < stamp).min(hand.stamps_nanos.len() - 1);
-                hand.values[i][4]
-            }
-            Some(y) => nearest(&y.stamps_nanos, stamp).map_or(f64::NAN, |i| y.values[i][0]),
-        }
-    };
-    if yaw.as_ref().is_some_and(|y| y.stamps_nanos.is_empty()) {
+    if series.iter().any(|(_, s)| s.is_empty()) {
         return Err(bag_error(format!("topic {}: no joint states", map.yaw_topic)));
+    }
+    let mut finger_joints = [0usize; 3];
+    for (slot, name) in finger_joints.iter_mut().zip(&map.joints) {
+        *slot = hand.joint(name).ok_or_else(|| {
+            bag_error(format!(
+                "topic {}: no joint '{name}' in its messages (it has: {})",
+                map.hand_topic,
+                hand.names.join(", ")
+            ))
+        })?;
+    }
+    for c in &columns.columns {
+        let s = series.iter().find(|(t, _)| *t == c.topic).map(|(_, s)| s);
+        if s.and_then(|s| s.joint(&c.joint)).is_none() {
+            return Err(bag_error(format!(
+                "topic {}: no joint '{}' in its messages (it has: {})",
+                c.topic,
+                c.joint,
+                s.map(|s| s.names.join(", ")).unwrap_or_default()
+            )));
+        }
     }
 
     // The windows, as sample ranges of the hand series.
@@ -393,8 +492,8 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
                     (true, None) => start = Some(t),
                     (false, Some(s)) => {
                         start = None;
-                        let first = hand.receive_nanos.partition_point(|&r| r < s);
-                        let last = hand.receive_nanos.partition_point(|&r| r <= t);
+                        let first = hand_receive.partition_point(|&r| r < s);
+                        let last = hand_receive.partition_point(|&r| r <= t);
                         if last > first {
                             windows.push(Window { first, last: last - 1, marked: None });
                         } else {
@@ -413,7 +512,8 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             format!("bool:{topic}")
         }
         Segmentation::Joints(joint_options) => {
-            let fingers: Vec<[f64; 3]> = hand.values.iter().map(|v| [v[0], v[1], v[2]]).collect();
+            let fingers: Vec<[f64; 3]> =
+                (0..hand.len()).map(|i| finger_joints.map(|j| hand.position(i, j) * map.scale)).collect();
             let (found, rejected) = segment::hold_windows(&hand.stamps_nanos, &fingers, joint_options);
             for r in rejected {
                 skipped.push(format!(
@@ -433,38 +533,41 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     let step_rad = options.step_deg.to_radians();
     let tolerance_rad = options.yaw_tolerance_deg.to_radians();
     let mut contacts = Vec::new();
+    let mut markers = Vec::new();
+    let mut held_range: Option<(usize, usize)> = None;
     for w in &windows {
         let (start, end) = (hand.stamps_nanos[w.first], hand.stamps_nanos[w.last]);
-        let held = w.last + 1 - w.first;
         let name = format!("the hold from {} to {}", at(start), at(end));
-        if held < options.samples {
-            skipped.push(format!(
-                "{}: topic {}: {name} has {held} joint states, fewer than --samples {}",
-                bag.path.display(),
-                map.hand_topic,
-                options.samples
-            ));
-            continue;
-        }
-        let rows: Vec<usize> = (0..options.samples).map(|k| w.first + k * held / options.samples).collect();
-        let mut matrix = Vec::with_capacity(rows.len());
-        let mut stamps = Vec::with_capacity(rows.len());
-        for &i in &rows {
-            let v = &hand.values[i];
-            matrix.push([v[0], v[1], v[2], v[3], yaw_at(hand.stamps_nanos[i])]);
-            stamps.push(hand.stamps_nanos[i]);
-        }
-        if let Some(bad) = matrix.iter().flatten().position(|v| !v.is_finite()) {
+        let cut = match channels::cut_hold(
+            &columns,
+            &series,
+            start,
+            end,
+            options.samples,
+            HoldRows::EvenlySpaced,
+        ) {
+            Ok(cut) => cut,
+            Err(reason) => {
+                skipped.push(format!(
+                    "{}: topic {}: {name}: {reason} (--samples {})",
+                    bag.path.display(),
+                    map.hand_topic,
+                    options.samples
+                ));
+                continue;
+            }
+        };
+        if let Some(bad) = cut.matrix.iter().flatten().position(|v| !v.is_finite()) {
             let (row, column) = (bad / 5, bad % 5);
-            let joint = if column < 4 { &map.joints[column] } else { &map.yaw_joint };
             skipped.push(format!(
-                "{}: {name}: joint '{joint}' is not a finite number at {}",
+                "{}: {name}: joint '{}' is not a finite number at {}",
                 bag.path.display(),
-                at(stamps[row])
+                columns.columns[column].joint,
+                at(cut.stamps_nanos[row])
             ));
             continue;
         }
-        let mut yaws: Vec<f64> = matrix.iter().map(|r| r[4]).collect();
+        let mut yaws: Vec<f64> = cut.matrix.iter().map(|r| r[4]).collect();
         yaws.sort_by(f64::total_cmp);
         let yaw_rad = yaws[yaws.len() / 2];
         let (location, stops) = match w.marked {
@@ -498,14 +601,59 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             ));
             continue;
         }
+        let held = w.last + 1 - w.first;
+        held_range = Some(held_range.map_or((held, held), |(a, b)| (a.min(held), b.max(held))));
+        let index = contacts.len() as u32;
+        let wrist_yaw_rad = location as f64 * step_rad;
+        for (phase, sample) in [(Contact::PHASE_START, w.first), (Contact::PHASE_END, w.last)] {
+            markers.push(KeptMarker {
+                log_time: hand_receive[sample],
+                contact: Contact {
+                    header: Header {
+                        stamp: Time::from_nanos(hand.stamps_nanos[sample]),
+                        frame_id: String::new(),
+                    },
+                    contact_index: index,
+                    location_index: u8::try_from(location)
+                        .map_err(|_| bag_error(format!("location {location} does not fit a uint8")))?,
+                    wrist_yaw_rad,
+                    phase,
+                    finger_stop: stops.map(|s| s.code()),
+                },
+            });
+        }
         contacts.push(ImportedContact {
-            index: contacts.len() as u32,
+            index,
             location,
-            wrist_yaw_rad: location as f64 * step_rad,
-            stamps_nanos: stamps,
+            wrist_yaw_rad,
+            stamps_nanos: cut.stamps_nanos,
             finger_stop: stops,
-            matrix,
+            matrix: cut.matrix,
         });
+    }
+    markers.sort_by_key(|m| m.log_time);
+
+    // Every kept message in one stream: each matrix topic in stamp order (so
+    // the reader sees its stamps increase), merged with the rest by receive time.
+    let mut streams: Vec<Vec<KeptMessage>> = ordered
+        .into_iter()
+        .map(|(slot, raw)| {
+            raw.into_iter()
+                .map(|r| KeptMessage {
+                    channel: slot,
+                    log_time: r.receive,
+                    publish_time: r.publish,
+                    data: r.data,
+                })
+                .collect()
+        })
+        .collect();
+    streams.push(others);
+    let messages = merge_by_log_time(streams);
+    for m in &messages {
+        if let Some(o) = outcomes.iter_mut().find(|o| o.topic == kept_channels[m.channel].topic) {
+            o.messages += 1;
+        }
     }
 
     // The hand's median sampling period gives the session's rate.
@@ -531,6 +679,7 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     put("step_deg", options.step_deg.to_string());
     put("yaw_tolerance_deg", options.yaw_tolerance_deg.to_string());
     put("segment", segmented_by.clone());
+    put("kept_topics", kept_channels.iter().map(|c| c.topic.as_str()).collect::<Vec<_>>().join(","));
     if let Segmentation::Joints(j) = &segmentation {
         for (key, value) in j.describe() {
             put(&format!("segment.{key}"), value);
@@ -542,29 +691,63 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             session: 0,
             source: bag.path.display().to_string(),
             locations: options.locations,
+            location_step_deg: options.step_deg,
             rate_hz,
             extra,
             contacts,
         },
-        hand_samples: hand.stamps_nanos.len(),
+        kept: KeptBag { channels: kept_channels, messages, markers, columns },
+        hand_samples: hand.len(),
         skipped,
         segmented_by,
+        topics: outcomes,
+        rows: held_range.map(|held| HoldRowsUsed { rows: options.samples, held }),
     })
 }
 
-/// Index of the stamp nearest `stamp` in sorted `stamps`.
-fn nearest(stamps: &[u64], stamp: u64) -> Option<usize> {
-    if stamps.is_empty() {
-        return None;
+/// A bag topic as a channel of the recording: its definition as the bag
+/// holds it, or feel's for the types it knows; its QoS as offered.
+fn kept_channel(topic: &BagTopic) -> KeptChannel {
+    let (schema_encoding, schema_data) = if topic.schema_encoding.is_empty() {
+        match feel_log::schema::ros2msg_schema(&topic.type_name) {
+            Some(text) => ("ros2msg".to_owned(), text.into_bytes()),
+            None => (String::new(), Vec::new()),
+        }
+    } else {
+        (topic.schema_encoding.clone(), topic.schema_data.clone())
+    };
+    KeptChannel {
+        topic: topic.name.clone(),
+        schema_name: topic.type_name.clone(),
+        schema_encoding,
+        schema_data,
+        message_encoding: topic.serialization_format.clone(),
+        metadata: topic
+            .offered_qos_profiles
+            .iter()
+            .map(|q| ("offered_qos_profiles".to_owned(), q.clone()))
+            .collect(),
     }
-    let i = stamps.partition_point(|&s| s < stamp);
-    if i == 0 {
-        return Some(0);
+}
+
+/// Merges streams, each kept in its own order, by the log time at their heads.
+fn merge_by_log_time(streams: Vec<Vec<KeptMessage>>) -> Vec<KeptMessage> {
+    let total = streams.iter().map(Vec::len).sum();
+    let mut iters: Vec<std::iter::Peekable<std::vec::IntoIter<KeptMessage>>> =
+        streams.into_iter().map(|s| s.into_iter().peekable()).collect();
+    let mut out = Vec::with_capacity(total);
+    loop {
+        let next = iters
+            .iter_mut()
+            .enumerate()
+            .filter_map(|(i, it)| it.peek().map(|m| (m.log_time, i)))
+            .min()
+            .map(|(_, i)| i);
+        match next.and_then(|i| iters[i].next()) {
+            Some(m) => out.push(m),
+            None => return out,
+        }
     }
-    if i == stamps.len() {
-        return Some(i - 1);
-    }
-    Some(if stamps[i] - stamp < stamp - stamps[i - 1] { i } else { i - 1 })
 }
 
 #[cfg(test)]
@@ -572,12 +755,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn nearest_picks_the_closer_stamp() {
-        let stamps = [10, 20, 30];
-        assert_eq!(nearest(&stamps, 0), Some(0));
-        assert_eq!(nearest(&stamps, 14), Some(0));
-        assert_eq!(nearest(&stamps, 16), Some(1));
-        assert_eq!(nearest(&stamps, 99), Some(2));
-        assert_eq!(nearest(&[], 5), None);
+    fn topic_patterns_match_like_shell_globs() {
+        assert!(topic_matches("/camera/*", "/camera/image/compressed"));
+        assert!(topic_matches("/rosout", "/rosout"));
+        assert!(topic_matches("*", "/diagnostics"));
+        assert!(topic_matches("/diag?ostics", "/diagnostics"));
+        assert!(topic_matches("/*/joint_states", "/bhand/joint_states"));
+        assert!(!topic_matches("/camera/*", "/rosout"));
+        assert!(!topic_matches("/rosout", "/rosout_agg"));
+        assert!(!topic_matches("/a*b", "/acd"));
     }
 }

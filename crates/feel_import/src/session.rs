@@ -4,13 +4,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use feel_log::{SessionMeta, SessionWriter, WriterOptions, valid_label};
+use feel_log::{
+    Channels, HoldRows, KeptChannel, KeptMarker, KeptMessage, Recording, SessionMeta, SessionWriter,
+    WriterOptions, valid_label,
+};
 use feel_rig::{ContactRun, FINGERS, FingerStop, HandState, Protocol, RigSample, TableState};
 
 use crate::ImportError;
-
-/// Feel's version, as the recorder writes it.
-const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// One imported contact: where, when, and its matrix.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,6 +40,8 @@ pub struct ImportedSession {
     pub source: String,
     /// Locations of the protocol.
     pub locations: usize,
+    /// Wrist yaw between locations, degrees.
+    pub location_step_deg: f64,
     /// The source's sampling rate, Hz.
     pub rate_hz: u32,
     /// Further metadata, keys starting `import.`.
@@ -68,10 +70,13 @@ fn check_label(object: &str, source: &str) -> Result<(), ImportError> {
     }
 }
 
-/// Writes imported contacts as a feel session at `out`. Joints the source
-/// does not have (outer links, finger 2's spread, strains, table x/y/z) are
-/// NaN in the joint states; the matrices are exactly the imported ones.
-pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), ImportError> {
+/// The metadata of an imported session whose matrices are read through
+/// `channels`, their rows picked by `hold_rows`.
+fn session_meta(
+    imported: &ImportedSession,
+    channels: Channels,
+    hold_rows: HoldRows,
+) -> Result<SessionMeta, ImportError> {
     let source = imported.source.as_str();
     let invalid = |reason: String| ImportError::Invalid { source_name: source.to_owned(), reason };
     check_label(&imported.object, source)?;
@@ -85,7 +90,13 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
     if imported.locations == 0 || imported.locations > 256 {
         return Err(invalid(format!("{} locations is not a usable protocol", imported.locations)));
     }
-    let meta = SessionMeta {
+    if !(imported.location_step_deg.is_finite() && imported.location_step_deg > 0.0) {
+        return Err(invalid(format!(
+            "a step of {}° between locations is not usable",
+            imported.location_step_deg
+        )));
+    }
+    Ok(SessionMeta {
         object: imported.object.clone(),
         session: imported.session,
         rig_kind: "import".into(),
@@ -93,13 +104,26 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
         seed: 0,
         protocol: Protocol {
             locations: imported.locations,
-            location_step_deg: 360.0 / imported.locations as f64,
+            location_step_deg: imported.location_step_deg,
             samples_per_contact,
         },
         rate_hz: imported.rate_hz.max(1),
-        feel_version: FEEL_VERSION.into(),
+        channels,
+        hold_rows,
+        feel_version: feel_log::FEEL_VERSION.into(),
         extra: imported.extra.clone(),
-    };
+    })
+}
+
+/// Writes imported contacts as a feel session at `out`. Joints the source
+/// does not have (outer links, finger 2's spread, strains, table x/y/z) are
+/// NaN in the joint states; the matrices are exactly the imported ones.
+pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), ImportError> {
+    let source = imported.source.as_str();
+    let invalid = |reason: String| ImportError::Invalid { source_name: source.to_owned(), reason };
+    check_label(&imported.object, source)?;
+    let meta = session_meta(imported, Channels::default(), HoldRows::Every)?;
+    let samples_per_contact = meta.protocol.samples_per_contact;
     let mut runs = Vec::with_capacity(imported.contacts.len());
     let mut last_stamp: Option<u64> = None;
     for c in &imported.contacts {
@@ -169,4 +193,55 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
 /// `n` stamps from `start`, `period` apart.
 pub fn evenly_stamped(start: u64, period: u64, n: usize) -> Vec<u64> {
     (0..n as u64).map(|j| start + j * period).collect()
+}
+
+/// A source's own topics, as an imported recording keeps them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeptBag {
+    /// The channels, as the source declared them.
+    pub channels: Vec<KeptChannel>,
+    /// Their messages, in the order they are written.
+    pub messages: Vec<KeptMessage>,
+    /// The hold-window markers, in log-time order.
+    pub markers: Vec<KeptMarker>,
+    /// Where the matrix's columns are among the channels.
+    pub columns: Channels,
+}
+
+/// Writes an imported session that keeps its source's topics (`kept`),
+/// then reads it back: the file must give exactly the imported contacts.
+pub fn write_kept_session(out: &Path, imported: &ImportedSession, kept: &KeptBag) -> Result<(), ImportError> {
+    let meta = session_meta(imported, kept.columns.clone(), HoldRows::EvenlySpaced)?;
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).map_err(|source| ImportError::Io { path: parent.into(), source })?;
+    }
+    feel_log::write_kept(out, &meta, &kept.channels, &kept.messages, &kept.markers)?;
+    let recording = Recording::open(out)?;
+    let same = recording.contacts.len() == imported.contacts.len()
+        && recording.contacts.iter().zip(&imported.contacts).all(|(r, c)| {
+            r.contact_index == c.index
+                && r.location == c.location
+                && r.matrix.len() == c.matrix.len()
+                && r.matrix
+                    .iter()
+                    .zip(&c.matrix)
+                    .all(|(a, b)| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()))
+        });
+    if !same || !recording.problems.is_empty() {
+        return Err(ImportError::Invalid {
+            source_name: imported.source.clone(),
+            reason: format!(
+                "the written file {} reads back as {} contacts, not the {} imported ({})",
+                out.display(),
+                recording.contacts.len(),
+                imported.contacts.len(),
+                if recording.problems.is_empty() {
+                    "values differ".to_owned()
+                } else {
+                    recording.problems.join("; ")
+                }
+            ),
+        });
+    }
+    Ok(())
 }

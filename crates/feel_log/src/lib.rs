@@ -23,6 +23,7 @@
 //! ```
 
 pub mod cdr_read;
+pub mod channels;
 mod error;
 mod meta;
 mod msgs;
@@ -32,6 +33,7 @@ pub mod scan;
 pub mod schema;
 mod writer;
 
+pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, HoldRows};
 pub use error::LogError;
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
 pub use msgs::{
@@ -40,7 +42,10 @@ pub use msgs::{
 };
 pub use reader::{ContactWindow, FileStats, JointSeries, Recording, TopicStats};
 pub use recover::{RecoverReport, recover};
-pub use writer::{SessionWriter, WriterOptions};
+pub use writer::{KeptChannel, KeptMarker, KeptMessage, SessionWriter, WriterOptions, write_kept};
+
+/// Feel's version (the `feel` command's), written into every file.
+pub const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// Hand joint states.
 pub const HAND_TOPIC: &str = "/hand/joint_states";

@@ -5,6 +5,8 @@ use std::collections::BTreeMap;
 
 use feel_rig::Protocol;
 
+use crate::channels::{Channels, HoldRows};
+
 /// Name of the MCAP metadata record.
 pub const SESSION_METADATA: &str = "feel.session";
 
@@ -28,6 +30,11 @@ pub struct SessionMeta {
     pub protocol: Protocol,
     /// Joint-state rate, Hz.
     pub rate_hz: u32,
+    /// Where the matrix's columns are read from (feel's own topics unless
+    /// the file was imported).
+    pub channels: Channels,
+    /// Which of a hold window's samples are the matrix's rows.
+    pub hold_rows: HoldRows,
     /// Version of feel that wrote the file.
     pub feel_version: String,
     /// Further sorted key–value pairs (e.g. `explore.policy`), written under
@@ -81,6 +88,10 @@ impl SessionMeta {
         map.insert("protocol.location_step_deg".into(), self.protocol.location_step_deg.to_string());
         map.insert("protocol.samples_per_contact".into(), self.protocol.samples_per_contact.to_string());
         map.insert("protocol.rate_hz".into(), self.rate_hz.to_string());
+        if self.hold_rows != HoldRows::Every {
+            map.insert("protocol.hold_rows".into(), self.hold_rows.name().into());
+        }
+        self.channels.to_map(&mut map);
         map.insert("feel_version".into(), self.feel_version.clone());
         for (key, value) in &self.extra {
             map.insert(key.clone(), value.clone());
@@ -144,6 +155,11 @@ impl SessionMeta {
         if rate_hz == 0 || rate_hz > 1_000_000 {
             return Err(format!("metadata 'protocol.rate_hz' = {rate_hz} is not a usable rate"));
         }
+        let hold_rows = match map.get("protocol.hold_rows") {
+            None => HoldRows::Every,
+            Some(name) => HoldRows::from_name(name)
+                .ok_or_else(|| format!("metadata 'protocol.hold_rows' = '{name}' is not a valid value"))?,
+        };
         Ok(SessionMeta {
             object: object.to_owned(),
             session: parse(map, "session")?,
@@ -152,6 +168,8 @@ impl SessionMeta {
             seed: parse(map, "seed")?,
             protocol,
             rate_hz,
+            channels: Channels::from_map(map)?,
+            hold_rows,
             feel_version: get(map, "feel_version")?.to_owned(),
             extra: map
                 .iter()
@@ -176,10 +194,18 @@ mod tests {
             seed: 1,
             protocol: Protocol::default(),
             rate_hz: 50,
+            channels: Channels::default(),
+            hold_rows: HoldRows::Every,
             feel_version: "0.1.0".into(),
             extra: [("explore.policy".to_owned(), "novelty".to_owned())].into(),
         };
         assert_eq!(SessionMeta::from_map(&meta.to_map()).unwrap(), meta);
+        // An import's channels and row rule round-trip too; feel's own add no keys.
+        assert!(!meta.to_map().keys().any(|k| k.starts_with("channel.") || k == "protocol.hold_rows"));
+        let mut imported = meta.clone();
+        imported.channels.columns[0].topic = "/bhand/joint_states".into();
+        imported.hold_rows = HoldRows::EvenlySpaced;
+        assert_eq!(SessionMeta::from_map(&imported.to_map()).unwrap(), imported);
     }
 
     #[test]
@@ -192,6 +218,8 @@ mod tests {
             seed: 1,
             protocol: Protocol::default(),
             rate_hz: 50,
+            channels: Channels::default(),
+            hold_rows: HoldRows::Every,
             feel_version: "0.1.0".into(),
             extra: BTreeMap::new(),
         };
@@ -214,6 +242,8 @@ mod tests {
             seed: 1,
             protocol: Protocol::default(),
             rate_hz: 50,
+            channels: Channels::default(),
+            hold_rows: HoldRows::Every,
             feel_version: "0.1.0".into(),
             extra: BTreeMap::new(),
         };

@@ -11,8 +11,8 @@ use crate::cdr_read::{self, JointStateView};
 use crate::msgs::{Contact, Decision};
 use crate::scan::{self, Damage, Ending, ScanError};
 use crate::{
-    CONTACT_TOPIC, CONTACT_TYPE, HAND_TOPIC, JOINT_STATE_TYPE, LogError, MATRIX_COLUMNS, SESSION_METADATA,
-    SessionMeta, TABLE_TOPIC,
+    CONTACT_TOPIC, CONTACT_TYPE, HAND_TOPIC, JOINT_STATE_TYPE, LogError, SESSION_METADATA, SessionMeta,
+    TABLE_TOPIC, channels,
 };
 use crate::{
     DECISION_TOPIC, DECISION_TYPE, ROBOT_DESCRIPTION_TOPIC, STRING_TYPE, TF_STATIC_TOPIC, TF_TOPIC, TF_TYPE,
@@ -113,7 +113,7 @@ pub struct ContactWindow {
     pub end_nanos: u64,
     /// Why each finger stopped.
     pub finger_stop: [FingerStop; FINGERS],
-    /// One row per hold sample, columns as [`MATRIX_COLUMNS`].
+    /// One row per hold sample, columns as [`crate::MATRIX_COLUMNS`].
     pub matrix: Vec<[f64; 5]>,
 }
 
@@ -158,10 +158,16 @@ pub struct Recording {
     pub meta: SessionMeta,
     /// Complete contacts, in recording order.
     pub contacts: Vec<ContactWindow>,
-    /// `/hand/joint_states`.
+    /// The hand's joint states (fingers and spread): `/hand/joint_states`,
+    /// or an imported file's own topic.
     pub hand: JointSeries,
-    /// `/table/joint_states`.
+    /// The table's joint states (wrist yaw): `/table/joint_states`, or an
+    /// imported file's own topic; empty if the yaw is read from the hand's.
     pub table: JointSeries,
+    /// Topic of [`Recording::hand`].
+    pub hand_topic: String,
+    /// Topic of [`Recording::table`] (empty if the yaw is on the hand's).
+    pub table_topic: String,
     /// Decisions of a live exploration, in order (empty for plain recordings).
     pub decisions: Vec<Decision>,
     /// Message counts per topic.
@@ -195,20 +201,21 @@ impl Recording {
 
     /// Reads a recording from its bytes; `path` names it in messages.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
-        let mut hand = JointSeries::default();
-        let mut table = JointSeries::default();
+        // Every joint-state channel, by topic, with the first reason it could
+        // not be read; which of them carry the matrix the metadata says.
+        let mut joint_states: Vec<(String, JointSeries, Option<String>)> = Vec::new();
         let mut markers: Vec<Contact> = Vec::new();
         let mut decisions: Vec<Decision> = Vec::new();
-        let mut other_topics: BTreeSet<String> = BTreeSet::new();
         // What each channel is, worked out at its first message.
         #[derive(Clone, Copy, PartialEq)]
         enum Kind {
-            Hand,
-            Table,
+            /// A `sensor_msgs/msg/JointState` channel: its slot in `joint_states`.
+            Joints(usize),
             Contact,
             Decision,
             /// The rig's description and transforms: counted, not read.
             Scene,
+            /// Anything else (a lab's own topics kept by an import): counted.
             Other,
         }
         let mut kinds: Vec<Option<(Kind, usize)>> = Vec::new();
@@ -224,22 +231,36 @@ impl Recording {
                 None => {
                     let topic = channel.topic.as_str();
                     let (kind, expected_type) = match topic {
-                        HAND_TOPIC => (Kind::Hand, JOINT_STATE_TYPE),
-                        TABLE_TOPIC => (Kind::Table, JOINT_STATE_TYPE),
+                        HAND_TOPIC | TABLE_TOPIC => (Kind::Joints(0), JOINT_STATE_TYPE),
                         CONTACT_TOPIC => (Kind::Contact, CONTACT_TYPE),
                         DECISION_TOPIC => (Kind::Decision, DECISION_TYPE),
                         ROBOT_DESCRIPTION_TOPIC => (Kind::Scene, STRING_TYPE),
                         TF_TOPIC | TF_STATIC_TOPIC => (Kind::Scene, TF_TYPE),
+                        _ if channel.schema_name == JOINT_STATE_TYPE && channel.message_encoding == "cdr" => {
+                            (Kind::Joints(0), JOINT_STATE_TYPE)
+                        }
                         _ => (Kind::Other, ""),
                     };
-                    if kind == Kind::Other {
-                        other_topics.insert(topic.to_owned());
-                    } else if channel.schema_name != expected_type || channel.message_encoding != "cdr" {
+                    if kind != Kind::Other
+                        && (channel.schema_name != expected_type || channel.message_encoding != "cdr")
+                    {
                         return Err(format!(
                             "channel {topic}: expected {expected_type} in cdr, found {:?} in {:?}",
                             channel.schema_name, channel.message_encoding
                         ));
                     }
+                    let kind = match kind {
+                        Kind::Joints(_) => {
+                            Kind::Joints(match joint_states.iter().position(|(t, _, _)| t == topic) {
+                                Some(j) => j,
+                                None => {
+                                    joint_states.push((topic.to_owned(), JointSeries::default(), None));
+                                    joint_states.len() - 1
+                                }
+                            })
+                        }
+                        other => other,
+                    };
                     let slot = match stats.iter().position(|(t, _)| t == topic) {
                         Some(slot) => slot,
                         None => {
@@ -260,9 +281,6 @@ impl Recording {
                     (kind, slot)
                 }
             };
-            if kind == Kind::Other {
-                return Ok(());
-            }
             let entry = &mut stats[slot].1;
             entry.messages += 1;
             entry.first_nanos = entry.first_nanos.min(message.log_time);
@@ -271,20 +289,29 @@ impl Recording {
             let undecodable =
                 |e: String| in_channel(format!("message {} does not decode: {e}", message.sequence));
             match kind {
-                Kind::Hand | Kind::Table => {
-                    let state = JointStateView::read(message.data).map_err(undecodable)?;
-                    let stamp = state.stamp.to_nanos().ok_or_else(|| {
-                        in_channel(format!("message {} has a negative stamp", message.sequence))
-                    })?;
-                    let series = if kind == Kind::Hand { &mut hand } else { &mut table };
-                    series.push(stamp, &state).map_err(in_channel)
+                Kind::Joints(j) => {
+                    let (_, series, failed) = &mut joint_states[j];
+                    if failed.is_some() {
+                        return Ok(());
+                    }
+                    let pushed = JointStateView::read(message.data).map_err(undecodable).and_then(|state| {
+                        let stamp = state.stamp.to_nanos().ok_or_else(|| {
+                            in_channel(format!("message {} has a negative stamp", message.sequence))
+                        })?;
+                        series.push(stamp, &state).map_err(in_channel)
+                    });
+                    // Whether this channel matters is known once the metadata is.
+                    if let Err(reason) = pushed {
+                        *failed = Some(reason);
+                    }
+                    Ok(())
                 }
-                Kind::Scene => Ok(()),
+                Kind::Scene | Kind::Other => Ok(()),
                 Kind::Contact => {
                     markers.push(cdr_read::read_contact(message.data).map_err(undecodable)?);
                     Ok(())
                 }
-                _ => {
+                Kind::Decision => {
                     decisions.push(cdr_read::read_decision(message.data).map_err(undecodable)?);
                     Ok(())
                 }
@@ -345,10 +372,32 @@ impl Recording {
                 "{count} messages on channel {channel}, which the file never declares (its declaration was lost); skipped"
             ));
         }
-        for topic in &other_topics {
-            problems.push(format!("channel {topic} is not one of feel's; its messages were not read"));
+        // The channels the matrix is read from must have been readable.
+        let channel_topics = meta.channels.topics();
+        for (topic, _, failed) in &joint_states {
+            if let Some(reason) = failed
+                && (channel_topics.contains(&topic.as_str()) || topic == HAND_TOPIC || topic == TABLE_TOPIC)
+            {
+                return Err(LogError::Content { path: path.into(), reason: reason.clone() });
+            }
         }
-        let mut contacts = segment_contacts(path, &meta, &hand, &table, &markers, &mut problems)?;
+        let mut series: Vec<(String, JointSeries)> = joint_states
+            .into_iter()
+            .filter(|(topic, _, _)| channel_topics.contains(&topic.as_str()))
+            .map(|(topic, series, _)| (topic, series))
+            .collect();
+        let mut contacts = segment_contacts(path, &meta, &series, &markers, &mut problems)?;
+        let mut take = |topic: &str| {
+            series.iter().position(|(t, _)| t == topic).map(|i| series.swap_remove(i).1).unwrap_or_default()
+        };
+        let hand_topic = meta.channels.hand_topic().to_owned();
+        let table_topic = if meta.channels.yaw_topic() == hand_topic {
+            String::new()
+        } else {
+            meta.channels.yaw_topic().to_owned()
+        };
+        let hand = take(&hand_topic);
+        let table = take(&table_topic);
         for damage in &scanned.damage {
             problems.push(format!("{}: {}", describe_damage(damage), lost_contacts(damage, &contacts)));
         }
@@ -360,6 +409,8 @@ impl Recording {
             contacts,
             hand,
             table,
+            hand_topic,
+            table_topic,
             decisions,
             topics,
             file: FileStats {
@@ -439,29 +490,24 @@ fn check_finite(contacts: &[ContactWindow], problems: &mut Vec<String>) {
 fn segment_contacts(
     path: &Path,
     meta: &SessionMeta,
-    hand: &JointSeries,
-    table: &JointSeries,
+    series: &[(String, JointSeries)],
     markers: &[Contact],
     problems: &mut Vec<String>,
 ) -> Result<Vec<ContactWindow>, LogError> {
-    let column = |series: &JointSeries, topic: &str, name: &str| {
-        series.joint(name).ok_or_else(|| LogError::Channel {
-            path: path.into(),
-            topic: topic.into(),
-            reason: format!("has no joint '{name}'"),
-        })
-    };
     let mut contacts = Vec::new();
     if markers.is_empty() {
         return Ok(contacts);
     }
-    let hand_columns = [
-        column(hand, HAND_TOPIC, MATRIX_COLUMNS[0])?,
-        column(hand, HAND_TOPIC, MATRIX_COLUMNS[1])?,
-        column(hand, HAND_TOPIC, MATRIX_COLUMNS[2])?,
-        column(hand, HAND_TOPIC, MATRIX_COLUMNS[3])?,
-    ];
-    let yaw_column = column(table, TABLE_TOPIC, MATRIX_COLUMNS[4])?;
+    for c in &meta.channels.columns {
+        let has = series.iter().any(|(t, s)| *t == c.topic && s.joint(&c.joint).is_some());
+        if !has {
+            return Err(LogError::Channel {
+                path: path.into(),
+                topic: c.topic.clone(),
+                reason: format!("has no joint '{}'", c.joint),
+            });
+        }
+    }
     let mut open: Option<&Contact> = None;
     for marker in markers {
         let name = format!("contact {} (location {})", marker.contact_index, marker.location_index);
@@ -484,7 +530,7 @@ fn segment_contacts(
             }
             (Contact::PHASE_END, Some(start)) if start.contact_index == marker.contact_index => {
                 open = None;
-                match cut_window(meta, hand, table, hand_columns, yaw_column, start, marker) {
+                match cut_window(meta, series, start, marker) {
                     Ok(window) => contacts.push(window),
                     Err(reason) => problems.push(format!("{name}: {reason}; dropped")),
                 }
@@ -506,43 +552,27 @@ fn segment_contacts(
 
 fn cut_window(
     meta: &SessionMeta,
-    hand: &JointSeries,
-    table: &JointSeries,
-    hand_columns: [usize; 4],
-    yaw_column: usize,
+    series: &[(String, JointSeries)],
     start: &Contact,
     end: &Contact,
 ) -> Result<ContactWindow, String> {
     let start_nanos = start.header.stamp.to_nanos().ok_or("negative start stamp")?;
     let end_nanos = end.header.stamp.to_nanos().ok_or("negative end stamp")?;
-    let first = hand.stamps_nanos.partition_point(|&s| s < start_nanos);
-    let last = hand.stamps_nanos.partition_point(|&s| s <= end_nanos);
-    let samples = last.saturating_sub(first);
-    if samples != meta.protocol.samples_per_contact {
-        return Err(format!(
-            "hold window has {samples} hand samples, expected {}",
-            meta.protocol.samples_per_contact
-        ));
-    }
     let location = usize::from(start.location_index);
+    let cut = channels::cut_hold(
+        &meta.channels,
+        series,
+        start_nanos,
+        end_nanos,
+        meta.protocol.samples_per_contact,
+        meta.hold_rows,
+    )?;
     if location >= meta.protocol.locations {
         return Err(format!("location is outside 0..{}", meta.protocol.locations));
     }
     let mut finger_stop = [FingerStop::ForceThreshold; FINGERS];
     for (stop, &code) in finger_stop.iter_mut().zip(&start.finger_stop) {
         *stop = FingerStop::from_code(code).ok_or_else(|| format!("unknown finger stop code {code}"))?;
-    }
-    let mut matrix = Vec::with_capacity(samples);
-    for i in first..last {
-        let stamp = hand.stamps_nanos[i];
-        let t = table.at(stamp).ok_or_else(|| format!("no {TABLE_TOPIC} sample at stamp {stamp}"))?;
-        matrix.push([
-            hand.position(i, hand_columns[0]),
-            hand.position(i, hand_columns[1]),
-            hand.position(i, hand_columns[2]),
-            hand.position(i, hand_columns[3]),
-            table.position(t, yaw_column),
-        ]);
     }
     Ok(ContactWindow {
         contact_index: start.contact_index,
@@ -551,6 +581,6 @@ fn cut_window(
         start_nanos,
         end_nanos,
         finger_stop,
-        matrix,
+        matrix: cut.matrix,
     })
 }

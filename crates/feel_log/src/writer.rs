@@ -88,25 +88,55 @@ fn lazy_slot(slot: usize) -> (&'static str, &'static str) {
     }
 }
 
+/// Opens `path` for writing (creating it, replacing any file there) and
+/// locks it: a second writer of the same path is refused rather than mixed in.
+fn create_locked(path: &Path) -> Result<BufWriter<File>, LogError> {
+    let io = |source| LogError::Io { path: path.into(), source };
+    let file = File::options().write(true).create(true).truncate(false).open(path).map_err(io)?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(io(std::io::Error::new(
+                std::io::ErrorKind::ResourceBusy,
+                "another process is writing this recording",
+            )));
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+    }
+    file.set_len(0).map_err(io)?;
+    Ok(BufWriter::new(file))
+}
+
+/// An MCAP writer with feel's header (profile `ros2`, library `feel`, zstd
+/// chunks, no worker threads) and the session metadata written first,
+/// outside any chunk, so a killed writer still leaves the ground truth.
+fn start_mcap<W: Write + Seek>(
+    sink: W,
+    path: &Path,
+    meta: &SessionMeta,
+    compression_level: u32,
+) -> Result<mcap::Writer<W>, LogError> {
+    let fail = |source| LogError::Write { path: path.into(), source };
+    let mut mcap = mcap::WriteOptions::new()
+        .profile("ros2")
+        .library("feel")
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(compression_level)
+        // One zstd worker per CPU would make the bytes depend on the machine.
+        .compression_threads(0)
+        .create(sink)
+        .map_err(fail)?;
+    mcap.write_metadata(&mcap::records::Metadata { name: SESSION_METADATA.into(), metadata: meta.to_map() })
+        .map_err(fail)?;
+    Ok(mcap)
+}
+
 impl SessionWriter<BufWriter<File>> {
     /// Creates `path` (replacing any file there) and writes the header and
     /// session metadata. The file stays locked while it is written: a second
     /// writer of the same path is refused rather than mixed in.
     pub fn create(path: &Path, meta: &SessionMeta, options: WriterOptions) -> Result<Self, LogError> {
-        let io = |source| LogError::Io { path: path.into(), source };
-        let file = File::options().write(true).create(true).truncate(false).open(path).map_err(io)?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(io(std::io::Error::new(
-                    std::io::ErrorKind::ResourceBusy,
-                    "another process is writing this recording",
-                )));
-            }
-            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
-        }
-        file.set_len(0).map_err(io)?;
-        SessionWriter::new(BufWriter::new(file), path, meta, options)
+        SessionWriter::new(create_locked(path)?, path, meta, options)
     }
 }
 
@@ -115,22 +145,7 @@ impl<W: Write + Seek> SessionWriter<W> {
     pub fn new(sink: W, path: &Path, meta: &SessionMeta, options: WriterOptions) -> Result<Self, LogError> {
         let path = path.to_path_buf();
         let fail = |source| LogError::Write { path: path.clone(), source };
-        let mut mcap = mcap::WriteOptions::new()
-            .profile("ros2")
-            .library("feel")
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(options.compression_level)
-            // One zstd worker per CPU would make the bytes depend on the machine.
-            .compression_threads(0)
-            .create(sink)
-            .map_err(fail)?;
-        // Metadata first, outside any chunk, so a killed recorder still leaves
-        // the ground truth in the file.
-        mcap.write_metadata(&mcap::records::Metadata {
-            name: SESSION_METADATA.into(),
-            metadata: meta.to_map(),
-        })
-        .map_err(fail)?;
+        let mut mcap = start_mcap(sink, &path, meta, options.compression_level)?;
         let mut schema_id = |type_name: &str| -> Result<u16, LogError> {
             let text = schema::ros2msg_schema(type_name).ok_or_else(|| LogError::Channel {
                 path: path.clone(),
@@ -338,4 +353,118 @@ impl<W: Write + Seek> SessionWriter<W> {
         sink.flush().map_err(|source| LogError::Io { path: self.path.clone(), source })?;
         Ok(sink)
     }
+}
+
+/// A channel of another recording (a lab's bag), copied as it was.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeptChannel {
+    /// Topic.
+    pub topic: String,
+    /// Message type (`sensor_msgs/msg/JointState`).
+    pub schema_name: String,
+    /// Encoding of the definition (`ros2msg`); empty when there is none.
+    pub schema_encoding: String,
+    /// The message definition; empty when the source has none.
+    pub schema_data: Vec<u8>,
+    /// Message encoding (`cdr`).
+    pub message_encoding: String,
+    /// Channel metadata (`offered_qos_profiles`).
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// One message of a [`KeptChannel`], its bytes as they were.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeptMessage {
+    /// Index into the channels given to [`write_kept`].
+    pub channel: usize,
+    /// Receive time, ns.
+    pub log_time: u64,
+    /// Publish time, ns.
+    pub publish_time: u64,
+    /// The serialized message.
+    pub data: Vec<u8>,
+}
+
+/// A hold-window marker to write among the kept messages, at `log_time`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeptMarker {
+    /// Receive time of the sample it marks, ns (the file's clock for ordering).
+    pub log_time: u64,
+    /// The marker; its stamp is the sample's header stamp.
+    pub contact: Contact,
+}
+
+/// Writes a session made of another recording's channels, copied message for
+/// message (`messages` in log-time order), with feel's `/feel/contact`
+/// markers among them and the `feel.session` metadata first; a chunk is
+/// closed after every hold window's end.
+pub fn write_kept(
+    path: &Path,
+    meta: &SessionMeta,
+    channels: &[KeptChannel],
+    messages: &[KeptMessage],
+    markers: &[KeptMarker],
+) -> Result<(), LogError> {
+    let fail = |source| LogError::Write { path: path.into(), source };
+    let mut mcap = start_mcap(create_locked(path)?, path, meta, 0)?;
+    let mut ids = Vec::with_capacity(channels.len());
+    for c in channels {
+        let schema = if c.schema_encoding.is_empty() {
+            0
+        } else {
+            mcap.add_schema(&c.schema_name, &c.schema_encoding, &c.schema_data).map_err(fail)?
+        };
+        ids.push(mcap.add_channel(schema, &c.topic, &c.message_encoding, &c.metadata).map_err(fail)?);
+    }
+    let text = schema::ros2msg_schema(CONTACT_TYPE).ok_or_else(|| LogError::Channel {
+        path: path.into(),
+        topic: CONTACT_TOPIC.into(),
+        reason: "no embedded definition".into(),
+    })?;
+    let contact_schema = mcap.add_schema(CONTACT_TYPE, "ros2msg", text.as_bytes()).map_err(fail)?;
+    let contact_channel =
+        mcap.add_channel(contact_schema, CONTACT_TOPIC, "cdr", &qos_metadata(false)).map_err(fail)?;
+    mcap.flush().map_err(fail)?;
+    let mut sequences = vec![0u32; channels.len()];
+    let mut marker_sequence = 0u32;
+    let mut pending = markers.iter().peekable();
+    let mut write_markers_before = |mcap: &mut mcap::Writer<BufWriter<File>>, time: Option<u64>| {
+        while let Some(m) = pending.next_if(|m| time.is_none_or(|t| m.log_time <= t)) {
+            let bytes = msgs::encode(&m.contact)
+                .map_err(|source| LogError::Encode { type_name: CONTACT_TYPE, source })?;
+            let header = mcap::records::MessageHeader {
+                channel_id: contact_channel,
+                sequence: marker_sequence,
+                log_time: m.log_time,
+                publish_time: m.log_time,
+            };
+            marker_sequence += 1;
+            mcap.write_to_known_channel(&header, &bytes).map_err(fail)?;
+            if m.contact.phase == Contact::PHASE_END {
+                mcap.flush().map_err(fail)?;
+            }
+        }
+        Ok::<(), LogError>(())
+    };
+    for m in messages {
+        let id = *ids.get(m.channel).ok_or_else(|| LogError::Channel {
+            path: path.into(),
+            topic: String::new(),
+            reason: format!("a message names channel {}, of {}", m.channel, channels.len()),
+        })?;
+        write_markers_before(&mut mcap, Some(m.log_time))?;
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: sequences[m.channel],
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        sequences[m.channel] = sequences[m.channel].wrapping_add(1);
+        mcap.write_to_known_channel(&header, &m.data).map_err(fail)?;
+    }
+    write_markers_before(&mut mcap, None)?;
+    mcap.finish().map_err(fail)?;
+    let mut sink = mcap.into_inner();
+    sink.flush().map_err(|source| LogError::Io { path: path.into(), source })?;
+    Ok(())
 }

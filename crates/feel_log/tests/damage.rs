@@ -22,6 +22,8 @@ fn meta(object: &str) -> SessionMeta {
         seed: 1,
         protocol: Protocol { locations: 30, location_step_deg: 12.0, samples_per_contact: SAMPLES },
         rate_hz: 50,
+        channels: feel_log::Channels::default(),
+        hold_rows: feel_log::HoldRows::Every,
         feel_version: "0.1.0".into(),
         extra: BTreeMap::new(),
     }

@@ -111,9 +111,7 @@ pub enum RecordError {
     },
 }
 
-/// Feel's version (the `feel` command's), written into every file. A test of
-/// the CLI keeps the two in step.
-pub const FEEL_VERSION: &str = "0.1.0";
+pub use feel_log::FEEL_VERSION;
 
 /// The `feel.session` metadata for a session on `rig`.
 pub fn session_meta(rig: &dyn Rig, label: &SessionLabel, protocol: &Protocol) -> SessionMeta {
@@ -126,6 +124,8 @@ pub fn session_meta(rig: &dyn Rig, label: &SessionLabel, protocol: &Protocol) ->
         seed: label.seed,
         protocol: protocol.clone(),
         rate_hz: rig.rate_hz(),
+        channels: feel_log::Channels::default(),
+        hold_rows: feel_log::HoldRows::Every,
         feel_version: FEEL_VERSION.into(),
         extra: BTreeMap::new(),
     }

@@ -23,7 +23,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use feel_log::{MATRIX_COLUMNS, Recording, TABLE_JOINTS};
+use feel_log::{Recording, TABLE_JOINTS};
 use feel_report::inputs::{OfflineRun, sessions_in};
 use feel_sim::{HandPose, SimOptions, SimRig, finger_links, object_model, top_outline_mm};
 use feel_tables::ReadTable;
@@ -271,9 +271,13 @@ pub fn log_recording(
     let hand = &recording.hand;
     let table = &recording.table;
     let joint = |name: &str| hand.joint(name);
-    // The matrix columns name finger 1–3's inner links, the spread and the wrist yaw.
-    let [f1, f2, f3, spread_name, yaw_name] = MATRIX_COLUMNS;
+    // The matrix's channels name finger 1–3's inner links, the spread and the
+    // wrist yaw (feel's joint names, or an imported file's own).
+    let [f1, f2, f3, spread_name, yaw_name] =
+        recording.meta.channels.columns.each_ref().map(|c| c.joint.as_str());
     let (spread, inner) = (joint(spread_name), [joint(f1), joint(f2), joint(f3)]);
+    // The yaw may sit on the hand's own topic.
+    let table = if recording.table_topic.is_empty() { hand } else { table };
     let yaw_joint = table.joint(yaw_name);
     let [x_name, y_name, z_name, _] = TABLE_JOINTS;
     let (tx, ty, tz) = (table.joint(x_name), table.joint(y_name), table.joint(z_name));
@@ -307,7 +311,11 @@ pub fn log_recording(
                 strain.1.push(effort);
             }
         }
-        let Some(t) = table.at(stamp) else { continue };
+        // Imported tables keep their own stamps: the nearest sample.
+        let Some(t) = table.at(stamp).or_else(|| feel_log::channels::nearest(&table.stamps_nanos, stamp))
+        else {
+            continue;
+        };
         let get = |j: Option<usize>| j.map_or(f64::NAN, |j| table.position(t, j));
         let yaw = get(yaw_joint);
         if yaw.is_finite() {
