@@ -113,6 +113,14 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(scratch.join("rosbag")),
     )?;
     step(
+        "third-party: a lab's own world (rosbags-written bags of its objects, topics and rate) through import, info, train, classify, replay and report",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_lab_world.py"))
+            .arg(&feel)
+            .arg(root.join("recordings"))
+            .arg(scratch.join("lab")),
+    )?;
+    step(
         "third-party: a Python ROS 2 peer (eclipse-zenoh, rosbags) against feel's ROS 2 rig and feel rig serve",
         Command::new(&python)
             .arg(root.join("tests/third_party/check_ros2.py"))

@@ -43,6 +43,9 @@ pub fn run(args: ClassifyArgs) -> Result<Outcome> {
         Sessions::Train => !split.is_test(session),
         Sessions::All => true,
     };
+    if let Some(warning) = model.rate_warning(&dataset, |s| include(s.session)) {
+        eprintln!("warning: {warning}");
+    }
     let evaluation = single_contacts(&model, &log_model, &dataset, &include)?;
     let confusion = evaluation.confusion();
     let (wrong, total) = Evaluation::errors(&confusion);
@@ -76,7 +79,11 @@ pub fn run(args: ClassifyArgs) -> Result<Outcome> {
             out_part!("{v:>10}");
         }
         let n: u64 = row.iter().sum();
-        out!("{:>10.1}", percent(n - row[t], n));
+        if n == 0 {
+            out!("  no test contacts");
+        } else {
+            out!("{:>10.1}", percent(n - row[t], n));
+        }
     }
     out!("");
     out!("per location (error %, and the most frequent confusion there)");
@@ -92,7 +99,11 @@ pub fn run(args: ClassifyArgs) -> Result<Outcome> {
             }
         }
         let confusion = worst.map_or("-".into(), |(t, d, v)| format!("{} → {}: {v}", classes[t], classes[d]));
-        out!("{location:>8} {:>8.1}  {confusion}", percent(w, n));
+        if n == 0 {
+            out!("{location:>8} {:>8}  no test contacts", "-");
+        } else {
+            out!("{location:>8} {:>8.1}  {confusion}", percent(w, n));
+        }
     }
     Ok(if dataset.sessions.iter().any(|s| !s.problems.is_empty()) { Outcome::DataLoss } else { Outcome::Ok })
 }

@@ -98,8 +98,13 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
         std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     }
     let hash = blake3_hex(&model_bytes);
-    let exploration = args.perceive.options(feel_rig::Protocol::default().locations);
     let mut rigs = Rigs::new(&args.rig)?;
+    let protocol = rigs.protocol()?;
+    model.check_protocol(&protocol).map_err(|e| anyhow::anyhow!("{}: {e}", args.model.display()))?;
+    for object in &objects {
+        rigs.check_object(object)?;
+    }
+    let exploration = args.perceive.options(protocol.locations);
     // (policy, threshold) → per object (wrong, episodes, contacts)
     let mut tally = vec![vec![vec![(0u32, 0u32, 0usize); objects.len()]; thresholds.len()]; names.len()];
     let mut done = 0usize;
@@ -116,6 +121,11 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                     };
                     refuse_existing(&out, args.force)?;
                     let mut rig = rigs.get(object, session, args.seed)?;
+                    if done == 0
+                        && let Some(warning) = model.rate_warning_for(&[rig.rate_hz()])
+                    {
+                        eprintln!("warning: {warning}");
+                    }
                     let spec = ExploreSpec {
                         label: SessionLabel { object: object.clone(), session, seed: args.seed },
                         policy: policy.as_ref(),
@@ -124,6 +134,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                         cap: args.cap,
                         classes: model.classes.clone(),
                         model_blake3: hash.clone(),
+                        protocol: protocol.clone(),
                         writer,
                     };
                     let end = explore(rig.as_mut(), &spec, &log_model, &out)

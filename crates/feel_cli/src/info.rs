@@ -38,8 +38,24 @@ fn distinct_locations(recording: &Recording) -> usize {
     recording.contacts.iter().map(|c| c.location).collect::<BTreeSet<_>>().len()
 }
 
+/// A recorded session (not a live episode or an import) that stopped before
+/// its protocol's last contact: "incomplete: 12 of 30 contacts".
+fn incomplete(recording: &Recording) -> Option<String> {
+    let meta = &recording.meta;
+    let planned = meta.protocol.locations;
+    (live_of(recording).is_none() && meta.rig_kind != "import" && recording.contacts.len() < planned)
+        .then(|| format!("incomplete: {} of {planned} contacts", recording.contacts.len()))
+}
+
 /// "30 contacts at 30 of 30 locations".
 fn contacts_text(recording: &Recording) -> String {
+    if let Some(incomplete) = incomplete(recording) {
+        return format!(
+            "{incomplete}, at {} of {} locations",
+            distinct_locations(recording),
+            recording.meta.protocol.locations
+        );
+    }
     format!(
         "{} at {} of {} locations",
         plural(recording.contacts.len(), "contact", "contacts"),
@@ -97,12 +113,104 @@ fn live_text(recording: &Recording) -> Option<String> {
     ))
 }
 
+/// True for a path that is a rosbag2 bag rather than feel recordings: a
+/// folder with `metadata.yaml`, or a `.db3` file.
+fn is_bag(path: &std::path::Path) -> bool {
+    (path.is_dir() && path.join("metadata.yaml").is_file())
+        || path.extension().is_some_and(|e| e.eq_ignore_ascii_case("db3"))
+}
+
+/// `feel info` of an MCAP file or bag that is not a feel recording: what
+/// `ros2 bag info` prints, and a ready `feel import rosbag` command.
+fn bag_info(path: &std::path::Path, json_out: bool) -> Result<Value> {
+    let bag = feel_import::bag::Bag::open(path)?;
+    let summary = bag.summary()?;
+    let (first, last) = summary.span_nanos().unwrap_or((0, 0));
+    let messages: u64 = summary.topics.iter().map(|t| t.messages).sum();
+    let command = summary.import_command(path);
+    let rate = |t: &feel_import::bag::TopicSummary| {
+        t.span_nanos
+            .filter(|(a, b)| t.messages > 1 && b > a)
+            .map(|(a, b)| (t.messages - 1) as f64 / ((b - a) as f64 / 1e9))
+    };
+    if !json_out {
+        out!("{}: not a feel recording (no feel.session metadata): a rosbag2 bag", path.display());
+        out!(
+            "  storage    {}, {}, {}, {}",
+            bag.storage.name(),
+            match bag.compression {
+                feel_import::bag::Compression::None => "uncompressed",
+                feel_import::bag::Compression::File => "zstd per file",
+                feel_import::bag::Compression::Message => "zstd per message",
+            },
+            plural(bag.files.len(), "file", "files"),
+            size_text(summary.bytes)
+        );
+        out!(
+            "  duration   {:.2} s, {} to {}",
+            (last - first) as f64 / 1e9,
+            feel_log::utc_text(first),
+            feel_log::utc_text(last)
+        );
+        out!("  messages   {messages}");
+        out!("  topics");
+        for t in &summary.topics {
+            let noun = if t.messages == 1 { "message " } else { "messages" };
+            let rate = rate(t).map_or_else(|| "—".into(), |r| format!("{r:.1} Hz"));
+            out!("    {:22} {:34} {:>7} {noun}  {rate}", t.topic.name, t.topic.type_name, t.messages);
+            if let Some(joints) = &t.joints {
+                out!("      joints: {}", joints.join(", "));
+            }
+        }
+        for damage in &summary.damage {
+            out!("  problem    {damage}");
+        }
+        match &command {
+            Some(command) => {
+                out!("  to import it (check the joints and the yaw, name the object and session):");
+                out!("    {command}");
+            }
+            None => out!("  it has no sensor_msgs/msg/JointState topic for feel to import"),
+        }
+    }
+    Ok(json!({
+        "path": path.display().to_string(),
+        "bag": {
+            "storage": bag.storage.name(),
+            "files": bag.files.len(),
+            "bytes": summary.bytes,
+            "messages": messages,
+            "duration_nanos": last - first,
+            "start_utc": feel_log::utc_text(first),
+            "end_utc": feel_log::utc_text(last),
+        },
+        "topics": summary.topics.iter().map(|t| (t.topic.name.clone(), json!({
+            "type": t.topic.type_name,
+            "messages": t.messages,
+            "rate_hz": rate(t),
+            "joints": t.joints,
+        }))).collect::<serde_json::Map<_, _>>(),
+        "import_command": command,
+        "problems": summary.damage,
+    }))
+}
+
 pub fn run(args: InfoArgs) -> Result<Outcome> {
-    let files = expand_inputs(&args.files)?;
+    let (bags, given): (Vec<PathBuf>, Vec<PathBuf>) = args.files.iter().cloned().partition(|p| is_bag(p));
+    let mut reports = Vec::new();
+    for bag in &bags {
+        reports.push(bag_info(bag, args.json)?);
+    }
+    if given.is_empty() {
+        if args.json {
+            out!("{}", Value::Array(reports));
+        }
+        return Ok(Outcome::Ok);
+    }
+    let files = expand_inputs(&given)?;
     let long = args.long || files.len() == 1;
     let mut lossy = false;
     let mut failed = 0;
-    let mut reports = Vec::new();
     let (mut contacts, mut bytes, mut nanos, mut damaged) = (0usize, 0u64, 0u64, 0usize);
     for path in &files {
         match Recording::open(path) {
@@ -119,6 +227,10 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
                 } else {
                     print_line(&recording)?;
                 }
+            }
+            // Any other MCAP file (a lab's bag): what it holds instead.
+            Err(feel_log::LogError::NotFeel { .. }) if !is_damaged_feel(path) => {
+                reports.push(bag_info(path, args.json)?);
             }
             Err(error) => {
                 failed += 1;
@@ -146,6 +258,13 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
         bail!("{failed} of {} files could not be read", files.len());
     }
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
+}
+
+/// True if the file was written by feel (its header says so) but its
+/// session cannot be read: damage, not another kind of file.
+fn is_damaged_feel(path: &std::path::Path) -> bool {
+    let Ok(bytes) = std::fs::read(path) else { return false };
+    feel_log::scan::scan(&bytes, &mut |_| Ok(())).is_ok_and(|s| s.library == "feel")
 }
 
 /// One line per file, for folders.
@@ -190,6 +309,17 @@ fn print_text(recording: &Recording, matrices: bool) -> Result<()> {
         if file.damaged > 0 { format!(", {} damaged and skipped", file.damaged) } else { String::new() }
     );
     out!("  contacts   {}, {} samples each", contacts_text(recording), meta.protocol.samples_per_contact);
+    if meta.channels != feel_log::Channels::default() {
+        let columns: Vec<String> = feel_log::CHANNEL_NAMES
+            .iter()
+            .zip(&meta.channels.columns)
+            .map(|(name, c)| {
+                let scale = if c.scale == 1.0 { String::new() } else { format!(" × {}", c.scale) };
+                format!("{name} = {} {}{scale}", c.topic, c.joint)
+            })
+            .collect();
+        out!("  channels   {}", columns.join("; "));
+    }
     let first = recording.topics.values().map(|t| t.first_nanos).min().unwrap_or(0);
     let last = recording.topics.values().map(|t| t.last_nanos).max().unwrap_or(0);
     out!(

@@ -4,7 +4,6 @@ use anyhow::{Context as _, Result};
 use clap::Args;
 use feel_log::WriterOptions;
 use feel_record::{Pacing, RecordError, RecordOptions, SessionLabel, record_session};
-use feel_rig::OBJECT_NAMES;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::Outcome;
@@ -14,7 +13,8 @@ use crate::rig::{RigArgs, Rigs};
 pub struct RecordArgs {
     #[command(flatten)]
     rig: RigArgs,
-    /// Object on the base: triangle, cylinder, ball1, ball2, box1 or box2.
+    /// Object on the base: on the simulator triangle, cylinder, ball1, ball2, box1 or box2; on a
+    /// real rig (--rig ros2) any label of letters, digits, '_' and '-' (mug, bottle, …).
     #[arg(long)]
     object: String,
     /// Session number (selects the simulator's placement noise).
@@ -71,13 +71,8 @@ impl TfArgs {
 }
 
 pub fn run(args: RecordArgs) -> Result<Outcome> {
-    if !OBJECT_NAMES.contains(&args.object.as_str()) {
-        return Err(crate::usage(format!(
-            "unknown object '{}': expected one of {}",
-            args.object,
-            OBJECT_NAMES.join(", ")
-        )));
-    }
+    let mut rigs = Rigs::new(&args.rig)?;
+    rigs.check_object(&args.object)?;
     if !(args.speed.is_finite() && (1e-3..=1e6).contains(&args.speed)) {
         return Err(crate::usage(format!("--speed must be from 0.001 to 1000000, got {}", args.speed)));
     }
@@ -86,7 +81,6 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("{}: creating its folder {}", args.out.display(), parent.display()))?;
     }
-    let mut rigs = Rigs::new(&args.rig)?;
     if args.stamp_base != 0 && rigs.kind() != crate::rig::RigKind::Sim {
         return Err(crate::UsageError(
             "--stamp-base sets the simulator's clock; a real rig keeps its driver's stamps".into(),
@@ -102,12 +96,13 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
             crate::UsageError(format!("--stamp-base {} s is beyond what a ROS 2 time holds", args.stamp_base))
         })?;
     let tf_period_nanos = args.tf.period_nanos()?;
+    let protocol = rigs.protocol()?;
     let mut rig = rigs.get(&args.object, args.session, args.seed)?;
     let options = RecordOptions {
         writer: WriterOptions { compression_level: args.compression_level, tf_period_nanos },
         pacing: if args.realtime { Pacing::Realtime { speed: args.speed } } else { Pacing::Virtual },
         stamp_base_nanos,
-        ..RecordOptions::default()
+        protocol,
     };
     let label = SessionLabel { object: args.object.clone(), session: args.session, seed: args.seed };
     let bar = ProgressBar::new(options.protocol.locations as u64).with_style(

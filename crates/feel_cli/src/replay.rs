@@ -328,11 +328,17 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     let log_model = model.histograms.log_model();
     let exploration = args.perceive.options(dataset.locations);
     let (test, training, test_dataset) = if args.test_recordings.is_empty() {
+        if let Some(warning) = model.rate_warning(&dataset, |s| model.split.is_test(s.session)) {
+            eprintln!("warning: {warning}");
+        }
         let (test, training) =
             likelihoods(&model, &log_model, &dataset, &exploration).map_err(anyhow::Error::msg)?;
         (test, training, None)
     } else {
         let test_dataset = Dataset::load(&expand_inputs(&args.test_recordings)?)?;
+        if let Some(warning) = model.rate_warning(&test_dataset, |_| true) {
+            eprintln!("warning: {warning}");
+        }
         let scoring = feel_replay::Scoring::for_options(&exploration);
         let test = feel_replay::test_set(&model, &log_model, &test_dataset, scoring, true)
             .map_err(anyhow::Error::msg)?;
@@ -383,6 +389,11 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
         "exploration": options_json(&options.exploration),
         "draws": options.draws.name(),
         "classes": model.classes,
+        "protocol": {
+            "locations": dataset.locations,
+            "location_step_deg": dataset.location_step_deg,
+            "samples_per_contact": dataset.samples_per_contact,
+        },
         "recordings": dataset.sessions.iter().map(|s| json!({
             "path": crate::output::shown_path(&s.path),
             "blake3": s.blake3,

@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use feel_rig::{OBJECT_NAMES, Rig};
+use feel_rig::{OBJECT_NAMES, Protocol, Rig};
 use feel_ros2::config::RigConfig;
 use feel_ros2::node::ZenohOptions;
 use feel_ros2::rig::Ros2Rig;
@@ -127,6 +127,32 @@ impl Rigs {
 
     pub fn kind(&self) -> RigKind {
         self.args.rig
+    }
+
+    /// Checks an object label: the simulator has its six objects; a real rig
+    /// records any label that can name a class and a file.
+    pub fn check_object(&self, object: &str) -> Result<()> {
+        match self.args.rig {
+            RigKind::Sim if !OBJECT_NAMES.contains(&object) => Err(UsageError(format!(
+                "unknown object '{object}': the simulator has {}; a real rig (--rig ros2) records any label",
+                OBJECT_NAMES.join(", ")
+            ))
+            .into()),
+            RigKind::Ros2 if !feel_log::valid_label(object) => Err(UsageError(format!(
+                "object label '{object}' is not 1–64 letters, digits, '_' or '-' starting with a letter or digit"
+            ))
+            .into()),
+            _ => Ok(()),
+        }
+    }
+
+    /// The protocol the rig runs: the paper's on the simulator, the rig
+    /// file's `[protocol]` on a real rig.
+    pub fn protocol(&self) -> Result<Protocol> {
+        match self.args.rig {
+            RigKind::Sim => Ok(Protocol::default()),
+            RigKind::Ros2 => Ok(self.args.zenoh.resolve()?.0.protocol()),
+        }
     }
 
     /// The rig for `object`'s session `session`.

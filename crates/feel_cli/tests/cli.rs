@@ -949,10 +949,7 @@ fn rosbag_import_names_what_is_missing() {
     let output = import(&["--object", "box1", "--session", "7", "--joints", "f1=knuckle,f2=b,f3=c,spread=d"]);
     assert_eq!(output.status.code(), Some(1));
     let err = text(&output.stderr);
-    assert!(
-        err.contains("topic /hand/joint_states: no joint 'knuckle' in the message stamped 0.000000000 s"),
-        "{err}"
-    );
+    assert!(err.contains("topic /hand/joint_states: no joint 'knuckle' in its messages"), "{err}");
     assert!(err.contains("bh_j12_joint"), "the joints it has are listed: {err}");
     // Usage: exit 2.
     for bad in [
@@ -988,22 +985,26 @@ struct Served(std::process::Child, String);
 
 impl Served {
     fn start(object: &str, session: u32) -> Served {
+        Served::with_rig_file(object, session, None)
+    }
+
+    fn with_rig_file(object: &str, session: u32, rig: Option<&Path>) -> Served {
         let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-        let child = feel()
-            .args([
-                "rig",
-                "serve",
-                "--object",
-                object,
-                "--session",
-                &session.to_string(),
-                "--zenoh-listen",
-                &endpoint,
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let mut command = feel();
+        command.args([
+            "rig",
+            "serve",
+            "--object",
+            object,
+            "--session",
+            &session.to_string(),
+            "--zenoh-listen",
+            &endpoint,
+        ]);
+        if let Some(rig) = rig {
+            command.arg("--rig-config").arg(rig);
+        }
+        let child = command.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
         Served(child, endpoint)
     }
 }
@@ -1074,6 +1075,89 @@ fn ros2_rig_records_against_the_served_simulator() {
 }
 
 #[test]
+fn a_real_rig_records_any_object_under_the_rig_files_names_and_protocol() {
+    // A lab's rig file: its own table joint names and its own protocol.
+    let rig = scratch("lab-rig.toml");
+    std::fs::write(
+        &rig,
+        "[table]\njoints = [\"x\", \"y\", \"z\", \"yaw\"]\n\n[protocol]\nlocations = 10\nlocation_step_deg = 36.0\nsamples_per_contact = 20\n",
+    )
+    .unwrap();
+    let rig_args = |command: &mut Command, served: &Served| {
+        command.args(["--rig", "ros2", "--rig-config"]).arg(&rig).args(["--zenoh-connect", &served.1]);
+    };
+    let data = scratch("lab-world");
+    // The simulator has its six objects; a real rig records any label.
+    let output =
+        run(feel().args(["record", "--object", "mug", "--session", "1", "--out"]).arg(data.join("x.mcap")));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the simulator has") && err.contains("a real rig (--rig ros2) records any label"),
+        "{err}"
+    );
+    for (label, object) in [("mug", "box1"), ("cup", "ball1")] {
+        for session in [1, 2] {
+            let served = Served::with_rig_file(object, session, Some(&rig));
+            let out = data.join(label).join(format!("session-{session:02}.mcap"));
+            let mut command = feel();
+            command.arg("record");
+            rig_args(&mut command, &served);
+            let output =
+                run(command.args(["--object", label, "--session", &session.to_string(), "--out"]).arg(&out));
+            assert!(output.status.success(), "{}", text(&output.stderr));
+            let recording = Recording::open(&out).unwrap();
+            assert!(recording.problems.is_empty(), "{:?}", recording.problems);
+            assert_eq!(recording.meta.object, label);
+            assert_eq!(recording.meta.protocol.locations, 10);
+            assert_eq!(recording.meta.protocol.samples_per_contact, 20);
+            assert_eq!(recording.contacts.len(), 10);
+            for contact in &recording.contacts {
+                assert_eq!(contact.matrix.len(), 20);
+                assert!((contact.matrix[0][4] - (contact.location as f64 * 36f64).to_radians()).abs() < 0.01);
+            }
+        }
+    }
+    let model = scratch("lab-world.feel");
+    let output = run(feel().arg("train").arg(&data).args(["--train-sessions", "1", "--out"]).arg(&model));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    // The model's protocol is the lab's: the simulator's paper protocol is refused, naming both.
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args(["--object", "cup", "--policy", "novelty", "--out"])
+        .arg(scratch("lab-world-sim.mcap")));
+    let err = text(&output.stderr);
+    assert!(!output.status.success(), "{err}");
+    assert!(err.contains("10 locations 36° apart") && err.contains("30 locations 12° apart"), "{err}");
+    // Live on the lab's rig, and verified afterwards.
+    let served = Served::with_rig_file("box1", 3, Some(&rig));
+    let live = scratch("lab-world-live.mcap");
+    let mut command = feel();
+    command.arg("explore");
+    rig_args(&mut command, &served);
+    let output = run(command
+        .arg("--model")
+        .arg(&model)
+        .args(["--object", "mug", "--policy", "novelty", "--threshold", "0.9", "--out"])
+        .arg(&live));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let explored = Recording::open(&live).unwrap();
+    assert_eq!((explored.meta.object.as_str(), explored.meta.protocol.locations), ("mug", 10));
+    assert!(explored.decisions.last().is_some_and(|d| d.done));
+    let output = run(feel().args(["replay", "--model"]).arg(&model).arg("--verify").arg(&live));
+    assert!(output.status.success(), "{}{}", text(&output.stdout), text(&output.stderr));
+    // classify names a class without test contacts instead of a 0.0 % error.
+    let output = run(feel().arg("classify").arg(&model).arg(data.join("mug")));
+    let shown = text(&output.stdout);
+    assert!(output.status.success(), "{shown}{}", text(&output.stderr));
+    assert!(
+        shown.lines().any(|l| l.trim_start().starts_with("cup") && l.contains("no test contacts")),
+        "{shown}"
+    );
+}
+
+#[test]
 fn ros2_rig_faults_are_clear_and_keep_what_was_recorded() {
     // The driver stops publishing part way: the completed contacts stay, exit 3.
     let mut served = Served::start("ball1", 2);
@@ -1116,6 +1200,9 @@ fn ros2_rig_faults_are_clear_and_keep_what_was_recorded() {
     let err = text(&output.stderr);
     assert_eq!(output.status.code(), Some(1), "{err}");
     assert!(err.contains("not 'knuckle_1' that the rig file names") && err.contains("bh_j12_joint"), "{err}");
+    assert_eq!(err.matches("not 'knuckle_1'").count(), 1, "said once: {err}");
+    // Not one contact completed: no file is left to look like a session.
+    assert!(err.contains("no file was left") && !scratch("never-ros2.mcap").exists(), "{err}");
     assert_no_panic(&output);
     // A threshold no finger reaches: every finger closes to its travel limit.
     let rig = scratch("never-touches.toml");

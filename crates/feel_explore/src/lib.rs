@@ -64,6 +64,8 @@ pub struct ExploreSpec<'a> {
     pub classes: Vec<String>,
     /// BLAKE3 of the model file, recorded so verification can check it.
     pub model_blake3: String,
+    /// The protocol the rig runs (the model's).
+    pub protocol: Protocol,
     /// How the file is written (`/tf` rate, compression).
     pub writer: WriterOptions,
 }
@@ -178,7 +180,7 @@ pub fn explore(
     model: &LogModel,
     out: &Path,
 ) -> Result<EpisodeEnd, ExploreError> {
-    let protocol = Protocol::default();
+    let protocol = spec.protocol.clone();
     let mut meta = session_meta(rig, &spec.label, &protocol);
     meta.extra = BTreeMap::from([
         ("explore.policy".to_owned(), spec.policy.name().to_owned()),
@@ -438,6 +440,7 @@ mod tests {
             cap: 100,
             classes: classes.clone(),
             model_blake3: "ab".repeat(32),
+            protocol: Protocol::default(),
             writer: WriterOptions::default(),
         };
         let end = explore(&mut rig, &spec, &model, &path).unwrap();

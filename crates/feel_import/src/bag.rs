@@ -212,6 +212,104 @@ impl Bag {
     }
 }
 
+/// One topic of a bag, as `ros2 bag info` lists it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopicSummary {
+    /// The topic.
+    pub topic: BagTopic,
+    /// Messages.
+    pub messages: u64,
+    /// First and last receive time, ns.
+    pub span_nanos: Option<(u64, u64)>,
+    /// For a `sensor_msgs/msg/JointState` topic, the joint names of its first message.
+    pub joints: Option<Vec<String>>,
+}
+
+/// What a bag holds, read once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BagSummary {
+    /// Total size of the storage files, bytes.
+    pub bytes: u64,
+    /// Every topic, by name.
+    pub topics: Vec<TopicSummary>,
+    /// Parts that could not be read.
+    pub damage: Vec<String>,
+}
+
+impl BagSummary {
+    /// First and last receive time over all topics, ns.
+    pub fn span_nanos(&self) -> Option<(u64, u64)> {
+        let spans = self.topics.iter().filter_map(|t| t.span_nanos);
+        spans.reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+    }
+
+    /// A `feel import rosbag` command for this bag, from the joint-state
+    /// topics and the joint names it has (a starting point to check).
+    pub fn import_command(&self, bag: &Path) -> Option<String> {
+        let joint_topics: Vec<(&str, &[String])> = self
+            .topics
+            .iter()
+            .filter_map(|t| t.joints.as_deref().map(|j| (t.topic.name.as_str(), j)))
+            .filter(|(_, j)| !j.is_empty())
+            .collect();
+        // The hand: the topic with the most joints (fingers and spread).
+        let (hand, joints) = *joint_topics.iter().max_by_key(|(t, j)| (j.len(), std::cmp::Reverse(*t)))?;
+        let find = |wanted: &[&str]| joints.iter().find(|j| wanted.iter().any(|w| j.contains(w))).cloned();
+        let bh8 = [("f1", "j12"), ("f2", "j22"), ("f3", "j32"), ("spread", "j11")];
+        let mut picked: Vec<(String, String)> = Vec::new();
+        for (i, (channel, bh8_name)) in bh8.iter().enumerate() {
+            let name = find(&[bh8_name]).or_else(|| joints.get(i).cloned())?;
+            picked.push(((*channel).to_owned(), name));
+        }
+        let yaw = joint_topics
+            .iter()
+            .find_map(|(t, j)| {
+                j.iter().find(|n| n.to_lowercase().contains("yaw")).map(|n| format!("{t}:{n}"))
+            })
+            .unwrap_or_else(|| "TOPIC:JOINT".into());
+        let joints = picked.iter().map(|(c, n)| format!("{c}={n}")).collect::<Vec<_>>().join(",");
+        Some(format!(
+            "feel import rosbag {} --out imported/ --object OBJECT --session 1 --hand-topic {hand} --joints {joints} --yaw {yaw}",
+            bag.display()
+        ))
+    }
+}
+
+impl Bag {
+    /// Every topic with its message count and time span, and each joint-state
+    /// topic's joint names.
+    pub fn summary(&self) -> Result<BagSummary, ImportError> {
+        let topics = self.topics()?;
+        let mut summary: Vec<TopicSummary> = topics
+            .into_iter()
+            .map(|topic| TopicSummary { topic, messages: 0, span_nanos: None, joints: None })
+            .collect();
+        let names: Vec<String> = summary.iter().map(|t| t.topic.name.clone()).collect();
+        let wanted: Vec<&str> = names.iter().map(String::as_str).collect();
+        let report = self.read(&wanted, &mut |message| {
+            let Some(t) = summary.iter_mut().find(|t| t.topic.name == message.topic.name) else {
+                return Ok(());
+            };
+            t.messages += 1;
+            let r = message.receive_nanos;
+            t.span_nanos = Some(t.span_nanos.map_or((r, r), |(a, b)| (a.min(r), b.max(r))));
+            if t.joints.is_none() && message.topic.type_name == feel_log::JOINT_STATE_TYPE {
+                t.joints = feel_log::cdr_read::JointStateView::read(message.data)
+                    .ok()
+                    .map(|s| s.names.iter().map(str::to_owned).collect());
+            }
+            Ok(())
+        })?;
+        let mut bytes = 0;
+        for file in &self.files {
+            bytes += std::fs::metadata(file)
+                .map_err(|source| ImportError::Io { path: file.clone(), source })?
+                .len();
+        }
+        Ok(BagSummary { bytes, topics: summary, damage: report.damage })
+    }
+}
+
 /// A storage file's bytes, decompressed if the bag compresses whole files.
 fn inflate_file(file: &Path, bytes: Vec<u8>, compression: Compression) -> Result<Vec<u8>, ImportError> {
     if compression != Compression::File {

@@ -26,6 +26,8 @@ pub struct SessionData {
     pub rig_kind: String,
     /// The rig's parameters, as recorded.
     pub rig_params: std::collections::BTreeMap<String, String>,
+    /// Its joint-state rate, Hz.
+    pub rate_hz: u32,
     /// Complete contacts: (contact index, location, matrix).
     pub contacts: Vec<(u32, usize, Vec<[f64; CHANNELS]>)>,
 }
@@ -39,6 +41,8 @@ pub struct Dataset {
     pub locations: usize,
     /// Samples per contact.
     pub samples_per_contact: usize,
+    /// Wrist yaw between locations, degrees.
+    pub location_step_deg: f64,
     /// Sessions, sorted by (class, session, path).
     pub sessions: Vec<SessionData>,
 }
@@ -51,7 +55,21 @@ fn class_order(names: &BTreeSet<String>) -> Vec<String> {
     classes
 }
 
+/// Two location steps are the same protocol (as written in metadata, to
+/// rounding).
+pub fn same_step(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+}
+
 impl Dataset {
+    /// The distinct joint-state rates of the sessions that `keep` selects, Hz.
+    pub fn rates_hz(&self, keep: impl Fn(&SessionData) -> bool) -> Vec<u32> {
+        let mut rates: Vec<u32> = self.sessions.iter().filter(|s| keep(s)).map(|s| s.rate_hz).collect();
+        rates.sort_unstable();
+        rates.dedup();
+        rates
+    }
+
     /// Reads every file. All must share one protocol.
     pub fn load(files: &[PathBuf]) -> Result<Dataset, ModelError> {
         use rayon::prelude::*;
@@ -61,7 +79,7 @@ impl Dataset {
         let read: Vec<Result<(Recording, String), ModelError>> =
             files.par_iter().map(|path| Ok(crate::open_recording(path)?)).collect();
         let mut sessions = Vec::new();
-        let mut protocol: Option<(usize, usize, PathBuf)> = None;
+        let mut protocol: Option<(usize, usize, f64, PathBuf)> = None;
         let mut seen: std::collections::BTreeMap<String, PathBuf> = std::collections::BTreeMap::new();
         for (path, read) in files.iter().zip(read) {
             let (recording, blake3) = read?;
@@ -83,14 +101,16 @@ impl Dataset {
                     c.location
                 )));
             }
-            let this = (recording.meta.protocol.locations, recording.meta.protocol.samples_per_contact);
+            let p = &recording.meta.protocol;
+            let this = (p.locations, p.samples_per_contact, p.location_step_deg);
             match &protocol {
-                None => protocol = Some((this.0, this.1, path.clone())),
-                Some((l, s, first)) if (*l, *s) != this => {
+                None => protocol = Some((this.0, this.1, this.2, path.clone())),
+                Some((l, s, step, first)) if (*l, *s) != (this.0, this.1) || !same_step(*step, this.2) => {
                     return Err(ModelError::Mismatch(format!(
-                        "{}: {} locations × {} samples per contact, but {} has {l} × {s}",
+                        "{}: {} locations {}° apart × {} samples per contact, but {} has {l} locations {step}° apart × {s}",
                         path.display(),
                         this.0,
+                        this.2,
                         this.1,
                         first.display()
                     )));
@@ -105,6 +125,7 @@ impl Dataset {
                 problems: recording.problems.clone(),
                 rig_kind: recording.meta.rig_kind.clone(),
                 rig_params: recording.meta.rig_params.clone(),
+                rate_hz: recording.meta.rate_hz,
                 contacts: recording
                     .contacts
                     .into_iter()
@@ -112,7 +133,7 @@ impl Dataset {
                     .collect(),
             });
         }
-        let Some((locations, samples_per_contact, _)) = protocol else {
+        let Some((locations, samples_per_contact, location_step_deg, _)) = protocol else {
             return Err(ModelError::Mismatch("no recordings given".into()));
         };
         let names: BTreeSet<String> = sessions.iter().map(|s| s.object.clone()).collect();
@@ -121,7 +142,7 @@ impl Dataset {
             let class = |s: &SessionData| classes.iter().position(|c| *c == s.object);
             (class(a), a.session, &a.path).cmp(&(class(b), b.session, &b.path))
         });
-        Ok(Dataset { classes, locations, samples_per_contact, sessions })
+        Ok(Dataset { classes, locations, samples_per_contact, location_step_deg, sessions })
     }
 
     /// Class index of a session's object.

@@ -11,9 +11,10 @@ use crate::{Dataset, ModelError, Split};
 
 /// First bytes of every model file.
 pub const MAGIC: &[u8; 8] = b"FEELMODL";
-/// Version of the model file format; other versions are refused. Version 2
-/// added the BLAKE3 of the body after the version.
-pub const FORMAT_VERSION: u32 = 2;
+/// Version of the model file format. Version 2 added the BLAKE3 of the body
+/// after the version; version 3 the location step and the training data's
+/// joint-state rates. Version 2 files still load.
+pub const FORMAT_VERSION: u32 = 3;
 
 /// A recording given to `feel train`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -47,6 +48,22 @@ pub struct ModelFile {
     pub inputs: Vec<TrainingInput>,
     /// The histograms, with their options and bin edges.
     pub histograms: Histograms,
+    /// Wrist yaw between locations of the recordings, degrees.
+    pub location_step_deg: f64,
+    /// The joint-state rates of the training sessions, Hz (empty in a
+    /// version 2 file, which did not record them).
+    pub training_rates_hz: Vec<u32>,
+}
+
+/// The body of a version 2 file.
+#[derive(Deserialize)]
+struct ModelFileV2 {
+    feel_version: String,
+    classes: Vec<String>,
+    samples_per_contact: usize,
+    split: Split,
+    inputs: Vec<TrainingInput>,
+    histograms: Histograms,
 }
 
 impl ModelFile {
@@ -102,6 +119,8 @@ impl ModelFile {
             split: split.clone(),
             inputs,
             histograms,
+            location_step_deg: dataset.location_step_deg,
+            training_rates_hz: dataset.rates_hz(|s| split.train.contains(&s.session)),
         })
     }
 
@@ -132,9 +151,9 @@ impl ModelFile {
         let mut version = [0u8; 4];
         version.copy_from_slice(&bytes[MAGIC.len()..MAGIC.len() + 4]);
         let version = u32::from_le_bytes(version);
-        if version != FORMAT_VERSION {
+        if !(2..=FORMAT_VERSION).contains(&version) {
             return Err(bad(format!(
-                "model format version {version}; this feel reads version {FORMAT_VERSION} (retrain with this feel)"
+                "model format version {version}; this feel reads versions 2 to {FORMAT_VERSION} (retrain with this feel)"
             )));
         }
         let rest = &bytes[MAGIC.len() + 4..];
@@ -145,8 +164,24 @@ impl ModelFile {
         if blake3::hash(body).as_bytes() != saved {
             return Err(bad("model file is damaged: its checksum does not match its contents".into()));
         }
-        let model: ModelFile =
-            postcard::from_bytes(body).map_err(|e| bad(format!("model file is damaged: {e}")))?;
+        let damaged = |e: postcard::Error| bad(format!("model file is damaged: {e}"));
+        let model: ModelFile = if version == 2 {
+            let v2: ModelFileV2 = postcard::from_bytes(body).map_err(damaged)?;
+            // Version 2 did not record the step: its locations went round the object.
+            let location_step_deg = 360.0 / v2.histograms.locations.max(1) as f64;
+            ModelFile {
+                feel_version: v2.feel_version,
+                classes: v2.classes,
+                samples_per_contact: v2.samples_per_contact,
+                split: v2.split,
+                inputs: v2.inputs,
+                histograms: v2.histograms,
+                location_step_deg,
+                training_rates_hz: Vec::new(),
+            }
+        } else {
+            postcard::from_bytes(body).map_err(damaged)?
+        };
         model.validate().map_err(|reason| bad(format!("model file is inconsistent: {reason}")))?;
         Ok(model)
     }
@@ -165,6 +200,9 @@ impl ModelFile {
             if self.classes[..i].contains(class) {
                 return Err(format!("class '{class}' is named twice"));
             }
+        }
+        if !(self.location_step_deg.is_finite() && self.location_step_deg > 0.0) {
+            return Err(format!("a location step of {}°", self.location_step_deg));
         }
         if self.samples_per_contact == 0 || self.samples_per_contact > 100_000 {
             return Err(format!("{} samples per contact", self.samples_per_contact));
@@ -189,6 +227,52 @@ impl ModelFile {
         ModelFile::from_bytes(path, &bytes)
     }
 
+    /// Checks a rig's protocol is the model's: locations, their step and
+    /// samples per contact; the error names both.
+    pub fn check_protocol(&self, protocol: &feel_rig::Protocol) -> Result<(), ModelError> {
+        let ours = (self.histograms.locations, self.samples_per_contact);
+        if ours != (protocol.locations, protocol.samples_per_contact)
+            || !crate::dataset::same_step(self.location_step_deg, protocol.location_step_deg)
+        {
+            return Err(ModelError::Mismatch(format!(
+                "the model's protocol is {} locations {}° apart with {} samples per contact; the rig's is {} locations {}° apart with {}",
+                ours.0,
+                self.location_step_deg,
+                ours.1,
+                protocol.locations,
+                protocol.location_step_deg,
+                protocol.samples_per_contact
+            )));
+        }
+        Ok(())
+    }
+
+    /// A warning when test recordings come at a joint-state rate the model
+    /// was not trained at (their hold windows then span other times).
+    pub fn rate_warning(
+        &self,
+        dataset: &Dataset,
+        keep: impl Fn(&crate::SessionData) -> bool,
+    ) -> Option<String> {
+        self.rate_warning_for(&dataset.rates_hz(keep))
+    }
+
+    /// [`ModelFile::rate_warning`] for test data at `rates` Hz.
+    pub fn rate_warning_for(&self, rates: &[u32]) -> Option<String> {
+        let other: Vec<String> =
+            rates.iter().filter(|r| !self.training_rates_hz.contains(r)).map(|r| format!("{r} Hz")).collect();
+        if self.training_rates_hz.is_empty() || other.is_empty() {
+            return None;
+        }
+        let trained: Vec<String> = self.training_rates_hz.iter().map(|r| format!("{r} Hz")).collect();
+        Some(format!(
+            "the model was trained on joint states at {}; these recordings come at {}: a hold of {} samples spans another time, and the likelihoods may not carry over",
+            trained.join(", "),
+            other.join(", "),
+            self.samples_per_contact
+        ))
+    }
+
     /// Checks recordings can be scored by this model: same number of
     /// locations and samples per contact, objects among its classes.
     pub fn check_fits(&self, dataset: &Dataset) -> Result<(), ModelError> {
@@ -202,6 +286,12 @@ impl ModelFile {
             return Err(ModelError::Mismatch(format!(
                 "the model was trained on {} samples per contact, the recordings have {}",
                 self.samples_per_contact, dataset.samples_per_contact
+            )));
+        }
+        if !crate::dataset::same_step(dataset.location_step_deg, self.location_step_deg) {
+            return Err(ModelError::Mismatch(format!(
+                "the model's locations are {}° apart, the recordings' {}°",
+                self.location_step_deg, dataset.location_step_deg
             )));
         }
         for session in &dataset.sessions {

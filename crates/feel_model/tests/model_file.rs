@@ -204,3 +204,38 @@ fn options_beyond_their_bounds_are_refused() {
         assert!(options.validate().is_err(), "{options:?}");
     }
 }
+
+#[test]
+fn a_version_2_file_still_loads_and_a_model_records_its_protocol_and_rates() {
+    let model = trained();
+    assert_eq!((model.location_step_deg, model.training_rates_hz.clone()), (12.0, vec![50]));
+    assert!(model.check_protocol(&Protocol::default()).is_ok());
+    let other = Protocol { location_step_deg: 10.0, ..Protocol::default() };
+    let err = model.check_protocol(&other).unwrap_err().to_string();
+    assert!(err.contains("30 locations 12° apart") && err.contains("30 locations 10° apart"), "{err}");
+    // The same data at another rate is warned about; at its own, not.
+    let dataset = Dataset::load(recordings()).unwrap();
+    assert_eq!(model.rate_warning(&dataset, |_| true), None);
+    let warning = model.rate_warning_for(&[100]).unwrap();
+    assert!(warning.contains("trained on joint states at 50 Hz") && warning.contains("100 Hz"), "{warning}");
+    // Version 2: the same body without the step and the rates (postcard
+    // encodes a struct as its fields in order, as this tuple does).
+    let body = postcard::to_stdvec(&(
+        &model.feel_version,
+        &model.classes,
+        &model.samples_per_contact,
+        &model.split,
+        &model.inputs,
+        &model.histograms,
+    ))
+    .unwrap();
+    let mut bytes = MAGIC.to_vec();
+    bytes.extend(2u32.to_le_bytes());
+    bytes.extend(blake3::hash(&body).as_bytes());
+    bytes.extend(body);
+    let old = ModelFile::from_bytes(Path::new("old.feel"), &bytes).unwrap();
+    assert_eq!(old.histograms, model.histograms);
+    assert_eq!((old.location_step_deg, old.training_rates_hz.len()), (12.0, 0));
+    assert_eq!(old.rate_warning_for(&[100]), None, "an old model does not know its rate");
+    assert_eq!(FORMAT_VERSION, 3);
+}

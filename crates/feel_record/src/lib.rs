@@ -95,9 +95,15 @@ pub enum RecordError {
     /// The rig failed before the session started.
     #[error("rig: {0}")]
     Rig(#[from] RigError),
-    /// The rig failed during a contact; completed contacts are in the file.
+    /// The rig failed during a contact; completed contacts are in the file
+    /// (and with none completed, no file is left).
     #[error(
-        "{path}: contact {contact} (location {location}) failed: {source}; the file keeps the {contact} contacts completed before it"
+        "{path}: contact {contact} (location {location}) failed: {cause}; {}",
+        if *contact == 0 {
+            "no contact was completed, so no file was left".to_owned()
+        } else {
+            format!("the file keeps the {contact} contacts completed before it")
+        }
     )]
     ContactFailed {
         /// The file.
@@ -106,8 +112,8 @@ pub enum RecordError {
         contact: usize,
         /// Its location.
         location: usize,
-        /// The rig's error.
-        source: RigError,
+        /// The rig's error (in the message, not a separate cause, so it is said once).
+        cause: RigError,
     },
 }
 
@@ -161,14 +167,18 @@ pub fn record_session(
     for location in 0..total {
         let mut run = match perform_contact(rig, &options.protocol, location) {
             Ok(run) => run,
-            Err(source) => {
-                // Keep what was recorded: close the file properly first.
+            Err(cause) => {
+                // Keep what was recorded: close the file properly first. A
+                // file without a single contact holds nothing worth keeping.
                 writer.finish()?;
+                if location == 0 {
+                    std::fs::remove_file(out).map_err(|source| LogError::Io { path: out.into(), source })?;
+                }
                 return Err(RecordError::ContactFailed {
                     path: out.into(),
                     contact: location,
                     location,
-                    source,
+                    cause,
                 });
             }
         };

@@ -72,6 +72,10 @@ pub struct LiveEpisode {
     pub rig_kind: String,
     /// Locations of the session's protocol.
     pub locations: usize,
+    /// Wrist yaw between them, degrees.
+    pub location_step_deg: f64,
+    /// Samples per contact.
+    pub samples_per_contact: usize,
     /// feel version that recorded it.
     pub feel_version: String,
 }
@@ -366,6 +370,8 @@ fn read_live(path: &Path) -> Result<Vec<LiveEpisode>, ReportError> {
             capped: false,
             rig_kind: meta.rig_kind.clone(),
             locations: meta.protocol.locations,
+            location_step_deg: meta.protocol.location_step_deg,
+            samples_per_contact: meta.protocol.samples_per_contact,
             feel_version: meta.feel_version.clone(),
         });
         if d.step as usize != episode.steps.len() + 1 {

@@ -229,10 +229,21 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
     )));
 
     let rigs = rig_statement(inputs);
-    blocks.push(Block::Heading(2, "Beside the paper".into()));
-    blocks.push(Block::Text(rigs.clone()));
-    comparison(&all, &mut blocks);
-    match inputs.studies.first() {
+    let paper_world = paper_world(inputs, &classes);
+    if paper_world {
+        blocks.push(Block::Heading(2, "Beside the paper".into()));
+        blocks.push(Block::Text(rigs.clone()));
+        comparison(&all, &mut blocks);
+    } else {
+        blocks.push(Block::Heading(2, "No published reference".into()));
+        blocks.push(Block::Text(format!(
+            "The paper's numbers are for its six objects ({}) explored at 30 locations 12° apart with 50 samples per contact; these results are for {} on {}. There is no published reference for them: the tables and figures below are judged on their own, and no paper values are shown.",
+            feel_rig::OBJECT_NAMES.join(", "),
+            classes.join(", "),
+            protocol_statement(inputs)
+        )));
+    }
+    match inputs.studies.first().filter(|_| paper_world) {
         Some(study) => {
             let mut charts = Vec::new();
             for (stem, caption, chart) in study::charts(study) {
@@ -240,9 +251,10 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
             }
             blocks.extend(study::why_section(study, &rigs, charts));
         }
-        None => blocks.push(Block::Text(
+        None if paper_world => blocks.push(Block::Text(
             "Why ours differ from the paper's: give the report a study folder (feel study; cargo xtask reproduce writes one) for the evidence: readings, draws, placement regimes and diagnostics.".into(),
         )),
+        None => {}
     }
 
     for mode in [Mode::Offline, Mode::Live] {
@@ -259,6 +271,7 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
         let paper_thresholds: &[f64] = if mode == Mode::Live { &[0.0, 0.5, 0.99] } else { &[0.99] };
         let paper_points: Vec<(usize, f64, f64)> = series
             .iter()
+            .filter(|_| paper_world)
             .flat_map(|s| {
                 paper_thresholds.iter().filter_map(move |&b| {
                     let (e, _) = paper(mode, &s.key.policy, b)?;
@@ -271,7 +284,8 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
             curves.push((
                 "error_vs_threshold",
                 format!(
-                    "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (shaded); the paper's values at β = 0.99 as hollow circles."
+                    "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (shaded){}.",
+                    if paper_world { "; the paper's values at β = 0.99 as hollow circles" } else { "" }
                 ),
                 plot::Curves {
                     title: format!("Error vs belief threshold ({title})"),
@@ -327,7 +341,10 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
             };
             blocks.push(figures.add(
                 format!("{slug}_error_bars"),
-                "Error of the real-time sessions at each belief threshold (paper Fig. 6A): mean over objects (bars), the 95 % interval of the pooled error (whiskers), the paper's values (hollow circles).".to_owned(),
+                format!(
+                    "Error of the real-time sessions at each belief threshold (paper Fig. 6A): mean over objects (bars), the 95 % interval of the pooled error (whiskers){}.",
+                    if paper_world { ", the paper's values (hollow circles)" } else { "" }
+                ),
                 plot::bars(&error_bars),
             )?);
             let contact_bars = plot::Bars {
@@ -496,6 +513,61 @@ fn rig_statement(inputs: &Inputs) -> String {
         ),
         _ => format!("Inputs by rig (recordings or sessions): {list}; {paper}."),
     }
+}
+
+/// The paper's protocol: 30 locations 12° apart, 50 samples per contact.
+fn paper_protocol(locations: usize, step_deg: f64, samples: usize) -> bool {
+    let p = feel_rig_protocol();
+    (locations, samples) == (p.0, p.2) && (step_deg - p.1).abs() < 1e-9
+}
+
+fn feel_rig_protocol() -> (usize, f64, usize) {
+    let p = feel_rig::Protocol::default();
+    (p.locations, p.location_step_deg, p.samples_per_contact)
+}
+
+/// The protocols of the inputs, in words.
+fn protocol_statement(inputs: &Inputs) -> String {
+    let mut seen: Vec<String> = Vec::new();
+    for (l, step, s) in input_protocols(inputs) {
+        let text = format!("{l} locations {step}° apart with {s} samples per contact");
+        if !seen.contains(&text) {
+            seen.push(text);
+        }
+    }
+    if seen.is_empty() { "an unrecorded protocol".into() } else { seen.join("; ") }
+}
+
+/// Each input's protocol (locations, step, samples); results folders written
+/// before run.json recorded it are the paper's.
+fn input_protocols(inputs: &Inputs) -> Vec<(usize, f64, usize)> {
+    let default = feel_rig_protocol();
+    let mut out = Vec::new();
+    for run in &inputs.offline {
+        let p = &run.run["protocol"];
+        out.push(
+            match (
+                p["locations"].as_u64(),
+                p["location_step_deg"].as_f64(),
+                p["samples_per_contact"].as_u64(),
+            ) {
+                (Some(l), Some(step), Some(s)) => (l as usize, step, s as usize),
+                _ => default,
+            },
+        );
+    }
+    for e in &inputs.live {
+        out.push((e.locations, e.location_step_deg, e.samples_per_contact));
+    }
+    out
+}
+
+/// True when the results are comparable with the paper's: its six objects,
+/// its protocol.
+fn paper_world(inputs: &Inputs, classes: &[String]) -> bool {
+    let six = classes.len() == feel_rig::OBJECT_NAMES.len()
+        && feel_rig::OBJECT_NAMES.iter().all(|o| classes.iter().any(|c| c == o));
+    six && input_protocols(inputs).into_iter().all(|(l, step, s)| paper_protocol(l, step, s))
 }
 
 fn capitalise(text: &str) -> String {

@@ -6,6 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use feel_rig::Protocol;
 use serde::Deserialize;
 
 use crate::Ros2Error;
@@ -138,6 +139,31 @@ pub struct ZenohConfig {
     pub domain_id: Option<u32>,
 }
 
+/// The exploration protocol the rig runs (the paper's 30 locations 12°
+/// apart, 50 samples per hold, by default): written into every recording,
+/// and checked against a model's where the two meet.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ProtocolConfig {
+    /// Locations around the object.
+    pub locations: usize,
+    /// Wrist yaw between consecutive locations, degrees.
+    pub location_step_deg: f64,
+    /// Joint states recorded in each hold window.
+    pub samples_per_contact: usize,
+}
+
+impl Default for ProtocolConfig {
+    fn default() -> Self {
+        let p = Protocol::default();
+        ProtocolConfig {
+            locations: p.locations,
+            location_step_deg: p.location_step_deg,
+            samples_per_contact: p.samples_per_contact,
+        }
+    }
+}
+
 /// A whole rig file.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -150,9 +176,41 @@ pub struct RigConfig {
     pub table: TableConfig,
     /// Timeouts.
     pub timeouts: TimeoutConfig,
+    /// The protocol.
+    pub protocol: ProtocolConfig,
 }
 
 impl RigConfig {
+    /// The protocol the rig file asks for.
+    pub fn protocol(&self) -> Protocol {
+        Protocol {
+            locations: self.protocol.locations,
+            location_step_deg: self.protocol.location_step_deg,
+            samples_per_contact: self.protocol.samples_per_contact,
+        }
+    }
+
+    /// The joint names the hand's and the table's states carry, in the
+    /// order of feel's own (`feel_log::HAND_JOINTS`, `TABLE_JOINTS`): what
+    /// `feel rig serve` publishes. Joints the file does not name (a second
+    /// spread, the outer links) keep feel's names.
+    pub fn state_names(&self) -> ([String; 8], [String; 4]) {
+        let h = &self.hand;
+        let own = feel_log::HAND_JOINTS.map(str::to_owned);
+        let outer = h.outer.clone().unwrap_or_else(|| [own[5].clone(), own[6].clone(), own[7].clone()]);
+        let hand = [
+            h.spread.clone(),
+            h.spread_2.clone().unwrap_or_else(|| own[1].clone()),
+            h.fingers[0].clone(),
+            h.fingers[1].clone(),
+            h.fingers[2].clone(),
+            outer[0].clone(),
+            outer[1].clone(),
+            outer[2].clone(),
+        ];
+        (hand, self.table.joints.clone())
+    }
+
     /// Reads and checks a rig file.
     pub fn read(path: &Path) -> Result<RigConfig, Ros2Error> {
         let bad = |reason: String| Ros2Error::Config { path: path.into(), reason };
@@ -189,6 +247,32 @@ impl RigConfig {
         ] {
             if !value.is_finite() {
                 return Err(format!("{key} = {value} is not a number"));
+            }
+        }
+        let p = &self.protocol;
+        if !(1..=256).contains(&p.locations) {
+            return Err(format!("protocol.locations = {} is not 1..=256", p.locations));
+        }
+        if !(p.location_step_deg.is_finite() && p.location_step_deg > 0.0 && p.location_step_deg <= 360.0) {
+            return Err(format!("protocol.location_step_deg = {} is not in (0, 360]", p.location_step_deg));
+        }
+        if !(1..=100_000).contains(&p.samples_per_contact) {
+            return Err(format!(
+                "protocol.samples_per_contact = {} is not 1..=100000",
+                p.samples_per_contact
+            ));
+        }
+        let mut names: Vec<&String> = h.fingers.iter().chain([&h.spread]).collect();
+        names.extend(h.spread_2.iter());
+        names.extend(h.outer.iter().flatten());
+        for (i, name) in names.iter().enumerate() {
+            if names[..i].contains(name) {
+                return Err(format!("hand joint '{name}' is named twice"));
+            }
+        }
+        for (i, name) in t.joints.iter().enumerate() {
+            if t.joints[..i].contains(name) {
+                return Err(format!("table joint '{name}' is named twice"));
             }
         }
         if !(1..=10_000).contains(&h.rate_hz) {
@@ -250,6 +334,9 @@ mod tests {
         assert_eq!(read.hand, HandConfig::default());
         assert_eq!(read.table, TableConfig::default());
         assert_eq!(read.timeouts, TimeoutConfig::default());
+        assert_eq!(read.protocol(), Protocol::default());
+        assert_eq!(read.state_names().0, feel_log::HAND_JOINTS.map(str::to_owned));
+        assert_eq!(read.state_names().1, feel_log::TABLE_JOINTS.map(str::to_owned));
     }
 
     #[test]
@@ -261,6 +348,9 @@ mod tests {
             ("[hand]\nthreshold = 5\n", "unknown field `threshold`"),
             ("[table]\nstate_topic = \"joint_states\"\n", "'joint_states' is not an absolute"),
             ("[hand\n", "TOML parse error"),
+            ("[protocol]\nlocations = 0\n", "protocol.locations = 0"),
+            ("[protocol]\nsamples_per_contact = 0\n", "protocol.samples_per_contact = 0"),
+            ("[table]\njoints = [\"x\", \"x\", \"z\", \"yaw\"]\n", "table joint 'x' is named twice"),
         ] {
             let path = dir.join("rig.toml");
             std::fs::write(&path, text).unwrap();

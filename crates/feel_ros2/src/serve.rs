@@ -40,8 +40,16 @@ pub struct ServeSummary {
     pub commands: u64,
 }
 
-fn publish(hand_pub: &Publisher, table_pub: &Publisher, sample: &RigSample) -> Result<(), Ros2Error> {
-    let (hand, table) = joint_states(sample);
+/// Publishes a sample's joint states under the rig file's joint names.
+fn publish(
+    hand_pub: &Publisher,
+    table_pub: &Publisher,
+    names: &([String; 8], [String; 4]),
+    sample: &RigSample,
+) -> Result<(), Ros2Error> {
+    let (mut hand, mut table) = joint_states(sample);
+    hand.name = names.0.to_vec();
+    table.name = names.1.to_vec();
     let encode =
         |m: &JointState| encode(m).map_err(|e| Ros2Error::Zenoh(format!("encoding a joint state: {e}")));
     // The table first: a commander pairing each hand state with the latest
@@ -95,6 +103,7 @@ pub fn serve(
     let table_pub = node.publisher(&config.table.state_topic, &JOINT_STATE)?;
     let hand_sub = node.subscriber(&config.hand.command_topic, &FLOAT64_MULTI_ARRAY)?;
     let table_sub = node.subscriber(&config.table.command_topic, &FLOAT64_MULTI_ARRAY)?;
+    let names = config.state_names();
     let (home_z, _) = rig.heights_m();
     let mut command = DriveCommand {
         fingers_rad: [0.0; FINGERS],
@@ -160,7 +169,7 @@ pub fn serve(
             table_pub.wait_for_subscriber(Duration::from_secs(5))?;
         }
         let sample = rig.drive(&command)?;
-        publish(&hand_pub, &table_pub, &sample)?;
+        publish(&hand_pub, &table_pub, &names, &sample)?;
         summary.samples += 1;
     }
     Ok(summary)
