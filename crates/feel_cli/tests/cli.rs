@@ -857,6 +857,11 @@ fn yarp_dumps_import_as_sessions() {
         }
     }
     assert_eq!(recording.contacts[1].location, 4);
+    // Every line of the dump is kept, each value as dumped.
+    assert_eq!((recording.hand_topic.as_str(), recording.hand.len()), ("/yarp/joints", 400));
+    assert_eq!(recording.hand.names.len(), 6);
+    assert_eq!(recording.hand.position(120, 1), 120.0);
+    assert!(recording.meta.extra["import.source_blake3"].len() == 64);
     // An imported session trains like any other (one class, though: just check it reads).
     let info = run(feel().arg("info").arg(&out));
     assert_eq!(info.status.code(), Some(0), "{}", text(&info.stderr));
@@ -865,7 +870,11 @@ fn yarp_dumps_import_as_sessions() {
     std::fs::write(contacts.join("data.log"), "0 1700000000.5 3 start\n1 1700000000.6 3 end\n").unwrap();
     let output = import(&scratch("yarp-bad.mcap"));
     assert_eq!(output.status.code(), Some(1));
-    assert!(text(&output.stderr).contains("fewer than --samples 50"), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stderr).contains("fewer than the protocol's 50 (--samples 50)"),
+        "{}",
+        text(&output.stderr)
+    );
     std::fs::write(joints.join("data.log"), "0 1700000000.0 1 2 3\nnot-a-counter 1.0 2\n").unwrap();
     let output = import(&scratch("yarp-bad.mcap"));
     assert_eq!(output.status.code(), Some(1));

@@ -4,7 +4,8 @@
 //!   writes them (bag-level zstd compression included);
 //! - [`rosbag`]: a bag's joint states cut into contacts, by markers or by
 //!   [`segment`]ing the joint states alone;
-//! - [`session`]: the writer every importer shares.
+//! - [`yarp`]: YARP `yarpdatadumper` logs, every line kept;
+//! - [`session`]: the writers every importer shares.
 //!
 //! ```no_run
 //! use feel_import::{bag::Bag, rosbag::{RosbagOptions, import_bag}, session::write_session};
@@ -20,5 +21,6 @@ mod error;
 pub mod rosbag;
 pub mod segment;
 pub mod session;
+pub mod yarp;
 
 pub use error::ImportError;

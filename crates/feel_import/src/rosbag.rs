@@ -657,10 +657,7 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     }
 
     // The hand's median sampling period gives the session's rate.
-    let mut periods: Vec<u64> = hand.stamps_nanos.windows(2).map(|w| w[1] - w[0]).collect();
-    periods.sort_unstable();
-    let period = periods[periods.len() / 2].max(1);
-    let rate_hz = ((1e9 / period as f64).round() as u32).max(1);
+    let rate_hz = crate::session::median_rate_hz(&hand.stamps_nanos).unwrap_or(1);
 
     let mut extra = BTreeMap::new();
     let mut put = |key: &str, value: String| {

@@ -190,6 +190,15 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
     Ok(())
 }
 
+/// The rate of samples stamped `stamps_nanos` (in order): one over their
+/// median period, Hz; `None` for fewer than two.
+pub fn median_rate_hz(stamps_nanos: &[u64]) -> Option<u32> {
+    let mut periods: Vec<u64> = stamps_nanos.windows(2).map(|w| w[1].saturating_sub(w[0])).collect();
+    periods.sort_unstable();
+    let period = (*periods.get(periods.len() / 2)?).max(1);
+    Some(((1e9 / period as f64).round() as u32).max(1))
+}
+
 /// `n` stamps from `start`, `period` apart.
 pub fn evenly_stamped(start: u64, period: u64, n: usize) -> Vec<u64> {
     (0..n as u64).map(|j| start + j * period).collect()

@@ -1,0 +1,443 @@
+//! `feel import yarp`: sessions from YARP `yarpdatadumper` logs, kept whole.
+//!
+//! A dumper folder holds `data.log`, one line per bottle:
+//! `counter stamp value value …` (nested bottles print in parentheses, which
+//! are flattened), and `info.log` (the port name and type). A hand's joints
+//! and a contact port are dumped to two folders; the contact port's values
+//! are `location start|end` (or `location 0|1`), one bottle at the start and
+//! one at the end of each hold window.
+//!
+//! The recording keeps every line of the joints' dump as a
+//! `sensor_msgs/msg/JointState` on [`YARP_TOPIC`], stamped with the line's
+//! stamp, its values in the dump's unit as joints `v0`, `v1`, … (the value
+//! columns); the metadata names which of them are the matrix's columns and
+//! the unit's factor, and feel's `/feel/contact` markers hold the windows.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use feel_log::{
+    ChannelSource, Channels, Contact, Header, HoldRows, JointSeries, JointState, KeptChannel, KeptMarker,
+    KeptMessage, Time, channels,
+};
+use feel_rig::{FINGERS, FingerStop};
+
+use crate::ImportError;
+use crate::session::{ImportedContact, ImportedSession, KeptBag};
+
+/// The topic a dump's joint lines are kept on.
+pub const YARP_TOPIC: &str = "/yarp/joints";
+
+/// One `data.log` line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Line {
+    /// Line number in the file, from 1.
+    pub number: usize,
+    /// Stamp, s.
+    pub stamp: f64,
+    /// The values after the stamp, nested bottles flattened.
+    pub values: Vec<String>,
+}
+
+fn invalid(at: String, reason: String) -> ImportError {
+    ImportError::Invalid { source_name: at, reason }
+}
+
+/// True if a dump carries two stamps per line (`yarpdatadumper --txTime
+/// --rxTime`): its `info.log` says so, or every line's first value is a time
+/// within a minute of its stamp.
+fn two_stamps(folder: &Path, lines: &[Line]) -> bool {
+    let info = std::fs::read_to_string(folder.join("info.log")).unwrap_or_default().to_lowercase();
+    let said = info.contains("rx") && info.contains("tx");
+    let looks = !lines.is_empty()
+        && lines.iter().all(|l| {
+            l.values
+                .first()
+                .and_then(|v| v.parse::<f64>().ok())
+                .is_some_and(|second| l.stamp > 1e6 && (second - l.stamp).abs() < 60.0)
+        });
+    said || looks
+}
+
+/// A dump's lines, read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DataLog {
+    /// The `data.log` file.
+    pub file: PathBuf,
+    /// Its lines.
+    pub lines: Vec<Line>,
+    /// What the reader noticed (two stamps per line), for the user.
+    pub notes: Vec<String>,
+}
+
+/// Reads a dumper folder's `data.log` (or the file itself). With two stamps
+/// per line (sender's, then receiver's), the sender's is the stamp and the
+/// receiver's is dropped, so the values start where they do with one.
+pub fn read_data_log(path: &Path) -> Result<DataLog, ImportError> {
+    let (file, mut lines) = read_lines(path)?;
+    let mut notes = Vec::new();
+    if two_stamps(path, &lines) {
+        notes.push(format!("{}: two stamps per line (--txTime --rxTime): the first is used", file.display()));
+        for line in &mut lines {
+            line.values.remove(0);
+        }
+    }
+    Ok(DataLog { file, lines, notes })
+}
+
+fn read_lines(path: &Path) -> Result<(PathBuf, Vec<Line>), ImportError> {
+    let file = if path.is_dir() { path.join("data.log") } else { path.to_path_buf() };
+    let text =
+        std::fs::read_to_string(&file).map_err(|source| ImportError::Io { path: file.clone(), source })?;
+    let mut lines = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let number = i + 1;
+        let at = || format!("{}:{number}", file.display());
+        let flat = raw.replace(['(', ')'], " ");
+        let mut fields = flat.split_whitespace();
+        let (Some(counter), Some(stamp)) = (fields.next(), fields.next()) else {
+            if raw.trim().is_empty() {
+                continue;
+            }
+            return Err(invalid(at(), format!("expected `counter stamp values…`, found '{raw}'")));
+        };
+        if counter.parse::<u64>().is_err() {
+            return Err(invalid(at(), format!("the counter '{counter}' is not a whole number")));
+        }
+        let stamp: f64 =
+            stamp.parse().ok().filter(|s: &f64| s.is_finite() && *s >= 0.0 && *s < f64::from(i32::MAX)).ok_or_else(
+                || {
+                    invalid(
+                        at(),
+                        format!(
+                            "the stamp '{stamp}' is not a time in seconds from 0 to 2^31 (what a ROS 2 stamp holds)"
+                        ),
+                    )
+                },
+            )?;
+        if let Some(last) = lines.last().map(|l: &Line| l.stamp)
+            && stamp < last
+        {
+            return Err(invalid(at(), format!("stamp {stamp} is earlier than the line before ({last})")));
+        }
+        lines.push(Line { number, stamp, values: fields.map(str::to_owned).collect() });
+    }
+    if lines.is_empty() {
+        return Err(invalid(file.display().to_string(), "no data lines".into()));
+    }
+    Ok((file, lines))
+}
+
+/// The port named in a dumper folder's `info.log`, if there is one.
+fn port_name(folder: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(folder.join("info.log")).ok()?;
+    text.split_whitespace().find(|w| w.starts_with('/')).map(str::to_owned)
+}
+
+/// Parses `f1=7,f2=8,f3=9,spread=10,yaw=15` into the five column indexes.
+pub fn parse_columns(text: &str) -> Result<[usize; 5], String> {
+    let names = feel_log::CHANNEL_NAMES;
+    let mut found: [Option<usize>; 5] = [None; 5];
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (name, index) =
+            part.split_once('=').ok_or_else(|| format!("--columns: '{part}' is not NAME=INDEX"))?;
+        let slot = names
+            .iter()
+            .position(|n| *n == name.trim())
+            .ok_or_else(|| format!("--columns: unknown joint '{name}' (expected f1, f2, f3, spread, yaw)"))?;
+        let index: usize =
+            index.trim().parse().map_err(|_| format!("--columns: '{index}' is not a column number"))?;
+        found[slot] = Some(index);
+    }
+    let mut out = [0; 5];
+    for (i, f) in found.iter().enumerate() {
+        out[i] = f.ok_or_else(|| format!("--columns: no column given for {}", names[i]))?;
+    }
+    Ok(out)
+}
+
+/// A hold window from the contact port.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Window {
+    /// Location.
+    pub location: usize,
+    /// Start, s.
+    pub start: f64,
+    /// End, s.
+    pub end: f64,
+}
+
+/// Pairs the contact port's start and end bottles into hold windows.
+pub fn windows(file: &Path, lines: &[Line]) -> Result<Vec<Window>, ImportError> {
+    let mut out = Vec::new();
+    let mut open: Option<(usize, f64, usize)> = None;
+    for line in lines {
+        let at = || format!("{}:{}", file.display(), line.number);
+        let [location, phase, ..] = &line.values[..] else {
+            return Err(invalid(at(), "expected `location start|end`".into()));
+        };
+        let location: usize = location
+            .parse()
+            .map_err(|_| invalid(at(), format!("the location '{location}' is not a whole number")))?;
+        let start = match phase.trim_matches('"') {
+            "start" | "0" => true,
+            "end" | "1" => false,
+            other => return Err(invalid(at(), format!("phase '{other}' is neither start nor end"))),
+        };
+        match (start, open) {
+            (true, None) => open = Some((location, line.stamp, line.number)),
+            (true, Some((_, _, n))) => {
+                return Err(invalid(
+                    at(),
+                    format!("a hold starts while the one from line {n} is still open"),
+                ));
+            }
+            (false, Some((l, s, n))) => {
+                if l != location {
+                    return Err(invalid(
+                        at(),
+                        format!("the hold from line {n} starts at location {l} but ends at {location}"),
+                    ));
+                }
+                out.push(Window { location, start: s, end: line.stamp });
+                open = None;
+            }
+            (false, None) => return Err(invalid(at(), "a hold ends that never started".into())),
+        }
+    }
+    if let Some((_, _, n)) = open {
+        return Err(invalid(format!("{}:{n}", file.display()), "the last hold never ends".into()));
+    }
+    Ok(out)
+}
+
+/// What `feel import yarp` needs besides the two dumps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct YarpOptions {
+    /// Value columns of finger 1–3, spread and wrist yaw.
+    pub columns: [usize; 5],
+    /// Multiplies every value (π/180 for degrees).
+    pub scale: f64,
+    /// Rows per contact (the protocol's samples per hold).
+    pub samples: usize,
+    /// Locations of the protocol.
+    pub locations: usize,
+    /// Wrist yaw between locations, degrees.
+    pub location_step_deg: f64,
+}
+
+/// One dump's import: the session (without its labels), the dump's lines as
+/// the recording keeps them, and notes for the user.
+#[derive(Debug, Clone, PartialEq)]
+pub struct YarpImport {
+    /// Contacts, rate and provenance.
+    pub session: ImportedSession,
+    /// Every joint line, and the hold markers.
+    pub kept: KeptBag,
+    /// Joint lines read.
+    pub joint_lines: usize,
+    /// What the readers noticed.
+    pub notes: Vec<String>,
+}
+
+/// Imports a joints dump and its contact dump.
+pub fn import_yarp(
+    joints_path: &Path,
+    contacts_path: &Path,
+    options: &YarpOptions,
+) -> Result<YarpImport, ImportError> {
+    let joints = read_data_log(joints_path)?;
+    let contacts_log = read_data_log(contacts_path)?;
+    let holds = windows(&contacts_log.file, &contacts_log.lines)?;
+    let joints_name = joints.file.display().to_string();
+    if holds.is_empty() {
+        return Err(invalid(contacts_log.file.display().to_string(), "no hold windows".into()));
+    }
+    if options.samples == 0 {
+        return Err(invalid(joints_name, "--samples must be at least 1".into()));
+    }
+    // Every line as a joint state; the values the matrix reads must be numbers.
+    let width = joints.lines[0].values.len();
+    let names: Vec<String> = (0..width).map(|i| format!("v{i}")).collect();
+    for &column in &options.columns {
+        if column >= width {
+            return Err(invalid(
+                format!("{}:{}", joints_name, joints.lines[0].number),
+                format!("no value column {column} (the line has {width})"),
+            ));
+        }
+    }
+    let mut series = JointSeries::default();
+    let mut messages = Vec::with_capacity(joints.lines.len());
+    let mut stamps = Vec::with_capacity(joints.lines.len());
+    for line in &joints.lines {
+        let at = || format!("{joints_name}:{}", line.number);
+        if line.values.len() != width {
+            return Err(invalid(at(), format!("{} values, the first line has {width}", line.values.len())));
+        }
+        for &column in &options.columns {
+            let text = &line.values[column];
+            if text.parse::<f64>().is_err() {
+                return Err(invalid(at(), format!("value column {column} '{text}' is not a number")));
+            }
+        }
+        let stamp = (line.stamp * 1e9).round() as u64;
+        if stamps.last().is_some_and(|&last| last >= stamp) {
+            return Err(invalid(at(), format!("stamp {} is not after the line before's", line.stamp)));
+        }
+        let state = JointState {
+            header: Header { stamp: Time::from_nanos(stamp), frame_id: String::new() },
+            name: names.clone(),
+            position: line.values.iter().map(|v| v.parse::<f64>().unwrap_or(f64::NAN)).collect(),
+            velocity: Vec::new(),
+            effort: Vec::new(),
+        };
+        let data = feel_log::encode(&state)
+            .map_err(|e| invalid(at(), format!("cannot encode the line as a joint state: {e}")))?;
+        let view = feel_log::cdr_read::JointStateView::read(&data).map_err(|e| invalid(at(), e))?;
+        series.push(stamp, &view).map_err(|e| invalid(at(), e))?;
+        messages.push(KeptMessage { channel: 0, log_time: stamp, publish_time: stamp, data });
+        stamps.push(stamp);
+    }
+    let columns = Channels {
+        columns: std::array::from_fn(|i| ChannelSource {
+            topic: YARP_TOPIC.into(),
+            joint: format!("v{}", options.columns[i]),
+            scale: options.scale,
+        }),
+    };
+    let series = vec![(YARP_TOPIC.to_owned(), series)];
+    let mut contacts = Vec::new();
+    let mut markers = Vec::new();
+    for (index, hold) in holds.iter().enumerate() {
+        let (start, end) = ((hold.start * 1e9).round() as u64, (hold.end * 1e9).round() as u64);
+        let cut = channels::cut_hold(&columns, &series, start, end, options.samples, HoldRows::EvenlySpaced)
+            .map_err(|reason| {
+                invalid(
+                    contacts_log.file.display().to_string(),
+                    format!(
+                        "the hold window {index} ({:.6}–{:.6} s, location {}) in {joints_name}: {reason} (--samples {})",
+                        hold.start, hold.end, hold.location, options.samples
+                    ),
+                )
+            })?;
+        if hold.location >= options.locations || hold.location > usize::from(u8::MAX) {
+            return Err(invalid(
+                contacts_log.file.display().to_string(),
+                format!(
+                    "the hold window {index} is at location {}, outside 0..{}",
+                    hold.location, options.locations
+                ),
+            ));
+        }
+        let wrist_yaw_rad = cut.matrix[0][4];
+        for (phase, sample) in [(Contact::PHASE_START, cut.window.0), (Contact::PHASE_END, cut.window.1)] {
+            markers.push(KeptMarker {
+                log_time: stamps[sample],
+                contact: Contact {
+                    header: Header { stamp: Time::from_nanos(stamps[sample]), frame_id: String::new() },
+                    contact_index: index as u32,
+                    location_index: hold.location as u8,
+                    wrist_yaw_rad,
+                    phase,
+                    finger_stop: [FingerStop::ForceThreshold; FINGERS].map(|s| s.code()),
+                },
+            });
+        }
+        contacts.push(ImportedContact {
+            index: index as u32,
+            location: hold.location,
+            wrist_yaw_rad,
+            stamps_nanos: cut.stamps_nanos,
+            finger_stop: [FingerStop::ForceThreshold; FINGERS],
+            matrix: cut.matrix,
+        });
+    }
+    markers.sort_by_key(|m| m.log_time);
+    let rate_hz = crate::session::median_rate_hz(&stamps).unwrap_or(1);
+    let source = match port_name(joints_path) {
+        Some(port) => format!("{joints_name} (port {port})"),
+        None => joints_name.clone(),
+    };
+    let mut blake3 = blake3::Hasher::new();
+    for file in [&joints.file, &contacts_log.file] {
+        let bytes = std::fs::read(file).map_err(|source| ImportError::Io { path: file.clone(), source })?;
+        blake3.update(&(bytes.len() as u64).to_le_bytes());
+        blake3.update(&bytes);
+    }
+    let extra = BTreeMap::from([
+        ("import.source_blake3".to_owned(), blake3.finalize().to_hex().to_string()),
+        ("import.format".to_owned(), "yarp".to_owned()),
+        ("import.contacts_source".to_owned(), contacts_log.file.display().to_string()),
+        ("import.samples".to_owned(), options.samples.to_string()),
+        ("import.scale".to_owned(), format!("{:e}", options.scale)),
+    ]);
+    let channel = KeptChannel {
+        topic: YARP_TOPIC.into(),
+        schema_name: feel_log::JOINT_STATE_TYPE.into(),
+        schema_encoding: "ros2msg".into(),
+        schema_data: feel_log::schema::ros2msg_schema(feel_log::JOINT_STATE_TYPE)
+            .unwrap_or_default()
+            .into_bytes(),
+        message_encoding: "cdr".into(),
+        metadata: BTreeMap::new(),
+    };
+    let mut notes = joints.notes;
+    notes.extend(contacts_log.notes);
+    Ok(YarpImport {
+        session: ImportedSession {
+            object: String::new(),
+            session: 0,
+            source,
+            locations: options.locations,
+            location_step_deg: options.location_step_deg,
+            rate_hz,
+            extra,
+            contacts,
+        },
+        kept: KeptBag { channels: vec![channel], messages, markers, columns },
+        joint_lines: joints.lines.len(),
+        notes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(number: usize, stamp: f64, values: &[&str]) -> Line {
+        Line { number, stamp, values: values.iter().map(|v| v.to_string()).collect() }
+    }
+
+    #[test]
+    fn columns_parse_and_missing_ones_are_named() {
+        assert_eq!(parse_columns("f1=0, f2=1,f3=2,spread=3,yaw=7").unwrap(), [0, 1, 2, 3, 7]);
+        let err = parse_columns("f1=0,f2=1,f3=2,spread=3").unwrap_err();
+        assert!(err.contains("no column given for yaw"), "{err}");
+        assert!(parse_columns("thumb=1").unwrap_err().contains("unknown joint 'thumb'"));
+    }
+
+    #[test]
+    fn windows_pair_starts_and_ends() {
+        let f = Path::new("contacts/data.log");
+        let lines = [
+            line(1, 1.0, &["3", "start"]),
+            line(2, 2.0, &["3", "end"]),
+            line(3, 3.0, &["4", "0"]),
+            line(4, 4.0, &["4", "1"]),
+        ];
+        let w = windows(f, &lines).unwrap();
+        assert_eq!(
+            w,
+            [Window { location: 3, start: 1.0, end: 2.0 }, Window { location: 4, start: 3.0, end: 4.0 }]
+        );
+        let err = windows(f, &lines[..3]).unwrap_err().to_string();
+        assert!(err.contains("contacts/data.log:3") && err.contains("never ends"), "{err}");
+        let err = windows(f, &[line(1, 1.0, &["3", "start"]), line(2, 2.0, &["5", "end"])])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(":2:") && err.contains("ends at 5"), "{err}");
+        let err = windows(f, &[line(7, 1.0, &["3", "end"])]).unwrap_err().to_string();
+        assert!(err.contains(":7:") && err.contains("never started"), "{err}");
+    }
+}
