@@ -381,7 +381,7 @@ pub enum ImportCommand {
         /// The table.
         table: PathBuf,
         /// Locations of the protocol the contacts come from.
-        #[arg(long, default_value_t = 30)]
+        #[arg(long, default_value_t = feel_rig::Protocol::default().locations)]
         locations: usize,
         /// Output folder (OBJECT/session-NN.mcap).
         #[arg(long, short = 'o')]
@@ -404,7 +404,7 @@ pub enum ImportCommand {
         #[arg(long)]
         session: Option<u32>,
         /// Locations of the protocol.
-        #[arg(long, default_value_t = 30)]
+        #[arg(long, default_value_t = feel_rig::Protocol::default().locations)]
         locations: usize,
         /// Sampling rate of the matrices' rows, Hz.
         #[arg(long, default_value_t = 50)]

@@ -138,7 +138,7 @@ impl HoldRowsUsed {
             format!("holds of {held} samples, every one a row")
         } else {
             format!(
-                "holds of {held} samples, {} rows each picked evenly spaced (about every {}th; --samples {most} keeps every one)",
+                "holds of {held} samples, {} rows each picked evenly spaced (about one sample in {}; --samples {least} would take every sample of the shortest hold)",
                 self.rows,
                 (least as f64 / self.rows as f64).round().max(1.0)
             )

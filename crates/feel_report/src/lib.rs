@@ -423,8 +423,10 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
             blocks.push(figures.add(
                 format!("{}_interestingness_{}", key.slug(), threshold_slug(threshold)),
                 format!(
-                    "Interestingness maps, {}, {title}, β = {threshold:.2} (paper Fig. 7): the 30 locations (wrist yaw 12° apart; each marker in the direction of fingers 1 and 2) around each object's outline seen from above (the cylinder lies on its side), shaded by the mean interestingness over all steps of episodes on that object; darker is higher; one colour scale for every threshold of this policy.",
-                    key.label()
+                    "Interestingness maps, {}, {title}, β = {threshold:.2} (paper Fig. 7): the {locations}each marker in the direction of fingers 1 and 2) around each object's outline seen from above (the cylinder lies on its side), shaded by the mean interestingness over all steps of episodes on that object; darker is higher; one colour scale for every threshold of this policy.",
+                    key.label(),
+                    locations =
+                        if paper_world { "30 locations (wrist yaw 12° apart; " } else { "protocol's locations (" }
                 ),
                 plot::interestingness(
                     &format!("Mean interestingness per location: {} ({title}), β = {threshold:.2}", key.label()),

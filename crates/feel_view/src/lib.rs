@@ -200,7 +200,7 @@ fn mesh(model: &feel_sim::ObjectModel, pose: &Pose) -> Option<rerun::Mesh3D> {
     )
 }
 
-/// The 30 locations as points on a ring around the object at palm-contact height.
+/// The protocol's locations as points on a ring around the object at palm-contact height.
 fn ring(object: &str, pose: Option<&Pose>, locations: usize) -> Vec<[f32; 3]> {
     let reach =
         top_outline_mm(object).map_or(60.0, |o| o.iter().map(|[x, y]| x.hypot(*y)).fold(0.0, f64::max));
