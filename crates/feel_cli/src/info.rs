@@ -109,7 +109,7 @@ fn live_text(recording: &Recording) -> Option<String> {
         live.threshold.unwrap_or("?"),
         live.reading,
         live.perception,
-        &model[..model.len().min(12)]
+        feel_log::prefix(model, 12)
     ))
 }
 

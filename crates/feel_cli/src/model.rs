@@ -164,7 +164,7 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
             input.object,
             input.session,
             input.contacts,
-            &input.blake3[..16],
+            feel_log::prefix(&input.blake3, 16),
             input.path
         );
     }

@@ -189,8 +189,8 @@ pub fn model_recordings(model: &ModelFile, given: &[PathBuf]) -> Result<Dataset>
                 "{}: its contents differ from the {} the model was trained with (blake3 {} vs {})",
                 session.path.display(),
                 input.path,
-                &session.blake3[..16],
-                &input.blake3[..16]
+                feel_log::prefix(&session.blake3, 16),
+                feel_log::prefix(&input.blake3, 16)
             ),
             None => bail!(
                 "{}: {} session {} is not among the model's recordings",
@@ -248,7 +248,7 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
                         format!(
                             "{}: no model with its BLAKE3 {}… beside it, in its parent folders or here; give it with --model",
                             path.display(),
-                            &recorded[..recorded.len().min(16)]
+                            feel_log::prefix(&recorded, 16)
                         )
                     })?;
                     eprintln!("{}: model {}", path.display(), model_path.display());

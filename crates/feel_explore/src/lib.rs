@@ -266,8 +266,8 @@ pub fn verify(
     if recorded_model != model_blake3 {
         return Err(mismatch(format!(
             "it was explored with the model of blake3 {}…, not this one ({}…)",
-            &recorded_model[..recorded_model.len().min(16)],
-            &model_blake3[..model_blake3.len().min(16)]
+            feel_log::prefix(&recorded_model, 16),
+            feel_log::prefix(model_blake3, 16)
         )));
     }
     if get("explore.policy")? != policy.name() {

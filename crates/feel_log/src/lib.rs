@@ -35,6 +35,17 @@ mod writer;
 
 pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, HoldRows};
 pub use error::LogError;
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn prefixes_cut_at_characters_not_bytes() {
+        assert_eq!(super::prefix("0123456789abcdef", 12), "0123456789ab");
+        assert_eq!(super::prefix("ab", 12), "ab");
+        assert_eq!(super::prefix("ééééé", 2), "éé");
+        assert_eq!(super::prefix("", 3), "");
+    }
+}
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
 pub use msgs::{
     Contact, Decision, Header, JointState, StringMessage, TfMessage, Time, encode, joint_states, tf_message,
@@ -46,6 +57,13 @@ pub use writer::{KeptChannel, KeptMarker, KeptMessage, SessionWriter, WriterOpti
 
 /// Feel's version (the `feel` command's), written into every file.
 pub const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The first `chars` characters of `text` (all of it if shorter): for
+/// showing hashes and names read from files, which may hold any UTF-8, so
+/// never cut by byte index.
+pub fn prefix(text: &str, chars: usize) -> &str {
+    text.char_indices().nth(chars).map_or(text, |(end, _)| &text[..end])
+}
 
 /// Hand joint states.
 pub const HAND_TOPIC: &str = "/hand/joint_states";

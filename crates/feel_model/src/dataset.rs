@@ -88,7 +88,7 @@ impl Dataset {
                     "{} and {} are the same recording (BLAKE3 {}): it would count twice",
                     first.display(),
                     path.display(),
-                    &blake3[..16]
+                    feel_log::prefix(&blake3, 16)
                 )));
             }
             if let Some(c) =

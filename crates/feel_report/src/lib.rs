@@ -151,7 +151,7 @@ fn ci(p: &Point) -> String {
 }
 
 fn short(hash: &str) -> &str {
-    &hash[..hash.len().min(12)]
+    feel_log::prefix(hash, 12)
 }
 
 struct Figures {

@@ -75,7 +75,7 @@ impl SeriesKey {
         if self.model.is_empty() {
             self.policy.clone()
         } else {
-            format!("{} · model {}", self.policy, &self.model[..self.model.len().min(8)])
+            format!("{} · model {}", self.policy, feel_log::prefix(&self.model, 8))
         }
     }
 
@@ -84,7 +84,7 @@ impl SeriesKey {
         if self.model.is_empty() {
             format!("{}_{}", self.mode.slug(), self.policy)
         } else {
-            format!("{}_{}_{}", self.mode.slug(), self.policy, &self.model[..self.model.len().min(8)])
+            format!("{}_{}_{}", self.mode.slug(), self.policy, feel_log::prefix(&self.model, 8))
         }
     }
 }
