@@ -188,7 +188,17 @@ impl Bag {
                     let bytes = inflate_file(file, bytes, self.compression)?;
                     read_mcap(file, &bytes, topics, &mut visit_one, &mut report)?
                 }
-                Storage::Sqlite3 => read_sqlite(file, bytes, self.compression, topics, &mut visit_one)?,
+                Storage::Sqlite3 => {
+                    let log = PathBuf::from(format!("{}-wal", file.display()));
+                    if std::fs::metadata(&log).is_ok_and(|m| m.len() > 0) {
+                        report.damage.push(format!(
+                            "{}: its write-ahead log {} is not read (the recorder did not close the bag); the messages in it are missing",
+                            file.display(),
+                            log.display()
+                        ));
+                    }
+                    read_sqlite(file, bytes, self.compression, topics, &mut visit_one)?
+                }
             }
         }
         Ok(report)
@@ -431,8 +441,15 @@ fn read_mcap(
     Ok(())
 }
 
-/// Opens a storage database read-only; a file-compressed one is inflated
-/// into a temporary file first (SQLite reads only files).
+/// How long one query of a bag's database may run: a bag is read in one
+/// pass, so anything longer is a database that is not a bag (a recursive
+/// view, say).
+const QUERY_LIMIT: std::time::Duration = std::time::Duration::from_secs(120);
+
+/// Opens a storage database from its bytes, in memory and read-only: no
+/// temporary file, nothing written beside the input (a write-ahead-log bag
+/// leaves no `-wal`/`-shm` behind; read-only media work), a time limit on
+/// every query, and its `topics` and `messages` must be tables, not views.
 fn with_database<T>(
     file: &Path,
     bytes: Vec<u8>,
@@ -440,27 +457,43 @@ fn with_database<T>(
     body: impl FnOnce(&Connection) -> Result<T, ImportError>,
 ) -> Result<T, ImportError> {
     let sqlite = |e: rusqlite::Error| bag_error(file, format!("SQLite: {e}"));
-    let temporary = if compression == Compression::File {
-        let inflated = inflate_file(file, bytes, compression)?;
-        let path = std::env::temp_dir().join(format!(
-            "feel-import-{}-{}.db3",
-            std::process::id(),
-            blake3::hash(&inflated).to_hex().as_str().get(..16).unwrap_or("bag")
-        ));
-        std::fs::write(&path, &inflated).map_err(|source| ImportError::Io { path: path.clone(), source })?;
-        Some(path)
-    } else {
-        None
-    };
-    let open = temporary.as_deref().unwrap_or(file);
-    let result =
-        Connection::open_with_flags(open, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
-            .map_err(sqlite)
-            .and_then(|db| body(&db));
-    if let Some(path) = temporary {
-        let _ = std::fs::remove_file(path);
+    let mut bytes = inflate_file(file, bytes, compression)?;
+    // A database in write-ahead-log mode (rosbag2's resilient preset) says so
+    // in bytes 18 and 19; in memory it is read as a rollback-journal one. A
+    // log its recorder never folded back (it was killed) is not read.
+    if bytes.len() >= 100 && bytes[18] == 2 && bytes[19] == 2 {
+        bytes[18] = 1;
+        bytes[19] = 1;
     }
-    result
+    let mut db = Connection::open_in_memory_with_flags(
+        OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )
+    .map_err(sqlite)?;
+    db.deserialize_read_exact(rusqlite::MAIN_DB, &bytes[..], bytes.len(), true).map_err(sqlite)?;
+    drop(bytes);
+    let started = std::time::Instant::now();
+    db.progress_handler(100_000, Some(move || started.elapsed() > QUERY_LIMIT)).map_err(sqlite)?;
+    for name in ["topics", "messages"] {
+        let kind: Option<String> =
+            db.query_row("SELECT type FROM sqlite_master WHERE name = ?1", [name], |row| row.get(0)).ok();
+        match kind.as_deref() {
+            Some("table") => {}
+            Some(other) => {
+                return Err(bag_error(
+                    file,
+                    format!("its '{name}' is a {other}, not a table: not a rosbag2 bag"),
+                ));
+            }
+            None => return Err(bag_error(file, format!("it has no '{name}' table: not a rosbag2 bag"))),
+        }
+    }
+    body(&db).map_err(|e| match e {
+        ImportError::Bag { reason, .. } if reason.contains("interrupted") => bag_error(
+            file,
+            format!("a query ran longer than {} s and was stopped: not a rosbag2 bag", QUERY_LIMIT.as_secs()),
+        ),
+        other => other,
+    })
 }
 
 /// Every topic of a storage database with its id, its QoS profiles (a
@@ -563,6 +596,70 @@ fn read_sqlite(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A one-message rosbag2 SQLite3 bag in `dir`, in write-ahead-log mode,
+    /// with `messages` a view over a table when `view`.
+    fn sqlite_bag(dir: &Path, view: bool) -> PathBuf {
+        std::fs::create_dir_all(dir).unwrap();
+        let path = dir.join("run_0.db3");
+        let _ = std::fs::remove_file(&path);
+        let db = Connection::open(&path).unwrap();
+        let _: String = db.query_row("PRAGMA journal_mode=WAL", [], |r| r.get(0)).unwrap();
+        db.execute_batch(
+            "CREATE TABLE topics (id INTEGER PRIMARY KEY, name TEXT, type TEXT, serialization_format TEXT, offered_qos_profiles TEXT);
+             INSERT INTO topics VALUES (1, '/rosout', 'rcl_interfaces/msg/Log', 'cdr', '');",
+        )
+        .unwrap();
+        let table = if view { "stored" } else { "messages" };
+        db.execute_batch(&format!(
+            "CREATE TABLE {table} (id INTEGER PRIMARY KEY, topic_id INTEGER, timestamp INTEGER, data BLOB);
+             INSERT INTO {table} VALUES (1, 1, 42, x'00010000');"
+        ))
+        .unwrap();
+        if view {
+            db.execute_batch("CREATE VIEW messages AS SELECT * FROM stored;").unwrap();
+        }
+        drop(db);
+        path
+    }
+
+    fn files_in(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn sqlite_bags_are_read_in_memory_and_leave_their_folder_untouched() {
+        let dir = std::env::temp_dir().join(format!("feel-bag-wal-{}", std::process::id()));
+        let path = sqlite_bag(&dir, false);
+        let before = files_in(&dir);
+        assert_eq!(std::fs::read(&path).unwrap()[18], 2, "the bag is in WAL mode");
+        let bag = Bag::open(&path).unwrap();
+        let mut seen = Vec::new();
+        let report = bag.read(&["/rosout"], &mut |m| {
+            seen.push((m.receive_nanos, m.data.to_vec()));
+            Ok(())
+        });
+        assert!(report.unwrap().damage.is_empty());
+        assert_eq!(seen, [(42, vec![0, 1, 0, 0])]);
+        assert_eq!(files_in(&dir), before, "no -wal, -shm or temporary file beside the bag");
+        // A log its recorder never folded back is said to be missing.
+        std::fs::write(dir.join("run_0.db3-wal"), b"not folded back").unwrap();
+        let report = bag.read(&["/rosout"], &mut |_| Ok(())).unwrap();
+        assert!(report.damage.iter().any(|d| d.contains("write-ahead log")), "{:?}", report.damage);
+    }
+
+    #[test]
+    fn a_database_whose_messages_are_a_view_is_not_a_bag() {
+        let dir = std::env::temp_dir().join(format!("feel-bag-view-{}", std::process::id()));
+        let bag = Bag::open(&sqlite_bag(&dir, true)).unwrap();
+        let err = bag.read(&["/rosout"], &mut |_| Ok(())).unwrap_err().to_string();
+        assert!(err.contains("run_0.db3") && err.contains("'messages' is a view, not a table"), "{err}");
+    }
 
     #[test]
     fn metadata_names_files_storage_and_compression() {

@@ -36,16 +36,6 @@ mod writer;
 pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, HoldRows};
 pub use error::LogError;
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn prefixes_cut_at_characters_not_bytes() {
-        assert_eq!(super::prefix("0123456789abcdef", 12), "0123456789ab");
-        assert_eq!(super::prefix("ab", 12), "ab");
-        assert_eq!(super::prefix("ééééé", 2), "éé");
-        assert_eq!(super::prefix("", 3), "");
-    }
-}
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
 pub use msgs::{
     Contact, Decision, Header, JointState, StringMessage, TfMessage, Time, encode, joint_states, tf_message,
@@ -111,3 +101,14 @@ pub const TABLE_JOINTS: [&str; 4] = ["table_x", "table_y", "table_z", "table_yaw
 /// spread (from `/hand/joint_states`), wrist yaw (from `/table/joint_states`).
 pub const MATRIX_COLUMNS: [&str; 5] =
     ["bh_j12_joint", "bh_j22_joint", "bh_j32_joint", "bh_j11_joint", "table_yaw"];
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn prefixes_cut_at_characters_not_bytes() {
+        assert_eq!(super::prefix("0123456789abcdef", 12), "0123456789ab");
+        assert_eq!(super::prefix("ab", 12), "ab");
+        assert_eq!(super::prefix("ééééé", 2), "éé");
+        assert_eq!(super::prefix("", 3), "");
+    }
+}
