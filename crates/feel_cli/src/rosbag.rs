@@ -251,6 +251,10 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         plan.push((bag, object, session, out));
     }
     let mut lossy = false;
+    // Every session is written under a temporary name and all are put in
+    // place only once every bag has imported: a bag that fails leaves none.
+    let mut written = Vec::new();
+    let mut lines = Vec::new();
     for (bag_path, object, session, out) in plan {
         let bag = Bag::open(bag_path)?;
         let mut imported = import_bag(&bag, &options)?;
@@ -271,9 +275,9 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         imported.session.session = session;
         let partial = crate::output::Partial::new(&out)?;
         write_kept_session(partial.path(), &imported.session, &imported.kept)?;
-        partial.commit()?;
+        written.push(partial);
         let n = imported.session.contacts.len();
-        out!(
+        lines.push(format!(
             "{}: {object} session {session}, {n} contact{} ({} storage, segmented by {}, {} joint states at {} Hz{})",
             out.display(),
             if n == 1 { "" } else { "s" },
@@ -286,24 +290,30 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
             } else {
                 format!(", {} skipped", imported.skipped.len())
             }
-        );
+        ));
         if let Some(rows) = imported.rows {
-            out!("  rows: {}", rows.describe());
+            lines.push(format!("  rows: {}", rows.describe()));
         }
         for topic in &imported.topics {
             if topic.kept {
-                out!(
+                lines.push(format!(
                     "  kept {} ({}, {} message{}): {}",
                     topic.topic,
                     topic.type_name,
                     topic.messages,
                     if topic.messages == 1 { "" } else { "s" },
                     topic.why
-                );
+                ));
             } else {
-                out!("  left out {} ({}): {}", topic.topic, topic.type_name, topic.why);
+                lines.push(format!("  left out {} ({}): {}", topic.topic, topic.type_name, topic.why));
             }
         }
+    }
+    for partial in written {
+        partial.commit()?;
+    }
+    for line in &lines {
+        out!("{line}");
     }
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
 }

@@ -1669,3 +1669,45 @@ fn the_readmes_sample_inputs_import_as_written() {
     assert!(output.status.success(), "{}", text(&output.stderr));
     assert_eq!(Recording::open(&out).unwrap().contacts.len(), 5);
 }
+
+#[test]
+fn imports_write_all_or_nothing_and_refuse_values_that_are_not_numbers() {
+    // Two bags, the second not readable: the first's session is not left behind.
+    let broken = scratch("broken-bag.mcap");
+    std::fs::write(&broken, b"not an MCAP file").unwrap();
+    let labels = scratch("two-bags.csv");
+    std::fs::write(&labels, "bag,object,session\nsession-07.mcap,box1,7\nbroken-bag.mcap,box2,8\n").unwrap();
+    let out = scratch("all-or-nothing");
+    let output = run(feel()
+        .args(["import", "rosbag"])
+        .arg(reference_recordings().join("box1/session-07.mcap"))
+        .arg(&broken)
+        .arg("--labels")
+        .arg(&labels)
+        .arg("--out")
+        .arg(&out));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert!(err.contains("broken-bag.mcap"), "{err}");
+    assert!(!out.join("box1/session-07.mcap").exists(), "the first bag's session was left behind");
+    assert_no_panic(&output);
+    // A matrix value that is not a number: refused, nothing written.
+    let folder = scratch("nan-matrices/box1/session-03");
+    std::fs::create_dir_all(&folder).unwrap();
+    let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/data/box1/session-03");
+    for entry in std::fs::read_dir(&examples).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), folder.join(entry.file_name())).unwrap();
+    }
+    let first = folder.join("location-00.csv");
+    let text_in = std::fs::read_to_string(&first).unwrap();
+    let (head, rest) = text_in.split_once(',').unwrap();
+    std::fs::write(&first, format!("NaN,{rest}")).unwrap();
+    assert!(head.parse::<f64>().is_ok());
+    let out = scratch("nan-matrices.mcap");
+    let output = run(feel().args(["import", "matrices"]).arg(&folder).arg("--out").arg(&out));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert!(err.contains("NaN or infinite"), "{err}");
+    assert!(!out.exists(), "a file with NaN in a contact was written");
+}

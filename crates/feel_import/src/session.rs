@@ -115,7 +115,8 @@ fn session_meta(
     })
 }
 
-/// Writes imported contacts as a feel session at `out`. Joints the source
+/// Writes imported contacts as a feel session at `out`, then reads it back:
+/// the file must give exactly the imported contacts, with nothing wrong. Joints the source
 /// does not have (outer links, finger 2's spread, strains, table x/y/z) are
 /// NaN in the joint states; the matrices are exactly the imported ones.
 pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), ImportError> {
@@ -187,7 +188,7 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
         writer.write_contact(run, *index)?;
     }
     writer.finish()?;
-    Ok(())
+    verify_written(out, imported)
 }
 
 /// The rate of samples stamped `stamps_nanos` (in order): one over their
@@ -218,13 +219,19 @@ pub struct KeptBag {
 }
 
 /// Writes an imported session that keeps its source's topics (`kept`),
-/// then reads it back: the file must give exactly the imported contacts.
+/// then reads it back.
 pub fn write_kept_session(out: &Path, imported: &ImportedSession, kept: &KeptBag) -> Result<(), ImportError> {
     let meta = session_meta(imported, kept.columns.clone(), HoldRows::EvenlySpaced)?;
     if let Some(parent) = out.parent() {
         std::fs::create_dir_all(parent).map_err(|source| ImportError::Io { path: parent.into(), source })?;
     }
     feel_log::write_kept(out, &meta, &kept.channels, &kept.messages, &kept.markers)?;
+    verify_written(out, imported)
+}
+
+/// Reads a written session back: it must give exactly the imported
+/// contacts, with nothing wrong (a value that is not a number, say).
+fn verify_written(out: &Path, imported: &ImportedSession) -> Result<(), ImportError> {
     let recording = Recording::open(out)?;
     let same = recording.contacts.len() == imported.contacts.len()
         && recording.contacts.iter().zip(&imported.contacts).all(|(r, c)| {

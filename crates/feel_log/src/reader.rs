@@ -66,7 +66,11 @@ impl JointSeries {
             if !state.names.all_utf8() {
                 return Err(format!("a joint name at stamp {stamp_nanos} is not UTF-8"));
             }
-            self.names = state.names.iter().map(str::to_owned).collect();
+            let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
+            if let Some(twice) = names.iter().enumerate().find(|(i, n)| names[..*i].contains(n)) {
+                return Err(format!("joint '{}' is named twice at stamp {stamp_nanos}", twice.1));
+            }
+            self.names = names;
             self.encoded_names = state.names.raw().to_vec();
         } else if state.names.raw() != self.encoded_names.as_slice() && !state.names.equals(&self.names) {
             return Err(format!("joint names changed at stamp {stamp_nanos}"));
@@ -386,6 +390,11 @@ impl Recording {
             .filter(|(topic, _, _)| channel_topics.contains(&topic.as_str()))
             .map(|(topic, series, _)| (topic, series))
             .collect();
+        if markers.is_empty() && series.iter().any(|(_, s)| !s.is_empty()) {
+            problems.push(format!(
+                "the file has joint states but no {CONTACT_TOPIC} markers: no contact can be cut from it"
+            ));
+        }
         let mut contacts = segment_contacts(path, &meta, &series, &markers, &mut problems)?;
         let mut take = |topic: &str| {
             series.iter().position(|(t, _)| t == topic).map(|i| series.swap_remove(i).1).unwrap_or_default()

@@ -311,3 +311,37 @@ fn markers_that_disagree_on_the_location_drop_the_contact() {
         "{problems}"
     );
 }
+
+#[test]
+fn a_joint_named_twice_is_refused_and_a_file_without_markers_is_a_problem() {
+    use feel_log::cdr_read::JointStateView;
+    use feel_log::{Header, JointSeries, JointState, Time, encode};
+    let state = JointState {
+        header: Header { stamp: Time::from_nanos(5), frame_id: String::new() },
+        name: vec!["a".into(), "b".into(), "a".into()],
+        position: vec![1.0, 2.0, 3.0],
+        velocity: vec![],
+        effort: vec![],
+    };
+    let bytes = encode(&state).unwrap();
+    let err = JointSeries::default().push(5, &JointStateView::read(&bytes).unwrap()).unwrap_err();
+    assert!(err.contains("joint 'a' is named twice"), "{err}");
+    // Joint states and no hold markers: not a healthy session.
+    let mut writer = SessionWriter::new(
+        Cursor::new(Vec::new()),
+        Path::new("bare.mcap"),
+        &meta("box1"),
+        WriterOptions::default(),
+    )
+    .unwrap();
+    for sample in run(0, 0, 0.5).samples {
+        writer.write_sample(&sample).unwrap();
+    }
+    let recording = open(&writer.finish().unwrap().into_inner()).unwrap();
+    assert!(recording.contacts.is_empty());
+    assert!(
+        recording.problems.iter().any(|p| p.contains("no /feel/contact markers")),
+        "{:?}",
+        recording.problems
+    );
+}

@@ -58,8 +58,18 @@ fn publish(
     hand_pub.put(encode(&hand)?)
 }
 
+/// A command with a value that is not a number is malformed like any other:
+/// skipped (and said), never applied.
+fn all_finite(values: &[f64]) -> Result<(), String> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(format!("value {i} of the command is {}, not a number", values[i])),
+        None => Ok(()),
+    }
+}
+
 /// Applies a hand command (the rig file's command joints) to `command`.
 fn apply_hand(config: &RigConfig, values: &[f64], command: &mut DriveCommand) -> Result<(), String> {
+    all_finite(values)?;
     let joints = &config.hand.command_joints;
     if values.len() != joints.len() {
         return Err(format!(
@@ -78,6 +88,7 @@ fn apply_hand(config: &RigConfig, values: &[f64], command: &mut DriveCommand) ->
 }
 
 fn apply_table(values: &[f64], command: &mut DriveCommand) -> Result<(), String> {
+    all_finite(values)?;
     match values {
         [_, _, z, yaw] => {
             command.table_z_m = *z;
@@ -173,4 +184,32 @@ pub fn serve(
         summary.samples += 1;
     }
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commands_that_are_not_numbers_are_refused_and_change_nothing() {
+        let config = RigConfig::default();
+        let mut command = DriveCommand {
+            fingers_rad: [0.1; FINGERS],
+            spread_rad: 1.0,
+            table_yaw_rad: 0.2,
+            table_z_m: 0.18,
+        };
+        let before = command;
+        let n = config.hand.command_joints.len();
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut values = vec![0.5; n];
+            values[1] = bad;
+            let err = apply_hand(&config, &values, &mut command).unwrap_err();
+            assert!(err.contains("value 1") && err.contains("not a number"), "{err}");
+            assert!(apply_table(&[0.0, 0.0, bad, 0.0], &mut command).unwrap_err().contains("value 2"));
+            assert_eq!(command, before);
+        }
+        apply_hand(&config, &vec![0.5; n], &mut command).unwrap();
+        assert_ne!(command, before);
+    }
 }
