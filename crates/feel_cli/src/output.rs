@@ -29,10 +29,34 @@ pub fn refuse_existing(path: &Path, force: bool) -> Result<()> {
     Ok(())
 }
 
+/// A process as `pid start-time` (the start time in clock ticks since boot,
+/// from `/proc`, so a reused pid is told apart); `None` where `/proc` is not.
+fn process_identity(pid: u32) -> Option<String> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The fields after the command name, which is in parentheses.
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    Some(format!("{pid} {}", fields.get(19)?))
+}
+
+/// True if the owner file names a process that is no longer running (or
+/// another process now has its pid). Without an owner file, or where
+/// processes cannot be looked up, the owner is taken to be alive.
+fn owner_is_gone(owner: &Path) -> bool {
+    let Ok(text) = std::fs::read_to_string(owner) else { return false };
+    let Some(pid) = text.split_whitespace().next().and_then(|p| p.parse::<u32>().ok()) else { return false };
+    if !Path::new("/proc/self/stat").exists() {
+        return false;
+    }
+    process_identity(pid).is_none_or(|now| now != text.trim())
+}
+
 /// A file or folder being written under a temporary name.
 pub struct Partial {
     target: PathBuf,
     temporary: PathBuf,
+    /// Names the process writing it (pid and start time), so a temporary
+    /// left by a killed feel is recognised and replaced.
+    owner: PathBuf,
     folder: bool,
     committed: bool,
 }
@@ -50,13 +74,34 @@ impl Partial {
         };
         std::fs::create_dir_all(&parent).with_context(|| format!("creating {}", parent.display()))?;
         let temporary = parent.join(format!(".{name}.partial"));
-        let created = if folder {
-            std::fs::create_dir(&temporary)
-        } else {
-            std::fs::OpenOptions::new().write(true).create_new(true).open(&temporary).map(|_| ())
+        let owner = parent.join(format!(".{name}.partial.owner"));
+        let create = || {
+            if folder {
+                std::fs::create_dir(&temporary)
+            } else {
+                std::fs::OpenOptions::new().write(true).create_new(true).open(&temporary).map(|_| ())
+            }
         };
+        let mut created = create();
+        // Left by a feel that was killed: its owner is no longer running.
+        if created.as_ref().is_err_and(|e| e.kind() == std::io::ErrorKind::AlreadyExists)
+            && owner_is_gone(&owner)
+        {
+            let _ = if temporary.is_dir() {
+                std::fs::remove_dir_all(&temporary)
+            } else {
+                std::fs::remove_file(&temporary)
+            };
+            created = create();
+        }
+        if created.is_ok() {
+            std::fs::write(&owner, process_identity(std::process::id()).unwrap_or_default())
+                .with_context(|| format!("creating {}", owner.display()))?;
+        }
         match created {
-            Ok(()) => Ok(Partial { target: target.to_path_buf(), temporary, folder, committed: false }),
+            Ok(()) => {
+                Ok(Partial { target: target.to_path_buf(), temporary, owner, folder, committed: false })
+            }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => bail!(
                 "{} is being written by another feel (its temporary {} exists; if no feel is running, a previous one \
                  was stopped: remove it)",
@@ -91,6 +136,7 @@ impl Partial {
         }
         std::fs::rename(&self.temporary, &self.target)
             .with_context(|| format!("moving {} to {}", self.temporary.display(), self.target.display()))?;
+        let _ = std::fs::remove_file(&self.owner);
         self.committed = true;
         Ok(())
     }
@@ -104,6 +150,7 @@ impl Drop for Partial {
             } else {
                 std::fs::remove_file(&self.temporary)
             };
+            let _ = std::fs::remove_file(&self.owner);
         }
     }
 }

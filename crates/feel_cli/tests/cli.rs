@@ -1711,3 +1711,34 @@ fn imports_write_all_or_nothing_and_refuse_values_that_are_not_numbers() {
     assert!(err.contains("NaN or infinite"), "{err}");
     assert!(!out.exists(), "a file with NaN in a contact was written");
 }
+
+#[test]
+fn a_temporary_left_by_a_killed_feel_is_replaced_one_in_use_is_not() {
+    let out = scratch("stale-partial/model.feel");
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+    let temporary = out.with_file_name(".model.feel.partial");
+    let owner = out.with_file_name(".model.feel.partial.owner");
+    let train = || {
+        run(feel()
+            .arg("train")
+            .arg(reference_recordings().join("box1"))
+            .args(["--train-sessions", "1-5", "--force", "--out"])
+            .arg(&out))
+    };
+    // Without an owner (or with a live one) the temporary is another feel's.
+    std::fs::write(&temporary, b"half a model").unwrap();
+    let output = train();
+    assert_eq!(output.status.code(), Some(1), "{}", text(&output.stderr));
+    assert!(text(&output.stderr).contains("is being written by another feel"), "{}", text(&output.stderr));
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap();
+    let start = stat.rsplit_once(')').unwrap().1.split_whitespace().nth(19).unwrap().to_owned();
+    std::fs::write(&owner, format!("{} {start}", std::process::id())).unwrap();
+    assert_eq!(train().status.code(), Some(1), "a running owner's temporary is left alone");
+    // A killed feel's: its process is gone.
+    let mut gone = Command::new("true").spawn().unwrap();
+    gone.wait().unwrap();
+    std::fs::write(&owner, format!("{} 1", gone.id())).unwrap();
+    let output = train();
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert!(out.is_file() && !temporary.exists() && !owner.exists());
+}
