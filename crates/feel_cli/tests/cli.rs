@@ -1432,10 +1432,27 @@ fn outputs_are_never_half_written_or_silently_replaced() {
     assert_eq!(output.status.code(), Some(2), "{}", text(&output.stderr));
     assert!(!scratch("two.mcap").exists());
     // Numeric options out of bounds are usage errors.
-    for args in [&["--bins", "10000000000"][..], &["--smoothing-taps", "1000000000000"]] {
+    for args in [
+        &["--bins", "10000000000"][..],
+        &["--smoothing-taps", "1000000000000"],
+        &["--bins", "100000", "--smoothing-taps", "100000"],
+    ] {
         let output = run(feel().arg("train").arg(&set).args(args).arg("--out").arg(scratch("bounded.feel")));
         assert_eq!(output.status.code(), Some(2), "{args:?}: {}", text(&output.stderr));
     }
+    // Options whose product is a model too large to use: refused before any work.
+    let output = run(feel()
+        .arg("train")
+        .arg(reference_recordings())
+        .args(["--bins", "100000", "--out"])
+        .arg(scratch("huge.feel")));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("6 classes × 30 locations × 5 channels × 100000 bins") && err.contains("cells"),
+        "{err}"
+    );
+    assert!(!scratch("huge.feel").exists());
     let output = run(feel()
         .args(["replay", "--model"])
         .arg(&model)

@@ -33,6 +33,35 @@ pub enum Normalise {
 /// Most bins per channel a model may have.
 pub const MAX_BINS: usize = 100_000;
 
+/// Most histogram cells a model may have (classes × locations × channels ×
+/// bins): 2²⁶, half a GiB as counts, where a model stops being a table one
+/// can export, score against or load without thought.
+pub const MAX_CELLS: usize = 1 << 26;
+
+/// Most work one smoothed histogram may take (bins × taps, 2·half-width + 1):
+/// 10⁷, a few milliseconds; beyond it every contact scored would wait.
+pub const MAX_SMOOTHING_WORK: usize = 10_000_000;
+
+/// Checks a model's size: classes × locations × channels × bins within
+/// [`MAX_CELLS`].
+pub fn check_cells(
+    classes: usize,
+    locations: usize,
+    channels: usize,
+    bins: usize,
+) -> Result<(), PerceptionError> {
+    let cells = classes
+        .checked_mul(locations)
+        .and_then(|n| n.checked_mul(channels))
+        .and_then(|n| n.checked_mul(bins));
+    match cells {
+        Some(n) if n <= MAX_CELLS => Ok(()),
+        _ => Err(PerceptionError::InvalidOptions(format!(
+            "{classes} classes × {locations} locations × {channels} channels × {bins} bins is more than {MAX_CELLS} histogram cells: use fewer bins"
+        ))),
+    }
+}
+
 /// Gaussian smoothing of each histogram over its bins, renormalised.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Smoothing {
@@ -104,6 +133,13 @@ impl ModelOptions {
                 return bad(format!(
                     "smoothing taps must be at most the number of bins ({}), got {}",
                     self.bins, s.half_width
+                ));
+            }
+            if self.bins.saturating_mul(2 * s.half_width + 1) > MAX_SMOOTHING_WORK {
+                return bad(format!(
+                    "{} bins smoothed over {} taps is more than {MAX_SMOOTHING_WORK} operations a histogram: use fewer bins or taps",
+                    self.bins,
+                    2 * s.half_width + 1
                 ));
             }
         }
@@ -189,6 +225,7 @@ impl Histograms {
         if self.classes == 0 || self.locations == 0 || self.locations > 256 {
             return bad(format!("{} classes and {} locations", self.classes, self.locations));
         }
+        check_cells(self.classes, self.locations, self.options.channels.len(), self.options.bins)?;
         if self.edges.len() != self.options.channels.len() {
             return bad(format!(
                 "{} bin edges for {} channels",
@@ -238,6 +275,7 @@ impl Histograms {
         if classes == 0 || locations == 0 {
             return Err(PerceptionError::Training("no classes or no locations".into()));
         }
+        check_cells(classes, locations, options.channels.len(), options.bins)?;
         let mut seen = vec![false; classes];
         let mut ranges = vec![(f64::INFINITY, f64::NEG_INFINITY); options.channels.len()];
         for (i, contact) in contacts.iter().enumerate() {

@@ -25,6 +25,6 @@ mod histogram;
 pub use bayes::{Posterior, log_sum_exp};
 pub use error::PerceptionError;
 pub use histogram::{
-    BinEdges, CHANNELS, Histograms, LogModel, ModelKind, ModelOptions, Normalise, Smoothing, TrainingContact,
-    WRIST_CHANNEL,
+    BinEdges, CHANNELS, Histograms, LogModel, MAX_CELLS, MAX_SMOOTHING_WORK, ModelKind, ModelOptions,
+    Normalise, Smoothing, TrainingContact, WRIST_CHANNEL, check_cells,
 };
