@@ -20,8 +20,8 @@ use std::collections::BTreeMap;
 
 use feel_log::cdr_read::{self, CdrReader, JointStateView};
 use feel_log::{
-    CONTACT_TOPIC, ChannelSource, Channels, Contact, DECISION_TOPIC, Header, HoldRows, JointSeries,
-    KeptChannel, KeptMarker, KeptMessage, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC, Time, channels,
+    CONTACT_TOPIC, ChannelSource, Channels, Contact, DECISION_TOPIC, HoldRows, JointSeries, KeptChannel,
+    KeptMessage, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC, channels,
 };
 use feel_rig::{FINGERS, FingerStop, Protocol};
 
@@ -605,31 +605,17 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         held_range = Some(held_range.map_or((held, held), |(a, b)| (a.min(held), b.max(held))));
         let index = contacts.len() as u32;
         let wrist_yaw_rad = location as f64 * step_rad;
-        for (phase, sample) in [(Contact::PHASE_START, w.first), (Contact::PHASE_END, w.last)] {
-            markers.push(KeptMarker {
-                log_time: hand_receive[sample],
-                contact: Contact {
-                    header: Header {
-                        stamp: Time::from_nanos(hand.stamps_nanos[sample]),
-                        frame_id: String::new(),
-                    },
-                    contact_index: index,
-                    location_index: u8::try_from(location)
-                        .map_err(|_| bag_error(format!("location {location} does not fit a uint8")))?,
-                    wrist_yaw_rad,
-                    phase,
-                    finger_stop: stops.map(|s| s.code()),
-                },
-            });
-        }
-        contacts.push(ImportedContact {
+        let contact = ImportedContact {
             index,
             location,
             wrist_yaw_rad,
             stamps_nanos: cut.stamps_nanos,
             finger_stop: stops,
             matrix: cut.matrix,
-        });
+        };
+        let at = |sample: usize| (hand_receive[sample], hand.stamps_nanos[sample]);
+        markers.extend(contact.markers(at(w.first), at(w.last)).map_err(bag_error)?);
+        contacts.push(contact);
     }
     markers.sort_by_key(|m| m.log_time);
 

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feel_log::{
-    Channels, HoldRows, KeptChannel, KeptMarker, KeptMessage, Recording, SessionMeta, SessionWriter,
-    WriterOptions, valid_label,
+    Channels, Contact, Header, HoldRows, KeptChannel, KeptMarker, KeptMessage, Recording, SessionMeta,
+    SessionWriter, Time, WriterOptions, valid_label,
 };
 use feel_rig::{ContactRun, FINGERS, FingerStop, HandState, Protocol, RigSample, TableState};
 
@@ -27,6 +27,28 @@ pub struct ImportedContact {
     pub finger_stop: [FingerStop; FINGERS],
     /// Rows: finger 1–3, spread, wrist yaw.
     pub matrix: Vec<[f64; 5]>,
+}
+
+impl ImportedContact {
+    /// Its hold window's two `/feel/contact` markers, for a kept recording:
+    /// each stamped with the header stamp of the window's first or last
+    /// sample, and written at that sample's receive time (`(log, stamp)`).
+    pub fn markers(&self, first: (u64, u64), last: (u64, u64)) -> Result<[KeptMarker; 2], String> {
+        let location_index = u8::try_from(self.location)
+            .map_err(|_| format!("location {} does not fit a uint8", self.location))?;
+        let marker = |phase: u8, (log_time, stamp): (u64, u64)| KeptMarker {
+            log_time,
+            contact: Contact {
+                header: Header { stamp: Time::from_nanos(stamp), frame_id: String::new() },
+                contact_index: self.index,
+                location_index,
+                wrist_yaw_rad: self.wrist_yaw_rad,
+                phase,
+                finger_stop: self.finger_stop.map(|s| s.code()),
+            },
+        };
+        Ok([marker(Contact::PHASE_START, first), marker(Contact::PHASE_END, last)])
+    }
 }
 
 /// Everything an imported session's file says about itself.

@@ -17,8 +17,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feel_log::{
-    ChannelSource, Channels, Contact, Header, HoldRows, JointSeries, JointState, KeptChannel, KeptMarker,
-    KeptMessage, Time, channels,
+    ChannelSource, Channels, Header, HoldRows, JointSeries, JointState, KeptChannel, KeptMessage, Time,
+    channels,
 };
 use feel_rig::{FINGERS, FingerStop};
 
@@ -331,27 +331,21 @@ pub fn import_yarp(
             ));
         }
         let wrist_yaw_rad = cut.matrix[0][4];
-        for (phase, sample) in [(Contact::PHASE_START, cut.window.0), (Contact::PHASE_END, cut.window.1)] {
-            markers.push(KeptMarker {
-                log_time: stamps[sample],
-                contact: Contact {
-                    header: Header { stamp: Time::from_nanos(stamps[sample]), frame_id: String::new() },
-                    contact_index: index as u32,
-                    location_index: hold.location as u8,
-                    wrist_yaw_rad,
-                    phase,
-                    finger_stop: [FingerStop::ForceThreshold; FINGERS].map(|s| s.code()),
-                },
-            });
-        }
-        contacts.push(ImportedContact {
+        let contact = ImportedContact {
             index: index as u32,
             location: hold.location,
             wrist_yaw_rad,
             stamps_nanos: cut.stamps_nanos,
             finger_stop: [FingerStop::ForceThreshold; FINGERS],
             matrix: cut.matrix,
-        });
+        };
+        let at = |sample: usize| (stamps[sample], stamps[sample]);
+        markers.extend(
+            contact
+                .markers(at(cut.window.0), at(cut.window.1))
+                .map_err(|reason| invalid(contacts_log.file.display().to_string(), reason))?,
+        );
+        contacts.push(contact);
     }
     markers.sort_by_key(|m| m.log_time);
     let rate_hz = crate::session::median_rate_hz(&stamps).unwrap_or(1);
