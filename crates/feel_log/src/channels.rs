@@ -158,6 +158,7 @@ impl HoldRows {
 
 /// One column's series and joint, found in a recording's joint states.
 struct Column<'a> {
+    topic: &'a str,
     series: &'a JointSeries,
     joint: usize,
     scale: f64,
@@ -177,8 +178,8 @@ pub struct HoldCut {
 /// Cuts the matrix of the hold window stamped `start_nanos..=end_nanos`
 /// (both inclusive) from `series` (joint states by topic). Rows are the
 /// hand topic's samples picked by `rows`; a column on another topic is read
-/// at the same stamp (feel's own channels) or, for other channels, at the
-/// nearest stamp of its topic.
+/// at the same stamp (feel's own recordings, [`HoldRows::Every`]) or, for an
+/// import, at the nearest stamp of its topic.
 pub fn cut_hold(
     channels: &Channels,
     series: &[(String, JointSeries)],
@@ -188,7 +189,9 @@ pub fn cut_hold(
     rows: HoldRows,
 ) -> Result<HoldCut, String> {
     let series = |topic: &str| series.iter().find(|(t, _)| t == topic).map(|(_, s)| s);
-    let exact = *channels == Channels::default();
+    // feel's own recordings write every column at the hand's stamps; an
+    // import's sources keep their own clocks.
+    let exact = rows == HoldRows::Every;
     let hand_topic = channels.hand_topic();
     let hand = series(hand_topic).ok_or_else(|| format!("no joint states on {hand_topic}"))?;
     let mut columns = Vec::with_capacity(5);
@@ -196,7 +199,7 @@ pub fn cut_hold(
         let s = series(&c.topic).ok_or_else(|| format!("no joint states on {}", c.topic))?;
         let joint =
             s.joint(&c.joint).ok_or_else(|| format!("channel {} has no joint '{}'", c.topic, c.joint))?;
-        columns.push(Column { series: s, joint, scale: c.scale });
+        columns.push(Column { topic: &c.topic, series: s, joint, scale: c.scale });
     }
     let first = hand.stamps_nanos.partition_point(|&s| s < start_nanos);
     let last = hand.stamps_nanos.partition_point(|&s| s <= end_nanos);
@@ -211,7 +214,7 @@ pub fn cut_hold(
             let at = if std::ptr::eq(c.series, hand) {
                 i
             } else if exact {
-                c.series.at(stamp).ok_or_else(|| format!("no {TABLE_TOPIC} sample at stamp {stamp}"))?
+                c.series.at(stamp).ok_or_else(|| format!("no {} sample at stamp {stamp}", c.topic))?
             } else {
                 nearest(&c.series.stamps_nanos, stamp).ok_or_else(|| "a channel has no samples".to_owned())?
             };
@@ -263,6 +266,41 @@ mod tests {
         assert_eq!(nearest(&stamps, 16), Some(1));
         assert_eq!(nearest(&stamps, 99), Some(2));
         assert_eq!(nearest(&[], 5), None);
+    }
+
+    /// A series of `names` at `stamps`, every joint at `value(k)`.
+    fn series(names: &[&str], stamps: &[u64], value: impl Fn(usize) -> f64) -> JointSeries {
+        let mut series = JointSeries::default();
+        for (k, &stamp) in stamps.iter().enumerate() {
+            let state = crate::JointState {
+                header: crate::Header { stamp: crate::Time::from_nanos(stamp), frame_id: String::new() },
+                name: names.iter().map(|n| (*n).to_owned()).collect(),
+                position: vec![value(k); names.len()],
+                velocity: vec![],
+                effort: vec![],
+            };
+            let bytes = crate::encode(&state).unwrap();
+            series.push(stamp, &crate::cdr_read::JointStateView::read(&bytes).unwrap()).unwrap();
+        }
+        series
+    }
+
+    #[test]
+    fn feels_own_rows_need_the_tables_stamp_an_imports_take_the_nearest() {
+        // feel's topic and joint names, the table on a clock 3 ms behind the hand's.
+        let hand_stamps: Vec<u64> = (0..4).map(|k| 1_000_000_000 + k * 10_000_000).collect();
+        let table_stamps: Vec<u64> = hand_stamps.iter().map(|s| s - 3_000_000).collect();
+        let all = vec![
+            (crate::HAND_TOPIC.to_owned(), series(&crate::HAND_JOINTS, &hand_stamps, |k| k as f64)),
+            (TABLE_TOPIC.to_owned(), series(&crate::TABLE_JOINTS, &table_stamps, |k| 10.0 + k as f64)),
+        ];
+        let (start, end) = (hand_stamps[0], hand_stamps[3]);
+        let err = cut_hold(&Channels::default(), &all, start, end, 4, HoldRows::Every).unwrap_err();
+        assert!(err.contains("no /table/joint_states sample at stamp"), "{err}");
+        let cut = cut_hold(&Channels::default(), &all, start, end, 4, HoldRows::EvenlySpaced).unwrap();
+        let yaws: Vec<f64> = cut.matrix.iter().map(|r| r[4]).collect();
+        assert_eq!(yaws, [10.0, 11.0, 12.0, 13.0]);
+        assert_eq!(cut.window, (0, 3));
     }
 
     #[test]
