@@ -19,9 +19,10 @@
 use std::collections::BTreeMap;
 
 use feel_log::cdr_read::{self, CdrReader, JointStateView};
+use feel_log::channels::Columns;
 use feel_log::{
     CONTACT_TOPIC, ChannelSource, Channels, Contact, DECISION_TOPIC, HoldRows, JointSeries, KeptChannel,
-    KeptMessage, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC, channels,
+    KeptMessage, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC,
 };
 use feel_rig::{FINGERS, FingerStop, Protocol};
 
@@ -421,27 +422,14 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     if series.iter().any(|(_, s)| s.is_empty()) {
         return Err(bag_error(format!("topic {}: no joint states", map.yaw_topic)));
     }
-    let mut finger_joints = [0usize; 3];
-    for (slot, name) in finger_joints.iter_mut().zip(&map.joints) {
-        *slot = hand.joint(name).ok_or_else(|| {
-            bag_error(format!(
-                "topic {}: no joint '{name}' in its messages (it has: {})",
-                map.hand_topic,
-                hand.names.join(", ")
-            ))
-        })?;
-    }
-    for c in &columns.columns {
-        let s = series.iter().find(|(t, _)| *t == c.topic).map(|(_, s)| s);
-        if s.and_then(|s| s.joint(&c.joint)).is_none() {
-            return Err(bag_error(format!(
-                "topic {}: no joint '{}' in its messages (it has: {})",
-                c.topic,
-                c.joint,
-                s.map(|s| s.names.join(", ")).unwrap_or_default()
-            )));
-        }
-    }
+    let found = Columns::find(&columns, &series).map_err(|m| {
+        bag_error(format!(
+            "topic {}: no joint '{}' in its messages (it has: {})",
+            m.topic,
+            m.joint,
+            m.has.join(", ")
+        ))
+    })?;
 
     // The windows, as sample ranges of the hand series.
     let mut windows: Vec<Window> = Vec::new();
@@ -513,7 +501,7 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         }
         Segmentation::Joints(joint_options) => {
             let fingers: Vec<[f64; 3]> =
-                (0..hand.len()).map(|i| finger_joints.map(|j| hand.position(i, j) * map.scale)).collect();
+                (0..hand.len()).map(|i| [0, 1, 2].map(|f| found.hand_value(f, i))).collect();
             let (found, rejected) = segment::hold_windows(&hand.stamps_nanos, &fingers, joint_options);
             for r in rejected {
                 skipped.push(format!(
@@ -538,14 +526,7 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     for w in &windows {
         let (start, end) = (hand.stamps_nanos[w.first], hand.stamps_nanos[w.last]);
         let name = format!("the hold from {} to {}", at(start), at(end));
-        let cut = match channels::cut_hold(
-            &columns,
-            &series,
-            start,
-            end,
-            options.samples,
-            HoldRows::EvenlySpaced,
-        ) {
+        let cut = match found.cut(start, end, options.samples, HoldRows::EvenlySpaced) {
             Ok(cut) => cut,
             Err(reason) => {
                 skipped.push(format!(

@@ -16,9 +16,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use feel_log::channels::Columns;
 use feel_log::{
     ChannelSource, Channels, Header, HoldRows, JointSeries, JointState, KeptChannel, KeptMessage, Time,
-    channels,
 };
 use feel_rig::{FINGERS, FingerStop};
 
@@ -307,11 +307,15 @@ pub fn import_yarp(
         }),
     };
     let series = vec![(YARP_TOPIC.to_owned(), series)];
+    // Every column is a value column of the lines, checked above.
+    let found = Columns::find(&columns, &series)
+        .map_err(|m| invalid(joints_name.clone(), format!("no value column '{}' in the lines", m.joint)))?;
     let mut contacts = Vec::new();
     let mut markers = Vec::new();
     for (index, hold) in holds.iter().enumerate() {
         let (start, end) = ((hold.start * 1e9).round() as u64, (hold.end * 1e9).round() as u64);
-        let cut = channels::cut_hold(&columns, &series, start, end, options.samples, HoldRows::EvenlySpaced)
+        let cut = found
+            .cut(start, end, options.samples, HoldRows::EvenlySpaced)
             .map_err(|reason| {
                 invalid(
                     contacts_log.file.display().to_string(),

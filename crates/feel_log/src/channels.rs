@@ -7,8 +7,8 @@
 //! keeps the bag's own topics, joint names and rate: its metadata then names
 //! the topic and joint of every column ([`Channels`]) and how rows are picked
 //! from a window holding more samples than the protocol asks for
-//! ([`HoldRows`]). Both rules live here, so an importer and the reader cut
-//! the same matrix.
+//! ([`HoldRows`]). Both rules live here ([`Columns::cut`]), so an importer
+//! and the reader cut the same matrix.
 
 use std::collections::BTreeMap;
 
@@ -175,56 +175,102 @@ pub struct HoldCut {
     pub matrix: Vec<[f64; 5]>,
 }
 
-/// Cuts the matrix of the hold window stamped `start_nanos..=end_nanos`
-/// (both inclusive) from `series` (joint states by topic). Rows are the
-/// hand topic's samples picked by `rows`; a column on another topic is read
-/// at the same stamp (feel's own recordings, [`HoldRows::Every`]) or, for an
-/// import, at the nearest stamp of its topic.
-pub fn cut_hold(
-    channels: &Channels,
-    series: &[(String, JointSeries)],
-    start_nanos: u64,
-    end_nanos: u64,
-    samples: usize,
-    rows: HoldRows,
-) -> Result<HoldCut, String> {
-    let series = |topic: &str| series.iter().find(|(t, _)| t == topic).map(|(_, s)| s);
-    // feel's own recordings write every column at the hand's stamps; an
-    // import's sources keep their own clocks.
-    let exact = rows == HoldRows::Every;
-    let hand_topic = channels.hand_topic();
-    let hand = series(hand_topic).ok_or_else(|| format!("no joint states on {hand_topic}"))?;
-    let mut columns = Vec::with_capacity(5);
-    for c in &channels.columns {
-        let s = series(&c.topic).ok_or_else(|| format!("no joint states on {}", c.topic))?;
-        let joint =
-            s.joint(&c.joint).ok_or_else(|| format!("channel {} has no joint '{}'", c.topic, c.joint))?;
-        columns.push(Column { topic: &c.topic, series: s, joint, scale: c.scale });
-    }
-    let first = hand.stamps_nanos.partition_point(|&s| s < start_nanos);
-    let last = hand.stamps_nanos.partition_point(|&s| s <= end_nanos);
-    let picked = rows.pick(last.saturating_sub(first), samples)?;
-    let mut matrix = Vec::with_capacity(picked.len());
-    let mut stamps_nanos = Vec::with_capacity(picked.len());
-    for k in picked {
-        let i = first + k;
-        let stamp = hand.stamps_nanos[i];
-        let mut row = [0.0; 5];
-        for (value, c) in row.iter_mut().zip(&columns) {
-            let at = if std::ptr::eq(c.series, hand) {
-                i
-            } else if exact {
-                c.series.at(stamp).ok_or_else(|| format!("no {} sample at stamp {stamp}", c.topic))?
-            } else {
-                nearest(&c.series.stamps_nanos, stamp).ok_or_else(|| "a channel has no samples".to_owned())?
-            };
-            let v = c.series.position(at, c.joint);
-            *value = v * c.scale;
+/// A column the joint states do not have.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MissingJoint {
+    /// The column's topic.
+    pub topic: String,
+    /// The joint it names.
+    pub joint: String,
+    /// The joints that topic has (none: no such topic).
+    pub has: Vec<String>,
+}
+
+/// The matrix's columns found in joint states by topic, once for all the
+/// hold windows cut from them.
+pub struct Columns<'a> {
+    hand: &'a JointSeries,
+    columns: Vec<Column<'a>>,
+}
+
+impl<'a> Columns<'a> {
+    /// Finds every column of `channels` in `series` (joint states by topic).
+    pub fn find(
+        channels: &'a Channels,
+        series: &'a [(String, JointSeries)],
+    ) -> Result<Columns<'a>, MissingJoint> {
+        let by_topic = |topic: &str| series.iter().find(|(t, _)| t == topic).map(|(_, s)| s);
+        let mut columns = Vec::with_capacity(5);
+        for c in &channels.columns {
+            let s = by_topic(&c.topic);
+            match s.and_then(|s| s.joint(&c.joint).map(|j| (s, j))) {
+                Some((series, joint)) => {
+                    columns.push(Column { topic: &c.topic, series, joint, scale: c.scale })
+                }
+                None => {
+                    return Err(MissingJoint {
+                        topic: c.topic.clone(),
+                        joint: c.joint.clone(),
+                        has: s.map(|s| s.names.clone()).unwrap_or_default(),
+                    });
+                }
+            }
         }
-        matrix.push(row);
-        stamps_nanos.push(stamp);
+        Ok(Columns { hand: columns[0].series, columns })
     }
-    Ok(HoldCut { window: (first, last.saturating_sub(1)), stamps_nanos, matrix })
+
+    /// The hand's joint states (where fingers 1–3 are read).
+    pub fn hand(&self) -> &'a JointSeries {
+        self.hand
+    }
+
+    /// Column `column` (scaled) at hand sample `sample`, for a column on the
+    /// hand's own topic (fingers 1–3 always are).
+    pub fn hand_value(&self, column: usize, sample: usize) -> f64 {
+        let c = &self.columns[column];
+        c.series.position(sample, c.joint) * c.scale
+    }
+
+    /// Cuts the matrix of the hold window stamped `start_nanos..=end_nanos`
+    /// (both inclusive). Rows are the hand topic's samples picked by `rows`;
+    /// a column on another topic is read at the same stamp (feel's own
+    /// recordings, [`HoldRows::Every`]) or, for an import, at the nearest
+    /// stamp of its topic.
+    pub fn cut(
+        &self,
+        start_nanos: u64,
+        end_nanos: u64,
+        samples: usize,
+        rows: HoldRows,
+    ) -> Result<HoldCut, String> {
+        let hand = self.hand;
+        // feel's own recordings write every column at the hand's stamps; an
+        // import's sources keep their own clocks.
+        let exact = rows == HoldRows::Every;
+        let first = hand.stamps_nanos.partition_point(|&s| s < start_nanos);
+        let last = hand.stamps_nanos.partition_point(|&s| s <= end_nanos);
+        let picked = rows.pick(last.saturating_sub(first), samples)?;
+        let mut matrix = Vec::with_capacity(picked.len());
+        let mut stamps_nanos = Vec::with_capacity(picked.len());
+        for k in picked {
+            let i = first + k;
+            let stamp = hand.stamps_nanos[i];
+            let mut row = [0.0; 5];
+            for (value, c) in row.iter_mut().zip(&self.columns) {
+                let at = if std::ptr::eq(c.series, hand) {
+                    i
+                } else if exact {
+                    c.series.at(stamp).ok_or_else(|| format!("no {} sample at stamp {stamp}", c.topic))?
+                } else {
+                    nearest(&c.series.stamps_nanos, stamp).ok_or_else(|| format!("no {} samples", c.topic))?
+                };
+                *value = c.series.position(at, c.joint) * c.scale;
+            }
+            matrix.push(row);
+            stamps_nanos.push(stamp);
+        }
+        Ok(HoldCut { window: (first, last.saturating_sub(1)), stamps_nanos, matrix })
+    }
 }
 
 /// Index of the stamp nearest `stamp` in sorted `stamps` (the earlier of two
@@ -295,12 +341,21 @@ mod tests {
             (TABLE_TOPIC.to_owned(), series(&crate::TABLE_JOINTS, &table_stamps, |k| 10.0 + k as f64)),
         ];
         let (start, end) = (hand_stamps[0], hand_stamps[3]);
-        let err = cut_hold(&Channels::default(), &all, start, end, 4, HoldRows::Every).unwrap_err();
+        let channels = Channels::default();
+        let columns = Columns::find(&channels, &all).unwrap();
+        let err = columns.cut(start, end, 4, HoldRows::Every).unwrap_err();
         assert!(err.contains("no /table/joint_states sample at stamp"), "{err}");
-        let cut = cut_hold(&Channels::default(), &all, start, end, 4, HoldRows::EvenlySpaced).unwrap();
+        let cut = columns.cut(start, end, 4, HoldRows::EvenlySpaced).unwrap();
         let yaws: Vec<f64> = cut.matrix.iter().map(|r| r[4]).collect();
         assert_eq!(yaws, [10.0, 11.0, 12.0, 13.0]);
         assert_eq!(cut.window, (0, 3));
+        let mut lab = Channels::default();
+        lab.columns[4].joint = "yaw".into();
+        let missing = Columns::find(&lab, &all).err().unwrap();
+        assert_eq!(
+            (missing.topic.as_str(), missing.joint.as_str(), missing.has.len()),
+            (TABLE_TOPIC, "yaw", 4)
+        );
     }
 
     #[test]

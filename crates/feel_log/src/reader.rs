@@ -507,16 +507,11 @@ fn segment_contacts(
     if markers.is_empty() {
         return Ok(contacts);
     }
-    for c in &meta.channels.columns {
-        let has = series.iter().any(|(t, s)| *t == c.topic && s.joint(&c.joint).is_some());
-        if !has {
-            return Err(LogError::Channel {
-                path: path.into(),
-                topic: c.topic.clone(),
-                reason: format!("has no joint '{}'", c.joint),
-            });
-        }
-    }
+    let columns = channels::Columns::find(&meta.channels, series).map_err(|missing| LogError::Channel {
+        path: path.into(),
+        topic: missing.topic,
+        reason: format!("has no joint '{}'", missing.joint),
+    })?;
     let mut open: Option<&Contact> = None;
     for marker in markers {
         let name = format!("contact {} (location {})", marker.contact_index, marker.location_index);
@@ -539,7 +534,7 @@ fn segment_contacts(
             }
             (Contact::PHASE_END, Some(start)) if start.contact_index == marker.contact_index => {
                 open = None;
-                match cut_window(meta, series, start, marker) {
+                match cut_window(meta, &columns, start, marker) {
                     Ok(window) => contacts.push(window),
                     Err(reason) => problems.push(format!("{name}: {reason}; dropped")),
                 }
@@ -561,21 +556,14 @@ fn segment_contacts(
 
 fn cut_window(
     meta: &SessionMeta,
-    series: &[(String, JointSeries)],
+    columns: &channels::Columns<'_>,
     start: &Contact,
     end: &Contact,
 ) -> Result<ContactWindow, String> {
     let start_nanos = start.header.stamp.to_nanos().ok_or("negative start stamp")?;
     let end_nanos = end.header.stamp.to_nanos().ok_or("negative end stamp")?;
     let location = usize::from(start.location_index);
-    let cut = channels::cut_hold(
-        &meta.channels,
-        series,
-        start_nanos,
-        end_nanos,
-        meta.protocol.samples_per_contact,
-        meta.hold_rows,
-    )?;
+    let cut = columns.cut(start_nanos, end_nanos, meta.protocol.samples_per_contact, meta.hold_rows)?;
     if location >= meta.protocol.locations {
         return Err(format!("location is outside 0..{}", meta.protocol.locations));
     }
