@@ -144,7 +144,7 @@ fn perception(root: &Path) -> Result<(), String> {
         .sessions
         .iter()
         .filter(|s| split.train.contains(&s.session))
-        .flat_map(|s| s.contacts.iter().map(|c| c.2.len()))
+        .flat_map(|s| s.contacts.iter().map(|c| c.2.samples()))
         .sum();
     let bytes: u64 = files.iter().filter_map(|f| std::fs::metadata(f).ok()).map(|m| m.len()).sum();
     println!(
@@ -159,8 +159,8 @@ fn perception(root: &Path) -> Result<(), String> {
         "training samples",
         read + histogram,
     );
-    let log_model = model.histograms.log_model();
-    let contacts: Vec<(usize, &Vec<[f64; 5]>)> =
+    let log_model = model.log_model();
+    let contacts: Vec<(usize, &feel_log::Matrix)> =
         dataset.sessions.iter().flat_map(|s| s.contacts.iter().map(|c| (c.1, &c.2))).collect();
     let mut out = vec![0.0; model.classes.len()];
     let rounds = 200;
@@ -420,7 +420,7 @@ fn reference_model(root: &Path) -> Result<(feel_model::Dataset, feel_model::Mode
 fn readings(root: &Path) -> Result<(), String> {
     use feel_policy::{ExplorationOptions, Perception, Reading};
     let (dataset, model) = reference_model(root)?;
-    let log_model = model.histograms.log_model();
+    let log_model = model.log_model();
     let test = feel_replay::test_set(&model, &log_model, &dataset, feel_replay::Scoring::all(), false)?;
     let novelty = feel_policy::policy_by_name("novelty", None).ok_or("no novelty")?;
     let mut thresholds: Vec<f64> = (0..20).map(|i| f64::from(i) * 0.05).collect();
@@ -466,7 +466,7 @@ fn readings(root: &Path) -> Result<(), String> {
 fn study(root: &Path) -> Result<(), String> {
     use feel_policy::{ExplorationOptions, Perception, Reading};
     let (dataset, model) = reference_model(root)?;
-    let log_model = model.histograms.log_model();
+    let log_model = model.log_model();
     let started = Instant::now();
     let test = feel_replay::test_set(&model, &log_model, &dataset, feel_replay::Scoring::all(), false)?;
     let training = feel_replay::training_likelihoods(&model, &log_model, &dataset)?;
@@ -522,7 +522,7 @@ pub fn replay_sweep(root: &Path, policies: &[&str], repeats: u32) -> Result<(), 
     let split = Split::sessions(&[1, 2, 3, 4, 5]);
     let model =
         ModelFile::train(&dataset, &ModelOptions::default(), &split, "bench").map_err(|e| e.to_string())?;
-    let log_model = model.histograms.log_model();
+    let log_model = model.log_model();
     let started = Instant::now();
     let (test, training) = feel_replay::likelihoods(&model, &log_model, &dataset, &Default::default())?;
     let precompute = started.elapsed().as_secs_f64();

@@ -9,7 +9,7 @@ use feel_replay::{ContactRef, ReplayOptions, TestContact, TestSet, replay, summa
 use feel_rig::{OBJECT_NAMES, Protocol, perform_contact};
 use feel_sim::{SimOptions, SimRig};
 
-type Matrix = Vec<[f64; 5]>;
+use feel_perception::Matrix;
 
 /// contacts[class][session][location]
 fn simulate(seed: u64, sessions: u32, options: &SimOptions) -> Result<Vec<Vec<Vec<Matrix>>>, String> {

@@ -35,7 +35,7 @@ fn percent(wrong: u64, total: u64) -> f64 {
 pub fn run(args: ClassifyArgs) -> Result<Outcome> {
     let model = ModelFile::load(&args.model)?;
     let dataset = Dataset::load(&expand_inputs(&args.recordings)?)?;
-    let log_model = model.histograms.log_model();
+    let log_model = model.log_model();
     let split = model.split.clone();
     let which = args.sessions;
     let include = move |session: u32| match which {

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use feel_import::session::{ImportedContact, ImportedSession, evenly_stamped, session_path};
-use feel_log::Recording;
+use feel_log::{Matrix, Recording};
 use feel_model::expand_inputs;
 use feel_rig::{FINGERS, FingerStop};
 use feel_tables::{ReadTable, StrColumn, Table};
@@ -40,6 +40,25 @@ pub struct ConvertArgs {
 }
 
 const MATRIX: [&str; 5] = ["f1", "f2", "f3", "spread", "yaw"];
+
+/// The contacts table's columns before the channels'.
+const CONTACT_KEYS: [&str; 15] = [
+    "file",
+    "policy",
+    "threshold",
+    "seed",
+    "session",
+    "object",
+    "contact",
+    "location",
+    "wrist_yaw_rad",
+    "start_nanos",
+    "end_nanos",
+    "stop_f1",
+    "stop_f2",
+    "stop_f3",
+    "sample",
+];
 
 fn write(table: &Table, out: &Path, name: &str, format: Format) -> Result<PathBuf> {
     let path = out.join(format!("{name}.{}", if format == Format::Parquet { "parquet" } else { "csv" }));
@@ -326,16 +345,32 @@ struct ContactColumns {
     end_nanos: Vec<u64>,
     stops: [StrColumn; FINGERS],
     sample: Vec<u32>,
-    matrix: [Vec<f64>; 5],
+    /// One column per channel, by name, as the recordings list them (the
+    /// BH8's f1, f2, f3, spread, yaw); NaN in rows of a recording without it.
+    matrix: Vec<(String, Vec<f64>)>,
     /// Contacts added.
     count: usize,
 }
 
 impl ContactColumns {
     fn add(&mut self, recording: &Recording, keys: &FileKeys) {
+        let before = self.sample.len();
+        let columns: Vec<usize> = recording
+            .meta
+            .channels
+            .columns
+            .iter()
+            .map(|channel| match self.matrix.iter().position(|(name, _)| *name == channel.name) {
+                Some(m) => m,
+                None => {
+                    self.matrix.push((channel.name.clone(), vec![f64::NAN; before]));
+                    self.matrix.len() - 1
+                }
+            })
+            .collect();
         for c in &recording.contacts {
             self.count += 1;
-            for (j, row) in c.matrix.iter().enumerate() {
+            for (j, row) in c.matrix.rows().enumerate() {
                 self.keys.push(keys);
                 self.session.push(recording.meta.session);
                 self.object.push(&recording.meta.object);
@@ -348,10 +383,14 @@ impl ContactColumns {
                     self.stops[f].push(c.finger_stop[f].name());
                 }
                 self.sample.push(j as u32);
-                for (m, v) in row.iter().enumerate() {
-                    self.matrix[m].push(*v);
+                for (&m, v) in columns.iter().zip(row) {
+                    self.matrix[m].1.push(*v);
                 }
             }
+        }
+        let rows = self.sample.len();
+        for (_, values) in &mut self.matrix {
+            values.resize(rows, f64::NAN);
         }
     }
 
@@ -367,8 +406,10 @@ impl ContactColumns {
             .u64("end_nanos", self.end_nanos);
         let [s1, s2, s3] = self.stops;
         t.strs("stop_f1", s1).strs("stop_f2", s2).strs("stop_f3", s3).u32("sample", self.sample);
-        for (name, values) in MATRIX.iter().zip(self.matrix) {
-            t.f64(name, values);
+        for (name, values) in self.matrix {
+            // A channel named like one of the columns above keeps both.
+            let name = if CONTACT_KEYS.contains(&name.as_str()) { format!("channel_{name}") } else { name };
+            t.f64(&name, values);
         }
         t
     }
@@ -553,10 +594,12 @@ fn import_contacts(path: &Path, locations: usize, out: &Path, force: bool) -> Re
                 wrist_yaw_rad: yaw[first],
                 stamps_nanos: evenly_stamped(start[first], period, rows.len()),
                 finger_stop,
-                matrix: rows
-                    .iter()
-                    .map(|&r| [columns[0][r], columns[1][r], columns[2][r], columns[3][r], columns[4][r]])
-                    .collect(),
+                matrix: Matrix::from_rows(
+                    &rows
+                        .iter()
+                        .map(|&r| [columns[0][r], columns[1][r], columns[2][r], columns[3][r], columns[4][r]])
+                        .collect::<Vec<_>>(),
+                ),
             });
         }
         let rate = contacts
@@ -662,7 +705,7 @@ fn import_matrices(
             wrist_yaw_rad: matrix[0][4],
             stamps_nanos: evenly_stamped(start, period, matrix.len()),
             finger_stop: [FingerStop::ForceThreshold; FINGERS],
-            matrix,
+            matrix: Matrix::from_rows(&matrix),
         });
     }
     let count = contacts.len();

@@ -56,7 +56,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let model_bytes =
         std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
     let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
-    let log_model = model.histograms.log_model();
+    let log_model = model.log_model();
     let names = policy_names(&args.policies)?;
     let objects: Vec<String> =
         if args.objects.iter().any(|o| o == "all") { model.classes.clone() } else { args.objects.clone() };

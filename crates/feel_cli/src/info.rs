@@ -310,15 +310,21 @@ fn print_text(recording: &Recording, matrices: bool) -> Result<()> {
     );
     out!("  contacts   {}, {} samples each", contacts_text(recording), meta.protocol.samples_per_contact);
     if meta.channels != feel_log::Channels::default() {
-        let columns: Vec<String> = feel_log::CHANNEL_NAMES
+        let columns: Vec<String> = meta
+            .channels
+            .columns
             .iter()
-            .zip(&meta.channels.columns)
-            .map(|(name, c)| {
+            .map(|c| {
                 let scale = if c.scale == 1.0 { String::new() } else { format!(" × {}", c.scale) };
-                format!("{name} = {} {}{scale}", c.topic, c.joint)
+                let value = if c.value == feel_log::JointValue::Position {
+                    String::new()
+                } else {
+                    format!(" {}", c.value.name())
+                };
+                format!("{} = {} {}{value}{scale}", c.name, c.topic, c.joint)
             })
             .collect();
-        out!("  channels   {}", columns.join("; "));
+        out!("  channels   {}: {}", meta.channels.len(), columns.join("; "));
     }
     let first = recording.topics.values().map(|t| t.first_nanos).min().unwrap_or(0);
     let last = recording.topics.values().map(|t| t.last_nanos).max().unwrap_or(0);
@@ -346,8 +352,13 @@ fn print_text(recording: &Recording, matrices: bool) -> Result<()> {
     }
     if matrices {
         for c in &recording.contacts {
-            out!("  contact {} at location {} (f1, f2, f3, spread, yaw; rad)", c.contact_index, c.location);
-            for row in &c.matrix {
+            out!(
+                "  contact {} at location {} ({})",
+                c.contact_index,
+                c.location,
+                meta.channels.names().join(", ")
+            );
+            for row in c.matrix.rows() {
                 let cells: Vec<String> = row.iter().map(|v| format!("{v:>10.6}")).collect();
                 out!("    {}", cells.join(" "));
             }
@@ -382,7 +393,7 @@ fn to_json(recording: &Recording, matrices: bool) -> Value {
                 "finger_stop": c.finger_stop.iter().map(|s| s.name()).collect::<Vec<_>>(),
             });
             if matrices {
-                v["matrix"] = json!(c.matrix);
+                v["matrix"] = json!(c.matrix.rows().collect::<Vec<_>>());
             }
             v
         })

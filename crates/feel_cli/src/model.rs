@@ -6,7 +6,6 @@ use feel_model::ModelFile;
 use feel_perception::{ModelKind, Normalise};
 
 use crate::Outcome;
-use crate::train::CHANNEL_NAMES;
 
 #[derive(Subcommand)]
 pub enum ModelCommand {
@@ -70,7 +69,7 @@ fn export(
                     let (lo, hi) = h.edges[m].bin_range(b);
                     class.push(name.clone());
                     location.push(s as u32);
-                    channel_name.push(CHANNEL_NAMES[channel].to_owned());
+                    channel_name.push(model.channels[channel].clone());
                     bin.push(b as u32);
                     bin_lo.push(lo);
                     bin_hi.push(hi);
@@ -142,15 +141,17 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
         o.smoothing.map_or("off".into(), |s| format!("σ {} bins, ±{} taps", s.sigma_bins, s.half_width))
     );
     out!("  split         train on {}", model.split.description);
-    out!("  channels");
+    out!("  channels      {} of the hand's {}: {}", o.channels.len(), model.channels.len(), model.channels.join(", "));
+    // The BH8's are angles; another hand's are in its own units.
+    let unit = if model.channels.iter().map(String::as_str).eq(feel_log::CHANNEL_NAMES) { " rad" } else { "" };
     for (m, (&c, edges)) in o.channels.iter().zip(&h.edges).enumerate() {
         let samples: u64 = (0..h.classes)
             .flat_map(|n| (0..h.locations).flat_map(move |s| (0..o.bins).map(move |b| (n, s, b))))
             .map(|(n, s, b)| u64::from(h.count(n, s, m, b)))
             .sum();
         out!(
-            "    {:7} [{:.6}, {:.6}] rad, bin width {:.6} rad, {samples} training samples",
-            CHANNEL_NAMES[c],
+            "    {:7} [{:.6}, {:.6}]{unit}, bin width {:.6}{unit}, {samples} training samples",
+            model.channels[c],
             edges.lo,
             edges.hi,
             edges.width()

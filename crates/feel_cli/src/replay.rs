@@ -258,7 +258,7 @@ fn verify(args: &ReplayArgs) -> Result<Outcome> {
                 (m, b)
             }
         };
-        let log_model = model.histograms.log_model();
+        let log_model = model.log_model();
         let hash = blake3_hex(model_bytes);
         let Some(policy_name) = recording.meta.extra.get("explore.policy").cloned() else {
             bail!(
@@ -325,7 +325,7 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     let Some(model_path) = args.model.clone() else { bail!("--model is required") };
     let (model, model_bytes) = read_model(&model_path)?;
     let dataset = model_recordings(&model, &args.recordings)?;
-    let log_model = model.histograms.log_model();
+    let log_model = model.log_model();
     let exploration = args.perceive.options(dataset.locations);
     let (test, training, test_dataset) = if args.test_recordings.is_empty() {
         if let Some(warning) = model.rate_warning(&dataset, |s| model.split.is_test(s.session)) {

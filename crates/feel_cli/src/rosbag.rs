@@ -8,6 +8,7 @@ use feel_import::bag::Bag;
 use feel_import::rosbag::{JointMap, RosbagOptions, Segmentation, import_bag};
 use feel_import::segment::JointSegmentOptions;
 use feel_import::session::{session_path, write_kept_session};
+use feel_log::Channels;
 use feel_rig::Protocol;
 
 use crate::Outcome;
@@ -44,16 +45,23 @@ pub struct RosbagArgs {
     /// The hand's sensor_msgs/msg/JointState topic.
     #[arg(long, default_value = feel_log::HAND_TOPIC)]
     hand_topic: String,
-    /// Joint names of fingers 1–3 (inner links) and the spread, f1=NAME,f2=NAME,f3=NAME,spread=NAME
+    /// The BH8's joint names of fingers 1–3 (inner links) and the spread, f1=NAME,f2=NAME,f3=NAME,spread=NAME
     /// [default: feel's BH8 names f1=bh_j12_joint,f2=bh_j22_joint,f3=bh_j32_joint,spread=bh_j11_joint].
-    #[arg(long)]
+    #[arg(long, conflicts_with = "channels")]
     joints: Option<String>,
-    /// The wrist yaw's topic and joint, TOPIC:JOINT.
-    #[arg(long, default_value = "/table/joint_states:table_yaw")]
+    /// The BH8's wrist yaw topic and joint, TOPIC:JOINT.
+    #[arg(long, default_value = "/table/joint_states:table_yaw", conflicts_with = "channels")]
     yaw: String,
-    /// Unit of the joint positions.
-    #[arg(long, value_enum, default_value_t = Unit::Rad)]
+    /// Unit of the BH8's joint positions (--joints, --yaw).
+    #[arg(long, value_enum, default_value_t = Unit::Rad, conflicts_with = "channels")]
     unit: Unit,
+    /// Any hand's channels, the matrix's columns, instead of the BH8's: NAME=[TOPIC:]JOINT[:effort][*SCALE],…
+    /// (a JOINT without a TOPIC is on --hand-topic; `:effort` reads the joint's effort; `*deg` for degrees),
+    /// or a file of such items, one per line. The first channel's topic is the hand's (its samples are the
+    /// rows); the channel named `yaw` is the wrist, which places a hold at a location. E.g.
+    /// thumb=joint_12,index=joint_0,yaw=/table/joint_states:yaw.
+    #[arg(long, value_name = "SPEC|FILE")]
+    channels: Option<String>,
     /// How hold windows are found.
     #[arg(long, value_enum, default_value_t = SegmentBy::Auto)]
     segment: SegmentBy,
@@ -163,7 +171,19 @@ fn labels_for(bag: &Path, rows: &[(String, String, u32)], file: &Path) -> Result
     }
 }
 
-pub fn import(args: &RosbagArgs) -> Result<Outcome> {
+/// The hand's channels: `--channels` (items, or a file of them), else the
+/// BH8's from `--joints`, `--yaw` and `--unit`.
+fn channels(args: &RosbagArgs) -> Result<Channels> {
+    if let Some(spec) = &args.channels {
+        let path = Path::new(spec);
+        let (text, from) = if !spec.contains('=') && path.is_file() {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            (text, format!("{}: ", path.display()))
+        } else {
+            (spec.clone(), String::new())
+        };
+        return Channels::parse(&text, &args.hand_topic).map_err(|e| usage(format!("--channels: {from}{e}")));
+    }
     let joints = match &args.joints {
         Some(text) => parse_joints(text)?,
         None => JointMap::default().joints,
@@ -173,6 +193,18 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         .rsplit_once(':')
         .filter(|(t, j)| !t.is_empty() && !j.is_empty())
         .ok_or_else(|| usage(format!("--yaw: '{}' is not TOPIC:JOINT", args.yaw)))?;
+    let map = JointMap {
+        hand_topic: args.hand_topic.clone(),
+        joints,
+        yaw_topic: yaw_topic.to_owned(),
+        yaw_joint: yaw_joint.to_owned(),
+        scale: if args.unit == Unit::Deg { std::f64::consts::PI / 180.0 } else { 1.0 },
+    };
+    Ok(map.channels())
+}
+
+pub fn import(args: &RosbagArgs) -> Result<Outcome> {
+    let channels = channels(args)?;
     for (name, value, ok) in [
         ("--closed-above", args.closed_above, args.closed_above.is_finite() && args.closed_above > 0.0),
         ("--settle", args.settle, args.settle.is_finite() && (0.0..=60.0).contains(&args.settle)),
@@ -220,13 +252,7 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         }),
     };
     let options = RosbagOptions {
-        map: JointMap {
-            hand_topic: args.hand_topic.clone(),
-            joints,
-            yaw_topic: yaw_topic.to_owned(),
-            yaw_joint: yaw_joint.to_owned(),
-            scale: if args.unit == Unit::Deg { std::f64::consts::PI / 180.0 } else { 1.0 },
-        },
+        channels,
         segmentation,
         locations: args.locations,
         step_deg: args.step_deg,

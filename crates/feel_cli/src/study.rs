@@ -88,7 +88,7 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
     }
     check_repeats_and_cap(args.repeats, args.cap)?;
     let (model, model_bytes) = read_model(&args.model)?;
-    let log_model = model.histograms.log_model();
+    let log_model = model.log_model();
     let reference = model_recordings(&model, &[])?;
     let training = training_likelihoods(&model, &log_model, &reference).map_err(anyhow::Error::msg)?;
 

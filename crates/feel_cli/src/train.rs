@@ -30,9 +30,11 @@ pub struct ModelArgs {
     /// Bins per channel.
     #[arg(long, default_value_t = 100)]
     pub bins: usize,
-    /// Channels: f1, f2, f3, spread, yaw (or 0-4), comma-separated.
-    #[arg(long, default_value = "f1,f2,f3,spread,yaw")]
-    pub channels: String,
+    /// Channels the model reads, comma-separated: names of the recordings' channels (the BH8's f1, f2,
+    /// f3, spread, yaw; another hand's own, as `feel info` lists them) or their column numbers from 0
+    /// [default: every channel].
+    #[arg(long)]
+    pub channels: Option<String>,
     /// Located or pooled histograms.
     #[arg(long, value_enum, default_value = "located")]
     pub model: KindArg,
@@ -50,30 +52,45 @@ pub struct ModelArgs {
     pub normalise: NormaliseArg,
 }
 
-/// Channel names in matrix-column order.
-pub const CHANNEL_NAMES: [&str; 5] = ["f1", "f2", "f3", "spread", "yaw"];
-
 impl ModelArgs {
-    pub fn options(&self) -> Result<ModelOptions> {
+    /// The channels `--channels` names among the recordings' `names` (all
+    /// of them without it), as column indexes.
+    pub fn channels_of(&self, names: &[String]) -> Result<Vec<usize>> {
+        let Some(list) = &self.channels else {
+            return Ok((0..names.len()).collect());
+        };
         let mut channels = Vec::new();
-        for name in self.channels.split(',').map(str::trim) {
-            let index = CHANNEL_NAMES
+        for name in list.split(',').map(str::trim) {
+            let index = names
                 .iter()
-                .position(|n| *n == name)
-                .or_else(|| name.parse::<usize>().ok().filter(|&i| i < CHANNEL_NAMES.len()));
+                .position(|n| n == name)
+                .or_else(|| name.parse::<usize>().ok().filter(|&i| i < names.len()));
             match index {
+                Some(i) if channels.contains(&i) => {
+                    return Err(usage(format!("--channels: channel '{name}' is listed twice")));
+                }
                 Some(i) => channels.push(i),
                 None => {
                     return Err(usage(format!(
-                        "unknown channel '{name}': expected {} or 0-4",
-                        CHANNEL_NAMES.join(", ")
+                        "--channels: the recordings have no channel '{name}': theirs are {} (or 0-{})",
+                        names.join(", "),
+                        names.len().saturating_sub(1)
                     )));
                 }
             }
         }
+        Ok(channels)
+    }
+
+    /// The options but the channels ([`ModelArgs::channels_of`], known
+    /// once the recordings are read).
+    pub fn options(&self) -> Result<ModelOptions> {
+        if self.channels.as_deref().is_some_and(|c| c.split(',').all(|n| n.trim().is_empty())) {
+            return Err(usage("--channels names no channel"));
+        }
         let options = ModelOptions {
             bins: self.bins,
-            channels,
+            channels: Vec::new(),
             kind: match self.model {
                 KindArg::Located => ModelKind::Located,
                 KindArg::Pooled => ModelKind::Pooled,
@@ -135,10 +152,11 @@ pub struct TrainArgs {
 }
 
 pub fn run(args: TrainArgs) -> Result<Outcome> {
-    let options = args.model.options()?;
+    let mut options = args.model.options()?;
     refuse_existing(&args.out, args.force)?;
     let files = expand_inputs(&args.recordings)?;
     let dataset = Dataset::load(&files)?;
+    options.channels = args.model.channels_of(&dataset.channels)?;
     let split = args.split.split(&dataset)?;
     let model = ModelFile::train(&dataset, &options, &split, env!("CARGO_PKG_VERSION"))?;
     let partial = Partial::new(&args.out)?;
@@ -152,10 +170,11 @@ pub fn run(args: TrainArgs) -> Result<Outcome> {
     let trained: Vec<_> = model.inputs.iter().filter(|i| i.trained).collect();
     let contacts: u32 = trained.iter().map(|i| i.contacts).sum();
     out!(
-        "{}: {} classes, {} locations, trained on {} ({} recordings, {} contacts, {} samples); {} test recordings; {:.1} KiB, blake3 {}",
+        "{}: {} classes, {} locations, {} channels, trained on {} ({} recordings, {} contacts, {} samples); {} test recordings; {:.1} KiB, blake3 {}",
         args.out.display(),
         model.classes.len(),
         model.histograms.locations,
+        model.histograms.options.channels.len(),
         split.description,
         trained.len(),
         contacts,

@@ -25,9 +25,10 @@ pub struct YarpArgs {
     /// The contact port's dumper folder (values: location start|end).
     #[arg(long)]
     contacts: PathBuf,
-    /// Which value columns (0 = first value after the stamp) are finger 1, finger 2, finger 3, spread and wrist yaw,
-    /// e.g. f1=7,f2=8,f3=9,spread=10,yaw=15.
-    #[arg(long)]
+    /// The hand's channels and the value column (0 = first value after the stamp) each is read from:
+    /// the BH8's f1=7,f2=8,f3=9,spread=10,yaw=15, or any hand's, e.g. thumb=0,index=4,middle=8,yaw=15
+    /// (channel names are the model's column headers; `yaw` is the wrist).
+    #[arg(long, visible_alias = "channels", value_name = "NAME=INDEX,...")]
     columns: String,
     /// Unit of the joint values.
     #[arg(long, value_enum, default_value_t = Unit::Deg)]

@@ -338,7 +338,7 @@ fn train_and_classify_refuse_bad_input() {
     // (arguments, message, exit code: 2 for the command line, 1 for the data)
     let cases: [(&[&str], &str, i32); 4] = [
         (&["--train-sessions", "11-12"], "session(s) 11-12", 1),
-        (&["--channels", "f1,thumb"], "unknown channel 'thumb'", 2),
+        (&["--channels", "f1,thumb"], "the recordings have no channel 'thumb': theirs are f1, f2, f3, spread, yaw", 2),
         (&["--bins", "0"], "bins must be 1 to 100000, got 0", 2),
         (&["--folds", "20", "--fold", "1"], "fold 1 of 20", 1),
     ];
@@ -734,7 +734,7 @@ fn convert_and_import_round_trip_the_matrices() {
     for contact in &original.contacts[..5] {
         let rows: Vec<String> = contact
             .matrix
-            .iter()
+            .rows()
             .map(|r| r.iter().map(|v| format!("{v:?}")).collect::<Vec<_>>().join(","))
             .collect();
         let body = format!("f1,f2,f3,spread,yaw\n{}\n", rows.join("\n"));
@@ -846,10 +846,10 @@ fn yarp_dumps_import_as_sessions() {
     assert!(recording.meta.rig_params["source"].contains("/bh8/state:o"), "{:?}", recording.meta.rig_params);
     assert_eq!(recording.contacts.len(), 2);
     let c = &recording.contacts[0];
-    assert_eq!((c.location, c.matrix.len()), (3, 50));
+    assert_eq!((c.location, c.matrix.samples()), (3, 50));
     // Window 0.5–1.5 s holds samples 50..=150 (101); row k is sample 50 + floor(k·101/50).
     let deg = std::f64::consts::PI / 180.0;
-    for (k, row) in c.matrix.iter().enumerate() {
+    for (k, row) in c.matrix.rows().enumerate() {
         let i = f64::from(50 + (k as u32 * 101) / 50);
         let expected = [i * deg, (i + 0.5) * deg, (i + 0.25) * deg, i * 0.1 * deg, i * 0.01 * deg];
         for (got, want) in row.iter().zip(expected) {
@@ -1039,9 +1039,9 @@ fn ros2_rig_records_against_the_served_simulator() {
     assert_eq!(recording.meta.rig_kind, "ros2");
     assert_eq!(recording.contacts.len(), 30);
     for (i, contact) in recording.contacts.iter().enumerate() {
-        assert_eq!((contact.location, contact.matrix.len()), (i, 50));
+        assert_eq!((contact.location, contact.matrix.samples()), (i, 50));
         // The wrist is at the location's yaw; fingers pressed on the box.
-        assert!((contact.matrix[0][4] - contact.wrist_yaw_rad).abs() < 0.01);
+        assert!((contact.matrix.row(0)[4] - contact.wrist_yaw_rad).abs() < 0.01);
         assert!(
             contact.finger_stop.iter().all(|s| *s == feel_rig::FingerStop::ForceThreshold),
             "{:?}",
@@ -1122,8 +1122,8 @@ fn a_real_rig_records_any_object_under_the_rig_files_names_and_protocol() {
             assert_eq!(recording.meta.protocol.samples_per_contact, 20);
             assert_eq!(recording.contacts.len(), 10);
             for contact in &recording.contacts {
-                assert_eq!(contact.matrix.len(), 20);
-                assert!((contact.matrix[0][4] - (contact.location as f64 * 36f64).to_radians()).abs() < 0.01);
+                assert_eq!(contact.matrix.samples(), 20);
+                assert!((contact.matrix.row(0)[4] - (contact.location as f64 * 36f64).to_radians()).abs() < 0.01);
             }
         }
     }
@@ -1671,7 +1671,7 @@ fn the_readmes_sample_inputs_import_as_written() {
     // The same matrices as the recording they came from, to the digits written.
     let original = Recording::open(&reference_recordings().join("box1/session-03.mcap")).unwrap();
     for (a, b) in recording.contacts.iter().zip(&original.contacts) {
-        for (x, y) in a.matrix.iter().flatten().zip(b.matrix.iter().flatten()) {
+        for (x, y) in a.matrix.values().iter().zip(b.matrix.values()) {
             assert!((x - y).abs() < 1e-8, "{x} vs {y}");
         }
     }

@@ -423,7 +423,7 @@ mod tests {
             .map(|(class, location, m)| TrainingContact { class: *class, location: *location, matrix: m })
             .collect();
         let h = Histograms::train(&ModelOptions::default(), 6, protocol.locations, &training).unwrap();
-        (h.log_model(), OBJECT_NAMES.iter().map(|s| (*s).to_owned()).collect())
+        (h.log_model().with_wrist(Some(4)), OBJECT_NAMES.iter().map(|s| (*s).to_owned()).collect())
     }
 
     #[test]

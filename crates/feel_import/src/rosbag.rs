@@ -21,8 +21,8 @@ use std::collections::BTreeMap;
 use feel_log::cdr_read::{self, CdrReader, JointStateView};
 use feel_log::channels::Columns;
 use feel_log::{
-    CONTACT_TOPIC, ChannelSource, Channels, Contact, DECISION_TOPIC, HoldRows, JointSeries, KeptChannel,
-    KeptMessage, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC,
+    CONTACT_TOPIC, ChannelSource, Channels, Contact, DECISION_TOPIC, HoldRows, JointSeries, JointValue,
+    KeptChannel, KeptMessage, Matrix, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC,
 };
 use feel_rig::{FINGERS, FingerStop, Protocol};
 
@@ -31,7 +31,8 @@ use crate::bag::{Bag, BagTopic};
 use crate::segment::{self, JointSegmentOptions};
 use crate::session::{ImportedContact, ImportedSession, KeptBag};
 
-/// Where the matrix's joints are.
+/// Where the BH8's joints are (`--joints`, `--yaw`, `--unit`): one way
+/// to name its five channels ([`JointMap::channels`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointMap {
     /// The hand's joint-state topic.
@@ -58,6 +59,35 @@ impl Default for JointMap {
     }
 }
 
+impl JointMap {
+    /// The BH8's channels these joints are.
+    pub fn channels(&self) -> Channels {
+        let source = |i: usize| ChannelSource {
+            name: feel_log::CHANNEL_NAMES[i].to_owned(),
+            topic: if i < 4 { self.hand_topic.clone() } else { self.yaw_topic.clone() },
+            joint: if i < 4 { self.joints[i].clone() } else { self.yaw_joint.clone() },
+            value: JointValue::Position,
+            scale: self.scale,
+        };
+        Channels { columns: (0..5).map(source).collect() }
+    }
+
+    /// The joints of `channels` if they are the BH8's as `--joints` and
+    /// `--yaw` name them: its five channels, fingers and spread on one
+    /// topic, positions, one factor.
+    pub fn from_channels(channels: &Channels) -> Option<JointMap> {
+        let c = &channels.columns;
+        let map = JointMap {
+            hand_topic: c.first()?.topic.clone(),
+            joints: std::array::from_fn(|i| c.get(i).map(|s| s.joint.clone()).unwrap_or_default()),
+            yaw_topic: c.get(4)?.topic.clone(),
+            yaw_joint: c.get(4)?.joint.clone(),
+            scale: c[0].scale,
+        };
+        (map.channels() == *channels).then_some(map)
+    }
+}
+
 /// How hold windows are found.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Segmentation {
@@ -74,8 +104,10 @@ pub enum Segmentation {
 /// Everything `feel import rosbag` needs besides the bag.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RosbagOptions {
-    /// Joint mapping.
-    pub map: JointMap,
+    /// The hand's channels: where each column of the matrix is read (the
+    /// first channel's topic is the hand's, whose samples are the rows;
+    /// the channel named `yaw` is the wrist, which places a hold).
+    pub channels: Channels,
     /// Segmentation.
     pub segmentation: Segmentation,
     /// Locations of the protocol.
@@ -95,7 +127,7 @@ impl Default for RosbagOptions {
     fn default() -> Self {
         let protocol = Protocol::default();
         RosbagOptions {
-            map: JointMap::default(),
+            channels: JointMap::default().channels(),
             segmentation: Segmentation::Auto,
             locations: protocol.locations,
             step_deg: protocol.location_step_deg,
@@ -258,11 +290,13 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     if options.samples == 0 || options.samples > 100_000 {
         return Err(bag_error(format!("--samples {} is not 1..=100000", options.samples)));
     }
-    let map = &options.map;
+    let columns = &options.channels;
+    let hand_topic = columns.hand_topic();
+    let wrist = columns.wrist().map(|w| &columns.columns[w]);
     let topics = bag.topics()?;
     let names: Vec<&str> = topics.iter().map(|t| t.name.as_str()).collect();
-    for topic in [&map.hand_topic, &map.yaw_topic] {
-        if !names.contains(&topic.as_str()) {
+    for topic in columns.topics() {
+        if !names.contains(&topic) {
             return Err(bag_error(format!("no topic {topic} (the bag has: {})", names.join(", "))));
         }
     }
@@ -280,16 +314,18 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         }
         other => other.clone(),
     };
+    if wrist.is_none() && segmentation != Segmentation::FeelMarkers {
+        return Err(bag_error(format!(
+            "the hand's channels ({}) have no '{}': a hold found from {} is placed at a location by the wrist's yaw; name the wrist's channel '{}'",
+            columns.names().join(", "),
+            feel_log::WRIST_NAME,
+            if matches!(segmentation, Segmentation::BoolTopic(_)) { "a contacts topic" } else { "the joints" },
+            feel_log::WRIST_NAME
+        )));
+    }
     let bool_topic = match &segmentation {
         Segmentation::BoolTopic(t) => Some(t.as_str()),
         _ => None,
-    };
-    let columns = Channels {
-        columns: std::array::from_fn(|i| ChannelSource {
-            topic: if i < 4 { map.hand_topic.clone() } else { map.yaw_topic.clone() },
-            joint: if i < 4 { map.joints[i].clone() } else { map.yaw_joint.clone() },
-            scale: map.scale,
-        }),
     };
     let matrix_topics = columns.topics();
 
@@ -300,10 +336,12 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         let name = t.name.as_str();
         let why = if name == CONTACT_TOPIC || name == DECISION_TOPIC {
             Err("feel's own; the import writes its hold windows anew".to_owned())
-        } else if name == map.hand_topic {
+        } else if name == hand_topic {
             Ok("the hand".to_owned())
-        } else if matrix_topics.contains(&name) {
+        } else if wrist.is_some_and(|w| w.topic == name) {
             Ok("the wrist yaw".to_owned())
+        } else if matrix_topics.contains(&name) {
+            Ok("the hand's channels".to_owned())
         } else if Some(name) == bool_topic {
             Ok("the hold windows".to_owned())
         } else if [TF_TOPIC, TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC].contains(&name) {
@@ -413,22 +451,17 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     let hand = &series[0].1;
     let hand_receive: Vec<u64> = ordered[0].1.iter().map(|r| r.receive).collect();
     if hand.len() < 2 {
-        return Err(bag_error(format!(
-            "topic {}: {} joint states, too few to import",
-            map.hand_topic,
-            hand.len()
-        )));
+        return Err(bag_error(format!("topic {hand_topic}: {} joint states, too few to import", hand.len())));
     }
-    if series.iter().any(|(_, s)| s.is_empty()) {
-        return Err(bag_error(format!("topic {}: no joint states", map.yaw_topic)));
+    if let Some((topic, _)) = series.iter().find(|(_, s)| s.is_empty()) {
+        return Err(bag_error(format!("topic {topic}: no joint states")));
     }
-    let found = Columns::find(&columns, &series).map_err(|m| {
-        bag_error(format!(
-            "topic {}: no joint '{}' in its messages (it has: {})",
-            m.topic,
-            m.joint,
-            m.has.join(", ")
-        ))
+    let found = Columns::find(columns, &series).map_err(|m| {
+        bag_error(if m.no_efforts {
+            format!("topic {}: {}", m.topic, m.reason())
+        } else {
+            format!("topic {}: no joint '{}' in its messages (it has: {})", m.topic, m.joint, m.has.join(", "))
+        })
     })?;
 
     // The windows, as sample ranges of the hand series.
@@ -458,7 +491,7 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
                                 s.contact_index,
                                 at(a),
                                 at(b),
-                                map.hand_topic
+                                hand_topic
                             ));
                             continue;
                         }
@@ -490,7 +523,7 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
                                 bag.path.display(),
                                 at(s),
                                 at(t),
-                                map.hand_topic
+                                hand_topic
                             ));
                         }
                     }
@@ -500,14 +533,38 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             format!("bool:{topic}")
         }
         Segmentation::Joints(joint_options) => {
-            let fingers: Vec<[f64; 3]> =
-                (0..hand.len()).map(|i| [0, 1, 2].map(|f| found.hand_value(f, i))).collect();
-            let (found, rejected) = segment::hold_windows(&hand.stamps_nanos, &fingers, joint_options);
+            // The fingers: the BH8's f1–f3 (its spread stays put, opened or
+            // closed); another hand's positions on its own topic but the wrist.
+            let fingers: Vec<usize> = if columns.are_bh8() {
+                (0..3).filter(|&c| found.on_hand_topic(c)).collect()
+            } else {
+                (0..columns.len())
+                    .filter(|&c| {
+                        found.on_hand_topic(c)
+                            && Some(c) != columns.wrist()
+                            && columns.columns[c].value == JointValue::Position
+                    })
+                    .collect()
+            };
+            if fingers.is_empty() {
+                return Err(bag_error(format!(
+                    "--segment joints needs finger positions on the hand's topic {hand_topic}; the channels read none"
+                )));
+            }
+            let mut positions = Matrix::with_capacity(fingers.len(), hand.len());
+            let mut row = vec![0.0; fingers.len()];
+            for i in 0..hand.len() {
+                for (value, &f) in row.iter_mut().zip(&fingers) {
+                    *value = found.hand_value(f, i);
+                }
+                positions.push_row(&row);
+            }
+            let (found, rejected) = segment::hold_windows(&hand.stamps_nanos, &positions, joint_options);
             for r in rejected {
                 skipped.push(format!(
                     "{}: topic {}: the grasp starting at {}: {}",
                     bag.path.display(),
-                    map.hand_topic,
+                    hand_topic,
                     at(r.start_nanos),
                     r.reason
                 ));
@@ -532,14 +589,14 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
                 skipped.push(format!(
                     "{}: topic {}: {name}: {reason} (--samples {})",
                     bag.path.display(),
-                    map.hand_topic,
+                    hand_topic,
                     options.samples
                 ));
                 continue;
             }
         };
-        if let Some(bad) = cut.matrix.iter().flatten().position(|v| !v.is_finite()) {
-            let (row, column) = (bad / 5, bad % 5);
+        if let Some(bad) = cut.matrix.values().iter().position(|v| !v.is_finite()) {
+            let (row, column) = (bad / columns.len(), bad % columns.len());
             skipped.push(format!(
                 "{}: {name}: joint '{}' is not a finite number at {}",
                 bag.path.display(),
@@ -548,12 +605,17 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             ));
             continue;
         }
-        let mut yaws: Vec<f64> = cut.matrix.iter().map(|r| r[4]).collect();
-        yaws.sort_by(f64::total_cmp);
-        let yaw_rad = yaws[yaws.len() / 2];
-        let (location, stops) = match w.marked {
-            Some(marked) => marked,
-            None => {
+        let (location, stops) = match (w.marked, columns.wrist()) {
+            (Some(marked), _) => marked,
+            (None, None) => {
+                skipped.push(format!("{}: {name}: no wrist yaw places it", bag.path.display()));
+                continue;
+            }
+            (None, Some(wrist_column)) => {
+                let wrist = &columns.columns[wrist_column];
+                let mut yaws: Vec<f64> = cut.matrix.column(wrist_column).collect();
+                yaws.sort_by(f64::total_cmp);
+                let yaw_rad = yaws[yaws.len() / 2];
                 let steps = yaw_rad / step_rad;
                 let nearest_step = steps.round();
                 let off = (steps - nearest_step).abs() * step_rad;
@@ -561,8 +623,8 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
                     skipped.push(format!(
                         "{}: topic {} joint '{}': {name} is at yaw {:.3}°, {:.3}° from the nearest location (tolerance {}°)",
                         bag.path.display(),
-                        map.yaw_topic,
-                        map.yaw_joint,
+                        wrist.topic,
+                        wrist.joint,
                         yaw_rad.to_degrees(),
                         off.to_degrees(),
                         options.yaw_tolerance_deg
@@ -632,13 +694,19 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     };
     put("source_blake3", bag.blake3.clone());
     put("storage", bag.storage.name().into());
-    put("hand_topic", map.hand_topic.clone());
-    put(
-        "joints",
-        format!("f1={},f2={},f3={},spread={}", map.joints[0], map.joints[1], map.joints[2], map.joints[3]),
-    );
-    put("yaw", format!("{}:{}", map.yaw_topic, map.yaw_joint));
-    put("scale", format!("{:e}", map.scale));
+    put("hand_topic", hand_topic.to_owned());
+    match JointMap::from_channels(columns) {
+        // The BH8 named by --joints and --yaw: said as they were.
+        Some(map) => {
+            put(
+                "joints",
+                format!("f1={},f2={},f3={},spread={}", map.joints[0], map.joints[1], map.joints[2], map.joints[3]),
+            );
+            put("yaw", format!("{}:{}", map.yaw_topic, map.yaw_joint));
+            put("scale", format!("{:e}", map.scale));
+        }
+        None => put("channels", columns.describe().join(",")),
+    }
     put("samples", options.samples.to_string());
     put("step_deg", options.step_deg.to_string());
     put("yaw_tolerance_deg", options.yaw_tolerance_deg.to_string());
@@ -660,7 +728,7 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             extra,
             contacts,
         },
-        kept: KeptBag { channels: kept_channels, messages, markers, columns },
+        kept: KeptBag { channels: kept_channels, messages, markers, columns: columns.clone() },
         hand_samples: hand.len(),
         skipped,
         segmented_by,

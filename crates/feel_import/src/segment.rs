@@ -1,6 +1,7 @@
 //! Hold windows found from the joint states alone.
 //!
-//! A contact, seen in the three finger joints, is a *grasp*: the fingers
+//! A contact, seen in the finger joints (the BH8's three; any hand's
+//! positions on its own topic but the wrist), is a *grasp*: the fingers
 //! close (each rises from open to where it stops), stay closed while the
 //! hand holds, and open again. The hold window is the still-closed part:
 //! from the moment the last finger stops closing to the moment the fingers
@@ -32,6 +33,8 @@
 //! one command opens them all). A grasp
 //! shorter than [`JointSegmentOptions::min_grasp_s`] is ignored (a twitch, not
 //! a contact).
+
+use feel_log::Matrix;
 
 /// Parameters of `--segment joints`, with their defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -141,37 +144,38 @@ fn finger_plateau(times: &[f64], positions: &[f64], closed_above_rad: f64) -> Op
     Some((stop.clamp(times[0], times[left]), open.clamp(times[reached], times[times.len() - 1])))
 }
 
-/// The hold windows in a series of finger samples (`stamps_nanos[i]`,
-/// `fingers[i]` = the three finger joints, rad), in order, and the grasps
-/// that gave none.
+/// The hold windows in a series of finger samples (`stamps_nanos[i]`, row
+/// `i` of `fingers` = the finger joints, rad, closing towards larger
+/// values), in order, and the grasps that gave none.
 pub fn hold_windows(
     stamps_nanos: &[u64],
-    fingers: &[[f64; 3]],
+    fingers: &Matrix,
     options: &JointSegmentOptions,
 ) -> (Vec<HoldWindow>, Vec<Rejected>) {
     let mut windows = Vec::new();
     let mut rejected = Vec::new();
-    let closed = |i: usize| fingers[i].iter().any(|&p| p > options.closed_above_rad);
+    let samples = fingers.samples().min(stamps_nanos.len());
+    let closed = |i: usize| fingers.row(i).iter().any(|&p| p > options.closed_above_rad);
     let mut i = 0;
-    while i < fingers.len() {
+    while i < samples {
         if !closed(i) {
             i += 1;
             continue;
         }
         let start = i;
-        while i < fingers.len() && closed(i) {
+        while i < samples && closed(i) {
             i += 1;
         }
         // The grasp, with one open sample either side where there is one, so
         // the ramps are seen whole.
-        let (a, b) = (start.saturating_sub(1), i.min(fingers.len() - 1));
+        let (a, b) = (start.saturating_sub(1), i.min(samples - 1));
         let t0 = stamps_nanos[a];
         let seconds = |s: u64| (s - t0) as f64 / 1e9;
         let duration = seconds(stamps_nanos[i - 1]) - seconds(stamps_nanos[start]);
         if duration < options.min_grasp_s {
             continue;
         }
-        if i == fingers.len() {
+        if i == samples {
             rejected.push(Rejected {
                 start_nanos: stamps_nanos[start],
                 reason: "the fingers are still closed where the data end".into(),
@@ -188,8 +192,8 @@ pub fn hold_windows(
         let times: Vec<f64> = stamps_nanos[a..=b].iter().map(|&s| seconds(s)).collect();
         let mut stops = Vec::new();
         let mut opens = Vec::new();
-        for f in 0..3 {
-            let positions: Vec<f64> = fingers[a..=b].iter().map(|s| s[f]).collect();
+        for f in 0..fingers.channels() {
+            let positions: Vec<f64> = (a..=b).map(|s| fingers.row(s)[f]).collect();
             if let Some((stop, open)) = finger_plateau(&times, &positions, options.closed_above_rad) {
                 stops.push(stop);
                 opens.push(open);
@@ -267,7 +271,7 @@ mod tests {
             for wobble in [0.0, 0.03] {
                 let hold = (rate as usize).max(50);
                 let (stamps, fingers, first, last) = grasp(rate, [1.0, 1.2, 0.9], hold, wobble);
-                let (windows, rejected) = hold_windows(&stamps, &fingers, &JointSegmentOptions::default());
+                let (windows, rejected) = hold_windows(&stamps, &Matrix::from_rows(&fingers), &JointSegmentOptions::default());
                 assert!(rejected.is_empty(), "{rejected:?}");
                 assert_eq!(windows.len(), 1, "{rate} Hz");
                 let w = windows[0];
@@ -286,7 +290,7 @@ mod tests {
         for f in &mut fingers {
             f[2] = 0.01;
         }
-        let (windows, _) = hold_windows(&stamps, &fingers, &JointSegmentOptions::default());
+        let (windows, _) = hold_windows(&stamps, &Matrix::from_rows(&fingers), &JointSegmentOptions::default());
         assert_eq!(windows.len(), 1);
         assert!(windows[0].first <= first && windows[0].first + 1 >= first);
         assert_eq!(windows[0].last, last);
@@ -296,10 +300,10 @@ mod tests {
     fn grasps_cut_off_by_the_data_and_twitches_are_not_windows() {
         let (stamps, fingers, _, _) = grasp(50.0, [1.0, 1.0, 1.0], 50, 0.0);
         let options = JointSegmentOptions::default();
-        let (windows, rejected) = hold_windows(&stamps[..40], &fingers[..40], &options);
+        let (windows, rejected) = hold_windows(&stamps[..40], &Matrix::from_rows(&fingers[..40]), &options);
         assert!(windows.is_empty());
         assert!(rejected[0].reason.contains("still closed where the data end"), "{rejected:?}");
-        let (windows, rejected) = hold_windows(&stamps[30..], &fingers[30..], &options);
+        let (windows, rejected) = hold_windows(&stamps[30..], &Matrix::from_rows(&fingers[30..]), &options);
         assert!(windows.is_empty());
         assert!(rejected[0].reason.contains("already closed"), "{rejected:?}");
         // A 0.1 s twitch.
@@ -308,6 +312,6 @@ mod tests {
             *s = [0.5; 3];
         }
         let stamps: Vec<u64> = (0..30).map(|i| i * 20_000_000).collect();
-        assert_eq!(hold_windows(&stamps, &twitch, &options), (vec![], vec![]));
+        assert_eq!(hold_windows(&stamps, &Matrix::from_rows(&twitch), &options), (vec![], vec![]));
     }
 }

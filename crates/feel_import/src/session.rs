@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feel_log::{
-    Channels, Contact, Header, HoldRows, KeptChannel, KeptMarker, KeptMessage, Recording, SessionMeta,
+    Channels, Contact, Header, HoldRows, KeptChannel, KeptMarker, KeptMessage, Matrix, Recording, SessionMeta,
     SessionWriter, Time, WriterOptions, valid_label,
 };
 use feel_rig::{ContactRun, FINGERS, FingerStop, HandState, Protocol, RigSample, TableState};
@@ -25,8 +25,9 @@ pub struct ImportedContact {
     pub stamps_nanos: Vec<u64>,
     /// Why each finger stopped (as far as the source says).
     pub finger_stop: [FingerStop; FINGERS],
-    /// Rows: finger 1–3, spread, wrist yaw.
-    pub matrix: Vec<[f64; 5]>,
+    /// One row per sample, one column per channel of the session (the
+    /// BH8's finger 1–3, spread, wrist yaw for [`write_session`]).
+    pub matrix: Matrix,
 }
 
 impl ImportedContact {
@@ -105,7 +106,7 @@ fn session_meta(
     let Some(first) = imported.contacts.first() else {
         return Err(invalid("no contacts to write".into()));
     };
-    let samples_per_contact = first.matrix.len();
+    let samples_per_contact = first.matrix.samples();
     if samples_per_contact == 0 {
         return Err(invalid(format!("contact {} has no samples", first.index)));
     }
@@ -150,11 +151,19 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
     let mut runs = Vec::with_capacity(imported.contacts.len());
     let mut last_stamp: Option<u64> = None;
     for c in &imported.contacts {
-        if c.matrix.len() != samples_per_contact || c.stamps_nanos.len() != c.matrix.len() {
+        if c.matrix.channels() != feel_log::CHANNEL_NAMES.len() {
+            return Err(invalid(format!(
+                "contact {} has {} channels: this import writes the BH8's five ({}); another hand's joints come in with `feel import rosbag` or `feel import yarp` and --channels",
+                c.index,
+                c.matrix.channels(),
+                feel_log::CHANNEL_NAMES.join(", ")
+            )));
+        }
+        if c.matrix.samples() != samples_per_contact || c.stamps_nanos.len() != c.matrix.samples() {
             return Err(invalid(format!(
                 "contact {} has {} samples and {} stamps, the first contact {samples_per_contact}",
                 c.index,
-                c.matrix.len(),
+                c.matrix.samples(),
                 c.stamps_nanos.len()
             )));
         }
@@ -178,7 +187,7 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
         last_stamp = c.stamps_nanos.last().copied();
         let samples: Vec<RigSample> = c
             .matrix
-            .iter()
+            .rows()
             .zip(&c.stamps_nanos)
             .map(|(row, &stamp_nanos)| RigSample {
                 stamp_nanos,
@@ -259,11 +268,9 @@ fn verify_written(out: &Path, imported: &ImportedSession) -> Result<(), ImportEr
         && recording.contacts.iter().zip(&imported.contacts).all(|(r, c)| {
             r.contact_index == c.index
                 && r.location == c.location
-                && r.matrix.len() == c.matrix.len()
-                && r.matrix
-                    .iter()
-                    .zip(&c.matrix)
-                    .all(|(a, b)| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()))
+                && r.matrix.channels() == c.matrix.channels()
+                && r.matrix.values().len() == c.matrix.values().len()
+                && r.matrix.values().iter().zip(c.matrix.values()).all(|(x, y)| x.to_bits() == y.to_bits())
         });
     if !same || !recording.problems.is_empty() {
         return Err(ImportError::Invalid {

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use feel_log::channels::Columns;
 use feel_log::{
-    ChannelSource, Channels, Header, HoldRows, JointSeries, JointState, KeptChannel, KeptMessage, Time,
+    ChannelSource, Channels, Header, HoldRows, JointSeries, JointState, JointValue, KeptChannel, KeptMessage, Time,
 };
 use feel_rig::{FINGERS, FingerStop};
 
@@ -134,24 +134,37 @@ fn port_name(folder: &Path) -> Option<String> {
     text.split_whitespace().find(|w| w.starts_with('/')).map(str::to_owned)
 }
 
-/// Parses `f1=7,f2=8,f3=9,spread=10,yaw=15` into the five column indexes.
-pub fn parse_columns(text: &str) -> Result<[usize; 5], String> {
-    let names = feel_log::CHANNEL_NAMES;
-    let mut found: [Option<usize>; 5] = [None; 5];
+/// Parses `NAME=INDEX,…` (the BH8's `f1=7,f2=8,f3=9,spread=10,yaw=15`, or
+/// any hand's channels) into the channels' names and value columns, in the
+/// order given; the BH8's five, given in any order, in theirs.
+pub fn parse_columns(text: &str) -> Result<Vec<(String, usize)>, String> {
+    let mut out: Vec<(String, usize)> = Vec::new();
     for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         let (name, index) =
             part.split_once('=').ok_or_else(|| format!("--columns: '{part}' is not NAME=INDEX"))?;
-        let slot = names
-            .iter()
-            .position(|n| *n == name.trim())
-            .ok_or_else(|| format!("--columns: unknown joint '{name}' (expected f1, f2, f3, spread, yaw)"))?;
+        let name = name.trim();
+        if !feel_log::channels::valid_channel_name(name) {
+            return Err(format!(
+                "--columns: '{name}' is not a usable channel name (letters, digits, '_' or '-', starting with a letter)"
+            ));
+        }
+        if out.iter().any(|(n, _)| n == name) {
+            return Err(format!("--columns: channel '{name}' is given twice"));
+        }
         let index: usize =
             index.trim().parse().map_err(|_| format!("--columns: '{index}' is not a column number"))?;
-        found[slot] = Some(index);
+        out.push((name.to_owned(), index));
     }
-    let mut out = [0; 5];
-    for (i, f) in found.iter().enumerate() {
-        out[i] = f.ok_or_else(|| format!("--columns: no column given for {}", names[i]))?;
+    if out.is_empty() {
+        return Err("--columns names no channels".into());
+    }
+    let bh8 = feel_log::CHANNEL_NAMES;
+    if out.iter().all(|(n, _)| bh8.contains(&n.as_str())) {
+        // The BH8's names: all five, in its order (some only is one forgotten).
+        if let Some(missing) = bh8.iter().find(|b| !out.iter().any(|(n, _)| n == *b)) {
+            return Err(format!("--columns: no column given for {missing}"));
+        }
+        out.sort_by_key(|(n, _)| bh8.iter().position(|b| b == n));
     }
     Ok(out)
 }
@@ -214,8 +227,9 @@ pub fn windows(file: &Path, lines: &[Line]) -> Result<Vec<Window>, ImportError> 
 /// What `feel import yarp` needs besides the two dumps.
 #[derive(Debug, Clone, PartialEq)]
 pub struct YarpOptions {
-    /// Value columns of finger 1–3, spread and wrist yaw.
-    pub columns: [usize; 5],
+    /// The channels and the value column each is read from (the BH8's
+    /// finger 1–3, spread and wrist yaw, or any hand's; `yaw` is the wrist).
+    pub columns: Vec<(String, usize)>,
     /// Multiplies every value (π/180 for degrees).
     pub scale: f64,
     /// Rows per contact (the protocol's samples per hold).
@@ -259,7 +273,7 @@ pub fn import_yarp(
     // Every line as a joint state; the values the matrix reads must be numbers.
     let width = joints.lines[0].values.len();
     let names: Vec<String> = (0..width).map(|i| format!("v{i}")).collect();
-    for &column in &options.columns {
+    for &(_, column) in &options.columns {
         if column >= width {
             return Err(invalid(
                 format!("{}:{}", joints_name, joints.lines[0].number),
@@ -275,7 +289,7 @@ pub fn import_yarp(
         if line.values.len() != width {
             return Err(invalid(at(), format!("{} values, the first line has {width}", line.values.len())));
         }
-        for &column in &options.columns {
+        for &(_, column) in &options.columns {
             let text = &line.values[column];
             if text.parse::<f64>().is_err() {
                 return Err(invalid(at(), format!("value column {column} '{text}' is not a number")));
@@ -299,13 +313,20 @@ pub fn import_yarp(
         messages.push(KeptMessage { channel: 0, log_time: stamp, publish_time: stamp, data });
         stamps.push(stamp);
     }
-    let columns = Channels {
-        columns: std::array::from_fn(|i| ChannelSource {
-            topic: YARP_TOPIC.into(),
-            joint: format!("v{}", options.columns[i]),
-            scale: options.scale,
-        }),
-    };
+    let columns = Channels::new(
+        options
+            .columns
+            .iter()
+            .map(|(name, column)| ChannelSource {
+                name: name.clone(),
+                topic: YARP_TOPIC.into(),
+                joint: format!("v{column}"),
+                value: JointValue::Position,
+                scale: options.scale,
+            })
+            .collect(),
+    )
+    .map_err(|e| invalid(joints_name.clone(), format!("--columns: {e}")))?;
     let series = vec![(YARP_TOPIC.to_owned(), series)];
     // Every column is a value column of the lines, checked above.
     let found = Columns::find(&columns, &series)
@@ -334,7 +355,10 @@ pub fn import_yarp(
                 ),
             ));
         }
-        let wrist_yaw_rad = cut.matrix[0][4];
+        let wrist_yaw_rad = match columns.wrist() {
+            Some(wrist) => cut.matrix.row(0)[wrist],
+            None => (hold.location as f64 * options.location_step_deg).to_radians(),
+        };
         let contact = ImportedContact {
             index: index as u32,
             location: hold.location,
@@ -409,10 +433,17 @@ mod tests {
 
     #[test]
     fn columns_parse_and_missing_ones_are_named() {
-        assert_eq!(parse_columns("f1=0, f2=1,f3=2,spread=3,yaw=7").unwrap(), [0, 1, 2, 3, 7]);
+        let indexes = |text: &str| -> Vec<usize> { parse_columns(text).unwrap().into_iter().map(|(_, c)| c).collect() };
+        assert_eq!(indexes("f1=0, f2=1,f3=2,spread=3,yaw=7"), [0, 1, 2, 3, 7]);
+        // The BH8's five in its order, whatever order they are given in.
+        assert_eq!(indexes("yaw=7,spread=3,f3=2,f2=1,f1=0"), [0, 1, 2, 3, 7]);
         let err = parse_columns("f1=0,f2=1,f3=2,spread=3").unwrap_err();
         assert!(err.contains("no column given for yaw"), "{err}");
-        assert!(parse_columns("thumb=1").unwrap_err().contains("unknown joint 'thumb'"));
+        // Any other hand: its channels in the order given.
+        let hand = parse_columns("thumb=4,index=1,yaw=9").unwrap();
+        assert_eq!(hand, [("thumb".to_owned(), 4), ("index".to_owned(), 1), ("yaw".to_owned(), 9)]);
+        assert!(parse_columns("9lives=1").unwrap_err().contains("not a usable channel name"));
+        assert!(parse_columns("a=1,a=2").unwrap_err().contains("given twice"));
     }
 
     #[test]

@@ -12,51 +12,171 @@
 
 use std::collections::BTreeMap;
 
+use feel_perception::Matrix;
+
 use crate::{JointSeries, MATRIX_COLUMNS, TABLE_TOPIC};
 
-/// Short names of the matrix's columns, as the metadata and `--joints` say them.
+/// The BH8's channels, the columns of its matrix, as the metadata and
+/// `--joints` say them.
 pub const CHANNEL_NAMES: [&str; 5] = ["f1", "f2", "f3", "spread", "yaw"];
 
-/// Where one column of the matrix comes from.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ChannelSource {
-    /// The `sensor_msgs/msg/JointState` topic.
-    pub topic: String,
-    /// The joint's name in that topic's messages.
-    pub joint: String,
-    /// Multiplies every position read (1 for radians, π/180 for degrees).
-    pub scale: f64,
+/// The channel name that marks a hand's wrist yaw: the one channel a
+/// location's score can leave out (METHOD.md §4).
+pub const WRIST_NAME: &str = "yaw";
+
+/// Most channels a hand may have.
+pub const MAX_CHANNELS: usize = 256;
+
+/// Which of a joint's values a channel reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum JointValue {
+    /// `position` (default).
+    #[default]
+    Position,
+    /// `effort`: a torque or force, or a strain gauge.
+    Effort,
 }
 
-/// The sources of the matrix's five columns: fingers 1–3, spread, wrist yaw.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Channels {
-    /// One per column, in [`CHANNEL_NAMES`] order.
-    pub columns: [ChannelSource; 5],
-}
+impl JointValue {
+    /// The name in a channel's description.
+    pub fn name(self) -> &'static str {
+        match self {
+            JointValue::Position => "position",
+            JointValue::Effort => "effort",
+        }
+    }
 
-impl Default for Channels {
-    /// feel's own topics and joint names.
-    fn default() -> Self {
-        Channels {
-            columns: std::array::from_fn(|i| ChannelSource {
-                topic: if i < 4 { crate::HAND_TOPIC } else { TABLE_TOPIC }.to_owned(),
-                joint: MATRIX_COLUMNS[i].to_owned(),
-                scale: 1.0,
-            }),
+    /// Inverse of [`JointValue::name`].
+    pub fn from_name(name: &str) -> Option<JointValue> {
+        match name {
+            "position" => Some(JointValue::Position),
+            "effort" => Some(JointValue::Effort),
+            _ => None,
         }
     }
 }
 
+/// Where one column of the matrix comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelSource {
+    /// The channel's name (`f1`, `index_tip`, `width`, …).
+    pub name: String,
+    /// The `sensor_msgs/msg/JointState` topic.
+    pub topic: String,
+    /// The joint's name in that topic's messages.
+    pub joint: String,
+    /// The value read.
+    pub value: JointValue,
+    /// Multiplies every value read (1 for radians, π/180 for degrees).
+    pub scale: f64,
+}
+
+impl ChannelSource {
+    /// `NAME=TOPIC:JOINT`, with `:effort` and `*SCALE` when they are not
+    /// the defaults: the form [`Channels::parse`] reads.
+    pub fn describe(&self) -> String {
+        let mut text = format!("{}={}:{}", self.name, self.topic, self.joint);
+        if self.value != JointValue::Position {
+            text.push(':');
+            text.push_str(self.value.name());
+        }
+        if self.scale != 1.0 {
+            text.push_str(&format!("*{}", self.scale));
+        }
+        text
+    }
+}
+
+/// The hand's channels: the sources of the matrix's columns, in order. The
+/// BH8's are fingers 1–3, spread and wrist yaw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Channels {
+    /// One per column.
+    pub columns: Vec<ChannelSource>,
+}
+
+impl Default for Channels {
+    /// The BH8 on feel's own topics and joint names.
+    fn default() -> Self {
+        Channels {
+            columns: (0..5)
+                .map(|i| ChannelSource {
+                    name: CHANNEL_NAMES[i].to_owned(),
+                    topic: if i < 4 { crate::HAND_TOPIC } else { TABLE_TOPIC }.to_owned(),
+                    joint: MATRIX_COLUMNS[i].to_owned(),
+                    value: JointValue::Position,
+                    scale: 1.0,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Whether `name` can name a channel: 1–64 ASCII letters, digits, `_` or
+/// `-`, starting with a letter (it becomes a column header and a metadata key).
+pub fn valid_channel_name(name: &str) -> bool {
+    (1..=64).contains(&name.len())
+        && name.starts_with(|c: char| c.is_ascii_alphabetic())
+        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+}
+
 impl Channels {
-    /// The hand's topic (where fingers 1–3 are read).
-    pub fn hand_topic(&self) -> &str {
-        &self.columns[0].topic
+    /// Checks the list: 1 to [`MAX_CHANNELS`] channels, valid and distinct
+    /// names, a topic and a joint each, usable factors.
+    pub fn new(columns: Vec<ChannelSource>) -> Result<Channels, String> {
+        if columns.is_empty() || columns.len() > MAX_CHANNELS {
+            return Err(format!("a hand needs 1 to {MAX_CHANNELS} channels, got {}", columns.len()));
+        }
+        for (i, c) in columns.iter().enumerate() {
+            if !valid_channel_name(&c.name) {
+                return Err(format!(
+                    "channel name '{}' is not usable: 1–64 letters, digits, '_' or '-', starting with a letter",
+                    crate::prefix(&c.name, 64)
+                ));
+            }
+            if columns[..i].iter().any(|o| o.name == c.name) {
+                return Err(format!("channel '{}' is named twice", c.name));
+            }
+            if c.topic.is_empty() || c.joint.is_empty() {
+                return Err(format!("channel '{}' names no topic or no joint", c.name));
+            }
+            if !(c.scale.is_finite() && c.scale != 0.0) {
+                return Err(format!("channel '{}': {} is not a usable factor", c.name, c.scale));
+            }
+        }
+        Ok(Channels { columns })
     }
 
-    /// The wrist yaw's topic.
-    pub fn yaw_topic(&self) -> &str {
-        &self.columns[4].topic
+    /// Number of channels (the matrix's columns).
+    pub fn len(&self) -> usize {
+        self.columns.len()
+    }
+
+    /// True when there are none (never, for a checked list).
+    pub fn is_empty(&self) -> bool {
+        self.columns.is_empty()
+    }
+
+    /// The channels' names, in column order.
+    pub fn names(&self) -> Vec<String> {
+        self.columns.iter().map(|c| c.name.clone()).collect()
+    }
+
+    /// True for the BH8's channel names in order (on any topics).
+    pub fn are_bh8(&self) -> bool {
+        self.columns.iter().map(|c| c.name.as_str()).eq(CHANNEL_NAMES)
+    }
+
+    /// The column of the wrist's yaw (the channel named [`WRIST_NAME`]), if
+    /// the hand has one.
+    pub fn wrist(&self) -> Option<usize> {
+        wrist_column(&self.names())
+    }
+
+    /// The hand's topic (where the first channel is read; the rows follow
+    /// its samples).
+    pub fn hand_topic(&self) -> &str {
+        &self.columns[0].topic
     }
 
     /// The distinct topics the columns are read from.
@@ -70,42 +190,119 @@ impl Channels {
         topics
     }
 
-    /// The metadata pairs (`channel.f1.topic`, …); none for feel's own
-    /// channels, so files with them keep their bytes.
+    /// Reads channels from `NAME=[TOPIC:]JOINT[:effort][*SCALE]` items,
+    /// separated by commas or new lines (`#` starts a comment). A topic
+    /// starts with `/`; without one the channel is read from
+    /// `default_topic`. `*deg` is π/180.
+    pub fn parse(spec: &str, default_topic: &str) -> Result<Channels, String> {
+        let mut columns = Vec::new();
+        for item in spec
+            .lines()
+            .map(|line| line.split('#').next().unwrap_or(""))
+            .flat_map(|line| line.split(','))
+            .map(str::trim)
+            .filter(|item| !item.is_empty())
+        {
+            columns.push(parse_item(item, default_topic)?);
+        }
+        Channels::new(columns)
+    }
+
+    /// The items [`Channels::parse`] reads back, one per channel.
+    pub fn describe(&self) -> Vec<String> {
+        self.columns.iter().map(ChannelSource::describe).collect()
+    }
+
+    /// The metadata pairs (`channels`, `channel.f1.topic`, …); none for the
+    /// BH8 on feel's own topics, so files with them keep their bytes.
     pub fn to_map(&self, map: &mut BTreeMap<String, String>) {
         if *self == Channels::default() {
             return;
         }
-        for (name, c) in CHANNEL_NAMES.iter().zip(&self.columns) {
+        if !self.are_bh8() {
+            map.insert("channels".into(), self.names().join(","));
+        }
+        for c in &self.columns {
+            let name = &c.name;
             map.insert(format!("channel.{name}.topic"), c.topic.clone());
             map.insert(format!("channel.{name}.joint"), c.joint.clone());
             map.insert(format!("channel.{name}.scale"), c.scale.to_string());
+            if c.value != JointValue::Position {
+                map.insert(format!("channel.{name}.value"), c.value.name().to_owned());
+            }
         }
     }
 
-    /// From the metadata; feel's own channels where it names none.
+    /// From the metadata; the BH8 on feel's own topics where it names none,
+    /// the BH8's names where it lists no `channels`.
     pub fn from_map(map: &BTreeMap<String, String>) -> Result<Channels, String> {
-        if !map.keys().any(|k| k.starts_with("channel.")) {
+        if !map.keys().any(|k| k.starts_with("channel.") || k == "channels") {
             return Ok(Channels::default());
         }
-        let mut columns = Channels::default().columns;
-        for (name, c) in CHANNEL_NAMES.iter().zip(&mut columns) {
+        let names: Vec<String> = match map.get("channels") {
+            Some(list) => list.split(',').map(|n| n.trim().to_owned()).collect(),
+            None => CHANNEL_NAMES.iter().map(|n| (*n).to_owned()).collect(),
+        };
+        let mut columns = Vec::with_capacity(names.len());
+        for name in names {
             let get = |field: &str| {
                 let key = format!("channel.{name}.{field}");
                 map.get(&key).cloned().ok_or_else(|| format!("metadata has no '{key}'"))
             };
-            c.topic = get("topic")?;
-            c.joint = get("joint")?;
             let scale = get("scale")?;
-            c.scale = scale.parse::<f64>().ok().filter(|s| s.is_finite() && *s != 0.0).ok_or_else(|| {
+            let scale = scale.parse::<f64>().ok().filter(|s| s.is_finite() && *s != 0.0).ok_or_else(|| {
                 format!("metadata 'channel.{name}.scale' = '{scale}' is not a usable factor")
             })?;
-            if c.topic.is_empty() || c.joint.is_empty() {
-                return Err(format!("metadata names no topic or joint for channel {name}"));
-            }
+            let value = match map.get(&format!("channel.{name}.value")) {
+                None => JointValue::Position,
+                Some(v) => JointValue::from_name(v)
+                    .ok_or_else(|| format!("metadata 'channel.{name}.value' = '{v}' is not position or effort"))?,
+            };
+            columns.push(ChannelSource { topic: get("topic")?, joint: get("joint")?, value, scale, name });
         }
-        Ok(Channels { columns })
+        Channels::new(columns).map_err(|e| format!("metadata channels: {e}"))
     }
+}
+
+/// The column of the channel named [`WRIST_NAME`] among `names`.
+pub fn wrist_column<S: AsRef<str>>(names: &[S]) -> Option<usize> {
+    names.iter().position(|n| n.as_ref() == WRIST_NAME)
+}
+
+/// One `NAME=[TOPIC:]JOINT[:effort][*SCALE]` item.
+fn parse_item(item: &str, default_topic: &str) -> Result<ChannelSource, String> {
+    let usage = || format!("channel '{item}': expected NAME=[TOPIC:]JOINT[:effort][*SCALE]");
+    let (name, source) = item.split_once('=').ok_or_else(usage)?;
+    let (source, scale) = match source.rsplit_once('*') {
+        Some((source, "deg")) => (source, std::f64::consts::PI / 180.0),
+        Some((source, factor)) => (
+            source,
+            factor
+                .trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|f| f.is_finite() && *f != 0.0)
+                .ok_or_else(|| format!("channel '{item}': '{factor}' is not a usable factor"))?,
+        ),
+        None => (source, 1.0),
+    };
+    let (source, value) = match source.rsplit_once(':') {
+        Some((rest, v)) if JointValue::from_name(v.trim()).is_some() => {
+            (rest, JointValue::from_name(v.trim()).unwrap_or_default())
+        }
+        _ => (source, JointValue::Position),
+    };
+    let (topic, joint) = match source.trim().strip_prefix('/') {
+        Some(_) => source.trim().split_once(':').ok_or_else(usage)?,
+        None => (default_topic, source),
+    };
+    Ok(ChannelSource {
+        name: name.trim().to_owned(),
+        topic: topic.trim().to_owned(),
+        joint: joint.trim().to_owned(),
+        value,
+        scale,
+    })
 }
 
 /// Which samples of a hold window become the matrix's rows.
@@ -161,7 +358,19 @@ struct Column<'a> {
     topic: &'a str,
     series: &'a JointSeries,
     joint: usize,
+    value: JointValue,
     scale: f64,
+}
+
+impl Column<'_> {
+    /// The column's value at sample `at` of its series, scaled.
+    fn read(&self, at: usize) -> f64 {
+        let raw = match self.value {
+            JointValue::Position => self.series.position(at, self.joint),
+            JointValue::Effort => self.series.effort(at, self.joint),
+        };
+        raw * self.scale
+    }
 }
 
 /// A hold window's rows, cut from the joint states.
@@ -171,8 +380,8 @@ pub struct HoldCut {
     pub window: (usize, usize),
     /// Stamp of each row, ns.
     pub stamps_nanos: Vec<u64>,
-    /// One row per picked sample, columns as [`CHANNEL_NAMES`].
-    pub matrix: Vec<[f64; 5]>,
+    /// One row per picked sample, one column per channel.
+    pub matrix: Matrix,
 }
 
 /// A column the joint states do not have.
@@ -184,6 +393,19 @@ pub struct MissingJoint {
     pub joint: String,
     /// The joints that topic has (none: no such topic).
     pub has: Vec<String>,
+    /// The joint is there but the channel reads efforts its messages lack.
+    pub no_efforts: bool,
+}
+
+impl MissingJoint {
+    /// What is missing, after the topic's name.
+    pub fn reason(&self) -> String {
+        if self.no_efforts {
+            format!("carries no efforts, and a channel reads joint '{}'s effort", self.joint)
+        } else {
+            format!("has no joint '{}'", self.joint)
+        }
+    }
 }
 
 /// The matrix's columns found in joint states by topic, once for all the
@@ -200,35 +422,56 @@ impl<'a> Columns<'a> {
         series: &'a [(String, JointSeries)],
     ) -> Result<Columns<'a>, MissingJoint> {
         let by_topic = |topic: &str| series.iter().find(|(t, _)| t == topic).map(|(_, s)| s);
-        let mut columns = Vec::with_capacity(5);
+        let mut columns = Vec::with_capacity(channels.len());
         for c in &channels.columns {
             let s = by_topic(&c.topic);
             match s.and_then(|s| s.joint(&c.joint).map(|j| (s, j))) {
+                Some((series, _)) if c.value == JointValue::Effort && series.efforts.is_empty() => {
+                    return Err(MissingJoint {
+                        topic: c.topic.clone(),
+                        joint: c.joint.clone(),
+                        has: series.names.clone(),
+                        no_efforts: true,
+                    });
+                }
                 Some((series, joint)) => {
-                    columns.push(Column { topic: &c.topic, series, joint, scale: c.scale })
+                    columns.push(Column { topic: &c.topic, series, joint, value: c.value, scale: c.scale })
                 }
                 None => {
                     return Err(MissingJoint {
                         topic: c.topic.clone(),
                         joint: c.joint.clone(),
                         has: s.map(|s| s.names.clone()).unwrap_or_default(),
+                        no_efforts: false,
                     });
                 }
             }
         }
-        Ok(Columns { hand: columns[0].series, columns })
+        let Some(hand) = columns.first().map(|c| c.series) else {
+            return Err(MissingJoint {
+                topic: String::new(),
+                joint: String::new(),
+                has: Vec::new(),
+                no_efforts: false,
+            });
+        };
+        Ok(Columns { hand, columns })
     }
 
-    /// The hand's joint states (where fingers 1–3 are read).
+    /// The hand's joint states (where the first channel is read).
     pub fn hand(&self) -> &'a JointSeries {
         self.hand
     }
 
+    /// Whether column `column` is read from the hand's own joint states.
+    pub fn on_hand_topic(&self, column: usize) -> bool {
+        self.columns.get(column).is_some_and(|c| std::ptr::eq(c.series, self.hand))
+    }
+
     /// Column `column` (scaled) at hand sample `sample`, for a column on the
-    /// hand's own topic (fingers 1–3 always are).
+    /// hand's own topic ([`Columns::on_hand_topic`]).
     pub fn hand_value(&self, column: usize, sample: usize) -> f64 {
-        let c = &self.columns[column];
-        c.series.position(sample, c.joint) * c.scale
+        self.columns[column].read(sample)
     }
 
     /// Cuts the matrix of the hold window stamped `start_nanos..=end_nanos`
@@ -250,12 +493,12 @@ impl<'a> Columns<'a> {
         let first = hand.stamps_nanos.partition_point(|&s| s < start_nanos);
         let last = hand.stamps_nanos.partition_point(|&s| s <= end_nanos);
         let picked = rows.pick(last.saturating_sub(first), samples)?;
-        let mut matrix = Vec::with_capacity(picked.len());
+        let mut matrix = Matrix::with_capacity(self.columns.len(), picked.len());
         let mut stamps_nanos = Vec::with_capacity(picked.len());
+        let mut row = vec![0.0; self.columns.len()];
         for k in picked {
             let i = first + k;
             let stamp = hand.stamps_nanos[i];
-            let mut row = [0.0; 5];
             for (value, c) in row.iter_mut().zip(&self.columns) {
                 let at = if std::ptr::eq(c.series, hand) {
                     i
@@ -264,9 +507,9 @@ impl<'a> Columns<'a> {
                 } else {
                     nearest(&c.series.stamps_nanos, stamp).ok_or_else(|| format!("no {} samples", c.topic))?
                 };
-                *value = c.series.position(at, c.joint) * c.scale;
+                *value = c.read(at);
             }
-            matrix.push(row);
+            matrix.push_row(&row);
             stamps_nanos.push(stamp);
         }
         Ok(HoldCut { window: (first, last.saturating_sub(1)), stamps_nanos, matrix })
@@ -346,7 +589,7 @@ mod tests {
         let err = columns.cut(start, end, 4, HoldRows::Every).unwrap_err();
         assert!(err.contains("no /table/joint_states sample at stamp"), "{err}");
         let cut = columns.cut(start, end, 4, HoldRows::EvenlySpaced).unwrap();
-        let yaws: Vec<f64> = cut.matrix.iter().map(|r| r[4]).collect();
+        let yaws: Vec<f64> = cut.matrix.column(4).collect();
         assert_eq!(yaws, [10.0, 11.0, 12.0, 13.0]);
         assert_eq!(cut.window, (0, 3));
         let mut lab = Channels::default();
@@ -372,5 +615,43 @@ mod tests {
         assert_eq!(Channels::from_map(&map).unwrap(), lab);
         map.remove("channel.spread.joint");
         assert!(Channels::from_map(&map).unwrap_err().contains("channel.spread.joint"));
+    }
+
+    #[test]
+    fn any_hands_channels_parse_describe_and_round_trip() {
+        let spec = "# a gripper on its own topic\n\
+                    left=/gripper/joint_states:finger_left*2, right=finger_right:position\n\
+                    grip=/gripper/joint_states:finger_left:effort\n\
+                    yaw=/table/joint_states:yaw*deg";
+        let channels = Channels::parse(spec, "/gripper/joint_states").unwrap();
+        assert_eq!(channels.names(), ["left", "right", "grip", "yaw"]);
+        assert_eq!(channels.columns[0].scale, 2.0);
+        assert_eq!(channels.columns[1].topic, "/gripper/joint_states");
+        assert_eq!(channels.columns[2].value, JointValue::Effort);
+        assert_eq!(channels.columns[3].scale, std::f64::consts::PI / 180.0);
+        assert_eq!(channels.wrist(), Some(3));
+        assert!(!channels.are_bh8());
+        let again = Channels::parse(&channels.describe().join(","), "/unused").unwrap();
+        assert_eq!(again, channels);
+        let mut map = BTreeMap::new();
+        channels.to_map(&mut map);
+        assert_eq!(map.get("channels").map(String::as_str), Some("left,right,grip,yaw"));
+        assert_eq!(map.get("channel.grip.value").map(String::as_str), Some("effort"));
+        assert!(!map.contains_key("channel.left.value"));
+        assert_eq!(Channels::from_map(&map).unwrap(), channels);
+        for (bad, says) in [
+            ("", "1 to 256 channels"),
+            ("a=j,a=k", "named twice"),
+            ("1a=j", "not usable"),
+            ("a", "expected NAME="),
+            ("a=j*0", "not a usable factor"),
+            ("a=/topic", "expected NAME="),
+        ] {
+            let err = Channels::parse(bad, "/hand").unwrap_err();
+            assert!(err.contains(says), "{bad}: {err}");
+        }
+        let sixteen: Vec<String> = (0..16).map(|j| format!("j{j}=joint_{j}")).collect();
+        let hand = Channels::parse(&sixteen.join(","), "/allegro/joint_states").unwrap();
+        assert_eq!((hand.len(), hand.wrist()), (16, None));
     }
 }

@@ -18,7 +18,7 @@
 //! use feel_log::Recording;
 //! let recording = Recording::open("recordings/box1/session-07.mcap".as_ref()).unwrap();
 //! for contact in &recording.contacts {
-//!     assert_eq!(contact.matrix.len(), 50); // the paper's 50 × 5 matrix
+//!     assert_eq!(contact.matrix.samples(), 50); // the paper's 50 × 5 matrix
 //! }
 //! ```
 
@@ -33,7 +33,8 @@ pub mod scan;
 pub mod schema;
 mod writer;
 
-pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, HoldRows};
+pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, HoldRows, JointValue, WRIST_NAME};
+pub use feel_perception::Matrix;
 pub use error::LogError;
 
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};

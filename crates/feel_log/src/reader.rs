@@ -5,6 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+use feel_perception::Matrix;
 use feel_rig::{FINGERS, FingerStop};
 
 use crate::cdr_read::{self, JointStateView};
@@ -55,6 +56,12 @@ impl JointSeries {
         self.positions[sample * self.names.len() + joint]
     }
 
+    /// Effort of joint `joint` in sample `sample` (NaN in a series without
+    /// efforts).
+    pub fn effort(&self, sample: usize, joint: usize) -> f64 {
+        self.efforts.get(sample * self.names.len() + joint).copied().unwrap_or(f64::NAN)
+    }
+
     /// Index of the sample stamped exactly `stamp_nanos`.
     pub fn at(&self, stamp_nanos: u64) -> Option<usize> {
         self.stamps_nanos.binary_search(&stamp_nanos).ok()
@@ -101,8 +108,9 @@ impl JointSeries {
     }
 }
 
-/// One contact segmented from the log: its hold window and the paper's
-/// `samples × 5` matrix (finger 1, finger 2, finger 3, spread, wrist yaw).
+/// One contact segmented from the log: its hold window and its `samples ×
+/// channels` matrix (the BH8's finger 1, finger 2, finger 3, spread, wrist
+/// yaw; another hand's channels as its metadata lists them).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactWindow {
     /// Index of the contact within the session.
@@ -117,8 +125,9 @@ pub struct ContactWindow {
     pub end_nanos: u64,
     /// Why each finger stopped.
     pub finger_stop: [FingerStop; FINGERS],
-    /// One row per hold sample, columns as [`crate::MATRIX_COLUMNS`].
-    pub matrix: Vec<[f64; 5]>,
+    /// One row per hold sample, one column per channel of
+    /// [`crate::SessionMeta::channels`].
+    pub matrix: Matrix,
 }
 
 /// Count and time span of one channel's messages.
@@ -400,11 +409,14 @@ impl Recording {
             series.iter().position(|(t, _)| t == topic).map(|i| series.swap_remove(i).1).unwrap_or_default()
         };
         let hand_topic = meta.channels.hand_topic().to_owned();
-        let table_topic = if meta.channels.yaw_topic() == hand_topic {
-            String::new()
-        } else {
-            meta.channels.yaw_topic().to_owned()
-        };
+        // The table: where the channels not on the hand's topic are read.
+        let table_topic = meta
+            .channels
+            .topics()
+            .into_iter()
+            .find(|t| *t != hand_topic)
+            .map(str::to_owned)
+            .unwrap_or_default();
         let hand = take(&hand_topic);
         let table = take(&table_topic);
         for damage in &scanned.damage {
@@ -485,7 +497,7 @@ fn drop_duplicate_contacts(contacts: &mut Vec<ContactWindow>, problems: &mut Vec
 /// A NaN or infinite value inside a hold window cannot be binned.
 fn check_finite(contacts: &[ContactWindow], problems: &mut Vec<String>) {
     for c in contacts {
-        let bad = c.matrix.iter().flatten().filter(|v| !v.is_finite()).count();
+        let bad = c.matrix.values().iter().filter(|v| !v.is_finite()).count();
         if bad > 0 {
             problems.push(format!(
                 "contact {} (location {}): {bad} of its matrix values are NaN or infinite",
@@ -509,8 +521,8 @@ fn segment_contacts(
     }
     let columns = channels::Columns::find(&meta.channels, series).map_err(|missing| LogError::Channel {
         path: path.into(),
+        reason: missing.reason(),
         topic: missing.topic,
-        reason: format!("has no joint '{}'", missing.joint),
     })?;
     let mut open: Option<&Contact> = None;
     for marker in markers {

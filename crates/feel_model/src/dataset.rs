@@ -4,7 +4,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 use feel_log::Recording;
-use feel_perception::{CHANNELS, TrainingContact};
+use feel_perception::{Matrix, TrainingContact};
 use feel_rig::OBJECT_NAMES;
 
 use crate::ModelError;
@@ -29,7 +29,7 @@ pub struct SessionData {
     /// Its joint-state rate, Hz.
     pub rate_hz: u32,
     /// Complete contacts: (contact index, location, matrix).
-    pub contacts: Vec<(u32, usize, Vec<[f64; CHANNELS]>)>,
+    pub contacts: Vec<(u32, usize, Matrix)>,
 }
 
 /// Contacts of many sessions, with the class list and protocol they share.
@@ -43,6 +43,9 @@ pub struct Dataset {
     pub samples_per_contact: usize,
     /// Wrist yaw between locations, degrees.
     pub location_step_deg: f64,
+    /// The hand's channels, the matrices' columns (the BH8's `f1, f2, f3,
+    /// spread, yaw`, or another hand's).
+    pub channels: Vec<String>,
     /// Sessions, sorted by (class, session, path).
     pub sessions: Vec<SessionData>,
 }
@@ -80,6 +83,7 @@ impl Dataset {
             files.par_iter().map(|path| Ok(crate::open_recording(path)?)).collect();
         let mut sessions = Vec::new();
         let mut protocol: Option<(usize, usize, f64, PathBuf)> = None;
+        let mut channels: Option<(Vec<String>, PathBuf)> = None;
         let mut seen: std::collections::BTreeMap<String, PathBuf> = std::collections::BTreeMap::new();
         for (path, read) in files.iter().zip(read) {
             let (recording, blake3) = read?;
@@ -91,8 +95,22 @@ impl Dataset {
                     feel_log::prefix(&blake3, 16)
                 )));
             }
+            let names = recording.meta.channels.names();
+            match &channels {
+                None => channels = Some((names, path.clone())),
+                Some((first_names, first)) if *first_names != names => {
+                    return Err(ModelError::Mismatch(format!(
+                        "{}: the hand's channels are {}, but {} has {}: one model reads one set of channels",
+                        path.display(),
+                        names.join(", "),
+                        first.display(),
+                        first_names.join(", ")
+                    )));
+                }
+                Some(_) => {}
+            }
             if let Some(c) =
-                recording.contacts.iter().find(|c| c.matrix.iter().flatten().any(|v| !v.is_finite()))
+                recording.contacts.iter().find(|c| c.matrix.values().iter().any(|v| !v.is_finite()))
             {
                 return Err(ModelError::Mismatch(format!(
                     "{}: contact {} (location {}) holds NaN or infinite joint values",
@@ -142,7 +160,13 @@ impl Dataset {
             let class = |s: &SessionData| classes.iter().position(|c| *c == s.object);
             (class(a), a.session, &a.path).cmp(&(class(b), b.session, &b.path))
         });
-        Ok(Dataset { classes, locations, samples_per_contact, location_step_deg, sessions })
+        let channels = channels.map(|(names, _)| names).unwrap_or_default();
+        Ok(Dataset { classes, locations, samples_per_contact, location_step_deg, channels, sessions })
+    }
+
+    /// The column of the wrist's yaw among the channels, if the hand has one.
+    pub fn wrist(&self) -> Option<usize> {
+        feel_log::channels::wrist_column(&self.channels)
     }
 
     /// Class index of a session's object.

@@ -13,8 +13,9 @@ use crate::{Dataset, ModelError, Split};
 pub const MAGIC: &[u8; 8] = b"FEELMODL";
 /// Version of the model file format. Version 2 added the BLAKE3 of the body
 /// after the version; version 3 the location step and the training data's
-/// joint-state rates. Version 2 files still load.
-pub const FORMAT_VERSION: u32 = 3;
+/// joint-state rates; version 4 the hand's channels. Versions 2 and 3
+/// still load (as the BH8's).
+pub const FORMAT_VERSION: u32 = 4;
 
 /// A recording given to `feel train`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -53,6 +54,28 @@ pub struct ModelFile {
     /// The joint-state rates of the training sessions, Hz (empty in a
     /// version 2 file, which did not record them).
     pub training_rates_hz: Vec<u32>,
+    /// The hand's channels, the training matrices' columns, which
+    /// `histograms.options.channels` index (the BH8's in a version 2 or 3
+    /// file).
+    pub channels: Vec<String>,
+}
+
+/// The body of a version 3 file.
+#[derive(Deserialize)]
+struct ModelFileV3 {
+    feel_version: String,
+    classes: Vec<String>,
+    samples_per_contact: usize,
+    split: Split,
+    inputs: Vec<TrainingInput>,
+    histograms: Histograms,
+    location_step_deg: f64,
+    training_rates_hz: Vec<u32>,
+}
+
+/// The BH8's channels, which every version 2 and 3 file was trained on.
+fn bh8_channels() -> Vec<String> {
+    feel_log::CHANNEL_NAMES.iter().map(|n| (*n).to_owned()).collect()
 }
 
 /// The body of a version 2 file.
@@ -121,6 +144,7 @@ impl ModelFile {
             histograms,
             location_step_deg: dataset.location_step_deg,
             training_rates_hz: dataset.rates_hz(|s| split.train.contains(&s.session)),
+            channels: dataset.channels.clone(),
         })
     }
 
@@ -178,6 +202,20 @@ impl ModelFile {
                 histograms: v2.histograms,
                 location_step_deg,
                 training_rates_hz: Vec::new(),
+                channels: bh8_channels(),
+            }
+        } else if version == 3 {
+            let v3: ModelFileV3 = postcard::from_bytes(body).map_err(damaged)?;
+            ModelFile {
+                feel_version: v3.feel_version,
+                classes: v3.classes,
+                samples_per_contact: v3.samples_per_contact,
+                split: v3.split,
+                inputs: v3.inputs,
+                histograms: v3.histograms,
+                location_step_deg: v3.location_step_deg,
+                training_rates_hz: v3.training_rates_hz,
+                channels: bh8_channels(),
             }
         } else {
             postcard::from_bytes(body).map_err(damaged)?
@@ -201,6 +239,17 @@ impl ModelFile {
                 return Err(format!("class '{class}' is named twice"));
             }
         }
+        if self.channels.is_empty() || self.channels.len() > feel_log::channels::MAX_CHANNELS {
+            return Err(format!("{} channels", self.channels.len()));
+        }
+        for (i, name) in self.channels.iter().enumerate() {
+            if !feel_log::channels::valid_channel_name(name) || self.channels[..i].contains(name) {
+                return Err(format!("channel name '{}' is not usable or named twice", feel_log::prefix(name, 64)));
+            }
+        }
+        if let Some(&c) = self.histograms.options.channels.iter().find(|&&c| c >= self.channels.len()) {
+            return Err(format!("the histograms read channel {c} of {}", self.channels.len()));
+        }
         if !(self.location_step_deg.is_finite() && self.location_step_deg > 0.0) {
             return Err(format!("a location step of {}°", self.location_step_deg));
         }
@@ -219,6 +268,17 @@ impl ModelFile {
             }
         }
         Ok(())
+    }
+
+    /// The floored log probabilities for scoring, knowing the hand's wrist
+    /// channel (if it has one).
+    pub fn log_model(&self) -> feel_perception::LogModel {
+        self.histograms.log_model().with_wrist(feel_log::channels::wrist_column(&self.channels))
+    }
+
+    /// Names of the channels the histograms use, in their order.
+    pub fn used_channels(&self) -> Vec<&str> {
+        self.histograms.options.channels.iter().map(|&c| self.channels[c].as_str()).collect()
     }
 
     /// Reads a model file.
@@ -273,9 +333,16 @@ impl ModelFile {
         ))
     }
 
-    /// Checks recordings can be scored by this model: same number of
-    /// locations and samples per contact, objects among its classes.
+    /// Checks recordings can be scored by this model: the same channels,
+    /// number of locations and samples per contact, objects among its classes.
     pub fn check_fits(&self, dataset: &Dataset) -> Result<(), ModelError> {
+        if dataset.channels != self.channels {
+            return Err(ModelError::Mismatch(format!(
+                "the model reads the channels {}, the recordings have {}",
+                self.channels.join(", "),
+                dataset.channels.join(", ")
+            )));
+        }
         if dataset.locations != self.histograms.locations {
             return Err(ModelError::Mismatch(format!(
                 "the model has {} locations, the recordings {}",

@@ -237,5 +237,24 @@ fn a_version_2_file_still_loads_and_a_model_records_its_protocol_and_rates() {
     assert_eq!(old.histograms, model.histograms);
     assert_eq!((old.location_step_deg, old.training_rates_hz.len()), (12.0, 0));
     assert_eq!(old.rate_warning_for(&[100]), None, "an old model does not know its rate");
-    assert_eq!(FORMAT_VERSION, 3);
+    assert_eq!(old.channels, ["f1", "f2", "f3", "spread", "yaw"], "an old model is the BH8's");
+    // Version 3: version 4's body without the channels.
+    let body = postcard::to_stdvec(&(
+        &model.feel_version,
+        &model.classes,
+        &model.samples_per_contact,
+        &model.split,
+        &model.inputs,
+        &model.histograms,
+        &model.location_step_deg,
+        &model.training_rates_hz,
+    ))
+    .unwrap();
+    let mut bytes = MAGIC.to_vec();
+    bytes.extend(3u32.to_le_bytes());
+    bytes.extend(blake3::hash(&body).as_bytes());
+    bytes.extend(body);
+    let v3 = ModelFile::from_bytes(Path::new("v3.feel"), &bytes).unwrap();
+    assert_eq!(v3, model, "a version 3 file is the same BH8 model");
+    assert_eq!(FORMAT_VERSION, 4);
 }

@@ -4,13 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::PerceptionError;
-
-/// Columns of a contact matrix: finger 1, finger 2, finger 3, spread, wrist yaw.
-pub const CHANNELS: usize = 5;
-
-/// The wrist-yaw channel's column.
-pub const WRIST_CHANNEL: usize = 4;
+use crate::{Matrix, PerceptionError};
 
 /// Whether likelihoods depend on the location the contact was made at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -76,7 +70,8 @@ pub struct Smoothing {
 pub struct ModelOptions {
     /// Bins per channel.
     pub bins: usize,
-    /// Which matrix columns (0–4) are channels, in order.
+    /// Which matrix columns are the model's channels, in order; empty for
+    /// every column of the training data.
     pub channels: Vec<usize>,
     /// Located or pooled histograms.
     pub kind: ModelKind,
@@ -92,7 +87,7 @@ impl Default for ModelOptions {
     fn default() -> Self {
         ModelOptions {
             bins: 100,
-            channels: (0..CHANNELS).collect(),
+            channels: Vec::new(),
             kind: ModelKind::Located,
             floor: f64::EPSILON,
             smoothing: None,
@@ -108,13 +103,7 @@ impl ModelOptions {
         if !(1..=MAX_BINS).contains(&self.bins) {
             return bad(format!("bins must be 1 to {MAX_BINS}, got {}", self.bins));
         }
-        if self.channels.is_empty() {
-            return bad("at least one channel is needed".into());
-        }
         for (i, &c) in self.channels.iter().enumerate() {
-            if c >= CHANNELS {
-                return bad(format!("channel {c} does not exist (0–{})", CHANNELS - 1));
-            }
             if self.channels[..i].contains(&c) {
                 return bad(format!("channel {c} is listed twice"));
             }
@@ -190,15 +179,15 @@ impl BinEdges {
     }
 }
 
-/// One training contact: its class, location and samples × 5 matrix.
+/// One training contact: its class, location and samples × channels matrix.
 #[derive(Debug, Clone, Copy)]
 pub struct TrainingContact<'a> {
     /// Class index.
     pub class: usize,
     /// Location index.
     pub location: usize,
-    /// Samples × 5 matrix.
-    pub matrix: &'a [[f64; CHANNELS]],
+    /// Samples × channels.
+    pub matrix: &'a Matrix,
 }
 
 /// Trained histograms: sample counts per class, location, channel and bin.
@@ -222,6 +211,9 @@ impl Histograms {
     pub fn validate(&self) -> Result<(), PerceptionError> {
         let bad = |m: String| Err(PerceptionError::InvalidOptions(m));
         self.options.validate()?;
+        if self.options.channels.is_empty() {
+            return bad("the model has no channels".into());
+        }
         if self.classes == 0 || self.locations == 0 || self.locations > 256 {
             return bad(format!("{} classes and {} locations", self.classes, self.locations));
         }
@@ -264,7 +256,9 @@ impl Histograms {
     }
 
     /// Builds the histograms from training contacts (METHOD.md §2). Bin edges span
-    /// all training samples of all classes.
+    /// all training samples of all classes. Every matrix has the same
+    /// columns; the options' channels are among them (every one when the
+    /// options name none).
     pub fn train(
         options: &ModelOptions,
         classes: usize,
@@ -275,6 +269,27 @@ impl Histograms {
         if classes == 0 || locations == 0 {
             return Err(PerceptionError::Training("no classes or no locations".into()));
         }
+        let width = contacts.first().map_or(0, |c| c.matrix.channels());
+        if let Some((i, c)) = contacts.iter().enumerate().find(|(_, c)| c.matrix.channels() != width) {
+            return Err(PerceptionError::Training(format!(
+                "contact {i} has {} channels, contact 0 has {width}",
+                c.matrix.channels()
+            )));
+        }
+        let mut options = options.clone();
+        if options.channels.is_empty() {
+            options.channels = (0..width).collect();
+        }
+        if let Some(&c) = options.channels.iter().find(|&&c| c >= width) {
+            return Err(PerceptionError::InvalidOptions(format!(
+                "channel {c} does not exist: the matrices have {width} channels (0–{})",
+                width.saturating_sub(1)
+            )));
+        }
+        if options.channels.is_empty() && !contacts.is_empty() {
+            return Err(PerceptionError::Training("the training matrices have no channels".into()));
+        }
+        let options = &options;
         check_cells(classes, locations, options.channels.len(), options.bins)?;
         let mut seen = vec![false; classes];
         let mut ranges = vec![(f64::INFINITY, f64::NEG_INFINITY); options.channels.len()];
@@ -289,7 +304,7 @@ impl Histograms {
                 return Err(PerceptionError::Training(format!("contact {i} has no samples")));
             }
             seen[contact.class] = true;
-            for row in contact.matrix {
+            for row in contact.matrix.rows() {
                 for (range, &c) in ranges.iter_mut().zip(&options.channels) {
                     let x = row[c];
                     if !x.is_finite() {
@@ -315,7 +330,7 @@ impl Histograms {
             counts: vec![0; classes * locations * options.channels.len() * options.bins],
         };
         for contact in contacts {
-            for row in contact.matrix {
+            for row in contact.matrix.rows() {
                 for m in 0..options.channels.len() {
                     let b = histograms.edges[m].bin(row[options.channels[m]]);
                     let i = histograms.index(contact.class, contact.location, m, b);
@@ -359,6 +374,7 @@ impl Histograms {
             locations: self.locations,
             located: o.kind == ModelKind::Located,
             channels: o.channels.clone(),
+            wrist: None,
             edges: self.edges.clone(),
             bins,
             normalise: o.normalise,
@@ -407,6 +423,8 @@ pub struct LogModel {
     locations: usize,
     located: bool,
     channels: Vec<usize>,
+    /// The matrix column of the wrist's yaw, if the hand has one.
+    wrist: Option<usize>,
     edges: Vec<BinEdges>,
     bins: usize,
     normalise: Normalise,
@@ -415,6 +433,13 @@ pub struct LogModel {
 }
 
 impl LogModel {
+    /// The same model, knowing which matrix column is the wrist's yaw (the
+    /// one [`LogModel::contact_log_likelihood_everywhere`] can leave out).
+    pub fn with_wrist(mut self, wrist: Option<usize>) -> LogModel {
+        self.wrist = wrist;
+        self
+    }
+
     /// Number of classes.
     pub fn classes(&self) -> usize {
         self.classes
@@ -437,7 +462,7 @@ impl LogModel {
     pub fn contact_log_likelihood(
         &self,
         location: usize,
-        matrix: &[[f64; CHANNELS]],
+        matrix: &Matrix,
     ) -> Result<Vec<f64>, PerceptionError> {
         let mut out = vec![0.0; self.classes];
         self.contact_log_likelihood_into(location, matrix, &mut out)?;
@@ -448,7 +473,7 @@ impl LogModel {
     pub fn contact_log_likelihood_into(
         &self,
         location: usize,
-        matrix: &[[f64; CHANNELS]],
+        matrix: &Matrix,
         out: &mut [f64],
     ) -> Result<(), PerceptionError> {
         if location >= self.locations {
@@ -469,7 +494,7 @@ impl LogModel {
         }
         // Bins once per sample and channel, then one table walk per class.
         let cells = self.table_cells(matrix, |_| true)?;
-        let scale = self.scale(self.channels.len(), matrix.len());
+        let scale = self.scale(self.channels.len(), matrix.samples());
         for (n, o) in out.iter_mut().enumerate() {
             *o = self.walk(n, location, &cells) * scale;
         }
@@ -481,11 +506,17 @@ impl LogModel {
     /// sample; an error names a value that is not finite.
     fn table_cells(
         &self,
-        matrix: &[[f64; CHANNELS]],
+        matrix: &Matrix,
         used: impl Fn(usize) -> bool,
     ) -> Result<Vec<usize>, PerceptionError> {
-        let mut cells = Vec::with_capacity(matrix.len() * self.channels.len());
-        for (j, row) in matrix.iter().enumerate() {
+        if let Some(&c) = self.channels.iter().find(|&&c| c >= matrix.channels()) {
+            return Err(PerceptionError::Contact(format!(
+                "the model reads channel {c}, the contact has {} channels",
+                matrix.channels()
+            )));
+        }
+        let mut cells = Vec::with_capacity(matrix.samples() * self.channels.len());
+        for (j, row) in matrix.rows().enumerate() {
             for m in (0..self.channels.len()).filter(|&m| used(m)) {
                 let c = self.channels[m];
                 let x = row[c];
@@ -524,23 +555,24 @@ impl LogModel {
     /// Eq. 4 for a contact scored against the histograms of *every*
     /// location s′, as the joint readings and what-where perception need
     /// (METHOD.md §4): `[class][s′]`, flattened. With `wrist` false the
-    /// wrist-yaw channel is left out (and M counts the channels used), so the
-    /// score says nothing about where the wrist was.
+    /// wrist-yaw channel ([`LogModel::with_wrist`]) is left out (and M counts
+    /// the channels used), so the score says nothing about where the wrist
+    /// was; a hand without one keeps every channel.
     pub fn contact_log_likelihood_everywhere(
         &self,
-        matrix: &[[f64; CHANNELS]],
+        matrix: &Matrix,
         wrist: bool,
     ) -> Result<Vec<f64>, PerceptionError> {
         if matrix.is_empty() {
             return Err(PerceptionError::Contact("no samples".into()));
         }
-        let keep = |m: usize| wrist || self.channels[m] != WRIST_CHANNEL;
+        let keep = |m: usize| wrist || Some(self.channels[m]) != self.wrist;
         let used = (0..self.channels.len()).filter(|&m| keep(m)).count();
         if used == 0 {
             return Err(PerceptionError::Contact("no channel left once the wrist is left out".into()));
         }
         let cells = self.table_cells(matrix, keep)?;
-        let scale = self.scale(used, matrix.len());
+        let scale = self.scale(used, matrix.samples());
         let mut out = Vec::with_capacity(self.classes * self.locations);
         for n in 0..self.classes {
             for s in 0..self.locations {
@@ -559,8 +591,9 @@ mod tests {
         ModelOptions { bins, channels, ..ModelOptions::default() }
     }
 
-    fn rows(values: &[f64]) -> Vec<[f64; CHANNELS]> {
-        values.iter().map(|&v| [v, 0.0, 0.0, 0.0, 0.0]).collect()
+    fn rows(values: &[f64]) -> Matrix {
+        let rows: Vec<[f64; 5]> = values.iter().map(|&v| [v, 0.0, 0.0, 0.0, 0.0]).collect();
+        Matrix::from_rows(&rows)
     }
 
     #[test]
@@ -607,14 +640,15 @@ mod tests {
     #[test]
     fn scoring_everywhere_agrees_with_the_located_score_and_can_leave_the_wrist_out() {
         // Two classes, two locations, all five channels, four bins.
-        let a: Vec<[f64; CHANNELS]> = vec![[0.1, 0.2, 0.3, 0.4, 0.0], [0.9, 0.8, 0.7, 0.6, 0.1]];
-        let b: Vec<[f64; CHANNELS]> = vec![[0.5, 0.5, 0.5, 0.5, 0.9], [0.6, 0.6, 0.6, 0.6, 1.0]];
+        let a = Matrix::from_rows(&[[0.1, 0.2, 0.3, 0.4, 0.0], [0.9, 0.8, 0.7, 0.6, 0.1]]);
+        let b = Matrix::from_rows(&[[0.5, 0.5, 0.5, 0.5, 0.9], [0.6, 0.6, 0.6, 0.6, 1.0]]);
         let training = [
             TrainingContact { class: 0, location: 0, matrix: &a },
             TrainingContact { class: 1, location: 1, matrix: &b },
             TrainingContact { class: 0, location: 1, matrix: &b },
         ];
-        let model = Histograms::train(&options(4, vec![0, 1, 2, 3, 4]), 2, 2, &training).unwrap().log_model();
+        let model =
+            Histograms::train(&options(4, vec![0, 1, 2, 3, 4]), 2, 2, &training).unwrap().log_model().with_wrist(Some(4));
         let everywhere = model.contact_log_likelihood_everywhere(&a, true).unwrap();
         assert_eq!(everywhere.len(), 4);
         for s in 0..2 {
@@ -632,14 +666,18 @@ mod tests {
                 assert!((without[n * 2 + s] - expected[n]).abs() < 1e-12);
             }
         }
-        let wrist_only = Histograms::train(&options(4, vec![4]), 2, 2, &training).unwrap().log_model();
+        let wrist_only =
+            Histograms::train(&options(4, vec![4]), 2, 2, &training).unwrap().log_model().with_wrist(Some(4));
         assert!(wrist_only.contact_log_likelihood_everywhere(&a, false).is_err());
+        // A hand without a wrist channel keeps every channel.
+        let everywhere_again = model.clone().with_wrist(None).contact_log_likelihood_everywhere(&a, false).unwrap();
+        assert_eq!(everywhere_again, everywhere);
     }
 
     #[test]
     fn normalising_by_samples_only_scales_by_the_channel_count() {
-        let a: Vec<[f64; CHANNELS]> = vec![[0.1, 0.2, 0.3, 0.4, 0.5], [0.9, 0.8, 0.7, 0.6, 0.5]];
-        let b: Vec<[f64; CHANNELS]> = vec![[0.5; CHANNELS], [0.6; CHANNELS]];
+        let a = Matrix::from_rows(&[[0.1, 0.2, 0.3, 0.4, 0.5], [0.9, 0.8, 0.7, 0.6, 0.5]]);
+        let b = Matrix::from_rows(&[[0.5; 5], [0.6; 5]]);
         let training = [
             TrainingContact { class: 0, location: 0, matrix: &a },
             TrainingContact { class: 1, location: 0, matrix: &b },
@@ -714,7 +752,8 @@ mod tests {
         let a = rows(&[0.0]);
         let one = [TrainingContact { class: 0, location: 0, matrix: &a }];
         assert!(Histograms::train(&options(0, vec![0]), 1, 1, &one).is_err());
-        assert!(Histograms::train(&options(3, vec![5]), 1, 1, &one).is_err());
+        let err = Histograms::train(&options(3, vec![5]), 1, 1, &one).unwrap_err();
+        assert!(err.to_string().contains("channel 5 does not exist: the matrices have 5 channels"), "{err}");
         assert!(Histograms::train(&options(3, vec![0, 0]), 1, 1, &one).is_err());
         let err = Histograms::train(&options(3, vec![0]), 2, 1, &one).unwrap_err();
         assert!(err.to_string().contains("class 1"), "{err}");
@@ -723,6 +762,25 @@ mod tests {
         assert!(Histograms::train(&options(3, vec![0]), 1, 1, &bad).is_err());
         let model = Histograms::train(&options(3, vec![0]), 1, 1, &one).unwrap().log_model();
         assert!(model.contact_log_likelihood(1, &a).is_err());
-        assert!(model.contact_log_likelihood(0, &[]).is_err());
+        assert!(model.contact_log_likelihood(0, &Matrix::new(5)).is_err());
+        // Matrices of another hand: refused in training and in scoring.
+        let three = Matrix::from_rows(&[[0.0, 1.0, 2.0]]);
+        let mixed = [one[0], TrainingContact { class: 0, location: 0, matrix: &three }];
+        let err = Histograms::train(&options(3, vec![0]), 1, 1, &mixed).unwrap_err();
+        assert!(err.to_string().contains("contact 1 has 3 channels, contact 0 has 5"), "{err}");
+        let wide = Histograms::train(&options(3, vec![4]), 1, 1, &one).unwrap().log_model();
+        let err = wide.contact_log_likelihood(0, &three).unwrap_err();
+        assert!(err.to_string().contains("channel 4, the contact has 3"), "{err}");
+    }
+
+    #[test]
+    fn no_channels_named_means_every_channel_of_the_data() {
+        let sixteen = Matrix::from_values(16, (0..32).map(f64::from).collect()).unwrap();
+        let training = [TrainingContact { class: 0, location: 0, matrix: &sixteen }];
+        let h = Histograms::train(&ModelOptions::default(), 1, 1, &training).unwrap();
+        assert_eq!(h.options.channels, (0..16).collect::<Vec<_>>());
+        assert_eq!(h.edges.len(), 16);
+        let l = h.log_model().contact_log_likelihood(0, &sixteen).unwrap();
+        assert!(l[0].is_finite());
     }
 }

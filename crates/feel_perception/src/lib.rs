@@ -5,9 +5,10 @@
 //! Pure: no files, no clock, no randomness, no printing.
 //!
 //! ```
-//! use feel_perception::{Histograms, ModelOptions, Posterior, TrainingContact};
-//! let a = vec![[0.0, 0.0, 0.0, 0.0, 0.0]; 50];
-//! let b = vec![[1.0, 1.0, 1.0, 1.0, 1.0]; 50];
+//! use feel_perception::{Histograms, Matrix, ModelOptions, Posterior, TrainingContact};
+//! // 50 samples of the BH8's five channels (any hand: its own count).
+//! let a = Matrix::from_rows(&[[0.0, 0.0, 0.0, 0.0, 0.0]; 50]);
+//! let b = Matrix::from_rows(&[[1.0, 1.0, 1.0, 1.0, 1.0]; 50]);
 //! let training = [
 //!     TrainingContact { class: 0, location: 0, matrix: &a },
 //!     TrainingContact { class: 1, location: 0, matrix: &b },
@@ -21,10 +22,12 @@
 mod bayes;
 mod error;
 mod histogram;
+mod matrix;
 
 pub use bayes::{Posterior, log_sum_exp};
 pub use error::PerceptionError;
 pub use histogram::{
-    BinEdges, CHANNELS, Histograms, LogModel, MAX_CELLS, MAX_SMOOTHING_WORK, ModelKind, ModelOptions,
-    Normalise, Smoothing, TrainingContact, WRIST_CHANNEL, check_cells,
+    BinEdges, Histograms, LogModel, MAX_CELLS, MAX_SMOOTHING_WORK, ModelKind, ModelOptions, Normalise,
+    Smoothing, TrainingContact, check_cells,
 };
+pub use matrix::Matrix;

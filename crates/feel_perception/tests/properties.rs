@@ -1,23 +1,25 @@
 //! Invariants of the perception math, over random inputs.
 #![allow(clippy::unwrap_used)] // test helpers: a failure here is a test failure
 
-use feel_perception::{CHANNELS, Histograms, LogModel, ModelOptions, Posterior, TrainingContact};
+use feel_perception::{Histograms, LogModel, Matrix, ModelOptions, Posterior, TrainingContact};
 use proptest::prelude::*;
 
 const CLASSES: usize = 4;
 const LOCATIONS: usize = 3;
 
 /// Random training data: for each (class, location) one contact of a few samples.
-fn training_data() -> impl Strategy<Value = Vec<Vec<[f64; CHANNELS]>>> {
+fn training_data() -> impl Strategy<Value = Vec<Matrix>> {
     let sample = prop::array::uniform5(-2.0f64..2.0);
-    prop::collection::vec(prop::collection::vec(sample, 1..6), CLASSES * LOCATIONS)
+    let matrix = prop::collection::vec(sample, 1..6).prop_map(|rows| Matrix::from_rows(&rows));
+    prop::collection::vec(matrix, CLASSES * LOCATIONS)
 }
 
-fn contact() -> impl Strategy<Value = (usize, Vec<[f64; CHANNELS]>)> {
-    (0..LOCATIONS, prop::collection::vec(prop::array::uniform5(-3.0f64..3.0), 1..8))
+fn contact() -> impl Strategy<Value = (usize, Matrix)> {
+    let matrix = prop::collection::vec(prop::array::uniform5(-3.0f64..3.0), 1..8).prop_map(|rows| Matrix::from_rows(&rows));
+    (0..LOCATIONS, matrix)
 }
 
-fn train(data: &[Vec<[f64; CHANNELS]>], class_of: &dyn Fn(usize) -> usize, bins: usize) -> LogModel {
+fn train(data: &[Matrix], class_of: &dyn Fn(usize) -> usize, bins: usize) -> LogModel {
     let contacts: Vec<TrainingContact<'_>> = data
         .iter()
         .enumerate()

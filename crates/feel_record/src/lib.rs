@@ -244,9 +244,9 @@ mod tests {
         assert_eq!(recording.table.len(), summary.samples);
         for (i, contact) in recording.contacts.iter().enumerate() {
             assert_eq!(contact.location, i);
-            assert_eq!(contact.matrix.len(), 50);
+            assert_eq!(contact.matrix.samples(), 50);
             // Wrist yaw column is the table's reading near the commanded yaw.
-            let yaw = contact.matrix[0][4];
+            let yaw = contact.matrix.row(0)[4];
             assert!((yaw - contact.wrist_yaw_rad).abs() < 0.01, "contact {i}: {yaw}");
         }
     }

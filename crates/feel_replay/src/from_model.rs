@@ -3,7 +3,7 @@
 //! contacts' for the policies that look ahead.
 
 use feel_model::{Dataset, ModelFile};
-use feel_perception::{CHANNELS, LogModel, PerceptionError};
+use feel_perception::{LogModel, Matrix, PerceptionError};
 use feel_policy::{ExplorationOptions, TrainingLikelihoods};
 
 use crate::{ContactRef, ReplayError, TestContact, TestSet};
@@ -65,7 +65,7 @@ fn relative(log_likelihood: Vec<f64>) -> Vec<f64> {
 pub fn score_contact(
     log_model: &LogModel,
     location: usize,
-    matrix: &[[f64; CHANNELS]],
+    matrix: &Matrix,
     scoring: Scoring,
     source: ContactRef,
 ) -> Result<TestContact, PerceptionError> {

@@ -1,5 +1,7 @@
 use std::ops::Range;
 
+use feel_perception::Matrix;
+
 use crate::{FINGERS, FingerStop, Rig, RigError, RigSample};
 
 /// The exploration protocol (METHOD.md §1): locations around the object, samples per
@@ -52,19 +54,13 @@ impl ContactRun {
     /// The contact's matrix (METHOD.md §1): one row per hold sample, columns
     /// finger 1, finger 2, finger 3 (inner links), spread (finger 1's spread
     /// joint), wrist yaw. The log reader cuts the same matrix from the file.
-    pub fn matrix(&self) -> Vec<[f64; 5]> {
-        self.hold_samples()
-            .iter()
-            .map(|s| {
-                [
-                    s.hand.inner_rad[0],
-                    s.hand.inner_rad[1],
-                    s.hand.inner_rad[2],
-                    s.hand.spread_rad[0],
-                    s.table.yaw_rad,
-                ]
-            })
-            .collect()
+    pub fn matrix(&self) -> Matrix {
+        let mut matrix = Matrix::with_capacity(5, self.hold.len());
+        for s in self.hold_samples() {
+            let h = &s.hand;
+            matrix.push_row(&[h.inner_rad[0], h.inner_rad[1], h.inner_rad[2], h.spread_rad[0], s.table.yaw_rad]);
+        }
+        matrix
     }
 }
 

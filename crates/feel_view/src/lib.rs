@@ -270,15 +270,23 @@ pub fn log_recording(
 
     let hand = &recording.hand;
     let table = &recording.table;
-    let joint = |name: &str| hand.joint(name);
-    // The matrix's channels name finger 1–3's inner links, the spread and the
-    // wrist yaw (feel's joint names, or an imported file's own).
-    let [f1, f2, f3, spread_name, yaw_name] =
-        recording.meta.channels.columns.each_ref().map(|c| c.joint.as_str());
-    let (spread, inner) = (joint(spread_name), [joint(f1), joint(f2), joint(f3)]);
+    // The BH8's channels name finger 1–3's inner links, the spread and the
+    // wrist yaw (feel's joint names, or an imported file's own): its 3-D hand
+    // is drawn from them. Another hand's joints are plotted, not drawn.
+    let channels = &recording.meta.channels;
+    let source = |name: &str| channels.columns.iter().find(|c| c.name == name);
+    let bh8_joint = |name: &str| {
+        if channels.are_bh8() { source(name).and_then(|c| hand.joint(&c.joint)) } else { None }
+    };
+    let (spread, inner) = (bh8_joint("spread"), [bh8_joint("f1"), bh8_joint("f2"), bh8_joint("f3")]);
     // The yaw may sit on the hand's own topic.
-    let table = if recording.table_topic.is_empty() { hand } else { table };
-    let yaw_joint = table.joint(yaw_name);
+    let wrist = source(feel_log::WRIST_NAME);
+    let table = if recording.table_topic.is_empty() || wrist.is_some_and(|w| w.topic == recording.hand_topic) {
+        hand
+    } else {
+        table
+    };
+    let yaw_joint = wrist.and_then(|w| table.joint(&w.joint));
     let [x_name, y_name, z_name, _] = TABLE_JOINTS;
     let (tx, ty, tz) = (table.joint(x_name), table.joint(y_name), table.joint(z_name));
     for name in &hand.names {
