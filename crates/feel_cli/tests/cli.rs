@@ -1759,3 +1759,125 @@ fn a_temporary_left_by_a_killed_feel_is_replaced_one_in_use_is_not() {
     assert!(output.status.success(), "{}", text(&output.stderr));
     assert!(out.is_file() && !temporary.exists() && !owner.exists());
 }
+
+/// YARP dumps of a three-channel hand (no BH8 names: `thumb`, `index`, and
+/// the wrist `yaw`), one object at a time, four locations, 100 Hz, degrees:
+/// a dump per session, its values set by the object and location.
+fn small_hand_dump(dir: &Path, object: usize, session: u32) -> (PathBuf, PathBuf) {
+    let (joints, contacts) = (dir.join("hand"), dir.join("contacts"));
+    for d in [&joints, &contacts] {
+        std::fs::create_dir_all(d).unwrap();
+        std::fs::write(d.join("info.log"), "Type: Bottle;\n[1700000000.0] /hand/state:o [connected]\n").unwrap();
+    }
+    let (mut data, mut marks) = (String::new(), String::new());
+    let t0 = 1_700_000_000.0;
+    for i in 0..1000u32 {
+        let location = i / 250;
+        let k = i % 250;
+        // Held from sample 100 to 199 of each location's 250 (1 s of 2.5 s).
+        let held = (100..200).contains(&k);
+        let wobble = f64::from((i * 7 + session * 13) % 11) * 0.05;
+        let (thumb, index) = match object {
+            0 => (20.0 + 3.0 * f64::from(location), 40.0),
+            _ => (35.0 + 2.0 * f64::from(location), 25.0),
+        };
+        let (thumb, index) = if held { (thumb + wobble, index - wobble) } else { (0.0, 0.0) };
+        let yaw = 90.0 * f64::from(location);
+        data.push_str(&format!("{i} {:.6} {thumb:.3} {index:.3} {yaw:.3}\n", t0 + f64::from(i) * 0.01));
+        if k == 100 || k == 199 {
+            let phase = if k == 100 { "start" } else { "end" };
+            marks.push_str(&format!("{} {:.6} {location} {phase}\n", marks.lines().count(), t0 + f64::from(i) * 0.01));
+        }
+    }
+    std::fs::write(joints.join("data.log"), data).unwrap();
+    std::fs::write(contacts.join("data.log"), marks).unwrap();
+    (joints, contacts)
+}
+
+#[test]
+fn another_hand_imports_trains_replays_and_is_named_everywhere() {
+    let root = scratch("small-hand");
+    let set = root.join("set");
+    for (object, name) in ["cup", "can"].iter().enumerate() {
+        for session in 1..=3u32 {
+            let (joints, contacts) = small_hand_dump(&root.join(format!("{name}-{session}")), object, session);
+            let output = run(feel()
+                .args(["import", "yarp"])
+                .arg(&joints)
+                .arg("--contacts")
+                .arg(&contacts)
+                .args(["--channels", "thumb=0,index=1,yaw=2", "--locations", "4", "--object", name])
+                .args(["--session", &session.to_string(), "--out"])
+                .arg(set.join(name).join(format!("session-{session:02}.mcap"))));
+            assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+        }
+    }
+    let recording = Recording::open(&set.join("cup/session-01.mcap")).unwrap();
+    assert_eq!(recording.meta.channels.names(), ["thumb", "index", "yaw"]);
+    assert_eq!(recording.contacts.len(), 4);
+    let c = &recording.contacts[2];
+    assert_eq!((c.location, c.matrix.samples(), c.matrix.channels()), (2, 50, 3));
+    assert!((c.matrix.row(0)[2] - 180f64.to_radians()).abs() < 1e-9);
+    let info = run(feel().arg("info").arg(set.join("cup/session-01.mcap")).arg("--matrices"));
+    let said = text(&info.stdout);
+    assert!(said.contains("channels   3: thumb = /yarp/joints v0") && said.contains("(thumb, index, yaw)"), "{said}");
+
+    // Train on sessions 1–2, on every channel and on two of them.
+    let model = root.join("hand.feelmodel");
+    let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "1-2", "--out"]).arg(&model));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    assert!(text(&output.stdout).contains("2 classes, 4 locations, 3 channels"), "{}", text(&output.stdout));
+    let show = run(feel().args(["model", "show"]).arg(&model));
+    let said = text(&show.stdout);
+    assert!(said.contains("3 of the hand's 3: thumb, index, yaw"), "{said}");
+    assert!(!said.contains(" rad"), "another hand's units are its own: {said}");
+    let two = root.join("two.feelmodel");
+    let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "1-2", "--channels", "index,thumb", "--out"]).arg(&two));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    assert!(text(&run(feel().args(["model", "show"]).arg(&two)).stdout).contains("2 of the hand's 3"));
+    let output = run(feel().arg("train").arg(&set).args(["--channels", "f1", "--out"]).arg(root.join("x.feelmodel")));
+    assert_eq!(output.status.code(), Some(2));
+    assert!(text(&output.stderr).contains("no channel 'f1': theirs are thumb, index, yaw"), "{}", text(&output.stderr));
+
+    // Every policy replays; the held-out session is told apart.
+    let classify = run(feel().arg("classify").arg(&model).arg(&set));
+    assert_eq!(classify.status.code(), Some(0), "{}", text(&classify.stderr));
+    assert!(text(&classify.stdout).contains("100.0"), "{}", text(&classify.stdout));
+    let out = root.join("replay");
+    let output = run(feel()
+        .args(["replay", "--model"])
+        .arg(&model)
+        .args(["--policy", "all", "--thresholds", "0.9,0.99", "--repeats", "50", "--out"])
+        .arg(&out));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    let report = run(feel().arg("report").arg(&out).arg("--out").arg(root.join("report")));
+    assert_eq!(report.status.code(), Some(0), "{}", text(&report.stderr));
+    let tables = root.join("tables");
+    let output = run(feel().arg("convert").arg(&set).args(["--to", "csv", "--out"]).arg(&tables));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    let contacts = std::fs::read_to_string(tables.join("contacts.csv")).unwrap();
+    let header = contacts.lines().next().unwrap();
+    assert!(header.ends_with(",sample,thumb,index,yaw"), "{header}");
+    // A hand without efforts or a 3-D model is plotted joint by joint.
+    let view = run(feel().arg("view").arg(set.join("cup/session-01.mcap")).arg("--out").arg(root.join("hand.rrd")));
+    assert_eq!(view.status.code(), Some(0), "{}", text(&view.stderr));
+    assert_no_panic(&view);
+
+    // One model reads one set of channels: the BH8's recordings are refused beside these, both named.
+    let output = run(feel()
+        .arg("train")
+        .arg(&set)
+        .arg(reference_recordings().join("box1"))
+        .arg("--out")
+        .arg(root.join("mixed.feelmodel")));
+    assert_eq!(output.status.code(), Some(1));
+    let err = text(&output.stderr);
+    assert!(err.contains("f1, f2, f3, spread, yaw") && err.contains("thumb, index, yaw"), "{err}");
+    // And the BH8's model does not score this hand.
+    let bh8 = root.join("bh8.feelmodel");
+    assert!(run(feel().arg("train").arg(reference_recordings()).arg("--out").arg(&bh8)).status.success());
+    let output = run(feel().arg("classify").arg(&bh8).arg(&set));
+    assert_ne!(output.status.code(), Some(0));
+    assert!(text(&output.stderr).contains("the model reads the channels f1, f2, f3, spread, yaw, the recordings have thumb, index, yaw"), "{}", text(&output.stderr));
+    assert_no_panic(&output);
+}

@@ -313,7 +313,7 @@ pub fn log_recording(
                 joint.0.push(time);
                 joint.1.push(position);
             }
-            let effort = hand.efforts[i * names + j];
+            let effort = hand.effort(i, j);
             if effort.is_finite() && effort != 0.0 {
                 strain.0.push(time);
                 strain.1.push(effort);
