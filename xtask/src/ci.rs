@@ -121,6 +121,14 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(scratch.join("lab")),
     )?;
     step(
+        "third-party: another hand (rosbags-written bags of a 16-joint hand) through import --channels, info, train, model show, classify, replay and convert, read back by mcap and polars",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_any_hand.py"))
+            .arg(&feel)
+            .arg(root.join("recordings"))
+            .arg(scratch.join("any-hand")),
+    )?;
+    step(
         "third-party: a Python ROS 2 peer (eclipse-zenoh, rosbags) against feel's ROS 2 rig and feel rig serve",
         Command::new(&python)
             .arg(root.join("tests/third_party/check_ros2.py"))

@@ -141,9 +141,15 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
         o.smoothing.map_or("off".into(), |s| format!("σ {} bins, ±{} taps", s.sigma_bins, s.half_width))
     );
     out!("  split         train on {}", model.split.description);
-    out!("  channels      {} of the hand's {}: {}", o.channels.len(), model.channels.len(), model.channels.join(", "));
+    out!(
+        "  channels      {} of the hand's {}: {}",
+        o.channels.len(),
+        model.channels.len(),
+        model.channels.join(", ")
+    );
     // The BH8's are angles; another hand's are in its own units.
-    let unit = if model.channels.iter().map(String::as_str).eq(feel_log::CHANNEL_NAMES) { " rad" } else { "" };
+    let unit =
+        if model.channels.iter().map(String::as_str).eq(feel_log::CHANNEL_NAMES) { " rad" } else { "" };
     for (m, (&c, edges)) in o.channels.iter().zip(&h.edges).enumerate() {
         let samples: u64 = (0..h.classes)
             .flat_map(|n| (0..h.locations).flat_map(move |s| (0..o.bins).map(move |b| (n, s, b))))

@@ -177,7 +177,8 @@ fn channels(args: &RosbagArgs) -> Result<Channels> {
     if let Some(spec) = &args.channels {
         let path = Path::new(spec);
         let (text, from) = if !spec.contains('=') && path.is_file() {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
             (text, format!("{}: ", path.display()))
         } else {
             (spec.clone(), String::new())

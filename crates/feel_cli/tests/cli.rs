@@ -338,7 +338,11 @@ fn train_and_classify_refuse_bad_input() {
     // (arguments, message, exit code: 2 for the command line, 1 for the data)
     let cases: [(&[&str], &str, i32); 4] = [
         (&["--train-sessions", "11-12"], "session(s) 11-12", 1),
-        (&["--channels", "f1,thumb"], "the recordings have no channel 'thumb': theirs are f1, f2, f3, spread, yaw", 2),
+        (
+            &["--channels", "f1,thumb"],
+            "the recordings have no channel 'thumb': theirs are f1, f2, f3, spread, yaw",
+            2,
+        ),
         (&["--bins", "0"], "bins must be 1 to 100000, got 0", 2),
         (&["--folds", "20", "--fold", "1"], "fold 1 of 20", 1),
     ];
@@ -1123,7 +1127,9 @@ fn a_real_rig_records_any_object_under_the_rig_files_names_and_protocol() {
             assert_eq!(recording.contacts.len(), 10);
             for contact in &recording.contacts {
                 assert_eq!(contact.matrix.samples(), 20);
-                assert!((contact.matrix.row(0)[4] - (contact.location as f64 * 36f64).to_radians()).abs() < 0.01);
+                assert!(
+                    (contact.matrix.row(0)[4] - (contact.location as f64 * 36f64).to_radians()).abs() < 0.01
+                );
             }
         }
     }
@@ -1767,7 +1773,8 @@ fn small_hand_dump(dir: &Path, object: usize, session: u32) -> (PathBuf, PathBuf
     let (joints, contacts) = (dir.join("hand"), dir.join("contacts"));
     for d in [&joints, &contacts] {
         std::fs::create_dir_all(d).unwrap();
-        std::fs::write(d.join("info.log"), "Type: Bottle;\n[1700000000.0] /hand/state:o [connected]\n").unwrap();
+        std::fs::write(d.join("info.log"), "Type: Bottle;\n[1700000000.0] /hand/state:o [connected]\n")
+            .unwrap();
     }
     let (mut data, mut marks) = (String::new(), String::new());
     let t0 = 1_700_000_000.0;
@@ -1786,7 +1793,11 @@ fn small_hand_dump(dir: &Path, object: usize, session: u32) -> (PathBuf, PathBuf
         data.push_str(&format!("{i} {:.6} {thumb:.3} {index:.3} {yaw:.3}\n", t0 + f64::from(i) * 0.01));
         if k == 100 || k == 199 {
             let phase = if k == 100 { "start" } else { "end" };
-            marks.push_str(&format!("{} {:.6} {location} {phase}\n", marks.lines().count(), t0 + f64::from(i) * 0.01));
+            marks.push_str(&format!(
+                "{} {:.6} {location} {phase}\n",
+                marks.lines().count(),
+                t0 + f64::from(i) * 0.01
+            ));
         }
     }
     std::fs::write(joints.join("data.log"), data).unwrap();
@@ -1800,7 +1811,8 @@ fn another_hand_imports_trains_replays_and_is_named_everywhere() {
     let set = root.join("set");
     for (object, name) in ["cup", "can"].iter().enumerate() {
         for session in 1..=3u32 {
-            let (joints, contacts) = small_hand_dump(&root.join(format!("{name}-{session}")), object, session);
+            let (joints, contacts) =
+                small_hand_dump(&root.join(format!("{name}-{session}")), object, session);
             let output = run(feel()
                 .args(["import", "yarp"])
                 .arg(&joints)
@@ -1820,7 +1832,10 @@ fn another_hand_imports_trains_replays_and_is_named_everywhere() {
     assert!((c.matrix.row(0)[2] - 180f64.to_radians()).abs() < 1e-9);
     let info = run(feel().arg("info").arg(set.join("cup/session-01.mcap")).arg("--matrices"));
     let said = text(&info.stdout);
-    assert!(said.contains("channels   3: thumb = /yarp/joints v0") && said.contains("(thumb, index, yaw)"), "{said}");
+    assert!(
+        said.contains("channels   3: thumb = /yarp/joints v0") && said.contains("(thumb, index, yaw)"),
+        "{said}"
+    );
 
     // Train on sessions 1–2, on every channel and on two of them.
     let model = root.join("hand.feelmodel");
@@ -1832,12 +1847,21 @@ fn another_hand_imports_trains_replays_and_is_named_everywhere() {
     assert!(said.contains("3 of the hand's 3: thumb, index, yaw"), "{said}");
     assert!(!said.contains(" rad"), "another hand's units are its own: {said}");
     let two = root.join("two.feelmodel");
-    let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "1-2", "--channels", "index,thumb", "--out"]).arg(&two));
+    let output = run(feel()
+        .arg("train")
+        .arg(&set)
+        .args(["--train-sessions", "1-2", "--channels", "index,thumb", "--out"])
+        .arg(&two));
     assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
     assert!(text(&run(feel().args(["model", "show"]).arg(&two)).stdout).contains("2 of the hand's 3"));
-    let output = run(feel().arg("train").arg(&set).args(["--channels", "f1", "--out"]).arg(root.join("x.feelmodel")));
+    let output =
+        run(feel().arg("train").arg(&set).args(["--channels", "f1", "--out"]).arg(root.join("x.feelmodel")));
     assert_eq!(output.status.code(), Some(2));
-    assert!(text(&output.stderr).contains("no channel 'f1': theirs are thumb, index, yaw"), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stderr).contains("no channel 'f1': theirs are thumb, index, yaw"),
+        "{}",
+        text(&output.stderr)
+    );
 
     // Every policy replays; the held-out session is told apart.
     let classify = run(feel().arg("classify").arg(&model).arg(&set));
@@ -1859,7 +1883,8 @@ fn another_hand_imports_trains_replays_and_is_named_everywhere() {
     let header = contacts.lines().next().unwrap();
     assert!(header.ends_with(",sample,thumb,index,yaw"), "{header}");
     // A hand without efforts or a 3-D model is plotted joint by joint.
-    let view = run(feel().arg("view").arg(set.join("cup/session-01.mcap")).arg("--out").arg(root.join("hand.rrd")));
+    let view =
+        run(feel().arg("view").arg(set.join("cup/session-01.mcap")).arg("--out").arg(root.join("hand.rrd")));
     assert_eq!(view.status.code(), Some(0), "{}", text(&view.stderr));
     assert_no_panic(&view);
 
@@ -1878,6 +1903,12 @@ fn another_hand_imports_trains_replays_and_is_named_everywhere() {
     assert!(run(feel().arg("train").arg(reference_recordings()).arg("--out").arg(&bh8)).status.success());
     let output = run(feel().arg("classify").arg(&bh8).arg(&set));
     assert_ne!(output.status.code(), Some(0));
-    assert!(text(&output.stderr).contains("the model reads the channels f1, f2, f3, spread, yaw, the recordings have thumb, index, yaw"), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stderr).contains(
+            "the model reads the channels f1, f2, f3, spread, yaw, the recordings have thumb, index, yaw"
+        ),
+        "{}",
+        text(&output.stderr)
+    );
     assert_no_panic(&output);
 }

@@ -319,7 +319,11 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             "the hand's channels ({}) have no '{}': a hold found from {} is placed at a location by the wrist's yaw; name the wrist's channel '{}'",
             columns.names().join(", "),
             feel_log::WRIST_NAME,
-            if matches!(segmentation, Segmentation::BoolTopic(_)) { "a contacts topic" } else { "the joints" },
+            if matches!(segmentation, Segmentation::BoolTopic(_)) {
+                "a contacts topic"
+            } else {
+                "the joints"
+            },
             feel_log::WRIST_NAME
         )));
     }
@@ -460,7 +464,12 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         bag_error(if m.no_efforts {
             format!("topic {}: {}", m.topic, m.reason())
         } else {
-            format!("topic {}: no joint '{}' in its messages (it has: {})", m.topic, m.joint, m.has.join(", "))
+            format!(
+                "topic {}: no joint '{}' in its messages (it has: {})",
+                m.topic,
+                m.joint,
+                m.has.join(", ")
+            )
         })
     })?;
 
@@ -700,7 +709,10 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         Some(map) => {
             put(
                 "joints",
-                format!("f1={},f2={},f3={},spread={}", map.joints[0], map.joints[1], map.joints[2], map.joints[3]),
+                format!(
+                    "f1={},f2={},f3={},spread={}",
+                    map.joints[0], map.joints[1], map.joints[2], map.joints[3]
+                ),
             );
             put("yaw", format!("{}:{}", map.yaw_topic, map.yaw_joint));
             put("scale", format!("{:e}", map.scale));

@@ -271,7 +271,8 @@ mod tests {
             for wobble in [0.0, 0.03] {
                 let hold = (rate as usize).max(50);
                 let (stamps, fingers, first, last) = grasp(rate, [1.0, 1.2, 0.9], hold, wobble);
-                let (windows, rejected) = hold_windows(&stamps, &Matrix::from_rows(&fingers), &JointSegmentOptions::default());
+                let (windows, rejected) =
+                    hold_windows(&stamps, &Matrix::from_rows(&fingers), &JointSegmentOptions::default());
                 assert!(rejected.is_empty(), "{rejected:?}");
                 assert_eq!(windows.len(), 1, "{rate} Hz");
                 let w = windows[0];
@@ -290,7 +291,8 @@ mod tests {
         for f in &mut fingers {
             f[2] = 0.01;
         }
-        let (windows, _) = hold_windows(&stamps, &Matrix::from_rows(&fingers), &JointSegmentOptions::default());
+        let (windows, _) =
+            hold_windows(&stamps, &Matrix::from_rows(&fingers), &JointSegmentOptions::default());
         assert_eq!(windows.len(), 1);
         assert!(windows[0].first <= first && windows[0].first + 1 >= first);
         assert_eq!(windows[0].last, last);

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feel_log::{
-    Channels, Contact, Header, HoldRows, KeptChannel, KeptMarker, KeptMessage, Matrix, Recording, SessionMeta,
-    SessionWriter, Time, WriterOptions, valid_label,
+    Channels, Contact, Header, HoldRows, KeptChannel, KeptMarker, KeptMessage, Matrix, Recording,
+    SessionMeta, SessionWriter, Time, WriterOptions, valid_label,
 };
 use feel_rig::{ContactRun, FINGERS, FingerStop, HandState, Protocol, RigSample, TableState};
 

@@ -18,7 +18,8 @@ use std::path::{Path, PathBuf};
 
 use feel_log::channels::Columns;
 use feel_log::{
-    ChannelSource, Channels, Header, HoldRows, JointSeries, JointState, JointValue, KeptChannel, KeptMessage, Time,
+    ChannelSource, Channels, Header, HoldRows, JointSeries, JointState, JointValue, KeptChannel, KeptMessage,
+    Time,
 };
 use feel_rig::{FINGERS, FingerStop};
 
@@ -433,7 +434,8 @@ mod tests {
 
     #[test]
     fn columns_parse_and_missing_ones_are_named() {
-        let indexes = |text: &str| -> Vec<usize> { parse_columns(text).unwrap().into_iter().map(|(_, c)| c).collect() };
+        let indexes =
+            |text: &str| -> Vec<usize> { parse_columns(text).unwrap().into_iter().map(|(_, c)| c).collect() };
         assert_eq!(indexes("f1=0, f2=1,f3=2,spread=3,yaw=7"), [0, 1, 2, 3, 7]);
         // The BH8's five in its order, whatever order they are given in.
         assert_eq!(indexes("yaw=7,spread=3,f3=2,f2=1,f1=0"), [0, 1, 2, 3, 7]);

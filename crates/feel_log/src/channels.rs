@@ -250,13 +250,15 @@ impl Channels {
                 map.get(&key).cloned().ok_or_else(|| format!("metadata has no '{key}'"))
             };
             let scale = get("scale")?;
-            let scale = scale.parse::<f64>().ok().filter(|s| s.is_finite() && *s != 0.0).ok_or_else(|| {
-                format!("metadata 'channel.{name}.scale' = '{scale}' is not a usable factor")
-            })?;
+            let scale =
+                scale.parse::<f64>().ok().filter(|s| s.is_finite() && *s != 0.0).ok_or_else(|| {
+                    format!("metadata 'channel.{name}.scale' = '{scale}' is not a usable factor")
+                })?;
             let value = match map.get(&format!("channel.{name}.value")) {
                 None => JointValue::Position,
-                Some(v) => JointValue::from_name(v)
-                    .ok_or_else(|| format!("metadata 'channel.{name}.value' = '{v}' is not position or effort"))?,
+                Some(v) => JointValue::from_name(v).ok_or_else(|| {
+                    format!("metadata 'channel.{name}.value' = '{v}' is not position or effort")
+                })?,
             };
             columns.push(ChannelSource { topic: get("topic")?, joint: get("joint")?, value, scale, name });
         }

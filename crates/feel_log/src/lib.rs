@@ -34,8 +34,8 @@ pub mod schema;
 mod writer;
 
 pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, HoldRows, JointValue, WRIST_NAME};
-pub use feel_perception::Matrix;
 pub use error::LogError;
+pub use feel_perception::Matrix;
 
 pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
 pub use msgs::{

@@ -244,7 +244,10 @@ impl ModelFile {
         }
         for (i, name) in self.channels.iter().enumerate() {
             if !feel_log::channels::valid_channel_name(name) || self.channels[..i].contains(name) {
-                return Err(format!("channel name '{}' is not usable or named twice", feel_log::prefix(name, 64)));
+                return Err(format!(
+                    "channel name '{}' is not usable or named twice",
+                    feel_log::prefix(name, 64)
+                ));
             }
         }
         if let Some(&c) = self.histograms.options.channels.iter().find(|&&c| c >= self.channels.len()) {

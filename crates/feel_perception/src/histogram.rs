@@ -647,8 +647,10 @@ mod tests {
             TrainingContact { class: 1, location: 1, matrix: &b },
             TrainingContact { class: 0, location: 1, matrix: &b },
         ];
-        let model =
-            Histograms::train(&options(4, vec![0, 1, 2, 3, 4]), 2, 2, &training).unwrap().log_model().with_wrist(Some(4));
+        let model = Histograms::train(&options(4, vec![0, 1, 2, 3, 4]), 2, 2, &training)
+            .unwrap()
+            .log_model()
+            .with_wrist(Some(4));
         let everywhere = model.contact_log_likelihood_everywhere(&a, true).unwrap();
         assert_eq!(everywhere.len(), 4);
         for s in 0..2 {
@@ -670,7 +672,8 @@ mod tests {
             Histograms::train(&options(4, vec![4]), 2, 2, &training).unwrap().log_model().with_wrist(Some(4));
         assert!(wrist_only.contact_log_likelihood_everywhere(&a, false).is_err());
         // A hand without a wrist channel keeps every channel.
-        let everywhere_again = model.clone().with_wrist(None).contact_log_likelihood_everywhere(&a, false).unwrap();
+        let everywhere_again =
+            model.clone().with_wrist(None).contact_log_likelihood_everywhere(&a, false).unwrap();
         assert_eq!(everywhere_again, everywhere);
     }
 

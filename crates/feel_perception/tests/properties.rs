@@ -15,7 +15,8 @@ fn training_data() -> impl Strategy<Value = Vec<Matrix>> {
 }
 
 fn contact() -> impl Strategy<Value = (usize, Matrix)> {
-    let matrix = prop::collection::vec(prop::array::uniform5(-3.0f64..3.0), 1..8).prop_map(|rows| Matrix::from_rows(&rows));
+    let matrix = prop::collection::vec(prop::array::uniform5(-3.0f64..3.0), 1..8)
+        .prop_map(|rows| Matrix::from_rows(&rows));
     (0..LOCATIONS, matrix)
 }
 

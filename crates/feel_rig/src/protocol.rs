@@ -58,7 +58,13 @@ impl ContactRun {
         let mut matrix = Matrix::with_capacity(5, self.hold.len());
         for s in self.hold_samples() {
             let h = &s.hand;
-            matrix.push_row(&[h.inner_rad[0], h.inner_rad[1], h.inner_rad[2], h.spread_rad[0], s.table.yaw_rad]);
+            matrix.push_row(&[
+                h.inner_rad[0],
+                h.inner_rad[1],
+                h.inner_rad[2],
+                h.spread_rad[0],
+                s.table.yaw_rad,
+            ]);
         }
         matrix
     }

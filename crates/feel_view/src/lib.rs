@@ -281,7 +281,8 @@ pub fn log_recording(
     let (spread, inner) = (bh8_joint("spread"), [bh8_joint("f1"), bh8_joint("f2"), bh8_joint("f3")]);
     // The yaw may sit on the hand's own topic.
     let wrist = source(feel_log::WRIST_NAME);
-    let table = if recording.table_topic.is_empty() || wrist.is_some_and(|w| w.topic == recording.hand_topic) {
+    let table = if recording.table_topic.is_empty() || wrist.is_some_and(|w| w.topic == recording.hand_topic)
+    {
         hand
     } else {
         table
