@@ -180,6 +180,61 @@ fn perception(root: &Path) -> Result<(), String> {
         "",
         seconds * 1e9 / (scored * 50.0)
     );
+    // Another hand's cost: the same contacts widened to 17 channels (the
+    // five and twelve scaled copies, a 16-joint hand and its wrist), trained
+    // and scored alike.
+    let widen = |m: &feel_log::Matrix| {
+        let mut wide = feel_log::Matrix::with_capacity(17, m.samples());
+        let mut row = [0.0; 17];
+        for r in m.rows() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = r[c % 5] * (1.0 + 0.1 * (c / 5) as f64);
+            }
+            wide.push_row(&row);
+        }
+        wide
+    };
+    let wide: Vec<(usize, usize, feel_log::Matrix)> = dataset
+        .sessions
+        .iter()
+        .filter(|s| split.train.contains(&s.session))
+        .flat_map(|s| {
+            let class = dataset.class_of(s).unwrap_or(0);
+            s.contacts.iter().map(move |c| (class, c.1, widen(&c.2)))
+        })
+        .collect();
+    let training: Vec<feel_perception::TrainingContact<'_>> = wide
+        .iter()
+        .map(|(class, location, matrix)| feel_perception::TrainingContact {
+            class: *class,
+            location: *location,
+            matrix,
+        })
+        .collect();
+    let wide_model = feel_perception::Histograms::train(
+        &ModelOptions::default(),
+        dataset.classes.len(),
+        dataset.locations,
+        &training,
+    )
+    .map_err(|e| e.to_string())?
+    .log_model();
+    let wide_contacts: Vec<(usize, feel_log::Matrix)> =
+        contacts.iter().map(|(l, m)| (*l, widen(m))).collect();
+    let started = Instant::now();
+    for _ in 0..rounds {
+        for (location, matrix) in &wide_contacts {
+            wide_model.contact_log_likelihood_into(*location, matrix, &mut out).map_err(|e| e.to_string())?;
+            checksum += out[0];
+        }
+    }
+    let wide_seconds = started.elapsed().as_secs_f64();
+    report("score a 17-channel contact against 6 classes", scored, "contacts", wide_seconds);
+    println!(
+        "{:44} {:>12.2}× the BH8's 5 channels per contact (checksum {checksum:.3})",
+        "",
+        wide_seconds / seconds
+    );
     Ok(())
 }
 

@@ -265,24 +265,58 @@ impl BagSummary {
         // The hand: the topic with the most joints (fingers and spread).
         let (hand, joints) = *joint_topics.iter().max_by_key(|(t, j)| (j.len(), std::cmp::Reverse(*t)))?;
         let find = |wanted: &[&str]| joints.iter().find(|j| wanted.iter().any(|w| j.contains(w))).cloned();
+        let yaw = joint_topics.iter().find_map(|(t, j)| {
+            j.iter().find(|n| n.to_lowercase().contains("yaw")).map(|n| format!("{t}:{n}"))
+        });
         let bh8 = [("f1", "j12"), ("f2", "j22"), ("f3", "j32"), ("spread", "j11")];
-        let mut picked: Vec<(String, String)> = Vec::new();
-        for (i, (channel, bh8_name)) in bh8.iter().enumerate() {
-            let name = find(&[bh8_name]).or_else(|| joints.get(i).cloned())?;
-            picked.push(((*channel).to_owned(), name));
-        }
-        let yaw = joint_topics
+        let picked: Option<Vec<String>> = bh8
             .iter()
-            .find_map(|(t, j)| {
-                j.iter().find(|n| n.to_lowercase().contains("yaw")).map(|n| format!("{t}:{n}"))
-            })
-            .unwrap_or_else(|| "TOPIC:JOINT".into());
-        let joints = picked.iter().map(|(c, n)| format!("{c}={n}")).collect::<Vec<_>>().join(",");
+            .map(|(channel, bh8_name)| find(&[bh8_name]).map(|n| format!("{channel}={n}")))
+            .collect();
+        let mapping = match picked {
+            // The BH8 driver's joint names: its five channels.
+            Some(picked) => {
+                format!("--joints {} --yaw {}", picked.join(","), yaw.unwrap_or_else(|| "TOPIC:JOINT".into()))
+            }
+            // Another hand: every joint of its topic a channel, and the wrist.
+            None => {
+                let mut names: Vec<String> = Vec::new();
+                let mut items: Vec<String> = Vec::new();
+                let on_hand = |j: &String| yaw.as_deref() == Some(format!("{hand}:{j}").as_str());
+                for joint in joints.iter().filter(|j| !on_hand(j)) {
+                    let name = channel_name_for(joint, &names);
+                    items.push(format!("{name}={joint}"));
+                    names.push(name);
+                }
+                items.push(format!("yaw={}", yaw.unwrap_or_else(|| "TOPIC:JOINT".into())));
+                format!("--channels {}", items.join(","))
+            }
+        };
         Some(format!(
-            "feel import rosbag {} --out imported/ --object OBJECT --session 1 --hand-topic {hand} --joints {joints} --yaw {yaw}",
+            "feel import rosbag {} --out imported/ --object OBJECT --session 1 --hand-topic {hand} {mapping}",
             bag.display()
         ))
     }
+}
+
+/// A channel name for `joint` (letters, digits, `_`, `-`; starting with a
+/// letter), distinct from `taken`.
+fn channel_name_for(joint: &str, taken: &[String]) -> String {
+    let mut name: String =
+        joint.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(60).collect();
+    if !name.starts_with(|c: char| c.is_ascii_alphabetic()) {
+        name.insert(0, 'j');
+    }
+    if name == feel_log::WRIST_NAME {
+        name.push_str("_joint");
+    }
+    let mut candidate = name.clone();
+    let mut k = 2;
+    while taken.contains(&candidate) {
+        candidate = format!("{name}_{k}");
+        k += 1;
+    }
+    candidate
 }
 
 impl Bag {

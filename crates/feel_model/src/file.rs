@@ -60,15 +60,11 @@ pub struct ModelFile {
     pub channels: Vec<String>,
 }
 
-/// The body of a version 3 file.
+/// The body of a version 3 file: version 2's fields, then two more
+/// (postcard writes a struct's fields one after the other, nested or not).
 #[derive(Deserialize)]
 struct ModelFileV3 {
-    feel_version: String,
-    classes: Vec<String>,
-    samples_per_contact: usize,
-    split: Split,
-    inputs: Vec<TrainingInput>,
-    histograms: Histograms,
+    v2: ModelFileV2,
     location_step_deg: f64,
     training_rates_hz: Vec<u32>,
 }
@@ -189,36 +185,28 @@ impl ModelFile {
             return Err(bad("model file is damaged: its checksum does not match its contents".into()));
         }
         let damaged = |e: postcard::Error| bad(format!("model file is damaged: {e}"));
-        let model: ModelFile = if version == 2 {
-            let v2: ModelFileV2 = postcard::from_bytes(body).map_err(damaged)?;
-            // Version 2 did not record the step: its locations went round the object.
-            let location_step_deg = 360.0 / v2.histograms.locations.max(1) as f64;
+        let model: ModelFile = if version == FORMAT_VERSION {
+            postcard::from_bytes(body).map_err(damaged)?
+        } else {
+            let v3 = if version == 3 {
+                postcard::from_bytes::<ModelFileV3>(body).map_err(damaged)?
+            } else {
+                let v2: ModelFileV2 = postcard::from_bytes(body).map_err(damaged)?;
+                // Version 2 did not record the step: its locations went round the object.
+                let location_step_deg = 360.0 / v2.histograms.locations.max(1) as f64;
+                ModelFileV3 { v2, location_step_deg, training_rates_hz: Vec::new() }
+            };
             ModelFile {
-                feel_version: v2.feel_version,
-                classes: v2.classes,
-                samples_per_contact: v2.samples_per_contact,
-                split: v2.split,
-                inputs: v2.inputs,
-                histograms: v2.histograms,
-                location_step_deg,
-                training_rates_hz: Vec::new(),
-                channels: bh8_channels(),
-            }
-        } else if version == 3 {
-            let v3: ModelFileV3 = postcard::from_bytes(body).map_err(damaged)?;
-            ModelFile {
-                feel_version: v3.feel_version,
-                classes: v3.classes,
-                samples_per_contact: v3.samples_per_contact,
-                split: v3.split,
-                inputs: v3.inputs,
-                histograms: v3.histograms,
+                feel_version: v3.v2.feel_version,
+                classes: v3.v2.classes,
+                samples_per_contact: v3.v2.samples_per_contact,
+                split: v3.v2.split,
+                inputs: v3.v2.inputs,
+                histograms: v3.v2.histograms,
                 location_step_deg: v3.location_step_deg,
                 training_rates_hz: v3.training_rates_hz,
                 channels: bh8_channels(),
             }
-        } else {
-            postcard::from_bytes(body).map_err(damaged)?
         };
         model.validate().map_err(|reason| bad(format!("model file is inconsistent: {reason}")))?;
         Ok(model)

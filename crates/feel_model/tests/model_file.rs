@@ -205,6 +205,15 @@ fn options_beyond_their_bounds_are_refused() {
     }
 }
 
+/// A model file of format `version` around `body`.
+fn file_of_version(version: u32, body: Vec<u8>) -> Vec<u8> {
+    let mut bytes = MAGIC.to_vec();
+    bytes.extend(version.to_le_bytes());
+    bytes.extend(blake3::hash(&body).as_bytes());
+    bytes.extend(body);
+    bytes
+}
+
 #[test]
 fn a_version_2_file_still_loads_and_a_model_records_its_protocol_and_rates() {
     let model = trained();
@@ -229,11 +238,7 @@ fn a_version_2_file_still_loads_and_a_model_records_its_protocol_and_rates() {
         &model.histograms,
     ))
     .unwrap();
-    let mut bytes = MAGIC.to_vec();
-    bytes.extend(2u32.to_le_bytes());
-    bytes.extend(blake3::hash(&body).as_bytes());
-    bytes.extend(body);
-    let old = ModelFile::from_bytes(Path::new("old.feel"), &bytes).unwrap();
+    let old = ModelFile::from_bytes(Path::new("old.feel"), &file_of_version(2, body)).unwrap();
     assert_eq!(old.histograms, model.histograms);
     assert_eq!((old.location_step_deg, old.training_rates_hz.len()), (12.0, 0));
     assert_eq!(old.rate_warning_for(&[100]), None, "an old model does not know its rate");
@@ -250,11 +255,7 @@ fn a_version_2_file_still_loads_and_a_model_records_its_protocol_and_rates() {
         &model.training_rates_hz,
     ))
     .unwrap();
-    let mut bytes = MAGIC.to_vec();
-    bytes.extend(3u32.to_le_bytes());
-    bytes.extend(blake3::hash(&body).as_bytes());
-    bytes.extend(body);
-    let v3 = ModelFile::from_bytes(Path::new("v3.feel"), &bytes).unwrap();
+    let v3 = ModelFile::from_bytes(Path::new("v3.feel"), &file_of_version(3, body)).unwrap();
     assert_eq!(v3, model, "a version 3 file is the same BH8 model");
     assert_eq!(FORMAT_VERSION, 4);
 }
