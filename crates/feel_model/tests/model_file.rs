@@ -238,23 +238,15 @@ fn a_version_2_file_still_loads_and_a_model_records_its_protocol_and_rates() {
         &model.histograms,
     ))
     .unwrap();
-    let old = ModelFile::from_bytes(Path::new("old.feel"), &file_of_version(2, body)).unwrap();
+    let old = ModelFile::from_bytes(Path::new("old.feel"), &file_of_version(2, body.clone())).unwrap();
     assert_eq!(old.histograms, model.histograms);
     assert_eq!((old.location_step_deg, old.training_rates_hz.len()), (12.0, 0));
     assert_eq!(old.rate_warning_for(&[100]), None, "an old model does not know its rate");
     assert_eq!(old.channels, ["f1", "f2", "f3", "spread", "yaw"], "an old model is the BH8's");
-    // Version 3: version 4's body without the channels.
-    let body = postcard::to_stdvec(&(
-        &model.feel_version,
-        &model.classes,
-        &model.samples_per_contact,
-        &model.split,
-        &model.inputs,
-        &model.histograms,
-        &model.location_step_deg,
-        &model.training_rates_hz,
-    ))
-    .unwrap();
+    // Version 3: version 2's body, then the step and the rates (version 4's
+    // without the channels).
+    let mut body = body;
+    body.extend(postcard::to_stdvec(&(&model.location_step_deg, &model.training_rates_hz)).unwrap());
     let v3 = ModelFile::from_bytes(Path::new("v3.feel"), &file_of_version(3, body)).unwrap();
     assert_eq!(v3, model, "a version 3 file is the same BH8 model");
     assert_eq!(FORMAT_VERSION, 4);
