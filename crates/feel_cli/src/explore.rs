@@ -56,6 +56,10 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let model_bytes =
         std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
     let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
+    // Every rig's hand is the BH8 (feel record and explore drive it).
+    model
+        .check_channels(&feel_log::Channels::default().names(), "the rig's hand (the BH8)")
+        .with_context(|| format!("{}: a model of another hand replays its recordings (feel replay), it cannot explore this rig", args.model.display()))?;
     let log_model = model.log_model();
     let names = policy_names(&args.policies)?;
     let objects: Vec<String> =

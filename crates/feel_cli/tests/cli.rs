@@ -1898,6 +1898,17 @@ fn another_hand_imports_trains_replays_and_is_named_everywhere() {
     assert_eq!(output.status.code(), Some(1));
     let err = text(&output.stderr);
     assert!(err.contains("f1, f2, f3, spread, yaw") && err.contains("thumb, index, yaw"), "{err}");
+    // This hand's model cannot explore the simulated BH8.
+    let output = run(feel()
+        .arg("explore")
+        .arg("--model")
+        .arg(&model)
+        .args(["--object", "cup", "--policy", "novelty", "--out"])
+        .arg(root.join("live.mcap")));
+    assert_ne!(output.status.code(), Some(0));
+    let err = text(&output.stderr);
+    assert!(err.contains("the model reads the channels thumb, index, yaw, the rig's hand (the BH8) has f1, f2, f3, spread, yaw"), "{err}");
+    assert_no_panic(&output);
     // And the BH8's model does not score this hand.
     let bh8 = root.join("bh8.feelmodel");
     assert!(run(feel().arg("train").arg(reference_recordings()).arg("--out").arg(&bh8)).status.success());

@@ -324,16 +324,24 @@ impl ModelFile {
         ))
     }
 
+    /// Checks a hand's channels (`whose`: "the recordings", "the rig's
+    /// hand") are the model's; the error names both.
+    pub fn check_channels(&self, channels: &[String], whose: &str) -> Result<(), ModelError> {
+        if channels != self.channels {
+            return Err(ModelError::Mismatch(format!(
+                "the model reads the channels {}, {whose} {} {}",
+                self.channels.join(", "),
+                if whose.starts_with("the recordings") { "have" } else { "has" },
+                channels.join(", ")
+            )));
+        }
+        Ok(())
+    }
+
     /// Checks recordings can be scored by this model: the same channels,
     /// number of locations and samples per contact, objects among its classes.
     pub fn check_fits(&self, dataset: &Dataset) -> Result<(), ModelError> {
-        if dataset.channels != self.channels {
-            return Err(ModelError::Mismatch(format!(
-                "the model reads the channels {}, the recordings have {}",
-                self.channels.join(", "),
-                dataset.channels.join(", ")
-            )));
-        }
+        self.check_channels(&dataset.channels, "the recordings")?;
         if dataset.locations != self.histograms.locations {
             return Err(ModelError::Mismatch(format!(
                 "the model has {} locations, the recordings {}",
