@@ -41,25 +41,6 @@ pub struct ConvertArgs {
 
 const MATRIX: [&str; 5] = ["f1", "f2", "f3", "spread", "yaw"];
 
-/// The contacts table's columns before the channels'.
-const CONTACT_KEYS: [&str; 15] = [
-    "file",
-    "policy",
-    "threshold",
-    "seed",
-    "session",
-    "object",
-    "contact",
-    "location",
-    "wrist_yaw_rad",
-    "start_nanos",
-    "end_nanos",
-    "stop_f1",
-    "stop_f2",
-    "stop_f3",
-    "sample",
-];
-
 fn write(table: &Table, out: &Path, name: &str, format: Format) -> Result<PathBuf> {
     let path = out.join(format!("{name}.{}", if format == Format::Parquet { "parquet" } else { "csv" }));
     match format {
@@ -408,7 +389,7 @@ impl ContactColumns {
         t.strs("stop_f1", s1).strs("stop_f2", s2).strs("stop_f3", s3).u32("sample", self.sample);
         for (name, values) in self.matrix {
             // A channel named like one of the columns above keeps both.
-            let name = if CONTACT_KEYS.contains(&name.as_str()) { format!("channel_{name}") } else { name };
+            let name = if t.has(&name) { format!("channel_{name}") } else { name };
             t.f64(&name, values);
         }
         t

@@ -21,8 +21,8 @@ use std::collections::BTreeMap;
 use feel_log::cdr_read::{self, CdrReader, JointStateView};
 use feel_log::channels::Columns;
 use feel_log::{
-    CONTACT_TOPIC, ChannelSource, Channels, Contact, DECISION_TOPIC, HoldRows, JointSeries, JointValue,
-    KeptChannel, KeptMessage, Matrix, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC,
+    CONTACT_TOPIC, Channels, Contact, DECISION_TOPIC, HoldRows, JointSeries, JointValue, KeptChannel,
+    KeptMessage, Matrix, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC,
 };
 use feel_rig::{FINGERS, FingerStop, Protocol};
 
@@ -62,14 +62,8 @@ impl Default for JointMap {
 impl JointMap {
     /// The BH8's channels these joints are.
     pub fn channels(&self) -> Channels {
-        let source = |i: usize| ChannelSource {
-            name: feel_log::CHANNEL_NAMES[i].to_owned(),
-            topic: if i < 4 { self.hand_topic.clone() } else { self.yaw_topic.clone() },
-            joint: if i < 4 { self.joints[i].clone() } else { self.yaw_joint.clone() },
-            value: JointValue::Position,
-            scale: self.scale,
-        };
-        Channels { columns: (0..5).map(source).collect() }
+        let joints = [0, 1, 2, 3].map(|i| self.joints[i].as_str());
+        Channels::bh8(&self.hand_topic, joints, &self.yaw_topic, &self.yaw_joint, self.scale)
     }
 
     /// The joints of `channels` if they are the BH8's as `--joints` and

@@ -98,17 +98,8 @@ pub struct Channels {
 impl Default for Channels {
     /// The BH8 on feel's own topics and joint names.
     fn default() -> Self {
-        Channels {
-            columns: (0..5)
-                .map(|i| ChannelSource {
-                    name: CHANNEL_NAMES[i].to_owned(),
-                    topic: if i < 4 { crate::HAND_TOPIC } else { TABLE_TOPIC }.to_owned(),
-                    joint: MATRIX_COLUMNS[i].to_owned(),
-                    value: JointValue::Position,
-                    scale: 1.0,
-                })
-                .collect(),
-        }
+        let [f1, f2, f3, spread, yaw] = MATRIX_COLUMNS;
+        Channels::bh8(crate::HAND_TOPIC, [f1, f2, f3, spread], TABLE_TOPIC, yaw, 1.0)
     }
 }
 
@@ -121,6 +112,26 @@ pub fn valid_channel_name(name: &str) -> bool {
 }
 
 impl Channels {
+    /// The BH8's five channels: fingers 1–3 and the spread, `joints`, on
+    /// `hand_topic`, the wrist's yaw `yaw_joint` on `yaw_topic`, every value
+    /// a position times `scale`.
+    pub fn bh8(
+        hand_topic: &str,
+        joints: [&str; 4],
+        yaw_topic: &str,
+        yaw_joint: &str,
+        scale: f64,
+    ) -> Channels {
+        let source = |i: usize| ChannelSource {
+            name: CHANNEL_NAMES[i].to_owned(),
+            topic: if i < 4 { hand_topic } else { yaw_topic }.to_owned(),
+            joint: joints.get(i).copied().unwrap_or(yaw_joint).to_owned(),
+            value: JointValue::Position,
+            scale,
+        };
+        Channels { columns: (0..5).map(source).collect() }
+    }
+
     /// Checks the list: 1 to [`MAX_CHANNELS`] channels, valid and distinct
     /// names, a topic and a joint each, usable factors.
     pub fn new(columns: Vec<ChannelSource>) -> Result<Channels, String> {

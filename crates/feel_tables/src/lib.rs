@@ -116,6 +116,11 @@ impl Table {
         Table::default()
     }
 
+    /// True if the table has a column called `name`.
+    pub fn has(&self, name: &str) -> bool {
+        self.columns.iter().any(|c| c.name().as_str() == name)
+    }
+
     fn push(&mut self, column: Column) -> &mut Table {
         if let Some(first) = self.columns.first()
             && first.len() != column.len()
