@@ -56,10 +56,6 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let model_bytes =
         std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
     let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
-    // Every rig's hand is the BH8 (feel record and explore drive it).
-    model
-        .check_channels(&feel_log::Channels::default().names(), "the rig's hand (the BH8)")
-        .with_context(|| format!("{}: a model of another hand replays its recordings (feel replay), it cannot explore this rig", args.model.display()))?;
     let log_model = model.log_model();
     let names = policy_names(&args.policies)?;
     let objects: Vec<String> =
@@ -103,6 +99,17 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     }
     let hash = blake3_hex(&model_bytes);
     let mut rigs = Rigs::new(&args.rig)?;
+    // The model reads the rig's hand's channels, or it scores other columns.
+    let hand = rigs.hand();
+    model
+        .check_channels(&feel_log::Channels::of_hand(hand).names(), &format!("the rig's hand (the {hand})"))
+        .with_context(|| {
+            format!(
+                "{}: a model of another hand replays its recordings (feel replay), it cannot explore this rig{}",
+                args.model.display(),
+                if hand == feel_rig::Hand::Bh8 { "; a simulated hand of its channels is --hand NAME" } else { "" }
+            )
+        })?;
     let protocol = rigs.protocol()?;
     model.check_protocol(&protocol).map_err(|e| anyhow::anyhow!("{}: {e}", args.model.display()))?;
     for object in &objects {

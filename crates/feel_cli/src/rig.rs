@@ -6,18 +6,18 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use feel_rig::{OBJECT_NAMES, Protocol, Rig};
+use feel_rig::{Hand, OBJECT_NAMES, Protocol, Rig};
 use feel_ros2::config::RigConfig;
 use feel_ros2::node::ZenohOptions;
 use feel_ros2::rig::Ros2Rig;
 use feel_ros2::serve::{Pace, serve};
-use feel_sim::{SimOptions, SimRig};
+use feel_sim::{GripperOptions, GripperRig, SHARED_SIM_OPTIONS, SimOptions, SimRig};
 
 use crate::{Outcome, UsageError};
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum RigKind {
-    /// The built-in BH8 simulator.
+    /// The built-in simulator (the BH8, or another hand with --hand).
     Sim,
     /// A hand and a table behind ROS 2 drivers, over rmw_zenoh (see docs/ros2.md).
     Ros2,
@@ -80,6 +80,10 @@ pub struct RigArgs {
     /// Which rig to drive.
     #[arg(long, value_enum, default_value = "sim")]
     rig: RigKind,
+    /// The simulator's hand: bh8 (the paper's Barrett BH8: channels f1, f2, f3, spread, yaw)
+    /// or gripper (a parallel-jaw gripper: channels width, yaw).
+    #[arg(long, value_name = "HAND", default_value = "bh8", value_parser = parse_hand)]
+    hand: Hand,
     /// Simulator parameter NAME=VALUE, repeatable (e.g. yaw_offset_rad=0.2094 places the object rotated 12°); recorded in the metadata.
     #[arg(long = "sim", value_name = "NAME=VALUE")]
     sim: Vec<String>,
@@ -87,11 +91,19 @@ pub struct RigArgs {
     zenoh: ZenohArgs,
 }
 
+fn parse_hand(name: &str) -> Result<Hand, String> {
+    Hand::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Hand::ALL.iter().map(|h| h.name()).collect();
+        format!("unknown hand '{name}': the simulator has {}", names.join(", "))
+    })
+}
+
 /// Rigs for one or more sessions: a fresh simulator per session (its noise is
 /// keyed by object and session), one connection to the ROS 2 drivers for all.
 pub struct Rigs {
     args: RigArgs,
     sim: SimOptions,
+    gripper: GripperOptions,
     ros2: Option<Ros2Rig>,
 }
 
@@ -111,7 +123,15 @@ impl Rigs {
                 UsageError("--sim sets simulator parameters; it does not go with --rig ros2".into()).into()
             );
         }
+        if uses_ros2 && args.hand != Hand::Bh8 {
+            return Err(UsageError(format!(
+                "--hand {} is a simulated hand; the ROS 2 rig drives the BH8 its rig file names",
+                args.hand
+            ))
+            .into());
+        }
         let mut sim = SimOptions::default();
+        let mut gripper = GripperOptions::default();
         for setting in &args.sim {
             let Some((name, value)) = setting.split_once('=') else {
                 return Err(UsageError(format!("--sim '{setting}': expected NAME=VALUE")).into());
@@ -120,13 +140,31 @@ impl Rigs {
                 .trim()
                 .parse()
                 .map_err(|_| UsageError(format!("--sim '{setting}': '{value}' is not a number")))?;
-            sim.set(name.trim(), value).map_err(UsageError)?;
+            let name = name.trim();
+            match args.hand {
+                Hand::Gripper if name.starts_with("gripper_") => {
+                    gripper.set(name, value).map_err(UsageError)?
+                }
+                Hand::Gripper if !SHARED_SIM_OPTIONS.contains(&name) => {
+                    return Err(UsageError(format!(
+                        "--sim {name}: the gripper does not have it (it is the BH8's); the gripper's are {} and gripper_*",
+                        SHARED_SIM_OPTIONS.join(", ")
+                    ))
+                    .into());
+                }
+                _ => sim.set(name, value).map_err(UsageError)?,
+            }
         }
-        Ok(Rigs { args: args.clone(), sim, ros2: None })
+        Ok(Rigs { args: args.clone(), sim, gripper, ros2: None })
     }
 
     pub fn kind(&self) -> RigKind {
         self.args.rig
+    }
+
+    /// The hand the rig carries.
+    pub fn hand(&self) -> Hand {
+        self.args.hand
     }
 
     /// Checks an object label: the simulator has its six objects; a real rig
@@ -158,7 +196,12 @@ impl Rigs {
     /// The rig for `object`'s session `session`.
     pub fn get(&mut self, object: &str, session: u32, seed: u64) -> Result<Box<dyn Rig + '_>> {
         match self.args.rig {
-            RigKind::Sim => Ok(Box::new(SimRig::new(object, session, seed, self.sim.clone())?)),
+            RigKind::Sim => Ok(match self.args.hand {
+                Hand::Bh8 => Box::new(SimRig::new(object, session, seed, self.sim.clone())?),
+                Hand::Gripper => {
+                    Box::new(GripperRig::new(object, session, seed, self.sim.clone(), self.gripper.clone())?)
+                }
+            }),
             RigKind::Ros2 => {
                 if self.ros2.is_none() {
                     let (config, zenoh) = self.args.zenoh.resolve()?;
@@ -192,7 +235,7 @@ impl Rig for RigRef<'_> {
     }
     fn close_fingers(
         &mut self,
-    ) -> Result<(Vec<feel_rig::RigSample>, [feel_rig::FingerStop; 3]), feel_rig::RigError> {
+    ) -> Result<(Vec<feel_rig::RigSample>, Vec<feel_rig::FingerStop>), feel_rig::RigError> {
         self.0.close_fingers()
     }
     fn hold(&mut self, samples: usize) -> Result<Vec<feel_rig::RigSample>, feel_rig::RigError> {

@@ -1923,3 +1923,149 @@ fn another_hand_imports_trains_replays_and_is_named_everywhere() {
     );
     assert_no_panic(&output);
 }
+
+#[test]
+fn the_gripper_records_trains_replays_explores_and_views() {
+    let root = scratch("gripper");
+    let set = root.join("set");
+    let objects = ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"];
+    for object in objects {
+        for session in 1..=2u32 {
+            let out = set.join(object).join(format!("session-{session:02}.mcap"));
+            let output = run(feel()
+                .args(["record", "--hand", "gripper", "--object", object, "--session", &session.to_string()])
+                .arg("--out")
+                .arg(&out));
+            assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+        }
+    }
+    // The same inputs give the same bytes.
+    let again = root.join("again.mcap");
+    let output = run(feel()
+        .args(["record", "--hand", "gripper", "--object", "box1", "--session", "2", "--out"])
+        .arg(&again));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    assert_eq!(std::fs::read(&again).unwrap(), std::fs::read(set.join("box1/session-02.mcap")).unwrap());
+
+    let recording = Recording::open(&set.join("box1/session-01.mcap")).unwrap();
+    assert!(recording.problems.is_empty(), "{:?}", recording.problems);
+    assert_eq!(recording.meta.channels.names(), ["width", "yaw"]);
+    assert_eq!(recording.hand.names, feel_rig::gripper::JOINTS);
+    assert_eq!(recording.meta.rig_params.get("hand").map(String::as_str), Some("gripper"));
+    assert_eq!(recording.contacts.len(), 30);
+    for c in &recording.contacts {
+        assert_eq!((c.matrix.samples(), c.matrix.channels()), (50, 2));
+        // box1 is 60 x 80 mm: the jaws close on 56 to 84 mm of it, whatever the yaw.
+        let width = c.matrix.row(0)[0];
+        assert!((0.05..0.09).contains(&width), "contact {}: width {width}", c.contact_index);
+    }
+    let info = text(&run(feel().arg("info").arg(set.join("box1/session-01.mcap"))).stdout);
+    assert!(info.contains("channels   2: width = /hand/joint_states gripper_finger_joint1"), "{info}");
+
+    let model = root.join("gripper.feel");
+    let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "1", "--out"]).arg(&model));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    assert!(text(&output.stdout).contains("6 classes, 30 locations, 2 channels"), "{}", text(&output.stdout));
+    let said = text(&run(feel().args(["model", "show"]).arg(&model)).stdout);
+    assert!(said.contains("2 of the hand's 2: width, yaw"), "{said}");
+    let output = run(feel().arg("classify").arg(&model).arg(&set));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    assert!(text(&output.stdout).contains("single-contact accuracy"), "{}", text(&output.stdout));
+    let results = root.join("results");
+    let output = replay_into(&model, &results, None);
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    for policy in ["passive", "familiarity", "novelty"] {
+        assert!(text(&output.stdout).contains(policy), "{}", text(&output.stdout));
+    }
+
+    // A BH8 model cannot drive the gripper, nor a gripper model the BH8.
+    let bh8_model = root.join("bh8.feel");
+    let output = run(feel().arg("train").arg(reference_recordings()).arg("--out").arg(&bh8_model));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    for (model, hand) in [(&bh8_model, "gripper"), (&model, "bh8")] {
+        let output = run(feel()
+            .args(["explore", "--model"])
+            .arg(model)
+            .args(["--hand", hand, "--object", "box1", "--policy", "novelty", "--out"])
+            .arg(root.join(format!("refused-{hand}.mcap"))));
+        assert_eq!(output.status.code(), Some(1), "{}", text(&output.stderr));
+        assert!(text(&output.stderr).contains("the rig's hand"), "{}", text(&output.stderr));
+        assert_no_panic(&output);
+    }
+    let live = root.join("live.mcap");
+    let output = run(feel()
+        .args(["explore", "--model"])
+        .arg(&model)
+        .args([
+            "--hand",
+            "gripper",
+            "--object",
+            "ball1",
+            "--policy",
+            "novelty",
+            "--threshold",
+            "0.9",
+            "--out",
+        ])
+        .arg(&live));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    let episode = Recording::open(&live).unwrap();
+    assert_eq!(episode.meta.channels.names(), ["width", "yaw"]);
+    assert!(!episode.decisions.is_empty());
+    let output = run(feel().arg("replay").arg("--model").arg(&model).arg("--verify").arg(&live));
+    assert_eq!(output.status.code(), Some(0), "{}{}", text(&output.stdout), text(&output.stderr));
+
+    let report = root.join("report");
+    let output = run(feel().arg("report").arg(&results).arg(&live).arg("--out").arg(&report));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    assert!(report.join("index.html").is_file());
+    let tables = root.join("tables");
+    let output =
+        run(feel().arg("convert").arg(set.join("box1")).args(["--to", "parquet", "--out"]).arg(&tables));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    if cfg!(feature = "view") {
+        let rrd = root.join("gripper.rrd");
+        let output =
+            run(feel().arg("view").arg(set.join("box1/session-01.mcap")).arg(&live).arg("--out").arg(&rrd));
+        assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+        assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
+    }
+
+    // The gripper's own parameters, and the BH8's refused on it.
+    let output = run(feel()
+        .args([
+            "record",
+            "--hand",
+            "gripper",
+            "--sim",
+            "spread_rad=1",
+            "--object",
+            "box1",
+            "--session",
+            "1",
+            "--out",
+        ])
+        .arg(root.join("refused.mcap")));
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stderr).contains("spread_rad: the gripper does not have it"),
+        "{}",
+        text(&output.stderr)
+    );
+    let output = run(feel()
+        .args(["record", "--hand", "gripper", "--sim", "gripper_force_threshold_n=40", "--object", "box1"])
+        .args(["--session", "1", "--out"])
+        .arg(root.join("firmer.mcap")));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    let firmer = Recording::open(&root.join("firmer.mcap")).unwrap();
+    assert_eq!(firmer.meta.rig_params.get("gripper_force_threshold_n").map(String::as_str), Some("4e1"));
+    let output = run(feel()
+        .args(["record", "--hand", "hook", "--object", "box1", "--session", "1", "--out"])
+        .arg(root.join("hook.mcap")));
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        text(&output.stderr).contains("unknown hand 'hook': the simulator has bh8, gripper"),
+        "{}",
+        text(&output.stderr)
+    );
+}

@@ -191,7 +191,7 @@ pub fn explore(
     ]);
     meta.extra.extend(exploration_meta(&spec.exploration));
     let mut session_writer = SessionWriter::create(out, &meta, spec.writer)?;
-    session_writer.set_scene_object(rig.scene_object());
+    session_writer.set_rig(rig);
     let writer = RefCell::new(session_writer);
     let mut rng = episode_rng(spec.label.seed, spec.policy.name(), spec.threshold, spec.label.session);
     let config = EpisodeConfig {

@@ -8,7 +8,7 @@ use feel_log::{
     Channels, Contact, Header, HoldRows, KeptChannel, KeptMarker, KeptMessage, Matrix, Recording,
     SessionMeta, SessionWriter, Time, WriterOptions, valid_label,
 };
-use feel_rig::{ContactRun, FINGERS, FingerStop, HandState, Protocol, RigSample, TableState};
+use feel_rig::{Bh8State, ContactRun, FINGERS, FingerStop, Hand, Protocol, RigSample, TableState};
 
 use crate::ImportError;
 
@@ -191,12 +191,13 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
             .zip(&c.stamps_nanos)
             .map(|(row, &stamp_nanos)| RigSample {
                 stamp_nanos,
-                hand: HandState {
+                hand: Bh8State {
                     spread_rad: [row[3], f64::NAN],
                     inner_rad: [row[0], row[1], row[2]],
                     outer_rad: [f64::NAN; FINGERS],
                     strain: [f64::NAN; FINGERS],
-                },
+                }
+                .into(),
                 table: TableState { x_m: f64::NAN, y_m: f64::NAN, z_m: f64::NAN, yaw_rad: row[4] },
             })
             .collect();
@@ -206,7 +207,8 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
                 yaw_rad: c.wrist_yaw_rad,
                 hold: 0..samples.len(),
                 samples,
-                finger_stop: c.finger_stop,
+                finger_stop: c.finger_stop.to_vec(),
+                hand: Hand::Bh8,
             },
             c.index,
         ));

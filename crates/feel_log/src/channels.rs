@@ -103,6 +103,31 @@ impl Default for Channels {
     }
 }
 
+impl Channels {
+    /// A hand's channels on feel's own topics, as feel's rigs record them:
+    /// its joints on `/hand/joint_states`, the wrist yaw on the table's.
+    pub fn of_hand(hand: feel_rig::Hand) -> Channels {
+        let columns = hand
+            .columns()
+            .iter()
+            .map(|c| {
+                let (topic, joint) = match c.joint {
+                    Some(j) => (crate::HAND_TOPIC, hand.joints()[j]),
+                    None => (TABLE_TOPIC, crate::TABLE_JOINTS[3]),
+                };
+                ChannelSource {
+                    name: c.name.to_owned(),
+                    topic: topic.to_owned(),
+                    joint: joint.to_owned(),
+                    value: JointValue::Position,
+                    scale: c.scale,
+                }
+            })
+            .collect();
+        Channels { columns }
+    }
+}
+
 /// Whether `name` can name a channel: 1–64 ASCII letters, digits, `_` or
 /// `-`, starting with a letter (it becomes a column header and a metadata key).
 pub fn valid_channel_name(name: &str) -> bool {

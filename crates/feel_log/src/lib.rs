@@ -82,18 +82,10 @@ pub const STRING_TYPE: &str = "std_msgs/msg/String";
 /// ROS 2 type of `/tf` and `/tf_static`.
 pub const TF_TYPE: &str = "tf2_msgs/msg/TFMessage";
 
-/// Hand joints, in message order: spread of fingers 1 and 2, inner links of
-/// fingers 1–3, outer links of fingers 1–3.
-pub const HAND_JOINTS: [&str; 8] = [
-    "bh_j11_joint",
-    "bh_j21_joint",
-    "bh_j12_joint",
-    "bh_j22_joint",
-    "bh_j32_joint",
-    "bh_j13_joint",
-    "bh_j23_joint",
-    "bh_j33_joint",
-];
+/// The BH8's hand joints, in message order: spread of fingers 1 and 2,
+/// inner links of fingers 1–3, outer links of fingers 1–3 (another hand's
+/// are its [`feel_rig::Hand::joints`]).
+pub const HAND_JOINTS: [&str; 8] = feel_rig::bh8::JOINTS;
 
 /// Table joints, in message order.
 pub const TABLE_JOINTS: [&str; 4] = ["table_x", "table_y", "table_z", "table_yaw"];

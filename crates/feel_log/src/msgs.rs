@@ -194,7 +194,7 @@ pub struct StringMessage {
 }
 
 /// The transforms of a kinematic tree as one `tf2_msgs/msg/TFMessage`.
-pub fn tf_message(stamp_nanos: u64, transforms: &[feel_rig::bh8::FrameTransform]) -> TfMessage {
+pub fn tf_message(stamp_nanos: u64, transforms: &[feel_rig::tree::FrameTransform]) -> TfMessage {
     let stamp = Time::from_nanos(stamp_nanos);
     TfMessage {
         transforms: transforms
@@ -220,28 +220,19 @@ pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr::Error> {
     cdr::serialize::<_, _, cdr::CdrLe>(message, cdr::Infinite)
 }
 
-/// One rig sample as the hand's and the table's `sensor_msgs/msg/JointState`
-/// (feel's joint names; one strain gauge per finger, at its base, reported
-/// as the inner joint's effort) — what recordings hold and what
-/// `feel rig serve` publishes.
-pub fn joint_states(sample: &feel_rig::RigSample) -> (JointState, JointState) {
+/// One rig sample of `hand` as the hand's and the table's
+/// `sensor_msgs/msg/JointState` (feel's joint names; the BH8's strain gauge
+/// at each finger's base is its inner joint's effort) — what recordings hold
+/// and what `feel rig serve` publishes.
+pub fn joint_states(sample: &feel_rig::RigSample, hand: feel_rig::Hand) -> (JointState, JointState) {
     let header = Header { stamp: Time::from_nanos(sample.stamp_nanos), frame_id: String::new() };
     let h = &sample.hand;
     let hand = JointState {
         header: header.clone(),
-        name: crate::HAND_JOINTS.map(str::to_owned).to_vec(),
-        position: vec![
-            h.spread_rad[0],
-            h.spread_rad[1],
-            h.inner_rad[0],
-            h.inner_rad[1],
-            h.inner_rad[2],
-            h.outer_rad[0],
-            h.outer_rad[1],
-            h.outer_rad[2],
-        ],
+        name: hand.joints().iter().map(|&n| n.to_owned()).collect(),
+        position: h.position.clone(),
         velocity: Vec::new(),
-        effort: vec![0.0, 0.0, h.strain[0], h.strain[1], h.strain[2], 0.0, 0.0, 0.0],
+        effort: h.effort.clone(),
     };
     let t = &sample.table;
     let table = JointState {

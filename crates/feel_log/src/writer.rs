@@ -7,8 +7,8 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
-use feel_rig::bh8::{self, SceneObject};
-use feel_rig::{ContactRun, RigSample};
+use feel_rig::tree::SceneObject;
+use feel_rig::{ContactRun, Hand, Rig, RigSample};
 
 use crate::msgs::{self, Contact, Decision, Header, JointState, StringMessage, Time};
 use crate::{
@@ -52,6 +52,8 @@ pub struct SessionWriter<W: Write + Seek> {
     sequences: [u32; 7],
     /// The object for the robot description, until the first sample writes it.
     scene: Option<Option<SceneObject>>,
+    /// The hand whose joint readings the samples carry.
+    hand: Hand,
     /// The stamp from which the next `/tf` is due.
     next_tf_nanos: Option<u64>,
 }
@@ -170,7 +172,16 @@ impl<W: Write + Seek> SessionWriter<W> {
         // contact chunk never takes them (and every later message) with it.
         mcap.flush().map_err(fail)?;
         let scene = (options.tf_period_nanos > 0).then_some(None);
-        Ok(SessionWriter { path, mcap, options, channels, sequences: [0; 7], scene, next_tf_nanos: None })
+        Ok(SessionWriter {
+            path,
+            mcap,
+            options,
+            channels,
+            sequences: [0; 7],
+            scene,
+            hand: Hand::Bh8,
+            next_tf_nanos: None,
+        })
     }
 
     /// The object on the base, for the robot description written before the
@@ -179,6 +190,18 @@ impl<W: Write + Seek> SessionWriter<W> {
         if let Some(scene) = &mut self.scene {
             *scene = object;
         }
+    }
+
+    /// The hand whose samples are written (the BH8 unless set): its joint
+    /// names, robot description and transforms.
+    pub fn set_hand(&mut self, hand: Hand) {
+        self.hand = hand;
+    }
+
+    /// The hand and the object of `rig`, before its first sample.
+    pub fn set_rig(&mut self, rig: &dyn Rig) {
+        self.set_hand(rig.hand());
+        self.set_scene_object(rig.scene_object());
     }
 
     /// The channel of a slot, declared at first use. A caller that declares
@@ -222,7 +245,21 @@ impl<W: Write + Seek> SessionWriter<W> {
         if let Some(object) = self.scene.take() {
             self.write_scene(sample.stamp_nanos, object.as_ref())?;
         }
-        let (hand, table) = msgs::joint_states(sample);
+        let joints = self.hand.joints().len();
+        if sample.hand.position.len() != joints || sample.hand.effort.len() != joints {
+            return Err(LogError::Channel {
+                path: self.path.clone(),
+                topic: crate::HAND_TOPIC.into(),
+                reason: format!(
+                    "a sample at {} ns has {} positions and {} efforts, the {} has {joints} joints",
+                    sample.stamp_nanos,
+                    sample.hand.position.len(),
+                    sample.hand.effort.len(),
+                    self.hand
+                ),
+            });
+        }
+        let (hand, table) = msgs::joint_states(sample, self.hand);
         let encode = |m: &JointState| {
             msgs::encode(m).map_err(|source| LogError::Encode { type_name: JOINT_STATE_TYPE, source })
         };
@@ -231,7 +268,7 @@ impl<W: Write + Seek> SessionWriter<W> {
         self.write(TABLE, sample.stamp_nanos, &table)?;
         if self.options.tf_period_nanos > 0 && self.next_tf_nanos.is_none_or(|due| sample.stamp_nanos >= due)
         {
-            let transforms = bh8::moving_transforms(sample);
+            let transforms = self.hand.moving_transforms(sample);
             // A joint a source did not measure (NaN in an imported table) has no
             // pose: no transforms for that sample rather than NaN ones.
             let finite = transforms
@@ -256,11 +293,11 @@ impl<W: Write + Seek> SessionWriter<W> {
             self.channel(slot)?;
         }
         self.flush()?;
-        let description = StringMessage { data: bh8::urdf(object) };
+        let description = StringMessage { data: self.hand.urdf(object) };
         let bytes = msgs::encode(&description)
             .map_err(|source| LogError::Encode { type_name: STRING_TYPE, source })?;
         self.write(ROBOT_DESCRIPTION, stamp_nanos, &bytes)?;
-        let fixed = msgs::tf_message(stamp_nanos, &bh8::fixed_transforms(object));
+        let fixed = msgs::tf_message(stamp_nanos, &self.hand.fixed_transforms(object));
         let bytes = msgs::encode(&fixed).map_err(|source| LogError::Encode { type_name: TF_TYPE, source })?;
         self.write(TF_STATIC, stamp_nanos, &bytes)?;
         self.flush()
@@ -283,7 +320,7 @@ impl<W: Write + Seek> SessionWriter<W> {
             })?,
             wrist_yaw_rad: run.yaw_rad,
             phase,
-            finger_stop: run.finger_stop.map(|s| s.code()),
+            finger_stop: run.message_stops().map(|s| s.code()),
         };
         let bytes =
             msgs::encode(&marker).map_err(|source| LogError::Encode { type_name: CONTACT_TYPE, source })?;

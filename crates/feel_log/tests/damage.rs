@@ -8,7 +8,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use feel_log::{LogError, Recording, SessionMeta, SessionWriter, WriterOptions, recover};
-use feel_rig::{ContactRun, FingerStop, HandState, Protocol, RigSample, TableState};
+use feel_rig::{Bh8State, ContactRun, FingerStop, Hand, Protocol, RigSample, TableState};
 
 const CONTACTS: usize = 6;
 const SAMPLES: usize = 5;
@@ -33,12 +33,13 @@ fn run(location: usize, first_tick: u64, value: f64) -> ContactRun {
     let samples = (0..SAMPLES as u64 + 4)
         .map(|k| RigSample {
             stamp_nanos: (first_tick + k) * 20_000_000,
-            hand: HandState {
+            hand: Bh8State {
                 spread_rad: [1.0, 1.0],
                 inner_rad: [value, value + 0.1, value + 0.2],
                 outer_rad: [0.1; 3],
                 strain: [600.0; 3],
-            },
+            }
+            .into(),
             table: TableState {
                 x_m: 0.0,
                 y_m: 0.0,
@@ -52,7 +53,8 @@ fn run(location: usize, first_tick: u64, value: f64) -> ContactRun {
         yaw_rad: (location as f64 * 12.0).to_radians(),
         samples,
         hold: 2..2 + SAMPLES,
-        finger_stop: [FingerStop::ForceThreshold; 3],
+        finger_stop: vec![FingerStop::ForceThreshold; 3],
+        hand: Hand::Bh8,
     }
 }
 

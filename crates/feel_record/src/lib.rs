@@ -130,7 +130,7 @@ pub fn session_meta(rig: &dyn Rig, label: &SessionLabel, protocol: &Protocol) ->
         seed: label.seed,
         protocol: protocol.clone(),
         rate_hz: rig.rate_hz(),
-        channels: feel_log::Channels::default(),
+        channels: feel_log::Channels::of_hand(rig.hand()),
         hold_rows: feel_log::HoldRows::Every,
         feel_version: FEEL_VERSION.into(),
         extra: BTreeMap::new(),
@@ -151,7 +151,7 @@ pub fn record_session(
         meta.extra.insert("record.stamp_base_nanos".into(), options.stamp_base_nanos.to_string());
     }
     let mut writer = SessionWriter::create(out, &meta, options.writer)?;
-    writer.set_scene_object(rig.scene_object());
+    writer.set_rig(rig);
     let started = Instant::now();
     let pace = |stamp_nanos: u64| {
         if let Pacing::Realtime { speed } = options.pacing {
@@ -272,7 +272,7 @@ mod tests {
         }
         fn close_fingers(
             &mut self,
-        ) -> Result<(Vec<feel_rig::RigSample>, [feel_rig::FingerStop; 3]), RigError> {
+        ) -> Result<(Vec<feel_rig::RigSample>, Vec<feel_rig::FingerStop>), RigError> {
             self.inner.close_fingers()
         }
         fn hold(&mut self, samples: usize) -> Result<Vec<feel_rig::RigSample>, RigError> {

@@ -33,6 +33,17 @@ pub fn check_rig(rig: &mut dyn Rig, locations: &[usize]) -> Result<(), String> {
             last_stamp = Some(sample.stamp_nanos);
         }
         let hold = run.hold_samples();
+        let joints = rig.hand().joints().len();
+        if let Some(bad) =
+            run.samples.iter().find(|s| s.hand.position.len() != joints || s.hand.effort.len() != joints)
+        {
+            return Err(format!(
+                "location {location}: a sample has {} positions and {} efforts, the {} has {joints} joints",
+                bad.hand.position.len(),
+                bad.hand.effort.len(),
+                rig.hand()
+            ));
+        }
         if hold.len() != protocol.samples_per_contact {
             return Err(format!("location {location}: hold has {} samples", hold.len()));
         }
@@ -45,18 +56,20 @@ pub fn check_rig(rig: &mut dyn Rig, locations: &[usize]) -> Result<(), String> {
         }
         // Holding: the table does not move, and no finger travels far (a
         // pressing finger may creep under its force controller).
+        let hand = rig.hand();
         for sample in hold {
             let table_moved = (sample.table.z_m - hold[0].table.z_m).abs() > 1e-3
                 || (sample.table.yaw_rad - hold[0].table.yaw_rad).abs() > 0.5f64.to_radians();
             if table_moved {
                 return Err(format!("location {location}: the table moved during the hold"));
             }
-            for finger in 0..crate::FINGERS {
-                let moved = (sample.hand.inner_rad[finger] - hold[0].hand.inner_rad[finger]).abs();
-                if moved > 0.5 {
+            for (finger, &joint) in hand.closing_joints().iter().enumerate() {
+                let moved = (sample.hand.position[joint] - hold[0].hand.position[joint]).abs();
+                if moved > hand.hold_tolerance() {
                     return Err(format!(
-                        "location {location}: finger {} moved {moved:.4} rad during the hold",
-                        finger + 1
+                        "location {location}: finger {} ({}) moved {moved:.4} during the hold",
+                        finger + 1,
+                        hand.joints()[joint]
                     ));
                 }
             }

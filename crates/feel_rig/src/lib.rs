@@ -1,5 +1,6 @@
-//! The rig contract: a Barrett BH8 hand on a 4-DoF positioning table, driven
-//! through the exploration protocol of the paper (METHOD.md §1).
+//! The rig contract: a hand (the paper's Barrett BH8 by default) on a 4-DoF
+//! positioning table, driven through the exploration protocol of the paper
+//! (METHOD.md §1).
 //!
 //! This crate has no I/O. A [`Rig`] executes motion primitives and returns the
 //! joint-state samples it produced, stamped by the rig's own clock, so the same
@@ -15,16 +16,21 @@
 //! ```
 
 mod error;
+mod hand;
 mod protocol;
 mod types;
 
 pub mod bh8;
 pub mod contract;
+pub mod gripper;
+pub mod tree;
 
 pub use error::RigError;
+pub use hand::{Hand, HandColumn};
 pub use protocol::{ContactRun, Protocol, perform_contact};
 pub use types::{
-    FINGERS, FingerStop, HandState, OBJECT_NAMES, RigDescription, RigSample, TableState, object_index,
+    Bh8State, FINGERS, FingerStop, HandState, OBJECT_NAMES, RigDescription, RigSample, TableState,
+    object_index,
 };
 
 /// A hand on a positioning table.
@@ -39,13 +45,20 @@ pub trait Rig {
     /// Joint-state sampling rate.
     fn rate_hz(&self) -> u32;
 
+    /// The hand: the order of the samples' joint readings and the channels
+    /// of the contacts' matrices.
+    fn hand(&self) -> Hand {
+        Hand::Bh8
+    }
+
     /// With the fingers open, move the table so the wrist is at `yaw_rad`, then
     /// bring the hand from home down to the target position above the object.
     fn approach(&mut self, yaw_rad: f64) -> Result<Vec<RigSample>, RigError>;
 
     /// Close every finger until its strain exceeds the force threshold, or it
-    /// reaches its travel limit. Returns why each finger stopped.
-    fn close_fingers(&mut self) -> Result<(Vec<RigSample>, [FingerStop; FINGERS]), RigError>;
+    /// reaches its travel limit. Returns why each finger stopped, one per
+    /// finger of the hand ([`Hand::closing_joints`]).
+    fn close_fingers(&mut self) -> Result<(Vec<RigSample>, Vec<FingerStop>), RigError>;
 
     /// Hold still on the object for exactly `samples` samples.
     fn hold(&mut self, samples: usize) -> Result<Vec<RigSample>, RigError>;
@@ -56,7 +69,7 @@ pub trait Rig {
     /// The object on the base and where it sits, if the rig knows (a
     /// simulator does; a real rig does not), for the recording's robot
     /// description.
-    fn scene_object(&self) -> Option<bh8::SceneObject> {
+    fn scene_object(&self) -> Option<tree::SceneObject> {
         None
     }
 }

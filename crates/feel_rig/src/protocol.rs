@@ -2,7 +2,7 @@ use std::ops::Range;
 
 use feel_perception::Matrix;
 
-use crate::{FINGERS, FingerStop, Rig, RigError, RigSample};
+use crate::{FINGERS, FingerStop, Hand, Rig, RigError, RigSample};
 
 /// The exploration protocol (METHOD.md §1): locations around the object, samples per
 /// contact and the sampling rate.
@@ -41,8 +41,11 @@ pub struct ContactRun {
     pub samples: Vec<RigSample>,
     /// Indices into `samples` of the hold window.
     pub hold: Range<usize>,
-    /// Why each finger stopped closing.
-    pub finger_stop: [FingerStop; FINGERS],
+    /// Why each finger stopped closing, one per finger of the hand
+    /// ([`Hand::closing_joints`]).
+    pub finger_stop: Vec<FingerStop>,
+    /// The hand that made it: the order of the samples' joint readings.
+    pub hand: Hand,
 }
 
 impl ContactRun {
@@ -51,22 +54,32 @@ impl ContactRun {
         &self.samples[self.hold.clone()]
     }
 
-    /// The contact's matrix (METHOD.md §1): one row per hold sample, columns
-    /// finger 1, finger 2, finger 3 (inner links), spread (finger 1's spread
-    /// joint), wrist yaw. The log reader cuts the same matrix from the file.
+    /// The contact's matrix (METHOD.md §1): one row per hold sample, one
+    /// column per channel of the hand ([`Hand::columns`]; the BH8's: finger
+    /// 1, finger 2, finger 3 (inner links), spread (finger 1's spread joint),
+    /// wrist yaw). The log reader cuts the same matrix from the file.
     pub fn matrix(&self) -> Matrix {
-        let mut matrix = Matrix::with_capacity(5, self.hold.len());
+        let columns = self.hand.columns();
+        let mut matrix = Matrix::with_capacity(columns.len(), self.hold.len());
+        let mut row = Vec::with_capacity(columns.len());
         for s in self.hold_samples() {
-            let h = &s.hand;
-            matrix.push_row(&[
-                h.inner_rad[0],
-                h.inner_rad[1],
-                h.inner_rad[2],
-                h.spread_rad[0],
-                s.table.yaw_rad,
-            ]);
+            row.clear();
+            row.extend(columns.iter().map(|c| match c.joint {
+                Some(j) => s.hand.position.get(j).map_or(f64::NAN, |v| v * c.scale),
+                None => s.table.yaw_rad * c.scale,
+            }));
+            matrix.push_row(&row);
         }
         matrix
+    }
+
+    /// The stops of a contact message's three `finger_stop` slots (fingers
+    /// 1–3): a hand with fewer fingers repeats its last finger's, one with
+    /// more gives its first three (every finger's reading is in its joint
+    /// states).
+    pub fn message_stops(&self) -> [FingerStop; FINGERS] {
+        let last = self.finger_stop.last().copied().unwrap_or(FingerStop::TravelLimit);
+        std::array::from_fn(|i| self.finger_stop.get(i).copied().unwrap_or(last))
     }
 }
 
@@ -85,7 +98,15 @@ pub fn perform_contact(
     }
     let yaw_rad = protocol.yaw_rad(location);
     let mut samples = rig.approach(yaw_rad)?;
+    let hand = rig.hand();
     let (closing, finger_stop) = rig.close_fingers()?;
+    if finger_stop.len() != hand.closing_joints().len() {
+        return Err(RigError::Fault(format!(
+            "the {hand} closed {} fingers, it has {}",
+            finger_stop.len(),
+            hand.closing_joints().len()
+        )));
+    }
     samples.extend(closing);
     let hold_start = samples.len();
     let held = rig.hold(protocol.samples_per_contact)?;
@@ -99,5 +120,5 @@ pub fn perform_contact(
     samples.extend(held);
     let hold = hold_start..samples.len();
     samples.extend(rig.release()?);
-    Ok(ContactRun { location, yaw_rad, samples, hold, finger_stop })
+    Ok(ContactRun { location, yaw_rad, samples, hold, finger_stop, hand })
 }

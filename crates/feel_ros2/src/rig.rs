@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use std::time::Duration;
 
 use feel_log::cdr_read::JointStateView;
-use feel_rig::{FINGERS, FingerStop, HandState, Rig, RigDescription, RigError, RigSample, TableState};
+use feel_rig::{Bh8State, FINGERS, FingerStop, Rig, RigDescription, RigError, RigSample, TableState};
 
 use crate::Ros2Error;
 use crate::config::RigConfig;
@@ -197,12 +197,13 @@ impl Ros2Rig {
         let position = |i: usize| state.position.get(i);
         let effort =
             |i: usize| if state.effort.len() == h.names.len() { state.effort.get(i) } else { f64::NAN };
-        let hand = HandState {
+        let hand = Bh8State {
             spread_rad: [position(h.spread), h.spread_2.map_or(f64::NAN, position)],
             inner_rad: h.fingers.map(position),
             outer_rad: h.outer.map_or([f64::NAN; FINGERS], |o| o.map(position)),
             strain: h.fingers.map(effort),
-        };
+        }
+        .into();
         let table = self.latest_table.ok_or_else(|| {
             RigError::Fault(format!("{topic} arrived before any {}", self.config.table.state_topic))
         })?;
@@ -297,7 +298,7 @@ impl Rig for Ros2Rig {
         Ok(out)
     }
 
-    fn close_fingers(&mut self) -> Result<(Vec<RigSample>, [FingerStop; FINGERS]), RigError> {
+    fn close_fingers(&mut self) -> Result<(Vec<RigSample>, Vec<FingerStop>), RigError> {
         let h = self.config.hand.clone();
         let limit = self.samples_for(self.config.timeouts.close_s);
         let mut stops: [Option<FingerStop>; FINGERS] = [None; FINGERS];
@@ -310,14 +311,15 @@ impl Rig for Ros2Rig {
                 }
             }
             let sample = self.step()?;
+            let read = Bh8State::of(&sample.hand);
             for f in 0..FINGERS {
                 if stops[f].is_some() {
                     continue;
                 }
                 // A stopped finger keeps its last command: it presses no further.
-                if sample.hand.strain[f] > h.force_threshold {
+                if read.strain[f] > h.force_threshold {
                     stops[f] = Some(FingerStop::ForceThreshold);
-                } else if sample.hand.inner_rad[f] >= at_limit {
+                } else if read.inner_rad[f] >= at_limit {
                     stops[f] = Some(FingerStop::TravelLimit);
                 }
             }
@@ -330,7 +332,7 @@ impl Rig for Ros2Rig {
         for _ in 0..h.settle_samples {
             out.push(self.step()?);
         }
-        Ok((out, stops))
+        Ok((out, stops.to_vec()))
     }
 
     fn hold(&mut self, samples: usize) -> Result<Vec<RigSample>, RigError> {
@@ -344,7 +346,7 @@ impl Rig for Ros2Rig {
         let mut out = Vec::new();
         self.fingers_rad = [0.0; FINGERS];
         self.step_until(limit, "opening the fingers", &mut out, |s| {
-            s.hand.inner_rad.iter().all(|&a| a < open)
+            Bh8State::of(&s.hand).inner_rad.iter().all(|&a| a < open)
         })?;
         self.table[2] = t.home_z_m;
         self.step_until(limit, "lifting the hand home", &mut out, |s| {

@@ -47,7 +47,7 @@ fn publish(
     names: &([String; 8], [String; 4]),
     sample: &RigSample,
 ) -> Result<(), Ros2Error> {
-    let (mut hand, mut table) = joint_states(sample);
+    let (mut hand, mut table) = joint_states(sample, feel_rig::Hand::Bh8);
     hand.name = names.0.to_vec();
     table.name = names.1.to_vec();
     let encode =

@@ -86,22 +86,24 @@ mod tests {
 
     #[test]
     fn the_robot_description_tree_puts_the_fingertips_where_the_simulator_does() {
-        use feel_rig::{HandState, RigSample, TableState};
+        use feel_rig::{Bh8State, RigSample, TableState};
         for (spread, inner, yaw, z) in [(0.0, 0.0, 0.0, 0.15), (0.7, 1.1, 2.5, 0.18), (3.0, 2.3, -1.2, 0.15)]
         {
+            let inner_rad = [inner, inner * 0.9, inner * 0.8];
             let sample = RigSample {
                 stamp_nanos: 0,
-                hand: HandState {
+                hand: Bh8State {
                     spread_rad: [spread; 2],
-                    inner_rad: [inner, inner * 0.9, inner * 0.8],
-                    outer_rad: [inner, inner * 0.9, inner * 0.8].map(coupled_outer_rad),
+                    inner_rad,
+                    outer_rad: inner_rad.map(coupled_outer_rad),
                     strain: [0.0; 3],
-                },
+                }
+                .into(),
                 table: TableState { x_m: 0.0, y_m: 0.0, z_m: z, yaw_rad: yaw },
             };
             let pose = HandPose { palm: Vector::new(0.0, 0.0, z), yaw_rad: yaw };
             for finger in 0..3 {
-                let ours = finger_links(pose, spread, finger, sample.hand.inner_rad[finger]).tip;
+                let ours = finger_links(pose, spread, finger, inner_rad[finger]).tip;
                 let tree = feel_rig::bh8::fingertip(&sample, finger);
                 for (a, b) in [ours.x, ours.y, ours.z].into_iter().zip(tree) {
                     assert!((a - b).abs() < 1e-12, "finger {finger}: simulator {ours:?}, tree {tree:?}");

@@ -19,6 +19,7 @@
 //! assert_eq!(contact.hold_samples().len(), 50);
 //! ```
 
+mod gripper;
 mod hand;
 mod noise;
 mod objects;
@@ -27,12 +28,13 @@ use std::collections::BTreeMap;
 
 use feel_rig::bh8::SceneObject;
 use feel_rig::{
-    FINGERS, FingerStop, HandState, OBJECT_NAMES, Rig, RigDescription, RigError, RigSample, TableState,
+    Bh8State, FINGERS, FingerStop, OBJECT_NAMES, Rig, RigDescription, RigError, RigSample, TableState,
 };
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
 use parry3d_f64::shape::Capsule;
 
+pub use gripper::{GripperOptions, GripperRig, SHARED_SIM_OPTIONS, jaw_pads};
 pub use hand::{FingerLinks, HandPose, LINK_RADIUS_M, coupled_outer_rad, finger_links};
 pub use objects::{ObjectModel, object_model, top_outline_mm};
 
@@ -179,7 +181,7 @@ impl SimOptions {
         ]
     }
 
-    fn as_params(&self) -> BTreeMap<String, String> {
+    pub(crate) fn as_params(&self) -> BTreeMap<String, String> {
         let mut copy = self.clone();
         let mut params: BTreeMap<String, String> =
             copy.fields_mut().into_iter().map(|(k, v)| (k.to_owned(), format!("{v:e}"))).collect();
@@ -249,6 +251,49 @@ struct ContactNoise {
     threshold: [f64; FINGERS],
 }
 
+/// The object of a session where the session's noise put it on the base.
+pub(crate) struct Placed {
+    /// Class index.
+    pub(crate) class: usize,
+    /// Its solid.
+    pub(crate) model: ObjectModel,
+    /// Its pose on the base.
+    pub(crate) pose: Pose,
+    /// As the robot description draws it.
+    pub(crate) scene: SceneObject,
+}
+
+/// Places `object` on the base for a session: the same draw for every hand,
+/// so a session of another hand explores the object where the BH8's did.
+pub(crate) fn place_object(
+    object: &str,
+    session: u32,
+    seed: u64,
+    options: &SimOptions,
+) -> Result<Placed, RigError> {
+    let unknown = || RigError::UnknownObject { name: object.to_owned(), expected: OBJECT_NAMES.join(", ") };
+    let class = feel_rig::object_index(object).ok_or_else(unknown)?;
+    let model = object_model(object).ok_or_else(unknown)?;
+    if options.rate_hz == 0 || 1_000_000_000 % options.rate_hz != 0 {
+        return Err(RigError::InvalidCommand(format!(
+            "rate {} Hz does not divide one second into whole nanoseconds",
+            options.rate_hz
+        )));
+    }
+    let mut placement = noise::stream(seed, class, session, Stream::Session);
+    let (x, y) = (placement.normal(options.placement_sd_m), placement.normal(options.placement_sd_m));
+    let yaw = placement.normal(options.placement_yaw_sd_rad) + options.yaw_offset_rad;
+    let pose = model.pose(x, y, yaw);
+    let scene = SceneObject {
+        name: model.name.into(),
+        geometry: model.scene.clone(),
+        centre_m: [x, y, model.centre_height_m],
+        yaw_rad: yaw,
+        roll_rad: model.scene_roll_rad,
+    };
+    Ok(Placed { class, model, pose, scene })
+}
+
 /// The simulated rig. One instance is one session on one object.
 pub struct SimRig {
     options: SimOptions,
@@ -295,27 +340,8 @@ impl SimRig {
     /// A rig exploring `object` in session `session`; `seed` selects the
     /// noise. The same arguments always give the same samples.
     pub fn new(object: &str, session: u32, seed: u64, options: SimOptions) -> Result<Self, RigError> {
-        let unknown =
-            || RigError::UnknownObject { name: object.to_owned(), expected: OBJECT_NAMES.join(", ") };
-        let class = feel_rig::object_index(object).ok_or_else(unknown)?;
-        let model = object_model(object).ok_or_else(unknown)?;
-        if options.rate_hz == 0 || 1_000_000_000 % options.rate_hz != 0 {
-            return Err(RigError::InvalidCommand(format!(
-                "rate {} Hz does not divide one second into whole nanoseconds",
-                options.rate_hz
-            )));
-        }
-        let mut placement = noise::stream(seed, class, session, Stream::Session);
-        let (x, y) = (placement.normal(options.placement_sd_m), placement.normal(options.placement_sd_m));
-        let yaw = placement.normal(options.placement_yaw_sd_rad) + options.yaw_offset_rad;
-        let object_pose = model.pose(x, y, yaw);
-        let scene = SceneObject {
-            name: model.name.into(),
-            geometry: model.scene.clone(),
-            centre_m: [x, y, model.centre_height_m],
-            yaw_rad: yaw,
-            roll_rad: model.scene_roll_rad,
-        };
+        let Placed { class, model, pose: object_pose, scene } =
+            place_object(object, session, seed, &options)?;
         let home_z = options.palm_height_m + options.home_lift_m;
         Ok(SimRig {
             scene,
@@ -491,13 +517,19 @@ impl SimRig {
         Ok(Some((stop, strain)))
     }
 
-    fn quantise(value: f64, resolution: f64) -> f64 {
+    pub(crate) fn quantise(value: f64, resolution: f64) -> f64 {
         (value / resolution).round() * resolution
     }
 
     /// Advances an AR(1) creep with stationary sd `sd`; a creep that starts
     /// is drawn from the stationary distribution.
-    fn step_creep(noise: &mut Noise, creep: f64, starting: bool, sd: f64, correlation: f64) -> f64 {
+    pub(crate) fn step_creep(
+        noise: &mut Noise,
+        creep: f64,
+        starting: bool,
+        sd: f64,
+        correlation: f64,
+    ) -> f64 {
         if starting {
             noise.normal(sd)
         } else {
@@ -552,7 +584,7 @@ impl SimRig {
         self.tick += 1;
         RigSample {
             stamp_nanos,
-            hand: HandState { spread_rad: spread, inner_rad: inner, outer_rad: outer, strain },
+            hand: Bh8State { spread_rad: spread, inner_rad: inner, outer_rad: outer, strain }.into(),
             table: TableState {
                 x_m: 0.0,
                 y_m: 0.0,
@@ -611,7 +643,7 @@ impl Rig for SimRig {
         Ok(out)
     }
 
-    fn close_fingers(&mut self) -> Result<(Vec<RigSample>, [FingerStop; FINGERS]), RigError> {
+    fn close_fingers(&mut self) -> Result<(Vec<RigSample>, Vec<FingerStop>), RigError> {
         let mut stops = [(hand::INNER_MAX_RAD, 0.0); FINGERS];
         let mut reasons = [FingerStop::TravelLimit; FINGERS];
         for f in 0..FINGERS {
@@ -637,7 +669,7 @@ impl Rig for SimRig {
             }
             out.push(self.sample());
         }
-        Ok((out, reasons))
+        Ok((out, reasons.to_vec()))
     }
 
     fn hold(&mut self, samples: usize) -> Result<Vec<RigSample>, RigError> {
@@ -702,7 +734,7 @@ mod tests {
             let mut rig = SimRig::new(object, 1, 1, SimOptions::default()).unwrap();
             for location in [0, 5, 10, 20] {
                 let run = perform_contact(&mut rig, &Protocol::default(), location).unwrap();
-                let held = run.hold_samples()[0].hand.strain;
+                let held = Bh8State::of(&run.hold_samples()[0].hand).strain;
                 let touching: Vec<usize> =
                     (0..FINGERS).filter(|&f| run.finger_stop[f] == FingerStop::ForceThreshold).collect();
                 // The lying cylinder lets a finger slide past its end at some
@@ -736,11 +768,11 @@ mod tests {
         let run = perform_contact(&mut rig, &Protocol::default(), 0).unwrap();
         let count = SimOptions::default().finger_rad_per_count;
         for s in run.hold_samples() {
-            for v in s.hand.inner_rad {
+            for v in Bh8State::of(&s.hand).inner_rad {
                 let counts = v / count;
                 assert!((counts - counts.round()).abs() < 1e-6);
             }
-            for v in s.hand.strain {
+            for v in Bh8State::of(&s.hand).strain {
                 assert_eq!(v, v.round());
             }
         }

@@ -279,6 +279,11 @@ pub fn log_recording(
         if channels.are_bh8() { source(name).and_then(|c| hand.joint(&c.joint)) } else { None }
     };
     let (spread, inner) = (bh8_joint("spread"), [bh8_joint("f1"), bh8_joint("f2"), bh8_joint("f3")]);
+    // A simulated gripper's session: its jaws are drawn from their joints.
+    let jaws = (meta.rig_params.get("hand").map(String::as_str) == Some(feel_rig::Hand::Gripper.name()))
+        .then(|| feel_rig::gripper::JOINTS.map(|j| hand.joint(j)))
+        .and_then(|[left, right]| Some((left?, right?)));
+    let drawn = if jaws.is_some() { 2 } else { inner.len() };
     // The yaw may sit on the hand's own topic.
     let wrist = source(feel_log::WRIST_NAME);
     let table = if recording.table_topic.is_empty() || wrist.is_some_and(|w| w.topic == recording.hand_topic)
@@ -332,6 +337,21 @@ pub fn log_recording(
             yaws.1.push(yaw.to_degrees());
         }
         let palm = Vector::new(get(tx), get(ty), get(tz));
+        if let Some((left, right)) = jaws {
+            let (left, right) = (hand.position(i, left), hand.position(i, right));
+            if !(palm.is_finite() && yaw.is_finite() && left.is_finite() && right.is_finite()) {
+                continue;
+            }
+            pose_times.push(time);
+            // Each jaw pad as a thick line down its middle.
+            for (pad, half) in feel_sim::jaw_pads(palm, yaw, left, right) {
+                let down = Vector::new(0.0, 0.0, half.z);
+                strips.push(vec![p3(pad.translation + down), p3(pad.translation - down)]);
+            }
+            palms.push(p3(palm));
+            logged.samples += 1;
+            continue;
+        }
         let spread_rad = spread.map_or(f64::NAN, |j| hand.position(i, j));
         if !(palm.is_finite() && yaw.is_finite() && spread_rad.is_finite()) {
             continue;
@@ -368,13 +388,15 @@ pub fn log_recording(
         let fingers = format!("{base}/world/hand/fingers");
         rec.log_static(
             fingers.clone(),
-            &rerun::LineStrips3D::update_fields().with_radii([feel_sim::LINK_RADIUS_M as f32]).with_colors([
-                colour(0),
-                colour(1),
-                colour(2),
-            ]),
+            &rerun::LineStrips3D::update_fields()
+                .with_radii([if jaws.is_some() {
+                    feel_rig::gripper::JAW_THICKNESS_M as f32 / 2.0
+                } else {
+                    feel_sim::LINK_RADIUS_M as f32
+                }])
+                .with_colors((0..drawn).map(colour)),
         )?;
-        let per_sample = inner.len();
+        let per_sample = drawn;
         let lines = rerun::LineStrips3D::update_fields()
             .with_strips(strips)
             .columns(std::iter::repeat_n(per_sample, pose_times.len()))
