@@ -6,7 +6,7 @@ use std::time::Instant;
 use feel_log::{Recording, WriterOptions};
 use feel_record::{RecordOptions, SessionLabel, record_session};
 use feel_rig::{OBJECT_NAMES, Protocol, perform_contact};
-use feel_sim::{SimOptions, SimRig};
+use feel_sim::{GripperOptions, GripperRig, SimOptions, SimRig};
 
 fn report(name: &str, count: f64, unit: &str, seconds: f64) {
     println!("{name:44} {:>12.0} {unit}/s   ({count} {unit} in {seconds:.3} s)", count / seconds);
@@ -14,24 +14,33 @@ fn report(name: &str, count: f64, unit: &str, seconds: f64) {
 
 fn simulate_only(sessions: u32) -> Result<(), String> {
     let protocol = Protocol::default();
-    let started = Instant::now();
-    let mut contacts = 0;
-    for object in OBJECT_NAMES {
-        for session in 1..=sessions {
-            let mut rig =
-                SimRig::new(object, session, 1, SimOptions::default()).map_err(|e| e.to_string())?;
-            for location in 0..protocol.locations {
-                perform_contact(&mut rig, &protocol, location).map_err(|e| e.to_string())?;
-                contacts += 1;
+    for hand in feel_rig::Hand::ALL {
+        let started = Instant::now();
+        let mut contacts = 0;
+        for object in OBJECT_NAMES {
+            for session in 1..=sessions {
+                let mut rig: Box<dyn feel_rig::Rig> = match hand {
+                    feel_rig::Hand::Bh8 => Box::new(
+                        SimRig::new(object, session, 1, SimOptions::default()).map_err(|e| e.to_string())?,
+                    ),
+                    feel_rig::Hand::Gripper => Box::new(
+                        GripperRig::new(object, session, 1, SimOptions::default(), GripperOptions::default())
+                            .map_err(|e| e.to_string())?,
+                    ),
+                };
+                for location in 0..protocol.locations {
+                    perform_contact(rig.as_mut(), &protocol, location).map_err(|e| e.to_string())?;
+                    contacts += 1;
+                }
             }
         }
+        report(
+            &format!("simulator only, {hand} (virtual clock)"),
+            f64::from(contacts),
+            "contacts",
+            started.elapsed().as_secs_f64(),
+        );
     }
-    report(
-        "simulator only (virtual clock)",
-        f64::from(contacts),
-        "contacts",
-        started.elapsed().as_secs_f64(),
-    );
     Ok(())
 }
 

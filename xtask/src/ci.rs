@@ -129,6 +129,15 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(scratch.join("any-hand")),
     )?;
     step(
+        "third-party: the simulated gripper (feel record --hand gripper) through mcap, yourdfpy, polars, train, classify, replay, report, explore and Rerun",
+        Command::new(&python)
+            .arg(root.join("tests/third_party/check_gripper.py"))
+            .arg(&feel)
+            .arg(python.with_file_name("rerun"))
+            .arg(root.join("recordings"))
+            .arg(scratch.join("gripper")),
+    )?;
+    step(
         "third-party: a Python ROS 2 peer (eclipse-zenoh, rosbags) against feel's ROS 2 rig and feel rig serve",
         Command::new(&python)
             .arg(root.join("tests/third_party/check_ros2.py"))

@@ -373,7 +373,7 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     let partial = Partial::folder(&out)?;
     let folder = partial.path().to_path_buf();
     write_results(&folder, &names, &model, &dataset, &options, &results)?;
-    let run = json!({
+    let mut run = json!({
         "feel_version": env!("CARGO_PKG_VERSION"),
         "feel_commit": crate::output::GIT_COMMIT,
         "command": "replay",
@@ -403,6 +403,11 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
             "test": separate_tests || model.split.is_test(s.session),
         })).collect::<Vec<_>>(),
     });
+    // Another hand's results say its channels (the BH8's say none: their
+    // run.json keeps its bytes).
+    if model.channels.iter().map(String::as_str).ne(feel_log::CHANNEL_NAMES) {
+        run["channels"] = json!(model.channels);
+    }
     let run_path = folder.join("run.json");
     std::fs::write(&run_path, serde_json::to_string_pretty(&run)? + "\n")
         .with_context(|| format!("writing {}", run_path.display()))?;

@@ -1955,9 +1955,10 @@ fn the_gripper_records_trains_replays_explores_and_views() {
     assert_eq!(recording.contacts.len(), 30);
     for c in &recording.contacts {
         assert_eq!((c.matrix.samples(), c.matrix.channels()), (50, 2));
-        // box1 is 60 x 80 mm: the jaws close on 56 to 84 mm of it, whatever the yaw.
+        // box1 is 60 x 80 mm (100 mm across its corners): the jaws close on
+        // 56 to 100 mm of it, whatever the yaw.
         let width = c.matrix.row(0)[0];
-        assert!((0.05..0.09).contains(&width), "contact {}: width {width}", c.contact_index);
+        assert!((0.05..0.1).contains(&width), "contact {}: width {width}", c.contact_index);
     }
     let info = text(&run(feel().arg("info").arg(set.join("box1/session-01.mcap"))).stdout);
     assert!(info.contains("channels   2: width = /hand/joint_states gripper_finger_joint1"), "{info}");
@@ -2019,6 +2020,13 @@ fn the_gripper_records_trains_replays_explores_and_views() {
     let output = run(feel().arg("report").arg(&results).arg(&live).arg("--out").arg(&report));
     assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
     assert!(report.join("index.html").is_file());
+    let summary = std::fs::read_to_string(report.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("No published reference") && summary.contains("a hand of channels width, yaw"),
+        "{summary}"
+    );
+    let run_json = std::fs::read_to_string(results.join("run.json")).unwrap();
+    assert!(run_json.contains("\"channels\": [\n    \"width\",\n    \"yaw\"\n  ]"), "{run_json}");
     let tables = root.join("tables");
     let output =
         run(feel().arg("convert").arg(set.join("box1")).args(["--to", "parquet", "--out"]).arg(&tables));

@@ -78,6 +78,8 @@ pub struct LiveEpisode {
     pub samples_per_contact: usize,
     /// feel version that recorded it.
     pub feel_version: String,
+    /// The hand's channels, from the session metadata.
+    pub channels: Vec<String>,
 }
 
 /// Everything given to a report.
@@ -373,6 +375,7 @@ fn read_live(path: &Path) -> Result<Vec<LiveEpisode>, ReportError> {
             location_step_deg: meta.protocol.location_step_deg,
             samples_per_contact: meta.protocol.samples_per_contact,
             feel_version: meta.feel_version.clone(),
+            channels: meta.channels.names(),
         });
         if d.step as usize != episode.steps.len() + 1 {
             return Err(bad(

@@ -236,8 +236,15 @@ pub fn report(inputs: &Inputs, options: &ReportOptions, out: &Path) -> Result<Wr
         comparison(&all, &mut blocks);
     } else {
         blocks.push(Block::Heading(2, "No published reference".into()));
+        let hand = if paper_hand(inputs) {
+            String::new()
+        } else {
+            let hands: Vec<String> = input_channels(inputs).iter().map(|c| c.join(", ")).collect();
+            format!(" with a hand of channels {}", hands.join("; "))
+        };
         blocks.push(Block::Text(format!(
-            "The paper's numbers are for its six objects ({}) explored at 30 locations 12° apart with 50 samples per contact; these results are for {} on {}. There is no published reference for them: the tables and figures below are judged on their own, and no paper values are shown.",
+            "The paper's numbers are for a Barrett BH8 hand (channels {}) on its six objects ({}) explored at 30 locations 12° apart with 50 samples per contact; these results are for {} on {}{hand}. There is no published reference for them: the tables and figures below are judged on their own, and no paper values are shown.",
+            feel_log::CHANNEL_NAMES.join(", "),
             feel_rig::OBJECT_NAMES.join(", "),
             classes.join(", "),
             protocol_statement(inputs)
@@ -564,12 +571,36 @@ fn input_protocols(inputs: &Inputs) -> Vec<(usize, f64, usize)> {
     out
 }
 
+/// Each input's hand channels; results folders whose run.json names none
+/// are the BH8's.
+fn input_channels(inputs: &Inputs) -> Vec<Vec<String>> {
+    let bh8 = || feel_log::CHANNEL_NAMES.map(String::from).to_vec();
+    let mut out: Vec<Vec<String>> = Vec::new();
+    let offline = inputs.offline.iter().map(|run| {
+        run.run["channels"].as_array().map_or_else(bh8, |names| {
+            names.iter().map(|n| n.as_str().unwrap_or_default().to_owned()).collect()
+        })
+    });
+    for channels in offline.chain(inputs.live.iter().map(|e| e.channels.clone())) {
+        if !out.contains(&channels) {
+            out.push(channels);
+        }
+    }
+    out
+}
+
+/// True when every input is of the paper's hand, the BH8's five channels.
+fn paper_hand(inputs: &Inputs) -> bool {
+    input_channels(inputs).iter().all(|c| c.iter().map(String::as_str).eq(feel_log::CHANNEL_NAMES))
+}
+
 /// True when the results are comparable with the paper's: its six objects,
-/// its protocol.
+/// its protocol, its hand.
 fn paper_world(inputs: &Inputs, classes: &[String]) -> bool {
     let six = classes.len() == feel_rig::OBJECT_NAMES.len()
         && feel_rig::OBJECT_NAMES.iter().all(|o| classes.iter().any(|c| c == o));
-    six && input_protocols(inputs).into_iter().all(|(l, step, s)| paper_protocol(l, step, s))
+    six && paper_hand(inputs)
+        && input_protocols(inputs).into_iter().all(|(l, step, s)| paper_protocol(l, step, s))
 }
 
 fn capitalise(text: &str) -> String {
