@@ -104,10 +104,15 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     model
         .check_channels(&feel_log::Channels::of_hand(hand).names(), &format!("the rig's hand (the {hand})"))
         .with_context(|| {
+            // A simulated hand of the model's channels, if there is one.
+            let other = feel_rig::Hand::ALL
+                .into_iter()
+                .find(|h| feel_log::Channels::of_hand(*h).names() == model.channels)
+                .filter(|_| rigs.kind() == crate::rig::RigKind::Sim);
             format!(
                 "{}: a model of another hand replays its recordings (feel replay), it cannot explore this rig{}",
                 args.model.display(),
-                if hand == feel_rig::Hand::Bh8 { "; a simulated hand of its channels is --hand NAME" } else { "" }
+                other.map_or(String::new(), |h| format!(" (the simulated {h} has its channels: --hand {})", h.name()))
             )
         })?;
     let protocol = rigs.protocol()?;

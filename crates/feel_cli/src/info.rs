@@ -321,7 +321,8 @@ fn print_text(recording: &Recording, matrices: bool) -> Result<()> {
                 } else {
                     format!(" {}", c.value.name())
                 };
-                format!("{} = {} {}{value}{scale}", c.name, c.topic, c.joint)
+                let unit = if c.unit.is_empty() { String::new() } else { format!(" ({})", c.unit) };
+                format!("{} = {} {}{value}{scale}{unit}", c.name, c.topic, c.joint)
             })
             .collect();
         out!("  channels   {}: {}", meta.channels.len(), columns.join("; "));

@@ -1961,7 +1961,10 @@ fn the_gripper_records_trains_replays_explores_and_views() {
         assert!((0.05..0.1).contains(&width), "contact {}: width {width}", c.contact_index);
     }
     let info = text(&run(feel().arg("info").arg(set.join("box1/session-01.mcap"))).stdout);
-    assert!(info.contains("channels   2: width = /hand/joint_states gripper_finger_joint1"), "{info}");
+    assert!(
+        info.contains("channels   2: width = /hand/joint_states gripper_finger_joint1 × 2 (m); yaw = /table/joint_states table_yaw (rad)"),
+        "{info}"
+    );
 
     let model = root.join("gripper.feel");
     let output = run(feel().arg("train").arg(&set).args(["--train-sessions", "1", "--out"]).arg(&model));
@@ -1990,7 +1993,12 @@ fn the_gripper_records_trains_replays_explores_and_views() {
             .args(["--hand", hand, "--object", "box1", "--policy", "novelty", "--out"])
             .arg(root.join(format!("refused-{hand}.mcap"))));
         assert_eq!(output.status.code(), Some(1), "{}", text(&output.stderr));
-        assert!(text(&output.stderr).contains("the rig's hand"), "{}", text(&output.stderr));
+        let other = if hand == "bh8" { "gripper" } else { "bh8" };
+        assert!(
+            text(&output.stderr).contains(&format!("has its channels: --hand {other}")),
+            "{}",
+            text(&output.stderr)
+        );
         assert_no_panic(&output);
     }
     let live = root.join("live.mcap");

@@ -324,6 +324,8 @@ pub fn import_yarp(
                 joint: format!("v{column}"),
                 value: JointValue::Position,
                 scale: options.scale,
+                // --unit deg|rad: either way the values are radians.
+                unit: feel_log::channels::BH8_UNIT.to_owned(),
             })
             .collect(),
     )

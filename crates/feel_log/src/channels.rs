@@ -20,6 +20,9 @@ use crate::{JointSeries, MATRIX_COLUMNS, TABLE_TOPIC};
 /// `--joints` say them.
 pub const CHANNEL_NAMES: [&str; 5] = ["f1", "f2", "f3", "spread", "yaw"];
 
+/// The unit of every BH8 channel (joint angles, after `--unit deg`'s factor).
+pub const BH8_UNIT: &str = "rad";
+
 /// The channel name that marks a hand's wrist yaw: the one channel a
 /// location's score can leave out (METHOD.md §4).
 pub const WRIST_NAME: &str = "yaw";
@@ -69,11 +72,14 @@ pub struct ChannelSource {
     pub value: JointValue,
     /// Multiplies every value read (1 for radians, π/180 for degrees).
     pub scale: f64,
+    /// The unit of the channel's values, after the factor (`rad`, `m`, `N`);
+    /// empty when the source did not say.
+    pub unit: String,
 }
 
 impl ChannelSource {
-    /// `NAME=TOPIC:JOINT`, with `:effort` and `*SCALE` when they are not
-    /// the defaults: the form [`Channels::parse`] reads.
+    /// `NAME=TOPIC:JOINT`, with `:effort`, `*SCALE` and `@UNIT` when they
+    /// are not the defaults: the form [`Channels::parse`] reads.
     pub fn describe(&self) -> String {
         let mut text = format!("{}={}:{}", self.name, self.topic, self.joint);
         if self.value != JointValue::Position {
@@ -83,8 +89,17 @@ impl ChannelSource {
         if self.scale != 1.0 {
             text.push_str(&format!("*{}", self.scale));
         }
+        if !self.unit.is_empty() {
+            text.push_str(&format!("@{}", self.unit));
+        }
         text
     }
+}
+
+/// Whether `unit` can name a channel's unit: 1–16 printable ASCII
+/// characters, none of them a space, `,`, `#`, `*`, `@` or `=`.
+pub fn valid_unit(unit: &str) -> bool {
+    (1..=16).contains(&unit.len()) && unit.bytes().all(|b| b.is_ascii_graphic() && !b",#*@=".contains(&b))
 }
 
 /// The hand's channels: the sources of the matrix's columns, in order. The
@@ -121,6 +136,7 @@ impl Channels {
                     joint: joint.to_owned(),
                     value: JointValue::Position,
                     scale: c.scale,
+                    unit: c.unit.to_owned(),
                 }
             })
             .collect();
@@ -153,6 +169,7 @@ impl Channels {
             joint: joints.get(i).copied().unwrap_or(yaw_joint).to_owned(),
             value: JointValue::Position,
             scale,
+            unit: BH8_UNIT.to_owned(),
         };
         Channels { columns: (0..5).map(source).collect() }
     }
@@ -266,6 +283,10 @@ impl Channels {
             if c.value != JointValue::Position {
                 map.insert(format!("channel.{name}.value"), c.value.name().to_owned());
             }
+            // The BH8's are radians unless said otherwise: its files keep their keys.
+            if !(c.unit.is_empty() || self.are_bh8() && c.unit == BH8_UNIT) {
+                map.insert(format!("channel.{name}.unit"), c.unit.clone());
+            }
         }
     }
 
@@ -280,6 +301,7 @@ impl Channels {
             None => CHANNEL_NAMES.iter().map(|n| (*n).to_owned()).collect(),
         };
         let mut columns = Vec::with_capacity(names.len());
+        let names_so_far = names.clone();
         for name in names {
             let get = |field: &str| {
                 let key = format!("channel.{name}.{field}");
@@ -296,7 +318,25 @@ impl Channels {
                     format!("metadata 'channel.{name}.value' = '{v}' is not position or effort")
                 })?,
             };
-            columns.push(ChannelSource { topic: get("topic")?, joint: get("joint")?, value, scale, name });
+            let unit = match map.get(&format!("channel.{name}.unit")) {
+                Some(unit) if valid_unit(unit) => unit.clone(),
+                Some(unit) => {
+                    return Err(format!(
+                        "metadata 'channel.{name}.unit' = '{}' is not a unit",
+                        crate::prefix(unit, 32)
+                    ));
+                }
+                None if CHANNEL_NAMES.iter().eq(names_so_far.iter()) => BH8_UNIT.to_owned(),
+                None => String::new(),
+            };
+            columns.push(ChannelSource {
+                topic: get("topic")?,
+                joint: get("joint")?,
+                value,
+                scale,
+                unit,
+                name,
+            });
         }
         Channels::new(columns).map_err(|e| format!("metadata channels: {e}"))
     }
@@ -309,10 +349,24 @@ pub fn wrist_column<S: AsRef<str>>(names: &[S]) -> Option<usize> {
 
 /// One `NAME=[TOPIC:]JOINT[:effort][*SCALE]` item.
 fn parse_item(item: &str, default_topic: &str) -> Result<ChannelSource, String> {
-    let usage = || format!("channel '{item}': expected NAME=[TOPIC:]JOINT[:effort][*SCALE]");
+    let usage = || format!("channel '{item}': expected NAME=[TOPIC:]JOINT[:effort][*SCALE][@UNIT]");
     let (name, source) = item.split_once('=').ok_or_else(usage)?;
+    let (source, mut unit) = match source.rsplit_once('@') {
+        Some((source, unit)) if valid_unit(unit.trim()) => (source, unit.trim().to_owned()),
+        Some((_, unit)) => {
+            return Err(format!(
+                "channel '{item}': '{unit}' is not a unit (1–16 characters, no spaces, ',', '#', '*', '@' or '=')"
+            ));
+        }
+        None => (source, String::new()),
+    };
     let (source, scale) = match source.rsplit_once('*') {
-        Some((source, "deg")) => (source, std::f64::consts::PI / 180.0),
+        Some((source, "deg")) => {
+            if unit.is_empty() {
+                unit = BH8_UNIT.to_owned();
+            }
+            (source, std::f64::consts::PI / 180.0)
+        }
         Some((source, factor)) => (
             source,
             factor
@@ -340,6 +394,7 @@ fn parse_item(item: &str, default_topic: &str) -> Result<ChannelSource, String> 
         joint: joint.trim().to_owned(),
         value,
         scale,
+        unit,
     })
 }
 
@@ -691,5 +746,30 @@ mod tests {
         let sixteen: Vec<String> = (0..16).map(|j| format!("j{j}=joint_{j}")).collect();
         let hand = Channels::parse(&sixteen.join(","), "/allegro/joint_states").unwrap();
         assert_eq!((hand.len(), hand.wrist()), (16, None));
+    }
+
+    #[test]
+    fn units_are_said_read_back_and_checked() {
+        let channels = Channels::parse(
+            "width=gripper_finger_joint1*2@m, force=gripper_finger_joint1:effort@N, yaw=/t:y*deg",
+            "/hand",
+        )
+        .unwrap();
+        let units: Vec<&str> = channels.columns.iter().map(|c| c.unit.as_str()).collect();
+        assert_eq!(units, ["m", "N", "rad"]);
+        assert_eq!(channels.columns[0].describe(), "width=/hand:gripper_finger_joint1*2@m");
+        let mut map = BTreeMap::new();
+        channels.to_map(&mut map);
+        assert_eq!(map.get("channel.force.unit").map(String::as_str), Some("N"));
+        assert_eq!(Channels::from_map(&map).unwrap(), channels);
+        // The BH8's are radians without a key; a unit the metadata garbles is named.
+        let mut bh8 = BTreeMap::new();
+        Channels::bh8("/h", ["a", "b", "c", "d"], "/t", "y", 1.0).to_map(&mut bh8);
+        assert!(!bh8.keys().any(|k| k.ends_with(".unit")), "{bh8:?}");
+        assert!(Channels::from_map(&bh8).unwrap().columns.iter().all(|c| c.unit == "rad"));
+        map.insert("channel.width.unit".into(), "m s".into());
+        assert!(Channels::from_map(&map).unwrap_err().contains("'channel.width.unit' = 'm s' is not a unit"));
+        let err = Channels::parse("width=j@metres per second", "/hand").unwrap_err();
+        assert!(err.contains("is not a unit"), "{err}");
     }
 }

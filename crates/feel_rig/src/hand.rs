@@ -27,18 +27,25 @@ pub struct HandColumn {
     pub joint: Option<usize>,
     /// Factor from the joint's reading to the channel's value.
     pub scale: f64,
+    /// The unit of the channel's values.
+    pub unit: &'static str,
 }
 
-const fn column(name: &'static str, joint: usize, scale: f64) -> HandColumn {
-    HandColumn { name, joint: Some(joint), scale }
+const fn column(name: &'static str, joint: usize, scale: f64, unit: &'static str) -> HandColumn {
+    HandColumn { name, joint: Some(joint), scale, unit }
 }
 
 /// The wrist yaw column, last in every hand's matrix.
-const WRIST: HandColumn = HandColumn { name: "yaw", joint: None, scale: 1.0 };
+const WRIST: HandColumn = HandColumn { name: "yaw", joint: None, scale: 1.0, unit: "rad" };
 
-const BH8_COLUMNS: [HandColumn; 5] =
-    [column("f1", 2, 1.0), column("f2", 3, 1.0), column("f3", 4, 1.0), column("spread", 0, 1.0), WRIST];
-const GRIPPER_COLUMNS: [HandColumn; 2] = [column("width", 0, 2.0), WRIST];
+const BH8_COLUMNS: [HandColumn; 5] = [
+    column("f1", 2, 1.0, "rad"),
+    column("f2", 3, 1.0, "rad"),
+    column("f3", 4, 1.0, "rad"),
+    column("spread", 0, 1.0, "rad"),
+    WRIST,
+];
+const GRIPPER_COLUMNS: [HandColumn; 2] = [column("width", 0, 2.0, "m"), WRIST];
 
 impl Hand {
     /// Every hand, the default first.
@@ -119,7 +126,11 @@ impl Hand {
 }
 
 impl std::fmt::Display for Hand {
+    /// As prose names it: "BH8", "gripper".
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        f.write_str(match self {
+            Hand::Bh8 => "BH8",
+            Hand::Gripper => "gripper",
+        })
     }
 }
