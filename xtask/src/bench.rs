@@ -20,12 +20,12 @@ fn simulate_only(sessions: u32) -> Result<(), String> {
         for object in OBJECT_NAMES {
             for session in 1..=sessions {
                 let mut rig: Box<dyn feel_rig::Rig> = match hand {
-                    feel_rig::Hand::Bh8 => Box::new(
-                        SimRig::new(object, session, 1, SimOptions::default()).map_err(|e| e.to_string())?,
-                    ),
                     feel_rig::Hand::Gripper => Box::new(
                         GripperRig::new(object, session, 1, SimOptions::default(), GripperOptions::default())
                             .map_err(|e| e.to_string())?,
+                    ),
+                    _ => Box::new(
+                        SimRig::new(object, session, 1, SimOptions::default()).map_err(|e| e.to_string())?,
                     ),
                 };
                 for location in 0..protocol.locations {

@@ -100,14 +100,14 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let hash = blake3_hex(&model_bytes);
     let mut rigs = Rigs::new(&args.rig)?;
     // The model reads the rig's hand's channels, or it scores other columns.
-    let hand = rigs.hand();
+    let hand = rigs.hand()?;
     model
-        .check_channels(&feel_log::Channels::of_hand(hand).names(), &format!("the rig's hand (the {hand})"))
+        .check_channels(&feel_log::Channels::of_hand(&hand).names(), &format!("the rig's hand (the {hand})"))
         .with_context(|| {
             // A simulated hand of the model's channels, if there is one.
             let other = feel_rig::Hand::ALL
                 .into_iter()
-                .find(|h| feel_log::Channels::of_hand(*h).names() == model.channels)
+                .find(|h| feel_log::Channels::of_hand(h).names() == model.channels)
                 .filter(|_| rigs.kind() == crate::rig::RigKind::Sim);
             format!(
                 "{}: a model of another hand replays its recordings (feel replay), it cannot explore this rig{}",

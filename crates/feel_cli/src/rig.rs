@@ -162,9 +162,13 @@ impl Rigs {
         self.args.rig
     }
 
-    /// The hand the rig carries.
-    pub fn hand(&self) -> Hand {
-        self.args.hand
+    /// The hand the rig carries: the simulator's (`--hand`), or the one
+    /// the ROS 2 rig file describes.
+    pub fn hand(&self) -> Result<Hand> {
+        match self.args.rig {
+            RigKind::Sim => Ok(self.args.hand.clone()),
+            RigKind::Ros2 => Ok(self.args.zenoh.resolve()?.0.hand_profile().map_err(UsageError)?),
+        }
     }
 
     /// Checks an object label: the simulator has its six objects; a real rig
@@ -197,10 +201,10 @@ impl Rigs {
     pub fn get(&mut self, object: &str, session: u32, seed: u64) -> Result<Box<dyn Rig + '_>> {
         match self.args.rig {
             RigKind::Sim => Ok(match self.args.hand {
-                Hand::Bh8 => Box::new(SimRig::new(object, session, seed, self.sim.clone())?),
                 Hand::Gripper => {
                     Box::new(GripperRig::new(object, session, seed, self.sim.clone(), self.gripper.clone())?)
                 }
+                _ => Box::new(SimRig::new(object, session, seed, self.sim.clone())?),
             }),
             RigKind::Ros2 => {
                 if self.ros2.is_none() {
@@ -229,6 +233,12 @@ impl Rig for RigRef<'_> {
     }
     fn rate_hz(&self) -> u32 {
         self.0.rate_hz()
+    }
+    fn hand(&self) -> Hand {
+        self.0.hand()
+    }
+    fn scene_object(&self) -> Option<feel_rig::tree::SceneObject> {
+        self.0.scene_object()
     }
     fn approach(&mut self, yaw_rad: f64) -> Result<Vec<feel_rig::RigSample>, feel_rig::RigError> {
         self.0.approach(yaw_rad)
@@ -274,6 +284,10 @@ pub struct ServeArgs {
     /// Stop after publishing this many samples.
     #[arg(long)]
     samples: Option<u64>,
+    /// The simulated hand: bh8, or gripper (its joints gripper_finger_joint1/2 under their own
+    /// names; the rig file names them: docs/rig-ros2-gripper.toml).
+    #[arg(long, value_name = "HAND", default_value = "bh8", value_parser = parse_hand)]
+    hand: Hand,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -296,10 +310,27 @@ pub fn run(command: RigCommand) -> Result<Outcome> {
         // Listening for the commander: nothing to connect to.
         zenoh.connect.clear();
     }
-    let rig = SimRig::new(&args.object, args.session, args.seed, SimOptions::default())?;
     let pace = if args.realtime { Pace::Realtime { speed: args.speed } } else { Pace::LockStep };
+    // The rig file's hand must be the served one's.
+    let described = config.hand_profile().map_err(UsageError)?;
+    let fits = match &described {
+        Hand::Custom(profile) => {
+            args.hand != Hand::Bh8 && profile.joints.iter().all(|j| args.hand.joints().contains(&j.as_str()))
+        }
+        _ => args.hand == Hand::Bh8,
+    };
+    if !fits {
+        return Err(UsageError(format!(
+            "--hand {}: the rig file describes {} (joints {}); serve the hand it names (docs/rig-ros2-gripper.toml is the gripper's)",
+            args.hand.name(),
+            if described == Hand::Bh8 { "the BH8".to_owned() } else { "another hand".to_owned() },
+            described.joints().join(", ")
+        ))
+        .into());
+    }
     eprintln!(
-        "serving the simulator ({} session {}, seed {}) on {} and {}, commands on {} and {}{}",
+        "serving the simulated {} ({} session {}, seed {}) on {} and {}, commands on {} and {}{}",
+        args.hand,
         args.object,
         args.session,
         args.seed,
@@ -314,8 +345,19 @@ pub fn run(command: RigCommand) -> Result<Outcome> {
         }
     );
     let stop = AtomicBool::new(false);
-    let summary =
-        serve(rig, &config, &zenoh, pace, args.samples, &stop, &mut |line| eprintln!("warning: {line}"))?;
+    let mut log = |line: &str| eprintln!("warning: {line}");
+    let (object, session, seed) = (&args.object, args.session, args.seed);
+    let summary = match args.hand {
+        Hand::Gripper => {
+            let rig =
+                GripperRig::new(object, session, seed, SimOptions::default(), GripperOptions::default())?;
+            serve(rig, &config, &zenoh, pace, args.samples, &stop, &mut log)?
+        }
+        _ => {
+            let rig = SimRig::new(object, session, seed, SimOptions::default())?;
+            serve(rig, &config, &zenoh, pace, args.samples, &stop, &mut log)?
+        }
+    };
     out!("served {} samples, {} commands", summary.samples, summary.commands);
     Ok(Outcome::Ok)
 }

@@ -1002,18 +1002,14 @@ impl Served {
     }
 
     fn with_rig_file(object: &str, session: u32, rig: Option<&Path>) -> Served {
+        Served::hand(object, session, rig, "bh8")
+    }
+
+    fn hand(object: &str, session: u32, rig: Option<&Path>, hand: &str) -> Served {
         let endpoint = format!("tcp/127.0.0.1:{}", free_port());
         let mut command = feel();
-        command.args([
-            "rig",
-            "serve",
-            "--object",
-            object,
-            "--session",
-            &session.to_string(),
-            "--zenoh-listen",
-            &endpoint,
-        ]);
+        command.args(["rig", "serve", "--hand", hand]);
+        command.args(["--object", object, "--session", &session.to_string(), "--zenoh-listen", &endpoint]);
         if let Some(rig) = rig {
             command.arg("--rig-config").arg(rig);
         }
@@ -2084,4 +2080,54 @@ fn the_gripper_records_trains_replays_explores_and_views() {
         "{}",
         text(&output.stderr)
     );
+}
+
+#[test]
+fn ros2_rig_records_another_hand_its_rig_file_describes() {
+    let rig_file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/rig-ros2-gripper.toml");
+    // The served hand must be the one the file describes.
+    let output = run(feel()
+        .args(["rig", "serve", "--object", "box1", "--samples", "1", "--rig-config"])
+        .arg(&rig_file));
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stderr).contains("--hand bh8: the rig file describes another hand"),
+        "{}",
+        text(&output.stderr)
+    );
+    let served = Served::hand("box1", 3, Some(&rig_file), "gripper");
+    let out = scratch("ros2-gripper-box1-03.mcap");
+    let output = run(feel()
+        .args(["record", "--rig", "ros2", "--zenoh-connect", &served.1, "--rig-config"])
+        .arg(&rig_file)
+        .args(["--object", "box1", "--session", "3", "--out"])
+        .arg(&out));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let recording = Recording::open(&out).unwrap();
+    assert!(recording.problems.is_empty(), "{:?}", recording.problems);
+    assert_eq!((recording.meta.rig_kind.as_str(), recording.contacts.len()), ("ros2", 30));
+    assert_eq!(recording.meta.channels.names(), ["width", "yaw"]);
+    assert_eq!(recording.hand.names, ["gripper_finger_joint1", "gripper_finger_joint2"]);
+    assert!(!recording.topics.contains_key("/robot_description"), "no tree is known for a rig file's hand");
+    // The same placements as the simulated gripper's own session: the widths agree to a few mm.
+    let simulated = scratch("sim-gripper-box1-03.mcap");
+    let output = run(feel()
+        .args(["record", "--hand", "gripper", "--object", "box1", "--session", "3", "--out"])
+        .arg(&simulated));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let simulated = Recording::open(&simulated).unwrap();
+    for (ours, theirs) in recording.contacts.iter().zip(&simulated.contacts) {
+        assert!(
+            ours.finger_stop.iter().all(|s| *s == feel_rig::FingerStop::ForceThreshold),
+            "{:?}",
+            ours.finger_stop
+        );
+        let (a, b) = (ours.matrix.row(0)[0], theirs.matrix.row(0)[0]);
+        assert!((a - b).abs() < 0.005, "contact {}: {a} over ROS 2, {b} simulated", ours.contact_index);
+        assert!((ours.matrix.row(0)[1] - ours.wrist_yaw_rad).abs() < 0.01);
+    }
+    let model = scratch("ros2-gripper.feel");
+    let output = run(feel().arg("train").arg(&out).args(["--train-sessions", "3", "--out"]).arg(&model));
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    assert!(text(&output.stdout).contains("2 channels"), "{}", text(&output.stdout));
 }

@@ -121,22 +121,23 @@ impl Default for Channels {
 impl Channels {
     /// A hand's channels on feel's own topics, as feel's rigs record them:
     /// its joints on `/hand/joint_states`, the wrist yaw on the table's.
-    pub fn of_hand(hand: feel_rig::Hand) -> Channels {
+    pub fn of_hand(hand: &feel_rig::Hand) -> Channels {
+        let joints = hand.joints();
         let columns = hand
             .columns()
-            .iter()
+            .into_iter()
             .map(|c| {
                 let (topic, joint) = match c.joint {
-                    Some(j) => (crate::HAND_TOPIC, hand.joints()[j]),
+                    Some(j) => (crate::HAND_TOPIC, joints[j]),
                     None => (TABLE_TOPIC, crate::TABLE_JOINTS[3]),
                 };
                 ChannelSource {
-                    name: c.name.to_owned(),
+                    name: c.name.into_owned(),
                     topic: topic.to_owned(),
                     joint: joint.to_owned(),
-                    value: JointValue::Position,
+                    value: if c.effort { JointValue::Effort } else { JointValue::Position },
                     scale: c.scale,
-                    unit: c.unit.to_owned(),
+                    unit: c.unit.into_owned(),
                 }
             })
             .collect();

@@ -224,7 +224,7 @@ pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, cdr::Error> {
 /// `sensor_msgs/msg/JointState` (feel's joint names; the BH8's strain gauge
 /// at each finger's base is its inner joint's effort) — what recordings hold
 /// and what `feel rig serve` publishes.
-pub fn joint_states(sample: &feel_rig::RigSample, hand: feel_rig::Hand) -> (JointState, JointState) {
+pub fn joint_states(sample: &feel_rig::RigSample, hand: &feel_rig::Hand) -> (JointState, JointState) {
     let header = Header { stamp: Time::from_nanos(sample.stamp_nanos), frame_id: String::new() };
     let h = &sample.hand;
     let hand = JointState {

@@ -259,14 +259,16 @@ impl<W: Write + Seek> SessionWriter<W> {
                 ),
             });
         }
-        let (hand, table) = msgs::joint_states(sample, self.hand);
+        let (hand, table) = msgs::joint_states(sample, &self.hand);
         let encode = |m: &JointState| {
             msgs::encode(m).map_err(|source| LogError::Encode { type_name: JOINT_STATE_TYPE, source })
         };
         let (hand, table) = (encode(&hand)?, encode(&table)?);
         self.write(HAND, sample.stamp_nanos, &hand)?;
         self.write(TABLE, sample.stamp_nanos, &table)?;
-        if self.options.tf_period_nanos > 0 && self.next_tf_nanos.is_none_or(|due| sample.stamp_nanos >= due)
+        if self.options.tf_period_nanos > 0
+            && self.hand.has_tree()
+            && self.next_tf_nanos.is_none_or(|due| sample.stamp_nanos >= due)
         {
             let transforms = self.hand.moving_transforms(sample);
             // A joint a source did not measure (NaN in an imported table) has no
@@ -289,11 +291,13 @@ impl<W: Write + Seek> SessionWriter<W> {
     /// `/robot_description` and `/tf_static`, once, in a chunk of their own
     /// (like the declarations: no damaged contact takes them with it).
     fn write_scene(&mut self, stamp_nanos: u64, object: Option<&SceneObject>) -> Result<(), LogError> {
+        // A hand without a tree has no description and no transforms.
+        let Some(urdf) = self.hand.urdf(object) else { return Ok(()) };
         for slot in [ROBOT_DESCRIPTION, TF_STATIC, TF] {
             self.channel(slot)?;
         }
         self.flush()?;
-        let description = StringMessage { data: self.hand.urdf(object) };
+        let description = StringMessage { data: urdf };
         let bytes = msgs::encode(&description)
             .map_err(|source| LogError::Encode { type_name: STRING_TYPE, source })?;
         self.write(ROBOT_DESCRIPTION, stamp_nanos, &bytes)?;

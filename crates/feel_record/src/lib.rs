@@ -130,7 +130,7 @@ pub fn session_meta(rig: &dyn Rig, label: &SessionLabel, protocol: &Protocol) ->
         seed: label.seed,
         protocol: protocol.clone(),
         rate_hz: rig.rate_hz(),
-        channels: feel_log::Channels::of_hand(rig.hand()),
+        channels: feel_log::Channels::of_hand(&rig.hand()),
         hold_rows: feel_log::HoldRows::Every,
         feel_version: FEEL_VERSION.into(),
         extra: BTreeMap::new(),

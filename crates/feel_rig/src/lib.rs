@@ -26,7 +26,7 @@ pub mod gripper;
 pub mod tree;
 
 pub use error::RigError;
-pub use hand::{Hand, HandColumn};
+pub use hand::{CustomHand, Hand, HandColumn};
 pub use protocol::{ContactRun, Protocol, perform_contact};
 pub use types::{
     Bh8State, FINGERS, FingerStop, HandState, OBJECT_NAMES, RigDescription, RigSample, TableState,

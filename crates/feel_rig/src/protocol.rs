@@ -64,9 +64,12 @@ impl ContactRun {
         let mut row = Vec::with_capacity(columns.len());
         for s in self.hold_samples() {
             row.clear();
-            row.extend(columns.iter().map(|c| match c.joint {
-                Some(j) => s.hand.position.get(j).map_or(f64::NAN, |v| v * c.scale),
-                None => s.table.yaw_rad * c.scale,
+            row.extend(columns.iter().map(|c| {
+                let read = if c.effort { &s.hand.effort } else { &s.hand.position };
+                match c.joint {
+                    Some(j) => read.get(j).map_or(f64::NAN, |v| v * c.scale),
+                    None => s.table.yaw_rad * c.scale,
+                }
             }));
             matrix.push_row(&row);
         }

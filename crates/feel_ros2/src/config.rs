@@ -6,7 +6,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use feel_rig::Protocol;
+use std::sync::Arc;
+
+use feel_log::{Channels, JointValue};
+use feel_rig::{CustomHand, FINGERS, Hand, HandColumn, Protocol};
 use serde::Deserialize;
 
 use crate::Ros2Error;
@@ -22,9 +25,11 @@ pub struct HandConfig {
     /// The controller's joints, in its order: a finger's name gets the
     /// finger's command, any other joint the spread.
     pub command_joints: Vec<String>,
-    /// Inner-link joints of fingers 1–3 (positions are the matrix's finger
-    /// columns, efforts the strain the force threshold is compared with).
-    pub fingers: [String; 3],
+    /// The closing joint of each finger: its command advances while
+    /// closing, its effort is compared with the force threshold. The BH8's
+    /// three inner links (their positions are the matrix's finger columns);
+    /// another hand's (with `channels`) any number of them.
+    pub fingers: Vec<String>,
     /// The spread joint (the matrix's spread column).
     pub spread: String,
     /// A second spread joint, if the driver reports one.
@@ -45,6 +50,21 @@ pub struct HandConfig {
     pub open_below_rad: f64,
     /// Joint states between the last finger stopping and the hold.
     pub settle_samples: usize,
+    /// Another hand than the BH8: its channels, the contact matrix's
+    /// columns, as `feel import rosbag --channels` takes them
+    /// (`NAME=JOINT[:effort][*SCALE][@UNIT]`, comma-separated; a joint is on
+    /// `state_topic`, and `yaw=TABLE_STATE_TOPIC:YAW_JOINT` is the table's
+    /// wrist yaw). Unset: the BH8, whose channels are `fingers`, `spread`
+    /// and the wrist yaw.
+    pub channels: Option<String>,
+    /// With `channels`: the hand joints recorded, in order. Default: every
+    /// joint that `channels`, `fingers` and `command_joints` name, in that
+    /// order.
+    pub joints: Option<Vec<String>>,
+    /// A finger's command when open; it closes from here toward
+    /// `travel_limit_rad` (the BH8: 0 rad; a gripper reporting its jaws'
+    /// opening: the opening's maximum, closing toward 0).
+    pub open_position: f64,
 }
 
 impl Default for HandConfig {
@@ -54,7 +74,7 @@ impl Default for HandConfig {
             state_topic: feel_log::HAND_TOPIC.into(),
             command_topic: "/hand_controller/commands".into(),
             command_joints: [names[2], names[3], names[4], names[0], names[1]].map(str::to_owned).to_vec(),
-            fingers: [names[2], names[3], names[4]].map(str::to_owned),
+            fingers: [names[2], names[3], names[4]].map(str::to_owned).to_vec(),
             spread: names[0].into(),
             spread_2: Some(names[1].into()),
             outer: Some([names[5], names[6], names[7]].map(str::to_owned)),
@@ -65,6 +85,9 @@ impl Default for HandConfig {
             travel_limit_rad: 140f64.to_radians(),
             open_below_rad: 0.02,
             settle_samples: 1,
+            channels: None,
+            joints: None,
+            open_position: 0.0,
         }
     }
 }
@@ -201,9 +224,9 @@ impl RigConfig {
         let hand = [
             h.spread.clone(),
             h.spread_2.clone().unwrap_or_else(|| own[1].clone()),
-            h.fingers[0].clone(),
-            h.fingers[1].clone(),
-            h.fingers[2].clone(),
+            h.fingers.first().cloned().unwrap_or_else(|| own[2].clone()),
+            h.fingers.get(1).cloned().unwrap_or_else(|| own[3].clone()),
+            h.fingers.get(2).cloned().unwrap_or_else(|| own[4].clone()),
             outer[0].clone(),
             outer[1].clone(),
             outer[2].clone(),
@@ -227,7 +250,6 @@ impl RigConfig {
         let positive = [
             ("hand.force_threshold", h.force_threshold),
             ("hand.close_step_rad", h.close_step_rad),
-            ("hand.travel_limit_rad", h.travel_limit_rad),
             ("hand.open_below_rad", h.open_below_rad),
             ("table.yaw_tolerance_rad", t.yaw_tolerance_rad),
             ("table.z_tolerance_m", t.z_tolerance_m),
@@ -244,6 +266,8 @@ impl RigConfig {
             ("table.home_z_m", t.home_z_m),
             ("table.target_z_m", t.target_z_m),
             ("hand.spread_rad", h.spread_rad),
+            ("hand.open_position", h.open_position),
+            ("hand.travel_limit_rad", h.travel_limit_rad),
         ] {
             if !value.is_finite() {
                 return Err(format!("{key} = {value} is not a number"));
@@ -261,6 +285,29 @@ impl RigConfig {
                 "protocol.samples_per_contact = {} is not 1..=100000",
                 p.samples_per_contact
             ));
+        }
+        if h.channels.is_none() && h.fingers.len() != FINGERS {
+            return Err(format!(
+                "hand.fingers names {} joints: the BH8 has 3 (another hand names its hand.channels)",
+                h.fingers.len()
+            ));
+        }
+        if h.fingers.is_empty() || h.fingers.len() > 64 {
+            return Err(format!("hand.fingers names {} joints, not 1 to 64", h.fingers.len()));
+        }
+        if h.channels.is_none() && (h.joints.is_some() || h.open_position != 0.0) {
+            return Err(
+                "hand.joints and hand.open_position go with hand.channels (another hand than the BH8)".into(),
+            );
+        }
+        if h.travel_limit_rad == h.open_position {
+            return Err(format!(
+                "hand.travel_limit_rad = hand.open_position = {}: the fingers cannot close",
+                h.open_position
+            ));
+        }
+        if h.channels.is_some() {
+            self.hand_profile()?;
         }
         let mut names: Vec<&String> = h.fingers.iter().chain([&h.spread]).collect();
         names.extend(h.spread_2.iter());
@@ -292,6 +339,74 @@ impl RigConfig {
         Ok(())
     }
 
+    /// The hand the file describes: the BH8 without `hand.channels`, else
+    /// its own joints, channels and fingers.
+    pub fn hand_profile(&self) -> Result<Hand, String> {
+        let h = &self.hand;
+        let Some(spec) = &h.channels else { return Ok(Hand::Bh8) };
+        let channels = Channels::parse(spec, &h.state_topic).map_err(|e| format!("hand.channels: {e}"))?;
+        let joints: Vec<String> = match &h.joints {
+            Some(joints) => joints.clone(),
+            None => {
+                let mut joints: Vec<String> = Vec::new();
+                let named = channels
+                    .columns
+                    .iter()
+                    .filter(|c| c.topic == h.state_topic)
+                    .map(|c| &c.joint)
+                    .chain(&h.fingers)
+                    .chain(&h.command_joints);
+                for joint in named {
+                    if !joints.contains(joint) {
+                        joints.push(joint.clone());
+                    }
+                }
+                joints
+            }
+        };
+        for (i, joint) in joints.iter().enumerate() {
+            if joint.is_empty() || joints[..i].contains(joint) {
+                return Err(format!("hand.joints: '{joint}' is empty or named twice"));
+            }
+        }
+        if joints.len() > 1024 {
+            return Err(format!("hand.joints names {} joints, more than 1024", joints.len()));
+        }
+        let index = |joint: &str, what: &str| {
+            joints.iter().position(|j| j == joint).ok_or_else(|| {
+                format!("{what} '{joint}' is not one of the recorded hand.joints [{}]", joints.join(", "))
+            })
+        };
+        let mut columns = Vec::with_capacity(channels.len());
+        for c in &channels.columns {
+            let joint = if c.topic == h.state_topic {
+                Some(index(&c.joint, &format!("hand.channels: channel {}'s joint", c.name))?)
+            } else if c.topic == self.table.state_topic && c.joint == self.table.joints[3] {
+                None
+            } else {
+                return Err(format!(
+                    "hand.channels: channel {} reads {}:{}; a channel reads a joint of {} or the table's yaw ({}:{})",
+                    c.name, c.topic, c.joint, h.state_topic, self.table.state_topic, self.table.joints[3]
+                ));
+            };
+            columns.push(HandColumn {
+                name: c.name.clone().into(),
+                joint,
+                effort: c.value == JointValue::Effort,
+                scale: c.scale,
+                unit: c.unit.clone().into(),
+            });
+        }
+        let closing =
+            h.fingers.iter().map(|f| index(f, "hand.fingers: joint")).collect::<Result<Vec<_>, _>>()?;
+        Ok(Hand::Custom(Arc::new(CustomHand {
+            joints,
+            columns,
+            closing,
+            hold_tolerance: 0.2 * (h.travel_limit_rad - h.open_position).abs(),
+        })))
+    }
+
     /// The file's values as sorted key–value pairs, for the session metadata.
     pub fn params(&self) -> BTreeMap<String, String> {
         let h = &self.hand;
@@ -312,6 +427,14 @@ impl RigConfig {
         put("hand.travel_limit_rad", format!("{:e}", h.travel_limit_rad));
         put("hand.open_below_rad", format!("{:e}", h.open_below_rad));
         put("hand.settle_samples", h.settle_samples.to_string());
+        // Another hand's profile (the BH8's files keep their keys).
+        if let Some(channels) = &h.channels {
+            put("hand.channels", channels.clone());
+            put("hand.open_position", format!("{:e}", h.open_position));
+            if let Ok(hand) = self.hand_profile() {
+                put("hand.joints", hand.joints().join(","));
+            }
+        }
         put("table.state_topic", t.state_topic.clone());
         put("table.command_topic", t.command_topic.clone());
         put("table.joints", t.joints.join(","));
@@ -337,6 +460,22 @@ mod tests {
         assert_eq!(read.protocol(), Protocol::default());
         assert_eq!(read.state_names().0, feel_log::HAND_JOINTS.map(str::to_owned));
         assert_eq!(read.state_names().1, feel_log::TABLE_JOINTS.map(str::to_owned));
+        assert_eq!(read.hand_profile().unwrap(), Hand::Bh8);
+        // The gripper's file: its own joints, channels and one closing drive.
+        let gripper = RigConfig::read(&path.with_file_name("rig-ros2-gripper.toml")).unwrap();
+        let Hand::Custom(hand) = gripper.hand_profile().unwrap() else { panic!("not another hand") };
+        assert_eq!(hand.joints, ["gripper_finger_joint1", "gripper_finger_joint2"]);
+        assert_eq!(hand.closing, [0]);
+        let names: Vec<&str> = hand.columns.iter().map(|c| c.name.as_ref()).collect();
+        assert_eq!(names, ["width", "yaw"]);
+        assert_eq!(
+            (hand.columns[0].joint, hand.columns[0].scale, hand.columns[1].joint),
+            (Some(0), 2.0, None)
+        );
+        assert_eq!(
+            gripper.params().get("hand.joints").map(String::as_str),
+            Some("gripper_finger_joint1,gripper_finger_joint2")
+        );
     }
 
     #[test]
@@ -351,6 +490,17 @@ mod tests {
             ("[protocol]\nlocations = 0\n", "protocol.locations = 0"),
             ("[protocol]\nsamples_per_contact = 0\n", "protocol.samples_per_contact = 0"),
             ("[table]\njoints = [\"x\", \"x\", \"z\", \"yaw\"]\n", "table joint 'x' is named twice"),
+            ("[hand]\nfingers = [\"a\"]\n", "hand.fingers names 1 joints: the BH8 has 3"),
+            ("[hand]\nopen_position = 0.08\n", "hand.joints and hand.open_position go with hand.channels"),
+            (
+                "[hand]\nchannels = \"w=jaw\"\nfingers = [\"jaw\"]\njoints = [\"other\"]\n",
+                "channel w's joint 'jaw' is not one of the recorded hand.joints [other]",
+            ),
+            (
+                "[hand]\nchannels = \"w=jaw, z=/table/joint_states:table_z\"\nfingers = [\"jaw\"]\n",
+                "channel z reads /table/joint_states:table_z",
+            ),
+            ("[hand]\nchannels = \"w=jaw@m s\"\nfingers = [\"jaw\"]\n", "is not a unit"),
         ] {
             let path = dir.join("rig.toml");
             std::fs::write(&path, text).unwrap();

@@ -15,7 +15,9 @@ use std::collections::BTreeMap;
 use std::time::Duration;
 
 use feel_log::cdr_read::JointStateView;
-use feel_rig::{Bh8State, FINGERS, FingerStop, Rig, RigDescription, RigError, RigSample, TableState};
+use feel_rig::{
+    Bh8State, FINGERS, FingerStop, Hand, HandState, Rig, RigDescription, RigError, RigSample, TableState,
+};
 
 use crate::Ros2Error;
 use crate::config::RigConfig;
@@ -57,11 +59,16 @@ pub struct Ros2Rig {
     hand_command: Publisher,
     table_command: Publisher,
     hand_indexes: Option<HandIndexes>,
+    /// Another hand's: the state's joint names, and where each of the
+    /// profile's joints is among them.
+    custom_indexes: Option<(Vec<String>, Vec<usize>)>,
     table_indexes: Option<TableIndexes>,
+    /// The hand the rig file describes.
+    hand: Hand,
     latest_table: Option<TableState>,
     last_stamp: Option<u64>,
-    /// Current commands: fingers 1–3, spread; table x, y, z, yaw.
-    fingers_rad: [f64; FINGERS],
+    /// Current commands: each finger's; table x, y, z, yaw.
+    fingers_rad: Vec<f64>,
     table: [f64; 4],
 }
 
@@ -88,6 +95,8 @@ impl Ros2Rig {
         }
         let t = &config.table;
         let table = [t.x_m, t.y_m, t.home_z_m, 0.0];
+        let hand =
+            config.hand_profile().map_err(|reason| Ros2Error::Zenoh(format!("the rig file: {reason}")))?;
         Ok(Ros2Rig {
             zenoh,
             _node: node,
@@ -96,10 +105,12 @@ impl Ros2Rig {
             hand_command,
             table_command,
             hand_indexes: None,
+            custom_indexes: None,
             table_indexes: None,
+            hand,
             latest_table: None,
             last_stamp: None,
-            fingers_rad: [0.0; FINGERS],
+            fingers_rad: vec![config.hand.open_position; config.hand.fingers.len()],
             table,
             config,
         })
@@ -165,6 +176,36 @@ impl Ros2Rig {
                 last / 1_000_000_000,
                 last % 1_000_000_000
             )));
+        }
+        if let Hand::Custom(profile) = &self.hand {
+            let fresh = self.custom_indexes.as_ref().is_none_or(|(names, _)| !state.names.equals(names));
+            if fresh {
+                let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
+                let at =
+                    profile.joints.iter().map(|j| index_of(&names, j, &topic)).collect::<Result<_, _>>()?;
+                self.custom_indexes = Some((names, at));
+            }
+            let Some((names, at)) = &self.custom_indexes else {
+                return Err(RigError::Fault(format!("{topic}: no joints")));
+            };
+            if state.position.len() != names.len() {
+                return Err(RigError::Fault(format!(
+                    "{topic}: {} positions for {} joints",
+                    state.position.len(),
+                    names.len()
+                )));
+            }
+            // A driver that reports no efforts: NaN, not measured.
+            let efforts = state.effort.len() == names.len();
+            let hand = HandState {
+                position: at.iter().map(|&i| state.position.get(i)).collect(),
+                effort: at.iter().map(|&i| if efforts { state.effort.get(i) } else { f64::NAN }).collect(),
+            };
+            let table = self.latest_table.ok_or_else(|| {
+                RigError::Fault(format!("{topic} arrived before any {}", self.config.table.state_topic))
+            })?;
+            self.last_stamp = Some(stamp);
+            return Ok(RigSample { stamp_nanos: stamp, hand, table });
         }
         let fresh = self.hand_indexes.as_ref().is_none_or(|h| !state.names.equals(&h.names));
         if fresh {
@@ -242,6 +283,20 @@ impl Ros2Rig {
         }
     }
 
+    /// Finger `f`'s effort and closing joint's position in a sample.
+    fn finger_reading(&self, sample: &RigSample, f: usize) -> (f64, f64) {
+        match &self.hand {
+            Hand::Custom(profile) => {
+                let j = profile.closing[f];
+                (sample.hand.effort[j], sample.hand.position[j])
+            }
+            _ => {
+                let read = Bh8State::of(&sample.hand);
+                (read.strain[f], read.inner_rad[f])
+            }
+        }
+    }
+
     fn samples_for(&self, seconds: f64) -> usize {
         (seconds * f64::from(self.config.hand.rate_hz)).ceil().max(1.0) as usize
     }
@@ -278,6 +333,10 @@ impl Rig for Ros2Rig {
         self.config.hand.rate_hz
     }
 
+    fn hand(&self) -> Hand {
+        self.hand.clone()
+    }
+
     fn approach(&mut self, yaw_rad: f64) -> Result<Vec<RigSample>, RigError> {
         if !yaw_rad.is_finite() {
             return Err(RigError::InvalidCommand(format!("wrist yaw {yaw_rad} is not finite")));
@@ -285,7 +344,7 @@ impl Rig for Ros2Rig {
         let t = self.config.table.clone();
         let limit = self.samples_for(self.config.timeouts.move_s);
         let mut out = Vec::new();
-        self.fingers_rad = [0.0; FINGERS];
+        self.fingers_rad.fill(self.config.hand.open_position);
         self.table = [t.x_m, t.y_m, t.home_z_m, yaw_rad];
         self.step_until(limit, "turning the table at home", &mut out, |s| {
             (s.table.yaw_rad - yaw_rad).abs() <= t.yaw_tolerance_rad
@@ -300,27 +359,35 @@ impl Rig for Ros2Rig {
 
     fn close_fingers(&mut self) -> Result<(Vec<RigSample>, Vec<FingerStop>), RigError> {
         let h = self.config.hand.clone();
+        let fingers = h.fingers.len();
         let limit = self.samples_for(self.config.timeouts.close_s);
-        let mut stops: [Option<FingerStop>; FINGERS] = [None; FINGERS];
+        let mut stops: Vec<Option<FingerStop>> = vec![None; fingers];
         let mut out = Vec::new();
-        let at_limit = h.travel_limit_rad - 0.25 * h.close_step_rad;
+        // Closing runs from the open command toward the travel limit.
+        let toward = (h.travel_limit_rad - h.open_position).signum();
+        let step = toward * h.close_step_rad;
         for _ in 0..limit {
-            for f in 0..FINGERS {
+            for f in 0..fingers {
                 if stops[f].is_none() {
-                    self.fingers_rad[f] = (self.fingers_rad[f] + h.close_step_rad).min(h.travel_limit_rad);
+                    let next = self.fingers_rad[f] + step;
+                    self.fingers_rad[f] = if toward > 0.0 {
+                        next.min(h.travel_limit_rad)
+                    } else {
+                        next.max(h.travel_limit_rad)
+                    };
                 }
             }
             let sample = self.step()?;
-            let read = Bh8State::of(&sample.hand);
-            for f in 0..FINGERS {
-                if stops[f].is_some() {
+            for (f, stop) in stops.iter_mut().enumerate() {
+                if stop.is_some() {
                     continue;
                 }
                 // A stopped finger keeps its last command: it presses no further.
-                if read.strain[f] > h.force_threshold {
-                    stops[f] = Some(FingerStop::ForceThreshold);
-                } else if read.inner_rad[f] >= at_limit {
-                    stops[f] = Some(FingerStop::TravelLimit);
+                let (effort, position) = self.finger_reading(&sample, f);
+                if effort > h.force_threshold {
+                    *stop = Some(FingerStop::ForceThreshold);
+                } else if toward * (position - h.travel_limit_rad) >= -0.25 * h.close_step_rad {
+                    *stop = Some(FingerStop::TravelLimit);
                 }
             }
             out.push(sample);
@@ -328,11 +395,11 @@ impl Rig for Ros2Rig {
                 break;
             }
         }
-        let stops = stops.map(|s| s.unwrap_or(FingerStop::Timeout));
+        let stops = stops.into_iter().map(|s| s.unwrap_or(FingerStop::Timeout)).collect();
         for _ in 0..h.settle_samples {
             out.push(self.step()?);
         }
-        Ok((out, stops.to_vec()))
+        Ok((out, stops))
     }
 
     fn hold(&mut self, samples: usize) -> Result<Vec<RigSample>, RigError> {
@@ -341,12 +408,20 @@ impl Rig for Ros2Rig {
 
     fn release(&mut self) -> Result<Vec<RigSample>, RigError> {
         let t = self.config.table.clone();
-        let open = self.config.hand.open_below_rad;
+        let h = self.config.hand.clone();
+        let toward = (h.travel_limit_rad - h.open_position).signum();
         let limit = self.samples_for(self.config.timeouts.move_s);
         let mut out = Vec::new();
-        self.fingers_rad = [0.0; FINGERS];
+        self.fingers_rad.fill(h.open_position);
+        let fingers = h.fingers.len();
+        let closing = self.hand.closing_joints();
+        let custom = matches!(self.hand, Hand::Custom(_));
         self.step_until(limit, "opening the fingers", &mut out, |s| {
-            Bh8State::of(&s.hand).inner_rad.iter().all(|&a| a < open)
+            (0..fingers).all(|f| {
+                let position =
+                    if custom { s.hand.position[closing[f]] } else { Bh8State::of(&s.hand).inner_rad[f] };
+                toward * (position - h.open_position) < h.open_below_rad
+            })
         })?;
         self.table[2] = t.home_z_m;
         self.step_until(limit, "lifting the hand home", &mut out, |s| {

@@ -11,8 +11,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use feel_log::{JointState, encode, joint_states};
-use feel_rig::{FINGERS, Rig, RigSample};
-use feel_sim::{DriveCommand, SimRig};
+use feel_rig::{FINGERS, Hand, Rig, RigError, RigSample};
+use feel_sim::{DriveCommand, GripperCommand, GripperRig, SimRig};
 
 use crate::Ros2Error;
 use crate::config::RigConfig;
@@ -40,15 +40,93 @@ pub struct ServeSummary {
     pub commands: u64,
 }
 
-/// Publishes a sample's joint states under the rig file's joint names.
+/// The commands a served rig steps under: each finger's (in the rig file's
+/// `hand.fingers` order), the spread, and the table's yaw and height.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Command {
+    /// Each finger's position command.
+    pub fingers: Vec<f64>,
+    /// The spread joints' command, rad.
+    pub spread_rad: f64,
+    /// Wrist yaw, rad.
+    pub table_yaw_rad: f64,
+    /// Palm height above the base, m.
+    pub table_z_m: f64,
+}
+
+/// A simulated rig that steps under joint position commands, as a driver
+/// with position controllers does.
+pub trait Served {
+    /// The hand it carries.
+    fn hand(&self) -> Hand;
+    /// Joint-state rate, Hz.
+    fn rate_hz(&self) -> u32;
+    /// Palm height at home, m.
+    fn home_z_m(&self) -> f64;
+    /// One sample period under `command`.
+    fn drive(&mut self, command: &Command) -> Result<RigSample, RigError>;
+}
+
+impl Served for SimRig {
+    fn hand(&self) -> Hand {
+        Hand::Bh8
+    }
+    fn rate_hz(&self) -> u32 {
+        Rig::rate_hz(self)
+    }
+    fn home_z_m(&self) -> f64 {
+        self.heights_m().0
+    }
+    fn drive(&mut self, command: &Command) -> Result<RigSample, RigError> {
+        let finger = |f: usize| command.fingers.get(f).copied().unwrap_or(0.0);
+        SimRig::drive(
+            self,
+            &DriveCommand {
+                fingers_rad: std::array::from_fn::<f64, FINGERS, _>(finger),
+                spread_rad: command.spread_rad,
+                table_yaw_rad: command.table_yaw_rad,
+                table_z_m: command.table_z_m,
+            },
+        )
+    }
+}
+
+impl Served for GripperRig {
+    fn hand(&self) -> Hand {
+        Hand::Gripper
+    }
+    fn rate_hz(&self) -> u32 {
+        Rig::rate_hz(self)
+    }
+    fn home_z_m(&self) -> f64 {
+        self.heights_m().0
+    }
+    /// The first finger's command is both jaws' (they share one drive).
+    fn drive(&mut self, command: &Command) -> Result<RigSample, RigError> {
+        GripperRig::drive(
+            self,
+            &GripperCommand {
+                half_opening_m: command.fingers.first().copied().unwrap_or(feel_rig::gripper::JAW_MAX_M),
+                table_yaw_rad: command.table_yaw_rad,
+                table_z_m: command.table_z_m,
+            },
+        )
+    }
+}
+
+/// Publishes a sample's joint states: the BH8's under the rig file's joint
+/// names, another hand's under its own.
 fn publish(
     hand_pub: &Publisher,
     table_pub: &Publisher,
     names: &([String; 8], [String; 4]),
+    served: &Hand,
     sample: &RigSample,
 ) -> Result<(), Ros2Error> {
-    let (mut hand, mut table) = joint_states(sample, feel_rig::Hand::Bh8);
-    hand.name = names.0.to_vec();
+    let (mut hand, mut table) = joint_states(sample, served);
+    if *served == Hand::Bh8 {
+        hand.name = names.0.to_vec();
+    }
     table.name = names.1.to_vec();
     let encode =
         |m: &JointState| encode(m).map_err(|e| Ros2Error::Zenoh(format!("encoding a joint state: {e}")));
@@ -68,7 +146,7 @@ fn all_finite(values: &[f64]) -> Result<(), String> {
 }
 
 /// Applies a hand command (the rig file's command joints) to `command`.
-fn apply_hand(config: &RigConfig, values: &[f64], command: &mut DriveCommand) -> Result<(), String> {
+fn apply_hand(config: &RigConfig, values: &[f64], command: &mut Command) -> Result<(), String> {
     all_finite(values)?;
     let joints = &config.hand.command_joints;
     if values.len() != joints.len() {
@@ -80,14 +158,14 @@ fn apply_hand(config: &RigConfig, values: &[f64], command: &mut DriveCommand) ->
     }
     for (joint, &value) in joints.iter().zip(values) {
         match config.hand.fingers.iter().position(|f| f == joint) {
-            Some(f) if f < FINGERS => command.fingers_rad[f] = value,
+            Some(f) if f < command.fingers.len() => command.fingers[f] = value,
             _ => command.spread_rad = value,
         }
     }
     Ok(())
 }
 
-fn apply_table(values: &[f64], command: &mut DriveCommand) -> Result<(), String> {
+fn apply_table(values: &[f64], command: &mut Command) -> Result<(), String> {
     all_finite(values)?;
     match values {
         [_, _, z, yaw] => {
@@ -101,7 +179,7 @@ fn apply_table(values: &[f64], command: &mut DriveCommand) -> Result<(), String>
 
 /// Serves `rig` until `stop` is set (or `max_samples` have been published).
 pub fn serve(
-    mut rig: SimRig,
+    mut rig: impl Served,
     config: &RigConfig,
     zenoh: &ZenohOptions,
     pace: Pace,
@@ -115,12 +193,12 @@ pub fn serve(
     let hand_sub = node.subscriber(&config.hand.command_topic, &FLOAT64_MULTI_ARRAY)?;
     let table_sub = node.subscriber(&config.table.command_topic, &FLOAT64_MULTI_ARRAY)?;
     let names = config.state_names();
-    let (home_z, _) = rig.heights_m();
-    let mut command = DriveCommand {
-        fingers_rad: [0.0; FINGERS],
+    let served = rig.hand();
+    let mut command = Command {
+        fingers: vec![config.hand.open_position; config.hand.fingers.len()],
         spread_rad: config.hand.spread_rad,
         table_yaw_rad: 0.0,
-        table_z_m: home_z,
+        table_z_m: rig.home_z_m(),
     };
     let mut summary = ServeSummary { samples: 0, commands: 0 };
     let period = Duration::from_secs_f64(1.0 / f64::from(rig.rate_hz()));
@@ -130,7 +208,7 @@ pub fn serve(
     };
     while !done(&summary) {
         // Table commands are applied as they come; the hand's command is the step.
-        let drain_table = |command: &mut DriveCommand, log: &mut dyn FnMut(&str)| -> Result<(), Ros2Error> {
+        let drain_table = |command: &mut Command, log: &mut dyn FnMut(&str)| -> Result<(), Ros2Error> {
             while let Some(bytes) = table_sub.try_recv()? {
                 match decode_command(&bytes).and_then(|v| apply_table(&v, command)) {
                     Ok(()) => {}
@@ -180,7 +258,7 @@ pub fn serve(
             table_pub.wait_for_subscriber(Duration::from_secs(5))?;
         }
         let sample = rig.drive(&command)?;
-        publish(&hand_pub, &table_pub, &names, &sample)?;
+        publish(&hand_pub, &table_pub, &names, &served, &sample)?;
         summary.samples += 1;
     }
     Ok(summary)
@@ -193,13 +271,9 @@ mod tests {
     #[test]
     fn commands_that_are_not_numbers_are_refused_and_change_nothing() {
         let config = RigConfig::default();
-        let mut command = DriveCommand {
-            fingers_rad: [0.1; FINGERS],
-            spread_rad: 1.0,
-            table_yaw_rad: 0.2,
-            table_z_m: 0.18,
-        };
-        let before = command;
+        let mut command =
+            Command { fingers: vec![0.1; FINGERS], spread_rad: 1.0, table_yaw_rad: 0.2, table_z_m: 0.18 };
+        let before = command.clone();
         let n = config.hand.command_joints.len();
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let mut values = vec![0.5; n];

@@ -109,3 +109,45 @@ fn a_silent_driver_is_a_fault_after_the_timeout() {
     driver.join().unwrap();
     assert!(err.contains("no joint state on /hand/joint_states for 0.3 s"), "{err}");
 }
+
+#[test]
+fn ros2_rig_drives_another_hand_the_rig_file_describes() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/rig-ros2-gripper.toml");
+    let config = RigConfig::read(&path).unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let stop = Arc::new(AtomicBool::new(false));
+    let server = {
+        let (stop, endpoint, config) = (stop.clone(), endpoint.clone(), config.clone());
+        std::thread::spawn(move || {
+            let rig = feel_sim::GripperRig::new(
+                "box1",
+                4,
+                1,
+                SimOptions::default(),
+                feel_sim::GripperOptions::default(),
+            )
+            .unwrap();
+            let zenoh = ZenohOptions { connect: vec![], listen: vec![endpoint], ..ZenohOptions::default() };
+            serve(rig, &config, &zenoh, Pace::LockStep, None, &stop, &mut |_| {}).unwrap()
+        })
+    };
+    let zenoh = ZenohOptions { connect: vec![endpoint], ..ZenohOptions::default() };
+    let mut rig = Ros2Rig::connect(config, zenoh).unwrap();
+    let hand = feel_rig::Rig::hand(&rig);
+    assert_eq!(hand.joints(), ["gripper_finger_joint1", "gripper_finger_joint2"]);
+    assert_eq!(feel_log::Channels::of_hand(&hand).names(), ["width", "yaw"]);
+    let checked = feel_rig::contract::check_rig(&mut rig, &[0, 7]);
+    // A contact's matrix: the opening the jaws stopped at on box1 (60 x 80 mm), and the yaw.
+    let run = feel_rig::perform_contact(&mut rig, &feel_rig::Protocol::default(), 0);
+    stop.store(true, Ordering::Relaxed);
+    let served = server.join().unwrap();
+    checked.unwrap();
+    let run = run.unwrap();
+    assert_eq!(run.finger_stop, vec![feel_rig::FingerStop::ForceThreshold]);
+    let matrix = run.matrix();
+    assert_eq!((matrix.samples(), matrix.channels()), (50, 2));
+    let width = matrix.row(0)[0];
+    assert!((0.07..0.08).contains(&width), "width {width}");
+    assert!(run.hold_samples()[0].hand.effort[0] > 20.0);
+    assert_eq!(served.samples, served.commands);
+}

@@ -168,6 +168,21 @@ pub struct GripperRig {
     /// Creep of each pressing jaw, m (AR(1)).
     creep_m: [f64; 2],
     current: ContactNoise,
+    /// Under [`GripperRig::drive`]: a contact is under way, and where each
+    /// jaw's face first touches the object (found when the jaws start closing).
+    driving_contact: bool,
+    surfaces: Option<(Option<f64>, Option<f64>)>,
+}
+
+/// Joint position commands for [`GripperRig::drive`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GripperCommand {
+    /// Each jaw's face from the palm centre, m (half the opening).
+    pub half_opening_m: f64,
+    /// Wrist yaw, rad.
+    pub table_yaw_rad: f64,
+    /// Palm height above the base, m (the table's z).
+    pub table_z_m: f64,
 }
 
 impl GripperRig {
@@ -202,9 +217,66 @@ impl GripperRig {
             force_n: 0.0,
             creep_m: [0.0; 2],
             current: ContactNoise { threshold_n: options.force_threshold_n, ..ContactNoise::default() },
+            driving_contact: false,
+            surfaces: None,
             sim,
             options,
         })
+    }
+
+    /// Palm height at home and at the target, m.
+    pub fn heights_m(&self) -> (f64, f64) {
+        (self.options.palm_height_m + self.sim.home_lift_m, self.options.palm_height_m)
+    }
+
+    /// One sample period under joint position commands, as a driver with
+    /// position controllers runs it (`feel rig serve --hand gripper`): the
+    /// table moves toward its commanded yaw and height at its speeds, the
+    /// jaws toward their commanded opening at the closing or opening speed.
+    /// Jaws commanded into the object press into it (the force is the gain
+    /// times the depth); stopping them at a threshold is the commander's
+    /// job. Each descent from home starts a contact. Returns the sample read
+    /// at the end of the period.
+    pub fn drive(&mut self, command: &GripperCommand) -> Result<RigSample, RigError> {
+        let values = [command.half_opening_m, command.table_yaw_rad, command.table_z_m];
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(RigError::InvalidCommand(format!("{command:?} is not finite")));
+        }
+        let (home_z, _) = self.heights_m();
+        let descending = command.table_z_m < home_z - 1e-6;
+        let open = self.half_m >= JAW_MAX_M - 1e-9;
+        if descending && !self.driving_contact {
+            self.draw_contact_noise();
+        }
+        self.driving_contact = descending || !open;
+        let dt = self.dt_s();
+        let toward = |from: f64, to: f64, step: f64| from + (to - from).clamp(-step, step);
+        self.yaw_rad = toward(self.yaw_rad, command.table_yaw_rad, self.sim.yaw_speed_rad_s * dt);
+        self.z_m = toward(self.z_m, command.table_z_m, self.sim.lift_speed_m_s * dt);
+        let target = command.half_opening_m.clamp(0.0, JAW_MAX_M);
+        // Each jaw moves at half the opening's speed.
+        let speed =
+            if target < self.half_m { self.options.close_speed_m_s } else { self.options.open_speed_m_s };
+        self.half_m = toward(self.half_m, target, speed / 2.0 * dt);
+        if self.half_m >= JAW_MAX_M - 1e-9 {
+            self.surfaces = None;
+            self.force_n = 0.0;
+        } else {
+            let surfaces = match self.surfaces {
+                Some(found) => found,
+                None => {
+                    let found = (self.jaw_stop(0, 0.0)?, self.jaw_stop(1, 0.0)?);
+                    self.surfaces = Some(found);
+                    found
+                }
+            };
+            // The compliant wrist centres the jaws: both press equally.
+            self.force_n = match surfaces {
+                (Some(l), Some(r)) => self.options.force_per_m * (0.5 * (l + r) - self.half_m).max(0.0),
+                _ => 0.0,
+            };
+        }
+        Ok(self.sample())
     }
 
     fn dt_s(&self) -> f64 {

@@ -34,7 +34,7 @@ use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
 use parry3d_f64::shape::Capsule;
 
-pub use gripper::{GripperOptions, GripperRig, SHARED_SIM_OPTIONS, jaw_pads};
+pub use gripper::{GripperCommand, GripperOptions, GripperRig, SHARED_SIM_OPTIONS, jaw_pads};
 pub use hand::{FingerLinks, HandPose, LINK_RADIUS_M, coupled_outer_rad, finger_links};
 pub use objects::{ObjectModel, object_model, top_outline_mm};
 
