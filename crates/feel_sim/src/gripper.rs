@@ -22,7 +22,7 @@ use parry3d_f64::query;
 use parry3d_f64::shape::Cuboid;
 
 use crate::noise::{self, Noise, Stream};
-use crate::{ObjectModel, Placed, SimOptions, SimRig, place_object};
+use crate::{ObjectModel, Placed, SimOptions, SimRig, place_object, table_path, ticks_for};
 
 /// The gripper's own parameters; the table's, the placement's and the
 /// landing's are the [`SimOptions`] the BH8 simulator has.
@@ -375,28 +375,19 @@ impl GripperRig {
         }
     }
 
-    fn ticks_for(&self, distance: f64, speed: f64) -> u64 {
-        let ticks = (distance.abs() / (speed * self.dt_s())).ceil();
-        if ticks.is_finite() { ticks.max(1.0) as u64 } else { 1 }
-    }
-
     /// Moves the table linearly in yaw and z over whole ticks, sampling each.
     fn move_table(&mut self, yaw_rad: f64, z_m: f64, out: &mut Vec<RigSample>) {
-        let ticks = self
-            .ticks_for(yaw_rad - self.yaw_rad, self.sim.yaw_speed_rad_s)
-            .max(self.ticks_for(z_m - self.z_m, self.sim.lift_speed_m_s));
-        let (yaw0, z0) = (self.yaw_rad, self.z_m);
-        for k in 1..=ticks {
-            let t = k as f64 / ticks as f64;
-            self.yaw_rad = yaw0 + (yaw_rad - yaw0) * t;
-            self.z_m = z0 + (z_m - z0) * t;
+        let speeds = (self.sim.yaw_speed_rad_s, self.sim.lift_speed_m_s);
+        for (yaw, z) in table_path((self.yaw_rad, self.z_m), (yaw_rad, z_m), speeds, self.dt_s()) {
+            self.yaw_rad = yaw;
+            self.z_m = z;
             out.push(self.sample());
         }
     }
 
     /// Moves the jaws to half opening `half_m` at `speed` (of the opening), sampling each tick.
     fn move_jaws(&mut self, half_m: f64, speed: f64, out: &mut Vec<RigSample>) {
-        let ticks = self.ticks_for(2.0 * (half_m - self.half_m), speed);
+        let ticks = ticks_for(2.0 * (half_m - self.half_m), speed, self.dt_s());
         let start = self.half_m;
         for k in 1..=ticks {
             self.half_m = start + (half_m - start) * (k as f64 / ticks as f64);

@@ -595,23 +595,39 @@ impl SimRig {
     }
 
     fn ticks_for(&self, distance: f64, speed: f64) -> u64 {
-        let ticks = (distance.abs() / (speed * self.dt_s())).ceil();
-        if ticks.is_finite() { ticks.max(1.0) as u64 } else { 1 }
+        ticks_for(distance, speed, self.dt_s())
     }
 
     /// Moves the table linearly in yaw and z over whole ticks, sampling each.
     fn move_table(&mut self, yaw_rad: f64, z_m: f64, out: &mut Vec<RigSample>) {
-        let ticks = self
-            .ticks_for(yaw_rad - self.yaw_rad, self.options.yaw_speed_rad_s)
-            .max(self.ticks_for(z_m - self.z_m, self.options.lift_speed_m_s));
-        let (yaw0, z0) = (self.yaw_rad, self.z_m);
-        for k in 1..=ticks {
-            let t = k as f64 / ticks as f64;
-            self.yaw_rad = yaw0 + (yaw_rad - yaw0) * t;
-            self.z_m = z0 + (z_m - z0) * t;
+        let speeds = (self.options.yaw_speed_rad_s, self.options.lift_speed_m_s);
+        for (yaw, z) in table_path((self.yaw_rad, self.z_m), (yaw_rad, z_m), speeds, self.dt_s()) {
+            self.yaw_rad = yaw;
+            self.z_m = z;
             out.push(self.sample());
         }
     }
+}
+
+/// Whole ticks of `dt_s` to cover `distance` at `speed` (at least one).
+pub(crate) fn ticks_for(distance: f64, speed: f64, dt_s: f64) -> u64 {
+    let ticks = (distance.abs() / (speed * dt_s)).ceil();
+    if ticks.is_finite() { ticks.max(1.0) as u64 } else { 1 }
+}
+
+/// The table's (yaw, z) at each tick of a linear move from `from` to `to`
+/// at `speeds` (yaw, lift), both axes arriving together.
+pub(crate) fn table_path(
+    from: (f64, f64),
+    to: (f64, f64),
+    speeds: (f64, f64),
+    dt_s: f64,
+) -> impl Iterator<Item = (f64, f64)> {
+    let ticks = ticks_for(to.0 - from.0, speeds.0, dt_s).max(ticks_for(to.1 - from.1, speeds.1, dt_s));
+    (1..=ticks).map(move |k| {
+        let t = k as f64 / ticks as f64;
+        (from.0 + (to.0 - from.0) * t, from.1 + (to.1 - from.1) * t)
+    })
 }
 
 impl Rig for SimRig {
