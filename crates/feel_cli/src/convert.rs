@@ -2,16 +2,16 @@
 //! contact tables and folders of per-contact CSV matrices back into feel's
 //! MCAP format, so data from elsewhere flows through the same pipeline.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use feel_import::session::{ImportedContact, ImportedSession, evenly_stamped, session_path};
-use feel_log::{Matrix, Recording};
+use feel_import::session::{ImportedSession, session_path};
+use feel_log::Recording;
 use feel_model::expand_inputs;
-use feel_rig::{FINGERS, FingerStop};
-use feel_tables::{ReadTable, StrColumn, Table};
+use feel_rig::FINGERS;
+use feel_tables::{StrColumn, Table};
 
 use crate::Outcome;
 
@@ -38,8 +38,6 @@ pub struct ConvertArgs {
     #[arg(long)]
     force: bool,
 }
-
-const MATRIX: [&str; 5] = ["f1", "f2", "f3", "spread", "yaw"];
 
 fn write(table: &Table, out: &Path, name: &str, format: Format) -> Result<PathBuf> {
     let path = out.join(format!("{name}.{}", if format == Format::Parquet { "parquet" } else { "csv" }));
@@ -449,40 +447,12 @@ pub enum ImportCommand {
     Rosbag(crate::rosbag::RosbagArgs),
 }
 
-fn stop_from_name(name: &str) -> Result<FingerStop> {
-    [FingerStop::ForceThreshold, FingerStop::TravelLimit, FingerStop::Timeout]
-        .into_iter()
-        .find(|s| s.name() == name)
-        .with_context(|| format!("unknown finger stop '{name}' (expected force, travel-limit or timeout)"))
-}
-
-/// Writes imported contacts as one session at `out` (through a temporary
-/// file; an existing `out` only with `force`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn write_session(
-    out: &Path,
-    force: bool,
-    object: &str,
-    session: u32,
-    source: &Path,
-    locations: usize,
-    rate_hz: u32,
-    contacts: Vec<ImportedContact>,
-) -> Result<()> {
-    let imported = ImportedSession {
-        object: object.to_owned(),
-        session,
-        source: source.display().to_string(),
-        locations,
-        // These sources name locations by index only: around the whole base.
-        location_step_deg: 360.0 / locations.max(1) as f64,
-        rate_hz,
-        extra: BTreeMap::new(),
-        contacts,
-    };
+/// Writes an imported session at `out` (through a temporary file; an
+/// existing `out` only with `force`).
+pub(crate) fn write_imported(out: &Path, force: bool, imported: &ImportedSession) -> Result<()> {
     crate::output::refuse_existing(out, force)?;
     let partial = crate::output::Partial::new(out)?;
-    feel_import::session::write_session(partial.path(), &imported)?;
+    feel_import::session::write_session(partial.path(), imported)?;
     partial.commit()
 }
 
@@ -500,117 +470,17 @@ pub fn import(command: ImportCommand) -> Result<Outcome> {
 }
 
 fn import_contacts(path: &Path, locations: usize, out: &Path, force: bool) -> Result<Outcome> {
-    let t = ReadTable::open(path)?;
-    let (session, object, contact, location) =
-        (t.u32("session")?, t.str("object")?, t.u32("contact")?, t.u32("location")?);
-    let (yaw, start, end, sample) =
-        (t.f64("wrist_yaw_rad")?, t.u64("start_nanos")?, t.u64("end_nanos")?, t.u32("sample")?);
-    let stops = [t.str("stop_f1")?, t.str("stop_f2")?, t.str("stop_f3")?];
-    let columns: Vec<Vec<f64>> = MATRIX.iter().map(|m| t.f64(m)).collect::<Result<_, _>>()?;
-    // (object, session) → contact index → rows
-    let mut sessions: BTreeMap<(String, u32), BTreeMap<u32, Vec<usize>>> = BTreeMap::new();
-    for row in 0..t.rows() {
-        sessions
-            .entry((object[row].clone(), session[row]))
-            .or_default()
-            .entry(contact[row])
-            .or_default()
-            .push(row);
-    }
-    // Rows of one (object, session) from several files (a live batch shares
-    // session numbers across policies and thresholds) cannot make one session.
-    if t.has("file") {
-        let file = t.str("file")?;
-        let mut sources: BTreeMap<(&str, u32), BTreeSet<&str>> = BTreeMap::new();
-        for row in 0..t.rows() {
-            sources.entry((&object[row], session[row])).or_default().insert(&file[row]);
-        }
-        if let Some(((o, s), files)) = sources.iter().find(|(_, f)| f.len() > 1) {
-            let list: Vec<&str> = files.iter().copied().take(3).collect();
-            bail!(
-                "{}: {o} session {s} comes from {} files ({}{}): import one file's rows at a time (filter the table on its file column)",
-                path.display(),
-                files.len(),
-                list.join(", "),
-                if files.len() > 3 { ", …" } else { "" }
-            );
-        }
-    }
+    let sessions = feel_import::tables::contacts_sessions(path, locations)?;
     // Every output is known good before anything is written.
-    for (object, session) in sessions.keys() {
-        crate::output::refuse_existing(&session_path(out, object, *session)?, force)?;
+    for s in &sessions {
+        crate::output::refuse_existing(&session_path(out, &s.object, s.session)?, force)?;
     }
-    let mut written = 0;
-    for ((object, session), by_contact) in &sessions {
-        let mut contacts = Vec::new();
-        for (&index, rows) in by_contact {
-            let mut rows = rows.clone();
-            rows.sort_by_key(|&r| sample[r]);
-            if rows.iter().enumerate().any(|(i, &r)| sample[r] as usize != i) {
-                bail!(
-                    "{}: {object} session {session} contact {index}: sample numbers are not 0..{}",
-                    path.display(),
-                    rows.len()
-                );
-            }
-            let first = rows[0];
-            let n = rows.len() as u64;
-            if end[first] < start[first] {
-                bail!(
-                    "{}: {object} session {session} contact {index}: it ends ({} ns) before it starts ({} ns)",
-                    path.display(),
-                    end[first],
-                    start[first]
-                );
-            }
-            let period = if n > 1 { (end[first] - start[first]) / (n - 1) } else { 20_000_000 };
-            let finger_stop = [
-                stop_from_name(&stops[0][first])?,
-                stop_from_name(&stops[1][first])?,
-                stop_from_name(&stops[2][first])?,
-            ];
-            contacts.push(ImportedContact {
-                index,
-                location: location[first] as usize,
-                wrist_yaw_rad: yaw[first],
-                stamps_nanos: evenly_stamped(start[first], period, rows.len()),
-                finger_stop,
-                matrix: Matrix::from_rows(
-                    &rows
-                        .iter()
-                        .map(|&r| [columns[0][r], columns[1][r], columns[2][r], columns[3][r], columns[4][r]])
-                        .collect::<Vec<_>>(),
-                ),
-            });
-        }
-        let rate = contacts
-            .first()
-            .and_then(|c| c.stamps_nanos.get(..2))
-            .map_or(50, |s| (1_000_000_000 / (s[1] - s[0]).max(1)) as u32);
-        let file = session_path(out, object, *session)?;
-        let count = contacts.len();
-        write_session(&file, force, object, *session, path, locations, rate, contacts)?;
-        out!("{}: {object} session {session}, {count} contacts", file.display());
-        written += 1;
-    }
-    if written == 0 {
-        bail!("{}: the table has no rows", path.display());
+    for s in &sessions {
+        let file = session_path(out, &s.object, s.session)?;
+        write_imported(&file, force, s)?;
+        out!("{}: {} session {}, {} contacts", file.display(), s.object, s.session, s.contacts.len());
     }
     Ok(Outcome::Ok)
-}
-
-/// The last run of digits in `text`.
-fn last_number(text: &str) -> Option<u32> {
-    let digits: String = text
-        .chars()
-        .rev()
-        .skip_while(|c| !c.is_ascii_digit())
-        .take_while(char::is_ascii_digit)
-        .collect::<String>()
-        .chars()
-        .rev()
-        .collect();
-    digits.parse().ok()
 }
 
 fn import_matrices(
@@ -622,88 +492,28 @@ fn import_matrices(
     out: &Path,
     force: bool,
 ) -> Result<Outcome> {
-    let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let object = match object {
-        Some(o) => o,
-        None => folder
-            .parent()
-            .map(name)
-            .filter(|n| !n.is_empty())
-            .with_context(|| format!("{}: no object in the path; give --object", folder.display()))?,
-    };
-    let session = match session {
-        Some(s) => s,
-        None => last_number(&name(folder)).with_context(|| {
-            format!("{}: no session number in the folder name; give --session", folder.display())
-        })?,
-    };
     if rate_hz == 0 {
         bail!("--rate-hz must be positive");
     }
-    let mut files: Vec<PathBuf> = std::fs::read_dir(folder)
-        .with_context(|| format!("reading {}", folder.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "csv"))
-        .collect();
-    files.sort();
-    if files.is_empty() {
-        bail!("{}: no .csv files", folder.display());
-    }
-    let period = 1_000_000_000 / u64::from(rate_hz);
-    let mut contacts = Vec::new();
-    let mut next_start = 0u64;
-    for (index, file) in files.iter().enumerate() {
-        let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        let location = last_number(&stem)
-            .with_context(|| format!("{}: no location number in the file name", file.display()))?
-            as usize;
-        let text = std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
-        let mut matrix = Vec::new();
-        for (line_number, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-            let fields: Vec<&str> = line.split([',', ';', '\t', ' ']).filter(|f| !f.is_empty()).collect();
-            let values: Result<Vec<f64>, _> = fields.iter().map(|f| f.trim().parse::<f64>()).collect();
-            match values {
-                Ok(v) if v.len() == 5 => matrix.push([v[0], v[1], v[2], v[3], v[4]]),
-                Ok(v) => bail!(
-                    "{}:{}: {} columns, expected 5 (finger 1-3, spread, wrist yaw)",
-                    file.display(),
-                    line_number + 1,
-                    v.len()
+    let imported =
+        feel_import::tables::matrices_session(folder, object.as_deref(), session, locations, rate_hz)
+            .map_err(|e| match e {
+                // The library cannot know the flags: say them here.
+                feel_import::ImportError::Invalid { source_name, reason } => anyhow::anyhow!(
+                    "{source_name}: {}",
+                    reason
+                        .replace("give the object", "give --object")
+                        .replace("give the session", "give --session")
                 ),
-                // A header row is allowed on the first line.
-                Err(_) if line_number == 0 => {}
-                Err(_) => bail!("{}:{}: '{line}' is not five numbers", file.display(), line_number + 1),
-            }
-        }
-        if matrix.is_empty() {
-            bail!("{}: no samples", file.display());
-        }
-        let start = next_start;
-        next_start = start + (matrix.len() as u64 + 50) * period;
-        contacts.push(ImportedContact {
-            index: index as u32,
-            location,
-            wrist_yaw_rad: matrix[0][4],
-            stamps_nanos: evenly_stamped(start, period, matrix.len()),
-            finger_stop: [FingerStop::ForceThreshold; FINGERS],
-            matrix: Matrix::from_rows(&matrix),
-        });
-    }
-    let count = contacts.len();
-    write_session(out, force, &object, session, folder, locations, rate_hz, contacts)?;
-    out!("{}: {object} session {session}, {count} contacts", out.display());
+                other => other.into(),
+            })?;
+    write_imported(out, force, &imported)?;
+    out!(
+        "{}: {} session {}, {} contacts",
+        out.display(),
+        imported.object,
+        imported.session,
+        imported.contacts.len()
+    );
     Ok(Outcome::Ok)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn numbers_are_taken_from_the_end_of_names() {
-        assert_eq!(last_number("session-07"), Some(7));
-        assert_eq!(last_number("contact_3_loc12"), Some(12));
-        assert_eq!(last_number("box1"), Some(1));
-        assert_eq!(last_number("none"), None);
-    }
 }

@@ -24,6 +24,10 @@ pub enum ImportError {
         /// What was wrong, naming the topic, joint and time where there is one.
         reason: String,
     },
+    /// A table could not be read (it names the file and the column).
+    #[cfg(feature = "tables")]
+    #[error(transparent)]
+    Table(#[from] feel_tables::TableError),
     /// The data to write is inconsistent.
     #[error("{source_name}: {reason}")]
     Invalid {

@@ -5,6 +5,8 @@
 //! - [`rosbag`]: a bag's joint states cut into contacts, by markers or by
 //!   [`segment`]ing the joint states alone;
 //! - [`yarp`]: YARP `yarpdatadumper` logs, every line kept;
+//! - [`tables`]: per-contact CSV matrices and (feature `tables`) the
+//!   contacts table `feel convert` writes;
 //! - [`session`]: the writers every importer shares.
 //!
 //! ```no_run
@@ -21,6 +23,7 @@ mod error;
 pub mod rosbag;
 pub mod segment;
 pub mod session;
+pub mod tables;
 pub mod yarp;
 
 pub use error::ImportError;

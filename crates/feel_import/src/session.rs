@@ -80,7 +80,7 @@ pub fn session_path(out: &Path, object: &str, session: u32) -> Result<PathBuf, I
     Ok(out.join(object).join(format!("session-{session:02}.mcap")))
 }
 
-fn check_label(object: &str, source: &str) -> Result<(), ImportError> {
+pub(crate) fn check_label(object: &str, source: &str) -> Result<(), ImportError> {
     if valid_label(object) {
         Ok(())
     } else {

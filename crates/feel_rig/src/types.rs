@@ -127,6 +127,13 @@ impl FingerStop {
         }
     }
 
+    /// The stop of a [`FingerStop::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        [FingerStop::ForceThreshold, FingerStop::TravelLimit, FingerStop::Timeout]
+            .into_iter()
+            .find(|s| s.name() == name)
+    }
+
     /// Short human-readable name.
     pub fn name(self) -> &'static str {
         match self {

@@ -1,0 +1,292 @@
+//! Contacts as tables: a folder of per-contact CSV matrices (the paper's
+//! layout, `feel import matrices`) and, with the `tables` feature, the
+//! contacts table `feel convert` writes (Parquet or CSV, `feel import
+//! contacts`). Both name locations by index only and carry the BH8's five
+//! channels.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use feel_log::Matrix;
+use feel_rig::{FINGERS, FingerStop};
+
+use crate::ImportError;
+use crate::session::{ImportedContact, ImportedSession, evenly_stamped};
+
+/// The matrix's columns in a table, the BH8's channels.
+pub const MATRIX_COLUMNS: [&str; 5] = feel_log::CHANNEL_NAMES;
+
+/// A session of contacts from a source that names locations by index only:
+/// the locations are spread around the whole base.
+pub fn indexed_session(
+    object: &str,
+    session: u32,
+    source: &Path,
+    locations: usize,
+    rate_hz: u32,
+    contacts: Vec<ImportedContact>,
+) -> ImportedSession {
+    ImportedSession {
+        object: object.to_owned(),
+        session,
+        source: source.display().to_string(),
+        locations,
+        location_step_deg: 360.0 / locations.max(1) as f64,
+        rate_hz,
+        extra: BTreeMap::new(),
+        contacts,
+    }
+}
+
+fn invalid(source: &Path, reason: String) -> ImportError {
+    ImportError::Invalid { source_name: source.display().to_string(), reason }
+}
+
+/// The last run of digits in `text`.
+fn last_number(text: &str) -> Option<u32> {
+    let digits: String = text
+        .chars()
+        .rev()
+        .skip_while(|c| !c.is_ascii_digit())
+        .take_while(char::is_ascii_digit)
+        .collect::<String>()
+        .chars()
+        .rev()
+        .collect();
+    digits.parse().ok()
+}
+
+/// A folder of per-contact CSV matrices (rows: samples; columns: finger
+/// 1–3, spread, wrist yaw; a header row allowed): one session, its contacts
+/// in file-name order, each file's location the last number in its name.
+/// Object and session come from the path (…/OBJECT/session-NN/) unless
+/// given; rows are `rate_hz` apart, contacts a second apart.
+pub fn matrices_session(
+    folder: &Path,
+    object: Option<&str>,
+    session: Option<u32>,
+    locations: usize,
+    rate_hz: u32,
+) -> Result<ImportedSession, ImportError> {
+    let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let object = match object {
+        Some(o) => o.to_owned(),
+        None => folder
+            .parent()
+            .map(name)
+            .filter(|n| !n.is_empty())
+            .ok_or_else(|| invalid(folder, "no object in the path; give the object".into()))?,
+    };
+    let session = match session {
+        Some(s) => s,
+        None => last_number(&name(folder)).ok_or_else(|| {
+            invalid(folder, "no session number in the folder name; give the session".into())
+        })?,
+    };
+    if rate_hz == 0 {
+        return Err(invalid(folder, "a rate of 0 Hz".into()));
+    }
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| ImportError::Io { path, source }
+    };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(folder)
+        .map_err(io(folder))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "csv"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(invalid(folder, "no .csv files".into()));
+    }
+    let period = 1_000_000_000 / u64::from(rate_hz);
+    let mut contacts = Vec::new();
+    let mut next_start = 0u64;
+    for (index, file) in files.iter().enumerate() {
+        let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let location = last_number(&stem)
+            .ok_or_else(|| invalid(file, "no location number in the file name".into()))?
+            as usize;
+        let text = std::fs::read_to_string(file).map_err(io(file))?;
+        let mut rows = Vec::new();
+        for (line_number, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+            let at = || PathBuf::from(format!("{}:{}", file.display(), line_number + 1));
+            let fields: Vec<&str> = line.split([',', ';', '\t', ' ']).filter(|f| !f.is_empty()).collect();
+            let values: Result<Vec<f64>, _> = fields.iter().map(|f| f.trim().parse::<f64>()).collect();
+            match values {
+                Ok(v) if v.len() == MATRIX_COLUMNS.len() => rows.push([v[0], v[1], v[2], v[3], v[4]]),
+                Ok(v) => {
+                    return Err(invalid(
+                        &at(),
+                        format!("{} columns, expected 5 (finger 1-3, spread, wrist yaw)", v.len()),
+                    ));
+                }
+                // A header row is allowed on the first line.
+                Err(_) if line_number == 0 => {}
+                Err(_) => return Err(invalid(&at(), format!("'{line}' is not five numbers"))),
+            }
+        }
+        if rows.is_empty() {
+            return Err(invalid(file, "no samples".into()));
+        }
+        let start = next_start;
+        next_start = start + (rows.len() as u64 + 50) * period;
+        contacts.push(ImportedContact {
+            index: index as u32,
+            location,
+            wrist_yaw_rad: rows[0][4],
+            stamps_nanos: evenly_stamped(start, period, rows.len()),
+            finger_stop: [FingerStop::ForceThreshold; FINGERS],
+            matrix: Matrix::from_rows(&rows),
+        });
+    }
+    Ok(indexed_session(&object, session, folder, locations, rate_hz, contacts))
+}
+
+#[cfg(feature = "tables")]
+pub use contacts::contacts_sessions;
+
+#[cfg(feature = "tables")]
+mod contacts {
+    use std::collections::{BTreeMap, BTreeSet};
+    use std::path::Path;
+
+    use feel_log::Matrix;
+    use feel_rig::FingerStop;
+    use feel_tables::ReadTable;
+
+    use super::{MATRIX_COLUMNS, indexed_session, invalid};
+    use crate::ImportError;
+    use crate::session::{ImportedContact, ImportedSession, evenly_stamped};
+
+    /// The contacts table `feel convert` writes (Parquet or CSV), back to
+    /// sessions: one per (object, session), in that order; rows of one
+    /// (object, session) from several files (a live batch) are refused.
+    pub fn contacts_sessions(path: &Path, locations: usize) -> Result<Vec<ImportedSession>, ImportError> {
+        // The table's own errors name the file and the column.
+        let t = ReadTable::open(path)?;
+        let (session, object, contact, location) =
+            (t.u32("session")?, t.str("object")?, t.u32("contact")?, t.u32("location")?);
+        let (yaw, start, end, sample) =
+            (t.f64("wrist_yaw_rad")?, t.u64("start_nanos")?, t.u64("end_nanos")?, t.u32("sample")?);
+        let stops = [t.str("stop_f1")?, t.str("stop_f2")?, t.str("stop_f3")?];
+        let columns: Vec<Vec<f64>> = MATRIX_COLUMNS.iter().map(|m| t.f64(m)).collect::<Result<_, _>>()?;
+        // (object, session) → contact index → rows
+        let mut sessions: BTreeMap<(String, u32), BTreeMap<u32, Vec<usize>>> = BTreeMap::new();
+        for row in 0..t.rows() {
+            sessions
+                .entry((object[row].clone(), session[row]))
+                .or_default()
+                .entry(contact[row])
+                .or_default()
+                .push(row);
+        }
+        if t.has("file") {
+            let file = t.str("file")?;
+            let mut sources: BTreeMap<(&str, u32), BTreeSet<&str>> = BTreeMap::new();
+            for row in 0..t.rows() {
+                sources.entry((&object[row], session[row])).or_default().insert(&file[row]);
+            }
+            if let Some(((o, s), files)) = sources.iter().find(|(_, f)| f.len() > 1) {
+                let list: Vec<&str> = files.iter().copied().take(3).collect();
+                return Err(invalid(
+                    path,
+                    format!(
+                        "{o} session {s} comes from {} files ({}{}): import one file's rows at a time (filter the table on its file column)",
+                        files.len(),
+                        list.join(", "),
+                        if files.len() > 3 { ", …" } else { "" }
+                    ),
+                ));
+            }
+        }
+        // Labels first: a label that cannot name a file is the first thing to say.
+        for (object, _) in sessions.keys() {
+            crate::session::check_label(object, &path.display().to_string())?;
+        }
+        let mut out = Vec::with_capacity(sessions.len());
+        for ((object, session), by_contact) in &sessions {
+            let mut contacts = Vec::new();
+            for (&index, rows) in by_contact {
+                let what = format!("{object} session {session} contact {index}");
+                let mut rows = rows.clone();
+                rows.sort_by_key(|&r| sample[r]);
+                if rows.iter().enumerate().any(|(i, &r)| sample[r] as usize != i) {
+                    return Err(invalid(path, format!("{what}: sample numbers are not 0..{}", rows.len())));
+                }
+                let first = rows[0];
+                let n = rows.len() as u64;
+                if end[first] < start[first] {
+                    return Err(invalid(
+                        path,
+                        format!("{what}: it ends ({} ns) before it starts ({} ns)", end[first], start[first]),
+                    ));
+                }
+                let period = if n > 1 { (end[first] - start[first]) / (n - 1) } else { 20_000_000 };
+                let mut finger_stop = [FingerStop::ForceThreshold; 3];
+                for (stop, names) in finger_stop.iter_mut().zip(&stops) {
+                    *stop = FingerStop::from_name(&names[first]).ok_or_else(|| {
+                        invalid(
+                            path,
+                            format!(
+                                "{what}: unknown finger stop '{}' (expected force, travel-limit or timeout)",
+                                names[first]
+                            ),
+                        )
+                    })?;
+                }
+                let matrix: Vec<[f64; 5]> = rows
+                    .iter()
+                    .map(|&r| [columns[0][r], columns[1][r], columns[2][r], columns[3][r], columns[4][r]])
+                    .collect();
+                contacts.push(ImportedContact {
+                    index,
+                    location: location[first] as usize,
+                    wrist_yaw_rad: yaw[first],
+                    stamps_nanos: evenly_stamped(start[first], period, rows.len()),
+                    finger_stop,
+                    matrix: Matrix::from_rows(&matrix),
+                });
+            }
+            let rate = contacts
+                .first()
+                .and_then(|c| c.stamps_nanos.get(..2))
+                .map_or(50, |s| (1_000_000_000 / (s[1] - s[0]).max(1)) as u32);
+            out.push(indexed_session(object, *session, path, locations, rate, contacts));
+        }
+        if out.is_empty() {
+            return Err(invalid(path, "the table has no rows".into()));
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_taken_from_the_end_of_names() {
+        assert_eq!(last_number("session-07"), Some(7));
+        assert_eq!(last_number("contact_3_loc12"), Some(12));
+        assert_eq!(last_number("box1"), Some(1));
+        assert_eq!(last_number("none"), None);
+    }
+
+    #[test]
+    fn matrices_name_their_location_object_and_session_from_the_path() {
+        let dir = std::env::temp_dir().join(format!("feel-import-matrices-{}", std::process::id()));
+        let folder = dir.join("box2").join("session-04");
+        std::fs::create_dir_all(&folder).unwrap();
+        std::fs::write(folder.join("loc-07.csv"), "f1,f2,f3,spread,yaw\n1,2,3,4,0.5\n1,2,3,4,0.5\n").unwrap();
+        let session = matrices_session(&folder, None, None, 30, 50).unwrap();
+        assert_eq!((session.object.as_str(), session.session), ("box2", 4));
+        let c = &session.contacts[0];
+        assert_eq!((c.location, c.matrix.samples(), c.wrist_yaw_rad), (7, 2, 0.5));
+        assert_eq!(c.stamps_nanos, [0, 20_000_000]);
+        std::fs::write(folder.join("loc-08.csv"), "1,2,3,4,5\nx,2,3,4,5\n").unwrap();
+        let err = matrices_session(&folder, None, None, 30, 50).unwrap_err().to_string();
+        assert!(err.contains("loc-08.csv:2: 'x,2,3,4,5' is not five numbers"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
