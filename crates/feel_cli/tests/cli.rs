@@ -2035,6 +2035,17 @@ fn the_gripper_records_trains_replays_explores_and_views() {
     let output =
         run(feel().arg("convert").arg(set.join("box1")).args(["--to", "parquet", "--out"]).arg(&tables));
     assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    // Its contacts table imports back as the gripper's channels, value for value.
+    let back = root.join("back");
+    let output =
+        run(feel().args(["import", "contacts"]).arg(tables.join("contacts.parquet")).arg("--out").arg(&back));
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    let imported = Recording::open(&back.join("box1/session-01.mcap")).unwrap();
+    assert_eq!(imported.meta.channels.names(), ["width", "yaw"]);
+    assert_eq!(imported.contacts.len(), recording.contacts.len());
+    for (a, b) in imported.contacts.iter().zip(&recording.contacts) {
+        assert_eq!(a.matrix, b.matrix, "contact {}", a.contact_index);
+    }
     if cfg!(feature = "view") {
         let rrd = root.join("gripper.rrd");
         let output =

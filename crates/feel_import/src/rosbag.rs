@@ -732,6 +732,7 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             location_step_deg: options.step_deg,
             rate_hz,
             extra,
+            channel_names: Vec::new(),
             contacts,
         },
         kept: KeptBag { channels: kept_channels, messages, markers, columns: columns.clone() },

@@ -8,7 +8,12 @@ use feel_log::{
     Channels, Contact, Header, HoldRows, KeptChannel, KeptMarker, KeptMessage, Matrix, Recording,
     SessionMeta, SessionWriter, Time, WriterOptions, valid_label,
 };
-use feel_rig::{Bh8State, ContactRun, FINGERS, FingerStop, Hand, Protocol, RigSample, TableState};
+use std::sync::Arc;
+
+use feel_rig::{
+    Bh8State, ContactRun, CustomHand, FINGERS, FingerStop, Hand, HandColumn, HandState, Protocol, RigSample,
+    TableState,
+};
 
 use crate::ImportError;
 
@@ -69,6 +74,9 @@ pub struct ImportedSession {
     pub rate_hz: u32,
     /// Further metadata, keys starting `import.`.
     pub extra: BTreeMap<String, String>,
+    /// The matrices' channels, for [`write_session`]; empty: the BH8's five
+    /// (f1, f2, f3, spread, yaw).
+    pub channel_names: Vec<String>,
     /// The contacts, in order.
     pub contacts: Vec<ImportedContact>,
 }
@@ -146,17 +154,19 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
     let source = imported.source.as_str();
     let invalid = |reason: String| ImportError::Invalid { source_name: source.to_owned(), reason };
     check_label(&imported.object, source)?;
-    let meta = session_meta(imported, Channels::default(), HoldRows::Every)?;
+    let hand = written_hand(imported)?;
+    let meta = session_meta(imported, Channels::of_hand(&hand), HoldRows::Every)?;
     let samples_per_contact = meta.protocol.samples_per_contact;
+    let yaw = hand.columns().iter().position(|c| c.joint.is_none());
     let mut runs = Vec::with_capacity(imported.contacts.len());
     let mut last_stamp: Option<u64> = None;
     for c in &imported.contacts {
-        if c.matrix.channels() != feel_log::CHANNEL_NAMES.len() {
+        if c.matrix.channels() != hand.columns().len() {
             return Err(invalid(format!(
-                "contact {} has {} channels: this import writes the BH8's five ({}); another hand's joints come in with `feel import rosbag` or `feel import yarp` and --channels",
+                "contact {} has {} channels, the session {}",
                 c.index,
                 c.matrix.channels(),
-                feel_log::CHANNEL_NAMES.join(", ")
+                hand.columns().len()
             )));
         }
         if c.matrix.samples() != samples_per_contact || c.stamps_nanos.len() != c.matrix.samples() {
@@ -191,14 +201,30 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
             .zip(&c.stamps_nanos)
             .map(|(row, &stamp_nanos)| RigSample {
                 stamp_nanos,
-                hand: Bh8State {
-                    spread_rad: [row[3], f64::NAN],
-                    inner_rad: [row[0], row[1], row[2]],
-                    outer_rad: [f64::NAN; FINGERS],
-                    strain: [f64::NAN; FINGERS],
-                }
-                .into(),
-                table: TableState { x_m: f64::NAN, y_m: f64::NAN, z_m: f64::NAN, yaw_rad: row[4] },
+                hand: match hand {
+                    Hand::Custom(_) => HandState {
+                        position: row
+                            .iter()
+                            .enumerate()
+                            .filter(|(j, _)| Some(*j) != yaw)
+                            .map(|(_, v)| *v)
+                            .collect(),
+                        effort: vec![f64::NAN; row.len() - usize::from(yaw.is_some())],
+                    },
+                    _ => Bh8State {
+                        spread_rad: [row[3], f64::NAN],
+                        inner_rad: [row[0], row[1], row[2]],
+                        outer_rad: [f64::NAN; FINGERS],
+                        strain: [f64::NAN; FINGERS],
+                    }
+                    .into(),
+                },
+                table: TableState {
+                    x_m: f64::NAN,
+                    y_m: f64::NAN,
+                    z_m: f64::NAN,
+                    yaw_rad: yaw.map_or(f64::NAN, |j| row[j]),
+                },
             })
             .collect();
         runs.push((
@@ -207,8 +233,8 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
                 yaw_rad: c.wrist_yaw_rad,
                 hold: 0..samples.len(),
                 samples,
-                finger_stop: c.finger_stop.to_vec(),
-                hand: Hand::Bh8,
+                finger_stop: c.finger_stop[..hand.closing_joints().len()].to_vec(),
+                hand: hand.clone(),
             },
             c.index,
         ));
@@ -217,11 +243,42 @@ pub fn write_session(out: &Path, imported: &ImportedSession) -> Result<(), Impor
         std::fs::create_dir_all(parent).map_err(|source| ImportError::Io { path: parent.into(), source })?;
     }
     let mut writer = SessionWriter::create(out, &meta, WriterOptions::default())?;
+    writer.set_hand(hand);
     for (run, index) in &runs {
         writer.write_contact(run, *index)?;
     }
     writer.finish()?;
     verify_written(out, imported)
+}
+
+/// The hand [`write_session`] writes: the BH8 for its five channels (or
+/// none named), else one whose joints are the channels (`yaw`: the table's
+/// wrist yaw), with no tree and no units (a table does not say them).
+fn written_hand(imported: &ImportedSession) -> Result<Hand, ImportError> {
+    let names = &imported.channel_names;
+    if names.is_empty() || names.iter().map(String::as_str).eq(feel_log::CHANNEL_NAMES) {
+        return Ok(Hand::Bh8);
+    }
+    let invalid = |reason: String| ImportError::Invalid { source_name: imported.source.clone(), reason };
+    let joints: Vec<String> = names.iter().filter(|n| *n != feel_log::WRIST_NAME).cloned().collect();
+    let mut columns = Vec::with_capacity(names.len());
+    for (i, name) in names.iter().enumerate() {
+        if !feel_log::channels::valid_channel_name(name) || names[..i].contains(name) {
+            return Err(invalid(format!("channel '{name}' is not a usable name, or named twice")));
+        }
+        columns.push(HandColumn {
+            name: name.clone().into(),
+            joint: joints.iter().position(|j| j == name),
+            effort: false,
+            scale: 1.0,
+            unit: "".into(),
+        });
+    }
+    if joints.is_empty() {
+        return Err(invalid("no hand channel besides the wrist yaw".into()));
+    }
+    let closing = (0..joints.len().min(FINGERS)).collect();
+    Ok(Hand::Custom(Arc::new(CustomHand { joints, columns, closing, hold_tolerance: f64::INFINITY })))
 }
 
 /// The rate of samples stamped `stamps_nanos` (in order): one over their

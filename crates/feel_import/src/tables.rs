@@ -34,6 +34,7 @@ pub fn indexed_session(
         location_step_deg: 360.0 / locations.max(1) as f64,
         rate_hz,
         extra: BTreeMap::new(),
+        channel_names: Vec::new(),
         contacts,
     }
 }
@@ -155,7 +156,7 @@ mod contacts {
     use feel_rig::FingerStop;
     use feel_tables::ReadTable;
 
-    use super::{MATRIX_COLUMNS, indexed_session, invalid};
+    use super::{indexed_session, invalid};
     use crate::ImportError;
     use crate::session::{ImportedContact, ImportedSession, evenly_stamped};
 
@@ -170,7 +171,25 @@ mod contacts {
         let (yaw, start, end, sample) =
             (t.f64("wrist_yaw_rad")?, t.u64("start_nanos")?, t.u64("end_nanos")?, t.u32("sample")?);
         let stops = [t.str("stop_f1")?, t.str("stop_f2")?, t.str("stop_f3")?];
-        let columns: Vec<Vec<f64>> = MATRIX_COLUMNS.iter().map(|m| t.f64(m)).collect::<Result<_, _>>()?;
+        // The channels are the columns after `sample`, a name that clashes
+        // with a key column prefixed `channel_` (as convert writes them).
+        let names = t.names();
+        let after = names.iter().position(|n| n == "sample").map_or(names.len(), |i| i + 1);
+        let channel_columns: Vec<&String> = names[after..].iter().collect();
+        if channel_columns.is_empty() {
+            return Err(invalid(
+                path,
+                "no channel columns after 'sample' (f1, f2, f3, spread, yaw for the BH8)".into(),
+            ));
+        }
+        let channel_names: Vec<String> = channel_columns
+            .iter()
+            .map(|n| match n.strip_prefix("channel_") {
+                Some(key) if names[..after].iter().any(|k| k == key) => key.to_owned(),
+                _ => (*n).clone(),
+            })
+            .collect();
+        let columns: Vec<Vec<f64>> = channel_columns.iter().map(|m| t.f64(m)).collect::<Result<_, _>>()?;
         // (object, session) → contact index → rows
         let mut sessions: BTreeMap<(String, u32), BTreeMap<u32, Vec<usize>>> = BTreeMap::new();
         for row in 0..t.rows() {
@@ -206,6 +225,10 @@ mod contacts {
         }
         let mut out = Vec::with_capacity(sessions.len());
         for ((object, session), by_contact) in &sessions {
+            // A table of several hands fills the channels a session lacks with NaN: its own are the rest.
+            let rows: Vec<usize> = by_contact.values().flatten().copied().collect();
+            let kept: Vec<usize> =
+                (0..columns.len()).filter(|&m| rows.iter().any(|&r| !columns[m][r].is_nan())).collect();
             let mut contacts = Vec::new();
             for (&index, rows) in by_contact {
                 let what = format!("{object} session {session} contact {index}");
@@ -235,24 +258,29 @@ mod contacts {
                         )
                     })?;
                 }
-                let matrix: Vec<[f64; 5]> = rows
-                    .iter()
-                    .map(|&r| [columns[0][r], columns[1][r], columns[2][r], columns[3][r], columns[4][r]])
-                    .collect();
+                let mut matrix = Matrix::with_capacity(kept.len(), rows.len());
+                let mut values = Vec::with_capacity(kept.len());
+                for &r in &rows {
+                    values.clear();
+                    values.extend(kept.iter().map(|&m| columns[m][r]));
+                    matrix.push_row(&values);
+                }
                 contacts.push(ImportedContact {
                     index,
                     location: location[first] as usize,
                     wrist_yaw_rad: yaw[first],
                     stamps_nanos: evenly_stamped(start[first], period, rows.len()),
                     finger_stop,
-                    matrix: Matrix::from_rows(&matrix),
+                    matrix,
                 });
             }
             let rate = contacts
                 .first()
                 .and_then(|c| c.stamps_nanos.get(..2))
                 .map_or(50, |s| (1_000_000_000 / (s[1] - s[0]).max(1)) as u32);
-            out.push(indexed_session(object, *session, path, locations, rate, contacts));
+            let mut imported = indexed_session(object, *session, path, locations, rate, contacts);
+            imported.channel_names = kept.iter().map(|&m| channel_names[m].clone()).collect();
+            out.push(imported);
         }
         if out.is_empty() {
             return Err(invalid(path, "the table has no rows".into()));

@@ -418,6 +418,7 @@ pub fn import_yarp(
             location_step_deg: options.location_step_deg,
             rate_hz,
             extra,
+            channel_names: Vec::new(),
             contacts,
         },
         kept: KeptBag { channels: vec![channel], messages, markers, columns },

@@ -400,6 +400,11 @@ impl ReadTable {
         self.frame.column(name).is_ok()
     }
 
+    /// The columns' names, in the table's order.
+    pub fn names(&self) -> Vec<String> {
+        self.frame.get_column_names().into_iter().map(|n| n.to_string()).collect()
+    }
+
     /// The column `name`, or an error naming it and the file.
     fn find(&self, name: &str) -> Result<&Column, TableError> {
         self.frame.column(name).map_err(|_| TableError::Polars {
