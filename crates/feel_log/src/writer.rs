@@ -245,7 +245,7 @@ impl<W: Write + Seek> SessionWriter<W> {
         if let Some(object) = self.scene.take() {
             self.write_scene(sample.stamp_nanos, object.as_ref())?;
         }
-        let joints = self.hand.joints().len();
+        let joints = self.hand.joint_count();
         if sample.hand.position.len() != joints || sample.hand.effort.len() != joints {
             return Err(LogError::Channel {
                 path: self.path.clone(),

@@ -33,7 +33,8 @@ pub fn check_rig(rig: &mut dyn Rig, locations: &[usize]) -> Result<(), String> {
             last_stamp = Some(sample.stamp_nanos);
         }
         let hold = run.hold_samples();
-        let joints = rig.hand().joints().len();
+        let hand = rig.hand();
+        let joints = hand.joint_count();
         if let Some(bad) =
             run.samples.iter().find(|s| s.hand.position.len() != joints || s.hand.effort.len() != joints)
         {
@@ -41,7 +42,7 @@ pub fn check_rig(rig: &mut dyn Rig, locations: &[usize]) -> Result<(), String> {
                 "location {location}: a sample has {} positions and {} efforts, the {} has {joints} joints",
                 bad.hand.position.len(),
                 bad.hand.effort.len(),
-                rig.hand()
+                hand
             ));
         }
         if hold.len() != protocol.samples_per_contact {
@@ -56,14 +57,14 @@ pub fn check_rig(rig: &mut dyn Rig, locations: &[usize]) -> Result<(), String> {
         }
         // Holding: the table does not move, and no finger travels far (a
         // pressing finger may creep under its force controller).
-        let hand = rig.hand();
+        let closing = hand.closing_joints();
         for sample in hold {
             let table_moved = (sample.table.z_m - hold[0].table.z_m).abs() > 1e-3
                 || (sample.table.yaw_rad - hold[0].table.yaw_rad).abs() > 0.5f64.to_radians();
             if table_moved {
                 return Err(format!("location {location}: the table moved during the hold"));
             }
-            for (finger, &joint) in hand.closing_joints().iter().enumerate() {
+            for (finger, &joint) in closing.iter().enumerate() {
                 let moved = (sample.hand.position[joint] - hold[0].hand.position[joint]).abs();
                 if moved > hand.hold_tolerance() {
                     return Err(format!(

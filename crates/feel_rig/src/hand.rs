@@ -108,6 +108,15 @@ impl Hand {
         }
     }
 
+    /// How many joints the hand has (the length of [`Hand::joints`]).
+    pub fn joint_count(&self) -> usize {
+        match self {
+            Hand::Bh8 => bh8::JOINTS.len(),
+            Hand::Gripper => gripper::JOINTS.len(),
+            Hand::Custom(c) => c.joints.len(),
+        }
+    }
+
     /// The hand joint each finger closes with: one per finger (the gripper's
     /// two jaws share one drive, one "finger").
     pub fn closing_joints(&self) -> Vec<usize> {

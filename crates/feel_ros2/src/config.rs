@@ -67,6 +67,15 @@ pub struct HandConfig {
     pub open_position: f64,
 }
 
+impl HandConfig {
+    /// Which way closing runs from `open_position` toward
+    /// `travel_limit_rad`: 1 toward larger values (the BH8), −1 toward
+    /// smaller (a gripper reporting its opening).
+    pub fn closing_sign(&self) -> f64 {
+        (self.travel_limit_rad - self.open_position).signum()
+    }
+}
+
 impl Default for HandConfig {
     fn default() -> Self {
         let names = feel_log::HAND_JOINTS;

@@ -16,7 +16,8 @@ use std::time::Duration;
 
 use feel_log::cdr_read::JointStateView;
 use feel_rig::{
-    Bh8State, FINGERS, FingerStop, Hand, HandState, Rig, RigDescription, RigError, RigSample, TableState,
+    Bh8State, CustomHand, FINGERS, FingerStop, Hand, HandState, Rig, RigDescription, RigError, RigSample,
+    TableState,
 };
 
 use crate::Ros2Error;
@@ -38,6 +39,29 @@ struct HandIndexes {
 struct TableIndexes {
     names: Vec<String>,
     joints: [usize; 4],
+}
+
+/// A joint state has a position for every joint it names.
+fn check_positions(state: &JointStateView<'_>, joints: usize, topic: &str) -> Result<(), RigError> {
+    if state.position.len() == joints {
+        Ok(())
+    } else {
+        Err(RigError::Fault(format!("{topic}: {} positions for {joints} joints", state.position.len())))
+    }
+}
+
+/// Finger `f`'s effort and closing joint's position in a sample of `hand`.
+fn finger_reading(hand: &Hand, sample: &RigSample, f: usize) -> (f64, f64) {
+    match hand {
+        Hand::Custom(profile) => {
+            let j = profile.closing[f];
+            (sample.hand.effort[j], sample.hand.position[j])
+        }
+        _ => {
+            let read = Bh8State::of(&sample.hand);
+            (read.strain[f], read.inner_rad[f])
+        }
+    }
 }
 
 fn index_of(names: &[String], wanted: &str, topic: &str) -> Result<usize, RigError> {
@@ -177,45 +201,53 @@ impl Ros2Rig {
                 last % 1_000_000_000
             )));
         }
-        if let Hand::Custom(profile) = &self.hand {
-            let fresh = self.custom_indexes.as_ref().is_none_or(|(names, _)| !state.names.equals(names));
-            if fresh {
-                let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
-                let at =
-                    profile.joints.iter().map(|j| index_of(&names, j, &topic)).collect::<Result<_, _>>()?;
-                self.custom_indexes = Some((names, at));
-            }
-            let Some((names, at)) = &self.custom_indexes else {
-                return Err(RigError::Fault(format!("{topic}: no joints")));
-            };
-            if state.position.len() != names.len() {
-                return Err(RigError::Fault(format!(
-                    "{topic}: {} positions for {} joints",
-                    state.position.len(),
-                    names.len()
-                )));
-            }
-            // A driver that reports no efforts: NaN, not measured.
-            let efforts = state.effort.len() == names.len();
-            let hand = HandState {
-                position: at.iter().map(|&i| state.position.get(i)).collect(),
-                effort: at.iter().map(|&i| if efforts { state.effort.get(i) } else { f64::NAN }).collect(),
-            };
-            let table = self.latest_table.ok_or_else(|| {
-                RigError::Fault(format!("{topic} arrived before any {}", self.config.table.state_topic))
-            })?;
-            self.last_stamp = Some(stamp);
-            return Ok(RigSample { stamp_nanos: stamp, hand, table });
+        let hand = match self.hand.clone() {
+            Hand::Custom(profile) => self.custom_state(&state, &profile, &topic)?,
+            _ => self.bh8_state(&state, &topic)?,
+        };
+        let table = self.latest_table.ok_or_else(|| {
+            RigError::Fault(format!("{topic} arrived before any {}", self.config.table.state_topic))
+        })?;
+        self.last_stamp = Some(stamp);
+        Ok(RigSample { stamp_nanos: stamp, hand, table })
+    }
+
+    /// Another hand's readings: its profile's joints, by name.
+    fn custom_state(
+        &mut self,
+        state: &JointStateView<'_>,
+        profile: &CustomHand,
+        topic: &str,
+    ) -> Result<HandState, RigError> {
+        let fresh = self.custom_indexes.as_ref().is_none_or(|(names, _)| !state.names.equals(names));
+        if fresh {
+            let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
+            let at = profile.joints.iter().map(|j| index_of(&names, j, topic)).collect::<Result<_, _>>()?;
+            self.custom_indexes = Some((names, at));
         }
+        let Some((names, at)) = &self.custom_indexes else {
+            return Err(RigError::Fault(format!("{topic}: no joints")));
+        };
+        check_positions(state, names.len(), topic)?;
+        // A driver that reports no efforts: NaN, not measured.
+        let efforts = state.effort.len() == names.len();
+        Ok(HandState {
+            position: at.iter().map(|&i| state.position.get(i)).collect(),
+            effort: at.iter().map(|&i| if efforts { state.effort.get(i) } else { f64::NAN }).collect(),
+        })
+    }
+
+    /// The BH8's readings: the rig file's fingers, spread and outer links.
+    fn bh8_state(&mut self, state: &JointStateView<'_>, topic: &str) -> Result<HandState, RigError> {
         let fresh = self.hand_indexes.as_ref().is_none_or(|h| !state.names.equals(&h.names));
         if fresh {
             let h = &self.config.hand;
             let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
             let mut fingers = [0; FINGERS];
             for (slot, joint) in fingers.iter_mut().zip(&h.fingers) {
-                *slot = index_of(&names, joint, &topic)?;
+                *slot = index_of(&names, joint, topic)?;
             }
-            let spread = index_of(&names, &h.spread, &topic)?;
+            let spread = index_of(&names, &h.spread, topic)?;
             let spread_2 = h.spread_2.as_ref().and_then(|j| names.iter().position(|n| n == j));
             let outer = match &h.outer {
                 Some(joints) => {
@@ -228,28 +260,17 @@ impl Ros2Rig {
             self.hand_indexes = Some(HandIndexes { names, fingers, spread, spread_2, outer });
         }
         let Some(h) = &self.hand_indexes else { return Err(RigError::Fault(format!("{topic}: no joints"))) };
-        if state.position.len() != h.names.len() {
-            return Err(RigError::Fault(format!(
-                "{topic}: {} positions for {} joints",
-                state.position.len(),
-                h.names.len()
-            )));
-        }
+        check_positions(state, h.names.len(), topic)?;
         let position = |i: usize| state.position.get(i);
         let effort =
             |i: usize| if state.effort.len() == h.names.len() { state.effort.get(i) } else { f64::NAN };
-        let hand = Bh8State {
+        Ok(Bh8State {
             spread_rad: [position(h.spread), h.spread_2.map_or(f64::NAN, position)],
             inner_rad: h.fingers.map(position),
             outer_rad: h.outer.map_or([f64::NAN; FINGERS], |o| o.map(position)),
             strain: h.fingers.map(effort),
         }
-        .into();
-        let table = self.latest_table.ok_or_else(|| {
-            RigError::Fault(format!("{topic} arrived before any {}", self.config.table.state_topic))
-        })?;
-        self.last_stamp = Some(stamp);
-        Ok(RigSample { stamp_nanos: stamp, hand, table })
+        .into())
     }
 
     /// Sends the commands and returns the next hand joint state.
@@ -279,20 +300,6 @@ impl Ros2Rig {
                     self.hand_state.topic(),
                     timeout.as_secs_f64()
                 )));
-            }
-        }
-    }
-
-    /// Finger `f`'s effort and closing joint's position in a sample.
-    fn finger_reading(&self, sample: &RigSample, f: usize) -> (f64, f64) {
-        match &self.hand {
-            Hand::Custom(profile) => {
-                let j = profile.closing[f];
-                (sample.hand.effort[j], sample.hand.position[j])
-            }
-            _ => {
-                let read = Bh8State::of(&sample.hand);
-                (read.strain[f], read.inner_rad[f])
             }
         }
     }
@@ -363,8 +370,7 @@ impl Rig for Ros2Rig {
         let limit = self.samples_for(self.config.timeouts.close_s);
         let mut stops: Vec<Option<FingerStop>> = vec![None; fingers];
         let mut out = Vec::new();
-        // Closing runs from the open command toward the travel limit.
-        let toward = (h.travel_limit_rad - h.open_position).signum();
+        let toward = h.closing_sign();
         let step = toward * h.close_step_rad;
         for _ in 0..limit {
             for f in 0..fingers {
@@ -383,7 +389,7 @@ impl Rig for Ros2Rig {
                     continue;
                 }
                 // A stopped finger keeps its last command: it presses no further.
-                let (effort, position) = self.finger_reading(&sample, f);
+                let (effort, position) = finger_reading(&self.hand, &sample, f);
                 if effort > h.force_threshold {
                     *stop = Some(FingerStop::ForceThreshold);
                 } else if toward * (position - h.travel_limit_rad) >= -0.25 * h.close_step_rad {
@@ -409,19 +415,14 @@ impl Rig for Ros2Rig {
     fn release(&mut self) -> Result<Vec<RigSample>, RigError> {
         let t = self.config.table.clone();
         let h = self.config.hand.clone();
-        let toward = (h.travel_limit_rad - h.open_position).signum();
+        let toward = h.closing_sign();
         let limit = self.samples_for(self.config.timeouts.move_s);
         let mut out = Vec::new();
         self.fingers_rad.fill(h.open_position);
-        let fingers = h.fingers.len();
-        let closing = self.hand.closing_joints();
-        let custom = matches!(self.hand, Hand::Custom(_));
+        let hand = self.hand.clone();
         self.step_until(limit, "opening the fingers", &mut out, |s| {
-            (0..fingers).all(|f| {
-                let position =
-                    if custom { s.hand.position[closing[f]] } else { Bh8State::of(&s.hand).inner_rad[f] };
-                toward * (position - h.open_position) < h.open_below_rad
-            })
+            (0..h.fingers.len())
+                .all(|f| toward * (finger_reading(&hand, s, f).1 - h.open_position) < h.open_below_rad)
         })?;
         self.table[2] = t.home_z_m;
         self.step_until(limit, "lifting the hand home", &mut out, |s| {
