@@ -35,6 +35,61 @@ fn python_env(root: &Path) -> Result<PathBuf, String> {
     Ok(python)
 }
 
+/// Where the real ROS 2 peer's build scripts are: `FEEL_ROS2_PEER_SOURCE`,
+/// else a `shared/ros2-peer` folder beside the checkout.
+fn ros2_peer_source(root: &Path) -> Option<PathBuf> {
+    if let Some(dir) = std::env::var_os("FEEL_ROS2_PEER_SOURCE") {
+        return Some(PathBuf::from(dir));
+    }
+    let beside = root.parent()?.join("shared/ros2-peer");
+    beside.join("build.sh").exists().then_some(beside)
+}
+
+/// ROS 2 itself against feel: real rclpy nodes over rmw_zenoh_cpp, current
+/// and legacy wire formats, every ROS 2 process inside the peer's private
+/// network namespace (only loopback). The peer is built once into
+/// `FEEL_ROS2_PEER` (default: beside the cargo target). Required where
+/// `FEEL_REQUIRE_ROS2` is set (CI); skipped, saying so, where no peer is.
+fn real_ros2(root: &Path, feel: &Path, python: &Path, scratch: &Path) -> Result<(), String> {
+    let Some(source) = ros2_peer_source(root) else {
+        if std::env::var_os("FEEL_REQUIRE_ROS2").is_some() {
+            return Err("real ROS 2: no ROS 2 peer (set FEEL_ROS2_PEER_SOURCE to its folder)".into());
+        }
+        eprintln!("ci: real ROS 2: skipped, no ROS 2 peer here (FEEL_ROS2_PEER_SOURCE names its folder)");
+        return Ok(());
+    };
+    let peer =
+        std::env::var_os("FEEL_ROS2_PEER").map_or_else(|| target_dir(root).join("ros2-peer"), PathBuf::from);
+    step(
+        "real ROS 2: build the peer (rclpy, rcl and Fast DDS wheels; rmw_zenoh_cpp current and legacy)",
+        Command::new(source.join("build.sh")).env("PEER", &peer),
+    )?;
+    if scratch.exists() {
+        std::fs::remove_dir_all(scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
+    }
+    let check = root.join("tests/ros2/check_rclpy.py");
+    for (variant, env) in [("current", "env-zenoh.sh"), ("legacy", "env-zenoh-legacy.sh")] {
+        let line = format!(
+            ". '{}'; python '{}' live '{}' {variant} '{}'",
+            peer.join(env).display(),
+            check.display(),
+            feel.display(),
+            scratch.display()
+        );
+        step(
+            &format!(
+                "real ROS 2 ({variant} rmw_zenoh_cpp): rclpy beside feel rig serve, an rclpy driver for feel \
+                 record, train, explore and replay --verify"
+            ),
+            Command::new(source.join("netns.sh")).arg(line),
+        )?;
+    }
+    step(
+        "real ROS 2: mcap-ros2-support on the recordings (the driver's stamps, 30 contacts), the figures",
+        Command::new(python).arg(&check).arg("files").arg(feel).arg(scratch),
+    )
+}
+
 fn has_nextest() -> bool {
     Command::new(cargo()).args(["nextest", "--version"]).output().is_ok_and(|o| o.status.success())
 }
@@ -145,6 +200,7 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(root.join("recordings/box1/session-07.mcap"))
             .arg(scratch.join("ros2")),
     )?;
+    real_ros2(root, &feel, &python, &scratch.join("rclpy"))?;
     // Live sessions (with /feel/decision) through the same third-party readers.
     let live = scratch.join("live");
     step(

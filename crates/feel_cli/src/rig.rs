@@ -61,6 +61,7 @@ impl ZenohArgs {
             },
             router: self.zenoh_router,
             domain_id: config.zenoh.domain_id.unwrap_or(defaults.domain_id),
+            attachment: config.zenoh.attachment.unwrap_or(defaults.attachment),
         };
         for endpoint in zenoh.connect.iter().chain(&zenoh.listen) {
             if !endpoint.contains('/') {

@@ -169,6 +169,9 @@ pub struct ZenohConfig {
     pub listen: Option<Vec<String>>,
     /// ROS domain id.
     pub domain_id: Option<u32>,
+    /// The attachment layout feel writes: `auto` (follow the graph),
+    /// `keyed` (rmw_zenoh 0.2.0–0.2.3) or `compact` (0.2.4 and later).
+    pub attachment: Option<crate::node::AttachmentChoice>,
 }
 
 /// The exploration protocol the rig runs (the paper's 30 locations 12°

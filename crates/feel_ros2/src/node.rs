@@ -9,7 +9,12 @@
 //! - each sample's attachment: sequence number (i64), source timestamp (i64,
 //!   ns since the Unix epoch), publisher GID (16 bytes), as Zenoh's
 //!   serializer writes them (little-endian integers; the GID's length as a
-//!   LEB128 varint before its bytes);
+//!   LEB128 varint before its bytes), in one of two [`Layout`]s: rmw_zenoh
+//!   0.2.0–0.2.3 (Jazzy's first releases) put a string key before each field,
+//!   later releases do not, and each aborts on the other's (see
+//!   [`AttachmentChoice`]);
+//! - the publisher GID: the XXH3-128 hash of the publisher's liveliness
+//!   token, as the graph reports it;
 //! - the ROS graph from liveliness tokens
 //!   `@ros2_lv/<domain>/<zid>/<node id>/<entity id>/<NN|MP|MS>/<enclave>/<namespace>/<node>[/<topic>/<type>/<hash>/<qos>]`,
 //!   every `/` inside a component written `%`, `%` for an empty one.
@@ -17,15 +22,18 @@
 //! Subscriptions match any type hash, so publishers that do not compute one
 //! (`TypeHashNotSupported`) are heard too.
 
-use std::sync::atomic::{AtomicI64, Ordering};
+use std::collections::{BTreeSet, HashMap};
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use serde::Deserialize;
 use zenoh::Wait;
 use zenoh::bytes::ZBytes;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::qos::CongestionControl;
-use zenoh::sample::Sample;
+use zenoh::sample::{Sample, SampleKind};
 
 use crate::Ros2Error;
 
@@ -60,6 +68,157 @@ impl RosType {
     }
 }
 
+/// How a sample's attachment is laid out on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Layout {
+    /// A string key before each field (`"sequence_number"`, `"source_timestamp"`,
+    /// `"source_gid"`): rmw_zenoh 0.2.0–0.2.3, Jazzy's first releases.
+    Keyed,
+    /// The three fields alone: rmw_zenoh 0.2.4 and later (Jazzy's later
+    /// releases, Kilted, Rolling).
+    Compact,
+}
+
+impl Layout {
+    /// The rig file's word for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Keyed => "keyed",
+            Layout::Compact => "compact",
+        }
+    }
+}
+
+/// Which attachment layout feel writes (`zenoh.attachment` in the rig file).
+/// An rmw_zenoh node aborts on a message whose attachment has the other
+/// layout, so feel must write what the subscribers of each topic read; it
+/// reads both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AttachmentChoice {
+    /// Follow the graph: each message takes the layout of its topic's
+    /// subscribers, else of any node on the graph, else compact. A ROS 2
+    /// node shows its layout in its `/rosout` and `/parameter_events`
+    /// tokens (each rmw_zenoh release leaves its own default durability
+    /// unwritten, and their defaults differ) and in the attachments it
+    /// sends. Subscribers of both layouts on one topic is an error.
+    #[default]
+    Auto,
+    /// Always keyed (rmw_zenoh 0.2.0–0.2.3).
+    Keyed,
+    /// Always compact (rmw_zenoh 0.2.4 and later).
+    Compact,
+}
+
+const SEQUENCE_KEY: &str = "sequence_number";
+const TIMESTAMP_KEY: &str = "source_timestamp";
+const GID_KEY: &str = "source_gid";
+
+/// A sample's attachment: what rmw_zenoh sends beside each message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Attachment {
+    /// The publisher's sequence number, from 1.
+    pub sequence: i64,
+    /// When it was published, ns since the Unix epoch.
+    pub source_timestamp_ns: i64,
+    /// The publisher's GID.
+    pub gid: [u8; 16],
+}
+
+impl Attachment {
+    /// The attachment's bytes in `layout`.
+    pub fn encode(&self, layout: Layout) -> Vec<u8> {
+        let mut out = Vec::with_capacity(80);
+        let key = |out: &mut Vec<u8>, key: &str| {
+            if layout == Layout::Keyed {
+                out.push(key.len() as u8);
+                out.extend_from_slice(key.as_bytes());
+            }
+        };
+        key(&mut out, SEQUENCE_KEY);
+        out.extend_from_slice(&self.sequence.to_le_bytes());
+        key(&mut out, TIMESTAMP_KEY);
+        out.extend_from_slice(&self.source_timestamp_ns.to_le_bytes());
+        key(&mut out, GID_KEY);
+        out.push(16);
+        out.extend_from_slice(&self.gid);
+        out
+    }
+
+    /// Reads an attachment of either layout.
+    pub fn decode(bytes: &[u8]) -> Result<(Attachment, Layout), String> {
+        let layout = if bytes.first() == Some(&(SEQUENCE_KEY.len() as u8))
+            && bytes.get(1..1 + SEQUENCE_KEY.len()) == Some(SEQUENCE_KEY.as_bytes())
+        {
+            Layout::Keyed
+        } else {
+            Layout::Compact
+        };
+        let mut cursor = Cursor { bytes, at: 0, layout };
+        cursor.key(SEQUENCE_KEY)?;
+        let sequence = i64::from_le_bytes(cursor.array()?);
+        cursor.key(TIMESTAMP_KEY)?;
+        let source_timestamp_ns = i64::from_le_bytes(cursor.array()?);
+        cursor.key(GID_KEY)?;
+        let [len] = cursor.array()?;
+        if len != 16 {
+            return Err(format!("a {} attachment's GID has {len} bytes, not 16", layout.name()));
+        }
+        let gid = cursor.array()?;
+        if cursor.at != bytes.len() {
+            return Err(format!(
+                "a {} attachment has {} bytes after its GID",
+                layout.name(),
+                bytes.len() - cursor.at
+            ));
+        }
+        Ok((Attachment { sequence, source_timestamp_ns, gid }, layout))
+    }
+}
+
+/// Reads an attachment's fields in turn.
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    at: usize,
+    layout: Layout,
+}
+
+impl Cursor<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], String> {
+        let part = self.bytes.get(self.at..self.at + n).ok_or_else(|| {
+            format!(
+                "a {} attachment of {} bytes ends at byte {}",
+                self.layout.name(),
+                self.bytes.len(),
+                self.at
+            )
+        })?;
+        self.at += n;
+        Ok(part)
+    }
+
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let part = self.take(N)?;
+        let mut out = [0u8; N];
+        out.copy_from_slice(part);
+        Ok(out)
+    }
+
+    /// A keyed attachment's key before a field: `key`, or an error.
+    fn key(&mut self, key: &str) -> Result<(), String> {
+        if self.layout == Layout::Compact {
+            return Ok(());
+        }
+        let [len] = self.array()?;
+        let name = self.take(usize::from(len))?;
+        if name == key.as_bytes() {
+            Ok(())
+        } else {
+            Err(format!("a keyed attachment has '{}' where '{key}' belongs", String::from_utf8_lossy(name)))
+        }
+    }
+}
+
 /// Where the node's Zenoh session connects and listens.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ZenohOptions {
@@ -71,6 +230,8 @@ pub struct ZenohOptions {
     pub router: bool,
     /// ROS domain id.
     pub domain_id: u32,
+    /// The attachment layout to write.
+    pub attachment: AttachmentChoice,
 }
 
 impl Default for ZenohOptions {
@@ -80,6 +241,7 @@ impl Default for ZenohOptions {
             listen: Vec::new(),
             router: false,
             domain_id: 0,
+            attachment: AttachmentChoice::Auto,
         }
     }
 }
@@ -89,8 +251,185 @@ fn mangle(text: &str) -> String {
     if text.is_empty() { "%".into() } else { text.replace('/', "%") }
 }
 
-/// rmw_zenoh's encoding of the default QoS (reliable, volatile, keep last 10).
-const DEFAULT_QOS: &str = "::,10:,:,:,,";
+/// The QoS of feel's endpoints in rmw_zenoh's encoding: reliable, volatile
+/// (2), keep last 10. Each release leaves out what equals its own defaults;
+/// the releases' defaults differ only in durability (transient local for
+/// 0.2.0–0.2.3, volatile later), so feel writes volatile, and every
+/// release reads the same QoS.
+const QOS: &str = ":2:,10:,:,:,,";
+
+/// The QoS as a release writes it: rmw_zenoh keys the endpoint by the token
+/// it would write itself, so the GID a reader's graph gives an endpoint is
+/// the hash of that form.
+fn qos_as_written(layout: Layout) -> &'static str {
+    match layout {
+        Layout::Keyed => QOS,
+        Layout::Compact => "::,10:,:,:,,",
+    }
+}
+
+/// The publisher GID rmw_zenoh gives the endpoint of a liveliness token: the
+/// XXH3-128 hash of the token's key (as the reader's release writes it), low
+/// half first.
+pub fn endpoint_gid(token: &str) -> [u8; 16] {
+    xxhash_rust::xxh3::xxh3_128(token.as_bytes()).to_le_bytes()
+}
+
+/// The parts of a liveliness token feel reads.
+#[derive(Debug, PartialEq, Eq)]
+struct Token<'a> {
+    zid: &'a str,
+    kind: &'a str,
+    node: &'a str,
+    topic: Option<&'a str>,
+    qos: Option<&'a str>,
+}
+
+impl Token<'_> {
+    fn parse(key: &str) -> Option<Token<'_>> {
+        let parts: Vec<&str> = key.split('/').collect();
+        if parts.len() < 9 || parts[0] != "@ros2_lv" {
+            return None;
+        }
+        Some(Token {
+            zid: parts[2],
+            kind: parts[5],
+            node: parts[8],
+            topic: parts.get(9).copied(),
+            qos: parts.get(12).copied(),
+        })
+    }
+
+    /// The layout this endpoint shows its process writes. Every rmw_zenoh
+    /// node publishes `/rosout` (transient local) and `/parameter_events`
+    /// (volatile), and each release leaves its own default durability
+    /// unwritten: transient local for 0.2.0–0.2.3, volatile later.
+    fn layout(&self) -> Option<Layout> {
+        if self.kind != "MP" {
+            return None;
+        }
+        let durability = self.qos?.split(':').nth(1)?;
+        match (self.topic?, durability) {
+            ("%rosout", "") | ("%parameter_events", "2") => Some(Layout::Keyed),
+            ("%rosout", "1") | ("%parameter_events", "") => Some(Layout::Compact),
+            _ => None,
+        }
+    }
+}
+
+/// What a node has learnt of the ROS graph from the liveliness tokens and
+/// the attachments it received.
+#[derive(Debug, Default)]
+struct GraphState {
+    /// The layout each Zenoh session (a ROS 2 process) showed.
+    layouts: HashMap<String, Layout>,
+    /// Live subscription tokens: key → (topic as in the token, session).
+    subscribers: HashMap<String, (String, String)>,
+    /// Publisher GIDs → their session.
+    publishers: HashMap<[u8; 16], String>,
+    /// A node name of each session, for messages.
+    nodes: HashMap<String, String>,
+}
+
+/// The graph as a node sees it, shared with its publishers and subscribers.
+#[derive(Debug)]
+struct Graph {
+    state: Mutex<GraphState>,
+    own_zid: String,
+    choice: AttachmentChoice,
+}
+
+impl Graph {
+    fn state(&self) -> MutexGuard<'_, GraphState> {
+        self.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// A liveliness token appeared or went.
+    fn observe(&self, sample: &Sample) {
+        let key = sample.key_expr().as_str();
+        let Some(token) = Token::parse(key) else { return };
+        if token.zid == self.own_zid {
+            return;
+        }
+        let mut state = self.state();
+        match sample.kind() {
+            SampleKind::Put => {
+                state.nodes.entry(token.zid.to_owned()).or_insert_with(|| token.node.replace('%', "/"));
+                if let Some(layout) = token.layout() {
+                    state.layouts.insert(token.zid.to_owned(), layout);
+                }
+                match (token.kind, token.topic) {
+                    ("MS", Some(topic)) => {
+                        state.subscribers.insert(key.to_owned(), (topic.to_owned(), token.zid.to_owned()));
+                    }
+                    ("MP", Some(_)) => {
+                        state.publishers.insert(endpoint_gid(key), token.zid.to_owned());
+                    }
+                    _ => {}
+                }
+            }
+            SampleKind::Delete => {
+                state.subscribers.remove(key);
+            }
+        }
+    }
+
+    /// A message arrived with this attachment: its publisher writes that layout.
+    fn heard(&self, attachment: Option<&ZBytes>) {
+        let Some(bytes) = attachment else { return };
+        let Ok((attachment, layout)) = Attachment::decode(&bytes.to_bytes()) else { return };
+        let mut state = self.state();
+        if let Some(zid) = state.publishers.get(&attachment.gid).cloned() {
+            state.layouts.insert(zid, layout);
+        }
+    }
+
+    /// The layout the subscribers of `topic` (as in a token) read, if any
+    /// of them showed one; an error if they read both.
+    fn subscribers_layout(&self, topic: &str) -> Result<Option<Layout>, String> {
+        let state = self.state();
+        let mut seen: HashMap<Layout, BTreeSet<String>> = HashMap::new();
+        for (t, zid) in state.subscribers.values() {
+            if let (true, Some(layout)) = (t == topic, state.layouts.get(zid)) {
+                let node = state.nodes.get(zid).cloned().unwrap_or_else(|| zid.clone());
+                seen.entry(*layout).or_default().insert(node);
+            }
+        }
+        match (seen.get(&Layout::Keyed), seen.get(&Layout::Compact)) {
+            (Some(keyed), Some(compact)) => Err(format!(
+                "the subscribers of {} run rmw_zenoh releases of both attachment layouts (keyed, \
+                 0.2.0–0.2.3: {}; compact, 0.2.4 and later: {}), and each aborts on the other's: \
+                 set zenoh.attachment in the rig file to the one to serve",
+                topic.replace('%', "/"),
+                keyed.iter().cloned().collect::<Vec<_>>().join(", "),
+                compact.iter().cloned().collect::<Vec<_>>().join(", ")
+            )),
+            (Some(_), None) => Ok(Some(Layout::Keyed)),
+            (None, Some(_)) => Ok(Some(Layout::Compact)),
+            (None, None) => Ok(None),
+        }
+    }
+
+    /// The layout to write on `topic` now.
+    fn layout_for(&self, topic: &str) -> Result<Layout, String> {
+        match self.choice {
+            AttachmentChoice::Keyed => Ok(Layout::Keyed),
+            AttachmentChoice::Compact => Ok(Layout::Compact),
+            AttachmentChoice::Auto => {
+                if let Some(layout) = self.subscribers_layout(topic)? {
+                    return Ok(layout);
+                }
+                let state = self.state();
+                let mut layouts = state.layouts.values();
+                let first = layouts.next().copied();
+                Ok(match first {
+                    Some(layout) if layouts.all(|l| *l == layout) => layout,
+                    _ => Layout::Compact,
+                })
+            }
+        }
+    }
+}
 
 /// An open node: a Zenoh session and the node's liveliness token.
 pub struct Node {
@@ -100,6 +439,7 @@ pub struct Node {
     zid: String,
     next_entity: u32,
     tokens: Vec<LivelinessToken>,
+    graph: Arc<Graph>,
 }
 
 fn zenoh_error(what: &str, e: impl std::fmt::Display) -> Ros2Error {
@@ -149,6 +489,21 @@ impl Node {
             zenoh_error(&format!("opening a zenoh session (connect {connect:?}, listen {listen:?})"), e)
         })?;
         let zid = session.zid().to_string();
+        let graph = Arc::new(Graph {
+            state: Mutex::new(GraphState::default()),
+            own_zid: zid.clone(),
+            choice: options.attachment,
+        });
+        let watcher = Arc::clone(&graph);
+        let graph_key = format!("@ros2_lv/{}/**", options.domain_id);
+        session
+            .liveliness()
+            .declare_subscriber(&graph_key)
+            .history(true)
+            .callback(move |sample| watcher.observe(&sample))
+            .background()
+            .wait()
+            .map_err(|e| zenoh_error(&format!("liveliness subscriber on {graph_key}"), e))?;
         let mut node = Node {
             session,
             name: name.to_owned(),
@@ -156,6 +511,7 @@ impl Node {
             zid,
             next_entity: 1,
             tokens: Vec::new(),
+            graph,
         };
         let token = format!("@ros2_lv/{}/{}/0/0/NN/%/%/{}", node.domain_id, node.zid, mangle(name));
         node.announce(&token)?;
@@ -177,11 +533,12 @@ impl Node {
         format!("{}/{}/{}/{hash}", self.domain_id, topic.trim_matches('/'), ty.dds_name())
     }
 
-    fn endpoint(&mut self, kind: &str, topic: &str, ty: &RosType) -> Result<u32, Ros2Error> {
+    /// Announces an endpoint; its token's key.
+    fn endpoint(&mut self, kind: &str, topic: &str, ty: &RosType) -> Result<String, Ros2Error> {
         let id = self.next_entity;
         self.next_entity += 1;
         let token = format!(
-            "@ros2_lv/{}/{}/0/{id}/{kind}/%/%/{}/{}/{}/{}/{DEFAULT_QOS}",
+            "@ros2_lv/{}/{}/0/{id}/{kind}/%/%/{}/{}/{}/{}/{QOS}",
             self.domain_id,
             self.zid,
             mangle(&self.name),
@@ -190,12 +547,12 @@ impl Node {
             ty.hash
         );
         self.announce(&token)?;
-        Ok(id)
+        Ok(token)
     }
 
     /// A publisher of `ty` on `topic`.
     pub fn publisher(&mut self, topic: &str, ty: &RosType) -> Result<Publisher, Ros2Error> {
-        let id = self.endpoint("MP", topic, ty)?;
+        let token = self.endpoint("MP", topic, ty)?;
         let key = self.data_key(topic, ty, ty.hash);
         let publisher = self
             .session
@@ -203,13 +560,17 @@ impl Node {
             .congestion_control(CongestionControl::Block)
             .wait()
             .map_err(|e| zenoh_error(&format!("publisher on {key}"), e))?;
-        // The GID: the session id's bytes, then the entity id.
-        let mut gid = [0u8; 16];
-        for (slot, byte) in gid.iter_mut().zip(self.zid.bytes()) {
-            *slot = byte;
-        }
-        gid[12..].copy_from_slice(&id.to_le_bytes());
-        Ok(Publisher { publisher, topic: topic.to_owned(), gid, sequence: AtomicI64::new(1) })
+        let base = token.strip_suffix(QOS).unwrap_or(&token);
+        let gid_of = |layout| endpoint_gid(&format!("{base}{}", qos_as_written(layout)));
+        Ok(Publisher {
+            publisher,
+            topic: topic.to_owned(),
+            token_topic: mangle(topic),
+            gids: [gid_of(Layout::Keyed), gid_of(Layout::Compact)],
+            sequence: AtomicI64::new(1),
+            graph: Arc::clone(&self.graph),
+            waited: AtomicBool::new(false),
+        })
     }
 
     /// A subscription to `ty` on `topic` (any type hash).
@@ -221,7 +582,7 @@ impl Node {
             .declare_subscriber(key.clone())
             .wait()
             .map_err(|e| zenoh_error(&format!("subscriber on {key}"), e))?;
-        Ok(Subscriber { subscriber, topic: topic.to_owned() })
+        Ok(Subscriber { subscriber, topic: topic.to_owned(), graph: Arc::clone(&self.graph) })
     }
 }
 
@@ -229,20 +590,49 @@ impl Node {
 pub struct Publisher {
     publisher: zenoh::pubsub::Publisher<'static>,
     topic: String,
-    gid: [u8; 16],
+    /// The topic as tokens write it.
+    token_topic: String,
+    /// The GID readers of each layout give this publisher (keyed, compact).
+    gids: [[u8; 16]; 2],
     sequence: AtomicI64,
+    graph: Arc<Graph>,
+    /// Whether the first message waited for its subscribers' layout.
+    waited: AtomicBool,
 }
 
+/// How long the first message on a topic waits for a matched subscriber to
+/// show its attachment layout (its tokens may trail its subscription).
+const LAYOUT_WAIT: Duration = Duration::from_millis(500);
+
 impl Publisher {
+    /// The GID that the graph of a reader of `layout` gives this publisher,
+    /// which every message in that layout carries.
+    pub fn gid(&self, layout: Layout) -> [u8; 16] {
+        self.gids[usize::from(layout == Layout::Compact)]
+    }
+
+    /// The attachment layout the next message takes.
+    pub fn layout(&self) -> Result<Layout, Ros2Error> {
+        let graph = &self.graph;
+        if graph.choice == AttachmentChoice::Auto && !self.waited.swap(true, Ordering::Relaxed) {
+            let start = Instant::now();
+            while start.elapsed() < LAYOUT_WAIT
+                && graph.subscribers_layout(&self.token_topic).map_err(Ros2Error::Zenoh)?.is_none()
+                && self.publisher.matching_status().wait().is_ok_and(|s| s.matching())
+            {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        graph.layout_for(&self.token_topic).map_err(Ros2Error::Zenoh)
+    }
+
     /// Publishes one message.
     pub fn put(&self, cdr: Vec<u8>) -> Result<(), Ros2Error> {
+        let layout = self.layout()?;
         let sequence = self.sequence.fetch_add(1, Ordering::Relaxed);
         let now = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64);
-        let mut attachment = Vec::with_capacity(33);
-        attachment.extend_from_slice(&sequence.to_le_bytes());
-        attachment.extend_from_slice(&now.to_le_bytes());
-        attachment.push(16);
-        attachment.extend_from_slice(&self.gid);
+        let attachment =
+            Attachment { sequence, source_timestamp_ns: now, gid: self.gid(layout) }.encode(layout);
         self.publisher
             .put(cdr)
             .attachment(ZBytes::from(attachment))
@@ -274,6 +664,7 @@ impl Publisher {
 pub struct Subscriber {
     subscriber: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
     topic: String,
+    graph: Arc<Graph>,
 }
 
 impl Subscriber {
@@ -282,10 +673,16 @@ impl Subscriber {
         &self.topic
     }
 
+    /// A sample's CDR bytes; its attachment tells its publisher's layout.
+    fn open(&self, sample: &Sample) -> Vec<u8> {
+        self.graph.heard(sample.attachment());
+        sample.payload().to_bytes().into_owned()
+    }
+
     /// The next message's CDR bytes, or `None` after `timeout`.
     pub fn recv_timeout(&self, timeout: Duration) -> Result<Option<Vec<u8>>, Ros2Error> {
         match self.subscriber.recv_timeout(timeout) {
-            Ok(Some(sample)) => Ok(Some(sample.payload().to_bytes().into_owned())),
+            Ok(Some(sample)) => Ok(Some(self.open(&sample))),
             Ok(None) => Ok(None),
             Err(e) => Err(zenoh_error(&format!("receiving on {}", self.topic), e)),
         }
@@ -294,7 +691,7 @@ impl Subscriber {
     /// The next message if one is waiting.
     pub fn try_recv(&self) -> Result<Option<Vec<u8>>, Ros2Error> {
         match self.subscriber.try_recv() {
-            Ok(sample) => Ok(sample.map(|s| s.payload().to_bytes().into_owned())),
+            Ok(sample) => Ok(sample.map(|s| self.open(&s))),
             Err(e) => Err(zenoh_error(&format!("receiving on {}", self.topic), e)),
         }
     }
@@ -310,5 +707,105 @@ mod tests {
         assert_eq!(FLOAT64_MULTI_ARRAY.dds_name(), "std_msgs::msg::dds_::Float64MultiArray_");
         assert_eq!(mangle("/hand/joint_states"), "%hand%joint_states");
         assert_eq!(mangle(""), "%");
+    }
+
+    const ATTACHMENT: Attachment =
+        Attachment { sequence: 7, source_timestamp_ns: 1_700_000_000_123_456_789, gid: [0xab; 16] };
+
+    #[test]
+    fn attachments_take_either_layout_and_read_back() {
+        let compact = ATTACHMENT.encode(Layout::Compact);
+        assert_eq!(compact.len(), 8 + 8 + 1 + 16);
+        assert_eq!(&compact[..8], &7i64.to_le_bytes());
+        assert_eq!(compact[16], 16);
+        let keyed = ATTACHMENT.encode(Layout::Keyed);
+        // Zenoh's serializer: a string is its length (a varint) and its bytes.
+        let mut expected = b"\x0fsequence_number".to_vec();
+        expected.extend_from_slice(&7i64.to_le_bytes());
+        expected.extend_from_slice(b"\x10source_timestamp");
+        expected.extend_from_slice(&ATTACHMENT.source_timestamp_ns.to_le_bytes());
+        expected.extend_from_slice(b"\x0asource_gid\x10");
+        expected.extend_from_slice(&[0xab; 16]);
+        assert_eq!(keyed, expected);
+        assert_eq!(Attachment::decode(&compact), Ok((ATTACHMENT, Layout::Compact)));
+        assert_eq!(Attachment::decode(&keyed), Ok((ATTACHMENT, Layout::Keyed)));
+    }
+
+    #[test]
+    fn damaged_attachments_are_refused_with_the_reason() {
+        let compact = ATTACHMENT.encode(Layout::Compact);
+        let err = Attachment::decode(&compact[..20]).unwrap_err();
+        assert!(err.contains("compact attachment of 20 bytes ends"), "{err}");
+        let mut long = compact.clone();
+        long.push(0);
+        assert!(Attachment::decode(&long).unwrap_err().contains("1 bytes after its GID"));
+        let mut keyed = ATTACHMENT.encode(Layout::Keyed);
+        keyed[25] = b'X'; // inside "source_timestamp"
+        let err = Attachment::decode(&keyed).unwrap_err();
+        assert!(err.contains("where 'source_timestamp' belongs"), "{err}");
+        let mut short_gid = compact;
+        short_gid[16] = 8;
+        assert!(Attachment::decode(&short_gid).unwrap_err().contains("GID has 8 bytes"));
+    }
+
+    #[test]
+    fn the_gid_is_the_xxh3_128_hash_of_the_token_low_half_first() {
+        // XXH3-128 of no bytes is 0x99aa06d3014798d86001c324468d497f.
+        let gid = endpoint_gid("");
+        assert_eq!(&gid[..8], &0x6001c324468d497fu64.to_le_bytes());
+        assert_eq!(&gid[8..], &0x99aa06d3014798d8u64.to_le_bytes());
+    }
+
+    #[test]
+    fn rosout_and_parameter_events_tokens_show_the_layout() {
+        let token = |topic: &str, qos: &str| {
+            format!(
+                "@ros2_lv/0/1f2e/0/3/MP/%/%/driver/{topic}/rcl_interfaces::msg::dds_::Log_/RIHS01_0/{qos}"
+            )
+        };
+        let layout = |topic: &str, qos: &str| Token::parse(&token(topic, qos)).and_then(|t| t.layout());
+        // Current releases write transient local (1), leaving volatile out;
+        // 0.2.0–0.2.3 write volatile (2), leaving transient local out.
+        assert_eq!(layout("%rosout", ":1:,1000:,:10,:,,"), Some(Layout::Compact));
+        assert_eq!(layout("%rosout", "::,1000:,:10,:,,"), Some(Layout::Keyed));
+        assert_eq!(layout("%parameter_events", "::,1000:,:,:,,"), Some(Layout::Compact));
+        assert_eq!(layout("%parameter_events", ":2:,1000:,:,:,,"), Some(Layout::Keyed));
+        assert_eq!(layout("%hand%joint_states", ":2:,10:,:,:,,"), None);
+        let key = token("%rosout", "::,:,:,:,,");
+        let parsed = Token::parse(&key).unwrap();
+        assert_eq!((parsed.zid, parsed.kind, parsed.node), ("1f2e", "MP", "driver"));
+        assert_eq!(Token::parse("@ros2_lv/0/1f2e/0/0/NN/%/%/driver").unwrap().topic, None);
+        assert_eq!(Token::parse("0/hand/joint_states"), None);
+    }
+
+    #[test]
+    fn auto_follows_the_subscribers_and_refuses_a_mixed_topic() {
+        let graph = Graph {
+            state: Mutex::new(GraphState::default()),
+            own_zid: "self".into(),
+            choice: AttachmentChoice::Auto,
+        };
+        let topic = "%hand_controller%commands";
+        assert_eq!(graph.layout_for(topic), Ok(Layout::Compact));
+        {
+            let mut state = graph.state();
+            state.layouts.insert("a".into(), Layout::Keyed);
+            state.nodes.insert("a".into(), "legacy_driver".into());
+        }
+        // Nothing on the topic: the graph's only layout.
+        assert_eq!(graph.layout_for(topic), Ok(Layout::Keyed));
+        {
+            let mut state = graph.state();
+            state.layouts.insert("b".into(), Layout::Compact);
+            state.nodes.insert("b".into(), "driver".into());
+        }
+        assert_eq!(graph.layout_for(topic), Ok(Layout::Compact));
+        graph.state().subscribers.insert("k1".into(), (topic.into(), "a".into()));
+        assert_eq!(graph.layout_for(topic), Ok(Layout::Keyed));
+        graph.state().subscribers.insert("k2".into(), (topic.into(), "b".into()));
+        let err = graph.layout_for(topic).unwrap_err();
+        assert!(err.contains("/hand_controller/commands") && err.contains("legacy_driver"), "{err}");
+        let chosen = Graph { choice: AttachmentChoice::Compact, ..graph };
+        assert_eq!(chosen.layout_for(topic), Ok(Layout::Compact));
     }
 }

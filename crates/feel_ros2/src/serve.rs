@@ -202,7 +202,7 @@ pub fn serve(
     };
     let mut summary = ServeSummary { samples: 0, commands: 0 };
     let period = Duration::from_secs_f64(1.0 / f64::from(rig.rate_hz()));
-    let started = Instant::now();
+    let mut started = Instant::now();
     let done = |summary: &ServeSummary| {
         stop.load(Ordering::Relaxed) || max_samples.is_some_and(|m| summary.samples >= m)
     };
@@ -256,6 +256,8 @@ pub fn serve(
             // The commander's subscriptions must be known before its first state goes out.
             hand_pub.wait_for_subscriber(Duration::from_secs(5))?;
             table_pub.wait_for_subscriber(Duration::from_secs(5))?;
+            // Real time starts with the first state, not before the wait.
+            started = Instant::now();
         }
         let sample = rig.drive(&command)?;
         publish(&hand_pub, &table_pub, &names, &served, &sample)?;

@@ -1,0 +1,282 @@
+"""feel's ROS 2 rig against ROS 2 itself: real rclpy nodes over rmw_zenoh_cpp.
+
+Two modes:
+
+  check_rclpy.py live FEEL VARIANT SCRATCH
+      Runs inside a private network namespace (only loopback) with a ROS 2 environment sourced
+      (rclpy, rmw_zenoh_cpp; $RMW_ZENOHD the router). VARIANT names the rmw_zenoh wire format
+      of that environment: `current` (0.2.4 and later) or `legacy` (0.2.0-0.2.3, keyed
+      attachments). It starts the router and checks:
+      (a) an rclpy subscriber receives and decodes `feel rig serve`'s joint states at their rate;
+      (c) the graph shows feel's node, topics, types, type hashes, QoS and durability;
+      (d) the GID each message carries is its publisher's endpoint GID in the graph;
+          and the served table follows the rclpy node's commands;
+      (b) `feel record --rig ros2` records 30 contacts against an rclpy lock-step driver
+          (tests/ros2/driver.py), four sessions of two objects; `feel train` on them; `feel
+          explore --rig ros2` a live episode that `feel replay --verify` re-derives;
+      (e) with the legacy build: no rclpy process aborts beside feel (each must exit 0), and
+          feel talks to the legacy driver;
+      and a served session: `feel record --rig ros2` against `feel rig serve` through the router.
+      Leaves the recordings and the drivers' logs in SCRATCH.
+
+  check_rclpy.py files FEEL SCRATCH...
+      Outside the namespace, with the third-party readers: mcap-ros2-support decodes each
+      recording; its hand joint states carry exactly the stamps the driver published; 30
+      contacts each; the figures (wall times, feel's turnaround on each state: median, 99th
+      percentile).
+"""
+
+import json
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+BH8_JOINTS = ["bh_j11_joint", "bh_j21_joint", "bh_j12_joint", "bh_j22_joint", "bh_j32_joint",
+              "bh_j13_joint", "bh_j23_joint", "bh_j33_joint"]
+JOINT_STATE_HASH = "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
+COMMAND_HASH = "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f"
+SESSIONS = [("disc", 1), ("disc", 2), ("lobed", 1), ("lobed", 2)]
+
+
+def fail(message):
+    print(f"check_rclpy: FAILED: {message}", file=sys.stderr, flush=True)
+    sys.exit(1)
+
+
+def wait_port(port, seconds=20):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.1)
+    fail(f"nothing listens on 127.0.0.1:{port} after {seconds} s")
+
+
+def finished(proc, what, timeout):
+    """Waits for `proc`; its output; fails if it did not exit 0 (an abort is a signal)."""
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        fail(f"{what} did not finish in {timeout} s\n{err[-3000:]}")
+    if proc.returncode != 0:
+        how = f"signal {-proc.returncode}" if proc.returncode < 0 else f"exit {proc.returncode}"
+        fail(f"{what} ended with {how}\n--- stderr ---\n{err[-3000:]}")
+    return out, err
+
+
+def python_node(*args):
+    return subprocess.Popen([sys.executable, *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def feel_run(feel, *args, timeout=600):
+    start = time.monotonic()
+    proc = subprocess.Popen([str(feel), *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    out, err = finished(proc, "feel " + " ".join(map(str, args[:2])), timeout)
+    return out, err, time.monotonic() - start
+
+
+def check_serve(feel, variant, scratch):
+    """(a), (c), (d): an rclpy probe beside the served simulator (real time, 50 Hz)."""
+    serve = subprocess.Popen([str(feel), "rig", "serve", "--object", "box1", "--realtime", "--samples", "1500"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    probe = python_node(HERE / "probe.py", 6)
+    out, _ = finished(probe, f"the rclpy probe ({variant})", 60)
+    if serve.poll() is not None:
+        fail(f"feel rig serve ended early: {serve.communicate()[1][-2000:]}")
+    serve.send_signal(signal.SIGINT)
+    try:
+        serve.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        serve.kill()
+        fail("feel rig serve did not stop on SIGINT")
+    report = json.loads(out)
+    (scratch / f"probe-{variant}.json").write_text(json.dumps(report, indent=1))
+    hand, table, graph = report["received"]["hand"], report["received"]["table"], report["graph"]
+
+    # (a) every message decoded, at the served rate.
+    if len(hand) < 100:
+        fail(f"(a) the rclpy subscriber received {len(hand)} hand joint states in 6 s")
+    for m in hand:
+        if m["names"] != BH8_JOINTS or m["positions"] != 8:
+            fail(f"(a) a hand joint state decoded as {m['names']} with {m['positions']} positions")
+    rate = (len(hand) - 1) / (hand[-1]["t"] - hand[0]["t"])
+    if not 40 <= rate <= 60:
+        fail(f"(a) hand joint states at {rate:.1f} Hz, not the served 50 Hz")
+
+    # (c) the graph.
+    if "feel_rig_serve" not in graph["nodes"]:
+        fail(f"(c) feel_rig_serve is not among the nodes {graph['nodes']}")
+    expected = {"/hand/joint_states": ("sensor_msgs/msg/JointState", JOINT_STATE_HASH, "publishers"),
+                "/table/joint_states": ("sensor_msgs/msg/JointState", JOINT_STATE_HASH, "publishers"),
+                "/hand_controller/commands": ("std_msgs/msg/Float64MultiArray", COMMAND_HASH, "subscribers"),
+                "/table_controller/commands": ("std_msgs/msg/Float64MultiArray", COMMAND_HASH, "subscribers")}
+    gids = {}
+    for topic, (msgtype, type_hash, side) in expected.items():
+        if msgtype not in graph["topics"].get(topic, []):
+            fail(f"(c) the graph has {topic} as {graph['topics'].get(topic)}, not {msgtype}")
+        mine = [e for e in graph[side][topic] if e["node"] == "feel_rig_serve"]
+        if len(mine) != 1:
+            fail(f"(c) {len(mine)} {side} of {topic} by feel_rig_serve: {graph[side][topic]}")
+        e = mine[0]
+        got = (e["type"], e["type_hash"], e["reliability"], e["durability"], e["history"], e["depth"])
+        want = (msgtype, type_hash, "RELIABLE", "VOLATILE", "KEEP_LAST", 10)
+        if got != want:
+            fail(f"(c) feel_rig_serve's {side[:-1]} of {topic} shows {got}, not {want}")
+        gids[topic] = e["gid"]
+
+    # (d) the attachment's GID is the endpoint's.
+    for name, messages in (("/hand/joint_states", hand), ("/table/joint_states", table)):
+        wrong = [m["gid"] for m in messages if m["gid"] != gids[name]]
+        if wrong:
+            fail(f"(d) {len(wrong)} of {len(messages)} messages on {name} carry the GID {wrong[0]}, "
+                 f"the graph gives feel's publisher {gids[name]}")
+
+    # The served rig follows the rclpy node's commands.
+    x, y, z, yaw = table[-1]["position"]
+    if abs(yaw - 0.3) > 0.01 or abs(z - 0.17) > 0.001:
+        fail(f"the served table ended at z {z:.4f} m, yaw {yaw:.4f} rad, not the commanded 0.17 m, 0.3 rad")
+    print(f"rclpy ({variant}) (a): {len(hand)} hand joint states decoded at {rate:.1f} Hz; (c): feel_rig_serve, "
+          f"4 topics, types, type hashes, reliable volatile keep-last 10; (d): {len(hand) + len(table)} "
+          f"messages carry their publisher's endpoint GID; the table followed the probe's commands", flush=True)
+
+
+def record_with_driver(feel, variant, scratch, obj, session, out, *feel_args):
+    log = scratch / f"driver-{variant}-{out.stem}.json"
+    driver = python_node(HERE / "driver.py", obj, session, log)
+    time.sleep(1.5)  # the driver's node in the graph
+    _, err, wall = feel_run(feel, *feel_args)
+    finished(driver, f"the rclpy driver ({variant}, {obj} {session})", 60)
+    return json.loads(log.read_text()), wall, err
+
+
+def check_driver(feel, variant, scratch):
+    """(b), (e): record, train, explore and verify against the rclpy lock-step driver."""
+    recordings = scratch / f"recordings-{variant}"
+    recordings.mkdir(parents=True, exist_ok=True)
+    walls = {}
+    for obj, session in SESSIONS:
+        out = recordings / f"{obj}-{session:02}.mcap"
+        out.unlink(missing_ok=True)
+        _, wall, _ = record_with_driver(feel, variant, scratch, obj, session, out, "record", "--rig", "ros2",
+                                        "--object", obj, "--session", session, "--out", out)
+        walls[out.name] = wall
+    model = scratch / f"model-{variant}.feel"
+    model.unlink(missing_ok=True)
+    feel_run(feel, "train", recordings, "--train-sessions", "1-2", "--out", model)
+    live = scratch / f"live-{variant}.mcap"
+    live.unlink(missing_ok=True)
+    _, wall, _ = record_with_driver(feel, variant, scratch, "lobed", 3, live, "explore", "--rig", "ros2",
+                                      "--model", model, "--object", "lobed", "--session", "3", "--policy",
+                                      "novelty", "--threshold", "0.9", "--out", live)
+    walls[live.name] = wall
+    out, _, _ = feel_run(feel, "replay", "--model", model, "--verify", live)
+    (scratch / f"walls-{variant}.json").write_text(json.dumps(walls))
+    print(f"rclpy ({variant}) (b): feel record --rig ros2 recorded {len(SESSIONS)} sessions against the rclpy driver "
+          f"({', '.join(f'{k} {v:.1f} s' for k, v in walls.items())}); trained; feel explore --rig ros2 ran a "
+          f"live episode; feel replay --verify: {out.strip().splitlines()[-1] if out.strip() else 'ok'}", flush=True)
+
+
+def check_served_session(feel, variant, scratch):
+    """A whole session of `feel record --rig ros2` against `feel rig serve`, through rmw_zenohd."""
+    serve = subprocess.Popen([str(feel), "rig", "serve", "--object", "box1", "--session", "7"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out = scratch / f"served-{variant}.mcap"
+    out.unlink(missing_ok=True)
+    _, _, wall = feel_run(feel, "record", "--rig", "ros2", "--object", "box1", "--session", "7", "--out", out)
+    serve.send_signal(signal.SIGINT)
+    try:
+        serve.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        serve.kill()
+    walls = json.loads((scratch / f"walls-{variant}.json").read_text())
+    walls[out.name] = wall
+    (scratch / f"walls-{variant}.json").write_text(json.dumps(walls))
+    print(f"rclpy ({variant}): a served session (feel record against feel rig serve through rmw_zenohd) "
+          f"took {wall:.1f} s", flush=True)
+
+
+def live(feel, variant, scratch):
+    scratch.mkdir(parents=True, exist_ok=True)
+    router = subprocess.Popen([os.environ["RMW_ZENOHD"]], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True)
+    try:
+        wait_port(7447)
+        check_serve(feel, variant, scratch)
+        check_driver(feel, variant, scratch)
+        check_served_session(feel, variant, scratch)
+    finally:
+        router.terminate()
+        router.wait(timeout=20)
+
+
+def stamps_of(path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                for _, channel, _, m in reader.iter_decoded_messages(topics=["/hand/joint_states"])]
+
+
+def feel_info(feel, path):
+    out = subprocess.run([str(feel), "info", "--json", str(path)], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)[0]
+
+
+def percentile(values, q):
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def files(feel, scratch):
+    for variant in ("current", "legacy"):
+        recordings = scratch / f"recordings-{variant}"
+        turnaround = []
+        for obj, session in SESSIONS:
+            path = recordings / f"{obj}-{session:02}.mcap"
+            log = json.loads((scratch / f"driver-{variant}-{path.stem}.json").read_text())
+            stamps = stamps_of(path)
+            if stamps != log["stamps"]:
+                fail(f"{path}: {len(stamps)} hand joint states stamped {stamps[:3]}…, the driver published "
+                     f"{len(log['stamps'])} stamped {log['stamps'][:3]}…")
+            contacts = feel_info(feel, path)["contacts"]
+            if len(contacts) != 30:
+                fail(f"{path}: {len(contacts)} contacts, not 30")
+            turnaround += log["turnaround_s"]
+        live_path = scratch / f"live-{variant}.mcap"
+        if stamps_of(live_path) != json.loads((scratch / f"driver-{variant}-{live_path.stem}.json").read_text())["stamps"]:
+            fail(f"{live_path}: the hand joint states' stamps are not the driver's")
+        walls = json.loads((scratch / f"walls-{variant}.json").read_text())
+        ms = [t * 1000 for t in turnaround]
+        print(f"rclpy ({variant}) files: mcap-ros2-support decodes {len(SESSIONS)} recordings and the live episode; "
+              f"30 contacts each; every hand joint state carries the stamp the rclpy driver published. "
+              f"feel's turnaround (driver's state to feel's next command) over {len(ms)} states: median "
+              f"{statistics.median(ms):.2f} ms, 99th percentile {percentile(ms, 0.99):.2f} ms; a 30-contact "
+              f"session against the driver {walls['disc-01.mcap']:.1f} s, against feel rig serve "
+              f"{walls[f'served-{variant}.mcap']:.1f} s", flush=True)
+
+
+def main():
+    mode = sys.argv[1] if len(sys.argv) > 1 else ""
+    if mode == "live" and len(sys.argv) == 5:
+        live(Path(sys.argv[2]), sys.argv[3], Path(sys.argv[4]))
+    elif mode == "files" and len(sys.argv) == 4:
+        files(Path(sys.argv[2]), Path(sys.argv[3]))
+    else:
+        fail(__doc__)
+
+
+if __name__ == "__main__":
+    main()
