@@ -19,7 +19,15 @@ Two modes:
       and a served session: `feel record --rig ros2` against `feel rig serve` through the router.
       Leaves the recordings and the drivers' logs in SCRATCH.
 
-  check_rclpy.py files FEEL SCRATCH...
+  check_rclpy.py rcl FEEL_RCL SCRATCH
+      Inside the namespace, with the ROS 2 wheels over Fast DDS (tests/ros2/rcl-env.sh sourced;
+      FEEL_RCL a feel built with --features rcl), after `live current` has left its recordings in
+      SCRATCH: `feel rig serve --middleware rcl` beside the rclpy probe ((a), (c), (d) as above);
+      `feel record --rig rcl` against the rclpy driver records the same 30 contacts as the Zenoh
+      rig recorded from the same session of the same driver; `feel explore --rig rcl` and `feel
+      replay --verify`.
+
+  check_rclpy.py files FEEL SCRATCH
       Outside the namespace, with the third-party readers: mcap-ros2-support decodes each
       recording; its hand joint states carry exactly the stamps the driver published; 30
       contacts each; the figures (wall times, feel's turnaround on each state: median, 99th
@@ -78,19 +86,39 @@ def python_node(*args):
                             text=True)
 
 
+def feel_env():
+    """feel's environment: over rcl against the wheels, libpython preloaded for their type support."""
+    env = dict(os.environ)
+    if env.get("FEEL_RCL_PRELOAD"):
+        env["LD_PRELOAD"] = env["FEEL_RCL_PRELOAD"]
+    return env
+
+
+def feel_popen(feel, *args):
+    return subprocess.Popen([str(feel), *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=feel_env())
+
+
 def feel_run(feel, *args, timeout=600):
     start = time.monotonic()
-    proc = subprocess.Popen([str(feel), *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    proc = feel_popen(feel, *args)
     out, err = finished(proc, "feel " + " ".join(map(str, args[:2])), timeout)
     return out, err, time.monotonic() - start
 
 
-def check_serve(feel, variant, scratch):
+def check_serve(feel, variant, scratch, *serve_args):
     """(a), (c), (d): an rclpy probe beside the served simulator (real time, 50 Hz)."""
-    serve = subprocess.Popen([str(feel), "rig", "serve", "--object", "box1", "--realtime", "--samples", "1500"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    serve = feel_popen(feel, "rig", "serve", "--object", "box1", "--realtime", "--samples", "1500", *serve_args)
+    time.sleep(1.0 if serve_args else 0.0)
     probe = python_node(HERE / "probe.py", 6)
+    # /tf through a plain Zenoh session and rosbags (the wheels have no tf2_msgs for rclpy).
+    third_party = os.environ.get("FEEL_THIRD_PARTY_PYTHON")
+    tf = None
+    if variant != "rcl" and not third_party and os.environ.get("FEEL_REQUIRE_ROS2"):
+        fail("FEEL_THIRD_PARTY_PYTHON names no Python with eclipse-zenoh and rosbags for the /tf check")
+    if variant != "rcl" and third_party:
+        tf = subprocess.Popen([third_party, str(HERE / "tf_listener.py"), "5"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
     out, _ = finished(probe, f"the rclpy probe ({variant})", 60)
     if serve.poll() is not None:
         fail(f"feel rig serve ended early: {serve.communicate()[1][-2000:]}")
@@ -102,6 +130,7 @@ def check_serve(feel, variant, scratch):
         fail("feel rig serve did not stop on SIGINT")
     report = json.loads(out)
     (scratch / f"probe-{variant}.json").write_text(json.dumps(report, indent=1))
+    tf_report = json.loads(finished(tf, "the Zenoh /tf listener", 60)[0]) if tf else None
     hand, table, graph = report["received"]["hand"], report["received"]["table"], report["graph"]
 
     # (a) every message decoded, at the served rate.
@@ -131,6 +160,9 @@ def check_serve(feel, variant, scratch):
         e = mine[0]
         got = (e["type"], e["type_hash"], e["reliability"], e["durability"], e["history"], e["depth"])
         want = (msgtype, type_hash, "RELIABLE", "VOLATILE", "KEEP_LAST", 10)
+        if variant == "rcl":
+            # DDS discovery does not announce the history or its depth.
+            got, want = got[:4], want[:4]
         if got != want:
             fail(f"(c) feel_rig_serve's {side[:-1]} of {topic} shows {got}, not {want}")
         gids[topic] = e["gid"]
@@ -142,13 +174,40 @@ def check_serve(feel, variant, scratch):
             fail(f"(d) {len(wrong)} of {len(messages)} messages on {name} carry the GID {wrong[0]}, "
                  f"the graph gives feel's publisher {gids[name]}")
 
+    # As robot_state_publisher: the description latched for a late joiner, /tf_static, /tf.
+    descriptions = report["received"]["robot_description"]
+    if len(descriptions) != 1 or "<robot" not in descriptions[0]:
+        fail(f"(robot) a late rclpy subscriber to /robot_description received {len(descriptions)} descriptions")
+    import xml.etree.ElementTree as ET
+    links = {link.get("name") for link in ET.fromstring(descriptions[0]).iter("link")}
+    served = {"/robot_description": ("std_msgs/msg/String", "TRANSIENT_LOCAL"),
+              "/tf_static": ("tf2_msgs/msg/TFMessage", "TRANSIENT_LOCAL"),
+              "/tf": ("tf2_msgs/msg/TFMessage", "VOLATILE")}
+    if variant == "rcl":
+        served = {"/robot_description": served["/robot_description"]}  # no tf2_msgs in these wheels
+    for topic, (msgtype, durability) in served.items():
+        mine = [e for e in graph["publishers"][topic] if e["node"] == "feel_rig_serve"]
+        if [(e["type"], e["durability"]) for e in mine] != [(msgtype, durability)]:
+            fail(f"(robot) feel_rig_serve's publishers of {topic}: {mine}, not one {msgtype} {durability}")
+    robot = f"a late subscriber got the latched description ({len(links)} links)"
+    if tf_report:
+        if tf_report["errors"] or tf_report["messages"] < 100:
+            fail(f"(robot) /tf: {tf_report['messages']} messages in 5 s, errors {tf_report['errors']}")
+        strangers = sorted(set(tf_report["frames"] + tf_report["parents"]) - links)
+        if strangers:
+            fail(f"(robot) /tf names frames that are not the description's links: {strangers}")
+        robot += (f"; /tf_static transient local; /tf: {tf_report['messages']} TFMessages decoded by rosbags, "
+                  f"{len(tf_report['frames'])} frames, all links of the description")
+
     # The served rig follows the rclpy node's commands.
     x, y, z, yaw = table[-1]["position"]
     if abs(yaw - 0.3) > 0.01 or abs(z - 0.17) > 0.001:
         fail(f"the served table ended at z {z:.4f} m, yaw {yaw:.4f} rad, not the commanded 0.17 m, 0.3 rad")
+    qos = "reliable volatile" if variant == "rcl" else "reliable volatile keep-last 10"
     print(f"rclpy ({variant}) (a): {len(hand)} hand joint states decoded at {rate:.1f} Hz; (c): feel_rig_serve, "
-          f"4 topics, types, type hashes, reliable volatile keep-last 10; (d): {len(hand) + len(table)} "
-          f"messages carry their publisher's endpoint GID; the table followed the probe's commands", flush=True)
+          f"4 topics, types, type hashes, {qos}; (d): {len(hand) + len(table)} "
+          f"messages carry their publisher's endpoint GID; the table followed the probe's commands; {robot}",
+          flush=True)
 
 
 def record_with_driver(feel, variant, scratch, obj, session, out, *feel_args):
@@ -158,6 +217,51 @@ def record_with_driver(feel, variant, scratch, obj, session, out, *feel_args):
     _, err, wall = feel_run(feel, *feel_args)
     finished(driver, f"the rclpy driver ({variant}, {obj} {session})", 60)
     return json.loads(log.read_text()), wall, err
+
+
+def contacts_of(feel, path):
+    """Each contact's location, finger stops, stamps and matrix, from `feel info`."""
+    keys = ("location", "finger_stop", "start_nanos", "end_nanos", "matrix")
+    out = subprocess.run([str(feel), "info", "--json", "--matrices", str(path)], capture_output=True, text=True,
+                         env=feel_env())
+    if out.returncode != 0:
+        fail(f"feel info {path}: {out.stderr}")
+    return [{k: c[k] for k in keys} for c in json.loads(out.stdout)[0]["contacts"]]
+
+
+def check_rcl(feel, scratch):
+    """The rcl rig over Fast DDS against the same rclpy driver and probe."""
+    check_serve(feel, "rcl", scratch, "--middleware", "rcl")
+    obj, session = SESSIONS[0]
+    zenoh_recording = scratch / "recordings-current" / f"{obj}-{session:02}.mcap"
+    if not zenoh_recording.exists():
+        fail(f"{zenoh_recording}: run `live current` first")
+    recordings = scratch / "recordings-rcl"
+    recordings.mkdir(parents=True, exist_ok=True)
+    out = recordings / zenoh_recording.name
+    out.unlink(missing_ok=True)
+    _, wall, _ = record_with_driver(feel, "rcl", scratch, obj, session, out, "record", "--rig", "rcl",
+                                    "--object", obj, "--session", session, "--out", out)
+    over_rcl, over_zenoh = contacts_of(feel, out), contacts_of(feel, zenoh_recording)
+    if len(over_rcl) != 30:
+        fail(f"{out}: {len(over_rcl)} contacts over rcl, not 30")
+    for i, (a, b) in enumerate(zip(over_rcl, over_zenoh)):
+        if a != b:
+            differs = [k for k in a if a[k] != b[k]]
+            fail(f"contact {i}: over rcl its {', '.join(differs)} differ from the Zenoh rig's ({zenoh_recording})")
+    live = scratch / "live-rcl.mcap"
+    live.unlink(missing_ok=True)
+    model = scratch / "model-current.feel"
+    _, live_wall, _ = record_with_driver(feel, "rcl", scratch, "lobed", 3, live, "explore", "--rig", "rcl",
+                                         "--model", model, "--object", "lobed", "--session", "3", "--policy",
+                                         "novelty", "--threshold", "0.9", "--out", live)
+    verified, _, _ = feel_run(feel, "replay", "--model", model, "--verify", live)
+    (scratch / "walls-rcl.json").write_text(json.dumps({out.name: wall, live.name: live_wall}))
+    print(f"rcl over Fast DDS: feel record --rig rcl recorded 30 contacts against the rclpy driver in {wall:.1f} s, "
+          f"equal to the Zenoh rig's from the same driver session (locations, finger stops, stamps, matrices); "
+          f"feel explore --rig rcl ran a live episode; feel replay --verify: "
+          f"{verified.strip().splitlines()[-1] if verified.strip() else 'ok'}", flush=True)
+    check_served_session(feel, "rcl", scratch)
 
 
 def check_driver(feel, variant, scratch):
@@ -188,12 +292,16 @@ def check_driver(feel, variant, scratch):
 
 
 def check_served_session(feel, variant, scratch):
-    """A whole session of `feel record --rig ros2` against `feel rig serve`, through rmw_zenohd."""
-    serve = subprocess.Popen([str(feel), "rig", "serve", "--object", "box1", "--session", "7"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    """A whole session of `feel record` against `feel rig serve`: through rmw_zenohd, or over rcl."""
+    rcl = variant == "rcl"
+    serve = feel_popen(feel, "rig", "serve", "--object", "box1", "--session", "7",
+                       *(("--middleware", "rcl") if rcl else ()))
+    if rcl:
+        time.sleep(1.5)  # DDS discovery: the served rig's node in the graph
     out = scratch / f"served-{variant}.mcap"
     out.unlink(missing_ok=True)
-    _, _, wall = feel_run(feel, "record", "--rig", "ros2", "--object", "box1", "--session", "7", "--out", out)
+    _, _, wall = feel_run(feel, "record", "--rig", "rcl" if rcl else "ros2", "--object", "box1", "--session", "7",
+                          "--out", out)
     serve.send_signal(signal.SIGINT)
     try:
         serve.communicate(timeout=20)
@@ -202,8 +310,14 @@ def check_served_session(feel, variant, scratch):
     walls = json.loads((scratch / f"walls-{variant}.json").read_text())
     walls[out.name] = wall
     (scratch / f"walls-{variant}.json").write_text(json.dumps(walls))
-    print(f"rclpy ({variant}): a served session (feel record against feel rig serve through rmw_zenohd) "
-          f"took {wall:.1f} s", flush=True)
+    same = ""
+    if rcl:
+        over_zenoh = scratch / "served-current.mcap"
+        if contacts_of(feel, out) != contacts_of(feel, over_zenoh):
+            fail(f"{out}: the served session's contacts over rcl differ from those over Zenoh ({over_zenoh})")
+        same = ", the same contacts as over Zenoh"
+    print(f"{'rcl' if rcl else 'rclpy'} ({variant}): a served session (feel record against feel rig serve "
+          f"{'over Fast DDS' if rcl else 'through rmw_zenohd'}) took {wall:.1f} s{same}", flush=True)
 
 
 def live(feel, variant, scratch):
@@ -241,6 +355,19 @@ def percentile(values, q):
 
 
 def files(feel, scratch):
+    rcl = scratch / "recordings-rcl"
+    if rcl.exists():
+        for path in sorted(rcl.glob("*.mcap")):
+            log = json.loads((scratch / f"driver-rcl-{path.stem}.json").read_text())
+            if stamps_of(path) != log["stamps"]:
+                fail(f"{path}: the hand joint states' stamps are not the rclpy driver's")
+            ms = [t * 1000 for t in log["turnaround_s"]]
+            walls = json.loads((scratch / "walls-rcl.json").read_text())
+            print(f"rcl (Fast DDS) files: mcap-ros2-support decodes {path.name}; every hand joint state carries the "
+                  f"driver's stamp. feel's turnaround over {len(ms)} states: median {statistics.median(ms):.2f} ms, "
+                  f"99th percentile {percentile(ms, 0.99):.2f} ms; the session took {walls[path.name]:.1f} s, a "
+                  f"served session {walls['served-rcl.mcap']:.1f} s",
+                  flush=True)
     for variant in ("current", "legacy"):
         recordings = scratch / f"recordings-{variant}"
         turnaround = []
@@ -272,6 +399,8 @@ def main():
     mode = sys.argv[1] if len(sys.argv) > 1 else ""
     if mode == "live" and len(sys.argv) == 5:
         live(Path(sys.argv[2]), sys.argv[3], Path(sys.argv[4]))
+    elif mode == "rcl" and len(sys.argv) == 4:
+        check_rcl(Path(sys.argv[2]), Path(sys.argv[3]))
     elif mode == "files" and len(sys.argv) == 4:
         files(Path(sys.argv[2]), Path(sys.argv[3]))
     else:

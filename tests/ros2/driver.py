@@ -6,7 +6,10 @@ in the rig file's command_joints order) with a table state and a hand state
 rig at 50 Hz. Each finger closes toward its command and stops where it meets the object; its
 effort rises past the rig file's threshold there. Where a finger meets the object depends on the
 table's yaw, the object and the session, so different objects give different contacts. Nothing
-here is random: the same commands always get the same states.
+here is random: the same commands always get the same states. feel sends the table's command
+before each hand command, on another topic; a middleware may deliver the two in either order
+(DDS does), so each step waits for the table command that goes with its hand command (up to
+TABLE_WAIT_S, then steps with the latest) and the states do not depend on delivery order.
 
 Usage: driver.py OBJECT SESSION LOG_JSON [SECONDS]
   OBJECT: disc (a finger meets it at the same angle at every yaw) or lobed (three lobes).
@@ -28,6 +31,7 @@ HAND = ["bh_j11_joint", "bh_j21_joint", "bh_j12_joint", "bh_j22_joint", "bh_j32_
 TABLE = ["table_x", "table_y", "table_z", "table_yaw"]
 STIFFNESS = 20000.0      # effort per radian past the surface
 PERIOD_NS = 20_000_000   # 50 Hz
+TABLE_WAIT_S = 0.5       # how long a hand command waits for its table command
 
 
 def surface(obj, session, finger, yaw):
@@ -78,19 +82,36 @@ def main():
         stamps.append(st["n"] * PERIOD_NS + 1)
         last_state[0] = time.perf_counter()
 
+    tables, hands = [], []  # commands received, not yet stepped on
+
     def on_table(m):
-        st["table_cmd"] = list(m.data)
+        tables.append(list(m.data))
         st["table_commands"] += 1
 
     def on_hand(m):
         if last_state[0] is not None:
             turnaround.append(time.perf_counter() - last_state[0])
+            last_state[0] = None
+        hands.append((list(m.data), time.monotonic()))
+
+    def step():
+        """Steps on the oldest hand command once its table command is in (or waited for)."""
+        while hands:
+            d, arrived = hands[0]
+            if not tables and time.monotonic() - arrived < TABLE_WAIT_S:
+                return
+            hands.pop(0)
+            if tables:
+                st["table_cmd"] = tables.pop(0)
+            on_step(d)
+
+    def on_step(d):
         st["commands"] += 1
         tc = st["table_cmd"]
         st["table"][0], st["table"][1] = tc[0], tc[1]
         st["table"][2] = approach(st["table"][2], tc[2], 0.002)
         st["table"][3] = approach(st["table"][3], tc[3], 0.05)
-        d = list(m.data)  # bh_j12, bh_j22, bh_j32, bh_j11, bh_j21
+        # d: bh_j12, bh_j22, bh_j32, bh_j11, bh_j21
         yaw = st["table"][3]
         for i in range(3):
             # Lowered onto the object, a finger stops a little past its surface.
@@ -104,7 +125,8 @@ def main():
     start = time.time()
     last_commands, idle = -1, time.time()
     while time.time() - start < limit:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        rclpy.spin_once(node, timeout_sec=0.005 if hands else 0.05)
+        step()
         if st["commands"] != last_commands:
             last_commands, idle = st["commands"], time.time()
         elif st["commands"] > 0 and time.time() - idle > 3:

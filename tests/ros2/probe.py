@@ -9,12 +9,13 @@ import sys
 import time
 
 import rclpy
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
 FEEL = "feel_rig_serve"
-TOPICS = ["/hand/joint_states", "/table/joint_states", "/hand_controller/commands", "/table_controller/commands"]
+TOPICS = ["/hand/joint_states", "/table/joint_states", "/hand_controller/commands", "/table_controller/commands",
+          "/robot_description", "/tf_static", "/tf"]
 TARGET_YAW = 0.3
 
 
@@ -36,7 +37,7 @@ def main():
     seconds = float(sys.argv[1])
     rclpy.init()
     node = rclpy.create_node("feel_probe")
-    got = {"hand": [], "table": []}
+    got = {"hand": [], "table": [], "robot_description": []}
 
     def on_hand(msg, info):
         got["hand"].append({"t": time.monotonic(), "names": list(msg.name), "positions": len(msg.position),
@@ -55,8 +56,14 @@ def main():
     while time.monotonic() < deadline and FEEL not in node.get_node_names():
         rclpy.spin_once(node, timeout_sec=0.1)
     start = time.monotonic()
+    late = None
     while time.monotonic() - start < seconds:
         rclpy.spin_once(node, timeout_sec=0.01)
+        # A late joiner to the latched robot description, as RViz is.
+        if late is None and time.monotonic() - start > seconds / 2:
+            late = node.create_subscription(
+                String, "/robot_description", lambda m: got["robot_description"].append(m.data),
+                QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         # Lower the table a little and turn it: the served rig follows.
         if time.monotonic() - start > seconds / 3:
             table_cmd.publish(Float64MultiArray(data=[0.0, 0.0, 0.17, TARGET_YAW]))

@@ -69,8 +69,10 @@ fn real_ros2(root: &Path, feel: &Path, python: &Path, scratch: &Path) -> Result<
     }
     let check = root.join("tests/ros2/check_rclpy.py");
     for (variant, env) in [("current", "env-zenoh.sh"), ("legacy", "env-zenoh-legacy.sh")] {
+        // The /tf listener decodes with the CI venv's eclipse-zenoh and rosbags.
         let line = format!(
-            ". '{}'; python '{}' live '{}' {variant} '{}'",
+            "export FEEL_THIRD_PARTY_PYTHON='{}'; . '{}'; python '{}' live '{}' {variant} '{}'",
+            python.display(),
             peer.join(env).display(),
             check.display(),
             feel.display(),
@@ -84,6 +86,37 @@ fn real_ros2(root: &Path, feel: &Path, python: &Path, scratch: &Path) -> Result<
             Command::new(source.join("netns.sh")).arg(line),
         )?;
     }
+    // The rcl rig: feel built with `--features rcl` against the peer's
+    // wheels, over Fast DDS (the wheels' middleware).
+    let rcl_env = root.join("tests/ros2/rcl-env.sh");
+    let source_env = format!(". '{}' '{}'", rcl_env.display(), peer.display());
+    // With the default features: r2r's dependencies change shared crates'
+    // features, so some build again either way; without the viewer, polars
+    // would (11 min here, against 6 with it).
+    step(
+        "real ROS 2: build feel with --features rcl (r2r) against the peer's ROS 2 wheels",
+        Command::new("bash")
+            .arg("-c")
+            .arg(format!("{source_env} && '{}' build --quiet -p feel_cli --features rcl", cargo()))
+            .current_dir(root),
+    )?;
+    let feel_rcl = target_dir(root).join("feel-rcl");
+    std::fs::copy(feel, &feel_rcl)
+        .map_err(|e| format!("{} to {}: {e}", feel.display(), feel_rcl.display()))?;
+    // Back to the build without rcl that the tests run.
+    step(
+        "rebuild feel without rcl",
+        Command::new(cargo()).args(["build", "--quiet", "-p", "feel_cli"]).current_dir(root),
+    )?;
+    step(
+        "real ROS 2 (rcl over Fast DDS): rclpy beside feel rig serve --middleware rcl, feel record and explore --rig rcl against the rclpy driver, the same contacts as over Zenoh",
+        Command::new(source.join("netns.sh")).arg(format!(
+            "{source_env}; python '{}' rcl '{}' '{}'",
+            check.display(),
+            feel_rcl.display(),
+            scratch.display()
+        )),
+    )?;
     step(
         "real ROS 2: mcap-ros2-support on the recordings (the driver's stamps, 30 contacts), the figures",
         Command::new(python).arg(&check).arg("files").arg(feel).arg(scratch),

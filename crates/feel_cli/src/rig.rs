@@ -7,6 +7,7 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use feel_rig::{Hand, OBJECT_NAMES, Protocol, Rig};
+use feel_ros2::bus::Middleware;
 use feel_ros2::config::RigConfig;
 use feel_ros2::node::ZenohOptions;
 use feel_ros2::rig::Ros2Rig;
@@ -21,6 +22,39 @@ pub enum RigKind {
     Sim,
     /// A hand and a table behind ROS 2 drivers, over rmw_zenoh (see docs/ros2.md).
     Ros2,
+    /// The same rig over rcl, in the ROS 2 environment's own middleware (Fast DDS, Cyclone DDS,
+    /// rmw_zenoh); needs a feel built with `--features rcl` (docs/ros2.md, "Over rcl").
+    Rcl,
+}
+
+impl RigKind {
+    /// A rig behind ROS 2 drivers, over either middleware.
+    pub fn is_ros2(self) -> bool {
+        matches!(self, RigKind::Ros2 | RigKind::Rcl)
+    }
+}
+
+/// The middleware `feel rig serve` serves over.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum MiddlewareKind {
+    /// rmw_zenoh's wire layout, through feel's own Zenoh stack.
+    Zenoh,
+    /// rcl, in the ROS 2 environment's middleware (a feel built with `--features rcl`).
+    Rcl,
+}
+
+/// rcl where this feel has it; a usage error naming how to build it where not.
+fn check_rcl() -> Result<()> {
+    if Middleware::Rcl.available() {
+        Ok(())
+    } else {
+        Err(UsageError(
+            "this feel was built without rcl: build it with `cargo build --release -p feel_cli --features rcl` \
+             where a ROS 2 environment is sourced (docs/ros2.md, \"Over rcl\")"
+                .into(),
+        )
+        .into())
+    }
 }
 
 /// Where a ROS 2 node's Zenoh session connects.
@@ -110,14 +144,22 @@ pub struct Rigs {
 
 impl Rigs {
     pub fn new(args: &RigArgs) -> Result<Rigs> {
-        let uses_ros2 = args.rig == RigKind::Ros2;
+        let uses_ros2 = args.rig.is_ros2();
         let zenoh = &args.zenoh;
-        let gave_ros2_options = zenoh.rig_config.is_some()
-            || !zenoh.zenoh_connect.is_empty()
-            || !zenoh.zenoh_listen.is_empty()
-            || zenoh.zenoh_router;
-        if !uses_ros2 && gave_ros2_options {
-            return Err(UsageError("--rig-config and --zenoh-* go with --rig ros2".into()).into());
+        let gave_zenoh_options =
+            !zenoh.zenoh_connect.is_empty() || !zenoh.zenoh_listen.is_empty() || zenoh.zenoh_router;
+        if !uses_ros2 && (gave_zenoh_options || zenoh.rig_config.is_some()) {
+            return Err(UsageError("--rig-config and --zenoh-* go with --rig ros2 (or rcl)".into()).into());
+        }
+        if args.rig == RigKind::Rcl {
+            if gave_zenoh_options {
+                return Err(UsageError(
+                    "--zenoh-* go with --rig ros2; over rcl the ROS 2 environment chooses the middleware"
+                        .into(),
+                )
+                .into());
+            }
+            check_rcl()?;
         }
         if uses_ros2 && !args.sim.is_empty() {
             return Err(
@@ -168,7 +210,9 @@ impl Rigs {
     pub fn hand(&self) -> Result<Hand> {
         match self.args.rig {
             RigKind::Sim => Ok(self.args.hand.clone()),
-            RigKind::Ros2 => Ok(self.args.zenoh.resolve()?.0.hand_profile().map_err(UsageError)?),
+            RigKind::Ros2 | RigKind::Rcl => {
+                Ok(self.args.zenoh.resolve()?.0.hand_profile().map_err(UsageError)?)
+            }
         }
     }
 
@@ -181,7 +225,7 @@ impl Rigs {
                 OBJECT_NAMES.join(", ")
             ))
             .into()),
-            RigKind::Ros2 if !feel_log::valid_label(object) => Err(UsageError(format!(
+            RigKind::Ros2 | RigKind::Rcl if !feel_log::valid_label(object) => Err(UsageError(format!(
                 "object label '{object}' is not 1–64 letters, digits, '_' or '-' starting with a letter or digit"
             ))
             .into()),
@@ -194,7 +238,7 @@ impl Rigs {
     pub fn protocol(&self) -> Result<Protocol> {
         match self.args.rig {
             RigKind::Sim => Ok(Protocol::default()),
-            RigKind::Ros2 => Ok(self.args.zenoh.resolve()?.0.protocol()),
+            RigKind::Ros2 | RigKind::Rcl => Ok(self.args.zenoh.resolve()?.0.protocol()),
         }
     }
 
@@ -207,13 +251,18 @@ impl Rigs {
                 }
                 _ => Box::new(SimRig::new(object, session, seed, self.sim.clone())?),
             }),
-            RigKind::Ros2 => {
+            RigKind::Ros2 | RigKind::Rcl => {
                 if self.ros2.is_none() {
                     let (config, zenoh) = self.args.zenoh.resolve()?;
-                    let endpoints = zenoh.connect.join(", ");
+                    let middleware = if self.args.rig == RigKind::Rcl {
+                        Middleware::Rcl
+                    } else {
+                        Middleware::Zenoh(zenoh)
+                    };
+                    let place = middleware.describe();
                     self.ros2 = Some(
-                        Ros2Rig::connect(config, zenoh)
-                            .with_context(|| format!("connecting to the ROS 2 rig at {endpoints}"))?,
+                        Ros2Rig::connect(config, middleware)
+                            .with_context(|| format!("connecting to the ROS 2 rig ({place})"))?,
                     );
                 }
                 match self.ros2.as_mut() {
@@ -289,6 +338,10 @@ pub struct ServeArgs {
     /// names; the rig file names them: docs/rig-ros2-gripper.toml).
     #[arg(long, value_name = "HAND", default_value = "bh8", value_parser = parse_hand)]
     hand: Hand,
+    /// The middleware to serve over: zenoh (rmw_zenoh's wire layout, feel's own stack) or rcl
+    /// (the ROS 2 environment's middleware; a feel built with --features rcl).
+    #[arg(long, value_enum, default_value = "zenoh")]
+    middleware: MiddlewareKind,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -312,6 +365,17 @@ pub fn run(command: RigCommand) -> Result<Outcome> {
         zenoh.connect.clear();
     }
     let pace = if args.realtime { Pace::Realtime { speed: args.speed } } else { Pace::LockStep };
+    let middleware = match args.middleware {
+        MiddlewareKind::Zenoh => Middleware::Zenoh(zenoh.clone()),
+        MiddlewareKind::Rcl => {
+            let z = &args.zenoh;
+            if !z.zenoh_connect.is_empty() || !z.zenoh_listen.is_empty() || z.zenoh_router {
+                return Err(UsageError("--zenoh-* go with --middleware zenoh".into()).into());
+            }
+            check_rcl()?;
+            Middleware::Rcl
+        }
+    };
     // The rig file's hand must be the served one's.
     let described = config.hand_profile().map_err(UsageError)?;
     let fits = match &described {
@@ -339,10 +403,11 @@ pub fn run(command: RigCommand) -> Result<Outcome> {
         config.table.state_topic,
         config.hand.command_topic,
         config.table.command_topic,
-        if zenoh.listen.is_empty() {
-            String::new()
-        } else {
-            format!("; listening on {}", zenoh.listen.join(", "))
+        match &middleware {
+            Middleware::Zenoh(zenoh) if !zenoh.listen.is_empty() =>
+                format!("; listening on {}", zenoh.listen.join(", ")),
+            Middleware::Rcl => format!("; {}", middleware.describe()),
+            _ => String::new(),
         }
     );
     let stop = AtomicBool::new(false);
@@ -352,11 +417,11 @@ pub fn run(command: RigCommand) -> Result<Outcome> {
         Hand::Gripper => {
             let rig =
                 GripperRig::new(object, session, seed, SimOptions::default(), GripperOptions::default())?;
-            serve(rig, &config, &zenoh, pace, args.samples, &stop, &mut log)?
+            serve(rig, &config, &middleware, pace, args.samples, &stop, &mut log)?
         }
         _ => {
             let rig = SimRig::new(object, session, seed, SimOptions::default())?;
-            serve(rig, &config, &zenoh, pace, args.samples, &stop, &mut log)?
+            serve(rig, &config, &middleware, pace, args.samples, &stop, &mut log)?
         }
     };
     out!("served {} samples, {} commands", summary.samples, summary.commands);

@@ -1248,6 +1248,31 @@ fn ros2_rig_faults_are_clear_and_keep_what_was_recorded() {
         .args(["record", "--zenoh-connect", "tcp/127.0.0.1:1", "--object", "box1", "--session", "1", "--out"])
         .arg(scratch("never.mcap")));
     assert_eq!(output.status.code(), Some(2));
+    // Over rcl the ROS 2 environment chooses the middleware: no Zenoh endpoints.
+    let output = run(feel()
+        .args(["record", "--rig", "rcl", "--zenoh-connect", "tcp/127.0.0.1:1", "--object", "box1"])
+        .args(["--session", "1", "--out"])
+        .arg(scratch("never.mcap")));
+    assert_eq!(output.status.code(), Some(2));
+    assert!(text(&output.stderr).contains("--zenoh-* go with --rig ros2"), "{}", text(&output.stderr));
+}
+
+#[test]
+fn a_feel_built_without_rcl_says_how_to_get_the_rcl_rig() {
+    if cfg!(feature = "rcl") {
+        // With rcl these would start DDS nodes: those run only inside
+        // tests/ros2's private network namespace.
+        return;
+    }
+    let out = scratch("never-rcl.mcap");
+    let record = ["record", "--rig", "rcl", "--object", "box1", "--session", "1", "--out"];
+    let serve = ["rig", "serve", "--middleware", "rcl", "--object", "box1", "--samples", "10"];
+    for output in [run(feel().args(record).arg(&out)), run(feel().args(serve))] {
+        let err = text(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{err}");
+        assert!(err.contains("built without rcl") && err.contains("--features rcl"), "{err}");
+    }
+    assert!(!out.exists());
 }
 
 #[test]

@@ -12,10 +12,13 @@
 //! assert_eq!(contact.hold_samples().len(), 50);
 //! ```
 
+pub mod bus;
 pub mod config;
 mod error;
 pub mod msgs;
 pub mod node;
+#[cfg(feature = "rcl")]
+pub mod rcl;
 pub mod rig;
 pub mod serve;
 

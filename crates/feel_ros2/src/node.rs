@@ -59,6 +59,18 @@ pub const FLOAT64_MULTI_ARRAY: RosType = RosType {
     hash: "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f",
 };
 
+/// `std_msgs/msg/String`: robot_state_publisher's `/robot_description`.
+pub const STRING: RosType = RosType {
+    name: "std_msgs/msg/String",
+    hash: "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+};
+
+/// `tf2_msgs/msg/TFMessage`: `/tf` and `/tf_static`.
+pub const TF_MESSAGE: RosType = RosType {
+    name: "tf2_msgs/msg/TFMessage",
+    hash: "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+};
+
 impl RosType {
     /// The DDS name rmw_zenoh uses in keys: `sensor_msgs::msg::dds_::JointState_`.
     pub fn dds_name(&self) -> String {
@@ -251,21 +263,31 @@ fn mangle(text: &str) -> String {
     if text.is_empty() { "%".into() } else { text.replace('/', "%") }
 }
 
-/// The QoS of feel's endpoints in rmw_zenoh's encoding: reliable, volatile
-/// (2), keep last 10. Each release leaves out what equals its own defaults;
-/// the releases' defaults differ only in durability (transient local for
-/// 0.2.0–0.2.3, volatile later), so feel writes volatile, and every
-/// release reads the same QoS.
-const QOS: &str = ":2:,10:,:,:,,";
+/// What an endpoint keeps for subscribers that join later.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    /// Nothing: a message reaches the subscribers there when it is sent.
+    Volatile,
+    /// Its last messages (as robot_state_publisher's `/robot_description`).
+    TransientLocal,
+}
 
-/// The QoS as a release writes it: rmw_zenoh keys the endpoint by the token
-/// it would write itself, so the GID a reader's graph gives an endpoint is
-/// the hash of that form.
-fn qos_as_written(layout: Layout) -> &'static str {
-    match layout {
-        Layout::Keyed => QOS,
-        Layout::Compact => "::,10:,:,:,,",
-    }
+/// An endpoint's QoS in rmw_zenoh's encoding: reliable, `durability`, keep
+/// last `depth`. Each release leaves out what equals its own defaults, and
+/// the releases' defaults differ only in durability (transient local for
+/// 0.2.0–0.2.3, volatile later): `written_by: None` writes the durability
+/// always, so that every release reads the same QoS; `Some(layout)` is the
+/// form that layout's release writes itself, whose hash its graph takes as
+/// the endpoint's GID.
+fn qos_text(durability: Durability, depth: u32, written_by: Option<Layout>) -> String {
+    let durability = match (durability, written_by) {
+        (Durability::Volatile, Some(Layout::Compact)) | (Durability::TransientLocal, Some(Layout::Keyed)) => {
+            ""
+        }
+        (Durability::Volatile, _) => "2",
+        (Durability::TransientLocal, _) => "1",
+    };
+    format!(":{durability}:,{depth}:,:,:,,")
 }
 
 /// The publisher GID rmw_zenoh gives the endpoint of a liveliness token: the
@@ -477,6 +499,8 @@ impl Node {
             ("connect/endpoints", json(&connect)),
             ("listen/endpoints", json(&listen)),
             ("scouting/multicast/enabled", "false".into()),
+            // Latched topics' advanced publishers order their cache by timestamp.
+            ("timestamping/enabled", "true".into()),
             // Retry connecting for a while: the other side may still be starting.
             ("connect/timeout_ms", "10000".into()),
             ("connect/exit_on_failure", "true".into()),
@@ -533,12 +557,19 @@ impl Node {
         format!("{}/{}/{}/{hash}", self.domain_id, topic.trim_matches('/'), ty.dds_name())
     }
 
-    /// Announces an endpoint; its token's key.
-    fn endpoint(&mut self, kind: &str, topic: &str, ty: &RosType) -> Result<String, Ros2Error> {
+    /// Announces an endpoint; its token's key without the QoS.
+    fn endpoint(
+        &mut self,
+        kind: &str,
+        topic: &str,
+        ty: &RosType,
+        durability: Durability,
+        depth: u32,
+    ) -> Result<String, Ros2Error> {
         let id = self.next_entity;
         self.next_entity += 1;
-        let token = format!(
-            "@ros2_lv/{}/{}/0/{id}/{kind}/%/%/{}/{}/{}/{}/{QOS}",
+        let base = format!(
+            "@ros2_lv/{}/{}/0/{id}/{kind}/%/%/{}/{}/{}/{}/",
             self.domain_id,
             self.zid,
             mangle(&self.name),
@@ -546,13 +577,12 @@ impl Node {
             mangle(&ty.dds_name()),
             ty.hash
         );
-        self.announce(&token)?;
-        Ok(token)
+        self.announce(&format!("{base}{}", qos_text(durability, depth, None)))?;
+        Ok(base)
     }
 
-    /// A publisher of `ty` on `topic`.
+    /// A publisher of `ty` on `topic` (volatile, keep last 10).
     pub fn publisher(&mut self, topic: &str, ty: &RosType) -> Result<Publisher, Ros2Error> {
-        let token = self.endpoint("MP", topic, ty)?;
         let key = self.data_key(topic, ty, ty.hash);
         let publisher = self
             .session
@@ -560,8 +590,38 @@ impl Node {
             .congestion_control(CongestionControl::Block)
             .wait()
             .map_err(|e| zenoh_error(&format!("publisher on {key}"), e))?;
-        let base = token.strip_suffix(QOS).unwrap_or(&token);
-        let gid_of = |layout| endpoint_gid(&format!("{base}{}", qos_as_written(layout)));
+        self.finish_publisher(topic, ty, Durability::Volatile, 10, Outgoing::Plain(publisher))
+    }
+
+    /// A publisher of `ty` on `topic` whose last message subscribers that
+    /// join later receive too (transient local, keep last 1), as
+    /// robot_state_publisher's `/robot_description` and `/tf_static`: rmw_zenoh
+    /// keeps it in a Zenoh advanced publisher's cache, which late
+    /// subscribers query.
+    pub fn latched_publisher(&mut self, topic: &str, ty: &RosType) -> Result<Publisher, Ros2Error> {
+        use zenoh_ext::{AdvancedPublisherBuilderExt, CacheConfig};
+        let key = self.data_key(topic, ty, ty.hash);
+        let publisher = self
+            .session
+            .declare_publisher(key.clone())
+            .congestion_control(CongestionControl::Block)
+            .cache(CacheConfig::default().max_samples(1))
+            .publisher_detection()
+            .wait()
+            .map_err(|e| zenoh_error(&format!("latched publisher on {key}"), e))?;
+        self.finish_publisher(topic, ty, Durability::TransientLocal, 1, Outgoing::Cached(publisher))
+    }
+
+    fn finish_publisher(
+        &mut self,
+        topic: &str,
+        ty: &RosType,
+        durability: Durability,
+        depth: u32,
+        publisher: Outgoing,
+    ) -> Result<Publisher, Ros2Error> {
+        let base = self.endpoint("MP", topic, ty, durability, depth)?;
+        let gid_of = |layout| endpoint_gid(&format!("{base}{}", qos_text(durability, depth, Some(layout))));
         Ok(Publisher {
             publisher,
             topic: topic.to_owned(),
@@ -575,7 +635,7 @@ impl Node {
 
     /// A subscription to `ty` on `topic` (any type hash).
     pub fn subscriber(&mut self, topic: &str, ty: &RosType) -> Result<Subscriber, Ros2Error> {
-        self.endpoint("MS", topic, ty)?;
+        self.endpoint("MS", topic, ty, Durability::Volatile, 10)?;
         let key = self.data_key(topic, ty, "*");
         let subscriber = self
             .session
@@ -586,9 +646,15 @@ impl Node {
     }
 }
 
+/// A Zenoh publisher, or one that keeps its last message for late subscribers.
+enum Outgoing {
+    Plain(zenoh::pubsub::Publisher<'static>),
+    Cached(zenoh_ext::AdvancedPublisher<'static>),
+}
+
 /// Publishes CDR messages with rmw_zenoh's attachment.
 pub struct Publisher {
-    publisher: zenoh::pubsub::Publisher<'static>,
+    publisher: Outgoing,
     topic: String,
     /// The topic as tokens write it.
     token_topic: String,
@@ -618,7 +684,7 @@ impl Publisher {
             let start = Instant::now();
             while start.elapsed() < LAYOUT_WAIT
                 && graph.subscribers_layout(&self.token_topic).map_err(Ros2Error::Zenoh)?.is_none()
-                && self.publisher.matching_status().wait().is_ok_and(|s| s.matching())
+                && self.matching().unwrap_or(false)
             {
                 std::thread::sleep(Duration::from_millis(5));
             }
@@ -633,23 +699,30 @@ impl Publisher {
         let now = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64);
         let attachment =
             Attachment { sequence, source_timestamp_ns: now, gid: self.gid(layout) }.encode(layout);
-        self.publisher
-            .put(cdr)
-            .attachment(ZBytes::from(attachment))
-            .wait()
-            .map_err(|e| zenoh_error(&format!("publishing on {}", self.topic), e))
+        let attachment = ZBytes::from(attachment);
+        match &self.publisher {
+            Outgoing::Plain(p) => p.put(cdr).attachment(attachment).wait(),
+            Outgoing::Cached(p) => p.put(cdr).attachment(attachment).wait(),
+        }
+        .map_err(|e| zenoh_error(&format!("publishing on {}", self.topic), e))
+    }
+
+    /// Whether some subscriber matches now.
+    fn matching(&self) -> Result<bool, Ros2Error> {
+        let status = match &self.publisher {
+            Outgoing::Plain(p) => p.matching_status().wait(),
+            Outgoing::Cached(p) => p.matching_status().wait(),
+        };
+        status
+            .map(|s| s.matching())
+            .map_err(|e| zenoh_error(&format!("matching status of {}", self.topic), e))
     }
 
     /// Waits until some subscriber matches, up to `timeout`; false if none did.
     pub fn wait_for_subscriber(&self, timeout: Duration) -> Result<bool, Ros2Error> {
         let start = Instant::now();
         loop {
-            let status = self
-                .publisher
-                .matching_status()
-                .wait()
-                .map_err(|e| zenoh_error(&format!("matching status of {}", self.topic), e))?;
-            if status.matching() {
+            if self.matching()? {
                 return Ok(true);
             }
             if start.elapsed() >= timeout {

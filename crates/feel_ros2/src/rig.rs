@@ -21,9 +21,10 @@ use feel_rig::{
 };
 
 use crate::Ros2Error;
+use crate::bus::{Bus, Inlet, Middleware, Outlet};
 use crate::config::RigConfig;
 use crate::msgs::encode_command;
-use crate::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE, Node, Publisher, Subscriber, ZenohOptions};
+use crate::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE};
 
 /// Where the rig file's joints are in a joint-state message.
 #[derive(Debug, Clone)]
@@ -76,12 +77,12 @@ fn index_of(names: &[String], wanted: &str, topic: &str) -> Result<usize, RigErr
 /// A hand and a table over ROS 2.
 pub struct Ros2Rig {
     config: RigConfig,
-    zenoh: ZenohOptions,
-    _node: Node,
-    hand_state: Subscriber,
-    table_state: Subscriber,
-    hand_command: Publisher,
-    table_command: Publisher,
+    middleware: Middleware,
+    _node: Box<dyn Bus>,
+    hand_state: Box<dyn Inlet>,
+    table_state: Box<dyn Inlet>,
+    hand_command: Box<dyn Outlet>,
+    table_command: Box<dyn Outlet>,
     hand_indexes: Option<HandIndexes>,
     /// Another hand's: the state's joint names, and where each of the
     /// profile's joints is among them.
@@ -97,10 +98,14 @@ pub struct Ros2Rig {
 }
 
 impl Ros2Rig {
-    /// Connects to the drivers. Waits (up to `timeouts.state_s`) until both
-    /// command topics have a subscriber.
-    pub fn connect(config: RigConfig, zenoh: ZenohOptions) -> Result<Ros2Rig, Ros2Error> {
-        let mut node = Node::open(&zenoh, "feel")?;
+    /// Connects to the drivers over `middleware` (a [`ZenohOptions`] for
+    /// rmw_zenoh's wire layout, or [`Middleware::Rcl`]). Waits (up to five
+    /// times `timeouts.state_s`) until both command topics have a subscriber.
+    ///
+    /// [`ZenohOptions`]: crate::node::ZenohOptions
+    pub fn connect(config: RigConfig, middleware: impl Into<Middleware>) -> Result<Ros2Rig, Ros2Error> {
+        let middleware = middleware.into();
+        let mut node = middleware.open("feel")?;
         let hand_state = node.subscriber(&config.hand.state_topic, &JOINT_STATE)?;
         let table_state = node.subscriber(&config.table.state_topic, &JOINT_STATE)?;
         let hand_command = node.publisher(&config.hand.command_topic, &FLOAT64_MULTI_ARRAY)?;
@@ -111,9 +116,9 @@ impl Ros2Rig {
         {
             if !publisher.wait_for_subscriber(wait)? {
                 return Err(Ros2Error::Zenoh(format!(
-                    "no driver subscribes to {topic} (waited {:.0} s; connected to {:?})",
+                    "no driver subscribes to {topic} (waited {:.0} s; {})",
                     wait.as_secs_f64(),
-                    zenoh.connect
+                    middleware.describe()
                 )));
             }
         }
@@ -122,7 +127,7 @@ impl Ros2Rig {
         let hand =
             config.hand_profile().map_err(|reason| Ros2Error::Zenoh(format!("the rig file: {reason}")))?;
         Ok(Ros2Rig {
-            zenoh,
+            middleware,
             _node: node,
             hand_state,
             table_state,
@@ -297,7 +302,7 @@ impl Ros2Rig {
             if started.elapsed() >= timeout {
                 return Err(RigError::Fault(format!(
                     "no joint state on {} for {:.1} s: the driver has stopped publishing",
-                    self.hand_state.topic(),
+                    self.config.hand.state_topic,
                     timeout.as_secs_f64()
                 )));
             }
@@ -331,8 +336,7 @@ impl Ros2Rig {
 impl Rig for Ros2Rig {
     fn description(&self) -> RigDescription {
         let mut params: BTreeMap<String, String> = self.config.params();
-        params.insert("zenoh.connect".into(), self.zenoh.connect.join(","));
-        params.insert("zenoh.domain_id".into(), self.zenoh.domain_id.to_string());
+        params.extend(self.middleware.params());
         RigDescription { kind: "ros2".into(), params }
     }
 

@@ -10,14 +10,16 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use feel_log::{JointState, encode, joint_states};
+use feel_log::{JointState, StringMessage, encode, joint_states, tf_message};
+use feel_rig::tree::SceneObject;
 use feel_rig::{FINGERS, Hand, Rig, RigError, RigSample};
 use feel_sim::{DriveCommand, GripperCommand, GripperRig, SimRig};
 
 use crate::Ros2Error;
+use crate::bus::{Bus, Middleware, Outlet};
 use crate::config::RigConfig;
 use crate::msgs::decode_command;
-use crate::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE, Node, Publisher, ZenohOptions};
+use crate::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE, RosType, STRING, TF_MESSAGE};
 
 /// How the served simulator keeps time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,6 +65,8 @@ pub trait Served {
     fn rate_hz(&self) -> u32;
     /// Palm height at home, m.
     fn home_z_m(&self) -> f64;
+    /// The object on the base, for the robot description.
+    fn scene_object(&self) -> Option<SceneObject>;
     /// One sample period under `command`.
     fn drive(&mut self, command: &Command) -> Result<RigSample, RigError>;
 }
@@ -76,6 +80,9 @@ impl Served for SimRig {
     }
     fn home_z_m(&self) -> f64 {
         self.heights_m().0
+    }
+    fn scene_object(&self) -> Option<SceneObject> {
+        Rig::scene_object(self)
     }
     fn drive(&mut self, command: &Command) -> Result<RigSample, RigError> {
         let finger = |f: usize| command.fingers.get(f).copied().unwrap_or(0.0);
@@ -101,6 +108,9 @@ impl Served for GripperRig {
     fn home_z_m(&self) -> f64 {
         self.heights_m().0
     }
+    fn scene_object(&self) -> Option<SceneObject> {
+        Rig::scene_object(self)
+    }
     /// The first finger's command is both jaws' (they share one drive).
     fn drive(&mut self, command: &Command) -> Result<RigSample, RigError> {
         GripperRig::drive(
@@ -117,8 +127,8 @@ impl Served for GripperRig {
 /// Publishes a sample's joint states: the BH8's under the rig file's joint
 /// names, another hand's under its own.
 fn publish(
-    hand_pub: &Publisher,
-    table_pub: &Publisher,
+    hand_pub: &dyn Outlet,
+    table_pub: &dyn Outlet,
     names: &([String; 8], [String; 4]),
     served: &Hand,
     sample: &RigSample,
@@ -134,6 +144,65 @@ fn publish(
     // table state sees the same instant.
     table_pub.put(encode(&table)?)?;
     hand_pub.put(encode(&hand)?)
+}
+
+/// What robot_state_publisher offers beside a robot's joint states, for the
+/// served hand (when feel knows its kinematic tree): `/robot_description`
+/// and `/tf_static` latched, `/tf` with each joint state. A topic whose type
+/// the middleware cannot publish (over rcl, a ROS 2 environment without
+/// `tf2_msgs`) is left out, and said.
+struct Robot {
+    description: Option<(Box<dyn Outlet>, Vec<u8>)>,
+    tf_static: Option<(Box<dyn Outlet>, Vec<u8>)>,
+    tf: Option<Box<dyn Outlet>>,
+    /// Whether the latched messages went out.
+    latched: bool,
+}
+
+impl Robot {
+    fn open(node: &mut dyn Bus, rig: &impl Served, log: &mut dyn FnMut(&str)) -> Robot {
+        let hand = rig.hand();
+        let object = rig.scene_object();
+        let mut robot = Robot { description: None, tf_static: None, tf: None, latched: false };
+        let Some(urdf) = hand.urdf(object.as_ref()) else { return robot };
+        let mut open = |topic: &str, ty: &RosType, latched: bool| {
+            let made = if latched { node.latched_publisher(topic, ty) } else { node.publisher(topic, ty) };
+            made.map_err(|e| log(&format!("{topic} not served: {e}"))).ok()
+        };
+        let description = encode(&StringMessage { data: urdf });
+        let fixed = encode(&tf_message(0, &hand.fixed_transforms(object.as_ref())));
+        match (description, fixed) {
+            (Ok(description), Ok(fixed)) => {
+                robot.description = open("/robot_description", &STRING, true).map(|p| (p, description));
+                robot.tf_static = open("/tf_static", &TF_MESSAGE, true).map(|p| (p, fixed));
+                robot.tf = open("/tf", &TF_MESSAGE, false);
+            }
+            (Err(e), _) | (_, Err(e)) => log(&format!("the robot description is not served: {e}")),
+        }
+        robot
+    }
+
+    /// The latched messages once, then `/tf` for `sample`.
+    fn publish(
+        &mut self,
+        hand: &Hand,
+        sample: &RigSample,
+        log: &mut dyn FnMut(&str),
+    ) -> Result<(), Ros2Error> {
+        if !self.latched {
+            self.latched = true;
+            for (publisher, message) in self.description.iter().chain(&self.tf_static) {
+                publisher.put(message.clone())?;
+            }
+        }
+        if let Some(tf) = &self.tf {
+            match encode(&tf_message(sample.stamp_nanos, &hand.moving_transforms(sample))) {
+                Ok(bytes) => tf.put(bytes)?,
+                Err(e) => log(&format!("/tf: encoding: {e}")),
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A command with a value that is not a number is malformed like any other:
@@ -177,21 +246,23 @@ fn apply_table(values: &[f64], command: &mut Command) -> Result<(), String> {
     }
 }
 
-/// Serves `rig` until `stop` is set (or `max_samples` have been published).
+/// Serves `rig` over `middleware` until `stop` is set (or `max_samples`
+/// have been published).
 pub fn serve(
     mut rig: impl Served,
     config: &RigConfig,
-    zenoh: &ZenohOptions,
+    middleware: &Middleware,
     pace: Pace,
     max_samples: Option<u64>,
     stop: &AtomicBool,
     log: &mut dyn FnMut(&str),
 ) -> Result<ServeSummary, Ros2Error> {
-    let mut node = Node::open(zenoh, "feel_rig_serve")?;
+    let mut node = middleware.open("feel_rig_serve")?;
     let hand_pub = node.publisher(&config.hand.state_topic, &JOINT_STATE)?;
     let table_pub = node.publisher(&config.table.state_topic, &JOINT_STATE)?;
     let hand_sub = node.subscriber(&config.hand.command_topic, &FLOAT64_MULTI_ARRAY)?;
     let table_sub = node.subscriber(&config.table.command_topic, &FLOAT64_MULTI_ARRAY)?;
+    let mut robot = Robot::open(node.as_mut(), &rig, log);
     let names = config.state_names();
     let served = rig.hand();
     let mut command = Command {
@@ -260,7 +331,8 @@ pub fn serve(
             started = Instant::now();
         }
         let sample = rig.drive(&command)?;
-        publish(&hand_pub, &table_pub, &names, &served, &sample)?;
+        publish(hand_pub.as_ref(), table_pub.as_ref(), &names, &served, &sample)?;
+        robot.publish(&served, &sample, log)?;
         summary.samples += 1;
     }
     Ok(summary)

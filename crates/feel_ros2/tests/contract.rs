@@ -24,7 +24,8 @@ fn ros2_rig_keeps_the_contract_against_the_served_simulator() {
         std::thread::spawn(move || {
             let rig = SimRig::new("triangle", 4, 1, SimOptions::default()).unwrap();
             let zenoh = ZenohOptions { connect: vec![], listen: vec![endpoint], ..ZenohOptions::default() };
-            serve(rig, &RigConfig::default(), &zenoh, Pace::LockStep, None, &stop, &mut |_| {}).unwrap()
+            serve(rig, &RigConfig::default(), &zenoh.into(), Pace::LockStep, None, &stop, &mut |_| {})
+                .unwrap()
         })
     };
     let zenoh = ZenohOptions { connect: vec![endpoint], ..ZenohOptions::default() };
@@ -128,7 +129,7 @@ fn ros2_rig_drives_another_hand_the_rig_file_describes() {
             )
             .unwrap();
             let zenoh = ZenohOptions { connect: vec![], listen: vec![endpoint], ..ZenohOptions::default() };
-            serve(rig, &config, &zenoh, Pace::LockStep, None, &stop, &mut |_| {}).unwrap()
+            serve(rig, &config, &zenoh.into(), Pace::LockStep, None, &stop, &mut |_| {}).unwrap()
         })
     };
     let zenoh = ZenohOptions { connect: vec![endpoint], ..ZenohOptions::default() };
