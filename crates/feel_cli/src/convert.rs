@@ -50,6 +50,7 @@ fn write(table: &Table, out: &Path, name: &str, format: Format) -> Result<PathBu
 
 pub fn convert(args: ConvertArgs) -> Result<Outcome> {
     crate::output::refuse_existing(&args.out, args.force)?;
+    crate::output::refuse_inputs(&args.out, &args.recordings)?;
     let files = expand_inputs(&args.recordings)?;
     let mut samples = SampleColumns::default();
     let mut contacts = ContactColumns::default();

@@ -351,6 +351,9 @@ fn print_text(recording: &Recording, matrices: bool) -> Result<()> {
             out!("    - {problem}");
         }
     }
+    for note in &recording.notes {
+        out!("  note       {note}");
+    }
     if matrices {
         for c in &recording.contacts {
             out!(
@@ -443,5 +446,6 @@ fn to_json(recording: &Recording, matrices: bool) -> Value {
         "contacts": contacts,
         "live": live,
         "problems": recording.problems,
+        "notes": recording.notes,
     })
 }

@@ -21,10 +21,45 @@ pub fn is_stdout(path: &Path) -> bool {
     path.as_os_str() == "-"
 }
 
-/// Refuses an existing `path` unless `force`.
+/// The file every output folder feel writes holds: `--force` replaces a
+/// folder only if it has one, so it never deletes a folder of the user's.
+pub const FOLDER_MARK: &str = ".feel-output";
+
+/// Refuses an existing `path` unless `force`, and even with `force` a folder
+/// feel did not write.
 pub fn refuse_existing(path: &Path, force: bool) -> Result<()> {
-    if path.exists() && !force {
+    let Ok(meta) = std::fs::symlink_metadata(path) else { return Ok(()) };
+    if !force {
         bail!("{} exists; give --force to replace it", path.display());
+    }
+    if meta.is_dir() && !path.join(FOLDER_MARK).is_file() {
+        bail!(
+            "{} is a folder feel did not write (it has no {FOLDER_MARK}): --force replaces only feel's own output \
+             folders; choose another output, or remove it yourself",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// Refuses an output that is one of the command's inputs or holds one:
+/// replacing it would delete what is being read.
+pub fn refuse_inputs<P: AsRef<Path>>(out: &Path, inputs: &[P]) -> Result<()> {
+    let Ok(out_at) = std::fs::canonicalize(out) else { return Ok(()) };
+    for input in inputs {
+        let input = input.as_ref();
+        if let Ok(at) = std::fs::canonicalize(input) {
+            if at == out_at {
+                bail!("{} is both an input and the output; choose another output", input.display());
+            }
+            if at.starts_with(&out_at) {
+                bail!(
+                    "the output {} holds the input {}: replacing it would delete it; choose another output",
+                    out.display(),
+                    input.display()
+                );
+            }
+        }
     }
     Ok(())
 }
@@ -97,6 +132,11 @@ impl Partial {
         if created.is_ok() {
             std::fs::write(&owner, process_identity(std::process::id()).unwrap_or_default())
                 .with_context(|| format!("creating {}", owner.display()))?;
+            if folder {
+                let mark = temporary.join(FOLDER_MARK);
+                std::fs::write(&mark, format!("written by feel {}\n", env!("CARGO_PKG_VERSION")))
+                    .with_context(|| format!("creating {}", mark.display()))?;
+            }
         }
         match created {
             Ok(()) => {

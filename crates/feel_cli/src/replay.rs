@@ -315,6 +315,8 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     }
     let Some(out) = args.out.clone() else { bail!("--out is required") };
     refuse_existing(&out, args.force)?;
+    let inputs = args.model.iter().chain(&args.recordings).chain(&args.test_recordings);
+    crate::output::refuse_inputs(&out, &inputs.collect::<Vec<_>>())?;
     let thresholds = parse_thresholds(&args.thresholds.join(","))?;
     let names = policy_names(&args.policies)?;
     let steps_below = match args.steps_repeats.as_str() {

@@ -38,6 +38,7 @@ pub fn run(args: ReportArgs) -> Result<Outcome> {
         return Err(crate::usage(format!("--png-scale {} is outside 0.25–8", args.png_scale)));
     }
     crate::output::refuse_existing(&args.out, args.force)?;
+    crate::output::refuse_inputs(&args.out, &args.results)?;
     let inputs = Inputs::load(&args.results)?;
     let options = ReportOptions {
         at,

@@ -269,9 +269,8 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
             None => (args.object.clone().unwrap_or_default(), args.session.unwrap_or_default()),
         };
         let out = session_path(&args.out, &object, session)?;
-        if out.exists() && !args.force {
-            bail!("{} exists; give --force to replace it", out.display());
-        }
+        crate::output::refuse_existing(&out, args.force)?;
+        crate::output::refuse_inputs(&out, &args.bags)?;
         if plan.iter().any(|(_, _, _, o): &(&PathBuf, String, u32, PathBuf)| *o == out) {
             bail!("two bags would be written to {} ({object} session {session})", out.display());
         }

@@ -83,6 +83,11 @@ struct Measured {
 
 pub fn run(args: StudyArgs) -> Result<Outcome> {
     refuse_existing(&args.out, args.force)?;
+    let regimes = args.regimes.iter().filter_map(|r| r.split_once('=').map(|(_, path)| PathBuf::from(path)));
+    crate::output::refuse_inputs(
+        &args.out,
+        &std::iter::once(args.model.clone()).chain(regimes).collect::<Vec<_>>(),
+    )?;
     if !(0.0..1.0).contains(&args.threshold) {
         return Err(usage(format!("--threshold {} is outside [0, 1)", args.threshold)));
     }

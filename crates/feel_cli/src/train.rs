@@ -154,6 +154,7 @@ pub struct TrainArgs {
 pub fn run(args: TrainArgs) -> Result<Outcome> {
     let mut options = args.model.options()?;
     refuse_existing(&args.out, args.force)?;
+    crate::output::refuse_inputs(&args.out, &args.recordings)?;
     let files = expand_inputs(&args.recordings)?;
     let dataset = Dataset::load(&files)?;
     options.channels = args.model.channels_of(&dataset.channels)?;

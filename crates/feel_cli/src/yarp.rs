@@ -79,6 +79,7 @@ pub fn import(args: &YarpArgs) -> Result<Outcome> {
     imported.session.object = args.object.clone();
     imported.session.session = args.session;
     crate::output::refuse_existing(&args.out, args.force)?;
+    crate::output::refuse_inputs(&args.out, &[&args.joints, &args.contacts])?;
     let partial = crate::output::Partial::new(&args.out)?;
     write_kept_session(partial.path(), &imported.session, &imported.kept)?;
     partial.commit()?;

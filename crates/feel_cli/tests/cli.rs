@@ -2167,3 +2167,43 @@ fn ros2_rig_records_another_hand_its_rig_file_describes() {
     assert!(output.status.success(), "{}", text(&output.stderr));
     assert!(text(&output.stdout).contains("2 channels"), "{}", text(&output.stdout));
 }
+
+#[test]
+fn force_replaces_only_folders_feel_wrote_and_never_an_input() {
+    let recording = reference_recordings().join("box1/session-07.mcap");
+    let convert =
+        |input: &Path, out: &Path| run(feel().arg("convert").arg(input).arg("--force").arg("--out").arg(out));
+    // A folder of the user's: its recordings and notes.
+    let mine = scratch("force-mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::copy(&recording, mine.join("box1-07.mcap")).unwrap();
+    std::fs::write(mine.join("notes.txt"), "mine").unwrap();
+    for input in [mine.clone(), recording.clone()] {
+        let output = convert(&input, &mine);
+        assert_eq!(output.status.code(), Some(1), "{}", text(&output.stderr));
+        assert!(text(&output.stderr).contains("a folder feel did not write"), "{}", text(&output.stderr));
+    }
+    assert_eq!(std::fs::read_to_string(mine.join("notes.txt")).unwrap(), "mine");
+    assert!(mine.join("box1-07.mcap").is_file());
+    // A folder feel wrote is replaced with --force ...
+    let tables = scratch("force-tables");
+    for _ in 0..2 {
+        let output = convert(&recording, &tables);
+        assert!(output.status.success(), "{}", text(&output.stderr));
+    }
+    assert!(tables.join(".feel-output").is_file() && tables.join("manifest.json").is_file());
+    // ... unless it holds an input.
+    std::fs::copy(&recording, tables.join("box1-07.mcap")).unwrap();
+    let output = convert(&tables.join("box1-07.mcap"), &tables);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("holds the input"), "{}", text(&output.stderr));
+    assert!(tables.join("box1-07.mcap").is_file());
+    // A model written over the recording it is trained on.
+    let copy = scratch("force-train.mcap");
+    std::fs::copy(&recording, &copy).unwrap();
+    let output =
+        run(feel().arg("train").arg(&copy).args(["--train-sessions", "7", "--force", "--out"]).arg(&copy));
+    assert_eq!(output.status.code(), Some(1));
+    assert!(text(&output.stderr).contains("both an input and the output"), "{}", text(&output.stderr));
+    assert_eq!(std::fs::read(&copy).unwrap(), std::fs::read(&recording).unwrap());
+}

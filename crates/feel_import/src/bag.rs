@@ -175,9 +175,8 @@ impl Bag {
             let bytes = read(file)?;
             let mut visit_one = |message: BagMessage<'_>| -> Result<(), String> {
                 if self.compression == Compression::Message {
-                    inflated = zstd::stream::decode_all(message.data).map_err(|e| {
-                        format!("{}: a message does not decompress (zstd): {e}", message.topic.name)
-                    })?;
+                    inflated = inflate_bounded(message.data, MAX_MESSAGE_BYTES)
+                        .map_err(|e| format!("{}: a message {e}", message.topic.name))?;
                     visit(BagMessage { data: &inflated, ..message })
                 } else {
                     visit(message)
@@ -359,8 +358,38 @@ fn inflate_file(file: &Path, bytes: Vec<u8>, compression: Compression) -> Result
     if compression != Compression::File {
         return Ok(bytes);
     }
-    zstd::stream::decode_all(&bytes[..])
-        .map_err(|e| bag_error(file, format!("does not decompress (zstd): {e}")))
+    inflate_bounded(&bytes, MAX_FILE_BYTES).map_err(|e| bag_error(file, e))
+}
+
+/// The most a compressed storage file may inflate to (4 GiB).
+const MAX_FILE_BYTES: u64 = 4 << 30;
+/// The most one compressed message may inflate to (64 MiB).
+const MAX_MESSAGE_BYTES: u64 = 64 << 20;
+/// How many times its size a compressed file or message may inflate to:
+/// joint states and markers compress a few times, a decompression bomb
+/// thousands of times.
+const MAX_RATIO: u64 = 200;
+
+/// `data` decompressed (zstd), refused once it passes `cap` or `MAX_RATIO`
+/// times its compressed size (at least 1 MiB), before that much is held.
+fn inflate_bounded(data: &[u8], cap: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let limit = cap.min((data.len() as u64).saturating_mul(MAX_RATIO).max(1 << 20));
+    let mut decoder =
+        zstd::stream::read::Decoder::new(data).map_err(|e| format!("does not decompress (zstd): {e}"))?;
+    let mut out = Vec::new();
+    (&mut decoder)
+        .take(limit + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| format!("does not decompress (zstd): {e}"))?;
+    if out.len() as u64 > limit {
+        return Err(format!(
+            "inflates to more than {limit} bytes from {} (over {MAX_RATIO} times its size, or the cap of {cap}): \
+             refused as a decompression bomb",
+            data.len()
+        ));
+    }
+    Ok(out)
 }
 
 /// Storage file names, storage and compression from `metadata.yaml`.
@@ -630,6 +659,19 @@ fn read_sqlite(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_decompression_bomb_is_refused_before_it_is_held() {
+        // 64 MiB of zeros compress to a few kB.
+        let bomb = zstd::bulk::compress(&vec![0u8; 64 << 20], 3).unwrap();
+        assert!(bomb.len() < 64 << 10, "{}", bomb.len());
+        let err = inflate_bounded(&bomb, MAX_MESSAGE_BYTES).unwrap_err();
+        assert!(err.contains("decompression bomb") && err.contains(&format!("from {}", bomb.len())), "{err}");
+        // Ordinary data inflates.
+        let data: Vec<u8> = (0..100_000u32).flat_map(|i| (f64::from(i).sin()).to_le_bytes()).collect();
+        let packed = zstd::bulk::compress(&data, 3).unwrap();
+        assert_eq!(inflate_bounded(&packed, MAX_MESSAGE_BYTES).unwrap(), data);
+    }
 
     /// A one-message rosbag2 SQLite3 bag in `dir`, in write-ahead-log mode,
     /// with `messages` a view over a table when `view`.

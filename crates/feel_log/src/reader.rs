@@ -191,6 +191,9 @@ pub struct Recording {
     pub finished: bool,
     /// Everything wrong with the file that did not stop it being read.
     pub problems: Vec<String>,
+    /// What is unusual about the file and cost nothing (every record was
+    /// read).
+    pub notes: Vec<String>,
 }
 
 impl Recording {
@@ -369,6 +372,7 @@ impl Recording {
         }
 
         let mut problems = Vec::new();
+        let mut notes = Vec::new();
         let finished = scanned.ending == Ending::Finished;
         if !finished {
             problems.push(
@@ -379,6 +383,12 @@ impl Recording {
         }
         if scanned.data_crc_ok == Some(false) {
             problems.push("the data section's CRC does not match its contents".to_owned());
+        }
+        // Allowed by the format, and read past: said, but nothing was lost.
+        for offset in &scanned.inner_data_ends {
+            notes.push(format!(
+                "a data end record at offset {offset} inside the data section; the records after it were read"
+            ));
         }
         for (channel, count) in &scanned.undeclared {
             problems.push(format!(
@@ -445,6 +455,7 @@ impl Recording {
             },
             finished,
             problems,
+            notes,
         })
     }
 }

@@ -10,7 +10,7 @@
 //! the file is trusted beyond what its enclosing record can hold, so a
 //! damaged file never makes the reader allocate more than the file's size
 //! (and one chunk's declared uncompressed size, bounded by
-//! [`MAX_CHUNK_BYTES`]).
+//! [`MAX_CHUNK_BYTES`] and [`MAX_CHUNK_RATIO`] times its compressed size).
 //!
 //! This is shared by feel's own reader ([`crate::Recording`]) and by the
 //! rosbag2 importer, which reads MCAP files written by other tools.
@@ -20,6 +20,10 @@ use std::sync::Arc;
 
 /// Largest uncompressed chunk the walk accepts (1 GiB).
 pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+
+/// How many times its compressed size a chunk may declare (beyond 1 MiB):
+/// joint states compress a few times, a decompression bomb thousands.
+pub const MAX_CHUNK_RATIO: u64 = 200;
 
 /// The MCAP magic, at both ends of a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -139,6 +143,10 @@ pub struct Scan {
     /// A last record cut off by the end of the file (a writer that
     /// stopped mid-record), as (offset, bytes present).
     pub cut: Option<(u64, u64)>,
+    /// Data end records inside the data section, read past (their offsets):
+    /// the data section ends at the one the footer places before the
+    /// summary, or, without a footer, at the one no data record follows.
+    pub inner_data_ends: Vec<u64>,
 }
 
 impl Scan {
@@ -376,6 +384,15 @@ fn inflate(chunk: &ChunkHeader, inflater: &mut Inflater) -> Result<(), String> {
             chunk.uncompressed_size
         ));
     }
+    let ratio_limit = (chunk.records.len() as u64).saturating_mul(MAX_CHUNK_RATIO).max(1 << 20);
+    if !chunk.compression.is_empty() && chunk.uncompressed_size > ratio_limit {
+        return Err(format!(
+            "declares {} uncompressed bytes from {} compressed, over {MAX_CHUNK_RATIO} times: refused as a \
+             decompression bomb",
+            chunk.uncompressed_size,
+            chunk.records.len()
+        ));
+    }
     let size = chunk.uncompressed_size as usize;
     buffer.clear();
     match chunk.compression {
@@ -459,6 +476,20 @@ fn summary_declarations(bytes: &[u8]) -> Declarations {
     declarations
 }
 
+/// Where the data section's own data end record starts, as the footer
+/// places it: just before the summary, or just before the footer if there
+/// is no summary. `None` without a readable footer.
+fn data_end_at(bytes: &[u8]) -> Option<usize> {
+    const DATA_END_RECORD: usize = 1 + 8 + 4;
+    let n = bytes.len();
+    if n < 8 + 29 + 8 || &bytes[n - 8..] != MAGIC || bytes[n - 37] != op::FOOTER {
+        return None;
+    }
+    let summary_start = Cursor::new(&bytes[n - 28..n - 8]).u64("summary start").ok()?;
+    let end = if summary_start == 0 { (n - 37) as u64 } else { summary_start };
+    usize::try_from(end).ok()?.checked_sub(DATA_END_RECORD)
+}
+
 /// Walks `bytes`, calling `visit` for every message of every intact chunk
 /// (and every message outside chunks), in file order.
 pub fn scan(
@@ -501,7 +532,9 @@ pub fn scan(
         unknown_records: Vec::new(),
         undeclared: BTreeMap::new(),
         cut: None,
+        inner_data_ends: Vec::new(),
     };
+    let data_end = data_end_at(bytes);
     let mut inflater = Inflater::default();
     let mut deliver =
         |declarations: &Declarations, scan: &mut Scan, m: MessageFields| -> Result<(), ScanError> {
@@ -607,6 +640,15 @@ pub fn scan(
                         scan.damage.push(Damage::record(&record, format!("metadata record: {reason}")))
                     }
                 }
+            }
+            op::DATA_END
+                if match data_end {
+                    Some(end) => at < end,
+                    // No footer: data records after it say it did not end the data.
+                    None => bytes.get(next).is_some_and(|&o| matches!(o, op::CHUNK | op::MESSAGE)),
+                } =>
+            {
+                scan.inner_data_ends.push(at as u64);
             }
             op::DATA_END => {
                 let saved = Cursor::new(record.body).u32("data section CRC").unwrap_or(0);

@@ -347,3 +347,58 @@ fn a_joint_named_twice_is_refused_and_a_file_without_markers_is_a_problem() {
         recording.problems
     );
 }
+
+/// `bytes` with a data end record (CRC 0: not computed) inserted at `at`,
+/// the footer's offsets moved past it and its summary CRC and the real data
+/// end's CRC cleared, as a tool that rewrites the file consistently would.
+fn with_inner_data_end(bytes: &[u8], at: usize) -> Vec<u8> {
+    let record = [&[0x0F][..], &4u64.to_le_bytes(), &0u32.to_le_bytes()].concat();
+    let mut out = [&bytes[..at], &record, &bytes[at..]].concat();
+    let n = out.len();
+    let field = |out: &[u8], at: usize| u64::from_le_bytes(out[at..at + 8].try_into().unwrap());
+    for offset in [n - 28, n - 20] {
+        let moved = field(&out, offset) + 13;
+        out[offset..offset + 8].copy_from_slice(&moved.to_le_bytes());
+    }
+    out[n - 12..n - 8].copy_from_slice(&0u32.to_le_bytes());
+    let real = field(&out, n - 28) as usize - 13;
+    assert_eq!(out[real], 0x0F, "the data end record before the summary");
+    out[real + 9..real + 13].copy_from_slice(&0u32.to_le_bytes());
+    out
+}
+
+#[test]
+fn a_data_end_record_inside_the_data_section_is_read_past() {
+    let bytes = good();
+    let chunks = chunk_offsets(&bytes);
+    let original = open(&bytes).unwrap();
+    let inner = chunks[HEAD + 2];
+    let rewritten = with_inner_data_end(&bytes, inner);
+    let recording = open(&rewritten).unwrap();
+    assert_eq!(recording.contacts, original.contacts);
+    assert!(recording.finished && recording.problems.is_empty(), "{:?}", recording.problems);
+    assert_eq!(recording.notes.len(), 1, "{:?}", recording.notes);
+    assert!(recording.notes[0].contains(&format!("offset {inner}")), "{:?}", recording.notes);
+    // A recorder's file cut before its end: the data records after the
+    // inner data end are read too.
+    let cut = &rewritten[..chunks[HEAD + 5] + 13];
+    let recording = open(cut).unwrap();
+    let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 1, 2, 3, 4]);
+    assert!(!recording.finished);
+}
+
+#[test]
+fn a_chunk_that_declares_a_bomb_is_refused_before_anything_is_allocated() {
+    let bytes = good();
+    let chunk = chunk_offsets(&bytes)[HEAD + 1];
+    let mut bomb = bytes.clone();
+    // The chunk header's uncompressed size: after the two log times.
+    let size = chunk + 9 + 16;
+    bomb[size..size + 8].copy_from_slice(&(900u64 << 20).to_le_bytes());
+    let recording = open(&bomb).unwrap();
+    let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 2, 3, 4, 5]);
+    let problems = recording.problems.join("\n");
+    assert!(problems.contains("decompression bomb") && problems.contains("lost contact 1"), "{problems}");
+}
