@@ -32,8 +32,12 @@ pub fn run(args: RecoverArgs) -> Result<Outcome> {
     if report.messages == 0 {
         bail!("{}: no intact message to recover", args.file.display());
     }
+    // Read back before it takes the final name: a file feel cannot read is
+    // never left there.
+    let recording = feel_log::Recording::open(partial.path()).with_context(|| {
+        format!("{}: the recovered file does not read back; nothing written", args.file.display())
+    })?;
     partial.commit()?;
-    let recording = feel_log::Recording::open(&args.out)?;
     for damage in &report.damage {
         eprintln!("warning: {}: lost {damage}", args.file.display());
     }

@@ -53,7 +53,7 @@ pub const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// showing hashes and names read from files, which may hold any UTF-8, so
 /// never cut by byte index.
 pub fn prefix(text: &str, chars: usize) -> &str {
-    text.char_indices().nth(chars).map_or(text, |(end, _)| &text[..end])
+    text.char_indices().nth(chars).and_then(|(end, _)| text.get(..end)).unwrap_or(text)
 }
 
 /// Hand joint states.

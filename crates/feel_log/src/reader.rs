@@ -217,9 +217,13 @@ impl Recording {
 
     /// Reads a recording from its bytes; `path` names it in messages.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
-        // Every joint-state channel, by topic, with the first reason it could
-        // not be read; which of them carry the matrix the metadata says.
-        let mut joint_states: Vec<(String, JointSeries, Option<String>)> = Vec::new();
+        // Every joint-state channel, by topic, with the messages that could
+        // not be read (log time, reason); which of them carry the matrix the
+        // metadata says.
+        let mut joint_states: Vec<(String, Vec<Buffered>)> = Vec::new();
+        // Markers and decisions that could not be read: each costs at most
+        // its own contact or step.
+        let mut unreadable: Vec<String> = Vec::new();
         let mut markers: Vec<Contact> = Vec::new();
         let mut decisions: Vec<Decision> = Vec::new();
         // What each channel is, worked out at its first message.
@@ -267,10 +271,10 @@ impl Recording {
                     }
                     let kind = match kind {
                         Kind::Joints(_) => {
-                            Kind::Joints(match joint_states.iter().position(|(t, _, _)| t == topic) {
+                            Kind::Joints(match joint_states.iter().position(|(t, _)| t == topic) {
                                 Some(j) => j,
                                 None => {
-                                    joint_states.push((topic.to_owned(), JointSeries::default(), None));
+                                    joint_states.push((topic.to_owned(), Vec::new()));
                                     joint_states.len() - 1
                                 }
                             })
@@ -306,29 +310,27 @@ impl Recording {
                 |e: String| in_channel(format!("message {} does not decode: {e}", message.sequence));
             match kind {
                 Kind::Joints(j) => {
-                    let (_, series, failed) = &mut joint_states[j];
-                    if failed.is_some() {
-                        return Ok(());
-                    }
-                    let pushed = JointStateView::read(message.data).map_err(undecodable).and_then(|state| {
-                        let stamp = state.stamp.to_nanos().ok_or_else(|| {
-                            in_channel(format!("message {} has a negative stamp", message.sequence))
-                        })?;
-                        series.push(stamp, &state).map_err(in_channel)
+                    // Read once the whole channel is known (`series_of`).
+                    joint_states[j].1.push(Buffered {
+                        log_time: message.log_time,
+                        sequence: message.sequence,
+                        data: message.data.to_vec(),
                     });
-                    // Whether this channel matters is known once the metadata is.
-                    if let Err(reason) = pushed {
-                        *failed = Some(reason);
-                    }
                     Ok(())
                 }
                 Kind::Scene | Kind::Other => Ok(()),
                 Kind::Contact => {
-                    markers.push(cdr_read::read_contact(message.data).map_err(undecodable)?);
+                    match cdr_read::read_contact(message.data) {
+                        Ok(marker) => markers.push(marker),
+                        Err(e) => unreadable.push(format!("{}; skipped", undecodable(e))),
+                    }
                     Ok(())
                 }
                 Kind::Decision => {
-                    decisions.push(cdr_read::read_decision(message.data).map_err(undecodable)?);
+                    match cdr_read::read_decision(message.data) {
+                        Ok(decision) => decisions.push(decision),
+                        Err(e) => unreadable.push(format!("{}; skipped", undecodable(e))),
+                    }
                     Ok(())
                 }
             }
@@ -395,14 +397,34 @@ impl Recording {
                 "{count} messages on channel {channel}, which the file never declares (its declaration was lost); skipped"
             ));
         }
-        // The channels the matrix is read from must have been readable.
+        problems.append(&mut unreadable);
+        // The joint states the matrix is read from that could not be read:
+        // each costs the contact whose hold it falls in.
         let channel_topics = meta.channels.topics();
-        for (topic, _, failed) in &joint_states {
-            if let Some(reason) = failed
-                && (channel_topics.contains(&topic.as_str()) || topic == HAND_TOPIC || topic == TABLE_TOPIC)
+        let mut holes: Vec<(u64, String)> = Vec::new();
+        let mut joint_states: Vec<(String, JointSeries, Unreadable)> = joint_states
+            .into_iter()
+            .map(|(topic, messages)| {
+                let (series, bad) = series_of(&topic, &messages);
+                (topic, series, bad)
+            })
+            .collect();
+        for (topic, _, bad) in &mut joint_states {
+            if bad.is_empty()
+                || !(channel_topics.contains(&topic.as_str()) || topic == HAND_TOPIC || topic == TABLE_TOPIC)
             {
-                return Err(LogError::Content { path: path.into(), reason: reason.clone() });
+                continue;
             }
+            problems.push(format!(
+                "{} on {topic} could not be read (the first at log time {} ns: {}); skipped",
+                match bad.len() {
+                    1 => "a message".to_owned(),
+                    n => format!("{n} messages"),
+                },
+                bad[0].0,
+                bad[0].1
+            ));
+            holes.append(bad);
         }
         let mut series: Vec<(String, JointSeries)> = joint_states
             .into_iter()
@@ -415,6 +437,7 @@ impl Recording {
             ));
         }
         let mut contacts = segment_contacts(path, &meta, &series, &markers, &mut problems)?;
+        drop_contacts_with_holes(&mut contacts, &holes, &mut problems);
         let mut take = |topic: &str| {
             series.iter().position(|(t, _)| t == topic).map(|i| series.swap_remove(i).1).unwrap_or_default()
         };
@@ -433,7 +456,8 @@ impl Recording {
             problems.push(format!("{}: {}", describe_damage(damage), lost_contacts(damage, &contacts)));
         }
         drop_duplicate_contacts(&mut contacts, &mut problems);
-        check_finite(&contacts, &mut problems);
+        check_finite(&mut contacts, &mut problems);
+        check_ranges(&mut contacts, &meta.channels, &mut problems);
         Ok(Recording {
             path: path.into(),
             meta,
@@ -506,16 +530,176 @@ fn drop_duplicate_contacts(contacts: &mut Vec<ContactWindow>, problems: &mut Vec
 }
 
 /// A NaN or infinite value inside a hold window cannot be binned.
-fn check_finite(contacts: &[ContactWindow], problems: &mut Vec<String>) {
-    for c in contacts {
+fn check_finite(contacts: &mut Vec<ContactWindow>, problems: &mut Vec<String>) {
+    contacts.retain(|c| {
         let bad = c.matrix.values().iter().filter(|v| !v.is_finite()).count();
         if bad > 0 {
             problems.push(format!(
-                "contact {} (location {}): {bad} of its matrix values are NaN or infinite",
+                "contact {} (location {}): {bad} of its matrix values are NaN or infinite; dropped",
                 c.contact_index, c.location
             ));
         }
+        bad == 0
+    });
+}
+
+/// Messages of a channel that could not be read: (log time, reason).
+type Unreadable = Vec<(u64, String)>;
+
+/// A joint state as the file holds it, read once its channel is complete.
+struct Buffered {
+    log_time: u64,
+    sequence: u32,
+    data: Vec<u8>,
+}
+
+/// A joint-state channel's series, and the messages left out of it. One bad
+/// message costs only itself: the names and the effort layout are those
+/// most of the channel's messages have, and the stamps those of the longest
+/// run in increasing order (a message whose stamp jumps ahead would
+/// otherwise make every later one look out of order).
+fn series_of(topic: &str, messages: &[Buffered]) -> (JointSeries, Unreadable) {
+    let mut bad: Unreadable = Vec::new();
+    let mut read = Vec::with_capacity(messages.len());
+    for m in messages {
+        let view = JointStateView::read(&m.data)
+            .map_err(|e| format!("channel {topic}: message {} does not decode: {e}", m.sequence))
+            .and_then(|v| match v.stamp.to_nanos() {
+                Some(stamp) => Ok((stamp, v)),
+                None => Err(format!("channel {topic}: message {} has a negative stamp", m.sequence)),
+            });
+        match view {
+            Ok((stamp, view)) => read.push((m, stamp, view)),
+            Err(reason) => bad.push((m.log_time, reason)),
+        }
     }
+    // The layout most messages share: names (as encoded) and whether they
+    // carry efforts.
+    let mut layouts: Vec<((&[u8], bool), usize)> = Vec::new();
+    for (_, _, v) in &read {
+        let key = (v.names.raw(), v.effort.is_empty());
+        match layouts.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, n)) => *n += 1,
+            None => layouts.push((key, 1)),
+        }
+    }
+    let common = layouts.iter().max_by_key(|(_, n)| *n).map(|(k, _)| *k);
+    let (fits, differs): (Vec<_>, Vec<_>) =
+        read.into_iter().partition(|(_, _, v)| Some((v.names.raw(), v.effort.is_empty())) == common);
+    for (m, _, _) in differs {
+        bad.push((
+            m.log_time,
+            format!(
+                "channel {topic}: message {}'s joint names or efforts differ from the channel's",
+                m.sequence
+            ),
+        ));
+    }
+    let keep = increasing_run(&fits.iter().map(|(_, stamp, _)| *stamp).collect::<Vec<_>>());
+    let mut series = JointSeries::default();
+    for (i, (m, stamp, view)) in fits.into_iter().enumerate() {
+        let pushed = if keep[i] {
+            series.push(stamp, &view)
+        } else {
+            Err(format!("its stamp {stamp} is out of order with the channel's others"))
+        };
+        if let Err(reason) = pushed {
+            bad.push((m.log_time, format!("channel {topic}: message {}: {reason}", m.sequence)));
+        }
+    }
+    bad.sort_by_key(|(t, _)| *t);
+    (series, bad)
+}
+
+/// Which of `stamps` form the longest strictly increasing run in order
+/// (one of them, when there are several).
+fn increasing_run(stamps: &[u64]) -> Vec<bool> {
+    // Patience sorting: tails[k] ends the best run of length k + 1.
+    let mut tails: Vec<usize> = Vec::new();
+    let mut before: Vec<Option<usize>> = vec![None; stamps.len()];
+    for (i, &stamp) in stamps.iter().enumerate() {
+        let k = tails.partition_point(|&t| stamps[t] < stamp);
+        before[i] = k.checked_sub(1).map(|k| tails[k]);
+        if k == tails.len() {
+            tails.push(i);
+        } else {
+            tails[k] = i;
+        }
+    }
+    let mut keep = vec![false; stamps.len()];
+    let mut at = tails.last().copied();
+    while let Some(i) = at {
+        keep[i] = true;
+        at = before[i];
+    }
+    keep
+}
+
+/// How far past its joint's travel a channel may read before it is taken to
+/// be wrong, as a share of the travel (a real finger's encoder overshoots a
+/// little; a value far outside is a fault of the rig or the file).
+const RANGE_MARGIN: f64 = 0.05;
+
+/// Drops the contacts with a value no hand can have: a channel reading a
+/// built-in hand's joint (by its name) outside that joint's travel, naming
+/// the contact, sample, channel and value. Such a value would stretch the
+/// model's bin range and lower every other sample's resolution.
+fn check_ranges(contacts: &mut Vec<ContactWindow>, channels: &crate::Channels, problems: &mut Vec<String>) {
+    let ranges: Vec<Option<(f64, f64)>> = channels
+        .columns
+        .iter()
+        .map(|c| match c.value {
+            channels::JointValue::Position => feel_rig::Hand::joint_channel_range(&c.joint),
+            _ => None,
+        })
+        .collect();
+    if ranges.iter().all(Option::is_none) {
+        return;
+    }
+    contacts.retain(|contact| {
+        for (row, values) in contact.matrix.rows().enumerate() {
+            for ((value, range), source) in values.iter().zip(&ranges).zip(&channels.columns) {
+                let Some((lower, upper)) = *range else { continue };
+                let margin = (upper - lower) * RANGE_MARGIN;
+                if *value < lower - margin || *value > upper + margin {
+                    problems.push(format!(
+                        "contact {} (location {}), sample {row}: channel {} ({} of {}) reads {value}, outside \
+                         its travel {lower:.4}…{upper:.4}; dropped",
+                        contact.contact_index, contact.location, source.name, source.joint, source.topic
+                    ));
+                    return false;
+                }
+            }
+        }
+        true
+    });
+}
+
+/// Drops the contacts whose hold window holds a joint state that could not
+/// be read (its matrix would be cut around the gap), naming each.
+fn drop_contacts_with_holes(
+    contacts: &mut Vec<ContactWindow>,
+    holes: &[(u64, String)],
+    problems: &mut Vec<String>,
+) {
+    if holes.is_empty() {
+        return;
+    }
+    contacts.retain(|c| {
+        let inside: Vec<&(u64, String)> =
+            holes.iter().filter(|(t, _)| (c.start_nanos..=c.end_nanos).contains(t)).collect();
+        if let Some((t, reason)) = inside.first() {
+            let what = match inside.len() {
+                1 => "a joint state".to_owned(),
+                n => format!("{n} joint states"),
+            };
+            problems.push(format!(
+                "contact {} (location {}): {what} in its hold could not be read (at log time {t} ns: {reason}); dropped",
+                c.contact_index, c.location,
+            ));
+        }
+        inside.is_empty()
+    });
 }
 
 /// Pairs start and end markers and cuts each hold window out of the series.

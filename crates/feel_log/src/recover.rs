@@ -4,13 +4,25 @@
 //! MCAP loader, `ros2 bag`) open it too. Like `mcap recover` and
 //! `ros2 bag reindex`.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
+use crate::cdr_read::{self, JointStateView};
 use crate::scan::{self, ScanError};
-use crate::{LogError, SESSION_METADATA, SessionMeta};
+use crate::{CONTACT_TYPE, DECISION_TYPE, JOINT_STATE_TYPE, LogError, SESSION_METADATA, SessionMeta};
+
+/// Whether a message of feel's types decodes (other types are copied as
+/// they are).
+fn decodes(schema: &str, encoding: &str, data: &[u8]) -> Result<(), String> {
+    match (schema, encoding) {
+        (JOINT_STATE_TYPE, "cdr") => JointStateView::read(data).map(|_| ()),
+        (CONTACT_TYPE, "cdr") => cdr_read::read_contact(data).map(|_| ()),
+        (DECISION_TYPE, "cdr") => cdr_read::read_decision(data).map(|_| ()),
+        _ => Ok(()),
+    }
+}
 
 /// What a recovery kept and lost.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -34,8 +46,19 @@ impl RecoverReport {
 
 /// Recovers `bytes` (read from `source`) into a new file at `out`.
 pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport, LogError> {
-    // First pass: what survives, and the declarations.
-    let scanned = scan::scan(bytes, &mut |_| Ok(())).map_err(|e| match e {
+    // First pass: what survives, the declarations, and the messages of
+    // feel's types that do not decode (left out: the recovered file holds
+    // only what reads back), by (channel, sequence, log time).
+    let mut unreadable: BTreeSet<(u16, u32, u64)> = BTreeSet::new();
+    let mut first_reasons: BTreeMap<String, (u64, String)> = BTreeMap::new();
+    let scanned = scan::scan(bytes, &mut |m| {
+        if let Err(reason) = decodes(&m.channel.schema_name, &m.channel.message_encoding, m.data) {
+            unreadable.insert((m.channel.id, m.sequence, m.log_time));
+            first_reasons.entry(m.channel.topic.clone()).or_insert((m.log_time, reason));
+        }
+        Ok(())
+    })
+    .map_err(|e| match e {
         ScanError::NotMcap(reason) => LogError::NotMcap { path: source.into(), reason },
         ScanError::Visit(reason) => LogError::Content { path: source.into(), reason },
     })?;
@@ -62,6 +85,16 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
                 .cut
                 .map(|(at, n)| format!("offset {at} ({n} bytes): a record cut off by the end of the file")),
         )
+        .chain(first_reasons.iter().map(|(topic, (at, reason))| {
+            let n = unreadable
+                .iter()
+                .filter(|(id, _, _)| scanned.channels.get(id).is_some_and(|c| &c.topic == topic))
+                .count();
+            let what = if n == 1 { "a message".to_owned() } else { format!("{n} messages") };
+            format!(
+                "{what} on {topic} that did not decode, left out (the first at log time {at} ns: {reason})"
+            )
+        }))
         .collect();
     let fail = |source| LogError::Write { path: out.into(), source };
     let file = File::create(out).map_err(|source| LogError::Io { path: out.into(), source })?;
@@ -122,6 +155,9 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
     let mut messages = 0;
     let mut failure: Option<mcap::McapError> = None;
     scan::scan(bytes, &mut |m| {
+        if unreadable.contains(&(m.channel.id, m.sequence, m.log_time)) {
+            return Ok(());
+        }
         let header = mcap::records::MessageHeader {
             channel_id: m.channel.id,
             sequence: m.sequence,

@@ -209,14 +209,90 @@ fn inconsistent_content_is_named() {
 }
 
 #[test]
-fn non_finite_values_in_a_hold_are_a_problem() {
-    let runs = [(0, 0, 0.5), (1, 1, f64::NAN)];
+fn non_finite_values_in_a_hold_cost_that_contact_only() {
+    let runs = [(0, 0, 0.5), (1, 1, f64::NAN), (2, 2, 0.7)];
     let recording = open(&session(&runs)).unwrap();
     let problems = recording.problems.join("\n");
     assert!(
-        problems.contains("contact 1 (location 1): 15 of its matrix values are NaN or infinite"),
+        problems.contains("contact 1 (location 1): 15 of its matrix values are NaN or infinite; dropped"),
         "{problems}"
     );
+    let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 2]);
+    assert!(recording.is_lossy());
+}
+
+#[test]
+fn an_unreadable_message_costs_only_its_contact() {
+    let bytes = good();
+    let original = open(&bytes).unwrap();
+    let hold = original.contacts.iter().find(|c| c.contact_index == 2).unwrap();
+    let table_hold = original.contacts.iter().find(|c| c.contact_index == 4).unwrap();
+    let mut table_broken = false;
+    // The same file written again by the mcap crate (every CRC valid), one
+    // hand joint state in contact 2's hold and one table state in contact
+    // 4's cut short: their lengths lie.
+    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
+    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let mcap::records::Record::Metadata(m) = record.unwrap() {
+            writer.write_metadata(&m).unwrap();
+        }
+    }
+    let mut broken = None;
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let mut message = message.unwrap();
+        if broken.is_none()
+            && message.channel.topic == "/hand/joint_states"
+            && (hold.start_nanos..=hold.end_nanos).contains(&message.log_time)
+        {
+            message.data = std::borrow::Cow::Owned(message.data[..24].to_vec());
+            broken = Some(message.log_time);
+        }
+        if !table_broken
+            && message.channel.topic == "/table/joint_states"
+            && (table_hold.start_nanos..=table_hold.end_nanos).contains(&message.log_time)
+        {
+            message.data = std::borrow::Cow::Owned(message.data[..24].to_vec());
+            table_broken = true;
+        }
+        writer.write(&message).unwrap();
+    }
+    writer.finish().unwrap();
+    let rewritten = writer.into_inner().into_inner();
+    let recording = open(&rewritten).unwrap();
+    let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 1, 3, 5]);
+    for c in &recording.contacts {
+        assert_eq!(Some(c), original.contacts.iter().find(|o| o.contact_index == c.contact_index));
+    }
+    let problems = recording.problems.join("\n");
+    let at = broken.unwrap();
+    assert!(
+        problems.contains(&format!(
+            "a message on /hand/joint_states could not be read (the first at log time {at} ns"
+        )),
+        "{problems}"
+    );
+    // The contact whose hold it was in: cut short by it, dropped.
+    assert!(
+        problems.lines().any(|p| p.starts_with("contact 2 (location 2)") && p.ends_with("dropped")),
+        "{problems}"
+    );
+    assert!(recording.is_lossy());
+    // Recovered, the file holds only what decodes: the two messages are
+    // left out and said.
+    let dir = std::env::temp_dir().join(format!("feel-log-unreadable-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("recovered.mcap");
+    let report = recover(Path::new("rewritten.mcap"), &rewritten, &out).unwrap();
+    assert!(!report.lossless());
+    let said = report.damage.join("\n");
+    assert!(said.contains("a message on /hand/joint_states that did not decode, left out"), "{said}");
+    assert!(said.contains("a message on /table/joint_states that did not decode, left out"), "{said}");
+    let recovered = Recording::open(&out).unwrap();
+    assert!(!recovered.problems.iter().any(|p| p.contains("could not be read")), "{:?}", recovered.problems);
+    let kept: Vec<u32> = recovered.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 1, 3, 5]);
 }
 
 #[test]
@@ -401,4 +477,144 @@ fn a_chunk_that_declares_a_bomb_is_refused_before_anything_is_allocated() {
     assert_eq!(kept, [0, 2, 3, 4, 5]);
     let problems = recording.problems.join("\n");
     assert!(problems.contains("decompression bomb") && problems.contains("lost contact 1"), "{problems}");
+}
+
+#[test]
+fn a_value_outside_its_joints_travel_costs_that_contact_and_is_named() {
+    // A finger at 1e6 rad (the BH8's inner links travel 0 to 2.44 rad).
+    let runs = [(0, 0, 0.5), (1, 1, 1e6), (2, 2, 0.7)];
+    let recording = open(&session(&runs)).unwrap();
+    let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 2]);
+    let problems = recording.problems.join("\n");
+    assert!(
+        problems.contains("contact 1 (location 1), sample 0: channel f1 (bh_j12_joint of /hand/joint_states) reads 1000000, outside its travel 0.0000…2.4435; dropped"),
+        "{problems}"
+    );
+    // At the travel's ends, and a little past them, values are kept.
+    let runs = [(0, 0, 0.0), (1, 1, feel_rig::bh8::INNER_MAX_RAD - 0.2 + 0.05)];
+    let recording = open(&session(&runs)).unwrap();
+    assert_eq!(recording.contacts.len(), 2, "{:?}", recording.problems);
+    // Each built-in hand's joints, by name; no range for the yaw or a lab's joint.
+    use feel_rig::{Hand, gripper};
+    assert_eq!(Hand::joint_channel_range("gripper_finger_joint1"), Some((0.0, 2.0 * gripper::JAW_MAX_M)));
+    assert_eq!(Hand::joint_channel_range("bh_j11_joint"), Some((0.0, std::f64::consts::PI)));
+    assert_eq!(Hand::joint_channel_range("table_yaw"), None);
+    assert_eq!(Hand::joint_channel_range("index_tip"), None);
+}
+
+/// A change to one message's bytes.
+#[derive(Debug, Clone)]
+enum Mutation {
+    /// Cut to this share of its length.
+    Truncate(f64),
+    /// This byte (at this share of the length) set to a value.
+    Byte(f64, u8),
+    /// The eight bytes at this share of the length set to this number.
+    Number(f64, f64),
+}
+
+fn mutation() -> impl proptest::strategy::Strategy<Value = Mutation> {
+    use proptest::prelude::*;
+    let number = prop_oneof![
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(1e6),
+        Just(-1e300),
+        Just(f64::MAX),
+        any::<f64>()
+    ];
+    prop_oneof![
+        (0.0..1.0).prop_map(Mutation::Truncate),
+        (0.0..1.0, any::<u8>()).prop_map(|(at, v)| Mutation::Byte(at, v)),
+        (0.0..1.0, number).prop_map(|(at, v)| Mutation::Number(at, v)),
+    ]
+}
+
+/// `bytes` written again by the mcap crate (every CRC and index valid) with
+/// the messages at `targets` (shares of the message count) changed; the
+/// log times of the changed ones.
+fn mutated(bytes: &[u8], targets: &[(f64, Mutation)]) -> (Vec<u8>, Vec<u64>) {
+    let messages: Vec<_> = mcap::MessageStream::new(bytes).unwrap().map(Result::unwrap).collect();
+    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
+    for record in mcap::read::LinearReader::new(bytes).unwrap() {
+        if let mcap::records::Record::Metadata(m) = record.unwrap() {
+            writer.write_metadata(&m).unwrap();
+        }
+    }
+    let picked: Vec<(usize, &Mutation)> = targets
+        .iter()
+        .map(|(at, m)| (((*at * messages.len() as f64) as usize).min(messages.len() - 1), m))
+        .collect();
+    let mut changed = Vec::new();
+    for (i, message) in messages.into_iter().enumerate() {
+        let mut message = message;
+        let mut data = message.data.to_vec();
+        for (_, m) in picked.iter().filter(|(p, _)| *p == i) {
+            let at = |share: f64, width: usize| {
+                ((share * data.len() as f64) as usize).min(data.len().saturating_sub(width))
+            };
+            match *m {
+                Mutation::Truncate(share) => data.truncate((share * data.len() as f64) as usize),
+                Mutation::Byte(share, v) if !data.is_empty() => {
+                    let k = at(*share, 1);
+                    data[k] = *v;
+                }
+                Mutation::Number(share, v) if data.len() >= 8 => {
+                    let k = at(*share, 8);
+                    data[k..k + 8].copy_from_slice(&v.to_le_bytes());
+                }
+                _ => {}
+            }
+        }
+        if data != *message.data {
+            changed.push(message.log_time);
+        }
+        message.data = std::borrow::Cow::Owned(data);
+        writer.write(&message).unwrap();
+    }
+    writer.finish().unwrap();
+    (writer.into_inner().into_inner(), changed)
+}
+
+proptest::proptest! {
+    // 512 cases in every test run; PROPTEST_CASES=N for a longer search.
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|n| n.parse().ok()).unwrap_or(512),
+        ..Default::default()
+    })]
+
+    /// Messages changed in ways that keep every checksum valid: nothing
+    /// panics; a contact whose hold and markers no change touched is kept
+    /// exactly; no contact kept holds a value that is not a number or lies
+    /// outside its joint's travel.
+    #[test]
+    fn changed_messages_cost_at_most_the_contacts_they_touch(
+        targets in proptest::collection::vec((0.0..1.0f64, mutation()), 1..4)
+    ) {
+        static GOOD: std::sync::OnceLock<(Vec<u8>, Recording)> = std::sync::OnceLock::new();
+        let (bytes, original) = GOOD.get_or_init(|| {
+            let bytes = good();
+            let original = open(&bytes).unwrap();
+            (bytes, original)
+        });
+        let (rewritten, changed) = mutated(bytes, &targets);
+        let Ok(recording) = open(&rewritten) else { return Ok(()) };
+        for c in &original.contacts {
+            // A sample's table state may be the one before the hold.
+            let touched = changed.iter().any(|t| (c.start_nanos.saturating_sub(20_000_000)..=c.end_nanos).contains(t));
+            let kept = recording.contacts.iter().find(|k| k.contact_index == c.contact_index);
+            if !touched {
+                proptest::prop_assert_eq!(kept, Some(c), "problems: {:?}", recording.problems);
+            }
+        }
+        for c in &recording.contacts {
+            for row in c.matrix.rows() {
+                proptest::prop_assert!(row.iter().all(|v| v.is_finite()), "{row:?}");
+                for &f in &row[..3] {
+                    proptest::prop_assert!((-0.2..=2.6).contains(&f), "{row:?}");
+                }
+            }
+        }
+    }
 }

@@ -141,7 +141,7 @@ fn html_blocks(blocks: &[Block], out: &mut String) {
             }
             Block::Figure(stem, caption, svg) => {
                 // The SVG inline (its XML declaration, if any, dropped), so the page stands alone.
-                let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
+                let body = svg.find("<svg").and_then(|i| svg.get(i..)).unwrap_or(svg.as_str());
                 out.push_str(&format!(
                     "<figure id=\"{stem}\">\n{body}\n<figcaption>{} (<a href=\"figures/{stem}.svg\">SVG</a>, <a href=\"figures/{stem}.png\">PNG</a>)</figcaption>\n</figure>\n",
                     escape(caption)

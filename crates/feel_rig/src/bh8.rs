@@ -50,6 +50,11 @@ pub const JOINTS: [&str; 8] = [
     "bh_j33_joint",
 ];
 
+/// The travel of one of the hand's joints (its URDF limits).
+pub(crate) fn travel(joint: &str) -> Option<(f64, f64)> {
+    tree::travel_of(&joints(), joint)
+}
+
 /// The joints from the world to the fingertips, parents before children.
 fn joints() -> [Joint; 13] {
     let origin = |x: f64, y: f64| [x, y, 0.0];

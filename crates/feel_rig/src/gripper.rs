@@ -27,6 +27,11 @@ pub const JAW_WIDTH_M: f64 = 0.022;
 pub const JAW_THICKNESS_M: f64 = 0.008;
 
 /// The joints from the world to the jaws, parents before children.
+/// The travel of one of the gripper's joints (its URDF limits).
+pub(crate) fn travel(joint: &str) -> Option<(f64, f64)> {
+    tree::travel_of(&joints(), joint)
+}
+
 fn joints() -> [Joint; 6] {
     let [table_x, table_y, table_z, table_yaw] = tree::table_joints(PALM_FRAME);
     let jaw = |name, child, axis| Joint {

@@ -147,6 +147,35 @@ impl Hand {
         }
     }
 
+    /// The range a channel's values can take: the travel of the joint its
+    /// column reads (the URDF limits) times the column's factor; `None` for
+    /// the wrist yaw (it turns a whole circle), an effort, or a hand without
+    /// a tree.
+    pub fn column_range(&self, column: &HandColumn) -> Option<(f64, f64)> {
+        let joint = *self.joints().get(column.joint?)?;
+        if column.effort {
+            return None;
+        }
+        let (lower, upper) = match self {
+            Hand::Bh8 => bh8::travel(joint)?,
+            Hand::Gripper => gripper::travel(joint)?,
+            Hand::Custom(_) => return None,
+        };
+        let (a, b) = (lower * column.scale, upper * column.scale);
+        Some((a.min(b), a.max(b)))
+    }
+
+    /// The range a channel reading `joint`'s position can take, from the
+    /// built-in hand that has that joint (a lab's BH8 logs the BH8's joint
+    /// names); `None` for a joint of no built-in hand.
+    pub fn joint_channel_range(joint: &str) -> Option<(f64, f64)> {
+        Hand::ALL.iter().find_map(|hand| {
+            let i = hand.joints().iter().position(|j| *j == joint)?;
+            let column = hand.columns().into_iter().find(|c| c.joint == Some(i) && !c.effort)?;
+            hand.column_range(&column)
+        })
+    }
+
     /// Whether feel knows the hand's kinematic tree (and so writes its
     /// robot description and transforms).
     pub fn has_tree(&self) -> bool {

@@ -99,6 +99,15 @@ pub(crate) enum Motion {
     Continuous([f64; 3]),
 }
 
+/// The travel of the joint `name` among `joints`: (lower, upper), for a
+/// prismatic or revolute joint.
+pub(crate) fn travel_of(joints: &[Joint], name: &str) -> Option<(f64, f64)> {
+    match joints.iter().find(|j| j.name == name)?.motion {
+        Motion::Prismatic(_, lower, upper) | Motion::Revolute(_, lower, upper) => Some((lower, upper)),
+        Motion::Fixed | Motion::Continuous(_) => None,
+    }
+}
+
 /// One joint of the tree: its child's origin in the parent at zero.
 pub(crate) struct Joint {
     pub(crate) name: &'static str,

@@ -579,7 +579,7 @@ mod tests {
         assert_eq!(&a[..4], b"PAR1");
         make().write_csv(&dir.join("a.csv")).unwrap();
         let csv = std::fs::read_to_string(dir.join("a.csv")).unwrap();
-        assert!(csv.starts_with("n,x,s,even\n0,0.0,row 0,true\n"), "{}", &csv[..40]);
+        assert!(csv.starts_with("n,x,s,even\n0,0.0,row 0,true\n"), "{csv}");
         // Both read back to the same values, f64 bit for bit.
         for file in ["a.parquet", "a.csv"] {
             let back = ReadTable::open(&dir.join(file)).unwrap();
