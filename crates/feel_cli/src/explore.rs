@@ -54,7 +54,7 @@ pub struct ExploreArgs {
 
 pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let model_bytes =
-        std::fs::read(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
+        feel_log::read_input(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
     let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
     let log_model = model.log_model();
     let names = policy_names(&args.policies)?;

@@ -263,7 +263,7 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
 /// True if the file was written by feel (its header says so) but its
 /// session cannot be read: damage, not another kind of file.
 fn is_damaged_feel(path: &std::path::Path) -> bool {
-    let Ok(bytes) = std::fs::read(path) else { return false };
+    let Ok(bytes) = feel_log::read_input(path) else { return false };
     feel_log::scan::scan(&bytes, &mut |_| Ok(())).is_ok_and(|s| s.library == "feel")
 }
 

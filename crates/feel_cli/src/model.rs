@@ -117,7 +117,7 @@ fn export(
 }
 
 fn show(path: &std::path::Path) -> Result<Outcome> {
-    let bytes = std::fs::read(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let bytes = feel_log::read_input(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let model = ModelFile::from_bytes(path, &bytes)?;
     let h = &model.histograms;
     let o = &h.options;

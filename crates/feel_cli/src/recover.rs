@@ -26,7 +26,8 @@ pub fn run(args: RecoverArgs) -> Result<Outcome> {
     if args.out.canonicalize().ok().is_some_and(|o| Some(o) == args.file.canonicalize().ok()) {
         bail!("{}: recover writes a new file; give another --out", args.file.display());
     }
-    let bytes = std::fs::read(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
+    let bytes =
+        feel_log::read_input(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
     let partial = crate::output::Partial::new(&args.out)?;
     let report = feel_log::recover(&args.file, &bytes, partial.path())?;
     if report.messages == 0 {

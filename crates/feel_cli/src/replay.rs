@@ -218,7 +218,7 @@ fn find_model(session: &Path, hash: &str) -> Option<PathBuf> {
             .collect();
         candidates.sort();
         for candidate in candidates {
-            if std::fs::read(&candidate).is_ok_and(|bytes| blake3_hex(&bytes) == hash) {
+            if feel_log::read_input(&candidate).is_ok_and(|bytes| blake3_hex(&bytes) == hash) {
                 return Some(candidate);
             }
         }
@@ -304,7 +304,7 @@ pub fn check_repeats_and_cap(repeats: u32, cap: usize) -> Result<()> {
 
 /// A model file and its bytes (whose BLAKE3 results record).
 pub fn read_model(path: &Path) -> Result<(ModelFile, Vec<u8>)> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let bytes = feel_log::read_input(path).with_context(|| format!("reading {}", path.display()))?;
     let model = ModelFile::from_bytes(path, &bytes)?;
     Ok((model, bytes))
 }

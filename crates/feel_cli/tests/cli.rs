@@ -2207,3 +2207,40 @@ fn force_replaces_only_folders_feel_wrote_and_never_an_input() {
     assert!(text(&output.stderr).contains("both an input and the output"), "{}", text(&output.stderr));
     assert_eq!(std::fs::read(&copy).unwrap(), std::fs::read(&recording).unwrap());
 }
+
+#[test]
+fn inputs_that_are_not_regular_files_are_refused_without_blocking() {
+    let fifo = scratch("input.fifo");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    let mut inputs = vec![PathBuf::from("/dev/zero")];
+    if made.is_ok_and(|s| s.success()) {
+        inputs.push(fifo);
+    }
+    for input in inputs {
+        for args in [&["info"][..], &["recover", "--out", "/nonexistent-dir/x.mcap"][..]] {
+            let mut child = feel()
+                .args(&args[..1])
+                .arg(&input)
+                .args(&args[1..])
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap();
+            let started = std::time::Instant::now();
+            while child.try_wait().unwrap().is_none() {
+                if started.elapsed() > std::time::Duration::from_secs(60) {
+                    child.kill().unwrap();
+                    panic!("feel {args:?} {} did not return", input.display());
+                }
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            let output = child.wait_with_output().unwrap();
+            let err = text(&output.stderr);
+            assert_eq!(output.status.code(), Some(1), "{args:?} {}: {err}", input.display());
+            assert!(
+                err.contains("not a regular file") && err.contains(&input.display().to_string()),
+                "{err}"
+            );
+        }
+    }
+}

@@ -100,7 +100,7 @@ fn bag_error(path: &Path, reason: impl Into<String>) -> ImportError {
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, ImportError> {
-    std::fs::read(path).map_err(|source| ImportError::Io { path: path.into(), source })
+    feel_log::read_input(path).map_err(|source| ImportError::Io { path: path.into(), source })
 }
 
 fn storage_of(file: &Path) -> Option<Storage> {

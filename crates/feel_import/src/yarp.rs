@@ -386,7 +386,8 @@ pub fn import_yarp(
     };
     let mut blake3 = blake3::Hasher::new();
     for file in [&joints.file, &contacts_log.file] {
-        let bytes = std::fs::read(file).map_err(|source| ImportError::Io { path: file.clone(), source })?;
+        let bytes =
+            feel_log::read_input(file).map_err(|source| ImportError::Io { path: file.clone(), source })?;
         blake3.update(&(bytes.len() as u64).to_le_bytes());
         blake3.update(&bytes);
     }

@@ -49,6 +49,41 @@ pub use writer::{KeptChannel, KeptMarker, KeptMessage, SessionWriter, WriterOpti
 /// Feel's version (the `feel` command's), written into every file.
 pub const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
 
+/// The largest input file feel reads whole (16 GiB).
+pub const MAX_INPUT_BYTES: u64 = 16 << 30;
+
+/// Reads an input file whole: only a regular file (a FIFO would block, a
+/// device like `/dev/zero` never end) of at most [`MAX_INPUT_BYTES`].
+pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    use std::io::{Error, ErrorKind, Read};
+    let regular = |meta: &std::fs::Metadata| -> std::io::Result<()> {
+        if !meta.is_file() {
+            return Err(Error::new(ErrorKind::InvalidInput, "not a regular file (a folder, FIFO or device)"));
+        }
+        if meta.len() > MAX_INPUT_BYTES {
+            return Err(Error::new(
+                ErrorKind::InvalidInput,
+                format!("{} bytes, more than feel reads ({MAX_INPUT_BYTES})", meta.len()),
+            ));
+        }
+        Ok(())
+    };
+    // Checked before opening (opening a FIFO blocks) and again after.
+    regular(&std::fs::metadata(path)?)?;
+    let file = std::fs::File::open(path)?;
+    let meta = file.metadata()?;
+    regular(&meta)?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!("more than feel reads ({MAX_INPUT_BYTES} bytes)"),
+        ));
+    }
+    Ok(bytes)
+}
+
 /// The first `chars` characters of `text` (all of it if shorter): for
 /// showing hashes and names read from files, which may hold any UTF-8, so
 /// never cut by byte index.

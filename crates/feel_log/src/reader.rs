@@ -199,7 +199,7 @@ pub struct Recording {
 impl Recording {
     /// Reads the recording at `path`.
     pub fn open(path: &Path) -> Result<Recording, LogError> {
-        let bytes = std::fs::read(path).map_err(|source| LogError::Io { path: path.into(), source })?;
+        let bytes = crate::read_input(path).map_err(|source| LogError::Io { path: path.into(), source })?;
         Recording::from_bytes(path, &bytes)
     }
 
@@ -217,9 +217,9 @@ impl Recording {
 
     /// Reads a recording from its bytes; `path` names it in messages.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
-        // Every joint-state channel, by topic, with the messages that could
-        // not be read (log time, reason); which of them carry the matrix the
-        // metadata says.
+        // Every joint-state channel, by topic, with its messages as the file
+        // holds them; which of them carry the matrix the metadata says is
+        // known once the metadata is.
         let mut joint_states: Vec<(String, Vec<Buffered>)> = Vec::new();
         // Markers and decisions that could not be read: each costs at most
         // its own contact or step.

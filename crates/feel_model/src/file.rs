@@ -274,7 +274,8 @@ impl ModelFile {
 
     /// Reads a model file.
     pub fn load(path: &Path) -> Result<ModelFile, ModelError> {
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Io { path: path.into(), source })?;
+        let bytes =
+            feel_log::read_input(path).map_err(|source| ModelError::Io { path: path.into(), source })?;
         ModelFile::from_bytes(path, &bytes)
     }
 

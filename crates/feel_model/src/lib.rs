@@ -29,6 +29,7 @@ pub fn blake3_hex(bytes: &[u8]) -> String {
 /// Reads the recording at `path` and the BLAKE3 of its bytes, reading the
 /// file once.
 pub fn open_recording(path: &std::path::Path) -> Result<(feel_log::Recording, String), feel_log::LogError> {
-    let bytes = std::fs::read(path).map_err(|source| feel_log::LogError::Io { path: path.into(), source })?;
+    let bytes =
+        feel_log::read_input(path).map_err(|source| feel_log::LogError::Io { path: path.into(), source })?;
     Ok((feel_log::Recording::from_bytes(path, &bytes)?, blake3_hex(&bytes)))
 }
