@@ -222,8 +222,16 @@ impl ModelFile {
                 self.histograms.classes
             ));
         }
-        for (i, class) in self.classes.iter().enumerate() {
-            if self.classes[..i].contains(class) {
+        // In linear time: a file may name 100,000 classes.
+        let mut seen = std::collections::BTreeSet::new();
+        for class in &self.classes {
+            if !feel_log::valid_label(class) {
+                return Err(format!(
+                    "class '{}' is not an object label (letters, digits, _ and -, at most 64)",
+                    feel_log::prefix(class, 64)
+                ));
+            }
+            if !seen.insert(class.as_str()) {
                 return Err(format!("class '{class}' is named twice"));
             }
         }

@@ -173,9 +173,18 @@ fn an_inconsistent_model_is_refused_when_it_loads() {
     let mut model = good.clone();
     model.histograms.counts.pop();
     assert!(resealed(&model).unwrap_err().to_string().contains("counts"));
-    let mut model = good;
+    let mut model = good.clone();
     model.classes.push("teapot".into());
     assert!(resealed(&model).unwrap_err().to_string().contains("class names"));
+    // A class named with a megabyte, or twice.
+    let mut model = good.clone();
+    model.classes[0] = "a".repeat(1 << 20);
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("is not an object label") && err.len() < 400, "{}", feel_log::prefix(&err, 400));
+    let mut model = good;
+    model.classes[1] = model.classes[0].clone();
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("is named twice"), "{err}");
 }
 
 #[test]
