@@ -50,11 +50,12 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
     // feel's types that do not decode (left out: the recovered file holds
     // only what reads back), by (channel, sequence, log time).
     let mut unreadable: BTreeSet<(u16, u32, u64)> = BTreeSet::new();
-    let mut first_reasons: BTreeMap<String, (u64, String)> = BTreeMap::new();
+    // Per topic: how many, and the first one's log time and reason.
+    let mut unreadable_on: BTreeMap<String, (usize, u64, String)> = BTreeMap::new();
     let scanned = scan::scan(bytes, &mut |m| {
         if let Err(reason) = decodes(&m.channel.schema_name, &m.channel.message_encoding, m.data) {
             unreadable.insert((m.channel.id, m.sequence, m.log_time));
-            first_reasons.entry(m.channel.topic.clone()).or_insert((m.log_time, reason));
+            unreadable_on.entry(m.channel.topic.clone()).or_insert((0, m.log_time, reason)).0 += 1;
         }
         Ok(())
     })
@@ -85,12 +86,8 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
                 .cut
                 .map(|(at, n)| format!("offset {at} ({n} bytes): a record cut off by the end of the file")),
         )
-        .chain(first_reasons.iter().map(|(topic, (at, reason))| {
-            let n = unreadable
-                .iter()
-                .filter(|(id, _, _)| scanned.channels.get(id).is_some_and(|c| &c.topic == topic))
-                .count();
-            let what = if n == 1 { "a message".to_owned() } else { format!("{n} messages") };
+        .chain(unreadable_on.iter().map(|(topic, (n, at, reason))| {
+            let what = if *n == 1 { "a message".to_owned() } else { format!("{n} messages") };
             format!(
                 "{what} on {topic} that did not decode, left out (the first at log time {at} ns: {reason})"
             )
