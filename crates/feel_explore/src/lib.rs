@@ -216,7 +216,7 @@ pub fn explore(
     let mut failure: Option<LogError> = None;
     let uses_interest = spec.policy.uses_interestingness();
     let mut on_step = |view: &StepView<'_>| {
-        let mut d = decision(spec.policy.name(), spec.threshold, &spec.classes, 0, view);
+        let mut d = decision(spec.policy.name(), spec.threshold, &spec.classes, LIVE_EPISODE, view);
         if uses_interest {
             d.interestingness = view.exploration.location_interestingness().to_vec();
         }
@@ -241,6 +241,35 @@ pub fn explore(
             Err(e)
         }
     }
+}
+
+/// A live session is one episode; its decisions carry this episode index.
+pub const LIVE_EPISODE: u32 = 0;
+
+/// Names each field of `recorded` that differs from `derived`, with both
+/// values (`derived` is what the recording's contacts re-derive).
+fn differing_fields(recorded: &Decision, derived: &Decision) -> String {
+    let mut out = Vec::new();
+    let mut field = |name: &str, recorded: String, derived: String| {
+        if recorded != derived {
+            out.push(format!("{name} {recorded} (re-derives as {derived})"));
+        }
+    };
+    field("episode", recorded.episode.to_string(), derived.episode.to_string());
+    field("step", recorded.step.to_string(), derived.step.to_string());
+    field("contact", recorded.contact_index.to_string(), derived.contact_index.to_string());
+    field("location", recorded.location_index.to_string(), derived.location_index.to_string());
+    field("policy", recorded.policy.clone(), derived.policy.clone());
+    field("threshold", format!("{:?}", recorded.threshold), format!("{:?}", derived.threshold));
+    field("classes", format!("{:?}", recorded.classes), format!("{:?}", derived.classes));
+    field("done", recorded.done.to_string(), derived.done.to_string());
+    field("capped", recorded.capped.to_string(), derived.capped.to_string());
+    field("next location", recorded.next_location.to_string(), derived.next_location.to_string());
+    field("decided class", format!("'{}'", recorded.decided_class), format!("'{}'", derived.decided_class));
+    field("reading", recorded.reading.clone(), derived.reading.clone());
+    field("perception", recorded.perception.clone(), derived.perception.clone());
+    field("yaw offset", recorded.yaw_offset.to_string(), derived.yaw_offset.to_string());
+    if out.is_empty() { "header differs".to_owned() } else { out.join(", ") }
 }
 
 /// Re-derives every decision of a recorded live session from its recorded
@@ -361,7 +390,7 @@ pub fn verify(
             return;
         }
         let Some(recorded) = decisions.get(view.step - 1) else { return };
-        let mut derived = decision(policy.name(), threshold, classes, recorded.episode, view);
+        let mut derived = decision(policy.name(), threshold, classes, LIVE_EPISODE, view);
         if uses_interest {
             derived.interestingness = view.exploration.location_interestingness().to_vec();
         }
@@ -372,15 +401,7 @@ pub fn verify(
             } else if derived.interestingness != recorded.interestingness {
                 "interestingness differs".to_owned()
             } else {
-                format!(
-                    "decision (done {}, next {}, decided '{}') re-derives as (done {}, next {}, decided '{}')",
-                    recorded.done,
-                    recorded.next_location,
-                    recorded.decided_class,
-                    derived.done,
-                    derived.next_location,
-                    derived.decided_class
-                )
+                format!("the recorded decision's {}", differing_fields(recorded, &derived))
             };
             first_difference = Some(format!("step {}: {field}", view.step));
         }
@@ -459,6 +480,16 @@ mod tests {
         moved.decisions[2].location_index = (moved.decisions[2].location_index + 1) % 30;
         let err = verify(&moved, policy.as_ref(), &model, &classes, &hash).unwrap_err().to_string();
         assert!(err.contains("step 2") || err.contains("step 3"), "{err}");
+
+        let mut renumbered = recording.clone();
+        renumbered.decisions[1].episode = 7;
+        let err = verify(&renumbered, policy.as_ref(), &model, &classes, &hash).unwrap_err().to_string();
+        assert!(err.contains("step 2") && err.contains("episode 7 (re-derives as 0)"), "{err}");
+
+        let mut relabelled = recording.clone();
+        relabelled.decisions[0].reading = "joint-pair".into();
+        let err = verify(&relabelled, policy.as_ref(), &model, &classes, &hash).unwrap_err().to_string();
+        assert!(err.contains("step 1") && err.contains("reading joint-pair"), "{err}");
 
         let passive = policy_by_name("passive", None).unwrap();
         let err = verify(&recording, passive.as_ref(), &model, &classes, &hash).unwrap_err().to_string();

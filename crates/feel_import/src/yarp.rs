@@ -26,6 +26,22 @@ use feel_rig::{FINGERS, FingerStop};
 use crate::ImportError;
 use crate::session::{ImportedContact, ImportedSession, KeptBag};
 
+/// Odd lines named one by one in the notes; the rest are counted.
+const MAX_NAMED: usize = 5;
+
+/// The shape most lines share (the first line's among equally common ones).
+fn common_shape(lines: &[Line]) -> String {
+    let mut counts: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
+    for (i, line) in lines.iter().enumerate() {
+        counts.entry(&line.shape).or_insert((0, i)).0 += 1;
+    }
+    counts
+        .into_iter()
+        .max_by_key(|&(_, (count, first))| (count, std::cmp::Reverse(first)))
+        .map(|(shape, _)| shape.to_owned())
+        .unwrap_or_default()
+}
+
 /// The topic a dump's joint lines are kept on.
 pub const YARP_TOPIC: &str = "/yarp/joints";
 
@@ -38,6 +54,41 @@ pub struct Line {
     pub stamp: f64,
     /// The values after the stamp, nested bottles flattened.
     pub values: Vec<String>,
+    /// How the line's bottle nests: each run of values as its count, each
+    /// nested bottle in parentheses (`(4)1 1` is `(a b c d) e f`). Lines of
+    /// one port share it; a line that does not would put other values in
+    /// the matrix's columns.
+    pub shape: String,
+}
+
+/// A line's values after the counter and stamp, and its [`Line::shape`].
+fn values_and_shape(rest: &str) -> (Vec<String>, String) {
+    let mut values = Vec::new();
+    let mut shape = String::new();
+    let mut run = 0usize;
+    let spaced = rest.replace('(', " ( ").replace(')', " ) ");
+    for token in spaced.split_whitespace() {
+        if token == "(" || token == ")" {
+            if run > 0 {
+                shape.push_str(&run.to_string());
+                run = 0;
+            }
+            shape.push_str(token);
+        } else {
+            if run == 0 && shape.ends_with(|c: char| c.is_ascii_digit()) {
+                shape.push(' ');
+            }
+            values.push(token.to_owned());
+            run += 1;
+        }
+    }
+    if run > 0 {
+        if shape.ends_with(|c: char| c.is_ascii_digit()) {
+            shape.push(' ');
+        }
+        shape.push_str(&run.to_string());
+    }
+    (values, shape)
 }
 
 fn invalid(at: String, reason: String) -> ImportError {
@@ -80,6 +131,7 @@ pub fn read_data_log(path: &Path) -> Result<DataLog, ImportError> {
     if two_stamps(path, &lines) {
         notes.push(format!("{}: two stamps per line (--txTime --rxTime): the first is used", file.display()));
         for line in &mut lines {
+            // The shape keeps the receiver's stamp: every line has it.
             line.values.remove(0);
         }
     }
@@ -88,20 +140,29 @@ pub fn read_data_log(path: &Path) -> Result<DataLog, ImportError> {
 
 fn read_lines(path: &Path) -> Result<(PathBuf, Vec<Line>), ImportError> {
     let file = if path.is_dir() { path.join("data.log") } else { path.to_path_buf() };
-    let text =
-        std::fs::read_to_string(&file).map_err(|source| ImportError::Io { path: file.clone(), source })?;
+    let bytes =
+        feel_log::read_input(&file).map_err(|source| ImportError::Io { path: file.clone(), source })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        invalid(file.display().to_string(), format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
+    })?;
     let mut lines = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let number = i + 1;
         let at = || format!("{}:{number}", file.display());
-        let flat = raw.replace(['(', ')'], " ");
-        let mut fields = flat.split_whitespace();
+        let mut fields = raw.split_whitespace();
         let (Some(counter), Some(stamp)) = (fields.next(), fields.next()) else {
             if raw.trim().is_empty() {
                 continue;
             }
             return Err(invalid(at(), format!("expected `counter stamp values…`, found '{raw}'")));
         };
+        if counter.contains(['(', ')']) || stamp.contains(['(', ')']) {
+            return Err(invalid(at(), format!("expected `counter stamp values…`, found '{raw}'")));
+        }
+        // What follows the counter and the stamp, the two first words.
+        let rest = raw.trim_start().strip_prefix(counter).unwrap_or_default();
+        let rest = rest.trim_start().strip_prefix(stamp).unwrap_or_default();
+        let (values, shape) = values_and_shape(rest);
         if counter.parse::<u64>().is_err() {
             return Err(invalid(at(), format!("the counter '{counter}' is not a whole number")));
         }
@@ -121,7 +182,7 @@ fn read_lines(path: &Path) -> Result<(PathBuf, Vec<Line>), ImportError> {
         {
             return Err(invalid(at(), format!("stamp {stamp} is earlier than the line before ({last})")));
         }
-        lines.push(Line { number, stamp, values: fields.map(str::to_owned).collect() });
+        lines.push(Line { number, stamp, values, shape });
     }
     if lines.is_empty() {
         return Err(invalid(file.display().to_string(), "no data lines".into()));
@@ -271,25 +332,46 @@ pub fn import_yarp(
     if options.samples == 0 {
         return Err(invalid(joints_name, "--samples must be at least 1".into()));
     }
-    // Every line as a joint state; the values the matrix reads must be numbers.
-    let width = joints.lines[0].values.len();
+    // Every line as a joint state. A line whose bottle nests otherwise than
+    // most lines' (an extra nested bottle) would put other values in the
+    // matrix's columns: it is left out, and so is any hold it falls in.
+    let shape = common_shape(&joints.lines);
+    let mut notes = joints.notes;
+    notes.extend(contacts_log.notes);
+    let mut odd_stamps = Vec::new();
+    let mut odd_lines = Vec::new();
+    for line in joints.lines.iter().filter(|l| l.shape != shape) {
+        odd_stamps.push((line.stamp * 1e9).round() as u64);
+        odd_lines.push(line.number);
+        if odd_lines.len() <= MAX_NAMED {
+            notes.push(format!(
+                "{joints_name}:{}: its bottle nests as '{}', most lines' as '{shape}': line left out",
+                line.number, line.shape
+            ));
+        }
+    }
+    if odd_lines.len() > MAX_NAMED {
+        notes.push(format!(
+            "{joints_name}: {} lines in all nest otherwise than most and are left out",
+            odd_lines.len()
+        ));
+    }
+    let lines: Vec<&Line> = joints.lines.iter().filter(|l| l.shape == shape).collect();
+    let width = lines[0].values.len();
     let names: Vec<String> = (0..width).map(|i| format!("v{i}")).collect();
     for &(_, column) in &options.columns {
         if column >= width {
             return Err(invalid(
-                format!("{}:{}", joints_name, joints.lines[0].number),
+                format!("{}:{}", joints_name, lines[0].number),
                 format!("no value column {column} (the line has {width})"),
             ));
         }
     }
     let mut series = JointSeries::default();
-    let mut messages = Vec::with_capacity(joints.lines.len());
-    let mut stamps = Vec::with_capacity(joints.lines.len());
-    for line in &joints.lines {
+    let mut messages = Vec::with_capacity(lines.len());
+    let mut stamps = Vec::with_capacity(lines.len());
+    for line in &lines {
         let at = || format!("{joints_name}:{}", line.number);
-        if line.values.len() != width {
-            return Err(invalid(at(), format!("{} values, the first line has {width}", line.values.len())));
-        }
         for &(_, column) in &options.columns {
             let text = &line.values[column];
             if text.parse::<f64>().is_err() {
@@ -338,17 +420,22 @@ pub fn import_yarp(
     let mut markers = Vec::new();
     for (index, hold) in holds.iter().enumerate() {
         let (start, end) = ((hold.start * 1e9).round() as u64, (hold.end * 1e9).round() as u64);
-        let cut = found
-            .cut(start, end, options.samples, HoldRows::EvenlySpaced)
-            .map_err(|reason| {
-                invalid(
-                    contacts_log.file.display().to_string(),
-                    format!(
-                        "the hold window {index} ({:.6}–{:.6} s, location {}) in {joints_name}: {reason} (--samples {})",
-                        hold.start, hold.end, hold.location, options.samples
-                    ),
-                )
-            })?;
+        let name =
+            format!("hold window {index} ({:.6}–{:.6} s, location {})", hold.start, hold.end, hold.location);
+        if let Some(k) = odd_stamps.iter().position(|&t| (start..=end).contains(&t)) {
+            notes.push(format!(
+                "{}: the {name} holds line {} of {joints_name}, left out above: contact left out",
+                contacts_log.file.display(),
+                odd_lines[k]
+            ));
+            continue;
+        }
+        let cut = found.cut(start, end, options.samples, HoldRows::EvenlySpaced).map_err(|reason| {
+            invalid(
+                contacts_log.file.display().to_string(),
+                format!("the {name} in {joints_name}: {reason} (--samples {})", options.samples),
+            )
+        })?;
         if hold.location >= options.locations || hold.location > usize::from(u8::MAX) {
             return Err(invalid(
                 contacts_log.file.display().to_string(),
@@ -357,6 +444,17 @@ pub fn import_yarp(
                     hold.location, options.locations
                 ),
             ));
+        }
+        if let Some(bad) = cut.matrix.values().iter().position(|v| !v.is_finite()) {
+            let (row, column) = (bad / columns.len(), bad % columns.len());
+            notes.push(format!(
+                "{}: the {name}: {} (value column {}) is not a finite number at {:.6} s in {joints_name}: contact left out",
+                contacts_log.file.display(),
+                columns.columns[column].name,
+                options.columns[column].1,
+                cut.stamps_nanos[row] as f64 * 1e-9
+            ));
+            continue;
         }
         let wrist_yaw_rad = match columns.wrist() {
             Some(wrist) => cut.matrix.row(0)[wrist],
@@ -377,6 +475,12 @@ pub fn import_yarp(
                 .map_err(|reason| invalid(contacts_log.file.display().to_string(), reason))?,
         );
         contacts.push(contact);
+    }
+    if contacts.is_empty() {
+        return Err(invalid(
+            contacts_log.file.display().to_string(),
+            format!("none of its {} hold windows could be cut: {}", holds.len(), notes.join("; ")),
+        ));
     }
     markers.sort_by_key(|m| m.log_time);
     let rate_hz = crate::session::median_rate_hz(&stamps).unwrap_or(1);
@@ -408,8 +512,6 @@ pub fn import_yarp(
         message_encoding: "cdr".into(),
         metadata: BTreeMap::new(),
     };
-    let mut notes = joints.notes;
-    notes.extend(contacts_log.notes);
     Ok(YarpImport {
         session: ImportedSession {
             object: String::new(),
@@ -423,7 +525,7 @@ pub fn import_yarp(
             contacts,
         },
         kept: KeptBag { channels: vec![channel], messages, markers, columns },
-        joint_lines: joints.lines.len(),
+        joint_lines: lines.len(),
         notes,
     })
 }
@@ -433,7 +535,9 @@ mod tests {
     use super::*;
 
     fn line(number: usize, stamp: f64, values: &[&str]) -> Line {
-        Line { number, stamp, values: values.iter().map(|v| v.to_string()).collect() }
+        let values: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+        let shape = values_and_shape(&values.join(" ")).1;
+        Line { number, stamp, values, shape }
     }
 
     #[test]
@@ -474,5 +578,86 @@ mod tests {
         assert!(err.contains(":2:") && err.contains("ends at 5"), "{err}");
         let err = windows(f, &[line(7, 1.0, &["3", "end"])]).unwrap_err().to_string();
         assert!(err.contains(":7:") && err.contains("never started"), "{err}");
+    }
+
+    #[test]
+    fn shapes_say_how_a_bottle_nests() {
+        assert_eq!(values_and_shape(" (1 2 3 4) 7 0.5").1, "(4)2");
+        assert_eq!(values_and_shape("(1 2 3) (4 7) 0.5").1, "(3)(2)1");
+        assert_eq!(values_and_shape("1 2 (3)").1, "2(1)");
+        assert_eq!(values_and_shape("1 2").0, ["1", "2"]);
+    }
+
+    /// A 4 s dump at 100 Hz with two holds; `edit` may change any line.
+    fn dump(dir: &Path, edit: impl Fn(u32, String) -> String) -> (PathBuf, PathBuf) {
+        let (joints, contacts) = (dir.join("hand"), dir.join("contacts"));
+        for d in [&joints, &contacts] {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        let mut data = String::new();
+        for i in 0..400u32 {
+            let t = 1_700_000_000.0 + f64::from(i) * 0.01;
+            let v = f64::from(i) * 0.001;
+            data.push_str(&edit(i, format!("{i} {t:.6} ({v:.4} {v:.4} {v:.4} {v:.4}) 7 {:.4}", v * 0.1)));
+            data.push('\n');
+        }
+        std::fs::write(joints.join("data.log"), data).unwrap();
+        std::fs::write(
+            contacts.join("data.log"),
+            "0 1700000000.5 3 start\n1 1700000001.5 3 end\n2 1700000002.0 4 0\n3 1700000003.0 4 1\n",
+        )
+        .unwrap();
+        (joints, contacts)
+    }
+
+    fn options() -> YarpOptions {
+        YarpOptions {
+            columns: parse_columns("f1=1,f2=2,f3=3,spread=0,yaw=5").unwrap(),
+            scale: 1.0,
+            samples: 50,
+            locations: 30,
+            location_step_deg: 12.0,
+        }
+    }
+
+    #[test]
+    fn a_line_that_nests_otherwise_or_a_nan_costs_only_its_contact() {
+        let dir = std::env::temp_dir().join(format!("feel-yarp-shape-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        // Line 121 (inside the first hold) carries an extra nested bottle of
+        // the same number of values: flattened, its columns would shift.
+        let (joints, contacts) = dump(&dir.join("nested"), |i, line| {
+            if i == 120 { format!("{i} 1700000001.200000 (9 9 9) (9 7) 9") } else { line }
+        });
+        let import = import_yarp(&joints, &contacts, &options()).unwrap();
+        let kept: Vec<u32> = import.session.contacts.iter().map(|c| c.index).collect();
+        assert_eq!(kept, [1], "{:?}", import.notes);
+        assert_eq!(import.joint_lines, 399);
+        let notes = import.notes.join("\n");
+        assert!(
+            notes.contains("data.log:121: its bottle nests as '(3)(2)1', most lines' as '(4)2'"),
+            "{notes}"
+        );
+        assert!(notes.contains("hold window 0") && notes.contains("holds line 121"), "{notes}");
+        assert!(import.session.contacts[0].matrix.values().iter().all(|v| *v < 1.0));
+
+        // A NaN in the second hold: that contact is left out and named.
+        let (joints, contacts) =
+            dump(
+                &dir.join("nan"),
+                |i, line| {
+                    if i == 250 { line.replacen("(0.2500", "(nan", 1) } else { line }
+                },
+            );
+        let import = import_yarp(&joints, &contacts, &options()).unwrap();
+        let kept: Vec<u32> = import.session.contacts.iter().map(|c| c.index).collect();
+        assert_eq!(kept, [0], "{:?}", import.notes);
+        let notes = import.notes.join("\n");
+        assert!(
+            notes.contains("hold window 1")
+                && notes.contains("spread (value column 0) is not a finite number"),
+            "{notes}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
