@@ -153,8 +153,9 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                         protocol: protocol.clone(),
                         writer,
                     };
-                    let end = explore(rig.as_mut(), &spec, &log_model, &out)
-                        .with_context(|| format!("exploring into {}", out.display()))?;
+                    let ended = explore(rig.as_mut(), &spec, &log_model, &out);
+                    crate::rig::warn_skipped(rig.as_mut());
+                    let end = ended.with_context(|| format!("exploring into {}", out.display()))?;
                     let decided = &model.classes[end.decided_class];
                     done += 1;
                     let progress = if single { String::new() } else { format!("[{done} of {episodes}] ") };

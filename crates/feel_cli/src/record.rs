@@ -115,6 +115,7 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
         bar.set_position(done as u64)
     });
     bar.finish_and_clear();
+    crate::rig::warn_skipped(rig.as_mut());
     let summary = match recorded {
         Ok(summary) => summary,
         // The rig failed part way: what was recorded is in the file.

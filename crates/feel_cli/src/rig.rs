@@ -304,6 +304,16 @@ impl Rig for RigRef<'_> {
     fn release(&mut self) -> Result<Vec<feel_rig::RigSample>, feel_rig::RigError> {
         self.0.release()
     }
+    fn take_skipped(&mut self) -> Vec<String> {
+        self.0.take_skipped()
+    }
+}
+
+/// Says what the rig left out (states that were not numbers, …) as warnings.
+pub fn warn_skipped(rig: &mut dyn Rig) {
+    for line in rig.take_skipped() {
+        eprintln!("warning: {line}");
+    }
 }
 
 #[derive(Subcommand)]

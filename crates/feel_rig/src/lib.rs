@@ -72,4 +72,11 @@ pub trait Rig {
     fn scene_object(&self) -> Option<tree::SceneObject> {
         None
     }
+
+    /// What the rig has received and left out since the last call (a state
+    /// that does not decode, or holds a value that is not a finite number),
+    /// one line per kind with its count, for the user. Empty for a simulator.
+    fn take_skipped(&mut self) -> Vec<String> {
+        Vec::new()
+    }
 }

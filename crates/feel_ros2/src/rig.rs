@@ -42,14 +42,38 @@ struct TableIndexes {
     joints: [usize; 4],
 }
 
-/// A joint state has a position for every joint it names.
-fn check_positions(state: &JointStateView<'_>, joints: usize, topic: &str) -> Result<(), RigError> {
+/// A joint state has a position for every joint it names (else why it is
+/// left out).
+fn check_positions(state: &JointStateView<'_>, joints: usize) -> Result<(), String> {
     if state.position.len() == joints {
         Ok(())
     } else {
-        Err(RigError::Fault(format!("{topic}: {} positions for {joints} joints", state.position.len())))
+        Err(format!("{} positions for {joints} joints", state.position.len()))
     }
 }
+
+/// Every value the rig reads from a state is a finite number (else which is
+/// not, for the reason it is left out).
+fn check_finite(
+    state: &JointStateView<'_>,
+    names: &[String],
+    positions: &[usize],
+    efforts: &[usize],
+) -> Result<(), String> {
+    let bad = |what: &str, i: usize, v: f64| format!("{what} of {} is {v}, not a finite number", names[i]);
+    if let Some(&i) = positions.iter().find(|&&i| !state.position.get(i).is_finite()) {
+        return Err(bad("the position", i, state.position.get(i)));
+    }
+    if state.effort.len() == names.len()
+        && let Some(&i) = efforts.iter().find(|&&i| !state.effort.get(i).is_finite())
+    {
+        return Err(bad("the effort", i, state.effort.get(i)));
+    }
+    Ok(())
+}
+
+/// A state left out: why, for [`Rig::take_skipped`].
+type Skip = String;
 
 /// Finger `f`'s effort and closing joint's position in a sample of `hand`.
 fn finger_reading(hand: &Hand, sample: &RigSample, f: usize) -> (f64, f64) {
@@ -95,6 +119,8 @@ pub struct Ros2Rig {
     /// Current commands: each finger's; table x, y, z, yaw.
     fingers_rad: Vec<f64>,
     table: [f64; 4],
+    /// States left out, by topic and reason, with their count.
+    skipped: BTreeMap<String, usize>,
 }
 
 impl Ros2Rig {
@@ -141,6 +167,7 @@ impl Ros2Rig {
             last_stamp: None,
             fingers_rad: vec![config.hand.open_position; config.hand.fingers.len()],
             table,
+            skipped: BTreeMap::new(),
             config,
         })
     }
@@ -163,10 +190,13 @@ impl Ros2Rig {
         self.hand_command.put(hand).map_err(|e| RigError::Fault(e.to_string()))
     }
 
-    fn table_from(&mut self, bytes: &[u8]) -> Result<(), RigError> {
+    /// Reads a table state; `Ok(Err(why))` if it is left out.
+    fn table_from(&mut self, bytes: &[u8]) -> Result<Result<(), Skip>, RigError> {
         let topic = &self.config.table.state_topic;
-        let state = JointStateView::read(bytes)
-            .map_err(|e| RigError::Fault(format!("{topic}: a joint state does not decode: {e}")))?;
+        let state = match JointStateView::read(bytes) {
+            Ok(state) => state,
+            Err(e) => return Ok(Err(format!("a joint state does not decode: {e}"))),
+        };
         let fresh = self.table_indexes.as_ref().is_none_or(|t| !state.names.equals(&t.names));
         if fresh {
             let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
@@ -176,23 +206,47 @@ impl Ros2Rig {
             }
             self.table_indexes = Some(TableIndexes { names, joints });
         }
-        let Some(t) = &self.table_indexes else { return Ok(()) };
-        if state.position.len() != t.names.len() {
-            return Err(RigError::Fault(format!(
-                "{topic}: {} positions for {} joints",
-                state.position.len(),
-                t.names.len()
-            )));
+        let Some(t) = &self.table_indexes else { return Ok(Ok(())) };
+        if let Err(why) = check_positions(&state, t.names.len())
+            .and_then(|()| check_finite(&state, &t.names, &t.joints, &[]))
+        {
+            return Ok(Err(why));
         }
         let [x, y, z, yaw] = t.joints.map(|i| state.position.get(i));
         self.latest_table = Some(TableState { x_m: x, y_m: y, z_m: z, yaw_rad: yaw });
+        Ok(Ok(()))
+    }
+
+    /// Reads every table state waiting, counting those left out.
+    fn drain_table(&mut self) -> Result<(), RigError> {
+        while let Some(bytes) = self.table_state.try_recv().map_err(|e| RigError::Fault(e.to_string()))? {
+            if let Err(why) = self.table_from(&bytes)? {
+                let topic = self.config.table.state_topic.clone();
+                self.skip(&topic, why);
+            }
+        }
         Ok(())
     }
 
-    fn hand_from(&mut self, bytes: &[u8]) -> Result<RigSample, RigError> {
+    /// The states left out, one line per kind.
+    fn said_skipped(&self) -> Vec<String> {
+        self.skipped
+            .iter()
+            .map(|(what, n)| format!("{n} state{} left out: {what}", if *n == 1 { "" } else { "s" }))
+            .collect()
+    }
+
+    fn skip(&mut self, topic: &str, why: Skip) {
+        *self.skipped.entry(format!("{topic}: {why}")).or_default() += 1;
+    }
+
+    /// Reads a hand state; `Ok(Err(why))` if it is left out.
+    fn hand_from(&mut self, bytes: &[u8]) -> Result<Result<RigSample, Skip>, RigError> {
         let topic = self.config.hand.state_topic.clone();
-        let state = JointStateView::read(bytes)
-            .map_err(|e| RigError::Fault(format!("{topic}: a joint state does not decode: {e}")))?;
+        let state = match JointStateView::read(bytes) {
+            Ok(state) => state,
+            Err(e) => return Ok(Err(format!("a joint state does not decode: {e}"))),
+        };
         let stamp =
             state.stamp.to_nanos().ok_or_else(|| RigError::Fault(format!("{topic}: a negative stamp")))?;
         if let Some(last) = self.last_stamp
@@ -210,11 +264,15 @@ impl Ros2Rig {
             Hand::Custom(profile) => self.custom_state(&state, &profile, &topic)?,
             _ => self.bh8_state(&state, &topic)?,
         };
+        let hand = match hand {
+            Ok(hand) => hand,
+            Err(why) => return Ok(Err(why)),
+        };
         let table = self.latest_table.ok_or_else(|| {
             RigError::Fault(format!("{topic} arrived before any {}", self.config.table.state_topic))
         })?;
         self.last_stamp = Some(stamp);
-        Ok(RigSample { stamp_nanos: stamp, hand, table })
+        Ok(Ok(RigSample { stamp_nanos: stamp, hand, table }))
     }
 
     /// Another hand's readings: its profile's joints, by name.
@@ -223,7 +281,7 @@ impl Ros2Rig {
         state: &JointStateView<'_>,
         profile: &CustomHand,
         topic: &str,
-    ) -> Result<HandState, RigError> {
+    ) -> Result<Result<HandState, Skip>, RigError> {
         let fresh = self.custom_indexes.as_ref().is_none_or(|(names, _)| !state.names.equals(names));
         if fresh {
             let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
@@ -233,17 +291,25 @@ impl Ros2Rig {
         let Some((names, at)) = &self.custom_indexes else {
             return Err(RigError::Fault(format!("{topic}: no joints")));
         };
-        check_positions(state, names.len(), topic)?;
+        if let Err(why) =
+            check_positions(state, names.len()).and_then(|()| check_finite(state, names, at, at))
+        {
+            return Ok(Err(why));
+        }
         // A driver that reports no efforts: NaN, not measured.
         let efforts = state.effort.len() == names.len();
-        Ok(HandState {
+        Ok(Ok(HandState {
             position: at.iter().map(|&i| state.position.get(i)).collect(),
             effort: at.iter().map(|&i| if efforts { state.effort.get(i) } else { f64::NAN }).collect(),
-        })
+        }))
     }
 
     /// The BH8's readings: the rig file's fingers, spread and outer links.
-    fn bh8_state(&mut self, state: &JointStateView<'_>, topic: &str) -> Result<HandState, RigError> {
+    fn bh8_state(
+        &mut self,
+        state: &JointStateView<'_>,
+        topic: &str,
+    ) -> Result<Result<HandState, Skip>, RigError> {
         let fresh = self.hand_indexes.as_ref().is_none_or(|h| !state.names.equals(&h.names));
         if fresh {
             let h = &self.config.hand;
@@ -265,46 +331,68 @@ impl Ros2Rig {
             self.hand_indexes = Some(HandIndexes { names, fingers, spread, spread_2, outer });
         }
         let Some(h) = &self.hand_indexes else { return Err(RigError::Fault(format!("{topic}: no joints"))) };
-        check_positions(state, h.names.len(), topic)?;
+        let read: Vec<usize> = h
+            .fingers
+            .iter()
+            .copied()
+            .chain([h.spread])
+            .chain(h.spread_2)
+            .chain(h.outer.into_iter().flatten())
+            .collect();
+        if let Err(why) = check_positions(state, h.names.len())
+            .and_then(|()| check_finite(state, &h.names, &read, &h.fingers))
+        {
+            return Ok(Err(why));
+        }
         let position = |i: usize| state.position.get(i);
         let effort =
             |i: usize| if state.effort.len() == h.names.len() { state.effort.get(i) } else { f64::NAN };
-        Ok(Bh8State {
+        Ok(Ok(Bh8State {
             spread_rad: [position(h.spread), h.spread_2.map_or(f64::NAN, position)],
             inner_rad: h.fingers.map(position),
             outer_rad: h.outer.map_or([f64::NAN; FINGERS], |o| o.map(position)),
             strain: h.fingers.map(effort),
         }
-        .into())
+        .into()))
     }
 
-    /// Sends the commands and returns the next hand joint state.
+    /// Sends the commands and returns the next hand joint state. A state left
+    /// out (see [`Rig::take_skipped`]) is counted and the commands sent again, so
+    /// a driver that steps once per command steps on.
     fn step(&mut self) -> Result<RigSample, RigError> {
         self.send_commands()?;
         let timeout = Duration::from_secs_f64(self.config.timeouts.state_s);
         let started = std::time::Instant::now();
+        let mut left_out = 0usize;
         loop {
-            while let Some(bytes) = self.table_state.try_recv().map_err(|e| RigError::Fault(e.to_string()))? {
-                self.table_from(&bytes)?;
-            }
+            self.drain_table()?;
             let left = timeout.saturating_sub(started.elapsed());
             let slice = left.min(Duration::from_millis(20));
             if let Some(bytes) =
                 self.hand_state.recv_timeout(slice).map_err(|e| RigError::Fault(e.to_string()))?
             {
-                while let Some(bytes) =
-                    self.table_state.try_recv().map_err(|e| RigError::Fault(e.to_string()))?
-                {
-                    self.table_from(&bytes)?;
+                self.drain_table()?;
+                match self.hand_from(&bytes)? {
+                    Ok(sample) => return Ok(sample),
+                    Err(why) => {
+                        let topic = self.config.hand.state_topic.clone();
+                        self.skip(&topic, why);
+                        left_out += 1;
+                        self.send_commands()?;
+                    }
                 }
-                return self.hand_from(&bytes);
             }
             if started.elapsed() >= timeout {
-                return Err(RigError::Fault(format!(
-                    "no joint state on {} for {:.1} s: the driver has stopped publishing",
-                    self.config.hand.state_topic,
-                    timeout.as_secs_f64()
-                )));
+                let topic = &self.config.hand.state_topic;
+                let seconds = timeout.as_secs_f64();
+                return Err(RigError::Fault(if left_out == 0 {
+                    format!("no joint state on {topic} for {seconds:.1} s: the driver has stopped publishing")
+                } else {
+                    format!(
+                        "no usable joint state on {topic} for {seconds:.1} s: {left_out} left out ({})",
+                        self.said_skipped().join("; ")
+                    )
+                }));
             }
         }
     }
@@ -346,6 +434,12 @@ impl Rig for Ros2Rig {
 
     fn hand(&self) -> Hand {
         self.hand.clone()
+    }
+
+    fn take_skipped(&mut self) -> Vec<String> {
+        let said = self.said_skipped();
+        self.skipped.clear();
+        said
     }
 
     fn approach(&mut self, yaw_rad: f64) -> Result<Vec<RigSample>, RigError> {

@@ -46,6 +46,17 @@ fn fake_driver(
     stamps: Vec<u64>,
     stop: Arc<AtomicBool>,
 ) -> std::thread::JoinHandle<()> {
+    fake_driver_of(endpoint, names, stamps.into_iter().map(|s| (s, 0.0)).collect(), stop)
+}
+
+/// [`fake_driver`] whose each hand state has its first joint at the
+/// stamp's value.
+fn fake_driver_of(
+    endpoint: String,
+    names: Vec<&'static str>,
+    stamps: Vec<(u64, f64)>,
+    stop: Arc<AtomicBool>,
+) -> std::thread::JoinHandle<()> {
     use feel_log::{Header, JointState, Time, encode};
     use feel_ros2::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE, Node};
     std::thread::spawn(move || {
@@ -60,7 +71,7 @@ fn fake_driver(
             if commands.recv_timeout(std::time::Duration::from_millis(20)).unwrap().is_none() {
                 continue;
             }
-            let Some(stamp) = next.next() else { continue };
+            let Some((stamp, first)) = next.next() else { continue };
             let header = Header { stamp: Time::from_nanos(stamp), frame_id: String::new() };
             let state = |name: Vec<String>, n: usize| JointState {
                 header: header.clone(),
@@ -75,7 +86,9 @@ fn fake_driver(
             table.put(encode(&table_state).unwrap()).unwrap();
             let hand_names: Vec<String> = names.iter().map(|s| (*s).to_owned()).collect();
             let n = hand_names.len();
-            hand.put(encode(&state(hand_names, n)).unwrap()).unwrap();
+            let mut hand_state = state(hand_names, n);
+            hand_state.position[0] = first;
+            hand.put(encode(&hand_state).unwrap()).unwrap();
         }
     })
 }
@@ -92,6 +105,41 @@ fn stamps_going_backwards_are_a_fault_naming_them() {
     stop.store(true, Ordering::Relaxed);
     driver.join().unwrap();
     assert!(err.contains("the stamp goes backwards (0.030000000 s after 0.040000000 s)"), "{err}");
+}
+
+#[test]
+fn a_state_that_is_not_a_number_is_left_out_and_counted() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let stop = Arc::new(AtomicBool::new(false));
+    let ms = 1_000_000;
+    let states =
+        vec![(0, 0.1), (20 * ms, f64::NAN), (40 * ms, 0.2), (60 * ms, f64::INFINITY), (80 * ms, 0.3)];
+    let driver = fake_driver_of(endpoint.clone(), feel_log::HAND_JOINTS.to_vec(), states, stop.clone());
+    let zenoh = ZenohOptions { connect: vec![endpoint], ..ZenohOptions::default() };
+    let mut rig = Ros2Rig::connect(RigConfig::default(), zenoh).unwrap();
+    let held = feel_rig::Rig::hold(&mut rig, 3);
+    // Then silence, with nothing left out in the wait: the plain timeout.
+    let silent = feel_rig::Rig::hold(&mut rig, 1).unwrap_err().to_string();
+    stop.store(true, Ordering::Relaxed);
+    driver.join().unwrap();
+    let held = held.unwrap();
+    let stamps: Vec<u64> = held.iter().map(|s| s.stamp_nanos).collect();
+    assert_eq!(stamps, [0, 40 * ms, 80 * ms]);
+    assert!(held.iter().all(|s| s.hand.position.iter().all(|v| v.is_finite())));
+    let joint = feel_log::HAND_JOINTS[0];
+    assert_eq!(
+        feel_rig::Rig::take_skipped(&mut rig),
+        [
+            format!(
+                "1 state left out: /hand/joint_states: the position of {joint} is NaN, not a finite number"
+            ),
+            format!(
+                "1 state left out: /hand/joint_states: the position of {joint} is inf, not a finite number"
+            ),
+        ]
+    );
+    assert!(silent.contains("stopped publishing"), "{silent}");
+    assert!(feel_rig::Rig::take_skipped(&mut rig).is_empty(), "said once");
 }
 
 #[test]
