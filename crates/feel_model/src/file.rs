@@ -17,6 +17,12 @@ pub const MAGIC: &[u8; 8] = b"FEELMODL";
 /// still load (as the BH8's).
 pub const FORMAT_VERSION: u32 = 4;
 
+/// The most recordings a model file may name as its inputs.
+pub const MAX_INPUTS: usize = 100_000;
+
+/// The longest input path a model file may hold, bytes (Linux's PATH_MAX).
+pub const MAX_INPUT_PATH: usize = 4096;
+
 /// A recording given to `feel train`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TrainingInput {
@@ -255,7 +261,36 @@ impl ModelFile {
         if self.samples_per_contact == 0 || self.samples_per_contact > 100_000 {
             return Err(format!("{} samples per contact", self.samples_per_contact));
         }
+        // Bounded, and duplicates found in linear time before any is read.
+        if self.inputs.len() > MAX_INPUTS {
+            return Err(format!("{} inputs, more than a model holds ({MAX_INPUTS})", self.inputs.len()));
+        }
+        let mut paths = std::collections::HashSet::with_capacity(self.inputs.len());
+        let mut hashes = std::collections::HashSet::with_capacity(self.inputs.len());
+        let mut sessions = std::collections::HashSet::with_capacity(self.inputs.len());
         for input in &self.inputs {
+            if input.path.is_empty() || input.path.len() > MAX_INPUT_PATH {
+                return Err(format!(
+                    "an input's path is {} bytes long ('{}…'), not 1 to {MAX_INPUT_PATH}",
+                    input.path.len(),
+                    feel_log::prefix(&input.path, 64)
+                ));
+            }
+            if !paths.insert(input.path.as_str()) {
+                return Err(format!("input {} is named twice", input.path));
+            }
+            if !hashes.insert(input.blake3.as_str()) {
+                return Err(format!(
+                    "input {} has the BLAKE3 of an input before it: the same recording twice",
+                    input.path
+                ));
+            }
+            if !sessions.insert((input.object.as_str(), input.session)) {
+                return Err(format!(
+                    "input {} is {} session {}, like an input before it",
+                    input.path, input.object, input.session
+                ));
+            }
             if input.blake3.len() != 64 || !input.blake3.bytes().all(|b| b.is_ascii_hexdigit()) {
                 return Err(format!(
                     "the hash of input {} is '{}', not 64 hex digits",

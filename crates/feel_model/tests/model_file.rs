@@ -181,10 +181,38 @@ fn an_inconsistent_model_is_refused_when_it_loads() {
     model.classes[0] = "a".repeat(1 << 20);
     let err = resealed(&model).unwrap_err().to_string();
     assert!(err.contains("is not an object label") && err.len() < 400, "{}", feel_log::prefix(&err, 400));
-    let mut model = good;
+    let mut model = good.clone();
     model.classes[1] = model.classes[0].clone();
     let err = resealed(&model).unwrap_err().to_string();
     assert!(err.contains("is named twice"), "{err}");
+    // 100,000 copies of one input are refused on load, before any is read
+    // (a path that does not exist would be an I/O error if it were).
+    let mut model = good.clone();
+    let mut copy = model.inputs[0].clone();
+    copy.path = "/nonexistent/session.mcap".into();
+    model.inputs = vec![copy; 100_000];
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("input /nonexistent/session.mcap is named twice"), "{err}");
+    // Distinct paths, one recording: its hash twice; one session under two hashes.
+    let mut model = good.clone();
+    let mut twin = model.inputs[0].clone();
+    twin.path.push_str(".copy");
+    model.inputs.push(twin.clone());
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains(".copy has the BLAKE3 of an input before it"), "{err}");
+    let mut model = good.clone();
+    twin.blake3 = "0".repeat(64);
+    model.inputs.push(twin);
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("like an input before it"), "{err}");
+    let mut model = good.clone();
+    model.inputs = vec![model.inputs[0].clone(); 100_001];
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("100001 inputs, more than a model holds (100000)"), "{err}");
+    let mut model = good;
+    model.inputs[0].path = "p".repeat(5000);
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("5000 bytes long") && err.len() < 400, "{}", feel_log::prefix(&err, 400));
 }
 
 #[test]
