@@ -85,6 +85,8 @@ impl Dataset {
         let mut protocol: Option<(usize, usize, f64, PathBuf)> = None;
         let mut channels: Option<(Vec<String>, PathBuf)> = None;
         let mut seen: std::collections::BTreeMap<String, PathBuf> = std::collections::BTreeMap::new();
+        let mut labels: std::collections::BTreeMap<(String, u32), PathBuf> =
+            std::collections::BTreeMap::new();
         for (path, read) in files.iter().zip(read) {
             let (recording, blake3) = read?;
             if let Some(first) = seen.insert(blake3.clone(), path.clone()) {
@@ -93,6 +95,16 @@ impl Dataset {
                     first.display(),
                     path.display(),
                     feel_log::prefix(&blake3, 16)
+                )));
+            }
+            let label = (recording.meta.object.clone(), recording.meta.session);
+            if let Some(first) = labels.insert(label, path.clone()) {
+                return Err(ModelError::Mismatch(format!(
+                    "{} and {} are both {} session {}: each recording needs its own session number",
+                    first.display(),
+                    path.display(),
+                    recording.meta.object,
+                    recording.meta.session
                 )));
             }
             let names = recording.meta.channels.names();

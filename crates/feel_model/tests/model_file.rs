@@ -226,6 +226,19 @@ fn the_same_recording_twice_is_refused_by_name() {
     }
     let err = Dataset::load(&[first.clone(), copy.clone()]).unwrap_err().to_string();
     assert!(err.contains("copy-of-first.mcap"), "{err}");
+    // Another recording under the same object and session: which one a
+    // split or a model's inputs mean would be ambiguous.
+    let meta = feel_log::Recording::open(first).unwrap().meta;
+    let again = scratch().join("same-session-seed-2.mcap");
+    let mut rig = SimRig::new(&meta.object, meta.session, 2, SimOptions::default()).unwrap();
+    let label = SessionLabel { object: meta.object.clone(), session: meta.session, seed: 2 };
+    record_session(&mut rig, &label, &RecordOptions::default(), &again, &mut |_, _| {}).unwrap();
+    let err = Dataset::load(&[first.clone(), again]).unwrap_err().to_string();
+    assert!(
+        err.contains("same-session-seed-2.mcap")
+            && err.contains("each recording needs its own session number"),
+        "{err}"
+    );
 }
 
 #[test]
