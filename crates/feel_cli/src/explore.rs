@@ -155,7 +155,17 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                     };
                     let ended = explore(rig.as_mut(), &spec, &log_model, &out);
                     crate::rig::warn_skipped(rig.as_mut());
-                    let end = ended.with_context(|| format!("exploring into {}", out.display()))?;
+                    let end = match ended {
+                        Ok(end) => end,
+                        Err(error @ feel_explore::ExploreError::Stopped { contacts, .. }) if contacts > 0 => {
+                            eprintln!("error: {error}");
+                            crate::say_if_disk_full(&error);
+                            return Ok(Outcome::DataLoss);
+                        }
+                        Err(error) => {
+                            return Err(error).with_context(|| format!("exploring into {}", out.display()));
+                        }
+                    };
                     let decided = &model.classes[end.decided_class];
                     done += 1;
                     let progress = if single { String::new() } else { format!("[{done} of {episodes}] ") };

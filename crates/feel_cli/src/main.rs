@@ -154,26 +154,37 @@ fn main() -> ExitCode {
         }
         Err(error) => {
             eprintln!("error: {}", error_text(&error));
+            say_if_disk_full(error.as_ref());
             ExitCode::from(1)
         }
     }
 }
 
-/// The error and its causes, each said once: a cause whose text the message
-/// before it already ends with (`file: No such file…`) is not repeated.
-fn error_text(error: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in error.chain() {
-        let part = cause.to_string();
-        if text.ends_with(&part) {
-            continue;
+/// Says so if a write failed for want of space (or quota, or a file-size
+/// limit), somewhere in the causes of `error`.
+pub fn say_if_disk_full(error: &(dyn std::error::Error + 'static)) {
+    use std::io::ErrorKind;
+    let mut cause = Some(error);
+    while let Some(c) = cause {
+        let said = match c.downcast_ref::<std::io::Error>().map(std::io::Error::kind) {
+            Some(ErrorKind::StorageFull) => Some("the disk is full"),
+            Some(ErrorKind::QuotaExceeded) => Some("the disk quota is used up"),
+            Some(ErrorKind::FileTooLarge) => {
+                Some("a file reached the size limit set for this process (ulimit -f)")
+            }
+            _ => None,
+        };
+        if let Some(said) = said {
+            eprintln!("error: {said}: free some space and run the command again");
+            return;
         }
-        if !text.is_empty() {
-            text.push_str(": ");
-        }
-        text.push_str(&part);
+        cause = c.source();
     }
-    text
+}
+
+/// The error and its causes, each said once (see [`feel_log::error_chain`]).
+fn error_text(error: &anyhow::Error) -> String {
+    feel_log::error_chain(error.as_ref())
 }
 
 /// `3 contacts`, `1 contact`.

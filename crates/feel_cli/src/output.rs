@@ -85,6 +85,18 @@ fn owner_is_gone(owner: &Path) -> bool {
     process_identity(pid).is_none_or(|now| now != text.trim())
 }
 
+/// Writes `bytes` to a file that must not exist yet (`O_EXCL`: never
+/// through a link planted at `path`).
+fn create_new(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .and_then(|mut file| file.write_all(bytes))
+        .with_context(|| format!("creating {}", path.display()))
+}
+
 /// A file or folder being written under a temporary name.
 pub struct Partial {
     target: PathBuf,
@@ -129,27 +141,28 @@ impl Partial {
             };
             created = create();
         }
-        if created.is_ok() {
-            std::fs::write(&owner, process_identity(std::process::id()).unwrap_or_default())
-                .with_context(|| format!("creating {}", owner.display()))?;
-            if folder {
-                let mark = temporary.join(FOLDER_MARK);
-                std::fs::write(&mark, format!("written by feel {}\n", env!("CARGO_PKG_VERSION")))
-                    .with_context(|| format!("creating {}", mark.display()))?;
-            }
-        }
         match created {
-            Ok(()) => {
-                Ok(Partial { target: target.to_path_buf(), temporary, owner, folder, committed: false })
-            }
+            Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => bail!(
                 "{} is being written by another feel (its temporary {} exists; if no feel is running, a previous one \
                  was stopped: remove it)",
                 target.display(),
                 temporary.display()
             ),
-            Err(e) => Err(e).with_context(|| format!("creating {}", temporary.display())),
+            Err(e) => return Err(e).with_context(|| format!("creating {}", temporary.display())),
         }
+        // Ours from here: dropped on any failure below, it removes itself.
+        let partial = Partial { target: target.to_path_buf(), temporary, owner, folder, committed: false };
+        // The owner file, created afresh (a stale one, or a link planted in
+        // its place, is removed, not followed).
+        let _ = std::fs::remove_file(&partial.owner);
+        let identity = process_identity(std::process::id()).unwrap_or_default();
+        create_new(&partial.owner, identity.as_bytes())?;
+        if folder {
+            let mark = partial.temporary.join(FOLDER_MARK);
+            create_new(&mark, format!("written by feel {}\n", env!("CARGO_PKG_VERSION")).as_bytes())?;
+        }
+        Ok(partial)
     }
 
     /// A file at `target`, written under a temporary name.

@@ -119,8 +119,11 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
     let summary = match recorded {
         Ok(summary) => summary,
         // The rig failed part way: what was recorded is in the file.
-        Err(error @ RecordError::ContactFailed { contact, .. }) if contact > 0 => {
+        Err(
+            error @ (RecordError::ContactFailed { contact, .. } | RecordError::WriteFailed { contact, .. }),
+        ) if contact > 0 => {
             eprintln!("error: {error}");
+            crate::say_if_disk_full(&error);
             return Ok(Outcome::DataLoss);
         }
         Err(error) => {

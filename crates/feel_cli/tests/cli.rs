@@ -363,17 +363,22 @@ fn train_and_classify_refuse_bad_input() {
 }
 
 /// A small data set recorded with the binary: 6 objects × sessions 1–3.
+/// Recorded once per test process (tests in one process share it).
 fn small_set() -> PathBuf {
-    let dir = scratch("small-set");
-    for object in ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"] {
-        for session in 1..=3 {
-            let out = dir.join(object).join(format!("session-{session:02}.mcap"));
-            std::fs::create_dir_all(out.parent().unwrap()).unwrap();
-            let output = record(object, session, &out);
-            assert!(output.status.success(), "{}", text(&output.stderr));
+    static SET: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    SET.get_or_init(|| {
+        let dir = scratch("small-set");
+        for object in ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"] {
+            for session in 1..=3 {
+                let out = dir.join(object).join(format!("session-{session:02}.mcap"));
+                std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+                let output = record(object, session, &out);
+                assert!(output.status.success(), "{}", text(&output.stderr));
+            }
         }
-    }
-    dir
+        dir
+    })
+    .clone()
 }
 
 fn replay_into(model: &Path, out: &Path, threads: Option<&str>) -> Output {
@@ -2243,4 +2248,70 @@ fn inputs_that_are_not_regular_files_are_refused_without_blocking() {
             );
         }
     }
+}
+
+/// `feel` under a file-size limit of `blocks` of 512 bytes (a write past it fails, as on
+/// a full disk; SIGXFSZ ignored so the write returns the error).
+fn feel_limited(blocks: u32) -> Command {
+    let mut command = Command::new("sh");
+    command
+        .arg("-c")
+        .arg(format!("trap '' XFSZ; ulimit -f {blocks}; exec \"$0\" \"$@\""))
+        .arg(env!("CARGO_BIN_EXE_feel"));
+    command
+}
+
+/// Hidden temporaries (`.NAME.partial`, its owner file) in `dir`.
+fn temporaries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".partial"))
+        .collect()
+}
+
+#[test]
+fn a_write_that_fails_names_its_cause_keeps_what_was_recorded_and_leaves_no_temporary() {
+    let dir = scratch("limited");
+    std::fs::create_dir_all(&dir).unwrap();
+    // record: a few contacts fit; the rest fail. The file keeps them, exit 3.
+    let out = dir.join("record.mcap");
+    let output =
+        run(feel_limited(200).args(["record", "--object", "box1", "--session", "1", "--out"]).arg(&out));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{err}");
+    assert!(err.contains("File too large") && err.contains("ulimit -f"), "{err}");
+    assert!(
+        err.contains("the file keeps the") && err.contains("feel recover makes a finished copy"),
+        "{err}"
+    );
+    let recovered = dir.join("recovered.mcap");
+    let output = run(feel().arg("recover").arg(&out).arg("--out").arg(&recovered));
+    assert_eq!(output.status.code(), Some(3), "{}", text(&output.stderr));
+    assert!(Recording::open(&recovered).unwrap().contacts.len() >= 2);
+    // Under a limit no contact fits: no file is left, exit 1.
+    let out = dir.join("nothing.mcap");
+    let output =
+        run(feel_limited(8).args(["record", "--object", "box1", "--session", "1", "--out"]).arg(&out));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert!(err.contains("no file was left") && !out.exists(), "{err}");
+    // Tables (polars writes them): the I/O error, not polars' words for it.
+    let output = run(feel_limited(200)
+        .arg("convert")
+        .arg(reference_recordings().join("box1"))
+        .arg("--out")
+        .arg(dir.join("tables")));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert!(err.contains("File too large") && !err.contains("thrift"), "{err}");
+    assert!(!dir.join("tables").exists());
+    // A model.
+    let output =
+        run(feel_limited(8).arg("train").arg(reference_recordings()).arg("--out").arg(dir.join("m.feel")));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert!(err.contains("File too large") && !dir.join("m.feel").exists(), "{err}");
+    assert_eq!(temporaries(&dir), Vec::<String>::new());
+    assert_no_panic(&output);
 }

@@ -36,6 +36,24 @@ pub enum ExploreError {
         /// Why.
         reason: String,
     },
+    /// The episode stopped part way (the rig or writing failed): the
+    /// contacts completed before are in the file; with none, no file is left.
+    #[error(
+        "{path}: the episode stopped after {contacts} contact{}: {}; {}",
+        if *contacts == 1 { "" } else { "s" },
+        feel_log::error_chain(cause.as_ref()),
+        if *contacts == 0 { "no file was left" } else { "the file keeps what was completed, with its decisions" }
+    )]
+    Stopped {
+        /// The session.
+        path: PathBuf,
+        /// Contacts completed.
+        contacts: usize,
+        /// What stopped it (in the message too: a chain of causes holding
+        /// the message's text is said once).
+        #[source]
+        cause: Box<ExploreError>,
+    },
     /// The recorded session does not re-derive.
     #[error("{path}: {reason}")]
     Mismatch {
@@ -228,19 +246,28 @@ pub fn explore(
         }
     };
     let end = run_episode(config, &mut rng, &mut live, &mut on_step);
+    let contacts = live.contacts as usize;
     let writer = writer.into_inner();
-    match (end, failure) {
+    let cause = match (end, failure) {
         (Ok(end), None) => {
             writer.finish()?;
-            Ok(end)
+            return Ok(end);
         }
-        (Ok(_), Some(e)) => Err(e.into()),
+        (Ok(_), Some(e)) => ExploreError::from(e),
         (Err(e), _) => {
-            // Keep what was recorded.
-            writer.finish()?;
-            Err(e)
+            // Keep what was recorded. If writing is what failed, the writer
+            // cannot finish either: the first error is the one to say.
+            match (writer.finish(), e) {
+                (Err(finish), e) if !matches!(e, ExploreError::Log(_)) => finish.into(),
+                (_, e) => e,
+            }
         }
+    };
+    if contacts == 0 {
+        // A file without a single contact holds nothing worth keeping.
+        let _ = std::fs::remove_file(out);
     }
+    Err(ExploreError::Stopped { path: out.to_path_buf(), contacts, cause: Box::new(cause) })
 }
 
 /// A live session is one episode; its decisions carry this episode index.

@@ -84,6 +84,22 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// An error and its causes in one line, each said once: a cause whose text
+/// the line already holds (`file: No such file…`) is not repeated.
+pub fn error_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(c) = cause {
+        let part = c.to_string();
+        if !text.contains(&part) {
+            text.push_str(": ");
+            text.push_str(&part);
+        }
+        cause = c.source();
+    }
+    text
+}
+
 /// The first `chars` characters of `text` (all of it if shorter): for
 /// showing hashes and names read from files, which may hold any UTF-8, so
 /// never cut by byte index.

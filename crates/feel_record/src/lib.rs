@@ -115,6 +115,30 @@ pub enum RecordError {
         /// The rig's error (in the message, not a separate cause, so it is said once).
         cause: RigError,
     },
+    /// Writing a contact failed (a full disk, say); the contacts completed
+    /// before it are in the file, which has no summary (`feel recover`
+    /// makes a finished copy); with none completed, no file is left.
+    #[error(
+        "{path}: writing contact {contact} failed: {}; {}",
+        feel_log::error_chain(cause),
+        if *contact == 0 {
+            "no contact was completed, so no file was left".to_owned()
+        } else {
+            format!(
+                "the file keeps the {contact} contacts completed before it, without its index (feel recover makes a finished copy)"
+            )
+        }
+    )]
+    WriteFailed {
+        /// The file.
+        path: PathBuf,
+        /// Index of the contact being written.
+        contact: usize,
+        /// The writer's error (in the message too: a chain of causes holding
+        /// the message's text is said once).
+        #[source]
+        cause: LogError,
+    },
 }
 
 pub use feel_log::FEEL_VERSION;
@@ -191,9 +215,17 @@ pub fn record_session(
                     )))
                 })?;
         }
-        writer.write_contact_paced(&run, location as u32, &mut |stamp| {
-            pace(stamp - options.stamp_base_nanos)
-        })?;
+        let written = writer
+            .write_contact_paced(&run, location as u32, &mut |stamp| pace(stamp - options.stamp_base_nanos));
+        if let Err(cause) = written {
+            // Each completed contact was flushed to the file before this one
+            // began; the writer cannot finish after a failed write.
+            drop(writer);
+            if location == 0 {
+                let _ = std::fs::remove_file(out);
+            }
+            return Err(RecordError::WriteFailed { path: out.into(), contact: location, cause });
+        }
         samples += run.samples.len();
         first = first.or(run.samples.first().map(|s| s.stamp_nanos));
         last = run.samples.last().map_or(last, |s| s.stamp_nanos);

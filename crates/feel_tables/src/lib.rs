@@ -211,11 +211,12 @@ impl Table {
     pub fn write_parquet(&self, path: &Path) -> Result<u64, TableError> {
         let mut frame = self.frame(path)?;
         let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
-        ParquetWriter::new(file)
+        let mut sink = Sink { inner: file, failed: None };
+        let written = ParquetWriter::new(&mut sink)
             .with_compression(ParquetCompression::Zstd(None))
             .set_parallel(false)
-            .finish(&mut frame)
-            .map_err(|e| TableError::Polars { path: path.into(), reason: e.to_string() })
+            .finish(&mut frame);
+        sink.result(path, written)
     }
 
     /// Writes the table as CSV with a header row.
@@ -226,12 +227,51 @@ impl Table {
 
     /// Writes the table as CSV with a header row to `sink` (standard output,
     /// say); `name` names it in errors.
-    pub fn write_csv_to(&self, name: &Path, mut sink: impl std::io::Write) -> Result<(), TableError> {
+    pub fn write_csv_to(&self, name: &Path, sink: impl std::io::Write) -> Result<(), TableError> {
         let mut frame = self.frame(name)?;
-        CsvWriter::new(&mut sink)
-            .include_header(true)
-            .finish(&mut frame)
-            .map_err(|e| TableError::Polars { path: name.into(), reason: e.to_string() })
+        let mut sink = Sink { inner: sink, failed: None };
+        let written = CsvWriter::new(&mut sink).include_header(true).finish(&mut frame);
+        sink.result(name, written)
+    }
+}
+
+/// A writer that keeps the first I/O error it met: polars reports a failed
+/// write in its own words ("Invalid thrift: transport error"), and the cause
+/// (a full disk, say) would be lost.
+struct Sink<W> {
+    inner: W,
+    failed: Option<std::io::Error>,
+}
+
+impl<W: std::io::Write> std::io::Write for Sink<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.inner.write(buf).map_err(|e| self.keep(e))
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush().map_err(|e| self.keep(e))
+    }
+}
+
+impl<W: std::io::Write> Sink<W> {
+    /// Keeps `error` (the first one) and hands polars a copy.
+    fn keep(&mut self, error: std::io::Error) -> std::io::Error {
+        let copy = std::io::Error::new(error.kind(), error.to_string());
+        if self.failed.is_none() {
+            self.failed = Some(error);
+        }
+        copy
+    }
+
+    /// What writing through the sink came to, flushed: the I/O error itself
+    /// if there was one.
+    fn result<T>(mut self, path: &Path, written: PolarsResult<T>) -> Result<T, TableError> {
+        let flushed = std::io::Write::flush(&mut self);
+        if let Some(source) = self.failed.take() {
+            return Err(TableError::Io { path: path.into(), source });
+        }
+        let value = written.map_err(|e| TableError::Polars { path: path.into(), reason: e.to_string() })?;
+        flushed.map_err(|source| TableError::Io { path: path.into(), source })?;
+        Ok(value)
     }
 }
 
