@@ -660,4 +660,152 @@ mod tests {
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    /// A change to one line of a joints dump.
+    #[derive(Debug, Clone)]
+    enum LineChange {
+        /// A value (at this share of the line's words) replaced.
+        Value(f64, &'static str),
+        /// A parenthesis inserted before this share's word.
+        Paren(f64, bool),
+        /// The line cut to this share of its characters.
+        Cut(f64),
+        /// The line removed.
+        Remove,
+        /// The line said twice.
+        Twice,
+        /// The stamp moved by this many seconds.
+        Stamp(f64),
+    }
+
+    fn line_change() -> impl proptest::strategy::Strategy<Value = LineChange> {
+        use proptest::prelude::*;
+        let value = prop_oneof![
+            Just("nan"),
+            Just("inf"),
+            Just("-inf"),
+            Just("1e308"),
+            Just("abc"),
+            Just("\"x y\""),
+            Just("()"),
+            Just("((1 2))"),
+            Just("9"),
+        ];
+        prop_oneof![
+            (0.0..1.0, value).prop_map(|(at, v)| LineChange::Value(at, v)),
+            (0.0..1.0, any::<bool>()).prop_map(|(at, open)| LineChange::Paren(at, open)),
+            (0.0..1.0).prop_map(LineChange::Cut),
+            Just(LineChange::Remove),
+            Just(LineChange::Twice),
+            prop_oneof![Just(-1.0), Just(-0.01), Just(0.0), Just(0.005), Just(1e9)]
+                .prop_map(LineChange::Stamp),
+        ]
+    }
+
+    fn changed_line(line: &str, change: &LineChange) -> Vec<String> {
+        let words: Vec<&str> = line.split(' ').collect();
+        let at = |share: f64| ((share * words.len() as f64) as usize).min(words.len() - 1);
+        match change {
+            LineChange::Value(share, v) => {
+                let k = at(*share).max(2);
+                let mut w: Vec<String> = words.iter().map(|s| (*s).to_owned()).collect();
+                if k < w.len() {
+                    w[k] = (*v).to_owned();
+                }
+                vec![w.join(" ")]
+            }
+            LineChange::Paren(share, open) => {
+                let k = at(*share);
+                let mut w: Vec<String> = words.iter().map(|s| (*s).to_owned()).collect();
+                w.insert(k, if *open { "(".into() } else { ")".into() });
+                vec![w.join(" ")]
+            }
+            LineChange::Cut(share) => vec![line.chars().take((share * line.len() as f64) as usize).collect()],
+            LineChange::Remove => vec![],
+            LineChange::Twice => vec![line.to_owned(), line.to_owned()],
+            LineChange::Stamp(by) => {
+                let stamp: f64 = words[1].parse().unwrap_or(0.0);
+                let mut w: Vec<String> = words.iter().map(|s| (*s).to_owned()).collect();
+                w[1] = format!("{:.6}", stamp + by);
+                vec![w.join(" ")]
+            }
+        }
+    }
+
+    proptest::proptest! {
+        // 256 cases in every test run; PROPTEST_CASES=N for a longer search.
+        #![proptest_config(proptest::prelude::ProptestConfig {
+            cases: feel_fuzz::cases(256),
+            ..Default::default()
+        })]
+
+        /// Lines changed anywhere: nothing panics; the import is refused
+        /// with the file named, or every contact it keeps holds finite values
+        /// and a hold no change touched is kept exactly.
+        #[test]
+        fn changed_lines_cost_at_most_the_contacts_they_fall_in(
+            changes in proptest::collection::vec((0usize..400, line_change()), 1..4)
+        ) {
+            use std::sync::atomic::{AtomicUsize, Ordering};
+            static CASE: AtomicUsize = AtomicUsize::new(0);
+            static ORIGINAL: std::sync::OnceLock<Vec<ImportedContact>> = std::sync::OnceLock::new();
+            let base = std::env::temp_dir().join(format!("feel-yarp-fuzz-{}", std::process::id()));
+            let original = ORIGINAL.get_or_init(|| {
+                let (joints, contacts) = dump(&base.join("original"), |_, line| line);
+                import_yarp(&joints, &contacts, &options()).unwrap().session.contacts
+            });
+            let dir = base.join(format!("case-{}", CASE.fetch_add(1, Ordering::Relaxed)));
+            let lines: Vec<String> = (0..400u32)
+                .map(|i| {
+                    let t = 1_700_000_000.0 + f64::from(i) * 0.01;
+                    let v = f64::from(i) * 0.001;
+                    format!("{i} {t:.6} ({v:.4} {v:.4} {v:.4} {v:.4}) 7 {:.4}", v * 0.1)
+                })
+                .collect();
+            let mut text = String::new();
+            let mut touched = Vec::new();
+            for (i, line) in lines.iter().enumerate() {
+                let mut out = vec![line.clone()];
+                for (_, change) in changes.iter().filter(|(k, _)| *k == i) {
+                    out = out.iter().flat_map(|l| changed_line(l, change)).collect();
+                    touched.push(i);
+                }
+                for l in out {
+                    text.push_str(&l);
+                    text.push('\n');
+                }
+            }
+            let (joints, contacts) = dump(&dir, |_, line| line);
+            std::fs::write(joints.join("data.log"), text).unwrap();
+            let imported = import_yarp(&joints, &contacts, &options());
+            std::fs::remove_dir_all(&dir).unwrap();
+            match imported {
+                Err(e) => {
+                    feel_fuzz::tally("yarp", "refused");
+                    proptest::prop_assert!(e.to_string().contains("data.log"), "{e}");
+                }
+                Ok(import) => {
+                    let kept = import.session.contacts.len();
+                    let named = import.notes.iter().any(|n| n.contains("left out"));
+                    feel_fuzz::tally("yarp", match (kept, named) {
+                        (2, false) => "imported whole",
+                        (_, true) => "imported, lines or contacts left out and named",
+                        _ => "imported, contacts missing without a note",
+                    });
+                    for c in &import.session.contacts {
+                        proptest::prop_assert!(c.matrix.values().iter().all(|v| v.is_finite()));
+                    }
+                    // Holds: lines 50..=150 and 200..=300.
+                    for (k, range) in [(0u32, 50usize..=150usize), (1, 200..=300)] {
+                        let near = |i: &usize| (range.start().saturating_sub(1)..=range.end() + 1).contains(i);
+                        if !touched.iter().any(near) {
+                            let kept = import.session.contacts.iter().find(|c| c.index == k);
+                            let was = original.iter().find(|c| c.index == k);
+                            proptest::prop_assert_eq!(kept, was, "notes: {:?}", import.notes);
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -503,84 +503,12 @@ fn a_value_outside_its_joints_travel_costs_that_contact_and_is_named() {
     assert_eq!(Hand::joint_channel_range("index_tip"), None);
 }
 
-/// A change to one message's bytes.
-#[derive(Debug, Clone)]
-enum Mutation {
-    /// Cut to this share of its length.
-    Truncate(f64),
-    /// This byte (at this share of the length) set to a value.
-    Byte(f64, u8),
-    /// The eight bytes at this share of the length set to this number.
-    Number(f64, f64),
-}
-
-fn mutation() -> impl proptest::strategy::Strategy<Value = Mutation> {
-    use proptest::prelude::*;
-    let number = prop_oneof![
-        Just(f64::NAN),
-        Just(f64::INFINITY),
-        Just(1e6),
-        Just(-1e300),
-        Just(f64::MAX),
-        any::<f64>()
-    ];
-    prop_oneof![
-        (0.0..1.0).prop_map(Mutation::Truncate),
-        (0.0..1.0, any::<u8>()).prop_map(|(at, v)| Mutation::Byte(at, v)),
-        (0.0..1.0, number).prop_map(|(at, v)| Mutation::Number(at, v)),
-    ]
-}
-
-/// `bytes` written again by the mcap crate (every CRC and index valid) with
-/// the messages at `targets` (shares of the message count) changed; the
-/// log times of the changed ones.
-fn mutated(bytes: &[u8], targets: &[(f64, Mutation)]) -> (Vec<u8>, Vec<u64>) {
-    let messages: Vec<_> = mcap::MessageStream::new(bytes).unwrap().map(Result::unwrap).collect();
-    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
-    for record in mcap::read::LinearReader::new(bytes).unwrap() {
-        if let mcap::records::Record::Metadata(m) = record.unwrap() {
-            writer.write_metadata(&m).unwrap();
-        }
-    }
-    let picked: Vec<(usize, &Mutation)> = targets
-        .iter()
-        .map(|(at, m)| (((*at * messages.len() as f64) as usize).min(messages.len() - 1), m))
-        .collect();
-    let mut changed = Vec::new();
-    for (i, message) in messages.into_iter().enumerate() {
-        let mut message = message;
-        let mut data = message.data.to_vec();
-        for (_, m) in picked.iter().filter(|(p, _)| *p == i) {
-            let at = |share: f64, width: usize| {
-                ((share * data.len() as f64) as usize).min(data.len().saturating_sub(width))
-            };
-            match *m {
-                Mutation::Truncate(share) => data.truncate((share * data.len() as f64) as usize),
-                Mutation::Byte(share, v) if !data.is_empty() => {
-                    let k = at(*share, 1);
-                    data[k] = *v;
-                }
-                Mutation::Number(share, v) if data.len() >= 8 => {
-                    let k = at(*share, 8);
-                    data[k..k + 8].copy_from_slice(&v.to_le_bytes());
-                }
-                _ => {}
-            }
-        }
-        if data != *message.data {
-            changed.push(message.log_time);
-        }
-        message.data = std::borrow::Cow::Owned(data);
-        writer.write(&message).unwrap();
-    }
-    writer.finish().unwrap();
-    (writer.into_inner().into_inner(), changed)
-}
+use feel_fuzz::{mutated, mutation, tally};
 
 proptest::proptest! {
     // 512 cases in every test run; PROPTEST_CASES=N for a longer search.
     #![proptest_config(proptest::prelude::ProptestConfig {
-        cases: std::env::var("PROPTEST_CASES").ok().and_then(|n| n.parse().ok()).unwrap_or(512),
+        cases: feel_fuzz::cases(512),
         ..Default::default()
     })]
 
@@ -599,7 +527,18 @@ proptest::proptest! {
             (bytes, original)
         });
         let (rewritten, changed) = mutated(bytes, &targets);
-        let Ok(recording) = open(&rewritten) else { return Ok(()) };
+        let Ok(recording) = open(&rewritten) else {
+            tally("mcap", "refused");
+            return Ok(());
+        };
+        let lost = recording.contacts.len() < original.contacts.len();
+        tally("mcap", match (changed.is_empty(), lost, recording.problems.is_empty()) {
+            (true, _, _) => "unchanged",
+            (false, false, true) => "read whole, no problem named",
+            (false, true, false) => "contacts dropped and named",
+            (false, false, false) => "read whole, a problem named",
+            (false, true, true) => "contacts missing without a problem",
+        });
         for c in &original.contacts {
             // A sample's table state may be the one before the hold.
             let touched = changed.iter().any(|t| (c.start_nanos.saturating_sub(20_000_000)..=c.end_nanos).contains(t));

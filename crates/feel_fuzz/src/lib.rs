@@ -1,0 +1,101 @@
+//! Structure-aware changes to MCAP files, for the readers' fuzz tests
+//! (recordings in `feel_log`, bags in `feel_import`): a file's messages are
+//! changed and the file written again by the mcap crate, so every CRC and
+//! index is valid and each change reaches the reader's decoding.
+//!
+//! With `FEEL_FUZZ_TALLY=FILE`, [`tally`] appends each case's outcome to
+//! FILE, for counting what a fuzz run found.
+#![allow(clippy::unwrap_used, clippy::missing_panics_doc)] // test support: a failure here is a test failure
+
+use std::io::Cursor;
+
+use proptest::prelude::*;
+
+/// A change to one message's bytes.
+#[derive(Debug, Clone)]
+pub enum Mutation {
+    /// Cut to this share of its length.
+    Truncate(f64),
+    /// This byte (at this share of the length) set to a value.
+    Byte(f64, u8),
+    /// The eight bytes at this share of the length set to this number.
+    Number(f64, f64),
+}
+
+/// Any [`Mutation`], numbers weighted to the ones readers get wrong (NaN,
+/// infinities, values far outside any joint's travel).
+pub fn mutation() -> impl Strategy<Value = Mutation> {
+    let number = prop_oneof![
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(1e6),
+        Just(-1e300),
+        Just(f64::MAX),
+        any::<f64>()
+    ];
+    prop_oneof![
+        (0.0..1.0).prop_map(Mutation::Truncate),
+        (0.0..1.0, any::<u8>()).prop_map(|(at, v)| Mutation::Byte(at, v)),
+        (0.0..1.0, number).prop_map(|(at, v)| Mutation::Number(at, v)),
+    ]
+}
+
+/// `bytes` written again by the mcap crate (every CRC and index valid) with
+/// the messages at `targets` (shares of the message count) changed; the
+/// log times of the changed ones.
+pub fn mutated(bytes: &[u8], targets: &[(f64, Mutation)]) -> (Vec<u8>, Vec<u64>) {
+    let messages: Vec<_> = mcap::MessageStream::new(bytes).unwrap().map(Result::unwrap).collect();
+    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
+    for record in mcap::read::LinearReader::new(bytes).unwrap() {
+        if let mcap::records::Record::Metadata(m) = record.unwrap() {
+            writer.write_metadata(&m).unwrap();
+        }
+    }
+    let picked: Vec<(usize, &Mutation)> = targets
+        .iter()
+        .map(|(at, m)| (((*at * messages.len() as f64) as usize).min(messages.len() - 1), m))
+        .collect();
+    let mut changed = Vec::new();
+    for (i, message) in messages.into_iter().enumerate() {
+        let mut message = message;
+        let mut data = message.data.to_vec();
+        for (_, m) in picked.iter().filter(|(p, _)| *p == i) {
+            let at = |share: f64, width: usize| {
+                ((share * data.len() as f64) as usize).min(data.len().saturating_sub(width))
+            };
+            match *m {
+                Mutation::Truncate(share) => data.truncate((share * data.len() as f64) as usize),
+                Mutation::Byte(share, v) if !data.is_empty() => {
+                    let k = at(*share, 1);
+                    data[k] = *v;
+                }
+                Mutation::Number(share, v) if data.len() >= 8 => {
+                    let k = at(*share, 8);
+                    data[k..k + 8].copy_from_slice(&v.to_le_bytes());
+                }
+                _ => {}
+            }
+        }
+        if data != *message.data {
+            changed.push(message.log_time);
+        }
+        message.data = std::borrow::Cow::Owned(data);
+        writer.write(&message).unwrap();
+    }
+    writer.finish().unwrap();
+    (writer.into_inner().into_inner(), changed)
+}
+
+/// Appends `reader\toutcome` to the file `FEEL_FUZZ_TALLY` names, if set.
+pub fn tally(reader: &str, outcome: &str) {
+    if let Ok(path) = std::env::var("FEEL_FUZZ_TALLY") {
+        use std::io::Write;
+        let mut file = std::fs::OpenOptions::new().create(true).append(true).open(path).unwrap();
+        writeln!(file, "{reader}\t{outcome}").unwrap();
+    }
+}
+
+/// Cases per fuzz test: `PROPTEST_CASES`, else `default`.
+pub fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES").ok().and_then(|n| n.parse().ok()).unwrap_or(default)
+}
