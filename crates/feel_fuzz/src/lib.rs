@@ -40,10 +40,36 @@ pub fn mutation() -> impl Strategy<Value = Mutation> {
     ]
 }
 
+/// A message [`mutated`] changed.
+#[derive(Debug, Clone)]
+pub struct Changed {
+    /// Its log time, ns.
+    pub log_time: u64,
+    /// Its bytes, as changed.
+    pub data: Vec<u8>,
+}
+
+impl Changed {
+    /// The times the message may now stand at: its log time and, if its
+    /// bytes still hold one, its header stamp (a ROS 2 message's first
+    /// field after the CDR encapsulation).
+    pub fn times(&self) -> Vec<u64> {
+        let mut times = vec![self.log_time];
+        if let (Some(sec), Some(nsec)) = (self.data.get(4..8), self.data.get(8..12)) {
+            let sec = i32::from_le_bytes(sec.try_into().unwrap());
+            let nsec = u32::from_le_bytes(nsec.try_into().unwrap());
+            if sec >= 0 {
+                times.push(sec as u64 * 1_000_000_000 + u64::from(nsec));
+            }
+        }
+        times
+    }
+}
+
 /// `bytes` written again by the mcap crate (every CRC and index valid) with
 /// the messages at `targets` (shares of the message count) changed; the
-/// log times of the changed ones.
-pub fn mutated(bytes: &[u8], targets: &[(f64, Mutation)]) -> (Vec<u8>, Vec<u64>) {
+/// changed ones.
+pub fn mutated(bytes: &[u8], targets: &[(f64, Mutation)]) -> (Vec<u8>, Vec<Changed>) {
     let messages: Vec<_> = mcap::MessageStream::new(bytes).unwrap().map(Result::unwrap).collect();
     let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
     for record in mcap::read::LinearReader::new(bytes).unwrap() {
@@ -77,7 +103,7 @@ pub fn mutated(bytes: &[u8], targets: &[(f64, Mutation)]) -> (Vec<u8>, Vec<u64>)
             }
         }
         if data != *message.data {
-            changed.push(message.log_time);
+            changed.push(Changed { log_time: message.log_time, data: data.clone() });
         }
         message.data = std::borrow::Cow::Owned(data);
         writer.write(&message).unwrap();

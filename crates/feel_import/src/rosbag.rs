@@ -238,14 +238,18 @@ struct Window {
     marked: Option<(usize, [FingerStop; FINGERS])>,
 }
 
-/// The joint states of a matrix topic: put in stamp order (a second message
-/// with the same stamp is dropped), then read as the recording's reader will.
+/// The joint states of a matrix topic: put in stamp order, then read as the
+/// recording's reader will. A message that does not decode, changes the
+/// topic's joint names, or shares its stamp with another of other content
+/// is dropped and named, its stamp added to `doubtful` (a hold spanning it
+/// is left out); a byte-identical repeat is dropped.
 fn order_joint_states(
     bag: &Bag,
     topic: &str,
     mut raw: Vec<Raw>,
     skipped: &mut Vec<String>,
-) -> Result<(JointSeries, Vec<Raw>), ImportError> {
+    doubtful: &mut Vec<u64>,
+) -> (JointSeries, Vec<Raw>) {
     let backwards = raw.windows(2).filter(|w| w[1].stamp < w[0].stamp).count();
     if backwards > 0 {
         skipped.push(format!(
@@ -257,25 +261,37 @@ fn order_joint_states(
     let mut series = JointSeries::default();
     let mut kept: Vec<Raw> = Vec::with_capacity(raw.len());
     for r in raw {
-        if kept.last().is_some_and(|k| k.stamp == r.stamp) {
+        if let Some(k) = kept.last().filter(|k| k.stamp == r.stamp) {
+            let differs = k.data != r.data;
             skipped.push(format!(
-                "{}: topic {topic}: two messages stamped {}; the second was dropped",
+                "{}: topic {topic}: two messages stamped {}{}; the second was dropped",
                 bag.path.display(),
-                at(r.stamp)
+                at(r.stamp),
+                if differs { " with different contents (a hold spanning them is left out)" } else { "" }
             ));
+            if differs {
+                doubtful.push(r.stamp);
+            }
             continue;
         }
-        let state = JointStateView::read(&r.data).map_err(|e| ImportError::Bag {
-            path: bag.path.clone(),
-            reason: format!("topic {topic}: the message received at {} does not decode: {e}", at(r.receive)),
-        })?;
-        series.push(r.stamp, &state).map_err(|e| ImportError::Bag {
-            path: bag.path.clone(),
-            reason: format!("topic {topic}: {e} (feel keeps a topic's joint names, and efforts, fixed)"),
-        })?;
+        let read =
+            JointStateView::read(&r.data).map_err(|e| format!("does not decode: {e}")).and_then(|state| {
+                series
+                    .push(r.stamp, &state)
+                    .map_err(|e| format!("{e} (feel keeps a topic's joint names, and efforts, fixed)"))
+            });
+        if let Err(reason) = read {
+            skipped.push(format!(
+                "{}: topic {topic}: the message received at {} {reason}; dropped (a hold spanning it is left out)",
+                bag.path.display(),
+                at(r.receive)
+            ));
+            doubtful.push(r.stamp);
+            continue;
+        }
         kept.push(r);
     }
-    Ok((series, kept))
+    (series, kept)
 }
 
 /// Imports one bag.
@@ -440,8 +456,9 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     // The matrix topics in stamp order, read as the recording will be.
     let mut series: Vec<(String, JointSeries)> = Vec::new();
     let mut ordered: Vec<(usize, Vec<Raw>)> = Vec::new();
+    let mut doubtful: Vec<u64> = Vec::new();
     for (topic, raw) in matrix_topics.iter().zip(raw) {
-        let (s, kept) = order_joint_states(bag, topic, raw, &mut skipped)?;
+        let (s, kept) = order_joint_states(bag, topic, raw, &mut skipped, &mut doubtful);
         let slot = slot_of(topic).ok_or_else(|| bag_error(format!("topic {topic} is not kept")))?;
         series.push(((*topic).to_owned(), s));
         ordered.push((slot, kept));
@@ -586,6 +603,18 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     for w in &windows {
         let (start, end) = (hand.stamps_nanos[w.first], hand.stamps_nanos[w.last]);
         let name = format!("the hold from {} to {}", at(start), at(end));
+        // A dropped message between the hand samples just outside the hold
+        // could have been one of its rows or the table state beside one.
+        let before = w.first.checked_sub(1).map_or(0, |i| hand.stamps_nanos[i] + 1);
+        let after = hand.stamps_nanos.get(w.last + 1).map_or(u64::MAX, |t| t - 1);
+        if let Some(&d) = doubtful.iter().find(|d| (before..=after).contains(*d)) {
+            skipped.push(format!(
+                "{}: {name}: a message stamped {} was dropped (said above); contact left out",
+                bag.path.display(),
+                at(d)
+            ));
+            continue;
+        }
         let cut = match found.cut(start, end, options.samples, HoldRows::EvenlySpaced) {
             Ok(cut) => cut,
             Err(reason) => {

@@ -527,6 +527,7 @@ proptest::proptest! {
             (bytes, original)
         });
         let (rewritten, changed) = mutated(bytes, &targets);
+        let changed: Vec<u64> = changed.iter().map(|c| c.log_time).collect();
         let Ok(recording) = open(&rewritten) else {
             tally("mcap", "refused");
             return Ok(());
