@@ -389,6 +389,9 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     let slot_of = |topic: &str| kept_topics.iter().position(|t| t.name == topic);
 
     let mut raw: Vec<Vec<Raw>> = matrix_topics.iter().map(|_| Vec::new()).collect();
+    // Matrix-topic messages dropped, and their times: a hold spanning one is left out.
+    let mut unreadable: Vec<String> = Vec::new();
+    let mut doubtful: Vec<u64> = Vec::new();
     let mut others: Vec<KeptMessage> = Vec::new();
     let mut feel_markers: Vec<Contact> = Vec::new();
     let mut bool_edges: Vec<(u64, bool)> = Vec::new();
@@ -414,13 +417,27 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
                     feel_log::JOINT_STATE_TYPE
                 ));
             }
-            let state = JointStateView::read(message.data).map_err(undecodable)?;
-            let stamp = state.stamp.to_nanos().ok_or_else(|| {
-                format!(
-                    "topic {topic}: the message received at {} has a negative stamp",
-                    at(message.receive_nanos)
-                )
-            })?;
+            // One that does not decode costs the hold it falls in (by its
+            // receive time, its stamp being unreadable), not the bag.
+            let read = JointStateView::read(message.data).map_err(&undecodable).and_then(|state| {
+                state.stamp.to_nanos().ok_or_else(|| {
+                    format!(
+                        "topic {topic}: the message received at {} has a negative stamp",
+                        at(message.receive_nanos)
+                    )
+                })
+            });
+            let stamp = match read {
+                Ok(stamp) => stamp,
+                Err(reason) => {
+                    unreadable.push(format!(
+                        "{}: {reason}; dropped (a hold spanning it is left out)",
+                        bag.path.display()
+                    ));
+                    doubtful.push(message.receive_nanos);
+                    return Ok(());
+                }
+            };
             raw[m].push(Raw {
                 stamp,
                 receive: message.receive_nanos,
@@ -452,11 +469,11 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         Ok(())
     })?;
     let mut skipped: Vec<String> = report.damage;
+    skipped.append(&mut unreadable);
 
     // The matrix topics in stamp order, read as the recording will be.
     let mut series: Vec<(String, JointSeries)> = Vec::new();
     let mut ordered: Vec<(usize, Vec<Raw>)> = Vec::new();
-    let mut doubtful: Vec<u64> = Vec::new();
     for (topic, raw) in matrix_topics.iter().zip(raw) {
         let (s, kept) = order_joint_states(bag, topic, raw, &mut skipped, &mut doubtful);
         let slot = slot_of(topic).ok_or_else(|| bag_error(format!("topic {topic} is not kept")))?;

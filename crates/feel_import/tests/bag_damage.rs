@@ -61,8 +61,11 @@ proptest::proptest! {
         std::fs::remove_file(&path).unwrap();
         match imported {
             Err(e) => {
-                tally("bag", "refused");
                 let said = e.to_string();
+                // Grouped by reason: the text after the file, numbers left out.
+                let reason = said.split_once(".mcap").map_or(said.as_str(), |(_, r)| r);
+                let reason: String = reason.chars().filter(|c| !c.is_ascii_digit()).take(90).collect();
+                tally("bag", &format!("refused:{reason}"));
                 proptest::prop_assert!(said.contains("case-"), "{said}");
             }
             Ok(import) => {
