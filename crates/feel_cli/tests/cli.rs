@@ -884,10 +884,38 @@ fn yarp_dumps_import_as_sessions() {
         "{}",
         text(&output.stderr)
     );
-    std::fs::write(joints.join("data.log"), "0 1700000000.0 1 2 3\nnot-a-counter 1.0 2\n").unwrap();
+    std::fs::write(joints.join("data.log"), "0 1700000000.0 1 2 3\n").unwrap();
     let output = import(&scratch("yarp-bad.mcap"));
     assert_eq!(output.status.code(), Some(1));
-    assert!(text(&output.stderr).contains("hand/data.log:2"), "{}", text(&output.stderr));
+    let err = text(&output.stderr);
+    assert!(err.contains("hand/data.log:1") && err.contains("no value column 3 (the line has 3)"), "{err}");
+    // A line that cannot be read costs the hold it falls in, named; the rest is imported.
+    let (joints, contacts) = yarp_dump(&scratch("yarp-one-bad-line"));
+    let data = std::fs::read_to_string(joints.join("data.log")).unwrap();
+    let mut lines: Vec<&str> = data.lines().collect();
+    lines[120] = "not-a-counter 1.0 2";
+    std::fs::write(joints.join("data.log"), lines.join("\n")).unwrap();
+    let out = scratch("yarp-one-bad-line.mcap");
+    let output = run(feel()
+        .args(["import", "yarp"])
+        .arg(&joints)
+        .arg("--contacts")
+        .arg(&contacts)
+        .args(["--columns", "f1=1,f2=2,f3=3,spread=0,yaw=5", "--object", "ball2", "--session", "4", "--out"])
+        .arg(&out));
+    let err = text(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("hand/data.log:121: the counter 'not-a-counter' is not a whole number: line left out"),
+        "{err}"
+    );
+    assert!(
+        err.contains("the hold window 0")
+            && err.contains("holds line 121")
+            && err.contains("contact left out"),
+        "{err}"
+    );
+    assert_eq!(Recording::open(&out).unwrap().contacts.len(), 1);
     assert_no_panic(&output);
 }
 

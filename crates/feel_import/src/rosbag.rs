@@ -454,7 +454,15 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
         }
         if Some(topic) == marker_topic {
             if segmentation == Segmentation::FeelMarkers {
-                feel_markers.push(cdr_read::read_contact(message.data).map_err(undecodable)?);
+                match cdr_read::read_contact(message.data) {
+                    Ok(marker) => feel_markers.push(marker),
+                    // Its hold then has one marker, and no window.
+                    Err(e) => unreadable.push(format!(
+                        "{}: {}; dropped (the hold it marks is not imported)",
+                        bag.path.display(),
+                        undecodable(e)
+                    )),
+                }
             } else {
                 if message.topic.type_name != "std_msgs/msg/Bool" {
                     return Err(format!(

@@ -111,6 +111,15 @@ fn two_stamps(folder: &Path, lines: &[Line]) -> bool {
     said || looks
 }
 
+/// A line that could not be read, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BadLine {
+    /// Line number in the file, from 1.
+    pub number: usize,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
 /// A dump's lines, read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DataLog {
@@ -118,15 +127,30 @@ pub struct DataLog {
     pub file: PathBuf,
     /// Its lines.
     pub lines: Vec<Line>,
+    /// Lines that could not be read (no counter or stamp, a stamp before the
+    /// line before's), in file order.
+    pub bad: Vec<BadLine>,
     /// What the reader noticed (two stamps per line), for the user.
     pub notes: Vec<String>,
 }
 
+impl DataLog {
+    /// The first bad line as an error, for a dump that must be whole (the
+    /// contact port's).
+    fn whole(self) -> Result<DataLog, ImportError> {
+        match self.bad.first() {
+            Some(bad) => Err(invalid(format!("{}:{}", self.file.display(), bad.number), bad.reason.clone())),
+            None => Ok(self),
+        }
+    }
+}
+
 /// Reads a dumper folder's `data.log` (or the file itself). With two stamps
 /// per line (sender's, then receiver's), the sender's is the stamp and the
-/// receiver's is dropped, so the values start where they do with one.
+/// receiver's is dropped, so the values start where they do with one. A line
+/// that cannot be read is listed in [`DataLog::bad`], not an error.
 pub fn read_data_log(path: &Path) -> Result<DataLog, ImportError> {
-    let (file, mut lines) = read_lines(path)?;
+    let (file, mut lines, bad) = read_lines(path)?;
     let mut notes = Vec::new();
     if two_stamps(path, &lines) {
         notes.push(format!("{}: two stamps per line (--txTime --rxTime): the first is used", file.display()));
@@ -135,59 +159,66 @@ pub fn read_data_log(path: &Path) -> Result<DataLog, ImportError> {
             line.values.remove(0);
         }
     }
-    Ok(DataLog { file, lines, notes })
+    Ok(DataLog { file, lines, bad, notes })
 }
 
-fn read_lines(path: &Path) -> Result<(PathBuf, Vec<Line>), ImportError> {
+/// One line read: `Err` says why it cannot be.
+fn read_line(number: usize, raw: &str, last: Option<f64>) -> Result<Line, String> {
+    let mut fields = raw.split_whitespace();
+    let (Some(counter), Some(stamp)) = (fields.next(), fields.next()) else {
+        return Err(format!("expected `counter stamp values…`, found '{}'", feel_log::prefix(raw, 80)));
+    };
+    if counter.contains(['(', ')']) || stamp.contains(['(', ')']) {
+        return Err(format!("expected `counter stamp values…`, found '{}'", feel_log::prefix(raw, 80)));
+    }
+    // What follows the counter and the stamp, the two first words.
+    let rest = raw.trim_start().strip_prefix(counter).unwrap_or_default();
+    let rest = rest.trim_start().strip_prefix(stamp).unwrap_or_default();
+    let (values, shape) = values_and_shape(rest);
+    if counter.parse::<u64>().is_err() {
+        return Err(format!("the counter '{}' is not a whole number", feel_log::prefix(counter, 40)));
+    }
+    let stamp: f64 = stamp
+        .parse()
+        .ok()
+        .filter(|s: &f64| s.is_finite() && *s >= 0.0 && *s < f64::from(i32::MAX))
+        .ok_or_else(|| {
+            format!(
+                "the stamp '{}' is not a time in seconds from 0 to 2^31 (what a ROS 2 stamp holds)",
+                feel_log::prefix(stamp, 40)
+            )
+        })?;
+    if let Some(last) = last
+        && stamp < last
+    {
+        return Err(format!("stamp {stamp} is earlier than the line before ({last})"));
+    }
+    Ok(Line { number, stamp, values, shape })
+}
+
+fn read_lines(path: &Path) -> Result<(PathBuf, Vec<Line>, Vec<BadLine>), ImportError> {
     let file = if path.is_dir() { path.join("data.log") } else { path.to_path_buf() };
     let bytes =
         feel_log::read_input(&file).map_err(|source| ImportError::Io { path: file.clone(), source })?;
     let text = String::from_utf8(bytes).map_err(|e| {
         invalid(file.display().to_string(), format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()))
     })?;
-    let mut lines = Vec::new();
+    let mut lines: Vec<Line> = Vec::new();
+    let mut bad = Vec::new();
     for (i, raw) in text.lines().enumerate() {
-        let number = i + 1;
-        let at = || format!("{}:{number}", file.display());
-        let mut fields = raw.split_whitespace();
-        let (Some(counter), Some(stamp)) = (fields.next(), fields.next()) else {
-            if raw.trim().is_empty() {
-                continue;
-            }
-            return Err(invalid(at(), format!("expected `counter stamp values…`, found '{raw}'")));
-        };
-        if counter.contains(['(', ')']) || stamp.contains(['(', ')']) {
-            return Err(invalid(at(), format!("expected `counter stamp values…`, found '{raw}'")));
+        if raw.trim().is_empty() {
+            continue;
         }
-        // What follows the counter and the stamp, the two first words.
-        let rest = raw.trim_start().strip_prefix(counter).unwrap_or_default();
-        let rest = rest.trim_start().strip_prefix(stamp).unwrap_or_default();
-        let (values, shape) = values_and_shape(rest);
-        if counter.parse::<u64>().is_err() {
-            return Err(invalid(at(), format!("the counter '{counter}' is not a whole number")));
+        match read_line(i + 1, raw, lines.last().map(|l| l.stamp)) {
+            Ok(line) => lines.push(line),
+            Err(reason) => bad.push(BadLine { number: i + 1, reason }),
         }
-        let stamp: f64 =
-            stamp.parse().ok().filter(|s: &f64| s.is_finite() && *s >= 0.0 && *s < f64::from(i32::MAX)).ok_or_else(
-                || {
-                    invalid(
-                        at(),
-                        format!(
-                            "the stamp '{stamp}' is not a time in seconds from 0 to 2^31 (what a ROS 2 stamp holds)"
-                        ),
-                    )
-                },
-            )?;
-        if let Some(last) = lines.last().map(|l: &Line| l.stamp)
-            && stamp < last
-        {
-            return Err(invalid(at(), format!("stamp {stamp} is earlier than the line before ({last})")));
-        }
-        lines.push(Line { number, stamp, values, shape });
     }
     if lines.is_empty() {
-        return Err(invalid(file.display().to_string(), "no data lines".into()));
+        let why = bad.first().map_or(String::new(), |b| format!(" (line {}: {})", b.number, b.reason));
+        return Err(invalid(file.display().to_string(), format!("no data lines{why}")));
     }
-    Ok((file, lines))
+    Ok((file, lines, bad))
 }
 
 /// The port named in a dumper folder's `info.log`, if there is one.
@@ -323,7 +354,7 @@ pub fn import_yarp(
     options: &YarpOptions,
 ) -> Result<YarpImport, ImportError> {
     let joints = read_data_log(joints_path)?;
-    let contacts_log = read_data_log(contacts_path)?;
+    let contacts_log = read_data_log(contacts_path)?.whole()?;
     let holds = windows(&contacts_log.file, &contacts_log.lines)?;
     let joints_name = joints.file.display().to_string();
     if holds.is_empty() {
@@ -332,31 +363,40 @@ pub fn import_yarp(
     if options.samples == 0 {
         return Err(invalid(joints_name, "--samples must be at least 1".into()));
     }
-    // Every line as a joint state. A line whose bottle nests otherwise than
-    // most lines' (an extra nested bottle) would put other values in the
-    // matrix's columns: it is left out, and so is any hold it falls in.
+    // Every line as a joint state. A line that cannot be read, whose bottle
+    // nests otherwise than most lines' (an extra nested bottle would put
+    // other values in the matrix's columns), whose matrix values are not
+    // numbers or whose stamp is not after the line before's is left out and
+    // named, and so is any hold it falls in.
     let shape = common_shape(&joints.lines);
-    let mut notes = joints.notes;
+    let mut notes = joints.notes.clone();
     notes.extend(contacts_log.notes);
-    let mut odd_stamps = Vec::new();
-    let mut odd_lines = Vec::new();
-    for line in joints.lines.iter().filter(|l| l.shape != shape) {
-        odd_stamps.push((line.stamp * 1e9).round() as u64);
-        odd_lines.push(line.number);
-        if odd_lines.len() <= MAX_NAMED {
-            notes.push(format!(
-                "{joints_name}:{}: its bottle nests as '{}', most lines' as '{shape}': line left out",
-                line.number, line.shape
-            ));
+    // Lines left out, each with the stamps it may stand at (ns) and its number.
+    let mut left_out: Vec<(u64, u64, usize)> = Vec::new();
+    let mut leave_out = |lo: u64, hi: u64, number: usize, reason: String, notes: &mut Vec<String>| {
+        left_out.push((lo, hi, number));
+        if left_out.len() <= MAX_NAMED {
+            notes.push(format!("{joints_name}:{number}: {reason}: line left out"));
+        }
+    };
+    let nanos = |seconds: f64| (seconds * 1e9).round() as u64;
+    // A line that cannot be read lies between the lines around it.
+    for bad in &joints.bad {
+        let after = joints.lines.partition_point(|l| l.number < bad.number);
+        let lo = after.checked_sub(1).map_or(0, |i| nanos(joints.lines[i].stamp) + 1);
+        let hi = joints.lines.get(after).map_or(u64::MAX, |l| nanos(l.stamp).saturating_sub(1));
+        leave_out(lo, hi, bad.number, bad.reason.clone(), &mut notes);
+    }
+    let mut lines: Vec<&Line> = Vec::with_capacity(joints.lines.len());
+    for line in &joints.lines {
+        if line.shape != shape {
+            let t = nanos(line.stamp);
+            let reason = format!("its bottle nests as '{}', most lines' as '{shape}'", line.shape);
+            leave_out(t, t, line.number, reason, &mut notes);
+        } else {
+            lines.push(line);
         }
     }
-    if odd_lines.len() > MAX_NAMED {
-        notes.push(format!(
-            "{joints_name}: {} lines in all nest otherwise than most and are left out",
-            odd_lines.len()
-        ));
-    }
-    let lines: Vec<&Line> = joints.lines.iter().filter(|l| l.shape == shape).collect();
     let width = lines[0].values.len();
     let names: Vec<String> = (0..width).map(|i| format!("v{i}")).collect();
     for &(_, column) in &options.columns {
@@ -372,15 +412,21 @@ pub fn import_yarp(
     let mut stamps = Vec::with_capacity(lines.len());
     for line in &lines {
         let at = || format!("{joints_name}:{}", line.number);
-        for &(_, column) in &options.columns {
-            let text = &line.values[column];
-            if text.parse::<f64>().is_err() {
-                return Err(invalid(at(), format!("value column {column} '{text}' is not a number")));
-            }
+        let stamp = nanos(line.stamp);
+        let unreadable =
+            options.columns.iter().find(|&&(_, column)| line.values[column].parse::<f64>().is_err());
+        if let Some(&(_, column)) = unreadable {
+            let reason = format!(
+                "value column {column} '{}' is not a number",
+                feel_log::prefix(&line.values[column], 40)
+            );
+            leave_out(stamp, stamp, line.number, reason, &mut notes);
+            continue;
         }
-        let stamp = (line.stamp * 1e9).round() as u64;
         if stamps.last().is_some_and(|&last| last >= stamp) {
-            return Err(invalid(at(), format!("stamp {} is not after the line before's", line.stamp)));
+            let reason = format!("stamp {} is not after the line before's", line.stamp);
+            leave_out(stamp, stamp, line.number, reason, &mut notes);
+            continue;
         }
         let state = JointState {
             header: Header { stamp: Time::from_nanos(stamp), frame_id: String::new() },
@@ -395,6 +441,9 @@ pub fn import_yarp(
         series.push(stamp, &view).map_err(|e| invalid(at(), e))?;
         messages.push(KeptMessage { channel: 0, log_time: stamp, publish_time: stamp, data });
         stamps.push(stamp);
+    }
+    if left_out.len() > MAX_NAMED {
+        notes.push(format!("{joints_name}: {} lines in all are left out", left_out.len()));
     }
     let columns = Channels::new(
         options
@@ -422,11 +471,10 @@ pub fn import_yarp(
         let (start, end) = ((hold.start * 1e9).round() as u64, (hold.end * 1e9).round() as u64);
         let name =
             format!("hold window {index} ({:.6}–{:.6} s, location {})", hold.start, hold.end, hold.location);
-        if let Some(k) = odd_stamps.iter().position(|&t| (start..=end).contains(&t)) {
+        if let Some(&(_, _, number)) = left_out.iter().find(|&&(lo, hi, _)| lo <= end && hi >= start) {
             notes.push(format!(
-                "{}: the {name} holds line {} of {joints_name}, left out above: contact left out",
-                contacts_log.file.display(),
-                odd_lines[k]
+                "{}: the {name} holds line {number} of {joints_name}, left out above: contact left out",
+                contacts_log.file.display()
             ));
             continue;
         }
@@ -781,7 +829,11 @@ mod tests {
             std::fs::remove_dir_all(&dir).unwrap();
             match imported {
                 Err(e) => {
-                    feel_fuzz::tally("yarp", "refused");
+                    // Grouped by reason: the text after the file, numbers left out.
+                    let said = e.to_string();
+                    let reason = said.split_once("data.log").map_or(said.as_str(), |(_, r)| r);
+                    let reason: String = reason.chars().filter(|c| !c.is_ascii_digit()).take(90).collect();
+                    feel_fuzz::tally("yarp", &format!("refused{reason}"));
                     proptest::prop_assert!(e.to_string().contains("data.log"), "{e}");
                 }
                 Ok(import) => {

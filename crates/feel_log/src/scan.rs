@@ -367,17 +367,84 @@ fn chunk_header(body: &[u8]) -> Result<ChunkHeader<'_>, String> {
     Ok(ChunkHeader { start, end, uncompressed_size, uncompressed_crc, compression, records })
 }
 
+/// Bytes of decompressed chunks all readers of the process hold at once, at
+/// most ([`MAX_CHUNK_BYTES`]): readers on more threads wait for each other
+/// rather than each holding its own, so memory does not grow with the
+/// thread count.
+pub static INFLATED: Budget = Budget::new(MAX_CHUNK_BYTES);
+
+/// A number of bytes shared by threads: each takes what it needs and gives
+/// it back; one that would go over waits until enough is given back.
+pub struct Budget {
+    limit: u64,
+    used: std::sync::Mutex<u64>,
+    freed: std::sync::Condvar,
+}
+
+impl Budget {
+    /// A budget of `limit` bytes.
+    pub const fn new(limit: u64) -> Budget {
+        Budget { limit, used: std::sync::Mutex::new(0), freed: std::sync::Condvar::new() }
+    }
+
+    /// Takes `bytes` (at most the limit), waiting while others hold too much.
+    fn take(&self, bytes: u64) {
+        let bytes = bytes.min(self.limit);
+        let mut used = self.used.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        while *used + bytes > self.limit {
+            used = self.freed.wait(used).unwrap_or_else(std::sync::PoisonError::into_inner);
+        }
+        *used += bytes;
+    }
+
+    /// Gives back `bytes` taken before.
+    fn give(&self, bytes: u64) {
+        let bytes = bytes.min(self.limit);
+        let mut used = self.used.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        *used = used.saturating_sub(bytes);
+        self.freed.notify_all();
+    }
+
+    /// Bytes taken now.
+    pub fn used(&self) -> u64 {
+        *self.used.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
 /// A chunk's decompressed records, and the decompressor reused for every
-/// chunk.
+/// chunk. The buffer's bytes are taken from [`INFLATED`] and given back when
+/// the inflater is dropped.
 #[derive(Default)]
 struct Inflater {
     zstd: Option<zstd::bulk::Decompressor<'static>>,
     buffer: Vec<u8>,
+    /// Bytes taken from [`INFLATED`].
+    taken: u64,
+}
+
+impl Inflater {
+    /// Makes room for a chunk of `size` bytes within the budget: a larger
+    /// buffer is taken only after the one held is given back (so no reader
+    /// waits while holding any), a smaller one reuses the buffer.
+    fn room(&mut self, size: u64) {
+        if size <= self.taken {
+            return;
+        }
+        self.buffer = Vec::new();
+        INFLATED.give(self.taken);
+        INFLATED.take(size);
+        self.taken = size;
+    }
+}
+
+impl Drop for Inflater {
+    fn drop(&mut self) {
+        INFLATED.give(self.taken);
+    }
 }
 
 /// Decompresses a chunk's records into `inflater.buffer` and checks its CRC.
 fn inflate(chunk: &ChunkHeader, inflater: &mut Inflater) -> Result<(), String> {
-    let Inflater { zstd, buffer } = inflater;
     if chunk.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(format!(
             "declares {} uncompressed bytes, more than this reader accepts ({MAX_CHUNK_BYTES})",
@@ -393,6 +460,8 @@ fn inflate(chunk: &ChunkHeader, inflater: &mut Inflater) -> Result<(), String> {
             chunk.records.len()
         ));
     }
+    inflater.room(chunk.uncompressed_size);
+    let Inflater { zstd, buffer, .. } = inflater;
     let size = chunk.uncompressed_size as usize;
     buffer.clear();
     match chunk.compression {
@@ -763,6 +832,30 @@ fn resync(bytes: &[u8], from: usize, inflater: &mut Inflater) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_budget_makes_a_second_reader_wait_until_the_first_gives_back() {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        static BUDGET: Budget = Budget::new(100);
+        static TAKEN: AtomicBool = AtomicBool::new(false);
+        BUDGET.take(80);
+        let second = std::thread::spawn(|| {
+            BUDGET.take(50);
+            TAKEN.store(true, Ordering::SeqCst);
+            BUDGET.give(50);
+        });
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        assert!(!TAKEN.load(Ordering::SeqCst), "80 + 50 bytes held at once of a budget of 100");
+        BUDGET.give(80);
+        second.join().unwrap();
+        assert!(TAKEN.load(Ordering::SeqCst));
+        assert_eq!(BUDGET.used(), 0);
+        // More than the whole budget is taken as the whole budget.
+        BUDGET.take(1000);
+        assert_eq!(BUDGET.used(), 100);
+        BUDGET.give(1000);
+        assert_eq!(BUDGET.used(), 0);
+    }
 
     #[test]
     fn cursor_never_reads_past_the_record() {
