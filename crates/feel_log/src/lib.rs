@@ -100,6 +100,28 @@ pub fn error_chain(error: &dyn std::error::Error) -> String {
     text
 }
 
+/// Bytes of input files that [`with_input`] holds at once, across threads
+/// (1 GiB; a larger file is read alone): readers on more threads wait for
+/// each other, so memory does not grow with the thread count.
+pub static INPUTS: scan::Budget = scan::Budget::new(1 << 30);
+
+/// Reads an input file whole ([`read_input`]) within the [`INPUTS`] budget
+/// and hands its bytes to `use_bytes`; they are freed, and the budget given
+/// back, when it returns.
+pub fn with_input<T>(path: &std::path::Path, use_bytes: impl FnOnce(&[u8]) -> T) -> std::io::Result<T> {
+    struct Held(u64);
+    impl Drop for Held {
+        fn drop(&mut self) {
+            INPUTS.give(self.0);
+        }
+    }
+    let size = std::fs::metadata(path)?.len();
+    INPUTS.take(size);
+    let _held = Held(size);
+    let bytes = read_input(path)?;
+    Ok(use_bytes(&bytes))
+}
+
 /// The first `chars` characters of `text` (all of it if shorter): for
 /// showing hashes and names read from files, which may hold any UTF-8, so
 /// never cut by byte index.

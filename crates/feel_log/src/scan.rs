@@ -388,7 +388,7 @@ impl Budget {
     }
 
     /// Takes `bytes` (at most the limit), waiting while others hold too much.
-    fn take(&self, bytes: u64) {
+    pub(crate) fn take(&self, bytes: u64) {
         let bytes = bytes.min(self.limit);
         let mut used = self.used.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         while *used + bytes > self.limit {
@@ -398,7 +398,7 @@ impl Budget {
     }
 
     /// Gives back `bytes` taken before.
-    fn give(&self, bytes: u64) {
+    pub(crate) fn give(&self, bytes: u64) {
         let bytes = bytes.min(self.limit);
         let mut used = self.used.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         *used = used.saturating_sub(bytes);

@@ -29,7 +29,10 @@ pub fn blake3_hex(bytes: &[u8]) -> String {
 /// Reads the recording at `path` and the BLAKE3 of its bytes, reading the
 /// file once.
 pub fn open_recording(path: &std::path::Path) -> Result<(feel_log::Recording, String), feel_log::LogError> {
-    let bytes =
-        feel_log::read_input(path).map_err(|source| feel_log::LogError::Io { path: path.into(), source })?;
-    Ok((feel_log::Recording::from_bytes(path, &bytes)?, blake3_hex(&bytes)))
+    // Within the budget of input bytes: a data set read on many threads
+    // holds no more files at once than on one.
+    let read = feel_log::with_input(path, |bytes| {
+        Ok((feel_log::Recording::from_bytes(path, bytes)?, blake3_hex(bytes)))
+    });
+    read.map_err(|source| feel_log::LogError::Io { path: path.into(), source })?
 }
