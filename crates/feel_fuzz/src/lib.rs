@@ -77,14 +77,28 @@ pub fn mutated(bytes: &[u8], targets: &[(f64, Mutation)]) -> (Vec<u8>, Vec<Chang
             writer.write_metadata(&m).unwrap();
         }
     }
+    let mut datas: Vec<(u64, Vec<u8>)> = messages.iter().map(|m| (m.log_time, m.data.to_vec())).collect();
+    let changed = change_messages(&mut datas, targets);
+    for (message, (_, data)) in messages.into_iter().zip(datas) {
+        let mut message = message;
+        message.data = std::borrow::Cow::Owned(data);
+        writer.write(&message).unwrap();
+    }
+    writer.finish().unwrap();
+    (writer.into_inner().into_inner(), changed)
+}
+
+/// Changes the messages (log time, bytes) at `targets` (shares of their
+/// count); returns the changed ones. What [`mutated`] does inside an MCAP
+/// file, for messages kept elsewhere (a SQLite bag's rows).
+pub fn change_messages(messages: &mut [(u64, Vec<u8>)], targets: &[(f64, Mutation)]) -> Vec<Changed> {
     let picked: Vec<(usize, &Mutation)> = targets
         .iter()
         .map(|(at, m)| (((*at * messages.len() as f64) as usize).min(messages.len() - 1), m))
         .collect();
     let mut changed = Vec::new();
-    for (i, message) in messages.into_iter().enumerate() {
-        let mut message = message;
-        let mut data = message.data.to_vec();
+    for (i, (log_time, data)) in messages.iter_mut().enumerate() {
+        let original = data.clone();
         for (_, m) in picked.iter().filter(|(p, _)| *p == i) {
             let at = |share: f64, width: usize| {
                 ((share * data.len() as f64) as usize).min(data.len().saturating_sub(width))
@@ -102,14 +116,11 @@ pub fn mutated(bytes: &[u8], targets: &[(f64, Mutation)]) -> (Vec<u8>, Vec<Chang
                 _ => {}
             }
         }
-        if data != *message.data {
-            changed.push(Changed { log_time: message.log_time, data: data.clone() });
+        if *data != original {
+            changed.push(Changed { log_time: *log_time, data: data.clone() });
         }
-        message.data = std::borrow::Cow::Owned(data);
-        writer.write(&message).unwrap();
     }
-    writer.finish().unwrap();
-    (writer.into_inner().into_inner(), changed)
+    changed
 }
 
 /// Appends `reader\toutcome` to the file `FEEL_FUZZ_TALLY` names, if set.
@@ -117,7 +128,8 @@ pub fn tally(reader: &str, outcome: &str) {
     if let Ok(path) = std::env::var("FEEL_FUZZ_TALLY") {
         use std::io::Write;
         let mut file = std::fs::OpenOptions::new().create(true).append(true).open(path).unwrap();
-        writeln!(file, "{reader}\t{outcome}").unwrap();
+        // One write per line: tests on other threads append to the same file.
+        file.write_all(format!("{reader}\t{outcome}\n").as_bytes()).unwrap();
     }
 }
 

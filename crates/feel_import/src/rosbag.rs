@@ -258,6 +258,14 @@ fn order_joint_states(
         ));
     }
     raw.sort_by_key(|r| r.stamp);
+    // The joint names and effort layout most messages share: one message
+    // with other names costs only itself, not every message after it.
+    let common: Option<(Vec<u8>, bool)> = {
+        let views: Vec<JointStateView<'_>> =
+            raw.iter().filter_map(|r| JointStateView::read(&r.data).ok()).collect();
+        cdr_read::common_layout(views.iter().map(JointStateView::layout))
+            .map(|(names, no_effort)| (names.to_vec(), no_effort))
+    };
     let mut series = JointSeries::default();
     let mut kept: Vec<Raw> = Vec::with_capacity(raw.len());
     for r in raw {
@@ -276,6 +284,10 @@ fn order_joint_states(
         }
         let read =
             JointStateView::read(&r.data).map_err(|e| format!("does not decode: {e}")).and_then(|state| {
+                let (names, no_effort) = state.layout();
+                if common.as_ref().is_some_and(|(n, e)| n.as_slice() != names || *e != no_effort) {
+                    return Err("has joint names or efforts other than most of the topic's".to_owned());
+                }
                 series
                     .push(r.stamp, &state)
                     .map_err(|e| format!("{e} (feel keeps a topic's joint names, and efforts, fixed)"))
@@ -514,13 +526,26 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     let segmented_by = match &segmentation {
         Segmentation::FeelMarkers => {
             let mut open: Option<&Contact> = None;
+            let unpaired = |m: &Contact, why: &str| {
+                format!(
+                    "{}: {CONTACT_TOPIC}: the marker of contact {} {why}; its hold is not imported",
+                    bag.path.display(),
+                    m.contact_index
+                )
+            };
             for m in &feel_markers {
                 match (m.phase, open) {
-                    (Contact::PHASE_START, _) => open = Some(m),
+                    (Contact::PHASE_START, previous) => {
+                        if let Some(p) = previous {
+                            skipped.push(unpaired(p, "starts a hold that never ends"));
+                        }
+                        open = Some(m);
+                    }
                     (Contact::PHASE_END, Some(s)) if s.contact_index == m.contact_index => {
                         open = None;
                         let (Some(a), Some(b)) = (s.header.stamp.to_nanos(), m.header.stamp.to_nanos())
                         else {
+                            skipped.push(unpaired(m, "is stamped before 1970"));
                             continue;
                         };
                         let first = hand.stamps_nanos.partition_point(|&t| t < a);
@@ -546,8 +571,22 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
                             marked: Some((usize::from(s.location_index), stops)),
                         });
                     }
-                    _ => {}
+                    (Contact::PHASE_END, Some(s)) => {
+                        skipped.push(unpaired(
+                            m,
+                            &format!("ends a hold that contact {} started", s.contact_index),
+                        ));
+                        skipped.push(unpaired(s, "starts a hold that never ends"));
+                        open = None;
+                    }
+                    (Contact::PHASE_END, None) => skipped.push(unpaired(m, "ends a hold that never started")),
+                    (phase, _) => {
+                        skipped.push(unpaired(m, &format!("has phase {phase}, neither start nor end")))
+                    }
                 }
+            }
+            if let Some(s) = open {
+                skipped.push(unpaired(s, "starts a hold that never ends"));
             }
             "markers".to_owned()
         }

@@ -266,7 +266,31 @@ pub struct JointStateView<'a> {
     pub effort: F64Seq<'a>,
 }
 
+/// The layout of a joint state: its names as encoded, and whether it
+/// carries efforts. A topic's messages share one.
+pub type Layout<'a> = (&'a [u8], bool);
+
+/// The layout most of `views` share (the first seen among equally common
+/// ones), or `None` if there are none: what a topic's messages are read by,
+/// so one message with other names costs only itself.
+pub fn common_layout<'a>(views: impl IntoIterator<Item = Layout<'a>>) -> Option<Layout<'a>> {
+    let mut counts: Vec<(Layout<'a>, usize)> = Vec::new();
+    for key in views {
+        match counts.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((key, 1)),
+        }
+    }
+    let most = counts.iter().map(|(_, n)| *n).max()?;
+    counts.into_iter().find(|(_, n)| *n == most).map(|(k, _)| k)
+}
+
 impl<'a> JointStateView<'a> {
+    /// Its [`Layout`].
+    pub fn layout(&self) -> Layout<'a> {
+        (self.names.raw(), self.effort.is_empty())
+    }
+
     /// Reads a joint state; every length is checked against the message.
     pub fn read(message: &'a [u8]) -> Result<Self, String> {
         let mut r = CdrReader::new(message)?;

@@ -575,17 +575,9 @@ fn series_of(topic: &str, messages: &[Buffered]) -> (JointSeries, Unreadable) {
     }
     // The layout most messages share: names (as encoded) and whether they
     // carry efforts.
-    let mut layouts: Vec<((&[u8], bool), usize)> = Vec::new();
-    for (_, _, v) in &read {
-        let key = (v.names.raw(), v.effort.is_empty());
-        match layouts.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, n)) => *n += 1,
-            None => layouts.push((key, 1)),
-        }
-    }
-    let common = layouts.iter().max_by_key(|(_, n)| *n).map(|(k, _)| *k);
+    let common = cdr_read::common_layout(read.iter().map(|(_, _, v)| v.layout()));
     let (fits, differs): (Vec<_>, Vec<_>) =
-        read.into_iter().partition(|(_, _, v)| Some((v.names.raw(), v.effort.is_empty())) == common);
+        read.into_iter().partition(|(_, _, v)| Some(v.layout()) == common);
     for (m, _, _) in differs {
         bad.push((
             m.log_time,
