@@ -11,7 +11,7 @@ use feel_sim::{SimOptions, SimRig};
 
 use feel_perception::Matrix;
 
-/// contacts[class][session][location]
+/// `contacts[class][session][location]`
 fn simulate(seed: u64, sessions: u32, options: &SimOptions) -> Result<Vec<Vec<Vec<Matrix>>>, String> {
     let protocol = Protocol::default();
     let mut all = Vec::new();

@@ -138,6 +138,28 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .args(["clippy", "--workspace", "--all-targets", "--quiet", "--", "-D", "warnings"])
             .current_dir(root),
     )?;
+    step(
+        "cargo clippy --no-default-features (feel without the Rerun viewer, the core crates alone)",
+        Command::new(cargo())
+            .args([
+                "clippy",
+                "--workspace",
+                "--all-targets",
+                "--no-default-features",
+                "--quiet",
+                "--",
+                "-D",
+                "warnings",
+            ])
+            .current_dir(root),
+    )?;
+    step(
+        "cargo doc --no-deps, warnings as errors",
+        Command::new(cargo())
+            .args(["doc", "--no-deps", "--workspace", "--quiet"])
+            .env("RUSTDOCFLAGS", "-D warnings")
+            .current_dir(root),
+    )?;
     crate::recordings::run(root, &["--check".into()])?;
     // Build every test (and with them the `feel` binary) once, with the
     // test build's feature set, so nothing is compiled twice.

@@ -4,6 +4,11 @@
 //! Exit codes: 0 ok, 1 error, 2 usage, 3 completed with data loss (a
 //! recording that was read only in part).
 
+// The arguments' doc comments are their `--help` text, where brackets mean
+// optional parts (`NAME=[TOPIC:]JOINT`) and formulas index (`B[s][n]`), not
+// links; escaping them would show the backslashes to users.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 /// `println!` that returns an error instead of panicking when stdout is
 /// closed (`feel info … | head`).
 macro_rules! out {

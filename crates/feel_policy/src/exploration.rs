@@ -4,10 +4,10 @@ use feel_perception::{Posterior, log_sum_exp};
 /// is built on (METHOD.md §4, option `--reading`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Reading {
-    /// e_t(s) = B_t[s][ĉ_t] − β: the location's own belief in the MAP class.
+    /// `e_t(s) = B_t[s][ĉ_t] − β`: the location's own belief in the MAP class.
     #[default]
     Located,
-    /// e_t(s) = max_n B_t[s][n] − β: the location's own confidence.
+    /// `e_t(s) = max_n B_t[s][n] − β`: the location's own confidence.
     LocationMax,
     /// e_t(s) = P(s′ = s | z_1..t) − β: the location marginal of a joint
     /// posterior over (class, location hypothesis).
@@ -148,13 +148,13 @@ pub struct Exploration {
     class_weights: Vec<f64>,
     /// What-where: this contact's likelihood per hypothesis, reused.
     scratch: Vec<f64>,
-    /// B_t[s][n], as normalised probabilities, flattened [s][n].
+    /// `B_t[s][n]`, as normalised probabilities, flattened `[s][n]`.
     location_beliefs: Vec<f64>,
     /// What each location's belief is made from: its log beliefs, flattened
     /// [s][n] (located perception), or P(n, k | the location's contacts),
     /// flattened [s][n][k] (what-where).
     location_state: Vec<f64>,
-    /// Joint readings: P(n, s′ | z), flattened [n][s′].
+    /// Joint readings: P(n, s′ | z), flattened `[n][s′]`.
     joint: Vec<f64>,
     /// Contacts per location.
     visits: Vec<u32>,
@@ -410,13 +410,13 @@ impl Exploration {
         Some(offsets[best])
     }
 
-    /// B_t[location][·] as probabilities.
+    /// `B_t[location][·]` as probabilities.
     pub fn location_belief(&self, location: usize) -> &[f64] {
         &self.location_beliefs[location * self.classes..(location + 1) * self.classes]
     }
 
     /// e_t for every choice (a location, or a (class, location) pair under
-    /// joint-pair, flattened [n][s′]).
+    /// joint-pair, flattened `[n][s′]`).
     pub fn prediction_error(&self) -> &[f64] {
         &self.error
     }

@@ -1,8 +1,8 @@
 //! Where to touch next (paper §III-D, METHOD.md §4).
 //!
 //! An [`Exploration`] holds what a policy may look at: the global posterior,
-//! the location-resolved beliefs B_t[s][n] (the posterior from the contacts
-//! made at location s only), the prediction errors e_t(s) = B_t[s][ĉ_t] − β
+//! the location-resolved beliefs `B_t[s][n]` (the posterior from the contacts
+//! made at location s only), the prediction errors `e_t(s) = B_t[s][ĉ_t] − β`
 //! (Eq. 9) and the interestingness I_t(s) = e_{t−1}(s) · e_t(s) (Eq. 8). A
 //! [`Policy`] chooses the next location from it; ties are broken uniformly at
 //! random with the episode's own random stream.

@@ -1,4 +1,4 @@
-//! The contract every [`Rig`](crate::Rig) implementation must keep, as a
+//! The contract every [`Rig`] implementation must keep, as a
 //! reusable check. Each implementation's tests call [`check_rig`].
 
 use crate::{Protocol, Rig, perform_contact};
