@@ -258,18 +258,18 @@ fn order_joint_states(
         ));
     }
     raw.sort_by_key(|r| r.stamp);
-    // The joint names and effort layout most messages share: one message
-    // with other names costs only itself, not every message after it.
-    let common: Option<(Vec<u8>, bool)> = {
-        let views: Vec<JointStateView<'_>> =
-            raw.iter().filter_map(|r| JointStateView::read(&r.data).ok()).collect();
-        cdr_read::common_layout(views.iter().map(JointStateView::layout))
-            .map(|(names, no_effort)| (names.to_vec(), no_effort))
-    };
+    // Each message decoded once; the joint names and effort layout most of
+    // them share read the topic: one message with other names costs only
+    // itself, not every message after it.
+    let views: Vec<Result<JointStateView<'_>, String>> =
+        raw.iter().map(|r| JointStateView::read(&r.data)).collect();
+    let common =
+        cdr_read::common_layout(views.iter().filter_map(|v| v.as_ref().ok()).map(JointStateView::layout));
     let mut series = JointSeries::default();
-    let mut kept: Vec<Raw> = Vec::with_capacity(raw.len());
-    for r in raw {
-        if let Some(k) = kept.last().filter(|k| k.stamp == r.stamp) {
+    let mut keep = vec![false; raw.len()];
+    let mut last_kept: Option<usize> = None;
+    for (i, (r, view)) in raw.iter().zip(&views).enumerate() {
+        if let Some(k) = last_kept.map(|k| &raw[k]).filter(|k| k.stamp == r.stamp) {
             let differs = k.data != r.data;
             skipped.push(format!(
                 "{}: topic {topic}: two messages stamped {}{}; the second was dropped",
@@ -282,16 +282,14 @@ fn order_joint_states(
             }
             continue;
         }
-        let read =
-            JointStateView::read(&r.data).map_err(|e| format!("does not decode: {e}")).and_then(|state| {
-                let (names, no_effort) = state.layout();
-                if common.as_ref().is_some_and(|(n, e)| n.as_slice() != names || *e != no_effort) {
-                    return Err("has joint names or efforts other than most of the topic's".to_owned());
-                }
-                series
-                    .push(r.stamp, &state)
-                    .map_err(|e| format!("{e} (feel keeps a topic's joint names, and efforts, fixed)"))
-            });
+        let read = view.as_ref().map_err(|e| format!("does not decode: {e}")).and_then(|state| {
+            if Some(state.layout()) != common {
+                return Err("has joint names or efforts other than most of the topic's".to_owned());
+            }
+            series
+                .push(r.stamp, state)
+                .map_err(|e| format!("{e} (feel keeps a topic's joint names, and efforts, fixed)"))
+        });
         if let Err(reason) = read {
             skipped.push(format!(
                 "{}: topic {topic}: the message received at {} {reason}; dropped (a hold spanning it is left out)",
@@ -301,8 +299,11 @@ fn order_joint_states(
             doubtful.push(r.stamp);
             continue;
         }
-        kept.push(r);
+        keep[i] = true;
+        last_kept = Some(i);
     }
+    drop(views);
+    let kept = raw.into_iter().zip(keep).filter_map(|(r, k)| k.then_some(r)).collect();
     (series, kept)
 }
 
