@@ -137,6 +137,7 @@ fn decode(root: &Path) -> Result<(), String> {
 }
 
 /// Training (MCAP → model) and scoring (contact → log-likelihood of every class).
+/// Long for a reason: one measurement after another, in the printed order.
 fn perception(root: &Path) -> Result<(), String> {
     use feel_model::{Dataset, ModelFile, Split, expand_inputs};
     use feel_perception::ModelOptions;
@@ -344,6 +345,9 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
 /// `feel info` and `feel train` of the 60 reference recordings, the paper's
 /// replay sweep, and `feel view` of a session, a live batch and a replay
 /// folder, with the .rrd's size against its inputs'.
+///
+/// Long for a reason: one timed command after another, each a few lines,
+/// in the order the printed table shows them.
 fn commands(root: &Path) -> Result<(), String> {
     use std::process::{Command, Stdio};
     let feel = crate::reproduce::release_feel(root, true)?;
@@ -485,7 +489,8 @@ fn readings(root: &Path) -> Result<(), String> {
     use feel_policy::{ExplorationOptions, Perception, Reading};
     let (dataset, model) = reference_model(root)?;
     let log_model = model.log_model();
-    let test = feel_replay::test_set(&model, &log_model, &dataset, feel_replay::Scoring::all(), false)?;
+    let test = feel_replay::test_set(&model, &log_model, &dataset, feel_replay::Scoring::all(), false)
+        .map_err(|e| e.to_string())?;
     let novelty = feel_policy::policy_by_name("novelty", None).ok_or("no novelty")?;
     let mut thresholds: Vec<f64> = (0..20).map(|i| f64::from(i) * 0.05).collect();
     thresholds.push(0.99);
@@ -532,8 +537,10 @@ fn study(root: &Path) -> Result<(), String> {
     let (dataset, model) = reference_model(root)?;
     let log_model = model.log_model();
     let started = Instant::now();
-    let test = feel_replay::test_set(&model, &log_model, &dataset, feel_replay::Scoring::all(), false)?;
-    let training = feel_replay::training_likelihoods(&model, &log_model, &dataset)?;
+    let test = feel_replay::test_set(&model, &log_model, &dataset, feel_replay::Scoring::all(), false)
+        .map_err(|e| e.to_string())?;
+    let training =
+        feel_replay::training_likelihoods(&model, &log_model, &dataset).map_err(|e| e.to_string())?;
     let precompute = started.elapsed().as_secs_f64();
     let boxed: Vec<Box<dyn feel_policy::Policy>> = feel_policy::POLICY_NAMES
         .iter()
@@ -588,7 +595,8 @@ pub fn replay_sweep(root: &Path, policies: &[&str], repeats: u32) -> Result<(), 
         ModelFile::train(&dataset, &ModelOptions::default(), &split, "bench").map_err(|e| e.to_string())?;
     let log_model = model.log_model();
     let started = Instant::now();
-    let (test, training) = feel_replay::likelihoods(&model, &log_model, &dataset, &Default::default())?;
+    let (test, training) = feel_replay::likelihoods(&model, &log_model, &dataset, &Default::default())
+        .map_err(|e| e.to_string())?;
     let precompute = started.elapsed().as_secs_f64();
     let boxed: Vec<Box<dyn feel_policy::Policy>> = policies
         .iter()

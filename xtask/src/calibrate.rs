@@ -31,6 +31,8 @@ fn simulate(seed: u64, sessions: u32, options: &SimOptions) -> Result<Vec<Vec<Ve
     Ok(all)
 }
 
+/// Fits the simulator's parameters to the reference data set. Long for a
+/// reason: the steps of one calibration run in the order they are printed.
 pub fn run(args: &[String]) -> Result<(), String> {
     // Arguments: `seed=N` and sim parameter overrides `name=value`.
     let mut seed = 1;
@@ -41,7 +43,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         if name == "seed" {
             seed = value as u64;
         } else {
-            options.set(name, value)?;
+            options.set(name, value).map_err(|e| e.to_string())?;
         }
     }
     let data = simulate(seed, 10, &options)?;

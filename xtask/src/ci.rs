@@ -127,6 +127,8 @@ fn has_nextest() -> bool {
     Command::new(cargo()).args(["nextest", "--version"]).output().is_ok_and(|o| o.status.success())
 }
 
+/// The CI's steps, in the order they run. Long for a reason: it is the one
+/// list of what CI checks, read top to bottom; each step is a call.
 pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
     step(
         "cargo fmt --check",

@@ -52,6 +52,8 @@ pub fn release_feel(root: &Path, view: bool) -> Result<PathBuf, String> {
     Ok(target.join("release").join("feel"))
 }
 
+/// Reproduces the paper's experiments from scratch. Long for a reason: the
+/// steps a user reads as the command's output, one after another.
 pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     let started = Instant::now();
     let out = args.first().map_or_else(|| root.join("out"), PathBuf::from);

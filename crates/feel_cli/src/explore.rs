@@ -1,4 +1,4 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -6,8 +6,8 @@ use feel_explore::{ExploreSpec, explore};
 use feel_model::{ModelFile, blake3_hex};
 use feel_record::SessionLabel;
 
+use crate::args::{check_cap, parse_thresholds, policy_names};
 use crate::output::refuse_existing;
-use crate::replay::{live_policy, policy_names};
 use crate::rig::{RigArgs, Rigs};
 use crate::{Outcome, usage};
 
@@ -53,68 +53,20 @@ pub struct ExploreArgs {
 }
 
 pub fn run(args: ExploreArgs) -> Result<Outcome> {
-    let model_bytes =
-        feel_log::read_input(&args.model).with_context(|| format!("reading {}", args.model.display()))?;
-    let model = ModelFile::from_bytes(&args.model, &model_bytes)?;
+    let (model, model_bytes) = ModelFile::read(&args.model)?;
     let log_model = model.log_model();
-    let names = policy_names(&args.policies)?;
-    let objects: Vec<String> =
-        if args.objects.iter().any(|o| o == "all") { model.classes.clone() } else { args.objects.clone() };
-    let thresholds = crate::replay::parse_thresholds(&args.thresholds.join(","))?;
-    for object in &objects {
-        if !model.classes.contains(object) {
-            return Err(usage(format!(
-                "object '{object}' is not one of the model's classes ({})",
-                model.classes.join(", ")
-            )));
-        }
-    }
-    if !(1..=100_000).contains(&args.cap) {
-        return Err(usage(format!("--cap {} is not 1 to 100,000", args.cap)));
-    }
-    let episodes = objects.len() * names.len() * thresholds.len() * args.repeat as usize;
-    if episodes == 0 {
-        return Err(usage("--repeats must be at least 1"));
-    }
+    let Plan { names, objects, thresholds, episodes } = plan(&args, &model)?;
     let single = episodes == 1;
     let writer = feel_log::WriterOptions {
         tf_period_nanos: args.tf.period_nanos()?,
         ..feel_log::WriterOptions::default()
     };
     if !single {
-        if args.out.extension().is_some_and(|e| e == "mcap") {
-            return Err(usage(format!(
-                "{} episodes need a folder for --out, not the file {}",
-                episodes,
-                args.out.display()
-            )));
-        }
-        if args.out.is_file() {
-            return Err(usage(format!(
-                "{} is a file; --out names a folder for {episodes} episodes",
-                args.out.display()
-            )));
-        }
-        std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+        batch_folder(&args.out, episodes)?;
     }
     let hash = blake3_hex(&model_bytes);
     let mut rigs = Rigs::new(&args.rig)?;
-    // The model reads the rig's hand's channels, or it scores other columns.
-    let hand = rigs.hand()?;
-    model
-        .check_channels(&feel_log::Channels::of_hand(&hand).names(), &format!("the rig's hand (the {hand})"))
-        .with_context(|| {
-            // A simulated hand of the model's channels, if there is one.
-            let other = feel_rig::Hand::ALL
-                .into_iter()
-                .find(|h| feel_log::Channels::of_hand(h).names() == model.channels)
-                .filter(|_| rigs.kind() == crate::rig::RigKind::Sim);
-            format!(
-                "{}: a model of another hand replays its recordings (feel replay), it cannot explore this rig{}",
-                args.model.display(),
-                other.map_or(String::new(), |h| format!(" (the simulated {h} has its channels: --hand {})", h.name()))
-            )
-        })?;
+    check_hand(&model, &rigs, &args.model)?;
     let protocol = rigs.protocol()?;
     model.check_protocol(&protocol).map_err(|e| anyhow::anyhow!("{}: {e}", args.model.display()))?;
     for object in &objects {
@@ -125,7 +77,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
     let mut tally = vec![vec![vec![(0u32, 0u32, 0usize); objects.len()]; thresholds.len()]; names.len()];
     let mut done = 0usize;
     for (p, name) in names.iter().enumerate() {
-        let policy = live_policy(name, &model, &log_model)?;
+        let policy = feel_replay::policy_for_model(name, &model, &log_model)?;
         for (t, &threshold) in thresholds.iter().enumerate() {
             for (o, object) in objects.iter().enumerate() {
                 for r in 0..args.repeat {
@@ -184,6 +136,83 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
             }
         }
     }
+    print_tally(&names, &thresholds, &tally)?;
+    Ok(Outcome::Ok)
+}
+
+/// What a batch explores: its policies, objects and thresholds, and the
+/// episodes they make with the repeats.
+struct Plan {
+    names: Vec<&'static str>,
+    objects: Vec<String>,
+    thresholds: Vec<f64>,
+    episodes: usize,
+}
+
+/// The batch the arguments ask for, checked against the model.
+fn plan(args: &ExploreArgs, model: &ModelFile) -> Result<Plan> {
+    let names = policy_names(&args.policies)?;
+    let objects: Vec<String> =
+        if args.objects.iter().any(|o| o == "all") { model.classes.clone() } else { args.objects.clone() };
+    let thresholds = parse_thresholds(&args.thresholds.join(","))?;
+    for object in &objects {
+        if !model.classes.contains(object) {
+            return Err(usage(format!(
+                "object '{object}' is not one of the model's classes ({})",
+                model.classes.join(", ")
+            )));
+        }
+    }
+    check_cap(args.cap)?;
+    let episodes = objects.len() * names.len() * thresholds.len() * args.repeat as usize;
+    if episodes == 0 {
+        return Err(usage("--repeats must be at least 1"));
+    }
+    Ok(Plan { names, objects, thresholds, episodes })
+}
+
+/// The folder of a batch of `episodes` live sessions, created.
+fn batch_folder(out: &Path, episodes: usize) -> Result<()> {
+    if out.extension().is_some_and(|e| e == "mcap") {
+        return Err(usage(format!(
+            "{episodes} episodes need a folder for --out, not the file {}",
+            out.display()
+        )));
+    }
+    if out.is_file() {
+        return Err(usage(format!(
+            "{} is a file; --out names a folder for {episodes} episodes",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))
+}
+
+/// The model reads the rig's hand's channels, or it scores other columns.
+fn check_hand(model: &ModelFile, rigs: &Rigs, model_path: &Path) -> Result<()> {
+    let hand = rigs.hand()?;
+    model
+        .check_channels(&feel_log::Channels::of_hand(&hand).names(), &format!("the rig's hand (the {hand})"))
+        .with_context(|| {
+            // A simulated hand of the model's channels, if there is one.
+            let other = feel_rig::Hand::ALL
+                .into_iter()
+                .find(|h| feel_log::Channels::of_hand(h).names() == model.channels)
+                .filter(|_| rigs.kind() == crate::rig::RigKind::Sim);
+            format!(
+                "{}: a model of another hand replays its recordings (feel replay), it cannot explore this rig{}",
+                model_path.display(),
+                other.map_or(String::new(), |h| format!(" (the simulated {h} has its channels: --hand {})", h.name()))
+            )
+        })?;
+    Ok(())
+}
+
+/// One object's episodes of a (policy, threshold): wrong, episodes, contacts.
+type Cell = (u32, u32, usize);
+
+/// Error and contacts per policy and threshold, over every object.
+fn print_tally(names: &[&str], thresholds: &[f64], tally: &[Vec<Vec<Cell>>]) -> Result<()> {
     out!("policy        β      error %   mean contacts   episodes");
     for (p, name) in names.iter().enumerate() {
         for (t, threshold) in thresholds.iter().enumerate() {
@@ -198,5 +227,5 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
             );
         }
     }
-    Ok(Outcome::Ok)
+    Ok(())
 }

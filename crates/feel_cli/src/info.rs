@@ -77,14 +77,13 @@ struct Live<'a> {
 }
 
 fn live_of(recording: &Recording) -> Option<Live<'_>> {
-    let extra = &recording.meta.extra;
-    let get = |k: &str| extra.get(k).map(String::as_str);
+    let keys = feel_results::live::LiveKeys::of(&recording.meta.extra)?;
     Some(Live {
-        policy: get("explore.policy")?,
-        threshold: get("explore.threshold"),
-        reading: get("explore.reading").unwrap_or("located"),
-        perception: get("explore.perception").unwrap_or("located"),
-        model_blake3: get("explore.model_blake3"),
+        policy: keys.policy,
+        threshold: keys.threshold,
+        reading: keys.reading,
+        perception: keys.perception,
+        model_blake3: keys.model_blake3,
         last: recording.decisions.last(),
     })
 }
@@ -127,7 +126,7 @@ fn bag_info(path: &std::path::Path, json_out: bool) -> Result<Value> {
     let summary = bag.summary()?;
     let (first, last) = summary.span_nanos().unwrap_or((0, 0));
     let messages: u64 = summary.topics.iter().map(|t| t.messages).sum();
-    let command = summary.import_command(path);
+    let command = summary.import_guess().map(|guess| crate::rosbag::import_command(path, &guess));
     let rate = |t: &feel_import::bag::TopicSummary| {
         t.span_nanos
             .filter(|(a, b)| t.messages > 1 && b > a)

@@ -26,6 +26,7 @@ macro_rules! out_part {
     }};
 }
 
+mod args;
 mod classify;
 mod convert;
 mod explore;

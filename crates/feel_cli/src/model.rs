@@ -57,37 +57,8 @@ fn export(
     csv: Option<&std::path::Path>,
 ) -> Result<Outcome> {
     let model = ModelFile::load(path)?;
-    let h = &model.histograms;
-    let o = &h.options;
-    let (mut class, mut location, mut channel_name, mut bin) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let (mut bin_lo, mut bin_hi, mut count) = (Vec::new(), Vec::new(), Vec::new());
-    for (n, name) in model.classes.iter().enumerate() {
-        for s in 0..h.locations {
-            for (m, &channel) in o.channels.iter().enumerate() {
-                for b in 0..o.bins {
-                    let (lo, hi) = h.edges[m].bin_range(b);
-                    class.push(name.clone());
-                    location.push(s as u32);
-                    channel_name.push(model.channels[channel].clone());
-                    bin.push(b as u32);
-                    bin_lo.push(lo);
-                    bin_hi.push(hi);
-                    count.push(h.count(n, s, m, b));
-                }
-            }
-        }
-    }
-    let rows = class.len();
-    let mut table = feel_tables::Table::new();
-    table
-        .str("class", class)
-        .u32("location", location)
-        .str("channel", channel_name)
-        .u32("bin", bin)
-        .f64("bin_lo", bin_lo)
-        .f64("bin_hi", bin_hi)
-        .u32("count", count);
+    let table = feel_results::model::export_table(&model);
+    let rows = table.rows();
     if let Some(out) = parquet {
         let partial = crate::output::Partial::new(out)?;
         table.write_parquet(partial.path())?;

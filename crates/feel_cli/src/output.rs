@@ -210,14 +210,3 @@ impl Drop for Partial {
 
 /// feel's git commit, when it was built from a checkout (else empty).
 pub const GIT_COMMIT: &str = env!("FEEL_GIT_COMMIT");
-
-/// A path as results record it: relative to the current folder when it lies
-/// below it (results then name `recordings/box1/…`, not a machine's absolute
-/// path), else as given.
-pub fn shown_path(path: &Path) -> String {
-    let relative = std::env::current_dir().ok().and_then(|cwd| {
-        let absolute = if path.is_absolute() { path.to_path_buf() } else { cwd.join(path) };
-        absolute.strip_prefix(&cwd).ok().map(Path::to_path_buf)
-    });
-    relative.filter(|r| !r.as_os_str().is_empty()).unwrap_or_else(|| path.to_path_buf()).display().to_string()
-}

@@ -3,7 +3,6 @@
 
 use clap::{Args, ValueEnum};
 use feel_policy::{ExplorationOptions, Perception, Reading};
-use serde_json::{Value, json};
 
 /// The reading of the prediction error (Eq. 9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -75,18 +74,4 @@ impl PerceiveArgs {
             },
         }
     }
-}
-
-/// The options as run.json records them.
-pub fn options_json(options: &ExplorationOptions) -> Value {
-    let offsets = match &options.perception {
-        Perception::Located => Value::Null,
-        Perception::WhatWhere { offsets } => json!(offsets),
-    };
-    json!({
-        "reading": options.reading.name(),
-        "joint_yaw": options.joint_wrist,
-        "perception": options.perception.name(),
-        "yaw_offsets": offsets,
-    })
 }

@@ -2,10 +2,10 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use feel_report::{ReportOptions, inputs::Inputs, report};
+use feel_report::{ReportError, ReportOptions, inputs::Inputs, report};
 
 use crate::Outcome;
-use crate::replay::parse_thresholds;
+use crate::args::parse_thresholds;
 
 #[derive(Args)]
 pub struct ReportArgs {
@@ -48,7 +48,11 @@ pub fn run(args: ReportArgs) -> Result<Outcome> {
         feel_version: env!("CARGO_PKG_VERSION").to_owned(),
     };
     let partial = crate::output::Partial::folder(&args.out)?;
-    let written = report(&inputs, &options, partial.path())?;
+    let written = report(&inputs, &options, partial.path()).map_err(|e| match e {
+        // The library cannot know the flags: say them here.
+        ReportError::MixedModels { .. } => anyhow::anyhow!("{e} (--allow-mixed)"),
+        other => other.into(),
+    })?;
     partial.commit()?;
     let (index, summary) = (args.out.join("index.html"), args.out.join("summary.md"));
     out!(

@@ -7,8 +7,8 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use feel_rig::{Hand, OBJECT_NAMES, Protocol, Rig};
-use feel_ros2::bus::Middleware;
 use feel_ros2::config::RigConfig;
+use feel_ros2::middleware::Middleware;
 use feel_ros2::node::ZenohOptions;
 use feel_ros2::rig::Ros2Rig;
 use feel_ros2::serve::{Pace, serve};
@@ -186,7 +186,7 @@ impl Rigs {
             let name = name.trim();
             match args.hand {
                 Hand::Gripper if name.starts_with("gripper_") => {
-                    gripper.set(name, value).map_err(UsageError)?
+                    gripper.set(name, value).map_err(|e| UsageError(e.to_string()))?
                 }
                 Hand::Gripper if !SHARED_SIM_OPTIONS.contains(&name) => {
                     return Err(UsageError(format!(
@@ -195,7 +195,7 @@ impl Rigs {
                     ))
                     .into());
                 }
-                _ => sim.set(name, value).map_err(UsageError)?,
+                _ => sim.set(name, value).map_err(|e| UsageError(e.to_string()))?,
             }
         }
         Ok(Rigs { args: args.clone(), sim, gripper, ros2: None })

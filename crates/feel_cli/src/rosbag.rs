@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use feel_import::bag::Bag;
-use feel_import::rosbag::{JointMap, RosbagOptions, Segmentation, import_bag};
+use feel_import::rosbag::{JointMap, RosbagOptions, Segmentation, TopicWhy, import_bag};
 use feel_import::segment::JointSegmentOptions;
 use feel_import::session::{session_path, write_kept_session};
 use feel_log::Channels;
@@ -205,32 +205,7 @@ fn channels(args: &RosbagArgs) -> Result<Channels> {
 }
 
 pub fn import(args: &RosbagArgs) -> Result<Outcome> {
-    let channels = channels(args)?;
-    for (name, value, ok) in [
-        ("--closed-above", args.closed_above, args.closed_above.is_finite() && args.closed_above > 0.0),
-        ("--settle", args.settle, args.settle.is_finite() && (0.0..=60.0).contains(&args.settle)),
-        ("--min-grasp", args.min_grasp, args.min_grasp.is_finite() && (0.0..=60.0).contains(&args.min_grasp)),
-        (
-            "--step-deg",
-            args.step_deg,
-            args.step_deg.is_finite() && args.step_deg > 0.0 && args.step_deg <= 360.0,
-        ),
-        (
-            "--yaw-tolerance-deg",
-            args.yaw_tolerance_deg,
-            args.yaw_tolerance_deg.is_finite() && args.yaw_tolerance_deg >= 0.0,
-        ),
-    ] {
-        if !ok {
-            return Err(usage(format!("{name} {value} is out of range")));
-        }
-    }
-    if !(1..=256).contains(&args.locations) {
-        return Err(usage(format!("--locations {} is not 1..=256", args.locations)));
-    }
-    if !(1..=100_000).contains(&args.samples) {
-        return Err(usage(format!("--samples {} is not 1..=100000", args.samples)));
-    }
+    let options = options(args)?;
     let labels = match (&args.labels, &args.object, args.session) {
         (Some(file), _, _) => Some((read_labels(file)?, file.clone())),
         (None, Some(_), Some(_)) if args.bags.len() == 1 => None,
@@ -241,25 +216,6 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
             )));
         }
         _ => return Err(usage("give --object and --session, or --labels FILE.csv".into())),
-    };
-    let segmentation = match (&args.contacts_topic, args.segment) {
-        (Some(topic), _) => Segmentation::BoolTopic(topic.clone()),
-        (None, SegmentBy::Auto) => Segmentation::Auto,
-        (None, SegmentBy::Markers) => Segmentation::FeelMarkers,
-        (None, SegmentBy::Joints) => Segmentation::Joints(JointSegmentOptions {
-            closed_above_rad: args.closed_above,
-            settle_s: args.settle,
-            min_grasp_s: args.min_grasp,
-        }),
-    };
-    let options = RosbagOptions {
-        channels,
-        segmentation,
-        locations: args.locations,
-        step_deg: args.step_deg,
-        yaw_tolerance_deg: args.yaw_tolerance_deg,
-        samples: args.samples,
-        keep_topics: args.keep_topics.clone(),
     };
     // Every label and output path is known good before anything is written.
     let mut plan = Vec::new();
@@ -302,38 +258,7 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         let partial = crate::output::Partial::new(&out)?;
         write_kept_session(partial.path(), &imported.session, &imported.kept)?;
         written.push(partial);
-        let n = imported.session.contacts.len();
-        lines.push(format!(
-            "{}: {object} session {session}, {n} contact{} ({} storage, segmented by {}, {} joint states at {} Hz{})",
-            out.display(),
-            if n == 1 { "" } else { "s" },
-            bag.storage.name(),
-            imported.segmented_by,
-            imported.hand_samples,
-            imported.session.rate_hz,
-            if imported.skipped.is_empty() {
-                String::new()
-            } else {
-                format!(", {} skipped", imported.skipped.len())
-            }
-        ));
-        if let Some(rows) = imported.rows {
-            lines.push(format!("  rows: {}", rows.describe()));
-        }
-        for topic in &imported.topics {
-            if topic.kept {
-                lines.push(format!(
-                    "  kept {} ({}, {} message{}): {}",
-                    topic.topic,
-                    topic.type_name,
-                    topic.messages,
-                    if topic.messages == 1 { "" } else { "s" },
-                    topic.why
-                ));
-            } else {
-                lines.push(format!("  left out {} ({}): {}", topic.topic, topic.type_name, topic.why));
-            }
-        }
+        lines.extend(describe(&imported, &bag, &out, &object, session));
     }
     for partial in written {
         partial.commit()?;
@@ -342,6 +267,131 @@ pub fn import(args: &RosbagArgs) -> Result<Outcome> {
         out!("{line}");
     }
     Ok(if lossy { Outcome::DataLoss } else { Outcome::Ok })
+}
+
+/// What importing one bag came to, line by line.
+fn describe(
+    imported: &feel_import::rosbag::RosbagImport,
+    bag: &Bag,
+    out: &Path,
+    object: &str,
+    session: u32,
+) -> Vec<String> {
+    let mut lines = Vec::new();
+    let n = imported.session.contacts.len();
+    lines.push(format!(
+        "{}: {object} session {session}, {n} contact{} ({} storage, segmented by {}, {} joint states at {} Hz{})",
+        out.display(),
+        if n == 1 { "" } else { "s" },
+        bag.storage.name(),
+        imported.segmented_by,
+        imported.hand_samples,
+        imported.session.rate_hz,
+        if imported.skipped.is_empty() {
+            String::new()
+        } else {
+            format!(", {} skipped", imported.skipped.len())
+        }
+    ));
+    if let Some(rows) = imported.rows {
+        lines.push(format!("  rows: {}", rows.describe()));
+    }
+    for topic in &imported.topics {
+        if topic.kept {
+            lines.push(format!(
+                "  kept {} ({}, {} message{}): {}",
+                topic.topic,
+                topic.type_name,
+                topic.messages,
+                if topic.messages == 1 { "" } else { "s" },
+                why(&topic.why)
+            ));
+        } else {
+            lines.push(format!("  left out {} ({}): {}", topic.topic, topic.type_name, why(&topic.why)));
+        }
+    }
+    lines
+}
+
+/// The import's options from the flags, each checked.
+fn options(args: &RosbagArgs) -> Result<RosbagOptions> {
+    let channels = channels(args)?;
+    for (name, value, ok) in [
+        ("--closed-above", args.closed_above, args.closed_above.is_finite() && args.closed_above > 0.0),
+        ("--settle", args.settle, args.settle.is_finite() && (0.0..=60.0).contains(&args.settle)),
+        ("--min-grasp", args.min_grasp, args.min_grasp.is_finite() && (0.0..=60.0).contains(&args.min_grasp)),
+        (
+            "--step-deg",
+            args.step_deg,
+            args.step_deg.is_finite() && args.step_deg > 0.0 && args.step_deg <= 360.0,
+        ),
+        (
+            "--yaw-tolerance-deg",
+            args.yaw_tolerance_deg,
+            args.yaw_tolerance_deg.is_finite() && args.yaw_tolerance_deg >= 0.0,
+        ),
+    ] {
+        if !ok {
+            return Err(usage(format!("{name} {value} is out of range")));
+        }
+    }
+    if !(1..=256).contains(&args.locations) {
+        return Err(usage(format!("--locations {} is not 1..=256", args.locations)));
+    }
+    if !(1..=100_000).contains(&args.samples) {
+        return Err(usage(format!("--samples {} is not 1..=100000", args.samples)));
+    }
+    let segmentation = match (&args.contacts_topic, args.segment) {
+        (Some(topic), _) => Segmentation::BoolTopic(topic.clone()),
+        (None, SegmentBy::Auto) => Segmentation::Auto,
+        (None, SegmentBy::Markers) => Segmentation::FeelMarkers,
+        (None, SegmentBy::Joints) => Segmentation::Joints(JointSegmentOptions {
+            closed_above_rad: args.closed_above,
+            settle_s: args.settle,
+            min_grasp_s: args.min_grasp,
+        }),
+    };
+    Ok(RosbagOptions {
+        channels,
+        segmentation,
+        locations: args.locations,
+        step_deg: args.step_deg,
+        yaw_tolerance_deg: args.yaw_tolerance_deg,
+        samples: args.samples,
+        keep_topics: args.keep_topics.clone(),
+    })
+}
+
+/// The `feel import rosbag` command a bag's guessed joints make (`feel info`
+/// of a bag prints it as a starting point).
+pub fn import_command(bag: &Path, guess: &feel_import::bag::ImportGuess) -> String {
+    use feel_import::bag::GuessedJoints;
+    let yaw = guess.yaw.clone().unwrap_or_else(|| "TOPIC:JOINT".into());
+    let pairs = |pairs: &[(String, String)]| -> Vec<String> {
+        pairs.iter().map(|(c, j)| format!("{c}={j}")).collect()
+    };
+    let mapping = match &guess.joints {
+        GuessedJoints::Bh8 { joints } => format!("--joints {} --yaw {yaw}", pairs(joints).join(",")),
+        GuessedJoints::Channels { channels } => {
+            let mut items = pairs(channels);
+            items.push(format!("yaw={yaw}"));
+            format!("--channels {}", items.join(","))
+        }
+    };
+    format!(
+        "feel import rosbag {} --out imported/ --object OBJECT --session 1 --hand-topic {} {mapping}",
+        bag.display(),
+        guess.hand_topic
+    )
+}
+
+/// Why a topic was kept or left out, in the flags' words.
+fn why(why: &TopicWhy) -> String {
+    match why {
+        TopicWhy::KeepPattern(p) => format!("--keep-topic {p}"),
+        TopicWhy::NotAsked => "not asked for (--keep-topic)".into(),
+        other => other.describe(),
+    }
 }
 
 #[cfg(test)]

@@ -7,17 +7,20 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use feel_model::{Dataset, blake3_hex, expand_inputs};
+use feel_model::{Dataset, ModelFile, blake3_hex, expand_inputs};
 use feel_policy::{ExplorationOptions, POLICY_NAMES, Perception, Policy, Reading, policy_by_name};
 use feel_replay::{
     Draws, ReplayOptions, Scoring, TestSet, replay, summarise, test_set, training_likelihoods,
 };
-use feel_tables::Table;
+use feel_results::paths::shown_path;
+use feel_results::run::FileRef;
+use feel_results::study::{
+    ANY_READING, RegimeJson, RegimeRig, STUDY_COMMAND, StudyFolder, StudyJson, StudyRecording, StudyRow,
+};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::json;
 
+use crate::args::EpisodeArgs;
 use crate::output::{Partial, refuse_existing};
-use crate::replay::{check_repeats_and_cap, model_recordings, read_model};
 use crate::{Outcome, usage};
 
 #[derive(Args)]
@@ -31,15 +34,8 @@ pub struct StudyArgs {
     /// Belief threshold of every cell.
     #[arg(long, default_value_t = 0.99)]
     threshold: f64,
-    /// Episodes per cell.
-    #[arg(long, default_value_t = 10_000)]
-    repeats: u32,
-    /// Seed of every episode's random stream.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Most contacts per episode.
-    #[arg(long, default_value_t = 100)]
-    cap: usize,
+    #[command(flatten)]
+    episodes: EpisodeArgs,
     /// What-where: yaw offsets −K..K location steps considered (default: all locations).
     #[arg(long, value_name = "K")]
     yaw_offsets: Option<usize>,
@@ -55,32 +51,6 @@ pub struct StudyArgs {
 /// the policies that do not read Eq. 9, policies).
 type Run<'a> = (usize, &'a Perception, Draws, Option<Reading>, Vec<&'a dyn Policy>);
 
-/// One cell's coordinates.
-struct Cell {
-    regime: String,
-    perception: &'static str,
-    draws: Draws,
-    reading: &'static str,
-    policy: &'static str,
-}
-
-/// One cell's numbers.
-struct Measured {
-    cell: Cell,
-    episodes: u64,
-    wrong: u64,
-    error_mean: f64,
-    error_sd: f64,
-    contacts_mean: f64,
-    contacts_sd: f64,
-    capped: u64,
-    capped_error: f64,
-    distinct: f64,
-    revisits: f64,
-    map_changes: f64,
-    yaw_right: Option<f64>,
-}
-
 pub fn run(args: StudyArgs) -> Result<Outcome> {
     refuse_existing(&args.out, args.force)?;
     let regimes = args.regimes.iter().filter_map(|r| r.split_once('=').map(|(_, path)| PathBuf::from(path)));
@@ -91,30 +61,12 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
     if !(0.0..1.0).contains(&args.threshold) {
         return Err(usage(format!("--threshold {} is outside [0, 1)", args.threshold)));
     }
-    check_repeats_and_cap(args.repeats, args.cap)?;
-    let (model, model_bytes) = read_model(&args.model)?;
+    args.episodes.check()?;
+    let (model, model_bytes) = ModelFile::read(&args.model)?;
     let log_model = model.log_model();
-    let reference = model_recordings(&model, &[])?;
-    let training = training_likelihoods(&model, &log_model, &reference).map_err(anyhow::Error::msg)?;
-
-    // Test sets: the model's own test sessions, then each regime's recordings.
-    let mut sets: Vec<(String, Dataset, TestSet)> = Vec::new();
-    let reference_test =
-        test_set(&model, &log_model, &reference, Scoring::all(), false).map_err(anyhow::Error::msg)?;
-    sets.push(("reference".to_owned(), reference, reference_test));
-    for regime in &args.regimes {
-        let Some((name, path)) = regime.split_once('=') else {
-            return Err(usage(format!("--regime '{regime}': expected NAME=PATH")));
-        };
-        if name.is_empty() || sets.iter().any(|(n, _, _)| n == name) {
-            return Err(usage(format!("--regime '{regime}': the name must be new and not empty")));
-        }
-        let dataset = Dataset::load(&expand_inputs(&[PathBuf::from(path)])?)?;
-        let test = test_set(&model, &log_model, &dataset, Scoring::all(), true)
-            .map_err(anyhow::Error::msg)
-            .with_context(|| format!("regime {name} ({path})"))?;
-        sets.push((name.to_owned(), dataset, test));
-    }
+    let reference = model.recordings(&[])?;
+    let training = training_likelihoods(&model, &log_model, &reference)?;
+    let sets = test_sets(&args.regimes, &model, &log_model, reference)?;
     let locations = sets[0].1.locations;
     // Each regime's placement offset, in location steps mod L.
     let l = locations as i64;
@@ -139,20 +91,91 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
             }
         }
     }
-    let total: u64 = runs.iter().map(|r| r.4.len() as u64 * u64::from(args.repeats)).sum();
+    let total: u64 = runs.iter().map(|r| r.4.len() as u64 * u64::from(args.episodes.repeats)).sum();
     let bar = ProgressBar::new(total).with_style(
         ProgressStyle::with_template("study [{bar:30}] {pos}/{len} episodes {elapsed} (eta {eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
-    let mut rows: Vec<Measured> = Vec::new();
-    for (set, perception, draws, reading, policies) in runs {
-        let (regime, _, test) = &sets[set];
+    let grid = Grid { args: &args, sets: &sets, offsets: &offsets, classes: model.classes.len() };
+    let mut rows: Vec<StudyRow> = Vec::new();
+    for run in runs {
+        rows.extend(grid.cells(run, &|n| bar.inc(n))?);
+    }
+    bar.finish_and_clear();
+
+    let partial = Partial::folder(&args.out)?;
+    let study = StudyJson {
+        cap: args.episodes.cap,
+        command: STUDY_COMMAND.to_owned(),
+        feel_commit: crate::output::GIT_COMMIT.to_owned(),
+        feel_version: env!("CARGO_PKG_VERSION").to_owned(),
+        joint_yaw: false,
+        model: FileRef { blake3: blake3_hex(&model_bytes), path: shown_path(&args.model) },
+        regimes: sets.iter().map(|(name, dataset, _)| regime_json(name, dataset)).collect(),
+        repeats: args.episodes.repeats,
+        seed: args.episodes.seed,
+        threshold: args.threshold,
+        yaw_offsets: match &perceptions[1] {
+            Perception::WhatWhere { offsets } => Some(offsets.clone()),
+            Perception::Located => None,
+        },
+    };
+    StudyFolder::write(partial.path(), &study, &rows)?;
+    partial.commit()?;
+    print_cells(&rows)?;
+    out!("{} cells; study in {}", rows.len(), args.out.display());
+    Ok(Outcome::Ok)
+}
+
+/// The test sets: the model's own test sessions (`reference`), then each
+/// `--regime NAME=PATH`'s recordings.
+fn test_sets(
+    regimes: &[String],
+    model: &feel_model::ModelFile,
+    log_model: &feel_perception::LogModel,
+    reference: Dataset,
+) -> Result<Vec<(String, Dataset, TestSet)>> {
+    let mut sets: Vec<(String, Dataset, TestSet)> = Vec::new();
+    let reference_test = test_set(model, log_model, &reference, Scoring::all(), false)?;
+    sets.push(("reference".to_owned(), reference, reference_test));
+    for regime in regimes {
+        let Some((name, path)) = regime.split_once('=') else {
+            return Err(usage(format!("--regime '{regime}': expected NAME=PATH")));
+        };
+        if name.is_empty() || sets.iter().any(|(n, _, _)| n == name) {
+            return Err(usage(format!("--regime '{regime}': the name must be new and not empty")));
+        }
+        let dataset = Dataset::load(&expand_inputs(&[PathBuf::from(path)])?)?;
+        let test = test_set(model, log_model, &dataset, Scoring::all(), true)
+            .with_context(|| format!("regime {name} ({path})"))?;
+        sets.push((name.to_owned(), dataset, test));
+    }
+    Ok(sets)
+}
+
+/// What every cell of the grid shares.
+struct Grid<'a> {
+    args: &'a StudyArgs,
+    sets: &'a [(String, Dataset, TestSet)],
+    /// Each regime's placement offset, in location steps mod L.
+    offsets: &'a [i64],
+    classes: usize,
+}
+
+impl Grid<'_> {
+    /// One replay of the grid, a row per policy.
+    fn cells(&self, run: Run<'_>, progress: &(dyn Fn(u64) + Sync)) -> Result<Vec<StudyRow>> {
+        let (set, perception, draws, reading, policies) = run;
+        let args = self.args;
+        let (regime, _, test) = &self.sets[set];
+        let l = self.sets[0].1.locations as i64;
+        let mut rows = Vec::new();
         let options = ReplayOptions {
             thresholds: vec![args.threshold],
-            repeats: args.repeats,
-            seed: args.seed,
-            cap: args.cap,
+            repeats: args.episodes.repeats,
+            seed: args.episodes.seed,
+            cap: args.episodes.cap,
             steps_below_repetition: 0,
             exploration: ExplorationOptions {
                 reading: reading.unwrap_or_default(),
@@ -161,26 +184,27 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
             },
             draws,
         };
-        let results = replay(&policies, test, &options, &|n| bar.inc(n))?;
-        let classes = model.classes.len();
-        for row in summarise(&results.episodes, policies.len(), 1, classes) {
+        let results = replay(&policies, test, &options, progress)?;
+        for row in summarise(&results.episodes, policies.len(), 1, self.classes) {
             let of_cell: Vec<_> = results.episodes.iter().filter(|e| e.policy == row.policy).collect();
             let wrong = of_cell.iter().filter(|e| e.decided_class != e.true_class).count() as u64;
             let yaw_right = matches!(perception, Perception::WhatWhere { .. }).then(|| {
                 of_cell
                     .iter()
-                    .filter(|e| e.diagnostics.yaw_offset.is_some_and(|k| k.rem_euclid(l) == offsets[set]))
+                    .filter(|e| {
+                        e.diagnostics.yaw_offset.is_some_and(|k| k.rem_euclid(l) == self.offsets[set])
+                    })
                     .count() as f64
                     / of_cell.len() as f64
             });
-            rows.push(Measured {
-                cell: Cell {
-                    regime: regime.clone(),
-                    perception: perception.name(),
-                    draws,
-                    reading: reading.map_or("any", Reading::name),
-                    policy: policies[row.policy].name(),
-                },
+            let policy = policies[row.policy].name();
+            rows.push(StudyRow {
+                regime: regime.clone(),
+                perception: perception.name().to_owned(),
+                draws: draws.name().to_owned(),
+                reading: reading.map_or(ANY_READING, Reading::name).to_owned(),
+                policy: policy.to_owned(),
+                threshold: args.threshold,
                 episodes: row.episodes,
                 wrong,
                 error_mean: row.error_mean_percent,
@@ -188,85 +212,31 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
                 contacts_mean: row.contacts_mean,
                 contacts_sd: row.contacts_sd,
                 capped: row.capped,
-                capped_error: row.capped_error_percent,
+                capped_error: (row.capped > 0).then_some(row.capped_error_percent),
                 distinct: row.distinct_locations_mean,
                 revisits: row.revisit_fraction,
                 map_changes: row.map_changes_mean,
                 yaw_right,
+                paper_error: feel_report::paper::paper_error(policy, args.threshold),
             });
         }
+        Ok(rows)
     }
-    bar.finish_and_clear();
+}
 
-    let partial = Partial::folder(&args.out)?;
-    let folder = partial.path().to_path_buf();
-    let mut table = Table::new();
-    table
-        .str("regime", rows.iter().map(|r| r.cell.regime.clone()).collect())
-        .str("perception", rows.iter().map(|r| r.cell.perception.to_owned()).collect())
-        .str("draws", rows.iter().map(|r| r.cell.draws.name().to_owned()).collect())
-        .str("reading", rows.iter().map(|r| r.cell.reading.to_owned()).collect())
-        .str("policy", rows.iter().map(|r| r.cell.policy.to_owned()).collect())
-        .f64("threshold", rows.iter().map(|_| args.threshold).collect())
-        .u64("episodes", rows.iter().map(|r| r.episodes).collect())
-        .u64("wrong", rows.iter().map(|r| r.wrong).collect())
-        .f64("error_mean_percent", rows.iter().map(|r| r.error_mean).collect())
-        .f64("error_sd_percent", rows.iter().map(|r| r.error_sd).collect())
-        .f64("contacts_mean", rows.iter().map(|r| r.contacts_mean).collect())
-        .f64("contacts_sd", rows.iter().map(|r| r.contacts_sd).collect())
-        .u64("capped", rows.iter().map(|r| r.capped).collect())
-        .opt_f64(
-            "capped_error_percent",
-            rows.iter().map(|r| (r.capped > 0).then_some(r.capped_error)).collect(),
-        )
-        .f64("distinct_locations_mean", rows.iter().map(|r| r.distinct).collect())
-        .f64("revisit_fraction", rows.iter().map(|r| r.revisits).collect())
-        .f64("map_changes_mean", rows.iter().map(|r| r.map_changes).collect())
-        .opt_f64("yaw_offset_right_fraction", rows.iter().map(|r| r.yaw_right).collect())
-        .opt_f64(
-            "paper_error_percent",
-            rows.iter().map(|r| feel_report::study::paper_error(r.cell.policy, args.threshold)).collect(),
-        );
-    table.write_parquet(&folder.join("study.parquet"))?;
-    table.write_csv(&folder.join("study.csv"))?;
-    let study = json!({
-        "feel_version": env!("CARGO_PKG_VERSION"),
-        "feel_commit": crate::output::GIT_COMMIT,
-        "command": "study",
-        "model": { "path": crate::output::shown_path(&args.model), "blake3": blake3_hex(&model_bytes) },
-        "threshold": args.threshold,
-        "repeats": args.repeats,
-        "seed": args.seed,
-        "cap": args.cap,
-        "joint_yaw": false,
-        "yaw_offsets": match &perceptions[1] { Perception::WhatWhere { offsets } => json!(offsets), Perception::Located => json!(null) },
-        "regimes": sets.iter().map(|(name, dataset, _)| json!({
-            "name": name,
-            "rig": regime_rig(dataset),
-            "recordings": dataset.sessions.iter().map(|s| json!({
-                "path": crate::output::shown_path(&s.path),
-                "blake3": s.blake3,
-                "object": s.object,
-                "session": s.session,
-            })).collect::<Vec<_>>(),
-        })).collect::<Vec<_>>(),
-    });
-    let json_path = folder.join("study.json");
-    std::fs::write(&json_path, serde_json::to_string_pretty(&study)? + "\n")
-        .with_context(|| format!("writing {}", json_path.display()))?;
-    partial.commit()?;
-
+/// The cells, one line each.
+fn print_cells(rows: &[StudyRow]) -> Result<()> {
     out!(
         "regime      perception  draws                reading         policy        error %          contacts   distinct  revisits  MAP changes"
     );
-    for r in &rows {
+    for r in rows {
         out!(
             "{:11} {:11} {:20} {:15} {:12} {:>6.2} ± {:<6.2} {:>7.2}   {:>7.2}   {:>6.1} %  {:>6.2}",
-            r.cell.regime,
-            r.cell.perception,
-            r.cell.draws.name(),
-            r.cell.reading,
-            r.cell.policy,
+            r.regime,
+            r.perception,
+            r.draws,
+            r.reading,
+            r.policy,
             r.error_mean,
             r.error_sd,
             r.contacts_mean,
@@ -275,13 +245,12 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
             r.map_changes
         );
     }
-    out!("{} cells; study in {}", rows.len(), args.out.display());
-    Ok(Outcome::Ok)
+    Ok(())
 }
 
-/// The rig the recordings of a regime came from, with the placement
-/// parameters that define it.
-fn regime_rig(dataset: &Dataset) -> serde_json::Value {
+/// A regime as study.json records it: its recordings and the rig they came
+/// from, with the placement parameters that define it.
+fn regime_json(name: &str, dataset: &Dataset) -> RegimeJson {
     let kinds: std::collections::BTreeSet<&str> =
         dataset.sessions.iter().map(|s| s.rig_kind.as_str()).collect();
     let offsets: std::collections::BTreeSet<String> = dataset
@@ -289,7 +258,23 @@ fn regime_rig(dataset: &Dataset) -> serde_json::Value {
         .iter()
         .map(|s| s.rig_params.get("yaw_offset_rad").cloned().unwrap_or_else(|| "0".into()))
         .collect();
-    json!({ "kinds": kinds, "yaw_offset_rad": offsets })
+    RegimeJson {
+        name: name.to_owned(),
+        recordings: dataset
+            .sessions
+            .iter()
+            .map(|s| StudyRecording {
+                blake3: s.blake3.clone(),
+                object: s.object.clone(),
+                path: shown_path(&s.path),
+                session: s.session,
+            })
+            .collect(),
+        rig: RegimeRig {
+            kinds: kinds.into_iter().map(str::to_owned).collect(),
+            yaw_offset_rad: offsets.into_iter().collect(),
+        },
+    }
 }
 
 /// The yaw offset (location steps) a regime's objects were placed at: the

@@ -65,7 +65,10 @@ pub fn run(args: ViewArgs) -> Result<Outcome> {
         (None, true) => ViewTarget::Stdout,
         (None, false) => ViewTarget::Spawn,
     };
-    let rec = open(target)?;
+    let rec = open(target).map_err(|e| match e {
+        feel_view::ViewError::NoViewer(_) => anyhow::anyhow!("{e} (--out FILE.rrd writes one)"),
+        other => other.into(),
+    })?;
     let bar = indicatif::ProgressBar::new(0).with_style(
         indicatif::ProgressStyle::with_template("view [{bar:30}] {pos}/{len} inputs {elapsed}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
+use feel_import::ImportError;
 use feel_import::session::write_kept_session;
 use feel_import::yarp::{YarpOptions, import_yarp, parse_columns};
 use feel_rig::Protocol;
@@ -55,7 +56,7 @@ pub struct YarpArgs {
 }
 
 pub fn import(args: &YarpArgs) -> Result<Outcome> {
-    let columns = parse_columns(&args.columns).map_err(crate::usage)?;
+    let columns = parse_columns(&args.columns).map_err(|e| crate::usage(format!("--columns: {e}")))?;
     if args.samples == 0 {
         return Err(crate::usage("--samples must be at least 1"));
     }
@@ -72,7 +73,13 @@ pub fn import(args: &YarpArgs) -> Result<Outcome> {
         locations: args.locations,
         location_step_deg: 360.0 / args.locations as f64,
     };
-    let mut imported = import_yarp(&args.joints, &args.contacts, &options)?;
+    let mut imported = import_yarp(&args.joints, &args.contacts, &options).map_err(|e| match e {
+        // The library cannot know the flags: say them here.
+        ImportError::Invalid { source_name, reason } if reason.contains("fewer than the protocol's") => {
+            anyhow::anyhow!("{source_name}: {reason} (--samples {})", args.samples)
+        }
+        other => other.into(),
+    })?;
     for note in &imported.notes {
         eprintln!("note: {note}");
     }

@@ -10,12 +10,13 @@ use std::path::{Path, PathBuf};
 
 use feel_log::{Decision, Header, LogError, Recording, SessionWriter, Time, WriterOptions};
 use feel_perception::LogModel;
-use feel_policy::{EpisodeRng, ExplorationOptions, Perception, Policy, Reading};
+use feel_policy::{EpisodeRng, ExplorationOptions, Policy};
 use feel_record::{SessionLabel, session_meta};
 use feel_replay::{
     ContactRef, EpisodeConfig, EpisodeEnd, Scoring, StepView, TestContact, Touch, Touched, episode_rng,
     run_episode, score_contact,
 };
+use feel_results::live::LiveMeta;
 use feel_rig::{Protocol, Rig, RigError, perform_contact};
 use thiserror::Error;
 
@@ -151,46 +152,6 @@ fn decision(
     }
 }
 
-/// The metadata keys that record how a live episode perceived and read its
-/// beliefs.
-pub fn exploration_meta(options: &ExplorationOptions) -> Vec<(String, String)> {
-    let mut keys = vec![
-        ("explore.reading".to_owned(), options.reading.name().to_owned()),
-        ("explore.joint_wrist".to_owned(), options.joint_wrist.to_string()),
-        ("explore.perception".to_owned(), options.perception.name().to_owned()),
-    ];
-    if let Perception::WhatWhere { offsets } = &options.perception {
-        let text: Vec<String> = offsets.iter().map(i64::to_string).collect();
-        keys.push(("explore.yaw_offsets".to_owned(), text.join(",")));
-    }
-    keys
-}
-
-/// The options recorded by [`exploration_meta`]; a session recorded before
-/// they existed reads as the located reading and perception.
-pub fn exploration_options_from_meta(extra: &BTreeMap<String, String>) -> Result<ExplorationOptions, String> {
-    let mut options = ExplorationOptions::default();
-    if let Some(r) = extra.get("explore.reading") {
-        options.reading = Reading::from_name(r).ok_or_else(|| format!("unknown explore.reading '{r}'"))?;
-    }
-    if let Some(w) = extra.get("explore.joint_wrist") {
-        options.joint_wrist = w.parse().map_err(|_| format!("bad explore.joint_wrist '{w}'"))?;
-    }
-    match extra.get("explore.perception").map(String::as_str) {
-        None | Some("located") => {}
-        Some("what-where") => {
-            let text = extra.get("explore.yaw_offsets").ok_or("what-where without explore.yaw_offsets")?;
-            let offsets = text
-                .split(',')
-                .map(|k| k.trim().parse::<i64>().map_err(|_| format!("bad yaw offset '{k}'")))
-                .collect::<Result<Vec<_>, _>>()?;
-            options.perception = Perception::WhatWhere { offsets };
-        }
-        Some(other) => return Err(format!("unknown explore.perception '{other}'")),
-    }
-    Ok(options)
-}
-
 /// Runs one live episode on `rig` and records it, with its decisions, to `out`.
 pub fn explore(
     rig: &mut dyn Rig,
@@ -200,14 +161,14 @@ pub fn explore(
 ) -> Result<EpisodeEnd, ExploreError> {
     let protocol = spec.protocol.clone();
     let mut meta = session_meta(rig, &spec.label, &protocol);
-    meta.extra = BTreeMap::from([
-        ("explore.policy".to_owned(), spec.policy.name().to_owned()),
-        ("explore.threshold".to_owned(), format!("{:?}", spec.threshold)),
-        ("explore.cap".to_owned(), spec.cap.to_string()),
-        ("explore.model_blake3".to_owned(), spec.model_blake3.clone()),
-        ("explore.stream".to_owned(), "seed, policy, threshold, session".to_owned()),
-    ]);
-    meta.extra.extend(exploration_meta(&spec.exploration));
+    meta.extra = LiveMeta {
+        policy: spec.policy.name().to_owned(),
+        threshold: spec.threshold,
+        cap: spec.cap,
+        model_blake3: spec.model_blake3.clone(),
+        exploration: spec.exploration.clone(),
+    }
+    .to_extra();
     let mut session_writer = SessionWriter::create(out, &meta, spec.writer)?;
     session_writer.set_rig(rig);
     let writer = RefCell::new(session_writer);
@@ -299,6 +260,52 @@ fn differing_fields(recorded: &Decision, derived: &Decision) -> String {
     if out.is_empty() { "header differs".to_owned() } else { out.join(", ") }
 }
 
+/// A recorded live session's contacts, touched again in the order its
+/// decisions say, each scored afresh.
+struct Replayed<'a> {
+    decisions: &'a [Decision],
+    contacts: &'a BTreeMap<u32, &'a feel_log::ContactWindow>,
+    model: &'a LogModel,
+    options: &'a ExplorationOptions,
+    step: usize,
+    scored: Option<TestContact>,
+    /// What the reader lost, if anything.
+    lost: Option<&'a str>,
+}
+impl Touch for Replayed<'_> {
+    type Error = String;
+    fn touch(&mut self, location: usize, _rng: &mut EpisodeRng) -> Result<Touched<'_>, String> {
+        let d = self.decisions.get(self.step).ok_or_else(|| match self.lost {
+            Some(lost) => format!(
+                "step {}: the policy went on to location {location}, but the recording's decisions stop \
+                 here: {lost}",
+                self.step + 1
+            ),
+            None => format!(
+                "step {}: the policy went on to location {location}, but the recording ends",
+                self.step + 1
+            ),
+        })?;
+        if usize::from(d.location_index) != location {
+            return Err(format!(
+                "step {}: the policy chose location {location}, the recording touched {}",
+                self.step + 1,
+                d.location_index
+            ));
+        }
+        let contact = self.contacts.get(&d.contact_index).ok_or_else(|| {
+            format!("step {}: contact {} is not in the recording", self.step + 1, d.contact_index)
+        })?;
+        let source = ContactRef { recording: 0, contact: d.contact_index };
+        let scored =
+            score_contact(self.model, location, &contact.matrix, Scoring::for_options(self.options), source)
+                .map_err(|e| e.to_string())?;
+        self.step += 1;
+        let scored = self.scored.insert(scored);
+        Ok(Touched { evidence: scored.evidence(), source })
+    }
+}
+
 /// Re-derives every decision of a recorded live session from its recorded
 /// contacts and checks it matches what was recorded, bit for bit. Returns the
 /// number of decisions checked.
@@ -311,86 +318,24 @@ pub fn verify(
 ) -> Result<usize, ExploreError> {
     let path = recording.path.clone();
     let mismatch = |reason: String| ExploreError::Mismatch { path: path.clone(), reason };
-    let extra = &recording.meta.extra;
-    let get = |key: &str| {
-        extra
-            .get(key)
-            .cloned()
-            .ok_or_else(|| mismatch(format!("no '{key}' in its metadata: not a live exploration session")))
-    };
-    let recorded_model = get("explore.model_blake3")?;
-    if recorded_model != model_blake3 {
+    let live = LiveMeta::from_extra(&recording.meta.extra).map_err(|e| mismatch(e.to_string()))?;
+    if live.model_blake3 != model_blake3 {
         return Err(mismatch(format!(
             "it was explored with the model of blake3 {}…, not this one ({}…)",
-            feel_log::prefix(&recorded_model, 16),
+            feel_log::prefix(&live.model_blake3, 16),
             feel_log::prefix(model_blake3, 16)
         )));
     }
-    if get("explore.policy")? != policy.name() {
-        return Err(mismatch(format!(
-            "it was explored with policy {}, not {}",
-            get("explore.policy")?,
-            policy.name()
-        )));
+    if live.policy != policy.name() {
+        return Err(mismatch(format!("it was explored with policy {}, not {}", live.policy, policy.name())));
     }
-    let threshold: f64 =
-        get("explore.threshold")?.parse().map_err(|_| mismatch("bad explore.threshold".into()))?;
-    let cap: usize = get("explore.cap")?.parse().map_err(|_| mismatch("bad explore.cap".into()))?;
-    let options = exploration_options_from_meta(extra).map_err(&mismatch)?;
+    let (threshold, cap, options) = (live.threshold, live.cap, live.exploration);
     if recording.decisions.is_empty() {
         return Err(mismatch("it holds no /feel/decision messages".into()));
     }
     let contacts: BTreeMap<u32, &feel_log::ContactWindow> =
         recording.contacts.iter().map(|c| (c.contact_index, c)).collect();
 
-    struct Replayed<'a> {
-        decisions: &'a [Decision],
-        contacts: &'a BTreeMap<u32, &'a feel_log::ContactWindow>,
-        model: &'a LogModel,
-        options: &'a ExplorationOptions,
-        step: usize,
-        scored: Option<TestContact>,
-        /// What the reader lost, if anything.
-        lost: Option<&'a str>,
-    }
-    impl Touch for Replayed<'_> {
-        type Error = String;
-        fn touch(&mut self, location: usize, _rng: &mut EpisodeRng) -> Result<Touched<'_>, String> {
-            let d = self.decisions.get(self.step).ok_or_else(|| match self.lost {
-                Some(lost) => format!(
-                    "step {}: the policy went on to location {location}, but the recording's decisions stop \
-                     here: {lost}",
-                    self.step + 1
-                ),
-                None => format!(
-                    "step {}: the policy went on to location {location}, but the recording ends",
-                    self.step + 1
-                ),
-            })?;
-            if usize::from(d.location_index) != location {
-                return Err(format!(
-                    "step {}: the policy chose location {location}, the recording touched {}",
-                    self.step + 1,
-                    d.location_index
-                ));
-            }
-            let contact = self.contacts.get(&d.contact_index).ok_or_else(|| {
-                format!("step {}: contact {} is not in the recording", self.step + 1, d.contact_index)
-            })?;
-            let source = ContactRef { recording: 0, contact: d.contact_index };
-            let scored = score_contact(
-                self.model,
-                location,
-                &contact.matrix,
-                Scoring::for_options(self.options),
-                source,
-            )
-            .map_err(|e| e.to_string())?;
-            self.step += 1;
-            let scored = self.scored.insert(scored);
-            Ok(Touched { evidence: scored.evidence(), source })
-        }
-    }
     let mut replayed = Replayed {
         decisions: &recording.decisions,
         contacts: &contacts,

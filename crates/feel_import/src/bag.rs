@@ -252,9 +252,9 @@ impl BagSummary {
         spans.reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
     }
 
-    /// A `feel import rosbag` command for this bag, from the joint-state
+    /// How this bag's joints would be imported, guessed from the joint-state
     /// topics and the joint names it has (a starting point to check).
-    pub fn import_command(&self, bag: &Path) -> Option<String> {
+    pub fn import_guess(&self) -> Option<ImportGuess> {
         let joint_topics: Vec<(&str, &[String])> = self
             .topics
             .iter()
@@ -268,34 +268,54 @@ impl BagSummary {
             j.iter().find(|n| n.to_lowercase().contains("yaw")).map(|n| format!("{t}:{n}"))
         });
         let bh8 = [("f1", "j12"), ("f2", "j22"), ("f3", "j32"), ("spread", "j11")];
-        let picked: Option<Vec<String>> = bh8
+        let picked: Option<Vec<(String, String)>> = bh8
             .iter()
-            .map(|(channel, bh8_name)| find(&[bh8_name]).map(|n| format!("{channel}={n}")))
+            .map(|(channel, bh8_name)| find(&[bh8_name]).map(|n| ((*channel).to_owned(), n)))
             .collect();
-        let mapping = match picked {
+        let joints = match picked {
             // The BH8 driver's joint names: its five channels.
-            Some(picked) => {
-                format!("--joints {} --yaw {}", picked.join(","), yaw.unwrap_or_else(|| "TOPIC:JOINT".into()))
-            }
+            Some(picked) => GuessedJoints::Bh8 { joints: picked },
             // Another hand: every joint of its topic a channel, and the wrist.
             None => {
                 let mut names: Vec<String> = Vec::new();
-                let mut items: Vec<String> = Vec::new();
+                let mut channels: Vec<(String, String)> = Vec::new();
                 let on_hand = |j: &String| yaw.as_deref() == Some(format!("{hand}:{j}").as_str());
                 for joint in joints.iter().filter(|j| !on_hand(j)) {
                     let name = channel_name_for(joint, &names);
-                    items.push(format!("{name}={joint}"));
+                    channels.push((name.clone(), joint.clone()));
                     names.push(name);
                 }
-                items.push(format!("yaw={}", yaw.unwrap_or_else(|| "TOPIC:JOINT".into())));
-                format!("--channels {}", items.join(","))
+                GuessedJoints::Channels { channels }
             }
         };
-        Some(format!(
-            "feel import rosbag {} --out imported/ --object OBJECT --session 1 --hand-topic {hand} {mapping}",
-            bag.display()
-        ))
+        Some(ImportGuess { hand_topic: hand.to_owned(), joints, yaw })
     }
+}
+
+/// A bag's joints as an import would name them ([`BagSummary::import_guess`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportGuess {
+    /// The topic with the most joints.
+    pub hand_topic: String,
+    /// Its joints as channels.
+    pub joints: GuessedJoints,
+    /// The wrist's yaw as `topic:joint`, if a joint's name says yaw.
+    pub yaw: Option<String>,
+}
+
+/// The hand's joints, as channels.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GuessedJoints {
+    /// The BH8 driver's joint names: (f1, f2, f3, spread) and each one's joint.
+    Bh8 {
+        /// Each channel and its joint.
+        joints: Vec<(String, String)>,
+    },
+    /// Another hand: each joint of the hand's topic a channel (but the yaw).
+    Channels {
+        /// Each channel's name and its joint.
+        channels: Vec<(String, String)>,
+    },
 }
 
 /// A channel name for `joint` (letters, digits, `_`, `-`; starting with a

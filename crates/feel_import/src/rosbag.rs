@@ -22,7 +22,7 @@ use feel_log::cdr_read::{self, CdrReader, JointStateView};
 use feel_log::channels::Columns;
 use feel_log::{
     CONTACT_TOPIC, Channels, Contact, DECISION_TOPIC, HoldRows, JointSeries, JointValue, KeptChannel,
-    KeptMessage, Matrix, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC,
+    KeptMarker, KeptMessage, Matrix, ROBOT_DESCRIPTION_TOPIC, TF_STATIC_TOPIC, TF_TOPIC,
 };
 use feel_rig::{FINGERS, FingerStop, Protocol};
 
@@ -144,7 +144,44 @@ pub struct TopicOutcome {
     /// Copied into the recording.
     pub kept: bool,
     /// Why it was kept or left out.
-    pub why: String,
+    pub why: TopicWhy,
+}
+
+/// Why a bag's topic was kept or left out.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TopicWhy {
+    /// feel's own markers or decisions: the import writes its hold windows anew.
+    FeelOwn,
+    /// The hand's joint states.
+    Hand,
+    /// The wrist yaw's joint states.
+    WristYaw,
+    /// Another topic the hand's channels are read from.
+    HandChannels,
+    /// The Bool topic the hold windows come from.
+    HoldWindows,
+    /// `/tf`, `/tf_static` or `/robot_description`, for 3-D viewers.
+    Viewers,
+    /// A keep pattern the user gave matches it.
+    KeepPattern(String),
+    /// No keep pattern matches it.
+    NotAsked,
+}
+
+impl TopicWhy {
+    /// The reason in words (a keep pattern quoted as given).
+    pub fn describe(&self) -> String {
+        match self {
+            TopicWhy::FeelOwn => "feel's own; the import writes its hold windows anew".into(),
+            TopicWhy::Hand => "the hand".into(),
+            TopicWhy::WristYaw => "the wrist yaw".into(),
+            TopicWhy::HandChannels => "the hand's channels".into(),
+            TopicWhy::HoldWindows => "the hold windows".into(),
+            TopicWhy::Viewers => "for 3-D viewers".into(),
+            TopicWhy::KeepPattern(p) => format!("kept by the pattern {p}"),
+            TopicWhy::NotAsked => "not asked for".into(),
+        }
+    }
 }
 
 /// How a hold's rows were chosen from the bag's samples.
@@ -165,7 +202,7 @@ impl HoldRowsUsed {
             format!("holds of {held} samples, every one a row")
         } else {
             format!(
-                "holds of {held} samples, {} rows each picked evenly spaced (about one sample in {}; --samples {least} would take every sample of the shortest hold)",
+                "holds of {held} samples, {} rows each picked evenly spaced (about one sample in {}; {least} samples per contact would take every sample of the shortest hold)",
                 self.rows,
                 (least as f64 / self.rows as f64).round().max(1.0)
             )
@@ -307,15 +344,15 @@ fn order_joint_states(
     (series, kept)
 }
 
-/// Imports one bag.
+/// Imports one bag: which topics it keeps and why, its messages read once,
+/// the hold windows found, a contact cut from each, the provenance said.
 pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, ImportError> {
     let bag_error = |reason: String| ImportError::Bag { path: bag.path.clone(), reason };
     if options.samples == 0 || options.samples > 100_000 {
-        return Err(bag_error(format!("--samples {} is not 1..=100000", options.samples)));
+        return Err(bag_error(format!("{} samples per contact is not 1..=100000", options.samples)));
     }
     let columns = &options.channels;
     let hand_topic = columns.hand_topic();
-    let wrist = columns.wrist().map(|w| &columns.columns[w]);
     let topics = bag.topics()?;
     let names: Vec<&str> = topics.iter().map(|t| t.name.as_str()).collect();
     for topic in columns.topics() {
@@ -323,179 +360,19 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             return Err(bag_error(format!("no topic {topic} (the bag has: {})", names.join(", "))));
         }
     }
-    let segmentation = match &options.segmentation {
-        Segmentation::Auto if names.contains(&CONTACT_TOPIC) => Segmentation::FeelMarkers,
-        Segmentation::Auto => Segmentation::Joints(JointSegmentOptions::default()),
-        Segmentation::FeelMarkers if !names.contains(&CONTACT_TOPIC) => {
-            return Err(bag_error(format!("no topic {CONTACT_TOPIC} to take the hold windows from")));
-        }
-        Segmentation::BoolTopic(t) if !names.contains(&t.as_str()) => {
-            return Err(bag_error(format!(
-                "no topic {t} to take the hold windows from (the bag has: {})",
-                names.join(", ")
-            )));
-        }
-        other => other.clone(),
-    };
-    if wrist.is_none() && segmentation != Segmentation::FeelMarkers {
-        return Err(bag_error(format!(
-            "the hand's channels ({}) have no '{}': a hold found from {} is placed at a location by the wrist's yaw; name the wrist's channel '{}'",
-            columns.names().join(", "),
-            feel_log::WRIST_NAME,
-            if matches!(segmentation, Segmentation::BoolTopic(_)) {
-                "a contacts topic"
-            } else {
-                "the joints"
-            },
-            feel_log::WRIST_NAME
-        )));
-    }
-    let bool_topic = match &segmentation {
-        Segmentation::BoolTopic(t) => Some(t.as_str()),
-        _ => None,
-    };
-    let matrix_topics = columns.topics();
-
-    // What is copied, and why; feel writes its own markers and decisions.
-    let mut outcomes = Vec::new();
-    let mut kept_topics: Vec<&BagTopic> = Vec::new();
-    for t in &topics {
-        let name = t.name.as_str();
-        let why = if name == CONTACT_TOPIC || name == DECISION_TOPIC {
-            Err("feel's own; the import writes its hold windows anew".to_owned())
-        } else if name == hand_topic {
-            Ok("the hand".to_owned())
-        } else if wrist.is_some_and(|w| w.topic == name) {
-            Ok("the wrist yaw".to_owned())
-        } else if matrix_topics.contains(&name) {
-            Ok("the hand's channels".to_owned())
-        } else if Some(name) == bool_topic {
-            Ok("the hold windows".to_owned())
-        } else if [TF_TOPIC, TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC].contains(&name) {
-            Ok("for 3-D viewers".to_owned())
-        } else if let Some(p) = options.keep_topics.iter().find(|p| topic_matches(p, name)) {
-            Ok(format!("--keep-topic {p}"))
-        } else {
-            Err("not asked for (--keep-topic)".to_owned())
-        };
-        match why {
-            Ok(why) => {
-                kept_topics.push(t);
-                outcomes.push(TopicOutcome {
-                    topic: t.name.clone(),
-                    type_name: t.type_name.clone(),
-                    messages: 0,
-                    kept: true,
-                    why,
-                });
-            }
-            Err(why) => outcomes.push(TopicOutcome {
-                topic: t.name.clone(),
-                type_name: t.type_name.clone(),
-                messages: 0,
-                kept: false,
-                why,
-            }),
-        }
-    }
+    let segmentation = segmentation_of(options, &names).map_err(bag_error)?;
+    let (mut outcomes, kept_topics) = plan_topics(&topics, options, &segmentation);
     let kept_channels: Vec<KeptChannel> = kept_topics.iter().map(|t| kept_channel(t)).collect();
     let slot_of = |topic: &str| kept_topics.iter().position(|t| t.name == topic);
-
-    let mut raw: Vec<Vec<Raw>> = matrix_topics.iter().map(|_| Vec::new()).collect();
-    // Matrix-topic messages dropped, and their times: a hold spanning one is left out.
-    let mut unreadable: Vec<String> = Vec::new();
-    let mut doubtful: Vec<u64> = Vec::new();
-    let mut others: Vec<KeptMessage> = Vec::new();
-    let mut feel_markers: Vec<Contact> = Vec::new();
-    let mut bool_edges: Vec<(u64, bool)> = Vec::new();
-    let marker_topic = match &segmentation {
-        Segmentation::FeelMarkers => Some(CONTACT_TOPIC),
-        _ => bool_topic,
-    };
-    let mut wanted: Vec<&str> = kept_topics.iter().map(|t| t.name.as_str()).collect();
-    wanted.extend(marker_topic);
-    let report = bag.read(&wanted, &mut |message| {
-        let topic = message.topic.name.as_str();
-        let undecodable = |e: String| {
-            format!(
-                "topic {topic}: the message received at {} does not decode: {e}",
-                at(message.receive_nanos)
-            )
-        };
-        if let Some(m) = matrix_topics.iter().position(|t| *t == topic) {
-            if message.topic.type_name != feel_log::JOINT_STATE_TYPE {
-                return Err(format!(
-                    "topic {topic} is {}, not {}",
-                    message.topic.type_name,
-                    feel_log::JOINT_STATE_TYPE
-                ));
-            }
-            // One that does not decode costs the hold it falls in (by its
-            // receive time, its stamp being unreadable), not the bag.
-            let read = JointStateView::read(message.data).map_err(&undecodable).and_then(|state| {
-                state.stamp.to_nanos().ok_or_else(|| {
-                    format!(
-                        "topic {topic}: the message received at {} has a negative stamp",
-                        at(message.receive_nanos)
-                    )
-                })
-            });
-            let stamp = match read {
-                Ok(stamp) => stamp,
-                Err(reason) => {
-                    unreadable.push(format!(
-                        "{}: {reason}; dropped (a hold spanning it is left out)",
-                        bag.path.display()
-                    ));
-                    doubtful.push(message.receive_nanos);
-                    return Ok(());
-                }
-            };
-            raw[m].push(Raw {
-                stamp,
-                receive: message.receive_nanos,
-                publish: message.publish_nanos,
-                data: message.data.to_vec(),
-            });
-        } else if let Some(slot) = slot_of(topic) {
-            others.push(KeptMessage {
-                channel: slot,
-                log_time: message.receive_nanos,
-                publish_time: message.publish_nanos,
-                data: message.data.to_vec(),
-            });
-        }
-        if Some(topic) == marker_topic {
-            if segmentation == Segmentation::FeelMarkers {
-                match cdr_read::read_contact(message.data) {
-                    Ok(marker) => feel_markers.push(marker),
-                    // Its hold then has one marker, and no window.
-                    Err(e) => unreadable.push(format!(
-                        "{}: {}; dropped (the hold it marks is not imported)",
-                        bag.path.display(),
-                        undecodable(e)
-                    )),
-                }
-            } else {
-                if message.topic.type_name != "std_msgs/msg/Bool" {
-                    return Err(format!(
-                        "topic {topic} is {}, not std_msgs/msg/Bool",
-                        message.topic.type_name
-                    ));
-                }
-                let value = CdrReader::new(message.data).and_then(|mut r| r.bool()).map_err(undecodable)?;
-                bool_edges.push((message.receive_nanos, value));
-            }
-        }
-        Ok(())
-    })?;
-    let mut skipped: Vec<String> = report.damage;
-    skipped.append(&mut unreadable);
+    let read = read_bag(bag, columns, &kept_topics, &segmentation)?;
+    let mut skipped = read.damage;
+    skipped.extend(read.unreadable);
+    let mut doubtful = read.doubtful;
 
     // The matrix topics in stamp order, read as the recording will be.
     let mut series: Vec<(String, JointSeries)> = Vec::new();
     let mut ordered: Vec<(usize, Vec<Raw>)> = Vec::new();
-    for (topic, raw) in matrix_topics.iter().zip(raw) {
+    for (topic, raw) in columns.topics().iter().zip(read.raw) {
         let (s, kept) = order_joint_states(bag, topic, raw, &mut skipped, &mut doubtful);
         let slot = slot_of(topic).ok_or_else(|| bag_error(format!("topic {topic} is not kept")))?;
         series.push(((*topic).to_owned(), s));
@@ -523,244 +400,58 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     })?;
 
     // The windows, as sample ranges of the hand series.
-    let mut windows: Vec<Window> = Vec::new();
-    let segmented_by = match &segmentation {
+    let (windows, segmented_by) = match &segmentation {
         Segmentation::FeelMarkers => {
-            let mut open: Option<&Contact> = None;
-            let unpaired = |m: &Contact, why: &str| {
-                format!(
-                    "{}: {CONTACT_TOPIC}: the marker of contact {} {why}; its hold is not imported",
-                    bag.path.display(),
-                    m.contact_index
-                )
-            };
-            for m in &feel_markers {
-                match (m.phase, open) {
-                    (Contact::PHASE_START, previous) => {
-                        if let Some(p) = previous {
-                            skipped.push(unpaired(p, "starts a hold that never ends"));
-                        }
-                        open = Some(m);
-                    }
-                    (Contact::PHASE_END, Some(s)) if s.contact_index == m.contact_index => {
-                        open = None;
-                        let (Some(a), Some(b)) = (s.header.stamp.to_nanos(), m.header.stamp.to_nanos())
-                        else {
-                            skipped.push(unpaired(m, "is stamped before 1970"));
-                            continue;
-                        };
-                        let first = hand.stamps_nanos.partition_point(|&t| t < a);
-                        let last = hand.stamps_nanos.partition_point(|&t| t <= b);
-                        let mut stops = [FingerStop::ForceThreshold; FINGERS];
-                        for (stop, &code) in stops.iter_mut().zip(&s.finger_stop) {
-                            *stop = FingerStop::from_code(code).unwrap_or(FingerStop::ForceThreshold);
-                        }
-                        if last == 0 || last <= first {
-                            skipped.push(format!(
-                                "{}: contact {} ({} to {}): no joint states on {} inside its hold window",
-                                bag.path.display(),
-                                s.contact_index,
-                                at(a),
-                                at(b),
-                                hand_topic
-                            ));
-                            continue;
-                        }
-                        windows.push(Window {
-                            first,
-                            last: last - 1,
-                            marked: Some((usize::from(s.location_index), stops)),
-                        });
-                    }
-                    (Contact::PHASE_END, Some(s)) => {
-                        skipped.push(unpaired(
-                            m,
-                            &format!("ends a hold that contact {} started", s.contact_index),
-                        ));
-                        skipped.push(unpaired(s, "starts a hold that never ends"));
-                        open = None;
-                    }
-                    (Contact::PHASE_END, None) => skipped.push(unpaired(m, "ends a hold that never started")),
-                    (phase, _) => {
-                        skipped.push(unpaired(m, &format!("has phase {phase}, neither start nor end")))
-                    }
-                }
-            }
-            if let Some(s) = open {
-                skipped.push(unpaired(s, "starts a hold that never ends"));
-            }
-            "markers".to_owned()
+            (marker_windows(bag, hand_topic, hand, &read.feel_markers, &mut skipped), "markers".to_owned())
         }
         Segmentation::BoolTopic(topic) => {
-            let mut start: Option<u64> = None;
-            for &(t, holding) in &bool_edges {
-                match (holding, start) {
-                    (true, None) => start = Some(t),
-                    (false, Some(s)) => {
-                        start = None;
-                        let first = hand_receive.partition_point(|&r| r < s);
-                        let last = hand_receive.partition_point(|&r| r <= t);
-                        if last > first {
-                            windows.push(Window { first, last: last - 1, marked: None });
-                        } else {
-                            skipped.push(format!(
-                                "{}: {topic} true from {} to {}: no joint states on {} received inside",
-                                bag.path.display(),
-                                at(s),
-                                at(t),
-                                hand_topic
-                            ));
-                        }
-                    }
-                    _ => {}
-                }
-            }
-            format!("bool:{topic}")
+            let windows = bool_windows(bag, topic, hand_topic, &hand_receive, &read.bool_edges, &mut skipped);
+            (windows, format!("bool:{topic}"))
         }
         Segmentation::Joints(joint_options) => {
-            // The fingers: the BH8's f1–f3 (its spread stays put, opened or
-            // closed); another hand's positions on its own topic but the wrist.
-            let fingers: Vec<usize> = if columns.are_bh8() {
-                (0..3).filter(|&c| found.on_hand_topic(c)).collect()
-            } else {
-                (0..columns.len())
-                    .filter(|&c| {
-                        found.on_hand_topic(c)
-                            && Some(c) != columns.wrist()
-                            && columns.columns[c].value == JointValue::Position
-                    })
-                    .collect()
-            };
-            if fingers.is_empty() {
-                return Err(bag_error(format!(
-                    "--segment joints needs finger positions on the hand's topic {hand_topic}; the channels read none"
-                )));
-            }
-            let mut positions = Matrix::with_capacity(fingers.len(), hand.len());
-            let mut row = vec![0.0; fingers.len()];
-            for i in 0..hand.len() {
-                for (value, &f) in row.iter_mut().zip(&fingers) {
-                    *value = found.hand_value(f, i);
-                }
-                positions.push_row(&row);
-            }
-            let (found, rejected) = segment::hold_windows(&hand.stamps_nanos, &positions, joint_options);
-            for r in rejected {
-                skipped.push(format!(
-                    "{}: topic {}: the grasp starting at {}: {}",
-                    bag.path.display(),
-                    hand_topic,
-                    at(r.start_nanos),
-                    r.reason
-                ));
-            }
-            windows.extend(found.into_iter().map(|w| Window { first: w.first, last: w.last, marked: None }));
-            "joints".to_owned()
+            let windows = joint_windows(bag, columns, &found, hand, joint_options, &mut skipped)?;
+            (windows, "joints".to_owned())
         }
-        Segmentation::Auto => unreachable!("resolved above"),
+        Segmentation::Auto => unreachable!("resolved by segmentation_of"),
     };
+    let cut = Cutter { bag, options, found: &found, hand, hand_receive: &hand_receive, doubtful: &doubtful };
+    let (contacts, markers, held_range) = cut.contacts(&windows, &mut skipped)?;
 
-    let step_rad = options.step_deg.to_radians();
-    let tolerance_rad = options.yaw_tolerance_deg.to_radians();
-    let mut contacts = Vec::new();
-    let mut markers = Vec::new();
-    let mut held_range: Option<(usize, usize)> = None;
-    for w in &windows {
-        let (start, end) = (hand.stamps_nanos[w.first], hand.stamps_nanos[w.last]);
-        let name = format!("the hold from {} to {}", at(start), at(end));
-        // A dropped message between the hand samples just outside the hold
-        // could have been one of its rows or the table state beside one.
-        let before = w.first.checked_sub(1).map_or(0, |i| hand.stamps_nanos[i] + 1);
-        let after = hand.stamps_nanos.get(w.last + 1).map_or(u64::MAX, |t| t - 1);
-        if let Some(&d) = doubtful.iter().find(|d| (before..=after).contains(*d)) {
-            skipped.push(format!(
-                "{}: {name}: a message stamped {} was dropped (said above); contact left out",
-                bag.path.display(),
-                at(d)
-            ));
-            continue;
-        }
-        let cut = match found.cut(start, end, options.samples, HoldRows::EvenlySpaced) {
-            Ok(cut) => cut,
-            Err(reason) => {
-                skipped.push(format!(
-                    "{}: topic {}: {name}: {reason} (--samples {})",
-                    bag.path.display(),
-                    hand_topic,
-                    options.samples
-                ));
-                continue;
-            }
-        };
-        if let Some(bad) = cut.matrix.values().iter().position(|v| !v.is_finite()) {
-            let (row, column) = (bad / columns.len(), bad % columns.len());
-            skipped.push(format!(
-                "{}: {name}: joint '{}' is not a finite number at {}",
-                bag.path.display(),
-                columns.columns[column].joint,
-                at(cut.stamps_nanos[row])
-            ));
-            continue;
-        }
-        let (location, stops) = match (w.marked, columns.wrist()) {
-            (Some(marked), _) => marked,
-            (None, None) => {
-                skipped.push(format!("{}: {name}: no wrist yaw places it", bag.path.display()));
-                continue;
-            }
-            (None, Some(wrist_column)) => {
-                let wrist = &columns.columns[wrist_column];
-                let mut yaws: Vec<f64> = cut.matrix.column(wrist_column).collect();
-                yaws.sort_by(f64::total_cmp);
-                let yaw_rad = yaws[yaws.len() / 2];
-                let steps = yaw_rad / step_rad;
-                let nearest_step = steps.round();
-                let off = (steps - nearest_step).abs() * step_rad;
-                if off > tolerance_rad {
-                    skipped.push(format!(
-                        "{}: topic {} joint '{}': {name} is at yaw {:.3}°, {:.3}° from the nearest location (tolerance {}°)",
-                        bag.path.display(),
-                        wrist.topic,
-                        wrist.joint,
-                        yaw_rad.to_degrees(),
-                        off.to_degrees(),
-                        options.yaw_tolerance_deg
-                    ));
-                    continue;
-                }
-                let location = (nearest_step as i64).rem_euclid(options.locations as i64) as usize;
-                // The bag does not say why fingers stopped.
-                (location, [FingerStop::ForceThreshold; FINGERS])
-            }
-        };
-        if location >= options.locations {
-            skipped.push(format!(
-                "{}: {name}: location {location} is outside 0..{}",
-                bag.path.display(),
-                options.locations
-            ));
-            continue;
-        }
-        let held = w.last + 1 - w.first;
-        held_range = Some(held_range.map_or((held, held), |(a, b)| (a.min(held), b.max(held))));
-        let index = contacts.len() as u32;
-        let wrist_yaw_rad = location as f64 * step_rad;
-        let contact = ImportedContact {
-            index,
-            location,
-            wrist_yaw_rad,
-            stamps_nanos: cut.stamps_nanos,
-            finger_stop: stops,
-            matrix: cut.matrix,
-        };
-        let at = |sample: usize| (hand_receive[sample], hand.stamps_nanos[sample]);
-        markers.extend(contact.markers(at(w.first), at(w.last)).map_err(bag_error)?);
-        contacts.push(contact);
-    }
-    markers.sort_by_key(|m| m.log_time);
+    let messages = kept_messages(ordered, read.others, &mut outcomes, &kept_channels);
 
-    // Every kept message in one stream: each matrix topic in stamp order (so
-    // the reader sees its stamps increase), merged with the rest by receive time.
+    // The hand's median sampling period gives the session's rate.
+    let rate_hz = crate::session::median_rate_hz(&hand.stamps_nanos).unwrap_or(1);
+    let extra = import_extra(bag, options, &segmentation, &segmented_by, &kept_channels);
+    Ok(RosbagImport {
+        session: ImportedSession {
+            object: String::new(),
+            session: 0,
+            source: bag.path.display().to_string(),
+            locations: options.locations,
+            location_step_deg: options.step_deg,
+            rate_hz,
+            extra,
+            channel_names: Vec::new(),
+            contacts,
+        },
+        kept: KeptBag { channels: kept_channels, messages, markers, columns: columns.clone() },
+        hand_samples: hand.len(),
+        skipped,
+        segmented_by,
+        topics: outcomes,
+        rows: held_range.map(|held| HoldRowsUsed { rows: options.samples, held }),
+    })
+}
+
+/// Every kept message in one stream: each matrix topic in stamp order (so
+/// the reader sees its stamps increase), merged with the rest by receive
+/// time; each topic's outcome counts its messages.
+fn kept_messages(
+    ordered: Vec<(usize, Vec<Raw>)>,
+    others: Vec<KeptMessage>,
+    outcomes: &mut [TopicOutcome],
+    kept_channels: &[KeptChannel],
+) -> Vec<KeptMessage> {
     let mut streams: Vec<Vec<KeptMessage>> = ordered
         .into_iter()
         .map(|(slot, raw)| {
@@ -781,19 +472,519 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
             o.messages += 1;
         }
     }
+    messages
+}
 
-    // The hand's median sampling period gives the session's rate.
-    let rate_hz = crate::session::median_rate_hz(&hand.stamps_nanos).unwrap_or(1);
+/// How the bag is cut into holds: `Auto` resolved by the topics it has,
+/// and a segmentation that needs a topic or the wrist checked for it.
+fn segmentation_of(options: &RosbagOptions, names: &[&str]) -> Result<Segmentation, String> {
+    let columns = &options.channels;
+    let segmentation = match &options.segmentation {
+        Segmentation::Auto if names.contains(&CONTACT_TOPIC) => Segmentation::FeelMarkers,
+        Segmentation::Auto => Segmentation::Joints(JointSegmentOptions::default()),
+        Segmentation::FeelMarkers if !names.contains(&CONTACT_TOPIC) => {
+            return Err(format!("no topic {CONTACT_TOPIC} to take the hold windows from"));
+        }
+        Segmentation::BoolTopic(t) if !names.contains(&t.as_str()) => {
+            return Err(format!(
+                "no topic {t} to take the hold windows from (the bag has: {})",
+                names.join(", ")
+            ));
+        }
+        other => other.clone(),
+    };
+    if columns.wrist().is_none() && segmentation != Segmentation::FeelMarkers {
+        return Err(format!(
+            "the hand's channels ({}) have no '{}': a hold found from {} is placed at a location by the wrist's yaw; name the wrist's channel '{}'",
+            columns.names().join(", "),
+            feel_log::WRIST_NAME,
+            if matches!(segmentation, Segmentation::BoolTopic(_)) {
+                "a contacts topic"
+            } else {
+                "the joints"
+            },
+            feel_log::WRIST_NAME
+        ));
+    }
+    Ok(segmentation)
+}
 
+/// The `std_msgs/msg/Bool` topic that gives the holds, if one does.
+fn bool_topic(segmentation: &Segmentation) -> Option<&str> {
+    match segmentation {
+        Segmentation::BoolTopic(t) => Some(t.as_str()),
+        _ => None,
+    }
+}
+
+/// What is copied, and why (every topic, kept or not), and the kept topics
+/// in the bag's order; feel writes its own markers and decisions.
+fn plan_topics<'a>(
+    topics: &'a [BagTopic],
+    options: &RosbagOptions,
+    segmentation: &Segmentation,
+) -> (Vec<TopicOutcome>, Vec<&'a BagTopic>) {
+    let columns = &options.channels;
+    let wrist = columns.wrist().map(|w| &columns.columns[w]);
+    let matrix_topics = columns.topics();
+    let mut outcomes = Vec::new();
+    let mut kept_topics: Vec<&BagTopic> = Vec::new();
+    for t in topics {
+        let name = t.name.as_str();
+        let why = if name == CONTACT_TOPIC || name == DECISION_TOPIC {
+            TopicWhy::FeelOwn
+        } else if name == columns.hand_topic() {
+            TopicWhy::Hand
+        } else if wrist.is_some_and(|w| w.topic == name) {
+            TopicWhy::WristYaw
+        } else if matrix_topics.contains(&name) {
+            TopicWhy::HandChannels
+        } else if Some(name) == bool_topic(segmentation) {
+            TopicWhy::HoldWindows
+        } else if [TF_TOPIC, TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC].contains(&name) {
+            TopicWhy::Viewers
+        } else if let Some(p) = options.keep_topics.iter().find(|p| topic_matches(p, name)) {
+            TopicWhy::KeepPattern(p.clone())
+        } else {
+            TopicWhy::NotAsked
+        };
+        let kept = !matches!(why, TopicWhy::FeelOwn | TopicWhy::NotAsked);
+        if kept {
+            kept_topics.push(t);
+        }
+        outcomes.push(TopicOutcome {
+            topic: t.name.clone(),
+            type_name: t.type_name.clone(),
+            messages: 0,
+            kept,
+            why,
+        });
+    }
+    (outcomes, kept_topics)
+}
+
+/// What one pass over the bag gave.
+struct BagRead {
+    /// Each matrix topic's joint states, in the order received.
+    raw: Vec<Vec<Raw>>,
+    /// The bag's damage, as its reader found it.
+    damage: Vec<String>,
+    /// Messages dropped, each named.
+    unreadable: Vec<String>,
+    /// The times of matrix-topic messages dropped: a hold spanning one is left out.
+    doubtful: Vec<u64>,
+    /// The other kept topics' messages.
+    others: Vec<KeptMessage>,
+    /// feel's `/feel/contact` markers, when they give the holds.
+    feel_markers: Vec<Contact>,
+    /// A Bool hold topic's values at their receive times.
+    bool_edges: Vec<(u64, bool)>,
+}
+
+/// Reads the kept topics and the hold markers' topic once.
+fn read_bag(
+    bag: &Bag,
+    columns: &Channels,
+    kept_topics: &[&BagTopic],
+    segmentation: &Segmentation,
+) -> Result<BagRead, ImportError> {
+    let matrix_topics = columns.topics();
+    let slot_of = |topic: &str| kept_topics.iter().position(|t| t.name == topic);
+    let mut read = BagRead {
+        raw: matrix_topics.iter().map(|_| Vec::new()).collect(),
+        damage: Vec::new(),
+        unreadable: Vec::new(),
+        doubtful: Vec::new(),
+        others: Vec::new(),
+        feel_markers: Vec::new(),
+        bool_edges: Vec::new(),
+    };
+    let marker_topic = match segmentation {
+        Segmentation::FeelMarkers => Some(CONTACT_TOPIC),
+        _ => bool_topic(segmentation),
+    };
+    let mut wanted: Vec<&str> = kept_topics.iter().map(|t| t.name.as_str()).collect();
+    wanted.extend(marker_topic);
+    let report = bag.read(&wanted, &mut |message| {
+        let topic = message.topic.name.as_str();
+        let undecodable = |e: String| {
+            format!(
+                "topic {topic}: the message received at {} does not decode: {e}",
+                at(message.receive_nanos)
+            )
+        };
+        if let Some(m) = matrix_topics.iter().position(|t| *t == topic) {
+            if message.topic.type_name != feel_log::JOINT_STATE_TYPE {
+                return Err(format!(
+                    "topic {topic} is {}, not {}",
+                    message.topic.type_name,
+                    feel_log::JOINT_STATE_TYPE
+                ));
+            }
+            // One that does not decode costs the hold it falls in (by its
+            // receive time, its stamp being unreadable), not the bag.
+            let stamp = JointStateView::read(message.data).map_err(&undecodable).and_then(|state| {
+                state.stamp.to_nanos().ok_or_else(|| {
+                    format!(
+                        "topic {topic}: the message received at {} has a negative stamp",
+                        at(message.receive_nanos)
+                    )
+                })
+            });
+            match stamp {
+                Ok(stamp) => read.raw[m].push(Raw {
+                    stamp,
+                    receive: message.receive_nanos,
+                    publish: message.publish_nanos,
+                    data: message.data.to_vec(),
+                }),
+                Err(reason) => {
+                    read.unreadable.push(format!(
+                        "{}: {reason}; dropped (a hold spanning it is left out)",
+                        bag.path.display()
+                    ));
+                    read.doubtful.push(message.receive_nanos);
+                    return Ok(());
+                }
+            }
+        } else if let Some(slot) = slot_of(topic) {
+            read.others.push(KeptMessage {
+                channel: slot,
+                log_time: message.receive_nanos,
+                publish_time: message.publish_nanos,
+                data: message.data.to_vec(),
+            });
+        }
+        if Some(topic) != marker_topic {
+            return Ok(());
+        }
+        if *segmentation == Segmentation::FeelMarkers {
+            match cdr_read::read_contact(message.data) {
+                Ok(marker) => read.feel_markers.push(marker),
+                // Its hold then has one marker, and no window.
+                Err(e) => read.unreadable.push(format!(
+                    "{}: {}; dropped (the hold it marks is not imported)",
+                    bag.path.display(),
+                    undecodable(e)
+                )),
+            }
+        } else {
+            if message.topic.type_name != "std_msgs/msg/Bool" {
+                return Err(format!("topic {topic} is {}, not std_msgs/msg/Bool", message.topic.type_name));
+            }
+            let value = CdrReader::new(message.data).and_then(|mut r| r.bool()).map_err(undecodable)?;
+            read.bool_edges.push((message.receive_nanos, value));
+        }
+        Ok(())
+    })?;
+    read.damage = report.damage;
+    Ok(read)
+}
+
+/// The hold windows feel's own `/feel/contact` markers give, each with the
+/// marker's location and finger stops; an unpaired marker is named.
+fn marker_windows(
+    bag: &Bag,
+    hand_topic: &str,
+    hand: &JointSeries,
+    feel_markers: &[Contact],
+    skipped: &mut Vec<String>,
+) -> Vec<Window> {
+    let mut windows = Vec::new();
+    let mut open: Option<&Contact> = None;
+    let unpaired = |m: &Contact, why: &str| {
+        format!(
+            "{}: {CONTACT_TOPIC}: the marker of contact {} {why}; its hold is not imported",
+            bag.path.display(),
+            m.contact_index
+        )
+    };
+    for m in feel_markers {
+        match (m.phase, open) {
+            (Contact::PHASE_START, previous) => {
+                if let Some(p) = previous {
+                    skipped.push(unpaired(p, "starts a hold that never ends"));
+                }
+                open = Some(m);
+            }
+            (Contact::PHASE_END, Some(s)) if s.contact_index == m.contact_index => {
+                open = None;
+                let (Some(a), Some(b)) = (s.header.stamp.to_nanos(), m.header.stamp.to_nanos()) else {
+                    skipped.push(unpaired(m, "is stamped before 1970"));
+                    continue;
+                };
+                let first = hand.stamps_nanos.partition_point(|&t| t < a);
+                let last = hand.stamps_nanos.partition_point(|&t| t <= b);
+                let mut stops = [FingerStop::ForceThreshold; FINGERS];
+                for (stop, &code) in stops.iter_mut().zip(&s.finger_stop) {
+                    *stop = FingerStop::from_code(code).unwrap_or(FingerStop::ForceThreshold);
+                }
+                if last == 0 || last <= first {
+                    skipped.push(format!(
+                        "{}: contact {} ({} to {}): no joint states on {} inside its hold window",
+                        bag.path.display(),
+                        s.contact_index,
+                        at(a),
+                        at(b),
+                        hand_topic
+                    ));
+                    continue;
+                }
+                windows.push(Window {
+                    first,
+                    last: last - 1,
+                    marked: Some((usize::from(s.location_index), stops)),
+                });
+            }
+            (Contact::PHASE_END, Some(s)) => {
+                skipped.push(unpaired(m, &format!("ends a hold that contact {} started", s.contact_index)));
+                skipped.push(unpaired(s, "starts a hold that never ends"));
+                open = None;
+            }
+            (Contact::PHASE_END, None) => skipped.push(unpaired(m, "ends a hold that never started")),
+            (phase, _) => skipped.push(unpaired(m, &format!("has phase {phase}, neither start nor end"))),
+        }
+    }
+    if let Some(s) = open {
+        skipped.push(unpaired(s, "starts a hold that never ends"));
+    }
+    windows
+}
+
+/// The hold windows a Bool topic gives: the hand samples received while it
+/// was true.
+fn bool_windows(
+    bag: &Bag,
+    topic: &str,
+    hand_topic: &str,
+    hand_receive: &[u64],
+    edges: &[(u64, bool)],
+    skipped: &mut Vec<String>,
+) -> Vec<Window> {
+    let mut windows = Vec::new();
+    let mut start: Option<u64> = None;
+    for &(t, holding) in edges {
+        match (holding, start) {
+            (true, None) => start = Some(t),
+            (false, Some(s)) => {
+                start = None;
+                let first = hand_receive.partition_point(|&r| r < s);
+                let last = hand_receive.partition_point(|&r| r <= t);
+                if last > first {
+                    windows.push(Window { first, last: last - 1, marked: None });
+                } else {
+                    skipped.push(format!(
+                        "{}: {topic} true from {} to {}: no joint states on {} received inside",
+                        bag.path.display(),
+                        at(s),
+                        at(t),
+                        hand_topic
+                    ));
+                }
+            }
+            _ => {}
+        }
+    }
+    windows
+}
+
+/// The hold windows the finger positions give ([`segment::hold_windows`]).
+fn joint_windows(
+    bag: &Bag,
+    columns: &Channels,
+    found: &Columns<'_>,
+    hand: &JointSeries,
+    joint_options: &JointSegmentOptions,
+    skipped: &mut Vec<String>,
+) -> Result<Vec<Window>, ImportError> {
+    let hand_topic = columns.hand_topic();
+    // The fingers: the BH8's f1–f3 (its spread stays put, opened or
+    // closed); another hand's positions on its own topic but the wrist.
+    let fingers: Vec<usize> = if columns.are_bh8() {
+        (0..3).filter(|&c| found.on_hand_topic(c)).collect()
+    } else {
+        (0..columns.len())
+            .filter(|&c| {
+                found.on_hand_topic(c)
+                    && Some(c) != columns.wrist()
+                    && columns.columns[c].value == JointValue::Position
+            })
+            .collect()
+    };
+    if fingers.is_empty() {
+        return Err(ImportError::Bag {
+            path: bag.path.clone(),
+            reason: format!(
+                "segmenting by the joints needs finger positions on the hand's topic {hand_topic}; the channels read none"
+            ),
+        });
+    }
+    let mut positions = Matrix::with_capacity(fingers.len(), hand.len());
+    let mut row = vec![0.0; fingers.len()];
+    for i in 0..hand.len() {
+        for (value, &f) in row.iter_mut().zip(&fingers) {
+            *value = found.hand_value(f, i);
+        }
+        positions.push_row(&row);
+    }
+    let (found, rejected) = segment::hold_windows(&hand.stamps_nanos, &positions, joint_options);
+    for r in rejected {
+        skipped.push(format!(
+            "{}: topic {}: the grasp starting at {}: {}",
+            bag.path.display(),
+            hand_topic,
+            at(r.start_nanos),
+            r.reason
+        ));
+    }
+    Ok(found.into_iter().map(|w| Window { first: w.first, last: w.last, marked: None }).collect())
+}
+
+/// Cuts contacts from hold windows of the hand series.
+struct Cutter<'a> {
+    bag: &'a Bag,
+    options: &'a RosbagOptions,
+    found: &'a Columns<'a>,
+    hand: &'a JointSeries,
+    hand_receive: &'a [u64],
+    doubtful: &'a [u64],
+}
+
+/// The contacts cut, their kept markers in log-time order, and the fewest
+/// and most samples a hold spanned.
+type Cut = (Vec<ImportedContact>, Vec<KeptMarker>, Option<(usize, usize)>);
+
+impl Cutter<'_> {
+    /// A contact from each window that gives one; each that does not is named.
+    fn contacts(&self, windows: &[Window], skipped: &mut Vec<String>) -> Result<Cut, ImportError> {
+        let (bag, hand) = (self.bag, self.hand);
+        let mut contacts = Vec::new();
+        let mut markers = Vec::new();
+        let mut held_range: Option<(usize, usize)> = None;
+        for w in windows {
+            let Some(contact) = self.contact(w, contacts.len() as u32).map_err(|why| skipped.push(why)).ok()
+            else {
+                continue;
+            };
+            let held = w.last + 1 - w.first;
+            held_range = Some(held_range.map_or((held, held), |(a, b)| (a.min(held), b.max(held))));
+            let at = |sample: usize| (self.hand_receive[sample], hand.stamps_nanos[sample]);
+            markers.extend(
+                contact
+                    .markers(at(w.first), at(w.last))
+                    .map_err(|reason| ImportError::Bag { path: bag.path.clone(), reason })?,
+            );
+            contacts.push(contact);
+        }
+        markers.sort_by_key(|m| m.log_time);
+        Ok((contacts, markers, held_range))
+    }
+
+    /// The contact of one window, or why it gives none.
+    fn contact(&self, w: &Window, index: u32) -> Result<ImportedContact, String> {
+        let (bag, options, hand) = (self.bag, self.options, self.hand);
+        let columns = &options.channels;
+        let (start, end) = (hand.stamps_nanos[w.first], hand.stamps_nanos[w.last]);
+        let name = format!("the hold from {} to {}", at(start), at(end));
+        // A dropped message between the hand samples just outside the hold
+        // could have been one of its rows or the table state beside one.
+        let before = w.first.checked_sub(1).map_or(0, |i| hand.stamps_nanos[i] + 1);
+        let after = hand.stamps_nanos.get(w.last + 1).map_or(u64::MAX, |t| t - 1);
+        if let Some(&d) = self.doubtful.iter().find(|d| (before..=after).contains(*d)) {
+            return Err(format!(
+                "{}: {name}: a message stamped {} was dropped (said above); contact left out",
+                bag.path.display(),
+                at(d)
+            ));
+        }
+        let cut = self.found.cut(start, end, options.samples, HoldRows::EvenlySpaced).map_err(|reason| {
+            format!(
+                "{}: topic {}: {name}: {reason} ({} samples per contact)",
+                bag.path.display(),
+                columns.hand_topic(),
+                options.samples
+            )
+        })?;
+        if let Some(bad) = cut.matrix.values().iter().position(|v| !v.is_finite()) {
+            let (row, column) = (bad / columns.len(), bad % columns.len());
+            return Err(format!(
+                "{}: {name}: joint '{}' is not a finite number at {}",
+                bag.path.display(),
+                columns.columns[column].joint,
+                at(cut.stamps_nanos[row])
+            ));
+        }
+        let (location, stops) = match (w.marked, columns.wrist()) {
+            (Some(marked), _) => marked,
+            (None, None) => return Err(format!("{}: {name}: no wrist yaw places it", bag.path.display())),
+            // The bag does not say why fingers stopped.
+            (None, Some(wrist_column)) => {
+                (self.location_of(&cut.matrix, wrist_column, &name)?, [FingerStop::ForceThreshold; FINGERS])
+            }
+        };
+        if location >= options.locations {
+            return Err(format!(
+                "{}: {name}: location {location} is outside 0..{}",
+                bag.path.display(),
+                options.locations
+            ));
+        }
+        Ok(ImportedContact {
+            index,
+            location,
+            wrist_yaw_rad: location as f64 * options.step_deg.to_radians(),
+            stamps_nanos: cut.stamps_nanos,
+            finger_stop: stops,
+            matrix: cut.matrix,
+        })
+    }
+
+    /// The protocol location nearest a hold's median wrist yaw, if within
+    /// the tolerance.
+    fn location_of(&self, matrix: &Matrix, wrist_column: usize, name: &str) -> Result<usize, String> {
+        let options = self.options;
+        let wrist = &options.channels.columns[wrist_column];
+        let (step_rad, tolerance_rad) =
+            (options.step_deg.to_radians(), options.yaw_tolerance_deg.to_radians());
+        let mut yaws: Vec<f64> = matrix.column(wrist_column).collect();
+        yaws.sort_by(f64::total_cmp);
+        let yaw_rad = yaws[yaws.len() / 2];
+        let steps = yaw_rad / step_rad;
+        let nearest_step = steps.round();
+        let off = (steps - nearest_step).abs() * step_rad;
+        if off > tolerance_rad {
+            return Err(format!(
+                "{}: topic {} joint '{}': {name} is at yaw {:.3}°, {:.3}° from the nearest location (tolerance {}°)",
+                self.bag.path.display(),
+                wrist.topic,
+                wrist.joint,
+                yaw_rad.to_degrees(),
+                off.to_degrees(),
+                options.yaw_tolerance_deg
+            ));
+        }
+        Ok((nearest_step as i64).rem_euclid(options.locations as i64) as usize)
+    }
+}
+
+/// The import's provenance, as `import.*` metadata of the session.
+fn import_extra(
+    bag: &Bag,
+    options: &RosbagOptions,
+    segmentation: &Segmentation,
+    segmented_by: &str,
+    kept_channels: &[KeptChannel],
+) -> BTreeMap<String, String> {
+    let columns = &options.channels;
     let mut extra = BTreeMap::new();
     let mut put = |key: &str, value: String| {
         extra.insert(format!("import.{key}"), value);
     };
     put("source_blake3", bag.blake3.clone());
     put("storage", bag.storage.name().into());
-    put("hand_topic", hand_topic.to_owned());
+    put("hand_topic", columns.hand_topic().to_owned());
     match JointMap::from_channels(columns) {
-        // The BH8 named by --joints and --yaw: said as they were.
+        // The BH8 named by its joints and yaw: said as they were.
         Some(map) => {
             put(
                 "joints",
@@ -810,32 +1001,14 @@ pub fn import_bag(bag: &Bag, options: &RosbagOptions) -> Result<RosbagImport, Im
     put("samples", options.samples.to_string());
     put("step_deg", options.step_deg.to_string());
     put("yaw_tolerance_deg", options.yaw_tolerance_deg.to_string());
-    put("segment", segmented_by.clone());
+    put("segment", segmented_by.to_owned());
     put("kept_topics", kept_channels.iter().map(|c| c.topic.as_str()).collect::<Vec<_>>().join(","));
-    if let Segmentation::Joints(j) = &segmentation {
+    if let Segmentation::Joints(j) = segmentation {
         for (key, value) in j.describe() {
             put(&format!("segment.{key}"), value);
         }
     }
-    Ok(RosbagImport {
-        session: ImportedSession {
-            object: String::new(),
-            session: 0,
-            source: bag.path.display().to_string(),
-            locations: options.locations,
-            location_step_deg: options.step_deg,
-            rate_hz,
-            extra,
-            channel_names: Vec::new(),
-            contacts,
-        },
-        kept: KeptBag { channels: kept_channels, messages, markers, columns: columns.clone() },
-        hand_samples: hand.len(),
-        skipped,
-        segmented_by,
-        topics: outcomes,
-        rows: held_range.map(|held| HoldRowsUsed { rows: options.samples, held }),
-    })
+    extra
 }
 
 /// A bag topic as a channel of the recording: its definition as the bag

@@ -153,6 +153,7 @@ mod contacts {
     use std::path::Path;
 
     use feel_log::Matrix;
+    use feel_results::convert::columns as col;
     use feel_rig::FingerStop;
     use feel_tables::ReadTable;
 
@@ -164,61 +165,18 @@ mod contacts {
     /// sessions: one per (object, session), in that order; rows of one
     /// (object, session) from several files (a live batch) are refused.
     pub fn contacts_sessions(path: &Path, locations: usize) -> Result<Vec<ImportedSession>, ImportError> {
-        // The table's own errors name the file and the column.
-        let t = ReadTable::open(path)?;
-        let (session, object, contact, location) =
-            (t.u32("session")?, t.str("object")?, t.u32("contact")?, t.u32("location")?);
-        let (yaw, start, end, sample) =
-            (t.f64("wrist_yaw_rad")?, t.u64("start_nanos")?, t.u64("end_nanos")?, t.u32("sample")?);
-        let stops = [t.str("stop_f1")?, t.str("stop_f2")?, t.str("stop_f3")?];
-        // The channels are the columns after `sample`, a name that clashes
-        // with a key column prefixed `channel_` (as convert writes them).
-        let names = t.names();
-        let after = names.iter().position(|n| n == "sample").map_or(names.len(), |i| i + 1);
-        let channel_columns: Vec<&String> = names[after..].iter().collect();
-        if channel_columns.is_empty() {
-            return Err(invalid(
-                path,
-                "no channel columns after 'sample' (f1, f2, f3, spread, yaw for the BH8)".into(),
-            ));
-        }
-        let channel_names: Vec<String> = channel_columns
-            .iter()
-            .map(|n| match n.strip_prefix("channel_") {
-                Some(key) if names[..after].iter().any(|k| k == key) => key.to_owned(),
-                _ => (*n).clone(),
-            })
-            .collect();
-        let columns: Vec<Vec<f64>> = channel_columns.iter().map(|m| t.f64(m)).collect::<Result<_, _>>()?;
+        let table = ContactsTable::read(path)?;
         // (object, session) → contact index → rows
         let mut sessions: BTreeMap<(String, u32), BTreeMap<u32, Vec<usize>>> = BTreeMap::new();
-        for row in 0..t.rows() {
+        for row in 0..table.rows {
             sessions
-                .entry((object[row].clone(), session[row]))
+                .entry((table.object[row].clone(), table.session[row]))
                 .or_default()
-                .entry(contact[row])
+                .entry(table.contact[row])
                 .or_default()
                 .push(row);
         }
-        if t.has("file") {
-            let file = t.str("file")?;
-            let mut sources: BTreeMap<(&str, u32), BTreeSet<&str>> = BTreeMap::new();
-            for row in 0..t.rows() {
-                sources.entry((&object[row], session[row])).or_default().insert(&file[row]);
-            }
-            if let Some(((o, s), files)) = sources.iter().find(|(_, f)| f.len() > 1) {
-                let list: Vec<&str> = files.iter().copied().take(3).collect();
-                return Err(invalid(
-                    path,
-                    format!(
-                        "{o} session {s} comes from {} files ({}{}): import one file's rows at a time (filter the table on its file column)",
-                        files.len(),
-                        list.join(", "),
-                        if files.len() > 3 { ", …" } else { "" }
-                    ),
-                ));
-            }
-        }
+        table.check_one_file_per_session()?;
         // Labels first: a label that cannot name a file is the first thing to say.
         for (object, _) in sessions.keys() {
             crate::session::check_label(object, &path.display().to_string())?;
@@ -227,65 +185,192 @@ mod contacts {
         for ((object, session), by_contact) in &sessions {
             // A table of several hands fills the channels a session lacks with NaN: its own are the rest.
             let rows: Vec<usize> = by_contact.values().flatten().copied().collect();
-            let kept: Vec<usize> =
-                (0..columns.len()).filter(|&m| rows.iter().any(|&r| !columns[m][r].is_nan())).collect();
+            let kept: Vec<usize> = (0..table.columns.len())
+                .filter(|&m| rows.iter().any(|&r| !table.columns[m][r].is_nan()))
+                .collect();
             let mut contacts = Vec::new();
             for (&index, rows) in by_contact {
                 let what = format!("{object} session {session} contact {index}");
-                let mut rows = rows.clone();
-                rows.sort_by_key(|&r| sample[r]);
-                if rows.iter().enumerate().any(|(i, &r)| sample[r] as usize != i) {
-                    return Err(invalid(path, format!("{what}: sample numbers are not 0..{}", rows.len())));
-                }
-                let first = rows[0];
-                let n = rows.len() as u64;
-                if end[first] < start[first] {
-                    return Err(invalid(
-                        path,
-                        format!("{what}: it ends ({} ns) before it starts ({} ns)", end[first], start[first]),
-                    ));
-                }
-                let period = if n > 1 { (end[first] - start[first]) / (n - 1) } else { 20_000_000 };
-                let mut finger_stop = [FingerStop::ForceThreshold; 3];
-                for (stop, names) in finger_stop.iter_mut().zip(&stops) {
-                    *stop = FingerStop::from_name(&names[first]).ok_or_else(|| {
-                        invalid(
-                            path,
-                            format!(
-                                "{what}: unknown finger stop '{}' (expected force, travel-limit or timeout)",
-                                names[first]
-                            ),
-                        )
-                    })?;
-                }
-                let mut matrix = Matrix::with_capacity(kept.len(), rows.len());
-                let mut values = Vec::with_capacity(kept.len());
-                for &r in &rows {
-                    values.clear();
-                    values.extend(kept.iter().map(|&m| columns[m][r]));
-                    matrix.push_row(&values);
-                }
-                contacts.push(ImportedContact {
-                    index,
-                    location: location[first] as usize,
-                    wrist_yaw_rad: yaw[first],
-                    stamps_nanos: evenly_stamped(start[first], period, rows.len()),
-                    finger_stop,
-                    matrix,
-                });
+                contacts.push(table.contact(&what, index, rows, &kept)?);
             }
             let rate = contacts
                 .first()
                 .and_then(|c| c.stamps_nanos.get(..2))
                 .map_or(50, |s| (1_000_000_000 / (s[1] - s[0]).max(1)) as u32);
             let mut imported = indexed_session(object, *session, path, locations, rate, contacts);
-            imported.channel_names = kept.iter().map(|&m| channel_names[m].clone()).collect();
+            imported.channel_names = kept.iter().map(|&m| table.channel_names[m].clone()).collect();
             out.push(imported);
         }
         if out.is_empty() {
             return Err(invalid(path, "the table has no rows".into()));
         }
         Ok(out)
+    }
+
+    /// A contacts table's columns.
+    struct ContactsTable<'a> {
+        path: &'a Path,
+        rows: usize,
+        session: Vec<u32>,
+        object: Vec<String>,
+        contact: Vec<u32>,
+        location: Vec<u32>,
+        yaw: Vec<f64>,
+        start: Vec<u64>,
+        end: Vec<u64>,
+        sample: Vec<u32>,
+        stops: [Vec<String>; 3],
+        /// Each row's stamp, if the table has them.
+        stamps: Option<Vec<u64>>,
+        /// The source file of each row, if the table says.
+        file: Option<Vec<String>>,
+        /// The channels' names and values.
+        channel_names: Vec<String>,
+        columns: Vec<Vec<f64>>,
+    }
+
+    impl<'a> ContactsTable<'a> {
+        fn read(path: &'a Path) -> Result<ContactsTable<'a>, ImportError> {
+            // The table's own errors name the file and the column.
+            let t = ReadTable::open(path)?;
+            let (session, object, contact, location) =
+                (t.u32(col::SESSION)?, t.str(col::OBJECT)?, t.u32(col::CONTACT)?, t.u32(col::LOCATION)?);
+            let (yaw, start, end, sample) = (
+                t.f64(col::WRIST_YAW_RAD)?,
+                t.u64(col::START_NANOS)?,
+                t.u64(col::END_NANOS)?,
+                t.u32(col::SAMPLE)?,
+            );
+            let stops = [t.str(&col::stop(0))?, t.str(&col::stop(1))?, t.str(&col::stop(2))?];
+            // Tables written before convert kept each row's stamp have none:
+            // their rows are spread evenly over the hold.
+            let stamps = if t.has(col::STAMP_NANOS) { Some(t.u64(col::STAMP_NANOS)?) } else { None };
+            // The channels are the columns after `sample`, a name that clashes
+            // with a key column prefixed `channel_` (as convert writes them).
+            let names = t.names();
+            let after = names.iter().position(|n| n == col::SAMPLE).map_or(names.len(), |i| i + 1);
+            let channel_columns: Vec<&String> = names[after..].iter().collect();
+            if channel_columns.is_empty() {
+                return Err(invalid(
+                    path,
+                    "no channel columns after 'sample' (f1, f2, f3, spread, yaw for the BH8)".into(),
+                ));
+            }
+            let channel_names: Vec<String> = channel_columns
+                .iter()
+                .map(|n| match n.strip_prefix(col::CHANNEL_PREFIX) {
+                    Some(key) if names[..after].iter().any(|k| k == key) => key.to_owned(),
+                    _ => (*n).clone(),
+                })
+                .collect();
+            let columns: Vec<Vec<f64>> =
+                channel_columns.iter().map(|m| t.f64(m)).collect::<Result<_, _>>()?;
+            let file = if t.has(col::FILE) { Some(t.str(col::FILE)?) } else { None };
+            Ok(ContactsTable {
+                path,
+                rows: t.rows(),
+                session,
+                object,
+                contact,
+                location,
+                yaw,
+                start,
+                end,
+                sample,
+                stops,
+                stamps,
+                file,
+                channel_names,
+                columns,
+            })
+        }
+
+        /// Refuses an (object, session) whose rows come from several files.
+        fn check_one_file_per_session(&self) -> Result<(), ImportError> {
+            let Some(file) = &self.file else { return Ok(()) };
+            let mut sources: BTreeMap<(&str, u32), BTreeSet<&str>> = BTreeMap::new();
+            for row in 0..self.rows {
+                sources.entry((&self.object[row], self.session[row])).or_default().insert(&file[row]);
+            }
+            match sources.iter().find(|(_, f)| f.len() > 1) {
+                Some(((o, s), files)) => {
+                    let list: Vec<&str> = files.iter().copied().take(3).collect();
+                    Err(invalid(
+                        self.path,
+                        format!(
+                            "{o} session {s} comes from {} files ({}{}): import one file's rows at a time (filter the table on its file column)",
+                            files.len(),
+                            list.join(", "),
+                            if files.len() > 3 { ", …" } else { "" }
+                        ),
+                    ))
+                }
+                None => Ok(()),
+            }
+        }
+
+        /// One contact from its rows, with the channels `kept`.
+        fn contact(
+            &self,
+            what: &str,
+            index: u32,
+            rows: &[usize],
+            kept: &[usize],
+        ) -> Result<ImportedContact, ImportError> {
+            let path = self.path;
+            let mut rows = rows.to_vec();
+            rows.sort_by_key(|&r| self.sample[r]);
+            if rows.iter().enumerate().any(|(i, &r)| self.sample[r] as usize != i) {
+                return Err(invalid(path, format!("{what}: sample numbers are not 0..{}", rows.len())));
+            }
+            let first = rows[0];
+            let (start, end) = (self.start[first], self.end[first]);
+            let n = rows.len() as u64;
+            if end < start {
+                return Err(invalid(
+                    path,
+                    format!("{what}: it ends ({end} ns) before it starts ({start} ns)"),
+                ));
+            }
+            let period = if n > 1 { (end - start) / (n - 1) } else { 20_000_000 };
+            let mut finger_stop = [FingerStop::ForceThreshold; 3];
+            for (stop, names) in finger_stop.iter_mut().zip(&self.stops) {
+                *stop = FingerStop::from_name(&names[first]).ok_or_else(|| {
+                    invalid(
+                        path,
+                        format!(
+                            "{what}: unknown finger stop '{}' (expected force, travel-limit or timeout)",
+                            names[first]
+                        ),
+                    )
+                })?;
+            }
+            let mut matrix = Matrix::with_capacity(kept.len(), rows.len());
+            let mut values = Vec::with_capacity(kept.len());
+            for &r in &rows {
+                values.clear();
+                values.extend(kept.iter().map(|&m| self.columns[m][r]));
+                matrix.push_row(&values);
+            }
+            let stamps_nanos = match &self.stamps {
+                Some(stamps) => {
+                    let own: Vec<u64> = rows.iter().map(|&r| stamps[r]).collect();
+                    if own.windows(2).any(|w| w[1] <= w[0]) {
+                        return Err(invalid(path, format!("{what}: its samples' stamps do not increase")));
+                    }
+                    own
+                }
+                None => evenly_stamped(start, period, rows.len()),
+            };
+            Ok(ImportedContact {
+                index,
+                location: self.location[first] as usize,
+                wrist_yaw_rad: self.yaw[first],
+                stamps_nanos,
+                finger_stop,
+                matrix,
+            })
+        }
     }
 }
 

@@ -18,8 +18,8 @@ use std::path::{Path, PathBuf};
 
 use feel_log::channels::Columns;
 use feel_log::{
-    ChannelSource, Channels, Header, HoldRows, JointSeries, JointState, JointValue, KeptChannel, KeptMessage,
-    Time,
+    ChannelSource, Channels, Header, HoldRows, JointSeries, JointState, JointValue, KeptChannel, KeptMarker,
+    KeptMessage, Time,
 };
 use feel_rig::{FINGERS, FingerStop};
 
@@ -233,29 +233,27 @@ fn port_name(folder: &Path) -> Option<String> {
 pub fn parse_columns(text: &str) -> Result<Vec<(String, usize)>, String> {
     let mut out: Vec<(String, usize)> = Vec::new();
     for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (name, index) =
-            part.split_once('=').ok_or_else(|| format!("--columns: '{part}' is not NAME=INDEX"))?;
+        let (name, index) = part.split_once('=').ok_or_else(|| format!("'{part}' is not NAME=INDEX"))?;
         let name = name.trim();
         if !feel_log::channels::valid_channel_name(name) {
             return Err(format!(
-                "--columns: '{name}' is not a usable channel name (letters, digits, '_' or '-', starting with a letter)"
+                "'{name}' is not a usable channel name (letters, digits, '_' or '-', starting with a letter)"
             ));
         }
         if out.iter().any(|(n, _)| n == name) {
-            return Err(format!("--columns: channel '{name}' is given twice"));
+            return Err(format!("channel '{name}' is given twice"));
         }
-        let index: usize =
-            index.trim().parse().map_err(|_| format!("--columns: '{index}' is not a column number"))?;
+        let index: usize = index.trim().parse().map_err(|_| format!("'{index}' is not a column number"))?;
         out.push((name.to_owned(), index));
     }
     if out.is_empty() {
-        return Err("--columns names no channels".into());
+        return Err("no channels named".into());
     }
     let bh8 = feel_log::CHANNEL_NAMES;
     if out.iter().all(|(n, _)| bh8.contains(&n.as_str())) {
         // The BH8's names: all five, in its order (some only is one forgotten).
         if let Some(missing) = bh8.iter().find(|b| !out.iter().any(|(n, _)| n == *b)) {
-            return Err(format!("--columns: no column given for {missing}"));
+            return Err(format!("no column given for {missing}"));
         }
         out.sort_by_key(|(n, _)| bh8.iter().position(|b| b == n));
     }
@@ -347,7 +345,8 @@ pub struct YarpImport {
     pub notes: Vec<String>,
 }
 
-/// Imports a joints dump and its contact dump.
+/// Imports a joints dump and its contact dump: the joint lines read as
+/// joint states, a contact cut from each hold window, the provenance said.
 pub fn import_yarp(
     joints_path: &Path,
     contacts_path: &Path,
@@ -357,21 +356,121 @@ pub fn import_yarp(
     let contacts_log = read_data_log(contacts_path)?.whole()?;
     let holds = windows(&contacts_log.file, &contacts_log.lines)?;
     let joints_name = joints.file.display().to_string();
+    let contacts_name = contacts_log.file.display().to_string();
     if holds.is_empty() {
-        return Err(invalid(contacts_log.file.display().to_string(), "no hold windows".into()));
+        return Err(invalid(contacts_name, "no hold windows".into()));
     }
     if options.samples == 0 {
-        return Err(invalid(joints_name, "--samples must be at least 1".into()));
+        return Err(invalid(joints_name, "samples per contact must be at least 1".into()));
     }
-    // Every line as a joint state. A line that cannot be read, whose bottle
-    // nests otherwise than most lines' (an extra nested bottle would put
-    // other values in the matrix's columns), whose matrix values are not
-    // numbers or whose stamp is not after the line before's is left out and
-    // named, and so is any hold it falls in.
-    let shape = common_shape(&joints.lines);
     let mut notes = joints.notes.clone();
-    notes.extend(contacts_log.notes);
-    // Lines left out, each with the stamps it may stand at (ns) and its number.
+    notes.extend(contacts_log.notes.iter().cloned());
+    let read = read_joint_lines(&joints, options, &mut notes)?;
+    let columns = Channels::new(
+        options
+            .columns
+            .iter()
+            .map(|(name, column)| ChannelSource {
+                name: name.clone(),
+                topic: YARP_TOPIC.into(),
+                joint: format!("v{column}"),
+                value: JointValue::Position,
+                scale: options.scale,
+                // --unit deg|rad: either way the values are radians.
+                unit: feel_log::channels::BH8_UNIT.to_owned(),
+            })
+            .collect(),
+    )
+    .map_err(|e| invalid(joints_name.clone(), format!("the columns: {e}")))?;
+    let series = vec![(YARP_TOPIC.to_owned(), read.series)];
+    // Every column is a value column of the lines, checked above.
+    let found = Columns::find(&columns, &series)
+        .map_err(|m| invalid(joints_name.clone(), format!("no value column '{}' in the lines", m.joint)))?;
+    let cutter = HoldCut {
+        joints_name: &joints_name,
+        contacts_name: &contacts_name,
+        options,
+        columns: &columns,
+        found: &found,
+        left_out: &read.left_out,
+        stamps: &read.stamps,
+    };
+    let (contacts, markers) = cutter.contacts(&holds, &mut notes)?;
+    if contacts.is_empty() {
+        return Err(invalid(
+            contacts_name,
+            format!("none of its {} hold windows could be cut: {}", holds.len(), notes.join("; ")),
+        ));
+    }
+    let rate_hz = crate::session::median_rate_hz(&read.stamps).unwrap_or(1);
+    let source = match port_name(joints_path) {
+        Some(port) => format!("{joints_name} (port {port})"),
+        None => joints_name.clone(),
+    };
+    let extra = BTreeMap::from([
+        (
+            "import.source_blake3".to_owned(),
+            sources_blake3(&[joints.file.as_path(), contacts_log.file.as_path()])?,
+        ),
+        ("import.format".to_owned(), "yarp".to_owned()),
+        ("import.contacts_source".to_owned(), contacts_name),
+        ("import.samples".to_owned(), options.samples.to_string()),
+        ("import.scale".to_owned(), format!("{:e}", options.scale)),
+    ]);
+    let channel = KeptChannel {
+        topic: YARP_TOPIC.into(),
+        schema_name: feel_log::JOINT_STATE_TYPE.into(),
+        schema_encoding: "ros2msg".into(),
+        schema_data: feel_log::schema::ros2msg_schema(feel_log::JOINT_STATE_TYPE)
+            .unwrap_or_default()
+            .into_bytes(),
+        message_encoding: "cdr".into(),
+        metadata: BTreeMap::new(),
+    };
+    Ok(YarpImport {
+        session: ImportedSession {
+            object: String::new(),
+            session: 0,
+            source,
+            locations: options.locations,
+            location_step_deg: options.location_step_deg,
+            rate_hz,
+            extra,
+            channel_names: Vec::new(),
+            contacts,
+        },
+        kept: KeptBag { channels: vec![channel], messages: read.messages, markers, columns },
+        joint_lines: read.lines,
+        notes,
+    })
+}
+
+/// A joints dump's lines read as joint states.
+struct JointLines {
+    /// The lines kept, as the recording's reader will read them.
+    series: JointSeries,
+    /// The lines kept, as joint-state messages.
+    messages: Vec<KeptMessage>,
+    /// Each kept line's stamp, ns.
+    stamps: Vec<u64>,
+    /// Lines left out, each with the stamps it may stand at (ns) and its number.
+    left_out: Vec<(u64, u64, usize)>,
+    /// Lines of the common shape.
+    lines: usize,
+}
+
+/// Every line as a joint state. A line that cannot be read, whose bottle
+/// nests otherwise than most lines' (an extra nested bottle would put other
+/// values in the matrix's columns), whose matrix values are not numbers or
+/// whose stamp is not after the line before's is left out and named, and so
+/// is any hold it falls in.
+fn read_joint_lines(
+    joints: &DataLog,
+    options: &YarpOptions,
+    notes: &mut Vec<String>,
+) -> Result<JointLines, ImportError> {
+    let joints_name = joints.file.display().to_string();
+    let shape = common_shape(&joints.lines);
     let mut left_out: Vec<(u64, u64, usize)> = Vec::new();
     let mut leave_out = |lo: u64, hi: u64, number: usize, reason: String, notes: &mut Vec<String>| {
         left_out.push((lo, hi, number));
@@ -385,14 +484,14 @@ pub fn import_yarp(
         let after = joints.lines.partition_point(|l| l.number < bad.number);
         let lo = after.checked_sub(1).map_or(0, |i| nanos(joints.lines[i].stamp) + 1);
         let hi = joints.lines.get(after).map_or(u64::MAX, |l| nanos(l.stamp).saturating_sub(1));
-        leave_out(lo, hi, bad.number, bad.reason.clone(), &mut notes);
+        leave_out(lo, hi, bad.number, bad.reason.clone(), notes);
     }
     let mut lines: Vec<&Line> = Vec::with_capacity(joints.lines.len());
     for line in &joints.lines {
         if line.shape != shape {
             let t = nanos(line.stamp);
             let reason = format!("its bottle nests as '{}', most lines' as '{shape}'", line.shape);
-            leave_out(t, t, line.number, reason, &mut notes);
+            leave_out(t, t, line.number, reason, notes);
         } else {
             lines.push(line);
         }
@@ -420,12 +519,12 @@ pub fn import_yarp(
                 "value column {column} '{}' is not a number",
                 feel_log::prefix(&line.values[column], 40)
             );
-            leave_out(stamp, stamp, line.number, reason, &mut notes);
+            leave_out(stamp, stamp, line.number, reason, notes);
             continue;
         }
         if stamps.last().is_some_and(|&last| last >= stamp) {
             let reason = format!("stamp {} is not after the line before's", line.stamp);
-            leave_out(stamp, stamp, line.number, reason, &mut notes);
+            leave_out(stamp, stamp, line.number, reason, notes);
             continue;
         }
         let state = JointState {
@@ -445,137 +544,105 @@ pub fn import_yarp(
     if left_out.len() > MAX_NAMED {
         notes.push(format!("{joints_name}: {} lines in all are left out", left_out.len()));
     }
-    let columns = Channels::new(
-        options
-            .columns
-            .iter()
-            .map(|(name, column)| ChannelSource {
-                name: name.clone(),
-                topic: YARP_TOPIC.into(),
-                joint: format!("v{column}"),
-                value: JointValue::Position,
-                scale: options.scale,
-                // --unit deg|rad: either way the values are radians.
-                unit: feel_log::channels::BH8_UNIT.to_owned(),
-            })
-            .collect(),
-    )
-    .map_err(|e| invalid(joints_name.clone(), format!("--columns: {e}")))?;
-    let series = vec![(YARP_TOPIC.to_owned(), series)];
-    // Every column is a value column of the lines, checked above.
-    let found = Columns::find(&columns, &series)
-        .map_err(|m| invalid(joints_name.clone(), format!("no value column '{}' in the lines", m.joint)))?;
-    let mut contacts = Vec::new();
-    let mut markers = Vec::new();
-    for (index, hold) in holds.iter().enumerate() {
-        let (start, end) = ((hold.start * 1e9).round() as u64, (hold.end * 1e9).round() as u64);
-        let name =
-            format!("hold window {index} ({:.6}–{:.6} s, location {})", hold.start, hold.end, hold.location);
-        if let Some(&(_, _, number)) = left_out.iter().find(|&&(lo, hi, _)| lo <= end && hi >= start) {
-            notes.push(format!(
-                "{}: the {name} holds line {number} of {joints_name}, left out above: contact left out",
-                contacts_log.file.display()
-            ));
-            continue;
+    Ok(JointLines { series, messages, stamps, left_out, lines: lines.len() })
+}
+
+/// Cuts the contacts of a contact dump's hold windows from the joint lines.
+struct HoldCut<'a> {
+    joints_name: &'a str,
+    contacts_name: &'a str,
+    options: &'a YarpOptions,
+    columns: &'a Channels,
+    found: &'a Columns<'a>,
+    left_out: &'a [(u64, u64, usize)],
+    stamps: &'a [u64],
+}
+
+impl HoldCut<'_> {
+    /// A contact from each hold window whose lines are all kept, and the
+    /// kept markers in log-time order.
+    fn contacts(
+        &self,
+        holds: &[Window],
+        notes: &mut Vec<String>,
+    ) -> Result<(Vec<ImportedContact>, Vec<KeptMarker>), ImportError> {
+        let (joints_name, options, columns) = (self.joints_name, self.options, self.columns);
+        let mut contacts = Vec::new();
+        let mut markers = Vec::new();
+        for (index, hold) in holds.iter().enumerate() {
+            let (start, end) = ((hold.start * 1e9).round() as u64, (hold.end * 1e9).round() as u64);
+            let name = format!(
+                "hold window {index} ({:.6}–{:.6} s, location {})",
+                hold.start, hold.end, hold.location
+            );
+            if let Some(&(_, _, number)) = self.left_out.iter().find(|&&(lo, hi, _)| lo <= end && hi >= start)
+            {
+                notes.push(format!(
+                    "{}: the {name} holds line {number} of {joints_name}, left out above: contact left out",
+                    self.contacts_name
+                ));
+                continue;
+            }
+            let cut =
+                self.found.cut(start, end, options.samples, HoldRows::EvenlySpaced).map_err(|reason| {
+                    invalid(self.contacts_name.to_owned(), format!("the {name} in {joints_name}: {reason}"))
+                })?;
+            if hold.location >= options.locations || hold.location > usize::from(u8::MAX) {
+                return Err(invalid(
+                    self.contacts_name.to_owned(),
+                    format!(
+                        "the hold window {index} is at location {}, outside 0..{}",
+                        hold.location, options.locations
+                    ),
+                ));
+            }
+            if let Some(bad) = cut.matrix.values().iter().position(|v| !v.is_finite()) {
+                let (row, column) = (bad / columns.len(), bad % columns.len());
+                notes.push(format!(
+                    "{}: the {name}: {} (value column {}) is not a finite number at {:.6} s in {joints_name}: contact left out",
+                    self.contacts_name,
+                    columns.columns[column].name,
+                    options.columns[column].1,
+                    cut.stamps_nanos[row] as f64 * 1e-9
+                ));
+                continue;
+            }
+            let wrist_yaw_rad = match columns.wrist() {
+                Some(wrist) => cut.matrix.row(0)[wrist],
+                None => (hold.location as f64 * options.location_step_deg).to_radians(),
+            };
+            let contact = ImportedContact {
+                index: index as u32,
+                location: hold.location,
+                wrist_yaw_rad,
+                stamps_nanos: cut.stamps_nanos,
+                finger_stop: [FingerStop::ForceThreshold; FINGERS],
+                matrix: cut.matrix,
+            };
+            let at = |sample: usize| (self.stamps[sample], self.stamps[sample]);
+            markers.extend(
+                contact
+                    .markers(at(cut.window.0), at(cut.window.1))
+                    .map_err(|reason| invalid(self.contacts_name.to_owned(), reason))?,
+            );
+            contacts.push(contact);
         }
-        let cut = found.cut(start, end, options.samples, HoldRows::EvenlySpaced).map_err(|reason| {
-            invalid(
-                contacts_log.file.display().to_string(),
-                format!("the {name} in {joints_name}: {reason} (--samples {})", options.samples),
-            )
-        })?;
-        if hold.location >= options.locations || hold.location > usize::from(u8::MAX) {
-            return Err(invalid(
-                contacts_log.file.display().to_string(),
-                format!(
-                    "the hold window {index} is at location {}, outside 0..{}",
-                    hold.location, options.locations
-                ),
-            ));
-        }
-        if let Some(bad) = cut.matrix.values().iter().position(|v| !v.is_finite()) {
-            let (row, column) = (bad / columns.len(), bad % columns.len());
-            notes.push(format!(
-                "{}: the {name}: {} (value column {}) is not a finite number at {:.6} s in {joints_name}: contact left out",
-                contacts_log.file.display(),
-                columns.columns[column].name,
-                options.columns[column].1,
-                cut.stamps_nanos[row] as f64 * 1e-9
-            ));
-            continue;
-        }
-        let wrist_yaw_rad = match columns.wrist() {
-            Some(wrist) => cut.matrix.row(0)[wrist],
-            None => (hold.location as f64 * options.location_step_deg).to_radians(),
-        };
-        let contact = ImportedContact {
-            index: index as u32,
-            location: hold.location,
-            wrist_yaw_rad,
-            stamps_nanos: cut.stamps_nanos,
-            finger_stop: [FingerStop::ForceThreshold; FINGERS],
-            matrix: cut.matrix,
-        };
-        let at = |sample: usize| (stamps[sample], stamps[sample]);
-        markers.extend(
-            contact
-                .markers(at(cut.window.0), at(cut.window.1))
-                .map_err(|reason| invalid(contacts_log.file.display().to_string(), reason))?,
-        );
-        contacts.push(contact);
+        markers.sort_by_key(|m| m.log_time);
+        Ok((contacts, markers))
     }
-    if contacts.is_empty() {
-        return Err(invalid(
-            contacts_log.file.display().to_string(),
-            format!("none of its {} hold windows could be cut: {}", holds.len(), notes.join("; ")),
-        ));
-    }
-    markers.sort_by_key(|m| m.log_time);
-    let rate_hz = crate::session::median_rate_hz(&stamps).unwrap_or(1);
-    let source = match port_name(joints_path) {
-        Some(port) => format!("{joints_name} (port {port})"),
-        None => joints_name.clone(),
-    };
+}
+
+/// The BLAKE3 of the source files together: each file's length (u64, little
+/// endian) and bytes, in turn.
+fn sources_blake3(files: &[&Path]) -> Result<String, ImportError> {
     let mut blake3 = blake3::Hasher::new();
-    for file in [&joints.file, &contacts_log.file] {
+    for &file in files {
         let bytes =
-            feel_log::read_input(file).map_err(|source| ImportError::Io { path: file.clone(), source })?;
+            feel_log::read_input(file).map_err(|source| ImportError::Io { path: file.to_owned(), source })?;
         blake3.update(&(bytes.len() as u64).to_le_bytes());
         blake3.update(&bytes);
     }
-    let extra = BTreeMap::from([
-        ("import.source_blake3".to_owned(), blake3.finalize().to_hex().to_string()),
-        ("import.format".to_owned(), "yarp".to_owned()),
-        ("import.contacts_source".to_owned(), contacts_log.file.display().to_string()),
-        ("import.samples".to_owned(), options.samples.to_string()),
-        ("import.scale".to_owned(), format!("{:e}", options.scale)),
-    ]);
-    let channel = KeptChannel {
-        topic: YARP_TOPIC.into(),
-        schema_name: feel_log::JOINT_STATE_TYPE.into(),
-        schema_encoding: "ros2msg".into(),
-        schema_data: feel_log::schema::ros2msg_schema(feel_log::JOINT_STATE_TYPE)
-            .unwrap_or_default()
-            .into_bytes(),
-        message_encoding: "cdr".into(),
-        metadata: BTreeMap::new(),
-    };
-    Ok(YarpImport {
-        session: ImportedSession {
-            object: String::new(),
-            session: 0,
-            source,
-            locations: options.locations,
-            location_step_deg: options.location_step_deg,
-            rate_hz,
-            extra,
-            channel_names: Vec::new(),
-            contacts,
-        },
-        kept: KeptBag { channels: vec![channel], messages, markers, columns },
-        joint_lines: lines.len(),
-        notes,
-    })
+    Ok(blake3.finalize().to_hex().to_string())
 }
 
 #[cfg(test)]

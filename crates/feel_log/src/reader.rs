@@ -128,6 +128,8 @@ pub struct ContactWindow {
     /// One row per hold sample, one column per channel of
     /// [`crate::SessionMeta::channels`].
     pub matrix: Matrix,
+    /// The stamp of each row's hand sample, ns.
+    pub stamps_nanos: Vec<u64>,
 }
 
 /// Count and time span of one channel's messages.
@@ -217,220 +219,18 @@ impl Recording {
 
     /// Reads a recording from its bytes; `path` names it in messages.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
-        // Every joint-state channel, by topic, with its messages as the file
-        // holds them; which of them carry the matrix the metadata says is
-        // known once the metadata is.
-        let mut joint_states: Vec<(String, Vec<Buffered>)> = Vec::new();
-        // Markers and decisions that could not be read: each costs at most
-        // its own contact or step.
-        let mut unreadable: Vec<String> = Vec::new();
-        let mut markers: Vec<Contact> = Vec::new();
-        let mut decisions: Vec<Decision> = Vec::new();
-        // What each channel is, worked out at its first message.
-        #[derive(Clone, Copy, PartialEq)]
-        enum Kind {
-            /// A `sensor_msgs/msg/JointState` channel: its slot in `joint_states`.
-            Joints(usize),
-            Contact,
-            Decision,
-            /// The rig's description and transforms: counted, not read.
-            Scene,
-            /// Anything else (a lab's own topics kept by an import): counted.
-            Other,
-        }
-        let mut kinds: Vec<Option<(Kind, usize)>> = Vec::new();
-        let mut stats: Vec<(String, TopicStats)> = Vec::new();
-        let mut visit = |message: scan::MessageRef| -> Result<(), String> {
-            let channel = message.channel;
-            let id = usize::from(channel.id);
-            if kinds.len() <= id {
-                kinds.resize(id + 1, None);
-            }
-            let (kind, slot) = match kinds[id] {
-                Some(known) => known,
-                None => {
-                    let topic = channel.topic.as_str();
-                    let (kind, expected_type) = match topic {
-                        HAND_TOPIC | TABLE_TOPIC => (Kind::Joints(0), JOINT_STATE_TYPE),
-                        CONTACT_TOPIC => (Kind::Contact, CONTACT_TYPE),
-                        DECISION_TOPIC => (Kind::Decision, DECISION_TYPE),
-                        ROBOT_DESCRIPTION_TOPIC => (Kind::Scene, STRING_TYPE),
-                        TF_TOPIC | TF_STATIC_TOPIC => (Kind::Scene, TF_TYPE),
-                        _ if channel.schema_name == JOINT_STATE_TYPE && channel.message_encoding == "cdr" => {
-                            (Kind::Joints(0), JOINT_STATE_TYPE)
-                        }
-                        _ => (Kind::Other, ""),
-                    };
-                    if kind != Kind::Other
-                        && (channel.schema_name != expected_type || channel.message_encoding != "cdr")
-                    {
-                        return Err(format!(
-                            "channel {topic}: expected {expected_type} in cdr, found {:?} in {:?}",
-                            channel.schema_name, channel.message_encoding
-                        ));
-                    }
-                    let kind = match kind {
-                        Kind::Joints(_) => {
-                            Kind::Joints(match joint_states.iter().position(|(t, _)| t == topic) {
-                                Some(j) => j,
-                                None => {
-                                    joint_states.push((topic.to_owned(), Vec::new()));
-                                    joint_states.len() - 1
-                                }
-                            })
-                        }
-                        other => other,
-                    };
-                    let slot = match stats.iter().position(|(t, _)| t == topic) {
-                        Some(slot) => slot,
-                        None => {
-                            let t = message.log_time;
-                            stats.push((
-                                topic.to_owned(),
-                                TopicStats {
-                                    message_type: channel.schema_name.clone(),
-                                    messages: 0,
-                                    first_nanos: t,
-                                    last_nanos: t,
-                                },
-                            ));
-                            stats.len() - 1
-                        }
-                    };
-                    kinds[id] = Some((kind, slot));
-                    (kind, slot)
-                }
-            };
-            let entry = &mut stats[slot].1;
-            entry.messages += 1;
-            entry.first_nanos = entry.first_nanos.min(message.log_time);
-            entry.last_nanos = entry.last_nanos.max(message.log_time);
-            let in_channel = |reason: String| format!("channel {}: {reason}", channel.topic);
-            let undecodable =
-                |e: String| in_channel(format!("message {} does not decode: {e}", message.sequence));
-            match kind {
-                Kind::Joints(j) => {
-                    // Read once the whole channel is known (`series_of`).
-                    joint_states[j].1.push(Buffered {
-                        log_time: message.log_time,
-                        sequence: message.sequence,
-                        data: message.data.to_vec(),
-                    });
-                    Ok(())
-                }
-                Kind::Scene | Kind::Other => Ok(()),
-                Kind::Contact => {
-                    match cdr_read::read_contact(message.data) {
-                        Ok(marker) => markers.push(marker),
-                        Err(e) => unreadable.push(format!("{}; skipped", undecodable(e))),
-                    }
-                    Ok(())
-                }
-                Kind::Decision => {
-                    match cdr_read::read_decision(message.data) {
-                        Ok(decision) => decisions.push(decision),
-                        Err(e) => unreadable.push(format!("{}; skipped", undecodable(e))),
-                    }
-                    Ok(())
-                }
-            }
-        };
-        let scanned = scan::scan(bytes, &mut visit).map_err(|e| match e {
+        let mut gathered = Gathered::default();
+        let scanned = scan::scan(bytes, &mut |message| gathered.visit(message)).map_err(|e| match e {
             ScanError::NotMcap(reason) => LogError::NotMcap { path: path.into(), reason },
             ScanError::Visit(reason) => LogError::Content { path: path.into(), reason },
         })?;
+        let Gathered { joint_states, mut unreadable, markers, decisions, kinds: _, stats } = gathered;
         let topics: BTreeMap<String, TopicStats> = stats.into_iter().collect();
-        let not_feel = |reason: String| LogError::NotFeel { path: path.into(), reason };
-        let sessions: Vec<_> = scanned.metadata.iter().filter(|m| m.name == SESSION_METADATA).collect();
-        let meta = match sessions[..] {
-            [] if scanned.damage.is_empty() => {
-                return Err(not_feel(format!("no '{SESSION_METADATA}' metadata record")));
-            }
-            [] => {
-                return Err(not_feel(format!(
-                    "no readable '{SESSION_METADATA}' metadata record ({})",
-                    describe_damage(&scanned.damage[0])
-                )));
-            }
-            [one] => SessionMeta::from_map(&one.map).map_err(not_feel)?,
-            [first, second, ..] => {
-                return Err(not_feel(format!(
-                    "{} '{SESSION_METADATA}' metadata records (at offsets {} and {}): which one is the truth is unknown",
-                    sessions.len(),
-                    first.offset,
-                    second.offset
-                )));
-            }
-        };
-        if scanned.data_crc_ok == Some(false)
-            && scanned.damage.is_empty()
-            && !sessions[0].map.contains_key(crate::meta::CHECKSUM_KEY)
-        {
-            return Err(not_feel(
-                "the data section's CRC does not match although every chunk checks out: the damage is in \
-                 the metadata or channel records, so the session's labels cannot be trusted"
-                    .into(),
-            ));
-        }
-
-        let mut problems = Vec::new();
-        let mut notes = Vec::new();
+        let meta = session_meta(path, &scanned)?;
         let finished = scanned.ending == Ending::Finished;
-        if !finished {
-            problems.push(
-                "the file has no summary: the recorder stopped before finishing it; \
-                 everything up to the last complete chunk was read"
-                    .to_owned(),
-            );
-        }
-        if scanned.data_crc_ok == Some(false) {
-            problems.push("the data section's CRC does not match its contents".to_owned());
-        }
-        // Allowed by the format, and read past: said, but nothing was lost.
-        for offset in &scanned.inner_data_ends {
-            notes.push(format!(
-                "a data end record at offset {offset} inside the data section; the records after it were read"
-            ));
-        }
-        for (channel, count) in &scanned.undeclared {
-            problems.push(format!(
-                "{count} messages on channel {channel}, which the file never declares (its declaration was lost); skipped"
-            ));
-        }
+        let (mut problems, notes) = file_problems(&scanned);
         problems.append(&mut unreadable);
-        // The joint states the matrix is read from that could not be read:
-        // each costs the contact whose hold it falls in.
-        let channel_topics = meta.channels.topics();
-        let mut holes: Vec<(u64, String)> = Vec::new();
-        let mut joint_states: Vec<(String, JointSeries, Unreadable)> = joint_states
-            .into_iter()
-            .map(|(topic, messages)| {
-                let (series, bad) = series_of(&topic, &messages);
-                (topic, series, bad)
-            })
-            .collect();
-        for (topic, _, bad) in &mut joint_states {
-            if bad.is_empty()
-                || !(channel_topics.contains(&topic.as_str()) || topic == HAND_TOPIC || topic == TABLE_TOPIC)
-            {
-                continue;
-            }
-            problems.push(format!(
-                "{} on {topic} could not be read (the first at log time {} ns: {}); skipped",
-                match bad.len() {
-                    1 => "a message".to_owned(),
-                    n => format!("{n} messages"),
-                },
-                bad[0].0,
-                bad[0].1
-            ));
-            holes.append(bad);
-        }
-        let mut series: Vec<(String, JointSeries)> = joint_states
-            .into_iter()
-            .filter(|(topic, _, _)| channel_topics.contains(&topic.as_str()))
-            .map(|(topic, series, _)| (topic, series))
-            .collect();
+        let (mut series, holes) = matrix_series(&meta, joint_states, &mut problems);
         if markers.is_empty() && series.iter().any(|(_, s)| !s.is_empty()) {
             problems.push(format!(
                 "the file has joint states but no {CONTACT_TOPIC} markers: no contact can be cut from it"
@@ -482,6 +282,237 @@ impl Recording {
             notes,
         })
     }
+}
+
+/// What a channel is, worked out at its first message.
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    /// A `sensor_msgs/msg/JointState` channel: its slot in `joint_states`.
+    Joints(usize),
+    Contact,
+    Decision,
+    /// The rig's description and transforms: counted, not read.
+    Scene,
+    /// Anything else (a lab's own topics kept by an import): counted.
+    Other,
+}
+
+/// What one pass over a recording's messages gathers.
+#[derive(Default)]
+struct Gathered {
+    /// Every joint-state channel, by topic, with its messages as the file
+    /// holds them; which of them carry the matrix the metadata says is
+    /// known once the metadata is.
+    joint_states: Vec<(String, Vec<Buffered>)>,
+    /// Markers and decisions that could not be read: each costs at most
+    /// its own contact or step.
+    unreadable: Vec<String>,
+    markers: Vec<Contact>,
+    decisions: Vec<Decision>,
+    /// Each channel id's kind and slot in `stats`.
+    kinds: Vec<Option<(Kind, usize)>>,
+    stats: Vec<(String, TopicStats)>,
+}
+
+impl Gathered {
+    fn visit(&mut self, message: scan::MessageRef<'_>) -> Result<(), String> {
+        let (kind, slot) = self.kind_of(&message)?;
+        let channel = message.channel;
+        let entry = &mut self.stats[slot].1;
+        entry.messages += 1;
+        entry.first_nanos = entry.first_nanos.min(message.log_time);
+        entry.last_nanos = entry.last_nanos.max(message.log_time);
+        let undecodable = |e: String| {
+            format!("channel {}: message {} does not decode: {e}", channel.topic, message.sequence)
+        };
+        match kind {
+            // Read once the whole channel is known (`series_of`).
+            Kind::Joints(j) => self.joint_states[j].1.push(Buffered {
+                log_time: message.log_time,
+                sequence: message.sequence,
+                data: message.data.to_vec(),
+            }),
+            Kind::Scene | Kind::Other => {}
+            Kind::Contact => match cdr_read::read_contact(message.data) {
+                Ok(marker) => self.markers.push(marker),
+                Err(e) => self.unreadable.push(format!("{}; skipped", undecodable(e))),
+            },
+            Kind::Decision => match cdr_read::read_decision(message.data) {
+                Ok(decision) => self.decisions.push(decision),
+                Err(e) => self.unreadable.push(format!("{}; skipped", undecodable(e))),
+            },
+        }
+        Ok(())
+    }
+
+    /// The kind of a message's channel and its slot in `stats`, worked out
+    /// at the channel's first message; a feel topic of another type is an error.
+    fn kind_of(&mut self, message: &scan::MessageRef<'_>) -> Result<(Kind, usize), String> {
+        let channel = message.channel;
+        let id = usize::from(channel.id);
+        if self.kinds.len() <= id {
+            self.kinds.resize(id + 1, None);
+        }
+        if let Some(known) = self.kinds[id] {
+            return Ok(known);
+        }
+        let topic = channel.topic.as_str();
+        let (kind, expected_type) = match topic {
+            HAND_TOPIC | TABLE_TOPIC => (Kind::Joints(0), JOINT_STATE_TYPE),
+            CONTACT_TOPIC => (Kind::Contact, CONTACT_TYPE),
+            DECISION_TOPIC => (Kind::Decision, DECISION_TYPE),
+            ROBOT_DESCRIPTION_TOPIC => (Kind::Scene, STRING_TYPE),
+            TF_TOPIC | TF_STATIC_TOPIC => (Kind::Scene, TF_TYPE),
+            _ if channel.schema_name == JOINT_STATE_TYPE && channel.message_encoding == "cdr" => {
+                (Kind::Joints(0), JOINT_STATE_TYPE)
+            }
+            _ => (Kind::Other, ""),
+        };
+        if kind != Kind::Other && (channel.schema_name != expected_type || channel.message_encoding != "cdr")
+        {
+            return Err(format!(
+                "channel {topic}: expected {expected_type} in cdr, found {:?} in {:?}",
+                channel.schema_name, channel.message_encoding
+            ));
+        }
+        let kind = match kind {
+            Kind::Joints(_) => Kind::Joints(match self.joint_states.iter().position(|(t, _)| t == topic) {
+                Some(j) => j,
+                None => {
+                    self.joint_states.push((topic.to_owned(), Vec::new()));
+                    self.joint_states.len() - 1
+                }
+            }),
+            other => other,
+        };
+        let slot = match self.stats.iter().position(|(t, _)| t == topic) {
+            Some(slot) => slot,
+            None => {
+                let t = message.log_time;
+                self.stats.push((
+                    topic.to_owned(),
+                    TopicStats {
+                        message_type: channel.schema_name.clone(),
+                        messages: 0,
+                        first_nanos: t,
+                        last_nanos: t,
+                    },
+                ));
+                self.stats.len() - 1
+            }
+        };
+        self.kinds[id] = Some((kind, slot));
+        Ok((kind, slot))
+    }
+}
+
+/// The recording's one `feel.session` metadata record; none, several, or
+/// one a CRC mismatch puts in doubt is an error.
+fn session_meta(path: &Path, scanned: &scan::Scan) -> Result<SessionMeta, LogError> {
+    let not_feel = |reason: String| LogError::NotFeel { path: path.into(), reason };
+    let sessions: Vec<_> = scanned.metadata.iter().filter(|m| m.name == SESSION_METADATA).collect();
+    let meta = match sessions[..] {
+        [] if scanned.damage.is_empty() => {
+            return Err(not_feel(format!("no '{SESSION_METADATA}' metadata record")));
+        }
+        [] => {
+            return Err(not_feel(format!(
+                "no readable '{SESSION_METADATA}' metadata record ({})",
+                describe_damage(&scanned.damage[0])
+            )));
+        }
+        [one] => SessionMeta::from_map(&one.map).map_err(not_feel)?,
+        [first, second, ..] => {
+            return Err(not_feel(format!(
+                "{} '{SESSION_METADATA}' metadata records (at offsets {} and {}): which one is the truth is unknown",
+                sessions.len(),
+                first.offset,
+                second.offset
+            )));
+        }
+    };
+    if scanned.data_crc_ok == Some(false)
+        && scanned.damage.is_empty()
+        && !sessions[0].map.contains_key(crate::meta::CHECKSUM_KEY)
+    {
+        return Err(not_feel(
+            "the data section's CRC does not match although every chunk checks out: the damage is in \
+             the metadata or channel records, so the session's labels cannot be trusted"
+                .into(),
+        ));
+    }
+    Ok(meta)
+}
+
+/// What the file's structure says: problems (something lost or in doubt)
+/// and notes (read past, nothing lost).
+fn file_problems(scanned: &scan::Scan) -> (Vec<String>, Vec<String>) {
+    let mut problems = Vec::new();
+    let mut notes = Vec::new();
+    if scanned.ending != Ending::Finished {
+        problems.push(
+            "the file has no summary: the recorder stopped before finishing it; \
+             everything up to the last complete chunk was read"
+                .to_owned(),
+        );
+    }
+    if scanned.data_crc_ok == Some(false) {
+        problems.push("the data section's CRC does not match its contents".to_owned());
+    }
+    // Allowed by the format, and read past: said, but nothing was lost.
+    for offset in &scanned.inner_data_ends {
+        notes.push(format!(
+            "a data end record at offset {offset} inside the data section; the records after it were read"
+        ));
+    }
+    for (channel, count) in &scanned.undeclared {
+        problems.push(format!(
+            "{count} messages on channel {channel}, which the file never declares (its declaration was lost); skipped"
+        ));
+    }
+    (problems, notes)
+}
+
+/// The joint-state channels the matrix is read from, as series, and the
+/// log times of their messages that could not be read: each costs the
+/// contact whose hold it falls in.
+fn matrix_series(
+    meta: &SessionMeta,
+    joint_states: Vec<(String, Vec<Buffered>)>,
+    problems: &mut Vec<String>,
+) -> (Vec<(String, JointSeries)>, Unreadable) {
+    let channel_topics = meta.channels.topics();
+    let mut holes: Unreadable = Vec::new();
+    let mut joint_states: Vec<(String, JointSeries, Unreadable)> = joint_states
+        .into_iter()
+        .map(|(topic, messages)| {
+            let (series, bad) = series_of(&topic, &messages);
+            (topic, series, bad)
+        })
+        .collect();
+    for (topic, _, bad) in &mut joint_states {
+        if bad.is_empty()
+            || !(channel_topics.contains(&topic.as_str()) || topic == HAND_TOPIC || topic == TABLE_TOPIC)
+        {
+            continue;
+        }
+        problems.push(format!(
+            "{} on {topic} could not be read (the first at log time {} ns: {}); skipped",
+            match bad.len() {
+                1 => "a message".to_owned(),
+                n => format!("{n} messages"),
+            },
+            bad[0].0,
+            bad[0].1
+        ));
+        holes.append(bad);
+    }
+    let series = joint_states
+        .into_iter()
+        .filter(|(topic, _, _)| channel_topics.contains(&topic.as_str()))
+        .map(|(topic, series, _)| (topic, series))
+        .collect();
+    (series, holes)
 }
 
 fn describe_damage(damage: &Damage) -> String {
@@ -778,5 +809,6 @@ fn cut_window(
         end_nanos,
         finger_stop,
         matrix: cut.matrix,
+        stamps_nanos: cut.stamps_nanos,
     })
 }

@@ -76,23 +76,7 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
     // The ground truth must be intact to be carried over.
     SessionMeta::from_map(&session.map)
         .map_err(|reason| LogError::NotFeel { path: source.into(), reason })?;
-    let damage: Vec<String> = scanned
-        .damage
-        .iter()
-        .map(|d| format!("offset {} ({} bytes): {}", d.offset, d.skipped_bytes, d.reason))
-        .chain(scanned.undeclared.iter().map(|(c, n)| format!("{n} messages on undeclared channel {c}")))
-        .chain(
-            scanned
-                .cut
-                .map(|(at, n)| format!("offset {at} ({n} bytes): a record cut off by the end of the file")),
-        )
-        .chain(unreadable_on.iter().map(|(topic, (n, at, reason))| {
-            let what = if *n == 1 { "a message".to_owned() } else { format!("{n} messages") };
-            format!(
-                "{what} on {topic} that did not decode, left out (the first at log time {at} ns: {reason})"
-            )
-        }))
-        .collect();
+    let damage = damage_said(&scanned, &unreadable_on);
     let fail = |source| LogError::Write { path: out.into(), source };
     let file = File::create(out).map_err(|source| LogError::Io { path: out.into(), source })?;
     let mut writer = mcap::WriteOptions::new()
@@ -119,34 +103,7 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
     writer
         .write_metadata(&mcap::records::Metadata { name: "feel.recover".into(), metadata: note })
         .map_err(fail)?;
-    let mut schema_ids: BTreeMap<(String, String, Vec<u8>), u16> = BTreeMap::new();
-    for channel in scanned.channels.values() {
-        let schema_id = if channel.schema_name.is_empty() {
-            0
-        } else {
-            let key =
-                (channel.schema_name.clone(), channel.schema_encoding.clone(), channel.schema_data.clone());
-            match schema_ids.get(&key) {
-                Some(&id) => id,
-                None => {
-                    let id = writer
-                        .add_schema(&channel.schema_name, &channel.schema_encoding, &channel.schema_data)
-                        .map_err(fail)?;
-                    schema_ids.insert(key, id);
-                    id
-                }
-            }
-        };
-        writer
-            .add_channel_with_id(
-                channel.id,
-                schema_id,
-                &channel.topic,
-                &channel.message_encoding,
-                &channel.metadata,
-            )
-            .map_err(fail)?;
-    }
+    declare_channels(&mut writer, &scanned).map_err(fail)?;
     writer.flush().map_err(fail)?;
     // Second pass: every message that survived, in file order.
     let mut messages = 0;
@@ -184,4 +141,63 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
         damage,
         unfinished: scanned.ending != scan::Ending::Finished,
     })
+}
+
+/// Everything the recovery leaves out, each said once: damaged records,
+/// undeclared channels, a cut-off tail, messages that do not decode.
+fn damage_said(scanned: &scan::Scan, unreadable_on: &BTreeMap<String, (usize, u64, String)>) -> Vec<String> {
+    scanned
+        .damage
+        .iter()
+        .map(|d| format!("offset {} ({} bytes): {}", d.offset, d.skipped_bytes, d.reason))
+        .chain(scanned.undeclared.iter().map(|(c, n)| format!("{n} messages on undeclared channel {c}")))
+        .chain(
+            scanned
+                .cut
+                .map(|(at, n)| format!("offset {at} ({n} bytes): a record cut off by the end of the file")),
+        )
+        .chain(unreadable_on.iter().map(|(topic, (n, at, reason))| {
+            let what = if *n == 1 { "a message".to_owned() } else { format!("{n} messages") };
+            format!(
+                "{what} on {topic} that did not decode, left out (the first at log time {at} ns: {reason})"
+            )
+        }))
+        .collect()
+}
+
+/// Declares every channel the source declared (in its summary or its data),
+/// with its id, each schema once.
+fn declare_channels<W: std::io::Write + std::io::Seek>(
+    writer: &mut mcap::Writer<W>,
+    scanned: &scan::Scan,
+) -> Result<(), mcap::McapError> {
+    let mut schema_ids: BTreeMap<(String, String, Vec<u8>), u16> = BTreeMap::new();
+    for channel in scanned.channels.values() {
+        let schema_id = if channel.schema_name.is_empty() {
+            0
+        } else {
+            let key =
+                (channel.schema_name.clone(), channel.schema_encoding.clone(), channel.schema_data.clone());
+            match schema_ids.get(&key) {
+                Some(&id) => id,
+                None => {
+                    let id = writer.add_schema(
+                        &channel.schema_name,
+                        &channel.schema_encoding,
+                        &channel.schema_data,
+                    )?;
+                    schema_ids.insert(key, id);
+                    id
+                }
+            }
+        };
+        writer.add_channel_with_id(
+            channel.id,
+            schema_id,
+            &channel.topic,
+            &channel.message_encoding,
+            &channel.metadata,
+        )?;
+    }
+    Ok(())
 }

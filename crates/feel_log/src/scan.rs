@@ -561,6 +561,10 @@ fn data_end_at(bytes: &[u8]) -> Option<usize> {
 
 /// Walks `bytes`, calling `visit` for every message of every intact chunk
 /// (and every message outside chunks), in file order.
+///
+/// Long for a reason: one loop over the file's records whose state (the
+/// offset, the declarations so far, the inflater's buffer, the summary's
+/// declarations) every arm shares; each arm is a few lines.
 pub fn scan(
     bytes: &[u8],
     visit: &mut dyn FnMut(MessageRef<'_>) -> Result<(), String>,

@@ -82,71 +82,10 @@ impl Dataset {
         let read: Vec<Result<(Recording, String), ModelError>> =
             files.par_iter().map(|path| Ok(crate::open_recording(path)?)).collect();
         let mut sessions = Vec::new();
-        let mut protocol: Option<(usize, usize, f64, PathBuf)> = None;
-        let mut channels: Option<(Vec<String>, PathBuf)> = None;
-        let mut seen: std::collections::BTreeMap<String, PathBuf> = std::collections::BTreeMap::new();
-        let mut labels: std::collections::BTreeMap<(String, u32), PathBuf> =
-            std::collections::BTreeMap::new();
+        let mut admitted = Admitted::default();
         for (path, read) in files.iter().zip(read) {
             let (recording, blake3) = read?;
-            if let Some(first) = seen.insert(blake3.clone(), path.clone()) {
-                return Err(ModelError::Mismatch(format!(
-                    "{} and {} are the same recording (BLAKE3 {}): it would count twice",
-                    first.display(),
-                    path.display(),
-                    feel_log::prefix(&blake3, 16)
-                )));
-            }
-            let label = (recording.meta.object.clone(), recording.meta.session);
-            if let Some(first) = labels.insert(label, path.clone()) {
-                return Err(ModelError::Mismatch(format!(
-                    "{} and {} are both {} session {}: each recording needs its own session number",
-                    first.display(),
-                    path.display(),
-                    recording.meta.object,
-                    recording.meta.session
-                )));
-            }
-            let names = recording.meta.channels.names();
-            match &channels {
-                None => channels = Some((names, path.clone())),
-                Some((first_names, first)) if *first_names != names => {
-                    return Err(ModelError::Mismatch(format!(
-                        "{}: the hand's channels are {}, but {} has {}: one model reads one set of channels",
-                        path.display(),
-                        names.join(", "),
-                        first.display(),
-                        first_names.join(", ")
-                    )));
-                }
-                Some(_) => {}
-            }
-            if let Some(c) =
-                recording.contacts.iter().find(|c| c.matrix.values().iter().any(|v| !v.is_finite()))
-            {
-                return Err(ModelError::Mismatch(format!(
-                    "{}: contact {} (location {}) holds NaN or infinite joint values",
-                    path.display(),
-                    c.contact_index,
-                    c.location
-                )));
-            }
-            let p = &recording.meta.protocol;
-            let this = (p.locations, p.samples_per_contact, p.location_step_deg);
-            match &protocol {
-                None => protocol = Some((this.0, this.1, this.2, path.clone())),
-                Some((l, s, step, first)) if (*l, *s) != (this.0, this.1) || !same_step(*step, this.2) => {
-                    return Err(ModelError::Mismatch(format!(
-                        "{}: {} locations {}° apart × {} samples per contact, but {} has {l} locations {step}° apart × {s}",
-                        path.display(),
-                        this.0,
-                        this.2,
-                        this.1,
-                        first.display()
-                    )));
-                }
-                Some(_) => {}
-            }
+            admitted.admit(path, &recording, &blake3)?;
             sessions.push(SessionData {
                 path: path.clone(),
                 blake3,
@@ -163,7 +102,7 @@ impl Dataset {
                     .collect(),
             });
         }
-        let Some((locations, samples_per_contact, location_step_deg, _)) = protocol else {
+        let Some((locations, samples_per_contact, location_step_deg, _)) = admitted.protocol else {
             return Err(ModelError::Mismatch("no recordings given".into()));
         };
         let names: BTreeSet<String> = sessions.iter().map(|s| s.object.clone()).collect();
@@ -172,7 +111,7 @@ impl Dataset {
             let class = |s: &SessionData| classes.iter().position(|c| *c == s.object);
             (class(a), a.session, &a.path).cmp(&(class(b), b.session, &b.path))
         });
-        let channels = channels.map(|(names, _)| names).unwrap_or_default();
+        let channels = admitted.channels.map(|(names, _)| names).unwrap_or_default();
         Ok(Dataset { classes, locations, samples_per_contact, location_step_deg, channels, sessions })
     }
 
@@ -272,16 +211,31 @@ pub fn format_sessions(sessions: &[u32]) -> String {
     parts.join(",")
 }
 
+/// Why a list of sessions does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SessionsError {
+    /// A part is not a number.
+    #[error("'{0}' is not a session number")]
+    NotANumber(String),
+    /// A range whose end comes first.
+    #[error("range '{0}' runs backwards")]
+    Backwards(String),
+    /// Nothing named.
+    #[error("'{0}' names no sessions")]
+    Empty(String),
+}
+
 /// Parses `1-5,8` style lists.
-pub fn parse_sessions(text: &str) -> Result<Vec<u32>, String> {
+pub fn parse_sessions(text: &str) -> Result<Vec<u32>, SessionsError> {
     let mut out = Vec::new();
     for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let number = |s: &str| s.trim().parse::<u32>().map_err(|_| format!("'{s}' is not a session number"));
+        let number =
+            |s: &str| s.trim().parse::<u32>().map_err(|_| SessionsError::NotANumber(s.trim().to_owned()));
         match part.split_once('-') {
             Some((a, b)) => {
                 let (a, b) = (number(a)?, number(b)?);
                 if a > b {
-                    return Err(format!("range '{part}' runs backwards"));
+                    return Err(SessionsError::Backwards(part.to_owned()));
                 }
                 out.extend(a..=b);
             }
@@ -289,7 +243,7 @@ pub fn parse_sessions(text: &str) -> Result<Vec<u32>, String> {
         }
     }
     if out.is_empty() {
-        return Err(format!("'{text}' names no sessions"));
+        return Err(SessionsError::Empty(text.to_owned()));
     }
     out.sort_unstable();
     out.dedup();
@@ -328,6 +282,84 @@ fn collect_mcap(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), ModelError> {
         }
     }
     Ok(())
+}
+
+/// The recordings admitted to a data set so far, and what they must share.
+#[derive(Default)]
+struct Admitted {
+    /// Locations, samples per contact, step (°) and the first file's path.
+    protocol: Option<(usize, usize, f64, PathBuf)>,
+    /// The hand's channels and the first file's path.
+    channels: Option<(Vec<String>, PathBuf)>,
+    /// Each recording's BLAKE3 and path.
+    seen: std::collections::BTreeMap<String, PathBuf>,
+    /// Each (object, session) and its path.
+    labels: std::collections::BTreeMap<(String, u32), PathBuf>,
+}
+
+impl Admitted {
+    /// Admits one more recording: not one already given, a label of its
+    /// own, the same channels and protocol as the rest, finite values.
+    fn admit(&mut self, path: &Path, recording: &Recording, blake3: &str) -> Result<(), ModelError> {
+        if let Some(first) = self.seen.insert(blake3.to_owned(), path.to_owned()) {
+            return Err(ModelError::Mismatch(format!(
+                "{} and {} are the same recording (BLAKE3 {}): it would count twice",
+                first.display(),
+                path.display(),
+                feel_log::prefix(blake3, 16)
+            )));
+        }
+        let label = (recording.meta.object.clone(), recording.meta.session);
+        if let Some(first) = self.labels.insert(label, path.to_owned()) {
+            return Err(ModelError::Mismatch(format!(
+                "{} and {} are both {} session {}: each recording needs its own session number",
+                first.display(),
+                path.display(),
+                recording.meta.object,
+                recording.meta.session
+            )));
+        }
+        let names = recording.meta.channels.names();
+        match &self.channels {
+            None => self.channels = Some((names, path.to_owned())),
+            Some((first_names, first)) if *first_names != names => {
+                return Err(ModelError::Mismatch(format!(
+                    "{}: the hand's channels are {}, but {} has {}: one model reads one set of channels",
+                    path.display(),
+                    names.join(", "),
+                    first.display(),
+                    first_names.join(", ")
+                )));
+            }
+            Some(_) => {}
+        }
+        if let Some(c) = recording.contacts.iter().find(|c| c.matrix.values().iter().any(|v| !v.is_finite()))
+        {
+            return Err(ModelError::Mismatch(format!(
+                "{}: contact {} (location {}) holds NaN or infinite joint values",
+                path.display(),
+                c.contact_index,
+                c.location
+            )));
+        }
+        let p = &recording.meta.protocol;
+        let this = (p.locations, p.samples_per_contact, p.location_step_deg);
+        match &self.protocol {
+            None => self.protocol = Some((this.0, this.1, this.2, path.to_owned())),
+            Some((l, s, step, first)) if (*l, *s) != (this.0, this.1) || !same_step(*step, this.2) => {
+                return Err(ModelError::Mismatch(format!(
+                    "{}: {} locations {}° apart × {} samples per contact, but {} has {l} locations {step}° apart × {s}",
+                    path.display(),
+                    this.0,
+                    this.2,
+                    this.1,
+                    first.display()
+                )));
+            }
+            Some(_) => {}
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

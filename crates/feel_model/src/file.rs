@@ -219,7 +219,7 @@ impl ModelFile {
     }
 
     /// Every part of the model agrees with the others.
-    pub fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self) -> Result<(), String> {
         self.histograms.validate().map_err(|e| e.to_string())?;
         if self.histograms.classes != self.classes.len() {
             return Err(format!(
@@ -317,9 +317,50 @@ impl ModelFile {
 
     /// Reads a model file.
     pub fn load(path: &Path) -> Result<ModelFile, ModelError> {
+        Ok(ModelFile::read(path)?.0)
+    }
+
+    /// Reads a model file, and its bytes (whose BLAKE3 results record).
+    pub fn read(path: &Path) -> Result<(ModelFile, Vec<u8>), ModelError> {
         let bytes =
             feel_log::read_input(path).map_err(|source| ModelError::Io { path: path.into(), source })?;
-        ModelFile::from_bytes(path, &bytes)
+        Ok((ModelFile::from_bytes(path, &bytes)?, bytes))
+    }
+
+    /// The recordings the model was trained and tested on (or `given` ones
+    /// in their place), each checked to be one of them, unchanged.
+    pub fn recordings(&self, given: &[std::path::PathBuf]) -> Result<Dataset, ModelError> {
+        let files: Vec<std::path::PathBuf> = if given.is_empty() {
+            self.inputs.iter().map(|i| std::path::PathBuf::from(&i.path)).collect()
+        } else {
+            crate::expand_inputs(given)?
+        };
+        let dataset = Dataset::load(&files)?;
+        for session in &dataset.sessions {
+            let known =
+                self.inputs.iter().find(|i| i.object == session.object && i.session == session.session);
+            match known {
+                Some(input) if input.blake3 == session.blake3 => {}
+                Some(input) => {
+                    return Err(ModelError::Mismatch(format!(
+                        "{}: its contents differ from the {} the model was trained with (blake3 {} vs {})",
+                        session.path.display(),
+                        input.path,
+                        feel_log::prefix(&session.blake3, 16),
+                        feel_log::prefix(&input.blake3, 16)
+                    )));
+                }
+                None => {
+                    return Err(ModelError::Mismatch(format!(
+                        "{}: {} session {} is not among the model's recordings",
+                        session.path.display(),
+                        session.object,
+                        session.session
+                    )));
+                }
+            }
+        }
+        Ok(dataset)
     }
 
     /// Checks a rig's protocol is the model's: locations, their step and

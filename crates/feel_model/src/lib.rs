@@ -16,7 +16,9 @@ mod error;
 mod evaluate;
 mod file;
 
-pub use dataset::{Dataset, SessionData, Split, expand_inputs, format_sessions, parse_sessions};
+pub use dataset::{
+    Dataset, SessionData, SessionsError, Split, expand_inputs, format_sessions, parse_sessions,
+};
 pub use error::ModelError;
 pub use evaluate::{Evaluation, argmax, single_contacts};
 pub use file::{FORMAT_VERSION, MAGIC, ModelFile, TrainingInput};
@@ -35,4 +37,28 @@ pub fn open_recording(path: &std::path::Path) -> Result<(feel_log::Recording, St
         Ok((feel_log::Recording::from_bytes(path, bytes)?, blake3_hex(bytes)))
     });
     read.map_err(|source| feel_log::LogError::Io { path: path.into(), source })?
+}
+
+/// The `.feel` model file whose BLAKE3 is `hash`, looked for beside
+/// `session`, in its parent folders (up to three) and in the current folder.
+pub fn find_model(session: &std::path::Path, hash: &str) -> Option<std::path::PathBuf> {
+    use std::path::{Path, PathBuf};
+    let mut folders: Vec<PathBuf> = session.ancestors().skip(1).take(4).map(Path::to_path_buf).collect();
+    folders.push(PathBuf::from("."));
+    for folder in folders {
+        let folder = if folder.as_os_str().is_empty() { PathBuf::from(".") } else { folder };
+        let Ok(entries) = std::fs::read_dir(&folder) else { continue };
+        let mut candidates: Vec<PathBuf> = entries
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|e| e == "feel"))
+            .collect();
+        candidates.sort();
+        for candidate in candidates {
+            if feel_log::read_input(&candidate).is_ok_and(|bytes| blake3_hex(&bytes) == hash) {
+                return Some(candidate);
+            }
+        }
+    }
+    None
 }

@@ -24,7 +24,7 @@ mod exploration;
 pub mod policies;
 
 pub use exploration::{Evidence, Exploration, ExplorationOptions, Perception, Reading};
-pub use policies::{POLICY_NAMES, TrainingLikelihoods, policy_by_name};
+pub use policies::{POLICY_NAMES, TrainingLikelihoods, UnknownPolicy, policy_by_name, policy_names};
 
 /// The random stream of one episode (portable, seeded).
 pub type EpisodeRng = rand_chacha::ChaCha8Rng;

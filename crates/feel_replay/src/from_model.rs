@@ -2,11 +2,79 @@
 //! test contact's log-likelihood against every class, and the training
 //! contacts' for the policies that look ahead.
 
-use feel_model::{Dataset, ModelFile};
+use std::path::PathBuf;
+
+use feel_model::{Dataset, ModelError, ModelFile};
 use feel_perception::{LogModel, Matrix, PerceptionError};
 use feel_policy::{ExplorationOptions, TrainingLikelihoods};
+use thiserror::Error;
 
 use crate::{ContactRef, ReplayError, TestContact, TestSet};
+
+/// Why a model and recordings give no likelihoods.
+#[derive(Debug, Error)]
+pub enum LikelihoodError {
+    /// The recordings do not fit the model (channels, locations, samples).
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A recording's object is not one of the model's classes.
+    #[error("{}: object {object} is not a class of the model", path.display())]
+    NotAClass {
+        /// The recording.
+        path: PathBuf,
+        /// Its object.
+        object: String,
+    },
+    /// A contact could not be scored.
+    #[error("{} contact {contact}: {source}", path.display())]
+    Contact {
+        /// The recording.
+        path: PathBuf,
+        /// The contact's index.
+        contact: u32,
+        /// Why.
+        source: PerceptionError,
+    },
+    /// The test set cannot be replayed.
+    #[error(transparent)]
+    Replay(#[from] ReplayError),
+    /// No policy has this name.
+    #[error(transparent)]
+    UnknownPolicy(#[from] feel_policy::UnknownPolicy),
+}
+
+/// The policy called `name` for a model; a look-ahead policy (infogain)
+/// gets the training contacts' likelihoods, read from the model's
+/// recordings (checked unchanged).
+pub fn policy_for_model(
+    name: &str,
+    model: &ModelFile,
+    log_model: &LogModel,
+) -> Result<Box<dyn feel_policy::Policy>, LikelihoodError> {
+    if let Some(policy) = feel_policy::policy_by_name(name, None) {
+        return Ok(policy);
+    }
+    let dataset = model.recordings(&[])?;
+    let training = training_likelihoods(model, log_model, &dataset)?;
+    feel_policy::policy_by_name(name, Some(&training))
+        .ok_or_else(|| feel_policy::UnknownPolicy(name.to_owned()).into())
+}
+
+/// The class index of a session's object.
+fn class_of(model: &ModelFile, session: &feel_model::SessionData) -> Result<usize, LikelihoodError> {
+    model.classes.iter().position(|c| *c == session.object).ok_or_else(|| LikelihoodError::NotAClass {
+        path: session.path.clone(),
+        object: session.object.clone(),
+    })
+}
+
+fn contact_error(
+    session: &feel_model::SessionData,
+    contact: u32,
+) -> impl FnOnce(PerceptionError) -> LikelihoodError {
+    let path = session.path.clone();
+    move |source| LikelihoodError::Contact { path, contact, source }
+}
 
 /// The log-likelihood of every training contact of `dataset` (the model's
 /// training sessions), for the policies that look ahead.
@@ -14,16 +82,16 @@ pub fn training_likelihoods(
     model: &ModelFile,
     log_model: &LogModel,
     dataset: &Dataset,
-) -> Result<TrainingLikelihoods, String> {
-    model.check_fits(dataset).map_err(|e| e.to_string())?;
+) -> Result<TrainingLikelihoods, LikelihoodError> {
+    model.check_fits(dataset)?;
     let n = model.classes.len();
     let mut training = vec![vec![Vec::new(); n]; dataset.locations];
     for session in dataset.sessions.iter().filter(|s| !model.split.is_test(s.session)) {
-        let class = model.classes.iter().position(|c| *c == session.object).ok_or("class vanished")?;
+        let class = class_of(model, session)?;
         for (index, location, matrix) in &session.contacts {
             let log_likelihood = log_model
                 .contact_log_likelihood(*location, matrix)
-                .map_err(|e| format!("{} contact {index}: {e}", session.path.display()))?;
+                .map_err(contact_error(session, *index))?;
             training[*location][class].push(log_likelihood);
         }
     }
@@ -93,24 +161,22 @@ pub fn test_set(
     dataset: &Dataset,
     scoring: Scoring,
     all_sessions: bool,
-) -> Result<TestSet, String> {
-    model.check_fits(dataset).map_err(|e| e.to_string())?;
+) -> Result<TestSet, LikelihoodError> {
+    model.check_fits(dataset)?;
     let (n, locations) = (model.classes.len(), dataset.locations);
     let mut test = vec![vec![Vec::new(); locations]; n];
     let chosen =
         dataset.sessions.iter().enumerate().filter(|(_, s)| all_sessions || model.split.is_test(s.session));
     for (r, session) in chosen {
-        let class = model.classes.iter().position(|c| *c == session.object).ok_or_else(|| {
-            format!("{}: object {} is not a class of the model", session.path.display(), session.object)
-        })?;
+        let class = class_of(model, session)?;
         for (index, location, matrix) in &session.contacts {
             let source = ContactRef { recording: r as u32, contact: *index };
             let contact = score_contact(log_model, *location, matrix, scoring, source)
-                .map_err(|e| format!("{} contact {index}: {e}", session.path.display()))?;
+                .map_err(contact_error(session, *index))?;
             test[class][*location].push(contact);
         }
     }
-    TestSet::new(&model.classes, test).map_err(|e: ReplayError| e.to_string())
+    Ok(TestSet::new(&model.classes, test)?)
 }
 
 /// Precomputes likelihoods. Test contacts come from the model's test
@@ -121,7 +187,7 @@ pub fn likelihoods(
     log_model: &LogModel,
     dataset: &Dataset,
     options: &ExplorationOptions,
-) -> Result<(TestSet, TrainingLikelihoods), String> {
+) -> Result<(TestSet, TrainingLikelihoods), LikelihoodError> {
     let test = test_set(model, log_model, dataset, Scoring::for_options(options), false)?;
     Ok((test, training_likelihoods(model, log_model, dataset)?))
 }

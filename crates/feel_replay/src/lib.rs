@@ -19,5 +19,7 @@ pub use engine::{
     ReplayOptions, ReplayResults, Step, StepView, TestContact, TestSet, Touch, Touched, Visits, episode_rng,
     replay, run_episode, run_episode_in,
 };
-pub use from_model::{Scoring, likelihoods, score_contact, test_set, training_likelihoods};
+pub use from_model::{
+    LikelihoodError, Scoring, likelihoods, policy_for_model, score_contact, test_set, training_likelihoods,
+};
 pub use summary::{Row, mean_sd, summarise};

@@ -6,29 +6,16 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feel_model::{ModelError, expand_inputs};
+use feel_results::live::{self, LiveKeys};
+use feel_results::replay::{ResultsFolder, columns as col};
+use feel_results::run::RUN_JSON;
+use feel_results::study::StudyFolder;
 use feel_tables::{ReadTable, Table};
-use serde_json::Value;
 
-use crate::ReportError;
+use crate::error::ReportError;
 
-/// One off-line results folder.
-#[derive(Debug, Clone)]
-pub struct OfflineRun {
-    /// The folder.
-    pub dir: PathBuf,
-    /// `run.json`, as written.
-    pub run: Value,
-    /// BLAKE3 of the model the results came from.
-    pub model_blake3: String,
-    /// The model's classes, in order.
-    pub classes: Vec<String>,
-    /// `episodes.parquet`.
-    pub episodes: ReadTable,
-    /// `interestingness.parquet`, if present.
-    pub interestingness: Option<ReadTable>,
-    /// `visits.parquet`, if present.
-    pub visits: Option<ReadTable>,
-}
+/// One off-line results folder, as `feel replay` writes it.
+pub type OfflineRun = ResultsFolder;
 
 /// One decision step of a live episode.
 #[derive(Debug, Clone)]
@@ -90,7 +77,7 @@ pub struct Inputs {
     /// Finished live episodes, in the order given (files sorted within a folder).
     pub live: Vec<LiveEpisode>,
     /// Study folders (`feel study`), in the order given.
-    pub studies: Vec<crate::study::StudyRun>,
+    pub studies: Vec<StudyFolder>,
 }
 
 /// The distinct values, in the order they first appear.
@@ -118,19 +105,19 @@ impl Inputs {
         }
         for path in paths {
             if path.is_dir() {
-                if path.join("run.json").is_file() {
+                if ResultsFolder::is_one(path) {
                     inputs.offline.push(OfflineRun::read(path)?);
                     continue;
                 }
-                if path.join("study.json").is_file() {
-                    inputs.studies.push(crate::study::StudyRun::read(path)?);
+                if StudyFolder::is_one(path) {
+                    inputs.studies.push(StudyFolder::read(path)?);
                     continue;
                 }
-                let sessions = sessions_in(path).map_err(|reason| bad(path, reason))?;
+                let sessions = sessions_in(path)?;
                 for session in sessions {
                     inputs.live.extend(read_live(&session)?);
                 }
-            } else if path.file_name().is_some_and(|n| n == "run.json") {
+            } else if path.file_name().is_some_and(|n| n == RUN_JSON) {
                 let dir = path.parent().unwrap_or(Path::new("."));
                 inputs.offline.push(OfflineRun::read(dir)?);
             } else if path.extension().is_some_and(|e| e == "mcap") {
@@ -150,19 +137,11 @@ impl Inputs {
     /// given twice.
     fn refuse_counting_twice(&self) -> Result<(), ReportError> {
         let cells = |run: &OfflineRun| -> Vec<(String, u64)> {
-            let policies = run.run["policies"].as_array().cloned().unwrap_or_default();
-            let thresholds = run.run["thresholds"].as_array().cloned().unwrap_or_default();
-            policies
-                .iter()
-                .filter_map(|p| p.as_str())
-                .flat_map(|p| {
-                    thresholds.iter().filter_map(|t| t.as_f64()).map(move |t| (p.to_owned(), t.to_bits()))
-                })
-                .collect()
+            run.run.cells().into_iter().map(|(p, t)| (p, t.to_bits())).collect()
         };
         for (i, a) in self.offline.iter().enumerate() {
             for b in &self.offline[..i] {
-                if a.model_blake3 != b.model_blake3 || a.run["seed"] != b.run["seed"] {
+                if a.model_blake3() != b.model_blake3() || a.run.seed != b.run.seed {
                     continue;
                 }
                 let theirs = cells(b);
@@ -173,7 +152,7 @@ impl Inputs {
                             "holds the same episodes as {} (same model, seed {}, {policy} at β {}): they would \
                              count twice; replay with another --seed to pool runs",
                             b.dir.display(),
-                            a.run["seed"],
+                            a.run.seed,
                             f64::from_bits(threshold)
                         ),
                     ));
@@ -201,26 +180,19 @@ impl Inputs {
         // Each recording or session once, by path, whichever inputs name it.
         let mut by_path: BTreeMap<String, String> = BTreeMap::new();
         for run in &self.offline {
-            for r in run.run.get("recordings").and_then(Value::as_array).into_iter().flatten() {
-                let rig = r.get("rig").and_then(Value::as_str).unwrap_or("unknown");
-                let path = r.get("path").and_then(Value::as_str).unwrap_or_default();
-                by_path.insert(path.to_owned(), rig.to_owned());
+            for r in &run.run.recordings {
+                by_path.insert(r.path.clone(), r.rig.clone().unwrap_or_else(|| "unknown".to_owned()));
             }
         }
         for e in &self.live {
             by_path.insert(e.path.display().to_string(), e.rig_kind.clone());
         }
         for study in &self.studies {
-            for regime in study.study.get("regimes").and_then(Value::as_array).into_iter().flatten() {
-                let kinds: Vec<&str> = regime
-                    .pointer("/rig/kinds")
-                    .and_then(Value::as_array)
-                    .map(|k| k.iter().filter_map(Value::as_str).collect())
-                    .unwrap_or_default();
-                let kind = if kinds.len() == 1 { kinds[0] } else { "mixed" };
-                for r in regime.get("recordings").and_then(Value::as_array).into_iter().flatten() {
-                    let path = r.get("path").and_then(Value::as_str).unwrap_or_default();
-                    by_path.insert(path.to_owned(), kind.to_owned());
+            for regime in &study.study.regimes {
+                let kinds = &regime.rig.kinds;
+                let kind = if kinds.len() == 1 { kinds[0].as_str() } else { "mixed" };
+                for r in &regime.recordings {
+                    by_path.insert(r.path.clone(), kind.to_owned());
                 }
             }
         }
@@ -234,14 +206,14 @@ impl Inputs {
     /// The distinct models the results came from, in first-seen order.
     pub fn models(&self) -> Vec<String> {
         first_seen(
-            self.offline.iter().map(|r| &r.model_blake3).chain(self.live.iter().map(|e| &e.model_blake3)),
+            self.offline.iter().map(|r| &r.run.model.blake3).chain(self.live.iter().map(|e| &e.model_blake3)),
         )
     }
 
     /// The class names of every input, in first-seen order.
     pub fn classes(&self) -> Vec<String> {
         first_seen(
-            self.offline.iter().flat_map(|r| &r.classes).chain(self.live.iter().flat_map(|e| &e.classes)),
+            self.offline.iter().flat_map(|r| &r.run.classes).chain(self.live.iter().flat_map(|e| &e.classes)),
         )
     }
 
@@ -251,84 +223,30 @@ impl Inputs {
         let e = &self.live;
         let mut table = Table::new();
         table
-            .str("policy", e.iter().map(|x| x.policy.clone()).collect())
+            .str(col::POLICY, e.iter().map(|x| x.policy.clone()).collect())
             .str("model_blake3", e.iter().map(|x| x.model_blake3.clone()).collect())
-            .f64("threshold", e.iter().map(|x| x.threshold).collect())
-            .str("true_class", e.iter().map(|x| x.object.clone()).collect())
-            .str("decided_class", e.iter().map(|x| x.decided_class.clone()).collect())
-            .bool("correct", e.iter().map(|x| x.object == x.decided_class).collect())
-            .u32("contacts", e.iter().map(|x| x.steps.len() as u32).collect())
-            .bool("capped", e.iter().map(|x| x.capped).collect());
+            .f64(col::THRESHOLD, e.iter().map(|x| x.threshold).collect())
+            .str(col::TRUE_CLASS, e.iter().map(|x| x.object.clone()).collect())
+            .str(col::DECIDED_CLASS, e.iter().map(|x| x.decided_class.clone()).collect())
+            .bool(col::CORRECT, e.iter().map(|x| x.object == x.decided_class).collect())
+            .u32(col::CONTACTS, e.iter().map(|x| x.steps.len() as u32).collect())
+            .bool(col::CAPPED, e.iter().map(|x| x.capped).collect());
         Ok(table.into_read(Path::new("live sessions"))?)
     }
 }
 
 /// The `.mcap` files below a folder that is not a results folder, searched
 /// as `feel info` and `feel train` search folders.
-pub fn sessions_in(folder: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn sessions_in(folder: &Path) -> Result<Vec<PathBuf>, ReportError> {
     match expand_inputs(&[folder.to_path_buf()]) {
         Ok(files) => Ok(files),
-        Err(ModelError::Mismatch(_)) => Err(
-            "neither a results folder (no run.json) nor a folder of recordings or live sessions (no .mcap files)"
-                .into(),
-        ),
-        Err(e) => Err(e.to_string()),
-    }
-}
-
-impl OfflineRun {
-    /// Reads a results folder as `feel replay` writes it.
-    pub fn read(dir: &Path) -> Result<OfflineRun, ReportError> {
-        let run_path = dir.join("run.json");
-        let text = std::fs::read_to_string(&run_path).map_err(|e| bad(&run_path, e.to_string()))?;
-        let run: Value = serde_json::from_str(&text).map_err(|e| bad(&run_path, format!("not JSON: {e}")))?;
-        if run.get("command").and_then(Value::as_str) != Some("replay") {
-            return Err(bad(&run_path, "not written by feel replay (no \"command\": \"replay\")"));
-        }
-        let model_blake3 = run
-            .pointer("/model/blake3")
-            .and_then(Value::as_str)
-            .ok_or_else(|| bad(&run_path, "no model.blake3"))?
-            .to_owned();
-        let classes: Vec<String> = run
-            .get("classes")
-            .and_then(Value::as_array)
-            .map(|a| a.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect())
-            .filter(|c: &Vec<String>| !c.is_empty())
-            .ok_or_else(|| bad(&run_path, "no classes"))?;
-        let episodes = ReadTable::open(&dir.join("episodes.parquet"))?;
-        for column in ["policy", "threshold", "true_class", "decided_class", "correct", "contacts", "capped"]
-        {
-            // Typed reads report a missing or mistyped column with the file's name.
-            match column {
-                "threshold" => drop(episodes.f64(column)?),
-                "contacts" => drop(episodes.u32(column)?),
-                "correct" | "capped" => drop(episodes.bool(column)?),
-                _ => drop(episodes.str(column)?),
-            }
-        }
-        for class in episodes.str("true_class")?.iter().chain(&episodes.str("decided_class")?) {
-            if !classes.contains(class) {
-                return Err(bad(
-                    &dir.join("episodes.parquet"),
-                    format!("class '{class}' is not in run.json's classes"),
-                ));
-            }
-        }
-        let interest_path = dir.join("interestingness.parquet");
-        let interestingness =
-            if interest_path.exists() { Some(ReadTable::open(&interest_path)?) } else { None };
-        let visits_path = dir.join("visits.parquet");
-        let visits = if visits_path.is_file() { Some(ReadTable::open(&visits_path)?) } else { None };
-        Ok(OfflineRun {
-            dir: dir.to_path_buf(),
-            run,
-            model_blake3,
-            classes,
-            episodes,
-            interestingness,
-            visits,
-        })
+        Err(ModelError::Mismatch(_)) => Err(bad(
+            folder,
+            format!(
+                "neither a results folder (no {RUN_JSON}) nor a folder of recordings or live sessions (no .mcap files)"
+            ),
+        )),
+        Err(e) => Err(bad(folder, e.to_string())),
     }
 }
 
@@ -338,11 +256,10 @@ fn read_live(path: &Path) -> Result<Vec<LiveEpisode>, ReportError> {
         return Err(bad(path, "no /feel/decision messages: a recording, not a live exploration session"));
     }
     let meta = &recording.meta;
-    let model_blake3 = meta
-        .extra
-        .get("explore.model_blake3")
-        .cloned()
-        .ok_or_else(|| bad(path, "metadata has no explore.model_blake3"))?;
+    let model_blake3 = LiveKeys::of(&meta.extra)
+        .and_then(|l| l.model_blake3)
+        .map(str::to_owned)
+        .ok_or_else(|| bad(path, format!("metadata has no {}", live::MODEL_BLAKE3)))?;
     let mut episodes: BTreeMap<u32, LiveEpisode> = BTreeMap::new();
     for d in &recording.decisions {
         if d.posterior.len() != d.classes.len() {

@@ -127,6 +127,17 @@ fn nice_max(value: f64) -> f64 {
     10.0 * magnitude
 }
 
+/// Labels that would overlap are moved apart vertically (15 px a line).
+fn spread_labels(labels: &mut [(i32, i32, RGBColor, String)]) {
+    labels.sort_by_key(|l| (l.1, l.0));
+    for i in 1..labels.len() {
+        let (above_x, above_y) = (labels[i - 1].0, labels[i - 1].1);
+        if (labels[i].0 - above_x).abs() < 70 && labels[i].1 - above_y < 15 {
+            labels[i].1 = above_y + 15;
+        }
+    }
+}
+
 /// Error against threshold, contacts against threshold, speed–accuracy.
 pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
     svg(860, 540, |root| {
@@ -215,14 +226,7 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
                 }
             }
         }
-        // Labels that would overlap are moved apart vertically (15 px a line).
-        labels.sort_by_key(|l| (l.1, l.0));
-        for i in 1..labels.len() {
-            let (above_x, above_y) = (labels[i - 1].0, labels[i - 1].1);
-            if (labels[i].0 - above_x).abs() < 70 && labels[i].1 - above_y < 15 {
-                labels[i].1 = above_y + 15;
-            }
-        }
+        spread_labels(&mut labels);
         for (px, py, c, text) in &labels {
             let style = (FONT, 13).into_font().color(c).pos(Pos::new(HPos::Left, VPos::Bottom));
             root.draw(&Text::new(text.clone(), (*px, *py), style))?;

@@ -5,6 +5,21 @@
 use std::sync::{Arc, OnceLock};
 
 use resvg::{tiny_skia, usvg};
+use thiserror::Error;
+
+/// Why a figure could not be rasterised.
+#[derive(Debug, Error)]
+pub enum RenderError {
+    /// The SVG does not parse.
+    #[error("the SVG does not parse: {0}")]
+    Svg(#[from] usvg::Error),
+    /// The image would be too large or empty.
+    #[error("cannot make a {0} x {1} image")]
+    Size(u32, u32),
+    /// The PNG encoder failed.
+    #[error("PNG: {0}")]
+    Png(#[from] png::EncodingError),
+}
 
 static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
@@ -25,11 +40,11 @@ fn options() -> &'static usvg::Options<'static> {
 }
 
 /// Rasterises `svg` at `scale` × its size and encodes it as PNG.
-pub fn render(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
-    let tree = usvg::Tree::from_str(svg, options()).map_err(|e| e.to_string())?;
+pub fn render(svg: &str, scale: f32) -> Result<Vec<u8>, RenderError> {
+    let tree = usvg::Tree::from_str(svg, options())?;
     let size = tree.size().to_int_size();
     let (w, h) = ((size.width() as f32 * scale).ceil() as u32, (size.height() as f32 * scale).ceil() as u32);
-    let mut pixmap = tiny_skia::Pixmap::new(w, h).ok_or_else(|| format!("cannot make a {w} x {h} image"))?;
+    let mut pixmap = tiny_skia::Pixmap::new(w, h).ok_or(RenderError::Size(w, h))?;
     pixmap.fill(tiny_skia::Color::WHITE);
     resvg::render(&tree, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
     // Opaque (white background): RGB, not RGBA — a quarter fewer bytes to
@@ -42,8 +57,8 @@ pub fn render(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
         encoder.set_depth(png::BitDepth::Eight);
         encoder.set_compression(png::Compression::Best);
         encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
-        let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-        writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(&rgb)?;
     }
     Ok(out)
 }

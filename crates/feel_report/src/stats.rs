@@ -6,9 +6,10 @@
 use std::collections::BTreeMap;
 
 use feel_policy::POLICY_NAMES;
+use feel_results::replay::columns as col;
 use feel_tables::{Agg, ReadTable};
 
-use crate::ReportError;
+use crate::error::ReportError;
 use crate::inputs::Inputs;
 
 /// Off-line replay or live sessions.
@@ -169,17 +170,17 @@ fn add_groups(
     mixed: bool,
     classes: &[String],
 ) -> Result<(), ReportError> {
-    let policy = grouped.str("policy")?;
+    let policy = grouped.str(col::POLICY)?;
     let models = match model {
         Some(m) => vec![m.to_owned(); policy.len()],
         None => grouped.str("model_blake3")?,
     };
-    let threshold = grouped.f64("threshold")?;
-    let truth = grouped.str("true_class")?;
-    let decided = grouped.str("decided_class")?;
+    let threshold = grouped.f64(col::THRESHOLD)?;
+    let truth = grouped.str(col::TRUE_CLASS)?;
+    let decided = grouped.str(col::DECIDED_CLASS)?;
     let episodes = grouped.u64("episodes")?;
-    let contacts = grouped.u64("contacts")?;
-    let capped = grouped.u64("capped")?;
+    let contacts = grouped.u64(col::CONTACTS)?;
+    let capped = grouped.u64(col::CAPPED)?;
     let index = |name: &str| {
         classes.iter().position(|c| c == name).ok_or_else(|| ReportError::Input {
             path: grouped.path().to_path_buf(),
@@ -200,8 +201,8 @@ fn add_groups(
 
 const AGGS: [Agg<'static>; 3] = [
     Agg::Count("episodes"),
-    Agg::Sum { column: "contacts", out: "contacts" },
-    Agg::Sum { column: "capped", out: "capped" },
+    Agg::Sum { column: col::CONTACTS, out: col::CONTACTS },
+    Agg::Sum { column: col::CAPPED, out: col::CAPPED },
 ];
 
 /// Every series of the inputs, ordered by mode, policy, model.
@@ -209,13 +210,16 @@ pub fn series(inputs: &Inputs, classes: &[String]) -> Result<Vec<Series>, Report
     let mixed = inputs.models().len() > 1;
     let mut cells = Cells::new();
     for run in &inputs.offline {
-        let grouped = run.episodes.group(&["policy", "threshold", "true_class", "decided_class"], &AGGS)?;
-        add_groups(&mut cells, &grouped, Mode::Offline, Some(&run.model_blake3), mixed, classes)?;
+        let grouped =
+            run.episodes.group(&[col::POLICY, col::THRESHOLD, col::TRUE_CLASS, col::DECIDED_CLASS], &AGGS)?;
+        add_groups(&mut cells, &grouped, Mode::Offline, Some(run.model_blake3()), mixed, classes)?;
     }
     if !inputs.live.is_empty() {
         let table = inputs.live_episode_table()?;
-        let grouped =
-            table.group(&["model_blake3", "policy", "threshold", "true_class", "decided_class"], &AGGS)?;
+        let grouped = table.group(
+            &["model_blake3", col::POLICY, col::THRESHOLD, col::TRUE_CLASS, col::DECIDED_CLASS],
+            &AGGS,
+        )?;
         add_groups(&mut cells, &grouped, Mode::Live, None, mixed, classes)?;
     }
     let k = classes.len();

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use feel_report::inputs::Inputs;
 use feel_report::{ReportError, ReportOptions, report};
+use feel_results::run::{ExplorationJson, FileRef, ModelOptionsJson, RecordingRef, RunJson, StepsRepeats};
 use feel_tables::Table;
 
 const CLASSES: [&str; 6] = ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"];
@@ -84,22 +85,34 @@ fn results(dir: &Path, model: &str) {
         .f64("mean_interestingness", mean)
         .u64("steps", steps);
     interest.write_parquet(&dir.join("interestingness.parquet")).unwrap();
-    let run = serde_json::json!({
-        "feel_version": "0.1.0",
-        "command": "replay",
-        "model": { "path": "model.feel", "blake3": model },
-        "model_options": "located",
-        "split": "train sessions 1-5, test sessions 6-10",
-        "policies": policies,
-        "thresholds": thresholds,
-        "repeats": 60,
-        "seed": 1,
-        "cap": 100,
-        "steps_repeats": "0",
-        "classes": CLASSES,
-        "recordings": [{ "path": "recordings/box1/session-06.mcap", "blake3": "ab", "object": "box1", "session": 6, "test": true }],
-    });
-    std::fs::write(dir.join("run.json"), serde_json::to_string_pretty(&run).unwrap()).unwrap();
+    let run = RunJson {
+        cap: 100,
+        channels: None,
+        classes: CLASSES.iter().map(|c| (*c).to_owned()).collect(),
+        command: "replay".into(),
+        draws: "with-replacement".into(),
+        exploration: ExplorationJson::of(&feel_policy::ExplorationOptions::default()),
+        feel_commit: String::new(),
+        feel_version: "0.1.0".into(),
+        model: FileRef { blake3: model.to_owned(), path: "model.feel".into() },
+        model_options: ModelOptionsJson::of(&feel_perception::ModelOptions::default(), &[]),
+        policies: policies.iter().map(|p| (*p).to_owned()).collect(),
+        protocol: None,
+        recordings: vec![RecordingRef {
+            blake3: "ab".into(),
+            object: "box1".into(),
+            path: "recordings/box1/session-06.mcap".into(),
+            rig: None,
+            session: 6,
+            test: true,
+        }],
+        repeats: 60,
+        seed: 1,
+        split: "train sessions 1-5, test sessions 6-10".into(),
+        steps_repeats: StepsRepeats::First(0),
+        thresholds: thresholds.to_vec(),
+    };
+    run.write(dir).unwrap();
 }
 
 fn options() -> ReportOptions {
@@ -242,7 +255,10 @@ fn bad_inputs_are_clear_errors() {
     let inputs = Inputs::load(&[one, two]).unwrap();
     let err = report(&inputs, &options(), &base.join("out")).unwrap_err();
     assert!(matches!(err, ReportError::MixedModels { count: 2, .. }), "{err}");
-    assert!(err.to_string().contains("--allow-mixed") && err.to_string().contains("aaaaaaaaaaaa"), "{err}");
+    assert!(
+        err.to_string().contains("allow mixed models") && err.to_string().contains("aaaaaaaaaaaa"),
+        "{err}"
+    );
     assert!(!base.join("out").exists(), "nothing is written for refused inputs");
     let mixed = ReportOptions { allow_mixed: true, ..options() };
     let written = report(&inputs, &mixed, &base.join("out")).unwrap();

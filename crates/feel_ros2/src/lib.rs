@@ -15,6 +15,7 @@
 pub mod bus;
 pub mod config;
 mod error;
+pub mod middleware;
 pub mod msgs;
 pub mod node;
 #[cfg(feature = "rcl")]

@@ -21,8 +21,9 @@ use feel_rig::{
 };
 
 use crate::Ros2Error;
-use crate::bus::{Bus, Inlet, Middleware, Outlet};
+use crate::bus::{Bus, Inlet, Outlet};
 use crate::config::RigConfig;
+use crate::middleware::Middleware;
 use crate::msgs::encode_command;
 use crate::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE};
 

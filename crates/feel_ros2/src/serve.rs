@@ -16,8 +16,9 @@ use feel_rig::{FINGERS, Hand, Rig, RigError, RigSample};
 use feel_sim::{DriveCommand, GripperCommand, GripperRig, SimRig};
 
 use crate::Ros2Error;
-use crate::bus::{Bus, Middleware, Outlet};
+use crate::bus::{Bus, Outlet};
 use crate::config::RigConfig;
+use crate::middleware::Middleware;
 use crate::msgs::decode_command;
 use crate::node::{FLOAT64_MULTI_ARRAY, JOINT_STATE, RosType, STRING, TF_MESSAGE};
 

@@ -64,9 +64,9 @@ impl Default for GripperOptions {
 
 impl GripperOptions {
     /// Sets one parameter by its recorded name (`gripper_force_threshold_n`, …).
-    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), crate::ParamError> {
         if !value.is_finite() || value < 0.0 {
-            return Err(format!("gripper parameter {name}: {value} is not a finite non-negative number"));
+            return Err(crate::ParamError::OutOfRange { rig: "gripper", name: name.into(), value });
         }
         let field = match name {
             "gripper_palm_height_m" => &mut self.palm_height_m,
@@ -78,11 +78,8 @@ impl GripperOptions {
             "gripper_force_sd_n" => &mut self.force_sd_n,
             "gripper_jaw_m_per_count" => &mut self.jaw_m_per_count,
             _ => {
-                let names: Vec<&str> = self.fields().iter().map(|(k, _)| *k).collect();
-                return Err(format!(
-                    "unknown gripper parameter '{name}': expected one of {}",
-                    names.join(", ")
-                ));
+                let known: Vec<&'static str> = self.fields().iter().map(|(k, _)| *k).collect();
+                return Err(crate::ParamError::Unknown { rig: "gripper", name: name.into(), known });
             }
         };
         *field = value;

@@ -19,6 +19,7 @@
 //! assert_eq!(contact.hold_samples().len(), 50);
 //! ```
 
+mod error;
 mod gripper;
 mod hand;
 mod noise;
@@ -34,6 +35,7 @@ use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query;
 use parry3d_f64::shape::Capsule;
 
+pub use error::ParamError;
 pub use gripper::{GripperCommand, GripperOptions, GripperRig, SHARED_SIM_OPTIONS, jaw_pads};
 pub use hand::{FingerLinks, HandPose, LINK_RADIUS_M, coupled_outer_rad, finger_links};
 pub use objects::{ObjectModel, object_model, top_outline_mm};
@@ -197,15 +199,18 @@ impl SimOptions {
     /// The options a session's metadata recorded (`feel.session` rig
     /// parameters); keys that are not parameters (object dimensions, noise
     /// seed) are skipped, missing ones keep their defaults.
-    pub fn from_params(params: &BTreeMap<String, String>) -> Result<SimOptions, String> {
+    pub fn from_params(params: &BTreeMap<String, String>) -> Result<SimOptions, ParamError> {
         let mut options = SimOptions::default();
         let names = SimOptions::parameter_names();
         for (name, text) in params {
             if !names.contains(&name.as_str()) {
                 continue;
             }
-            let value: f64 =
-                text.parse().map_err(|_| format!("sim parameter {name}: '{text}' is not a number"))?;
+            let value: f64 = text.parse().map_err(|_| ParamError::NotANumber {
+                rig: "sim",
+                name: name.clone(),
+                text: text.clone(),
+            })?;
             options.set(name, value)?;
         }
         Ok(options)
@@ -220,9 +225,9 @@ impl SimOptions {
     }
 
     /// Sets one parameter by name (as written in the recordings' metadata).
-    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         if !value.is_finite() || value < 0.0 {
-            return Err(format!("sim parameter {name}: {value} is not a finite non-negative number"));
+            return Err(ParamError::OutOfRange { rig: "sim", name: name.into(), value });
         }
         if name == "rate_hz" {
             self.rate_hz = value as u32;
@@ -233,10 +238,11 @@ impl SimOptions {
                 *field = value;
                 Ok(())
             }
-            None => Err(format!(
-                "unknown sim parameter '{name}': expected one of {}",
-                SimOptions::parameter_names().join(", ")
-            )),
+            None => Err(ParamError::Unknown {
+                rig: "sim",
+                name: name.into(),
+                known: SimOptions::parameter_names(),
+            }),
         }
     }
 }
@@ -734,7 +740,7 @@ mod tests {
         assert_eq!(back, options);
         let mut bad = feel_rig::Rig::description(&rig).params;
         bad.insert("hold_creep_sd_rad".into(), "lots".into());
-        assert!(SimOptions::from_params(&bad).unwrap_err().contains("'lots'"));
+        assert!(SimOptions::from_params(&bad).unwrap_err().to_string().contains("'lots'"));
     }
 
     #[test]

@@ -48,6 +48,9 @@ pub enum TableError {
     },
 }
 
+/// The code of a null row of a [`StrColumn`].
+const NULL_CODE: u32 = u32::MAX;
+
 /// A string column built row by row, each distinct value stored once: rows
 /// repeat a few values (a file's path, a joint's name) in runs, and a row
 /// costs a comparison with the previous one, not a string of its own.
@@ -69,6 +72,19 @@ impl StrColumn {
     pub fn push_repeat(&mut self, value: &str, rows: usize) {
         let code = self.code(value);
         self.codes.extend(std::iter::repeat_n(code, rows));
+    }
+
+    /// Appends a row that may be null.
+    pub fn push_opt(&mut self, value: Option<&str>) {
+        self.push_repeat_opt(value, 1);
+    }
+
+    /// Appends `rows` rows of one value that may be null.
+    pub fn push_repeat_opt(&mut self, value: Option<&str>, rows: usize) {
+        match value {
+            Some(value) => self.push_repeat(value, rows),
+            None => self.codes.extend(std::iter::repeat_n(NULL_CODE, rows)),
+        }
     }
 
     /// The code of `value`, stored on first sight, for [`StrColumn::push_code`].
@@ -167,10 +183,21 @@ impl Table {
         self.push(Column::new(name.into(), values))
     }
 
-    /// Adds a string column built with [`StrColumn`].
+    /// Adds a `u32` column with missing values.
+    pub fn opt_u32(&mut self, name: &str, values: Vec<Option<u32>>) -> &mut Table {
+        self.push(Column::new(name.into(), values))
+    }
+
+    /// Adds a string column built with [`StrColumn`] (nulls where its rows
+    /// were pushed as `None`).
     pub fn strs(&mut self, name: &str, column: StrColumn) -> &mut Table {
         let values: Vec<&str> = column.values.iter().map(String::as_str).collect();
-        self.str_of(name, &values, column.codes.iter().map(|&c| c as usize))
+        if !column.codes.contains(&NULL_CODE) {
+            return self.str_of(name, &values, column.codes.iter().map(|&c| c as usize));
+        }
+        let rows = column.codes.iter().map(|&c| values.get(c as usize).copied());
+        let column = StringChunked::from_iter_options(name.into(), rows);
+        self.push(column.into_column())
     }
 
     /// Adds a string column of one value in every row.

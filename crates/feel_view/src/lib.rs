@@ -23,10 +23,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use feel_log::{Recording, TABLE_JOINTS};
+use feel_log::{JointSeries, Recording, TABLE_JOINTS};
 use feel_report::inputs::{OfflineRun, sessions_in};
+use feel_results::live::LiveKeys;
+use feel_results::replay::columns as col;
 use feel_sim::{HandPose, SimOptions, SimRig, finger_links, object_model, top_outline_mm};
-use feel_tables::ReadTable;
 use parry3d_f64::math::{Pose, Vector};
 use rerun::RecordingStream;
 use thiserror::Error;
@@ -50,15 +51,18 @@ pub enum ViewError {
     /// A results table could not be read.
     #[error(transparent)]
     Table(#[from] feel_tables::TableError),
-    /// A results folder is missing or malformed.
+    /// An input is missing or malformed.
     #[error(transparent)]
     Results(#[from] feel_report::ReportError),
+    /// A results folder is missing or malformed.
+    #[error(transparent)]
+    Folder(#[from] feel_results::ResultsError),
     /// Rerun refused the data or the sink.
     #[error("rerun: {0}")]
     Rerun(String),
     /// No viewer to spawn.
     #[error(
-        "no Rerun viewer found on PATH ({0}). Install the one matching feel's Rerun 0.36 with `pip install rerun-sdk==0.36.*` (or `cargo binstall rerun-cli@0.36.3`), or write a file with --out FILE.rrd and open it later with `rerun FILE.rrd`"
+        "no Rerun viewer found on PATH ({0}). Install the one matching feel's Rerun 0.36 with `pip install rerun-sdk==0.36.*` (or `cargo binstall rerun-cli@0.36.3`), or write an .rrd file and open it later with `rerun FILE.rrd`"
     )]
     NoViewer(String),
 }
@@ -131,9 +135,8 @@ pub struct Logged {
 fn session_name(recording: &Recording, taken: &std::collections::BTreeSet<String>) -> String {
     let meta = &recording.meta;
     let mut name = format!("{}-{:02}", meta.object, meta.session);
-    if let Some(policy) = meta.extra.get("explore.policy") {
-        let beta = meta.extra.get("explore.threshold").map_or("?", String::as_str);
-        name = format!("{name}-{policy}-b{beta}");
+    if let Some(live) = LiveKeys::of(&meta.extra) {
+        name = format!("{name}-{}-b{}", live.policy, live.threshold.unwrap_or("?"));
     }
     if taken.contains(&name) {
         let stem = recording.path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
@@ -238,7 +241,6 @@ pub fn log_recording(
     recording: &Recording,
     logged: &mut Logged,
 ) -> Result<(), ViewError> {
-    let meta = &recording.meta;
     let name = session_name(recording, &logged.names);
     logged.names.insert(name.clone());
     let base = format!("sessions/{name}");
@@ -249,125 +251,187 @@ pub fn log_recording(
     {
         rec.log_static(format!("{base}/world/object"), &mesh)?;
     }
-    rec.log_static(
-        format!("{base}/info"),
-        &rerun::TextDocument::new(format!(
-            "{}\n\nobject {} · session {} · rig {} · seed {} · feel {}\n{} contacts{}",
-            recording.path.display(),
-            meta.object,
-            meta.session,
-            meta.rig_kind,
-            meta.seed,
-            meta.feel_version,
-            recording.contacts.len(),
-            if recording.decisions.is_empty() {
-                String::new()
-            } else {
-                format!(", {} decisions", recording.decisions.len())
-            }
-        )),
-    )?;
-
-    let hand = &recording.hand;
-    let table = &recording.table;
-    // The BH8's channels name finger 1–3's inner links, the spread and the
-    // wrist yaw (feel's joint names, or an imported file's own): its 3-D hand
-    // is drawn from them. Another hand's joints are plotted, not drawn.
-    let channels = &recording.meta.channels;
-    let source = |name: &str| channels.columns.iter().find(|c| c.name == name);
-    let bh8_joint = |name: &str| {
-        if channels.are_bh8() { source(name).and_then(|c| hand.joint(&c.joint)) } else { None }
-    };
-    let (spread, inner) = (bh8_joint("spread"), [bh8_joint("f1"), bh8_joint("f2"), bh8_joint("f3")]);
-    // A simulated gripper's session: its jaws are drawn from their joints.
-    let jaws = (meta.rig_params.get("hand").map(String::as_str) == Some(feel_rig::Hand::Gripper.name()))
-        .then(|| feel_rig::gripper::JOINTS.map(|j| hand.joint(j)))
-        .and_then(|[left, right]| Some((left?, right?)));
-    let drawn = if jaws.is_some() { 2 } else { inner.len() };
-    // The yaw may sit on the hand's own topic.
-    let wrist = source(feel_log::WRIST_NAME);
-    let table = if recording.table_topic.is_empty() || wrist.is_some_and(|w| w.topic == recording.hand_topic)
-    {
-        hand
-    } else {
-        table
-    };
-    let yaw_joint = wrist.and_then(|w| table.joint(&w.joint));
-    let [x_name, y_name, z_name, _] = TABLE_JOINTS;
-    let (tx, ty, tz) = (table.joint(x_name), table.joint(y_name), table.joint(z_name));
-    for name in &hand.names {
+    rec.log_static(format!("{base}/info"), &rerun::TextDocument::new(info_text(recording)))?;
+    let drawn = Drawn::of(recording);
+    for name in &recording.hand.names {
         rec.log_static(
             format!("{base}/joints/{name}"),
             &rerun::SeriesLines::new().with_names([name.as_str()]),
         )?;
     }
-    // Every sample's values gathered per entity and sent as columns: one
-    // chunk per series instead of one row per call (smaller, faster).
-    let names = hand.names.len();
-    let mut joints: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); names];
-    let mut strains: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); names];
-    let mut yaws: (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
-    let mut pose_times: Vec<f64> = Vec::new();
-    let mut strips: Vec<Vec<[f32; 3]>> = Vec::new();
-    let mut palms: Vec<[f32; 3]> = Vec::new();
-    for i in 0..hand.len() {
-        let stamp = hand.stamps_nanos[i];
-        let time = stamp as f64 * 1e-9;
-        for (j, (joint, strain)) in joints.iter_mut().zip(strains.iter_mut()).enumerate() {
-            let position = hand.position(i, j);
-            if position.is_finite() {
-                joint.0.push(time);
-                joint.1.push(position);
-            }
-            let effort = hand.effort(i, j);
-            if effort.is_finite() && effort != 0.0 {
-                strain.0.push(time);
-                strain.1.push(effort);
-            }
+    let motion = drawn.motion(logged);
+    send_motion(rec, &base, &drawn, motion)?;
+    log_holds(rec, &base, &drawn, recording, logged)?;
+    log_decisions(rec, &base, recording, placed.as_ref().map(|(_, p)| p), logged)?;
+    rec.reset_time();
+    logged.sessions += 1;
+    Ok(())
+}
+
+/// The session's info panel.
+fn info_text(recording: &Recording) -> String {
+    let meta = &recording.meta;
+    format!(
+        "{}\n\nobject {} · session {} · rig {} · seed {} · feel {}\n{} contacts{}",
+        recording.path.display(),
+        meta.object,
+        meta.session,
+        meta.rig_kind,
+        meta.seed,
+        meta.feel_version,
+        recording.contacts.len(),
+        if recording.decisions.is_empty() {
+            String::new()
+        } else {
+            format!(", {} decisions", recording.decisions.len())
         }
-        // Imported tables keep their own stamps: the nearest sample.
-        let Some(t) = table.at(stamp).or_else(|| feel_log::channels::nearest(&table.stamps_nanos, stamp))
-        else {
-            continue;
+    )
+}
+
+/// The joints a recording's hand is drawn from. The BH8's channels name
+/// finger 1–3's inner links, the spread and the wrist yaw (feel's joint
+/// names, or an imported file's own): its 3-D hand is drawn from them.
+/// Another hand's joints are plotted, not drawn.
+struct Drawn<'a> {
+    hand: &'a JointSeries,
+    /// The series the wrist yaw and the palm's position are read from.
+    table: &'a JointSeries,
+    spread: Option<usize>,
+    inner: [Option<usize>; 3],
+    /// A simulated gripper's jaws, drawn instead of fingers.
+    jaws: Option<(usize, usize)>,
+    yaw: Option<usize>,
+    xyz: [Option<usize>; 3],
+}
+
+/// Every sample's values gathered per entity, to be sent as columns: one
+/// chunk per series instead of one row per call (smaller, faster).
+struct Motion {
+    joints: Vec<(Vec<f64>, Vec<f64>)>,
+    strains: Vec<(Vec<f64>, Vec<f64>)>,
+    yaws: (Vec<f64>, Vec<f64>),
+    pose_times: Vec<f64>,
+    strips: Vec<Vec<[f32; 3]>>,
+    palms: Vec<[f32; 3]>,
+}
+
+impl<'a> Drawn<'a> {
+    fn of(recording: &'a Recording) -> Drawn<'a> {
+        let (meta, hand) = (&recording.meta, &recording.hand);
+        let channels = &meta.channels;
+        let source = |name: &str| channels.columns.iter().find(|c| c.name == name);
+        let bh8_joint = |name: &str| {
+            if channels.are_bh8() { source(name).and_then(|c| hand.joint(&c.joint)) } else { None }
         };
-        let get = |j: Option<usize>| j.map_or(f64::NAN, |j| table.position(t, j));
-        let yaw = get(yaw_joint);
-        if yaw.is_finite() {
-            yaws.0.push(time);
-            yaws.1.push(yaw.to_degrees());
+        // A simulated gripper's session: its jaws are drawn from their joints.
+        let jaws = (meta.rig_params.get("hand").map(String::as_str) == Some(feel_rig::Hand::Gripper.name()))
+            .then(|| feel_rig::gripper::JOINTS.map(|j| hand.joint(j)))
+            .and_then(|[left, right]| Some((left?, right?)));
+        // The yaw may sit on the hand's own topic.
+        let wrist = source(feel_log::WRIST_NAME);
+        let table =
+            if recording.table_topic.is_empty() || wrist.is_some_and(|w| w.topic == recording.hand_topic) {
+                hand
+            } else {
+                &recording.table
+            };
+        let [x_name, y_name, z_name, _] = TABLE_JOINTS;
+        Drawn {
+            hand,
+            table,
+            spread: bh8_joint("spread"),
+            inner: [bh8_joint("f1"), bh8_joint("f2"), bh8_joint("f3")],
+            jaws,
+            yaw: wrist.and_then(|w| table.joint(&w.joint)),
+            xyz: [table.joint(x_name), table.joint(y_name), table.joint(z_name)],
         }
-        let palm = Vector::new(get(tx), get(ty), get(tz));
-        if let Some((left, right)) = jaws {
-            let (left, right) = (hand.position(i, left), hand.position(i, right));
-            if !(palm.is_finite() && yaw.is_finite() && left.is_finite() && right.is_finite()) {
+    }
+
+    /// Strips drawn per sample: two jaws or three fingers.
+    fn per_sample(&self) -> usize {
+        if self.jaws.is_some() { 2 } else { self.inner.len() }
+    }
+
+    /// The palm's position and the wrist yaw at table sample `t`.
+    fn palm_yaw(&self, t: usize) -> (Vector, f64) {
+        let get = |j: Option<usize>| j.map_or(f64::NAN, |j| self.table.position(t, j));
+        (Vector::new(get(self.xyz[0]), get(self.xyz[1]), get(self.xyz[2])), get(self.yaw))
+    }
+
+    /// The joint series and the hand's pose at every sample.
+    fn motion(&self, logged: &mut Logged) -> Motion {
+        let (hand, table) = (self.hand, self.table);
+        let names = hand.names.len();
+        let mut m = Motion {
+            joints: vec![(Vec::new(), Vec::new()); names],
+            strains: vec![(Vec::new(), Vec::new()); names],
+            yaws: (Vec::new(), Vec::new()),
+            pose_times: Vec::new(),
+            strips: Vec::new(),
+            palms: Vec::new(),
+        };
+        for i in 0..hand.len() {
+            let stamp = hand.stamps_nanos[i];
+            let time = stamp as f64 * 1e-9;
+            for (j, (joint, strain)) in m.joints.iter_mut().zip(m.strains.iter_mut()).enumerate() {
+                let position = hand.position(i, j);
+                if position.is_finite() {
+                    joint.0.push(time);
+                    joint.1.push(position);
+                }
+                let effort = hand.effort(i, j);
+                if effort.is_finite() && effort != 0.0 {
+                    strain.0.push(time);
+                    strain.1.push(effort);
+                }
+            }
+            // Imported tables keep their own stamps: the nearest sample.
+            let Some(t) = table.at(stamp).or_else(|| feel_log::channels::nearest(&table.stamps_nanos, stamp))
+            else {
+                continue;
+            };
+            let (palm, yaw) = self.palm_yaw(t);
+            if yaw.is_finite() {
+                m.yaws.0.push(time);
+                m.yaws.1.push(yaw.to_degrees());
+            }
+            if let Some((left, right)) = self.jaws {
+                let (left, right) = (hand.position(i, left), hand.position(i, right));
+                if !(palm.is_finite() && yaw.is_finite() && left.is_finite() && right.is_finite()) {
+                    continue;
+                }
+                m.pose_times.push(time);
+                // Each jaw pad as a thick line down its middle.
+                for (pad, half) in feel_sim::jaw_pads(palm, yaw, left, right) {
+                    let down = Vector::new(0.0, 0.0, half.z);
+                    m.strips.push(vec![p3(pad.translation + down), p3(pad.translation - down)]);
+                }
+                m.palms.push(p3(palm));
+                logged.samples += 1;
                 continue;
             }
-            pose_times.push(time);
-            // Each jaw pad as a thick line down its middle.
-            for (pad, half) in feel_sim::jaw_pads(palm, yaw, left, right) {
-                let down = Vector::new(0.0, 0.0, half.z);
-                strips.push(vec![p3(pad.translation + down), p3(pad.translation - down)]);
+            let spread_rad = self.spread.map_or(f64::NAN, |j| hand.position(i, j));
+            if !(palm.is_finite() && yaw.is_finite() && spread_rad.is_finite()) {
+                continue;
             }
-            palms.push(p3(palm));
+            let pose = HandPose { palm, yaw_rad: yaw };
+            m.pose_times.push(time);
+            for (f, j) in self.inner.iter().enumerate() {
+                // A missing finger joint keeps its strip, degenerate at the palm.
+                let links = j.map(|j| finger_links(pose, spread_rad, f, hand.position(i, j)));
+                m.strips.push(
+                    links.map_or_else(|| vec![p3(palm); 3], |l| vec![p3(l.knuckle), p3(l.joint), p3(l.tip)]),
+                );
+            }
+            m.palms.push(p3(palm));
             logged.samples += 1;
-            continue;
         }
-        let spread_rad = spread.map_or(f64::NAN, |j| hand.position(i, j));
-        if !(palm.is_finite() && yaw.is_finite() && spread_rad.is_finite()) {
-            continue;
-        }
-        let pose = HandPose { palm, yaw_rad: yaw };
-        pose_times.push(time);
-        for (f, j) in inner.iter().enumerate() {
-            // A missing finger joint keeps its strip, degenerate at the palm.
-            let links = j.map(|j| finger_links(pose, spread_rad, f, hand.position(i, j)));
-            strips.push(
-                links.map_or_else(|| vec![p3(palm); 3], |l| vec![p3(l.knuckle), p3(l.joint), p3(l.tip)]),
-            );
-        }
-        palms.push(p3(palm));
-        logged.samples += 1;
+        m
     }
+}
+
+/// Sends the joint series and the hand's poses as columns.
+fn send_motion(rec: &RecordingStream, base: &str, drawn: &Drawn<'_>, m: Motion) -> Result<(), ViewError> {
     let column = |path: String, (times, values): (Vec<f64>, Vec<f64>)| -> Result<(), ViewError> {
         if times.is_empty() {
             return Ok(());
@@ -379,58 +443,65 @@ pub fn log_recording(
         rec.send_columns(path, [rerun::TimeColumn::new_duration_secs("session_time", times)], scalars)?;
         Ok(())
     };
-    for ((name, joint), strain) in hand.names.iter().zip(joints).zip(strains) {
+    for ((name, joint), strain) in drawn.hand.names.iter().zip(m.joints).zip(m.strains) {
         column(format!("{base}/joints/{name}"), joint)?;
         column(format!("{base}/strain/{name}"), strain)?;
     }
-    column(format!("{base}/wrist/yaw_deg"), yaws)?;
-    if !pose_times.is_empty() {
-        let fingers = format!("{base}/world/hand/fingers");
-        rec.log_static(
-            fingers.clone(),
-            &rerun::LineStrips3D::update_fields()
-                .with_radii([if jaws.is_some() {
-                    feel_rig::gripper::JAW_THICKNESS_M as f32 / 2.0
-                } else {
-                    feel_sim::LINK_RADIUS_M as f32
-                }])
-                .with_colors((0..drawn).map(colour)),
-        )?;
-        let per_sample = drawn;
-        let lines = rerun::LineStrips3D::update_fields()
-            .with_strips(strips)
-            .columns(std::iter::repeat_n(per_sample, pose_times.len()))
-            .map_err(|e| ViewError::Rerun(e.to_string()))?;
-        rec.send_columns(
-            fingers,
-            [rerun::TimeColumn::new_duration_secs("session_time", pose_times.clone())],
-            lines,
-        )?;
-        // The palm: a disc drawn once, moved by a translation per sample.
-        let palm_path = format!("{base}/world/hand/palm");
-        let disc: Vec<[f32; 3]> = (0..=24)
-            .map(|k| {
-                let a = f64::from(k) * std::f64::consts::PI / 12.0;
-                [(0.045 * a.cos()) as f32, (0.045 * a.sin()) as f32, 0.0]
-            })
-            .collect();
-        rec.log_static(
-            format!("{palm_path}/disc"),
-            &rerun::LineStrips3D::new([disc])
-                .with_radii([0.004])
-                .with_colors([rerun::Color::from_rgb(80, 80, 80)]),
-        )?;
-        let moves = rerun::Transform3D::update_fields()
-            .with_many_translation(palms)
-            .columns_of_unit_batches()
-            .map_err(|e| ViewError::Rerun(e.to_string()))?;
-        rec.send_columns(
-            palm_path,
-            [rerun::TimeColumn::new_duration_secs("session_time", pose_times)],
-            moves,
-        )?;
+    column(format!("{base}/wrist/yaw_deg"), m.yaws)?;
+    if m.pose_times.is_empty() {
+        return Ok(());
     }
+    let fingers = format!("{base}/world/hand/fingers");
+    rec.log_static(
+        fingers.clone(),
+        &rerun::LineStrips3D::update_fields()
+            .with_radii([if drawn.jaws.is_some() {
+                feel_rig::gripper::JAW_THICKNESS_M as f32 / 2.0
+            } else {
+                feel_sim::LINK_RADIUS_M as f32
+            }])
+            .with_colors((0..drawn.per_sample()).map(colour)),
+    )?;
+    let lines = rerun::LineStrips3D::update_fields()
+        .with_strips(m.strips)
+        .columns(std::iter::repeat_n(drawn.per_sample(), m.pose_times.len()))
+        .map_err(|e| ViewError::Rerun(e.to_string()))?;
+    rec.send_columns(
+        fingers,
+        [rerun::TimeColumn::new_duration_secs("session_time", m.pose_times.clone())],
+        lines,
+    )?;
+    // The palm: a disc drawn once, moved by a translation per sample.
+    let palm_path = format!("{base}/world/hand/palm");
+    let disc: Vec<[f32; 3]> = (0..=24)
+        .map(|k| {
+            let a = f64::from(k) * std::f64::consts::PI / 12.0;
+            [(0.045 * a.cos()) as f32, (0.045 * a.sin()) as f32, 0.0]
+        })
+        .collect();
+    rec.log_static(
+        format!("{palm_path}/disc"),
+        &rerun::LineStrips3D::new([disc])
+            .with_radii([0.004])
+            .with_colors([rerun::Color::from_rgb(80, 80, 80)]),
+    )?;
+    let moves = rerun::Transform3D::update_fields()
+        .with_many_translation(m.palms)
+        .columns_of_unit_batches()
+        .map_err(|e| ViewError::Rerun(e.to_string()))?;
+    rec.send_columns(palm_path, [rerun::TimeColumn::new_duration_secs("session_time", m.pose_times)], moves)?;
+    Ok(())
+}
 
+/// Each hold window as two events, and the fingertips at its end.
+fn log_holds(
+    rec: &RecordingStream,
+    base: &str,
+    drawn: &Drawn<'_>,
+    recording: &Recording,
+    logged: &mut Logged,
+) -> Result<(), ViewError> {
+    let hand = drawn.hand;
     for c in &recording.contacts {
         rec.set_duration_secs("session_time", c.start_nanos as f64 * 1e-9);
         rec.log(
@@ -456,11 +527,12 @@ pub fn log_recording(
             .with_level(rerun::TextLogLevel::DEBUG),
         )?;
         // Fingertips at the end of the hold (from the last hold sample).
-        if let (Some(i), Some(t)) = (hand.at(c.end_nanos), table.at(c.end_nanos)) {
-            let get = |j: Option<usize>| j.map_or(f64::NAN, |j| table.position(t, j));
-            let pose = HandPose { palm: Vector::new(get(tx), get(ty), get(tz)), yaw_rad: get(yaw_joint) };
-            let spread_rad = spread.map_or(f64::NAN, |j| hand.position(i, j));
-            let tips: Vec<[f32; 3]> = inner
+        if let (Some(i), Some(t)) = (hand.at(c.end_nanos), drawn.table.at(c.end_nanos)) {
+            let (palm, yaw_rad) = drawn.palm_yaw(t);
+            let pose = HandPose { palm, yaw_rad };
+            let spread_rad = drawn.spread.map_or(f64::NAN, |j| hand.position(i, j));
+            let tips: Vec<[f32; 3]> = drawn
+                .inner
                 .iter()
                 .enumerate()
                 .filter_map(|(f, j)| {
@@ -480,7 +552,18 @@ pub fn log_recording(
         }
         logged.contacts += 1;
     }
+    Ok(())
+}
 
+/// A live session's decisions: the posterior per class, the location, the
+/// interestingness ring and an event per step.
+fn log_decisions(
+    rec: &RecordingStream,
+    base: &str,
+    recording: &Recording,
+    placed: Option<&Pose>,
+    logged: &mut Logged,
+) -> Result<(), ViewError> {
     if let Some(first) = recording.decisions.first() {
         for (n, class) in first.classes.iter().enumerate() {
             rec.log_static(
@@ -498,7 +581,7 @@ pub fn log_recording(
         rec.log(format!("{base}/decision/posterior"), &rerun::BarChart::new(d.posterior.clone()))?;
         rec.log(format!("{base}/decision/location"), &rerun::Scalars::single(f64::from(d.location_index)))?;
         if !d.interestingness.is_empty() {
-            let points = ring(&meta.object, placed.as_ref().map(|(_, p)| p), d.interestingness.len());
+            let points = ring(&recording.meta.object, placed, d.interestingness.len());
             rec.log(format!("{base}/world/interestingness"), &shaded_ring(points, &d.interestingness))?;
         }
         let text = if d.done {
@@ -516,8 +599,6 @@ pub fn log_recording(
         rec.log(format!("{base}/events"), &rerun::TextLog::new(text).with_level(level))?;
         logged.decisions += 1;
     }
-    rec.reset_time();
-    logged.sessions += 1;
     Ok(())
 }
 
@@ -531,14 +612,14 @@ pub fn log_results(
     logged: &mut Logged,
 ) -> Result<(), ViewError> {
     let run = OfflineRun::read(dir)?;
-    let classes = &run.classes;
+    let classes = run.classes();
     // The true object of each episode drawn (the first `options.episodes` repetitions).
     let episodes = &run.episodes;
     let (e_policy, e_threshold, e_rep, e_truth) = (
-        episodes.str("policy")?,
-        episodes.f64("threshold")?,
-        episodes.u32("repetition")?,
-        episodes.str("true_class")?,
+        episodes.str(col::POLICY)?,
+        episodes.f64(col::THRESHOLD)?,
+        episodes.u32(col::REPETITION)?,
+        episodes.str(col::TRUE_CLASS)?,
     );
     let truth: BTreeMap<(&str, u64, u32), &str> = (0..e_policy.len())
         .filter(|&i| e_rep[i] < options.episodes)
@@ -547,19 +628,19 @@ pub fn log_results(
     let truth_of =
         |policy: &str, threshold: f64, rep: u32| truth.get(&(policy, threshold.to_bits(), rep)).copied();
 
-    let steps = ReadTable::open(&dir.join("steps.parquet"))?;
+    let steps = run.steps()?;
     let (policy, threshold, repetition, step, location) = (
-        steps.str("policy")?,
-        steps.f64("threshold")?,
-        steps.u32("repetition")?,
-        steps.u32("step")?,
-        steps.u32("location")?,
+        steps.str(col::POLICY)?,
+        steps.f64(col::THRESHOLD)?,
+        steps.u32(col::REPETITION)?,
+        steps.u32(col::STEP)?,
+        steps.u32(col::LOCATION)?,
     );
     let posterior: Vec<Vec<f64>> =
-        classes.iter().map(|c| steps.f64(&format!("posterior_{c}"))).collect::<Result<_, _>>()?;
+        classes.iter().map(|c| steps.f64(&col::posterior(c))).collect::<Result<_, _>>()?;
     // interestingness_00, _01, … (missing for policies that do not use it).
     let mut interest: Vec<Vec<Option<f64>>> = Vec::new();
-    while let Ok(column) = steps.opt_f64(&format!("interestingness_{:02}", interest.len())) {
+    while let Ok(column) = steps.opt_f64(&col::interestingness(interest.len())) {
         interest.push(column);
     }
     let mut seen: Vec<(String, u64, u32)> = Vec::new();
@@ -601,47 +682,50 @@ pub fn log_results(
         }
     }
     rec.reset_time();
-
     if let Some(table) = &run.interestingness {
-        let (policy, threshold, class, loc, mean) = (
-            table.str("policy")?,
-            table.f64("threshold")?,
-            table.str("class")?,
-            table.u32("location")?,
-            table.f64("mean_interestingness")?,
-        );
-        // (policy, β bits, class) → (location, mean).
-        type Cells = Vec<(u32, f64)>;
-        let mut groups: BTreeMap<(&str, u64, &str), Cells> = BTreeMap::new();
-        for i in 0..policy.len() {
-            groups
-                .entry((policy[i].as_str(), threshold[i].to_bits(), class[i].as_str()))
-                .or_default()
-                .push((loc[i], mean[i]));
+        log_maps(rec, table)?;
+    }
+    Ok(())
+}
+
+/// The mean interestingness of every location around each object, per
+/// policy and threshold (`maps/…`), with the object's outline.
+fn log_maps(rec: &RecordingStream, table: &feel_tables::ReadTable) -> Result<(), ViewError> {
+    let (policy, threshold, class, loc, mean) = (
+        table.str(col::POLICY)?,
+        table.f64(col::THRESHOLD)?,
+        table.str(col::CLASS)?,
+        table.u32(col::LOCATION)?,
+        table.f64(col::MEAN_INTERESTINGNESS)?,
+    );
+    // (policy, β bits, class) → (location, mean).
+    type Cells = Vec<(u32, f64)>;
+    let mut groups: BTreeMap<(&str, u64, &str), Cells> = BTreeMap::new();
+    for i in 0..policy.len() {
+        groups
+            .entry((policy[i].as_str(), threshold[i].to_bits(), class[i].as_str()))
+            .or_default()
+            .push((loc[i], mean[i]));
+    }
+    for ((policy, bits, class), mut cells) in groups {
+        cells.sort_by_key(|c| c.0);
+        let values: Vec<f64> = cells.iter().map(|c| c.1).collect();
+        if !values.iter().any(|v| v.is_finite()) {
+            continue;
         }
-        for ((policy, bits, class), mut cells) in groups {
-            cells.sort_by_key(|c| c.0);
-            let values: Vec<f64> = cells.iter().map(|c| c.1).collect();
-            if !values.iter().any(|v| v.is_finite()) {
-                continue;
-            }
-            let base = format!("maps/{policy}/b{:.2}/{class}", f64::from_bits(bits));
-            if let Some(outline) = top_outline_mm(class) {
-                let mut strip: Vec<[f32; 3]> =
-                    outline.iter().map(|[x, y]| [(x / 1000.0) as f32, (y / 1000.0) as f32, 0.0]).collect();
-                if let Some(first) = strip.first().copied() {
-                    strip.push(first);
-                }
-                rec.log_static(
-                    format!("{base}/outline"),
-                    &rerun::LineStrips3D::new([strip]).with_radii([0.001]),
-                )?;
+        let base = format!("maps/{policy}/b{:.2}/{class}", f64::from_bits(bits));
+        if let Some(outline) = top_outline_mm(class) {
+            let mut strip: Vec<[f32; 3]> =
+                outline.iter().map(|[x, y]| [(x / 1000.0) as f32, (y / 1000.0) as f32, 0.0]).collect();
+            if let Some(first) = strip.first().copied() {
+                strip.push(first);
             }
             rec.log_static(
-                format!("{base}/locations"),
-                &shaded_ring(ring(class, None, values.len()), &values),
+                format!("{base}/outline"),
+                &rerun::LineStrips3D::new([strip]).with_radii([0.001]),
             )?;
         }
+        rec.log_static(format!("{base}/locations"), &shaded_ring(ring(class, None, values.len()), &values))?;
     }
     Ok(())
 }
@@ -661,11 +745,10 @@ pub fn log_inputs(
     }
     let mut items = Vec::new();
     for path in inputs {
-        if path.is_dir() && path.join("run.json").is_file() {
+        if path.is_dir() && OfflineRun::is_one(path) {
             items.push(Item::Results(path.clone()));
         } else if path.is_dir() {
-            let files =
-                sessions_in(path).map_err(|reason| ViewError::Input { path: path.clone(), reason })?;
+            let files = sessions_in(path)?;
             items.extend(files.into_iter().map(Item::Recording));
         } else if path.extension().is_some_and(|e| e == "mcap") {
             items.push(Item::Recording(path.clone()));

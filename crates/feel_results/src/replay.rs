@@ -1,0 +1,332 @@
+//! Replay's results folder (`feel replay --out DIR`): run.json and four
+//! tables, written and read here (docs/METHOD.md §5).
+//!
+//! - `episodes.parquet`: one row per episode.
+//! - `steps.parquet`: one row per step of the first `--steps-repeats`
+//!   repetitions, with the posterior per class (in class order) and the
+//!   interestingness per location.
+//! - `interestingness.parquet`: mean interestingness per policy, β, class
+//!   and location.
+//! - `visits.parquet`: contacts per policy, β, class and location.
+
+use std::path::{Path, PathBuf};
+
+use feel_replay::{EpisodeResult, ReplayOptions, ReplayResults, Step};
+use feel_tables::{ReadTable, Table};
+
+use crate::ResultsError;
+use crate::run::RunJson;
+
+/// `episodes.parquet`.
+pub const EPISODES: &str = "episodes.parquet";
+/// `steps.parquet`.
+pub const STEPS: &str = "steps.parquet";
+/// `interestingness.parquet`.
+pub const INTERESTINGNESS: &str = "interestingness.parquet";
+/// `visits.parquet`.
+pub const VISITS: &str = "visits.parquet";
+
+/// The columns' names, each written and read by this name only.
+pub mod columns {
+    /// The policy's name.
+    pub const POLICY: &str = "policy";
+    /// β.
+    pub const THRESHOLD: &str = "threshold";
+    /// Repetition number within (policy, β).
+    pub const REPETITION: &str = "repetition";
+    /// The object touched.
+    pub const TRUE_CLASS: &str = "true_class";
+    /// The class decided.
+    pub const DECIDED_CLASS: &str = "decided_class";
+    /// Whether the two agree.
+    pub const CORRECT: &str = "correct";
+    /// Contacts made (the reaction time).
+    pub const CONTACTS: &str = "contacts";
+    /// Whether the cap stopped the episode.
+    pub const CAPPED: &str = "capped";
+    /// Where the episode began.
+    pub const FIRST_LOCATION: &str = "first_location";
+    /// Distinct locations touched.
+    pub const DISTINCT_LOCATIONS: &str = "distinct_locations";
+    /// Times the MAP class changed.
+    pub const MAP_CHANGES: &str = "map_changes";
+    /// The reading of Eq. 9.
+    pub const READING: &str = "reading";
+    /// located or what-where.
+    pub const PERCEPTION: &str = "perception";
+    /// How test contacts were drawn.
+    pub const DRAWS: &str = "draws";
+    /// What-where: the MAP yaw offset, in location steps.
+    pub const YAW_OFFSET: &str = "yaw_offset";
+    /// A step's number within its episode, from 1.
+    pub const STEP: &str = "step";
+    /// A location, 0 to locations − 1.
+    pub const LOCATION: &str = "location";
+    /// The recording a step's contact came from ([`crate::paths::shown_path`]).
+    pub const RECORDING: &str = "recording";
+    /// Its BLAKE3.
+    pub const RECORDING_BLAKE3: &str = "recording_blake3";
+    /// The contact's index in its recording.
+    pub const CONTACT: &str = "contact";
+    /// A class's name.
+    pub const CLASS: &str = "class";
+    /// Mean interestingness.
+    pub const MEAN_INTERESTINGNESS: &str = "mean_interestingness";
+    /// Steps counted.
+    pub const STEPS: &str = "steps";
+    /// A share of contacts.
+    pub const FRACTION: &str = "fraction";
+
+    /// The posterior of `class` after a step.
+    pub fn posterior(class: &str) -> String {
+        format!("posterior_{class}")
+    }
+
+    /// The interestingness of `location` after a step.
+    pub fn interestingness(location: usize) -> String {
+        format!("interestingness_{location:02}")
+    }
+}
+
+use columns as col;
+
+/// What a replay's tables are made of.
+pub struct ReplayTables<'a> {
+    /// The policies' names, as results' policy indexes.
+    pub policies: &'a [&'a str],
+    /// The classes, in class order.
+    pub classes: &'a [String],
+    /// Every recording's path ([`crate::paths::shown_path`]) and BLAKE3, as
+    /// the steps' recording indexes.
+    pub recordings: &'a [(String, String)],
+    /// Locations of the protocol.
+    pub locations: usize,
+    /// The replay's options.
+    pub options: &'a ReplayOptions,
+    /// What it produced.
+    pub results: &'a ReplayResults,
+}
+
+impl ReplayTables<'_> {
+    /// Writes the four tables into `folder`.
+    pub fn write(&self, folder: &Path) -> Result<(), ResultsError> {
+        self.episodes().write_parquet(&folder.join(EPISODES))?;
+        self.steps().write_parquet(&folder.join(STEPS))?;
+        self.interestingness().write_parquet(&folder.join(INTERESTINGNESS))?;
+        self.visits().write_parquet(&folder.join(VISITS))?;
+        Ok(())
+    }
+
+    fn episodes(&self) -> Table {
+        let (options, e) = (self.options, &self.results.episodes);
+        let class_names: Vec<&str> = self.classes.iter().map(String::as_str).collect();
+        // One pass over the episodes (hundreds of thousands of them): a pass
+        // per column would read them all again for each.
+        let rows = e.len();
+        let (mut policy, mut threshold, mut repetition) =
+            (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
+        let (mut true_class, mut decided_class, mut correct) =
+            (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
+        let (mut contacts, mut capped, mut first_location) =
+            (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
+        let (mut distinct, mut map_changes, mut yaw_offset) =
+            (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
+        for x in e {
+            policy.push(x.policy);
+            threshold.push(options.thresholds[x.threshold]);
+            repetition.push(x.repetition);
+            true_class.push(x.true_class);
+            decided_class.push(x.decided_class);
+            correct.push(x.true_class == x.decided_class);
+            contacts.push(x.contacts as u32);
+            capped.push(x.capped);
+            first_location.push(x.first_location as u32);
+            distinct.push(x.diagnostics.distinct_locations);
+            map_changes.push(x.diagnostics.map_changes);
+            yaw_offset.push(x.diagnostics.yaw_offset.unwrap_or(0));
+        }
+        let mut episodes = Table::new();
+        episodes
+            .str_of(col::POLICY, self.policies, policy.into_iter())
+            .f64(col::THRESHOLD, threshold)
+            .u32(col::REPETITION, repetition)
+            .str_of(col::TRUE_CLASS, &class_names, true_class.into_iter())
+            .str_of(col::DECIDED_CLASS, &class_names, decided_class.into_iter())
+            .bool(col::CORRECT, correct)
+            .u32(col::CONTACTS, contacts)
+            .bool(col::CAPPED, capped)
+            .u32(col::FIRST_LOCATION, first_location)
+            .u32(col::DISTINCT_LOCATIONS, distinct)
+            .u32(col::MAP_CHANGES, map_changes)
+            .str_const(col::READING, options.exploration.reading.name(), rows)
+            .str_const(col::PERCEPTION, options.exploration.perception.name(), rows)
+            .str_const(col::DRAWS, options.draws.name(), rows);
+        if matches!(options.exploration.perception, feel_policy::Perception::WhatWhere { .. }) {
+            episodes.i64(col::YAW_OFFSET, yaw_offset);
+        }
+        episodes
+    }
+
+    /// One row per step of the episodes whose steps were kept.
+    fn steps(&self) -> Table {
+        let kept: Vec<(&EpisodeResult, usize, &Step)> = self
+            .results
+            .episodes
+            .iter()
+            .filter_map(|x| x.steps.as_ref().map(|s| (x, s)))
+            .flat_map(|(x, steps)| steps.iter().enumerate().map(move |(i, s)| (x, i + 1, s)))
+            .collect();
+        let paths: Vec<&str> = self.recordings.iter().map(|(path, _)| path.as_str()).collect();
+        let hashes: Vec<&str> = self.recordings.iter().map(|(_, hash)| hash.as_str()).collect();
+        let thresholds = &self.options.thresholds;
+        let mut steps = Table::new();
+        steps
+            .str_of(col::POLICY, self.policies, kept.iter().map(|(x, _, _)| x.policy))
+            .f64(col::THRESHOLD, kept.iter().map(|(x, _, _)| thresholds[x.threshold]).collect())
+            .u32(col::REPETITION, kept.iter().map(|(x, _, _)| x.repetition).collect())
+            .u32(col::STEP, kept.iter().map(|(_, i, _)| *i as u32).collect())
+            .u32(col::LOCATION, kept.iter().map(|(_, _, s)| s.location as u32).collect())
+            .str_of(col::RECORDING, &paths, kept.iter().map(|(_, _, s)| s.source.recording as usize))
+            .str_of(col::RECORDING_BLAKE3, &hashes, kept.iter().map(|(_, _, s)| s.source.recording as usize))
+            .u32(col::CONTACT, kept.iter().map(|(_, _, s)| s.source.contact).collect());
+        for (n, class) in self.classes.iter().enumerate() {
+            steps.f64(&col::posterior(class), kept.iter().map(|(_, _, s)| s.posterior[n]).collect());
+        }
+        for location in 0..self.locations {
+            steps.opt_f64(
+                &col::interestingness(location),
+                kept.iter().map(|(_, _, s)| s.interestingness.as_ref().map(|i| i[location])).collect(),
+            );
+        }
+        steps
+    }
+
+    /// One row per (policy, β, class, location).
+    fn interestingness(&self) -> Table {
+        let (mut policy, mut threshold, mut class, mut location, mut mean, mut steps) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for block in &self.results.interestingness {
+            for (n, name) in self.classes.iter().enumerate() {
+                for (s, sum) in block.sum[n].iter().enumerate() {
+                    let counted = block.steps[n];
+                    policy.push(self.policies[block.policy].to_owned());
+                    threshold.push(self.options.thresholds[block.threshold]);
+                    class.push(name.clone());
+                    location.push(s as u32);
+                    mean.push(if counted == 0 { f64::NAN } else { sum / counted as f64 });
+                    steps.push(counted);
+                }
+            }
+        }
+        let mut table = Table::new();
+        table
+            .str(col::POLICY, policy)
+            .f64(col::THRESHOLD, threshold)
+            .str(col::CLASS, class)
+            .u32(col::LOCATION, location)
+            .f64(col::MEAN_INTERESTINGNESS, mean)
+            .u64(col::STEPS, steps);
+        table
+    }
+
+    /// One row per (policy, β, class, location): how often it was touched.
+    fn visits(&self) -> Table {
+        let (mut policy, mut threshold, mut class, mut location, mut contacts, mut fraction) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for v in &self.results.visits {
+            for (n, name) in self.classes.iter().enumerate() {
+                let total: u64 = v.contacts[n].iter().sum();
+                for (s, &count) in v.contacts[n].iter().enumerate() {
+                    policy.push(self.policies[v.policy].to_owned());
+                    threshold.push(self.options.thresholds[v.threshold]);
+                    class.push(name.clone());
+                    location.push(s as u32);
+                    contacts.push(count);
+                    fraction.push(if total == 0 { f64::NAN } else { count as f64 / total as f64 });
+                }
+            }
+        }
+        let mut table = Table::new();
+        table
+            .str(col::POLICY, policy)
+            .f64(col::THRESHOLD, threshold)
+            .str(col::CLASS, class)
+            .u32(col::LOCATION, location)
+            .u64(col::CONTACTS, contacts)
+            .f64(col::FRACTION, fraction);
+        table
+    }
+}
+
+/// A results folder, read back: run.json typed, the tables checked.
+#[derive(Debug, Clone)]
+pub struct ResultsFolder {
+    /// The folder.
+    pub dir: PathBuf,
+    /// Its run.json.
+    pub run: RunJson,
+    /// `episodes.parquet`.
+    pub episodes: ReadTable,
+    /// `interestingness.parquet`, if present.
+    pub interestingness: Option<ReadTable>,
+    /// `visits.parquet`, if present (older folders lack it).
+    pub visits: Option<ReadTable>,
+}
+
+impl ResultsFolder {
+    /// Whether `dir` is a results folder (it holds run.json).
+    pub fn is_one(dir: &Path) -> bool {
+        dir.join(crate::run::RUN_JSON).is_file()
+    }
+
+    /// Reads a results folder as `feel replay` writes it: run.json, and the
+    /// episodes' columns present, typed and of run.json's classes.
+    pub fn read(dir: &Path) -> Result<ResultsFolder, ResultsError> {
+        let run = RunJson::read(dir)?;
+        let episodes_path = dir.join(EPISODES);
+        let episodes = ReadTable::open(&episodes_path)?;
+        // Typed reads report a missing or mistyped column with the file's name.
+        // In the columns' order, so the first missing one is named.
+        episodes.str(col::POLICY)?;
+        episodes.f64(col::THRESHOLD)?;
+        episodes.str(col::TRUE_CLASS)?;
+        episodes.str(col::DECIDED_CLASS)?;
+        episodes.bool(col::CORRECT)?;
+        episodes.u32(col::CONTACTS)?;
+        episodes.bool(col::CAPPED)?;
+        for class in episodes.str(col::TRUE_CLASS)?.iter().chain(&episodes.str(col::DECIDED_CLASS)?) {
+            if !run.classes.contains(class) {
+                return Err(ResultsError::Invalid {
+                    path: episodes_path,
+                    reason: format!("class '{class}' is not in run.json's classes"),
+                });
+            }
+        }
+        let optional = |name: &str| {
+            let path = dir.join(name);
+            if path.is_file() { ReadTable::open(&path).map(Some) } else { Ok(None) }
+        };
+        Ok(ResultsFolder {
+            dir: dir.to_path_buf(),
+            interestingness: optional(INTERESTINGNESS)?,
+            visits: optional(VISITS)?,
+            run,
+            episodes,
+        })
+    }
+
+    /// `steps.parquet`, read when asked for (it is the largest table).
+    pub fn steps(&self) -> Result<ReadTable, ResultsError> {
+        Ok(ReadTable::open(&self.dir.join(STEPS))?)
+    }
+
+    /// BLAKE3 of the model the results came from.
+    pub fn model_blake3(&self) -> &str {
+        &self.run.model.blake3
+    }
+
+    /// The model's classes, in class order.
+    pub fn classes(&self) -> &[String] {
+        &self.run.classes
+    }
+}
