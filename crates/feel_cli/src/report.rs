@@ -39,7 +39,7 @@ pub fn run(args: ReportArgs) -> Result<Outcome> {
     }
     crate::output::refuse_existing(&args.out, args.force)?;
     crate::output::refuse_inputs(&args.out, &args.results)?;
-    let inputs = Inputs::load(&args.results)?;
+    let inputs = Inputs::load(&args.results).map_err(with_flags)?;
     let options = ReportOptions {
         at,
         timelines_per_object: args.timelines,
@@ -48,11 +48,7 @@ pub fn run(args: ReportArgs) -> Result<Outcome> {
         feel_version: env!("CARGO_PKG_VERSION").to_owned(),
     };
     let partial = crate::output::Partial::folder(&args.out)?;
-    let written = report(&inputs, &options, partial.path()).map_err(|e| match e {
-        // The library cannot know the flags: say them here.
-        ReportError::MixedModels { .. } => anyhow::anyhow!("{e} (--allow-mixed)"),
-        other => other.into(),
-    })?;
+    let written = report(&inputs, &options, partial.path()).map_err(with_flags)?;
     partial.commit()?;
     let (index, summary) = (args.out.join("index.html"), args.out.join("summary.md"));
     out!(
@@ -63,4 +59,13 @@ pub fn run(args: ReportArgs) -> Result<Outcome> {
     );
     out!("wrote {} and {}", index.display(), summary.display());
     Ok(Outcome::Ok)
+}
+
+/// The library cannot know the flags: say them here.
+fn with_flags(e: ReportError) -> anyhow::Error {
+    match e {
+        ReportError::MixedModels { .. } => anyhow::anyhow!("{e} (--allow-mixed)"),
+        ReportError::CountedTwice { .. } => anyhow::anyhow!("{e} (--seed)"),
+        other => other.into(),
+    }
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use feel_import::bag::Bag;
-use feel_import::rosbag::{JointMap, RosbagOptions, Segmentation, TopicWhy, import_bag};
+use feel_import::rosbag::{HoldRowsUsed, JointMap, RosbagOptions, Segmentation, TopicWhy, import_bag};
 use feel_import::segment::JointSegmentOptions;
 use feel_import::session::{session_path, write_kept_session};
 use feel_log::Channels;
@@ -294,7 +294,7 @@ fn describe(
         }
     ));
     if let Some(rows) = imported.rows {
-        lines.push(format!("  rows: {}", rows.describe()));
+        lines.push(format!("  rows: {}", rows_used(&rows)));
     }
     for topic in &imported.topics {
         if topic.kept {
@@ -405,5 +405,20 @@ mod tests {
             parse_joints("f1=a,f2=b,f3=c").unwrap_err().to_string().contains("no joint given for spread")
         );
         assert!(parse_joints("thumb=a").unwrap_err().to_string().contains("unknown key 'thumb'"));
+    }
+}
+
+/// How a hold's rows were chosen, for the import's closing line.
+fn rows_used(rows: &HoldRowsUsed) -> String {
+    let (least, most) = rows.held;
+    let held = if least == most { format!("{least}") } else { format!("{least}–{most}") };
+    if most == rows.rows {
+        format!("holds of {held} samples, every one a row")
+    } else {
+        format!(
+            "holds of {held} samples, {} rows each picked evenly spaced (about one sample in {}; --samples {least} would take every sample of the shortest hold)",
+            rows.rows,
+            (least as f64 / rows.rows as f64).round().max(1.0)
+        )
     }
 }

@@ -193,23 +193,6 @@ pub struct HoldRowsUsed {
     pub held: (usize, usize),
 }
 
-impl HoldRowsUsed {
-    /// In words, for the import's closing line.
-    pub fn describe(&self) -> String {
-        let (least, most) = self.held;
-        let held = if least == most { format!("{least}") } else { format!("{least}–{most}") };
-        if most == self.rows {
-            format!("holds of {held} samples, every one a row")
-        } else {
-            format!(
-                "holds of {held} samples, {} rows each picked evenly spaced (about one sample in {}; {least} samples per contact would take every sample of the shortest hold)",
-                self.rows,
-                (least as f64 / self.rows as f64).round().max(1.0)
-            )
-        }
-    }
-}
-
 /// One bag's import: the session (without its labels), the bag's kept
 /// topics, and what was skipped.
 #[derive(Debug, Clone, PartialEq)]

@@ -37,6 +37,26 @@ pub enum ReportError {
         /// Their hashes (shortened) and where each was seen.
         list: String,
     },
+    /// Two replay folders hold the same episodes (same model, seed, policy
+    /// and threshold): they would count twice.
+    #[error(
+        "{}: holds the same episodes as {} (same model, seed {seed}, {policy} at β {threshold}): they would \
+         count twice; replay with another seed to pool runs",
+        dir.display(),
+        other.display()
+    )]
+    CountedTwice {
+        /// The folder named second.
+        dir: PathBuf,
+        /// The folder named first.
+        other: PathBuf,
+        /// Their seed.
+        seed: u64,
+        /// The policy both hold.
+        policy: String,
+        /// The threshold both hold.
+        threshold: f64,
+    },
     /// A figure could not be drawn.
     #[error("drawing {figure}: {reason}")]
     Plot {

@@ -146,16 +146,13 @@ impl Inputs {
                 }
                 let theirs = cells(b);
                 if let Some((policy, threshold)) = cells(a).into_iter().find(|c| theirs.contains(c)) {
-                    return Err(bad(
-                        &a.dir,
-                        format!(
-                            "holds the same episodes as {} (same model, seed {}, {policy} at β {}): they would \
-                             count twice; replay with another --seed to pool runs",
-                            b.dir.display(),
-                            a.run.seed,
-                            f64::from_bits(threshold)
-                        ),
-                    ));
+                    return Err(ReportError::CountedTwice {
+                        dir: a.dir.clone(),
+                        other: b.dir.clone(),
+                        seed: a.run.seed,
+                        policy,
+                        threshold: f64::from_bits(threshold),
+                    });
                 }
             }
         }

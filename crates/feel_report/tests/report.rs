@@ -264,4 +264,13 @@ fn bad_inputs_are_clear_errors() {
     let written = report(&inputs, &mixed, &base.join("out")).unwrap();
     let summary = std::fs::read_to_string(written.summary).unwrap();
     assert!(summary.contains("passive · model aaaaaaaa") && summary.contains("passive · model bbbbbbbb"));
+
+    // The same model, seed, policy and threshold twice: refused, both named.
+    let twin = base.join("twin");
+    std::fs::create_dir_all(&twin).unwrap();
+    results(&twin, "aaaaaaaaaaaaaaaa");
+    let err = Inputs::load(&[base.join("one"), twin]).unwrap_err();
+    assert!(matches!(err, ReportError::CountedTwice { .. }), "{err}");
+    let said = err.to_string();
+    assert!(said.contains("twin: holds the same episodes as") && said.contains("/one"), "{said}");
 }
