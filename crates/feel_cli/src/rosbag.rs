@@ -394,20 +394,6 @@ fn why(why: &TopicWhy) -> String {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn joints_parse_and_missing_ones_are_named() {
-        assert_eq!(parse_joints("f1=a, f2=b,f3=c,spread=d").unwrap(), ["a", "b", "c", "d"]);
-        assert!(
-            parse_joints("f1=a,f2=b,f3=c").unwrap_err().to_string().contains("no joint given for spread")
-        );
-        assert!(parse_joints("thumb=a").unwrap_err().to_string().contains("unknown key 'thumb'"));
-    }
-}
-
 /// How a hold's rows were chosen, for the import's closing line.
 fn rows_used(rows: &HoldRowsUsed) -> String {
     let (least, most) = rows.held;
@@ -420,5 +406,19 @@ fn rows_used(rows: &HoldRowsUsed) -> String {
             rows.rows,
             (least as f64 / rows.rows as f64).round().max(1.0)
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joints_parse_and_missing_ones_are_named() {
+        assert_eq!(parse_joints("f1=a, f2=b,f3=c,spread=d").unwrap(), ["a", "b", "c", "d"]);
+        assert!(
+            parse_joints("f1=a,f2=b,f3=c").unwrap_err().to_string().contains("no joint given for spread")
+        );
+        assert!(parse_joints("thumb=a").unwrap_err().to_string().contains("unknown key 'thumb'"));
     }
 }
