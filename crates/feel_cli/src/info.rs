@@ -5,7 +5,9 @@ use anyhow::{Result, bail};
 use clap::Args;
 use feel_log::Recording;
 use feel_model::expand_inputs;
-use serde_json::{Value, json};
+use feel_results::info::{
+    BagFileInfo, BagInfo, BagTopicInfo, InfoEntry, RecordingInfo, Unreadable, document, rate_hz, topic_rate,
+};
 
 use crate::Outcome;
 use crate::plural;
@@ -121,17 +123,13 @@ fn is_bag(path: &std::path::Path) -> bool {
 
 /// `feel info` of an MCAP file or bag that is not a feel recording: what
 /// `ros2 bag info` prints, and a ready `feel import rosbag` command.
-fn bag_info(path: &std::path::Path, json_out: bool) -> Result<Value> {
+fn bag_info(path: &std::path::Path, json_out: bool) -> Result<InfoEntry> {
     let bag = feel_import::bag::Bag::open(path)?;
     let summary = bag.summary()?;
     let (first, last) = summary.span_nanos().unwrap_or((0, 0));
     let messages: u64 = summary.topics.iter().map(|t| t.messages).sum();
     let command = summary.import_guess().map(|guess| crate::rosbag::import_command(path, &guess));
-    let rate = |t: &feel_import::bag::TopicSummary| {
-        t.span_nanos
-            .filter(|(a, b)| t.messages > 1 && b > a)
-            .map(|(a, b)| (t.messages - 1) as f64 / ((b - a) as f64 / 1e9))
-    };
+    let rate = |t: &feel_import::bag::TopicSummary| t.span_nanos.and_then(|(a, b)| rate_hz(t.messages, a, b));
     if !json_out {
         out!("{}: not a feel recording (no feel.session metadata): a rosbag2 bag", path.display());
         out!(
@@ -172,25 +170,32 @@ fn bag_info(path: &std::path::Path, json_out: bool) -> Result<Value> {
             None => out!("  it has no sensor_msgs/msg/JointState topic for feel to import"),
         }
     }
-    Ok(json!({
-        "path": path.display().to_string(),
-        "bag": {
-            "storage": bag.storage.name(),
-            "files": bag.files.len(),
-            "bytes": summary.bytes,
-            "messages": messages,
-            "duration_nanos": last - first,
-            "start_utc": feel_log::utc_text(first),
-            "end_utc": feel_log::utc_text(last),
+    Ok(InfoEntry::Bag(BagInfo {
+        bag: BagFileInfo {
+            bytes: summary.bytes,
+            duration_nanos: last - first,
+            end_utc: feel_log::utc_text(last),
+            files: bag.files.len(),
+            messages,
+            start_utc: feel_log::utc_text(first),
+            storage: bag.storage.name().to_owned(),
         },
-        "topics": summary.topics.iter().map(|t| (t.topic.name.clone(), json!({
-            "type": t.topic.type_name,
-            "messages": t.messages,
-            "rate_hz": rate(t),
-            "joints": t.joints,
-        }))).collect::<serde_json::Map<_, _>>(),
-        "import_command": command,
-        "problems": summary.damage,
+        import_command: command,
+        path: path.display().to_string(),
+        problems: summary.damage.clone(),
+        topics: summary
+            .topics
+            .iter()
+            .map(|t| {
+                let info = BagTopicInfo {
+                    joints: t.joints.clone(),
+                    messages: t.messages,
+                    rate_hz: rate(t),
+                    message_type: t.topic.type_name.clone(),
+                };
+                (t.topic.name.clone(), info)
+            })
+            .collect(),
     }))
 }
 
@@ -202,7 +207,7 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
     }
     if given.is_empty() {
         if args.json {
-            out!("{}", Value::Array(reports));
+            out!("{}", document(&reports));
         }
         return Ok(Outcome::Ok);
     }
@@ -220,7 +225,8 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
                 nanos += recording.duration_nanos();
                 damaged += usize::from(!recording.problems.is_empty());
                 if args.json {
-                    reports.push(to_json(&recording, args.matrices));
+                    reports
+                        .push(InfoEntry::Recording(Box::new(RecordingInfo::of(&recording, args.matrices))));
                 } else if long {
                     print_text(&recording, args.matrices)?;
                 } else {
@@ -235,13 +241,16 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
                 failed += 1;
                 eprintln!("error: {error}");
                 if args.json {
-                    reports.push(json!({ "path": path.display().to_string(), "error": error.to_string() }));
+                    reports.push(InfoEntry::Unreadable(Unreadable {
+                        error: error.to_string(),
+                        path: path.display().to_string(),
+                    }));
                 }
             }
         }
     }
     if args.json {
-        out!("{}", Value::Array(reports));
+        out!("{}", document(&reports));
     } else if files.len() > 1 {
         out!(
             "{}: {}, {}, {:.1} min of rig time, {} with problems{}",
@@ -370,81 +379,7 @@ fn print_text(recording: &Recording, matrices: bool) -> Result<()> {
     Ok(())
 }
 
-/// Messages per second over the channel's span.
-fn rate(stats: &feel_log::TopicStats) -> Option<f64> {
-    let span = stats.last_nanos.saturating_sub(stats.first_nanos);
-    (stats.messages > 1 && span > 0).then(|| (stats.messages - 1) as f64 / (span as f64 / 1e9))
-}
-
+/// Messages per second over the channel's span, as text.
 fn rate_text(stats: &feel_log::TopicStats) -> String {
-    rate(stats).map_or_else(|| "—".into(), |r| format!("{r:.1} Hz"))
-}
-
-fn to_json(recording: &Recording, matrices: bool) -> Value {
-    let meta = &recording.meta;
-    let file = &recording.file;
-    let contacts: Vec<Value> = recording
-        .contacts
-        .iter()
-        .map(|c| {
-            let mut v = json!({
-                "contact": c.contact_index,
-                "location": c.location,
-                "wrist_yaw_rad": c.wrist_yaw_rad,
-                "start_nanos": c.start_nanos,
-                "end_nanos": c.end_nanos,
-                "finger_stop": c.finger_stop.iter().map(|s| s.name()).collect::<Vec<_>>(),
-            });
-            if matrices {
-                v["matrix"] = json!(c.matrix.rows().collect::<Vec<_>>());
-            }
-            v
-        })
-        .collect();
-    let live = live_of(recording).map(|live| {
-        let decided = live.last.filter(|d| d.done);
-        json!({
-            "policy": live.policy,
-            "threshold": live.threshold.and_then(|t| t.parse::<f64>().ok()),
-            "reading": live.reading,
-            "perception": live.perception,
-            "model_blake3": live.model_blake3,
-            "decided_class": decided.map(|d| d.decided_class.clone()),
-            "contacts_to_decision": decided.map(|d| d.step),
-            "capped": live.last.is_some_and(|d| d.capped),
-        })
-    });
-    json!({
-        "path": recording.path.display().to_string(),
-        "object": meta.object,
-        "session": meta.session,
-        "rig": meta.rig_kind,
-        "rig_params": meta.rig_params,
-        "seed": meta.seed,
-        "feel_version": meta.feel_version,
-        "finished": recording.finished,
-        "file": {
-            "bytes": file.bytes,
-            "profile": file.profile,
-            "library": file.library,
-            "chunks": file.chunks,
-            "damaged": file.damaged,
-            "compression": file.compression,
-            "data_crc_verified": file.data_crc_verified,
-        },
-        "duration_nanos": recording.duration_nanos(),
-        "start_utc": feel_log::utc_text(recording.topics.values().map(|t| t.first_nanos).min().unwrap_or(0)),
-        "end_utc": feel_log::utc_text(recording.topics.values().map(|t| t.last_nanos).max().unwrap_or(0)),
-        "channels": recording.topics.iter().map(|(t, s)| (t.clone(), json!(s.messages))).collect::<serde_json::Map<_, _>>(),
-        "topics": recording.topics.iter().map(|(t, s)| (t.clone(), json!({
-            "type": s.message_type,
-            "messages": s.messages,
-            "rate_hz": rate(s),
-        }))).collect::<serde_json::Map<_, _>>(),
-        "distinct_locations": distinct_locations(recording),
-        "contacts": contacts,
-        "live": live,
-        "problems": recording.problems,
-        "notes": recording.notes,
-    })
+    topic_rate(stats).map_or_else(|| "—".into(), |r| format!("{r:.1} Hz"))
 }

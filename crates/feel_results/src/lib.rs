@@ -7,14 +7,16 @@
 //! - [`study`]: the folder `feel study` writes;
 //! - [`model`]: the table `feel model export` writes;
 //! - [`live`]: the `explore.*` metadata of live sessions;
+//! - [`info`]: the document `feel info --json` prints;
 //! - [`paths`]: the one form every result gives a file's path in, so tables
 //!   join on it.
 //!
-//! Without the default `tables` feature only [`run`], [`live`] and
-//! [`paths`] are built, and polars is not (`feel_explore` writes live
+//! Without the default `tables` feature only [`run`], [`live`], [`info`]
+//! and [`paths`] are built, and polars is not (`feel_explore` writes live
 //! metadata but no tables).
 
 mod error;
+pub mod info;
 pub mod live;
 pub mod paths;
 pub mod run;
