@@ -281,7 +281,7 @@ fn order_joint_states(
     // Each message decoded once; the joint names and effort layout most of
     // them share read the topic: one message with other names costs only
     // itself, not every message after it.
-    let views: Vec<Result<JointStateView<'_>, String>> =
+    let views: Vec<Result<JointStateView<'_>, cdr_read::CdrError>> =
         raw.iter().map(|r| JointStateView::read(&r.data)).collect();
     let common =
         cdr_read::common_layout(views.iter().filter_map(|v| v.as_ref().ok()).map(JointStateView::layout));
@@ -590,7 +590,7 @@ fn read_bag(
     wanted.extend(marker_topic);
     let report = bag.read(&wanted, &mut |message| {
         let topic = message.topic.name.as_str();
-        let undecodable = |e: String| {
+        let undecodable = |e: cdr_read::CdrError| {
             format!(
                 "topic {topic}: the message received at {} does not decode: {e}",
                 at(message.receive_nanos)

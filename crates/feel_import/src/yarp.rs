@@ -536,8 +536,9 @@ fn read_joint_lines(
         };
         let data = feel_log::encode(&state)
             .map_err(|e| invalid(at(), format!("cannot encode the line as a joint state: {e}")))?;
-        let view = feel_log::cdr_read::JointStateView::read(&data).map_err(|e| invalid(at(), e))?;
-        series.push(stamp, &view).map_err(|e| invalid(at(), e))?;
+        let view =
+            feel_log::cdr_read::JointStateView::read(&data).map_err(|e| invalid(at(), e.to_string()))?;
+        series.push(stamp, &view).map_err(|e| invalid(at(), e.to_string()))?;
         messages.push(KeptMessage { channel: 0, log_time: stamp, publish_time: stamp, data });
         stamps.push(stamp);
     }

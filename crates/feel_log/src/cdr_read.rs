@@ -6,7 +6,49 @@
 //! allocation. Joint states are read as a borrowed view: names are compared
 //! in place and positions read straight from the buffer.
 
+use thiserror::Error;
+
 use crate::msgs::{Contact, Decision, Header, Time};
+
+/// Why a CDR message does not decode.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum CdrError {
+    /// Fewer than the encapsulation header's 4 bytes.
+    #[error("{0} bytes, too short for the CDR encapsulation header")]
+    NoHeader(usize),
+    /// An encapsulation other than plain CDR.
+    #[error("encapsulation {0:02x}{1:02x} is not plain CDR")]
+    Encapsulation(u8, u8),
+    /// A field runs past the message's end.
+    #[error("needs {need} more bytes at offset {offset}, the message has {left}")]
+    Truncated {
+        /// Bytes the field needs.
+        need: usize,
+        /// Where it starts, from the message's first byte.
+        offset: usize,
+        /// Bytes the message has left.
+        left: usize,
+    },
+    /// A `bool` that is neither 0 nor 1.
+    #[error("bool of value {0}")]
+    Bool(u8),
+    /// A string whose last byte is not NUL.
+    #[error("string without its terminating NUL")]
+    NoNul,
+    /// A string that is not UTF-8.
+    #[error("string is not UTF-8")]
+    NotUtf8,
+    /// A sequence longer than the message could hold.
+    #[error("sequence of {count} elements at offset {offset}, the message has {left} bytes")]
+    Sequence {
+        /// Elements it declares.
+        count: usize,
+        /// Where its length is, in the body.
+        offset: usize,
+        /// Bytes the message has left.
+        left: usize,
+    },
+}
 
 /// A cursor over one CDR message (XCDR1, plain CDR, either byte order).
 /// Alignment is relative to the end of the 4-byte encapsulation header.
@@ -19,19 +61,19 @@ pub struct CdrReader<'a> {
 
 impl<'a> CdrReader<'a> {
     /// Reads the encapsulation header.
-    pub fn new(message: &'a [u8]) -> Result<Self, String> {
+    pub fn new(message: &'a [u8]) -> Result<Self, CdrError> {
         if message.len() < 4 {
-            return Err(format!("{} bytes, too short for the CDR encapsulation header", message.len()));
+            return Err(CdrError::NoHeader(message.len()));
         }
         let little = match (message[0], message[1]) {
             (0, 0) => false,
             (0, 1) => true,
-            (a, b) => return Err(format!("encapsulation {a:02x}{b:02x} is not plain CDR")),
+            (a, b) => return Err(CdrError::Encapsulation(a, b)),
         };
         Ok(CdrReader { body: &message[4..], at: 0, little })
     }
 
-    fn align(&mut self, to: usize) -> Result<(), String> {
+    fn align(&mut self, to: usize) -> Result<(), CdrError> {
         let pad = (to - self.at % to) % to;
         self.take(pad).map(|_| ())
     }
@@ -41,17 +83,17 @@ impl<'a> CdrReader<'a> {
         self.body.len() - self.at < 4
     }
 
-    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], CdrError> {
         let left = self.body.len() - self.at;
         if n > left {
-            return Err(format!("needs {n} more bytes at offset {}, the message has {left}", self.at + 4));
+            return Err(CdrError::Truncated { need: n, offset: self.at + 4, left });
         }
         let out = &self.body[self.at..self.at + n];
         self.at += n;
         Ok(out)
     }
 
-    fn fixed<const N: usize>(&mut self) -> Result<[u8; N], String> {
+    fn fixed<const N: usize>(&mut self) -> Result<[u8; N], CdrError> {
         self.align(N)?;
         let mut out = [0u8; N];
         out.copy_from_slice(self.take(N)?);
@@ -62,67 +104,64 @@ impl<'a> CdrReader<'a> {
     }
 
     /// A `uint8` (or `bool`, `char`).
-    pub fn u8(&mut self) -> Result<u8, String> {
+    pub fn u8(&mut self) -> Result<u8, CdrError> {
         Ok(self.take(1)?[0])
     }
 
     /// A `bool`.
-    pub fn bool(&mut self) -> Result<bool, String> {
+    pub fn bool(&mut self) -> Result<bool, CdrError> {
         match self.u8()? {
             0 => Ok(false),
             1 => Ok(true),
-            other => Err(format!("bool of value {other}")),
+            other => Err(CdrError::Bool(other)),
         }
     }
 
     /// An `int16`.
-    pub fn i16(&mut self) -> Result<i16, String> {
+    pub fn i16(&mut self) -> Result<i16, CdrError> {
         Ok(i16::from_le_bytes(self.fixed()?))
     }
 
     /// A `uint32`.
-    pub fn u32(&mut self) -> Result<u32, String> {
+    pub fn u32(&mut self) -> Result<u32, CdrError> {
         Ok(u32::from_le_bytes(self.fixed()?))
     }
 
     /// An `int32`.
-    pub fn i32(&mut self) -> Result<i32, String> {
+    pub fn i32(&mut self) -> Result<i32, CdrError> {
         Ok(i32::from_le_bytes(self.fixed()?))
     }
 
     /// A `float64`.
-    pub fn f64(&mut self) -> Result<f64, String> {
+    pub fn f64(&mut self) -> Result<f64, CdrError> {
         Ok(f64::from_le_bytes(self.fixed()?))
     }
 
     /// A `string`, borrowed (its terminating NUL dropped).
-    pub fn str(&mut self) -> Result<&'a str, String> {
+    pub fn str(&mut self) -> Result<&'a str, CdrError> {
         let len = self.u32()? as usize;
         let bytes = self.take(len)?;
         let bytes = match bytes.split_last() {
             Some((0, text)) => text,
-            Some(_) => return Err("string without its terminating NUL".into()),
+            Some(_) => return Err(CdrError::NoNul),
             None => bytes,
         };
-        std::str::from_utf8(bytes).map_err(|_| "string is not UTF-8".to_owned())
+        std::str::from_utf8(bytes).map_err(|_| CdrError::NotUtf8)
     }
 
     /// A sequence length whose elements take at least `min_bytes` each,
     /// checked against what is left.
-    fn count(&mut self, min_bytes: usize) -> Result<usize, String> {
+    fn count(&mut self, min_bytes: usize) -> Result<usize, CdrError> {
         let n = self.u32()? as usize;
         let left = self.body.len() - self.at;
         if n.saturating_mul(min_bytes) > left {
-            return Err(format!(
-                "sequence of {n} elements at offset {}, the message has {left} bytes",
-                self.at
-            ));
+            return Err(CdrError::Sequence { count: n, offset: self.at, left });
         }
         Ok(n)
     }
 
     /// A `float64[]`, borrowed.
-    pub fn f64_seq(&mut self) -> Result<F64Seq<'a>, String> {
+    pub fn f64_seq(&mut self) -> Result<F64Seq<'a>, CdrError> {
         let n = self.count(8)?;
         if n > 0 {
             self.align(8)?;
@@ -131,24 +170,24 @@ impl<'a> CdrReader<'a> {
     }
 
     /// A `float64[]`, copied.
-    pub fn f64_vec(&mut self) -> Result<Vec<f64>, String> {
+    pub fn f64_vec(&mut self) -> Result<Vec<f64>, CdrError> {
         Ok(self.f64_seq()?.iter().collect())
     }
 
     /// A string's bytes (its terminating NUL dropped), not yet checked to be UTF-8.
-    fn raw_str(&mut self) -> Result<&'a [u8], String> {
+    fn raw_str(&mut self) -> Result<&'a [u8], CdrError> {
         let len = self.u32()? as usize;
         let bytes = self.take(len)?;
         match bytes.split_last() {
             Some((0, text)) => Ok(text),
-            Some(_) => Err("string without its terminating NUL".into()),
+            Some(_) => Err(CdrError::NoNul),
             None => Ok(bytes),
         }
     }
 
     /// A `string[]`, borrowed; its lengths are checked now, its UTF-8 when
     /// it is read as text.
-    pub fn str_seq(&mut self) -> Result<StrSeq<'a>, String> {
+    pub fn str_seq(&mut self) -> Result<StrSeq<'a>, CdrError> {
         let n = self.count(4)?;
         let start = self.at;
         for _ in 0..n {
@@ -162,7 +201,7 @@ impl<'a> CdrReader<'a> {
     }
 
     /// A `builtin_interfaces/Time`.
-    pub fn time(&mut self) -> Result<Time, String> {
+    pub fn time(&mut self) -> Result<Time, CdrError> {
         Ok(Time { sec: self.i32()?, nanosec: self.u32()? })
     }
 }
@@ -292,7 +331,7 @@ impl<'a> JointStateView<'a> {
     }
 
     /// Reads a joint state; every length is checked against the message.
-    pub fn read(message: &'a [u8]) -> Result<Self, String> {
+    pub fn read(message: &'a [u8]) -> Result<Self, CdrError> {
         let mut r = CdrReader::new(message)?;
         let stamp = r.time()?;
         let frame_id = r.str()?;
@@ -304,12 +343,12 @@ impl<'a> JointStateView<'a> {
     }
 }
 
-fn header(r: &mut CdrReader) -> Result<Header, String> {
+fn header(r: &mut CdrReader) -> Result<Header, CdrError> {
     Ok(Header { stamp: r.time()?, frame_id: r.str()?.to_owned() })
 }
 
 /// Reads a `feel_msgs/msg/Contact`.
-pub fn read_contact(message: &[u8]) -> Result<Contact, String> {
+pub fn read_contact(message: &[u8]) -> Result<Contact, CdrError> {
     let mut r = CdrReader::new(message)?;
     Ok(Contact {
         header: header(&mut r)?,
@@ -322,7 +361,7 @@ pub fn read_contact(message: &[u8]) -> Result<Contact, String> {
 }
 
 /// Reads a `feel_msgs/msg/Decision`.
-pub fn read_decision(message: &[u8]) -> Result<Decision, String> {
+pub fn read_decision(message: &[u8]) -> Result<Decision, CdrError> {
     let mut r = CdrReader::new(message)?;
     let mut d = Decision {
         header: header(&mut r)?,
@@ -465,13 +504,15 @@ mod tests {
         bytes.extend_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
         bytes.extend_from_slice(&[0; 4]);
         let err = JointStateView::read(&bytes).err().unwrap();
-        assert!(err.contains("needs 4294967280 more bytes"), "{err}");
+        assert!(matches!(err, CdrError::Truncated { need: 4_294_967_280, .. }), "{err}");
+        assert!(err.to_string().contains("needs 4294967280 more bytes"), "{err}");
         // A sequence that claims more elements than the bytes left can hold.
         let mut good = encode(&joint_state()).unwrap();
         let at = 4 + 8 + 4 + 5 + 3; // stamp, frame_id "palm\0", padding to 4
         good[at..at + 4].copy_from_slice(&1_000_000u32.to_le_bytes());
         let err = JointStateView::read(&good).err().unwrap();
-        assert!(err.contains("sequence of 1000000 elements"), "{err}");
+        assert!(matches!(err, CdrError::Sequence { count: 1_000_000, .. }), "{err}");
+        assert!(err.to_string().contains("sequence of 1000000 elements"), "{err}");
     }
 
     #[test]

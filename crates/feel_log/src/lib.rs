@@ -42,7 +42,7 @@ pub use msgs::{
     Contact, Decision, Header, JointState, StringMessage, TfMessage, Time, encode, joint_states, tf_message,
     utc_text,
 };
-pub use reader::{ContactWindow, FileStats, JointSeries, Recording, TopicStats};
+pub use reader::{ContactWindow, FileStats, JointSeries, Recording, SeriesError, TopicStats};
 pub use recover::{RecoverReport, recover};
 pub use writer::{KeptChannel, KeptMarker, KeptMessage, SessionWriter, WriterOptions, write_kept};
 

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use feel_perception::Matrix;
 use feel_rig::{FINGERS, FingerStop};
 
-use crate::cdr_read::{self, JointStateView};
+use crate::cdr_read::{self, CdrError, JointStateView};
 use crate::msgs::{Contact, Decision};
 use crate::scan::{self, Damage, Ending, ScanError};
 use crate::{
@@ -68,44 +68,104 @@ impl JointSeries {
     }
 
     /// Appends one joint state; its names must be the series' names.
-    pub fn push(&mut self, stamp_nanos: u64, state: &JointStateView) -> Result<(), String> {
+    pub fn push(&mut self, stamp_nanos: u64, state: &JointStateView) -> Result<(), SeriesError> {
         if self.stamps_nanos.is_empty() {
             if !state.names.all_utf8() {
-                return Err(format!("a joint name at stamp {stamp_nanos} is not UTF-8"));
+                return Err(SeriesError::NameNotUtf8 { stamp_nanos });
             }
             let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
             if let Some(twice) = names.iter().enumerate().find(|(i, n)| names[..*i].contains(n)) {
-                return Err(format!("joint '{}' is named twice at stamp {stamp_nanos}", twice.1));
+                return Err(SeriesError::NamedTwice { joint: twice.1.clone(), stamp_nanos });
             }
             self.names = names;
             self.encoded_names = state.names.raw().to_vec();
         } else if state.names.raw() != self.encoded_names.as_slice() && !state.names.equals(&self.names) {
-            return Err(format!("joint names changed at stamp {stamp_nanos}"));
+            return Err(SeriesError::NamesChanged { stamp_nanos });
         }
         let joints = self.names.len();
         if state.position.len() != joints {
-            return Err(format!(
-                "{} positions for {joints} joints at stamp {stamp_nanos}",
-                state.position.len()
-            ));
+            return Err(SeriesError::Positions { values: state.position.len(), joints, stamp_nanos });
         }
         if !state.effort.is_empty() && state.effort.len() != joints {
-            return Err(format!("{} efforts for {joints} joints at stamp {stamp_nanos}", state.effort.len()));
+            return Err(SeriesError::Efforts { values: state.effort.len(), joints, stamp_nanos });
         }
         if self.stamps_nanos.last().is_some_and(|&last| last >= stamp_nanos) {
-            return Err(format!("stamp {stamp_nanos} is not after the previous sample"));
+            return Err(SeriesError::NotAfter { stamp_nanos });
         }
         if self.efforts.len() != self.positions.len() && !state.effort.is_empty() {
-            return Err(format!("efforts appear at stamp {stamp_nanos} after samples without"));
+            return Err(SeriesError::EffortsAppear { stamp_nanos });
         }
         if state.effort.is_empty() && !self.efforts.is_empty() {
-            return Err(format!("efforts missing at stamp {stamp_nanos}"));
+            return Err(SeriesError::EffortsMissing { stamp_nanos });
         }
         self.stamps_nanos.push(stamp_nanos);
         self.positions.extend(state.position.iter());
         self.efforts.extend(state.effort.iter());
         Ok(())
     }
+}
+
+/// Why a joint state does not join its series.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SeriesError {
+    /// The first sample's names are not UTF-8.
+    #[error("a joint name at stamp {stamp_nanos} is not UTF-8")]
+    NameNotUtf8 {
+        /// The sample's stamp.
+        stamp_nanos: u64,
+    },
+    /// A joint named twice in the first sample.
+    #[error("joint '{joint}' is named twice at stamp {stamp_nanos}")]
+    NamedTwice {
+        /// The joint.
+        joint: String,
+        /// The sample's stamp.
+        stamp_nanos: u64,
+    },
+    /// Names other than the series'.
+    #[error("joint names changed at stamp {stamp_nanos}")]
+    NamesChanged {
+        /// The sample's stamp.
+        stamp_nanos: u64,
+    },
+    /// Not one position per joint.
+    #[error("{values} positions for {joints} joints at stamp {stamp_nanos}")]
+    Positions {
+        /// Positions the sample has.
+        values: usize,
+        /// Joints the series has.
+        joints: usize,
+        /// The sample's stamp.
+        stamp_nanos: u64,
+    },
+    /// Efforts, but not one per joint.
+    #[error("{values} efforts for {joints} joints at stamp {stamp_nanos}")]
+    Efforts {
+        /// Efforts the sample has.
+        values: usize,
+        /// Joints the series has.
+        joints: usize,
+        /// The sample's stamp.
+        stamp_nanos: u64,
+    },
+    /// A stamp not after the last one.
+    #[error("stamp {stamp_nanos} is not after the previous sample")]
+    NotAfter {
+        /// The sample's stamp.
+        stamp_nanos: u64,
+    },
+    /// Efforts after samples without.
+    #[error("efforts appear at stamp {stamp_nanos} after samples without")]
+    EffortsAppear {
+        /// The sample's stamp.
+        stamp_nanos: u64,
+    },
+    /// No efforts after samples with.
+    #[error("efforts missing at stamp {stamp_nanos}")]
+    EffortsMissing {
+        /// The sample's stamp.
+        stamp_nanos: u64,
+    },
 }
 
 /// One contact segmented from the log: its hold window and its `samples ×
@@ -322,7 +382,7 @@ impl Gathered {
         entry.messages += 1;
         entry.first_nanos = entry.first_nanos.min(message.log_time);
         entry.last_nanos = entry.last_nanos.max(message.log_time);
-        let undecodable = |e: String| {
+        let undecodable = |e: CdrError| {
             format!("channel {}: message {} does not decode: {e}", channel.topic, message.sequence)
         };
         match kind {
@@ -622,7 +682,7 @@ fn series_of(topic: &str, messages: &[Buffered]) -> (JointSeries, Unreadable) {
     let mut series = JointSeries::default();
     for (i, (m, stamp, view)) in fits.into_iter().enumerate() {
         let pushed = if keep[i] {
-            series.push(stamp, &view)
+            series.push(stamp, &view).map_err(|e| e.to_string())
         } else {
             Err(format!("its stamp {stamp} is out of order with the channel's others"))
         };

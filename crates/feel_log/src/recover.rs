@@ -15,7 +15,7 @@ use crate::{CONTACT_TYPE, DECISION_TYPE, JOINT_STATE_TYPE, LogError, SESSION_MET
 
 /// Whether a message of feel's types decodes (other types are copied as
 /// they are).
-fn decodes(schema: &str, encoding: &str, data: &[u8]) -> Result<(), String> {
+fn decodes(schema: &str, encoding: &str, data: &[u8]) -> Result<(), cdr_read::CdrError> {
     match (schema, encoding) {
         (JOINT_STATE_TYPE, "cdr") => JointStateView::read(data).map(|_| ()),
         (CONTACT_TYPE, "cdr") => cdr_read::read_contact(data).map(|_| ()),
@@ -55,7 +55,8 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
     let scanned = scan::scan(bytes, &mut |m| {
         if let Err(reason) = decodes(&m.channel.schema_name, &m.channel.message_encoding, m.data) {
             unreadable.insert((m.channel.id, m.sequence, m.log_time));
-            unreadable_on.entry(m.channel.topic.clone()).or_insert((0, m.log_time, reason)).0 += 1;
+            unreadable_on.entry(m.channel.topic.clone()).or_insert((0, m.log_time, reason.to_string())).0 +=
+                1;
         }
         Ok(())
     })

@@ -403,7 +403,8 @@ fn a_joint_named_twice_is_refused_and_a_file_without_markers_is_a_problem() {
     };
     let bytes = encode(&state).unwrap();
     let err = JointSeries::default().push(5, &JointStateView::read(&bytes).unwrap()).unwrap_err();
-    assert!(err.contains("joint 'a' is named twice"), "{err}");
+    assert!(matches!(&err, feel_log::SeriesError::NamedTwice { joint, .. } if joint == "a"), "{err}");
+    assert!(err.to_string().contains("joint 'a' is named twice"), "{err}");
     // Joint states and no hold markers: not a healthy session.
     let mut writer = SessionWriter::new(
         Cursor::new(Vec::new()),

@@ -1,7 +1,7 @@
 //! The messages of the ROS 2 rig besides feel's own: ros2_control's
 //! position commands.
 
-use feel_log::cdr_read::CdrReader;
+use feel_log::cdr_read::{CdrError, CdrReader};
 use serde::Serialize;
 
 /// `std_msgs/msg/MultiArrayDimension`.
@@ -36,8 +36,24 @@ pub fn encode_command(values: &[f64]) -> Result<Vec<u8>, String> {
     cdr::serialize::<_, _, cdr::CdrLe>(&message, cdr::Infinite).map_err(|e| e.to_string())
 }
 
+/// Why a command does not decode.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CommandError {
+    /// Its CDR does not decode.
+    #[error(transparent)]
+    Cdr(#[from] CdrError),
+    /// Its layout's data offset is past its values.
+    #[error("data offset {offset} beyond {values} values")]
+    Offset {
+        /// The layout's offset.
+        offset: usize,
+        /// Values the message has.
+        values: usize,
+    },
+}
+
 /// The values of a `std_msgs/msg/Float64MultiArray`, its layout checked.
-pub fn decode_command(message: &[u8]) -> Result<Vec<f64>, String> {
+pub fn decode_command(message: &[u8]) -> Result<Vec<f64>, CommandError> {
     let mut r = CdrReader::new(message)?;
     let dims = r.u32()?;
     for _ in 0..dims {
@@ -47,9 +63,7 @@ pub fn decode_command(message: &[u8]) -> Result<Vec<f64>, String> {
     }
     let offset = r.u32()? as usize;
     let data = r.f64_vec()?;
-    data.get(offset..)
-        .map(<[f64]>::to_vec)
-        .ok_or_else(|| format!("data offset {offset} beyond {} values", data.len()))
+    data.get(offset..).map(<[f64]>::to_vec).ok_or(CommandError::Offset { offset, values: data.len() })
 }
 
 #[cfg(test)]
@@ -60,6 +74,6 @@ mod tests {
     fn commands_round_trip() {
         let bytes = encode_command(&[0.5, 1.0, -2.0, 1.25]).unwrap();
         assert_eq!(decode_command(&bytes).unwrap(), [0.5, 1.0, -2.0, 1.25]);
-        assert!(decode_command(&bytes[..10]).is_err());
+        assert!(matches!(decode_command(&bytes[..10]), Err(CommandError::Cdr(CdrError::Truncated { .. }))));
     }
 }

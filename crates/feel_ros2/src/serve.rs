@@ -282,7 +282,8 @@ pub fn serve(
         // Table commands are applied as they come; the hand's command is the step.
         let drain_table = |command: &mut Command, log: &mut dyn FnMut(&str)| -> Result<(), Ros2Error> {
             while let Some(bytes) = table_sub.try_recv()? {
-                match decode_command(&bytes).and_then(|v| apply_table(&v, command)) {
+                match decode_command(&bytes).map_err(|e| e.to_string()).and_then(|v| apply_table(&v, command))
+                {
                     Ok(()) => {}
                     Err(e) => log(&format!("{}: ignored: {e}", config.table.command_topic)),
                 }
@@ -293,7 +294,10 @@ pub fn serve(
             Pace::LockStep => match hand_sub.recv_timeout(Duration::from_millis(50))? {
                 Some(bytes) => {
                     drain_table(&mut command, log)?;
-                    match decode_command(&bytes).and_then(|v| apply_hand(config, &v, &mut command)) {
+                    match decode_command(&bytes)
+                        .map_err(|e| e.to_string())
+                        .and_then(|v| apply_hand(config, &v, &mut command))
+                    {
                         Ok(()) => {
                             summary.commands += 1;
                             true
@@ -313,7 +317,10 @@ pub fn serve(
                 }
                 drain_table(&mut command, log)?;
                 while let Some(bytes) = hand_sub.try_recv()? {
-                    match decode_command(&bytes).and_then(|v| apply_hand(config, &v, &mut command)) {
+                    match decode_command(&bytes)
+                        .map_err(|e| e.to_string())
+                        .and_then(|v| apply_hand(config, &v, &mut command))
+                    {
                         Ok(()) => summary.commands += 1,
                         Err(e) => log(&format!("{}: ignored: {e}", config.hand.command_topic)),
                     }
