@@ -62,7 +62,9 @@ fn real_ros2(root: &Path, feel: &Path, python: &Path, scratch: &Path) -> Result<
         std::env::var_os("FEEL_ROS2_PEER").map_or_else(|| target_dir(root).join("ros2-peer"), PathBuf::from);
     step(
         "real ROS 2: build the peer (rclpy, rcl and Fast DDS wheels; rmw_zenoh_cpp current and legacy)",
-        Command::new(source.join("build.sh")).env("PEER", &peer),
+        // The peer builds zenoh-c with cargo and installs from zenoh-c's own
+        // target folder: feel's CARGO_TARGET_DIR would send that build elsewhere.
+        Command::new(source.join("build.sh")).env("PEER", &peer).env_remove("CARGO_TARGET_DIR"),
     )?;
     if scratch.exists() {
         std::fs::remove_dir_all(scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;

@@ -853,9 +853,10 @@ impl Cutter<'_> {
             held_range = Some(held_range.map_or((held, held), |(a, b)| (a.min(held), b.max(held))));
             let at = |sample: usize| (self.hand_receive[sample], hand.stamps_nanos[sample]);
             markers.extend(
-                contact
-                    .markers(at(w.first), at(w.last))
-                    .map_err(|reason| ImportError::Bag { path: bag.path.clone(), reason })?,
+                contact.markers(at(w.first), at(w.last)).map_err(|reason| ImportError::Bag {
+                    path: bag.path.clone(),
+                    reason: reason.to_string(),
+                })?,
             );
             contacts.push(contact);
         }

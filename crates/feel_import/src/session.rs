@@ -35,13 +35,17 @@ pub struct ImportedContact {
     pub matrix: Matrix,
 }
 
+/// A location past 255, which a `/feel/contact` marker cannot hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("location {0} does not fit a uint8")]
+pub struct LocationTooLarge(pub usize);
+
 impl ImportedContact {
     /// Its hold window's two `/feel/contact` markers, for a kept recording:
     /// each stamped with the header stamp of the window's first or last
     /// sample, and written at that sample's receive time (`(log, stamp)`).
-    pub fn markers(&self, first: (u64, u64), last: (u64, u64)) -> Result<[KeptMarker; 2], String> {
-        let location_index = u8::try_from(self.location)
-            .map_err(|_| format!("location {} does not fit a uint8", self.location))?;
+    pub fn markers(&self, first: (u64, u64), last: (u64, u64)) -> Result<[KeptMarker; 2], LocationTooLarge> {
+        let location_index = u8::try_from(self.location).map_err(|_| LocationTooLarge(self.location))?;
         let marker = |phase: u8, (log_time, stamp): (u64, u64)| KeptMarker {
             log_time,
             contact: Contact {

@@ -624,7 +624,7 @@ impl HoldCut<'_> {
             markers.extend(
                 contact
                     .markers(at(cut.window.0), at(cut.window.1))
-                    .map_err(|reason| invalid(self.contacts_name.to_owned(), reason))?,
+                    .map_err(|reason| invalid(self.contacts_name.to_owned(), reason.to_string()))?,
             );
             contacts.push(contact);
         }

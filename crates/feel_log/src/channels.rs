@@ -177,25 +177,22 @@ impl Channels {
 
     /// Checks the list: 1 to [`MAX_CHANNELS`] channels, valid and distinct
     /// names, a topic and a joint each, usable factors.
-    pub fn new(columns: Vec<ChannelSource>) -> Result<Channels, String> {
+    pub fn new(columns: Vec<ChannelSource>) -> Result<Channels, ChannelsError> {
         if columns.is_empty() || columns.len() > MAX_CHANNELS {
-            return Err(format!("a hand needs 1 to {MAX_CHANNELS} channels, got {}", columns.len()));
+            return Err(ChannelsError::Count(columns.len()));
         }
         for (i, c) in columns.iter().enumerate() {
             if !valid_channel_name(&c.name) {
-                return Err(format!(
-                    "channel name '{}' is not usable: 1–64 letters, digits, '_' or '-', starting with a letter",
-                    crate::prefix(&c.name, 64)
-                ));
+                return Err(ChannelsError::BadName(crate::prefix(&c.name, 64).to_owned()));
             }
             if columns[..i].iter().any(|o| o.name == c.name) {
-                return Err(format!("channel '{}' is named twice", c.name));
+                return Err(ChannelsError::NamedTwice(c.name.clone()));
             }
             if c.topic.is_empty() || c.joint.is_empty() {
-                return Err(format!("channel '{}' names no topic or no joint", c.name));
+                return Err(ChannelsError::NoSource(c.name.clone()));
             }
             if !(c.scale.is_finite() && c.scale != 0.0) {
-                return Err(format!("channel '{}': {} is not a usable factor", c.name, c.scale));
+                return Err(ChannelsError::BadScale { name: c.name.clone(), scale: c.scale });
             }
         }
         Ok(Channels { columns })
@@ -248,7 +245,7 @@ impl Channels {
     /// separated by commas or new lines (`#` starts a comment). A topic
     /// starts with `/`; without one the channel is read from
     /// `default_topic`. `*deg` is π/180.
-    pub fn parse(spec: &str, default_topic: &str) -> Result<Channels, String> {
+    pub fn parse(spec: &str, default_topic: &str) -> Result<Channels, ChannelsError> {
         let mut columns = Vec::new();
         for item in spec
             .lines()
@@ -293,7 +290,7 @@ impl Channels {
 
     /// From the metadata; the BH8 on feel's own topics where it names none,
     /// the BH8's names where it lists no `channels`.
-    pub fn from_map(map: &BTreeMap<String, String>) -> Result<Channels, String> {
+    pub fn from_map(map: &BTreeMap<String, String>) -> Result<Channels, ChannelsError> {
         if !map.keys().any(|k| k.starts_with("channel.") || k == "channels") {
             return Ok(Channels::default());
         }
@@ -306,26 +303,33 @@ impl Channels {
         for name in names {
             let get = |field: &str| {
                 let key = format!("channel.{name}.{field}");
-                map.get(&key).cloned().ok_or_else(|| format!("metadata has no '{key}'"))
+                map.get(&key).cloned().ok_or(ChannelsError::MissingKey(key))
             };
             let scale = get("scale")?;
             let scale =
                 scale.parse::<f64>().ok().filter(|s| s.is_finite() && *s != 0.0).ok_or_else(|| {
-                    format!("metadata 'channel.{name}.scale' = '{scale}' is not a usable factor")
+                    ChannelsError::BadMetadata {
+                        key: format!("channel.{name}.scale"),
+                        value: scale.clone(),
+                        what: "a usable factor",
+                    }
                 })?;
             let value = match map.get(&format!("channel.{name}.value")) {
                 None => JointValue::Position,
-                Some(v) => JointValue::from_name(v).ok_or_else(|| {
-                    format!("metadata 'channel.{name}.value' = '{v}' is not position or effort")
+                Some(v) => JointValue::from_name(v).ok_or_else(|| ChannelsError::BadMetadata {
+                    key: format!("channel.{name}.value"),
+                    value: v.clone(),
+                    what: "position or effort",
                 })?,
             };
             let unit = match map.get(&format!("channel.{name}.unit")) {
                 Some(unit) if valid_unit(unit) => unit.clone(),
                 Some(unit) => {
-                    return Err(format!(
-                        "metadata 'channel.{name}.unit' = '{}' is not a unit",
-                        crate::prefix(unit, 32)
-                    ));
+                    return Err(ChannelsError::BadMetadata {
+                        key: format!("channel.{name}.unit"),
+                        value: crate::prefix(unit, 32).to_owned(),
+                        what: "a unit",
+                    });
                 }
                 None if CHANNEL_NAMES.iter().eq(names_so_far.iter()) => BH8_UNIT.to_owned(),
                 None => String::new(),
@@ -339,8 +343,70 @@ impl Channels {
                 name,
             });
         }
-        Channels::new(columns).map_err(|e| format!("metadata channels: {e}"))
+        Channels::new(columns).map_err(|e| ChannelsError::Metadata(Box::new(e)))
     }
+}
+
+/// Why a list of channels is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ChannelsError {
+    /// None, or more than [`MAX_CHANNELS`].
+    #[error("a hand needs 1 to {MAX_CHANNELS} channels, got {0}")]
+    Count(usize),
+    /// A name that is not 1–64 letters, digits, `_` or `-` (its first 64 characters).
+    #[error("channel name '{0}' is not usable: 1–64 letters, digits, '_' or '-', starting with a letter")]
+    BadName(String),
+    /// A name given twice.
+    #[error("channel '{0}' is named twice")]
+    NamedTwice(String),
+    /// A channel without a topic or a joint.
+    #[error("channel '{0}' names no topic or no joint")]
+    NoSource(String),
+    /// A zero or non-finite factor.
+    #[error("channel '{name}': {scale} is not a usable factor")]
+    BadScale {
+        /// The channel.
+        name: String,
+        /// Its factor.
+        scale: f64,
+    },
+    /// An item not of the form `NAME=[TOPIC:]JOINT[:effort][*SCALE][@UNIT]`.
+    #[error("channel '{0}': expected NAME=[TOPIC:]JOINT[:effort][*SCALE][@UNIT]")]
+    Syntax(String),
+    /// An item's unit that is not one.
+    #[error(
+        "channel '{item}': '{unit}' is not a unit (1–16 characters, no spaces, ',', '#', '*', '@' or '=')"
+    )]
+    BadUnit {
+        /// The item.
+        item: String,
+        /// Its unit.
+        unit: String,
+    },
+    /// An item's factor that is not a finite non-zero number.
+    #[error("channel '{item}': '{factor}' is not a usable factor")]
+    BadFactor {
+        /// The item.
+        item: String,
+        /// Its factor.
+        factor: String,
+    },
+    /// A metadata key the channels need.
+    #[error("metadata has no '{0}'")]
+    MissingKey(String),
+    /// A metadata value that is not what its key holds.
+    #[error("metadata '{key}' = '{value}' is not {what}")]
+    BadMetadata {
+        /// The key.
+        key: String,
+        /// Its value.
+        value: String,
+        /// What it should be.
+        what: &'static str,
+    },
+    /// The metadata's channels, read, are refused.
+    #[error("metadata channels: {0}")]
+    Metadata(Box<ChannelsError>),
 }
 
 /// The column of the channel named [`WRIST_NAME`] among `names`.
@@ -349,15 +415,13 @@ pub fn wrist_column<S: AsRef<str>>(names: &[S]) -> Option<usize> {
 }
 
 /// One `NAME=[TOPIC:]JOINT[:effort][*SCALE]` item.
-fn parse_item(item: &str, default_topic: &str) -> Result<ChannelSource, String> {
-    let usage = || format!("channel '{item}': expected NAME=[TOPIC:]JOINT[:effort][*SCALE][@UNIT]");
+fn parse_item(item: &str, default_topic: &str) -> Result<ChannelSource, ChannelsError> {
+    let usage = || ChannelsError::Syntax(item.to_owned());
     let (name, source) = item.split_once('=').ok_or_else(usage)?;
     let (source, mut unit) = match source.rsplit_once('@') {
         Some((source, unit)) if valid_unit(unit.trim()) => (source, unit.trim().to_owned()),
         Some((_, unit)) => {
-            return Err(format!(
-                "channel '{item}': '{unit}' is not a unit (1–16 characters, no spaces, ',', '#', '*', '@' or '=')"
-            ));
+            return Err(ChannelsError::BadUnit { item: item.to_owned(), unit: unit.to_owned() });
         }
         None => (source, String::new()),
     };
@@ -370,12 +434,9 @@ fn parse_item(item: &str, default_topic: &str) -> Result<ChannelSource, String> 
         }
         Some((source, factor)) => (
             source,
-            factor
-                .trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|f| f.is_finite() && *f != 0.0)
-                .ok_or_else(|| format!("channel '{item}': '{factor}' is not a usable factor"))?,
+            factor.trim().parse::<f64>().ok().filter(|f| f.is_finite() && *f != 0.0).ok_or_else(|| {
+                ChannelsError::BadFactor { item: item.to_owned(), factor: factor.to_owned() }
+            })?,
         ),
         None => (source, 1.0),
     };
@@ -708,7 +769,7 @@ mod tests {
         lab.to_map(&mut map);
         assert_eq!(Channels::from_map(&map).unwrap(), lab);
         map.remove("channel.spread.joint");
-        assert!(Channels::from_map(&map).unwrap_err().contains("channel.spread.joint"));
+        assert!(Channels::from_map(&map).unwrap_err().to_string().contains("channel.spread.joint"));
     }
 
     #[test]
@@ -741,7 +802,7 @@ mod tests {
             ("a=j*0", "not a usable factor"),
             ("a=/topic", "expected NAME="),
         ] {
-            let err = Channels::parse(bad, "/hand").unwrap_err();
+            let err = Channels::parse(bad, "/hand").unwrap_err().to_string();
             assert!(err.contains(says), "{bad}: {err}");
         }
         let sixteen: Vec<String> = (0..16).map(|j| format!("j{j}=joint_{j}")).collect();
@@ -769,8 +830,14 @@ mod tests {
         assert!(!bh8.keys().any(|k| k.ends_with(".unit")), "{bh8:?}");
         assert!(Channels::from_map(&bh8).unwrap().columns.iter().all(|c| c.unit == "rad"));
         map.insert("channel.width.unit".into(), "m s".into());
-        assert!(Channels::from_map(&map).unwrap_err().contains("'channel.width.unit' = 'm s' is not a unit"));
+        assert!(
+            Channels::from_map(&map)
+                .unwrap_err()
+                .to_string()
+                .contains("'channel.width.unit' = 'm s' is not a unit")
+        );
         let err = Channels::parse("width=j@metres per second", "/hand").unwrap_err();
-        assert!(err.contains("is not a unit"), "{err}");
+        assert!(matches!(&err, ChannelsError::BadUnit { unit, .. } if unit == "metres per second"), "{err}");
+        assert!(err.to_string().contains("is not a unit"), "{err}");
     }
 }

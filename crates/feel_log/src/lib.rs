@@ -33,11 +33,11 @@ pub mod scan;
 pub mod schema;
 mod writer;
 
-pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, HoldRows, JointValue, WRIST_NAME};
+pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, ChannelsError, HoldRows, JointValue, WRIST_NAME};
 pub use error::LogError;
 pub use feel_perception::Matrix;
 
-pub use meta::{FORMAT_VERSION, SESSION_METADATA, SessionMeta, valid_label};
+pub use meta::{FORMAT_VERSION, MetaError, SESSION_METADATA, SessionMeta, valid_label};
 pub use msgs::{
     Contact, Decision, Header, JointState, StringMessage, TfMessage, Time, encode, joint_states, tf_message,
     utc_text,

@@ -5,13 +5,67 @@ use std::collections::BTreeMap;
 
 use feel_rig::Protocol;
 
-use crate::channels::{Channels, HoldRows};
+use crate::channels::{Channels, ChannelsError, HoldRows};
 
 /// Name of the MCAP metadata record.
 pub const SESSION_METADATA: &str = "feel.session";
 
 /// Version of the log format; a reader refuses other versions.
 pub const FORMAT_VERSION: u32 = 1;
+
+/// Why a session's metadata is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MetaError {
+    /// A key it needs.
+    #[error("metadata has no '{0}'")]
+    Missing(String),
+    /// A value that does not parse.
+    #[error("metadata '{key}' = '{value}' is not a valid value")]
+    Invalid {
+        /// The key.
+        key: String,
+        /// Its value.
+        value: String,
+    },
+    /// Its checksum does not match its contents.
+    #[error("the metadata is damaged: its checksum is {saved}, its contents give {computed}")]
+    Damaged {
+        /// The checksum it carries.
+        saved: String,
+        /// The checksum of its contents.
+        computed: String,
+    },
+    /// Another log format version.
+    #[error("log format version {0}; this feel reads version {FORMAT_VERSION}")]
+    Version(u32),
+    /// No locations, more than 256, or no samples per contact.
+    #[error("protocol of {locations} locations and {samples_per_contact} samples per contact is not usable")]
+    Protocol {
+        /// Its locations.
+        locations: usize,
+        /// Its samples per contact.
+        samples_per_contact: usize,
+    },
+    /// A step that is not a positive angle, or too many samples per contact.
+    #[error(
+        "protocol of {location_step_deg}° steps and {samples_per_contact} samples per contact is not usable"
+    )]
+    Steps {
+        /// Its step, degrees.
+        location_step_deg: f64,
+        /// Its samples per contact.
+        samples_per_contact: usize,
+    },
+    /// An object label feel does not take.
+    #[error("object label '{0}' is not 1–64 letters, digits, '_' or '-' starting with a letter or digit")]
+    Object(String),
+    /// A rate of 0 or over 1 MHz.
+    #[error("metadata 'protocol.rate_hz' = {0} is not a usable rate")]
+    Rate(u32),
+    /// Its channels.
+    #[error(transparent)]
+    Channels(#[from] ChannelsError),
+}
 
 /// What a recording is: object, session, rig, seed, protocol, versions.
 #[derive(Debug, Clone, PartialEq)]
@@ -102,25 +156,23 @@ impl SessionMeta {
     }
 
     /// From the metadata map; the error says which key is missing or bad.
-    pub fn from_map(map: &BTreeMap<String, String>) -> Result<SessionMeta, String> {
-        fn get<'a>(map: &'a BTreeMap<String, String>, key: &str) -> Result<&'a str, String> {
-            map.get(key).map(String::as_str).ok_or_else(|| format!("metadata has no '{key}'"))
+    pub fn from_map(map: &BTreeMap<String, String>) -> Result<SessionMeta, MetaError> {
+        fn get<'a>(map: &'a BTreeMap<String, String>, key: &str) -> Result<&'a str, MetaError> {
+            map.get(key).map(String::as_str).ok_or_else(|| MetaError::Missing(key.to_owned()))
         }
-        fn parse<T: std::str::FromStr>(map: &BTreeMap<String, String>, key: &str) -> Result<T, String> {
+        fn parse<T: std::str::FromStr>(map: &BTreeMap<String, String>, key: &str) -> Result<T, MetaError> {
             let text = get(map, key)?;
-            text.parse().map_err(|_| format!("metadata '{key}' = '{text}' is not a valid value"))
+            text.parse().map_err(|_| MetaError::Invalid { key: key.to_owned(), value: text.to_owned() })
         }
         if let Some(saved) = map.get(CHECKSUM_KEY) {
             let crc = checksum(map);
             if *saved != format!("{crc:08x}") {
-                return Err(format!(
-                    "the metadata is damaged: its checksum is {saved}, its contents give {crc:08x}"
-                ));
+                return Err(MetaError::Damaged { saved: saved.clone(), computed: format!("{crc:08x}") });
             }
         }
         let version: u32 = parse(map, "format_version")?;
         if version != FORMAT_VERSION {
-            return Err(format!("log format version {version}; this feel reads version {FORMAT_VERSION}"));
+            return Err(MetaError::Version(version));
         }
         let rig_params = map
             .iter()
@@ -132,33 +184,33 @@ impl SessionMeta {
             samples_per_contact: parse(map, "protocol.samples_per_contact")?,
         };
         if protocol.locations == 0 || protocol.locations > 256 || protocol.samples_per_contact == 0 {
-            return Err(format!(
-                "protocol of {} locations and {} samples per contact is not usable",
-                protocol.locations, protocol.samples_per_contact
-            ));
+            return Err(MetaError::Protocol {
+                locations: protocol.locations,
+                samples_per_contact: protocol.samples_per_contact,
+            });
         }
         if !(protocol.location_step_deg.is_finite() && protocol.location_step_deg > 0.0)
             || protocol.samples_per_contact > 100_000
         {
-            return Err(format!(
-                "protocol of {}° steps and {} samples per contact is not usable",
-                protocol.location_step_deg, protocol.samples_per_contact
-            ));
+            return Err(MetaError::Steps {
+                location_step_deg: protocol.location_step_deg,
+                samples_per_contact: protocol.samples_per_contact,
+            });
         }
         let object = get(map, "object")?;
         if !valid_label(object) {
-            return Err(format!(
-                "object label '{object}' is not 1–64 letters, digits, '_' or '-' starting with a letter or digit"
-            ));
+            return Err(MetaError::Object(object.to_owned()));
         }
         let rate_hz: u32 = parse(map, "protocol.rate_hz")?;
         if rate_hz == 0 || rate_hz > 1_000_000 {
-            return Err(format!("metadata 'protocol.rate_hz' = {rate_hz} is not a usable rate"));
+            return Err(MetaError::Rate(rate_hz));
         }
         let hold_rows = match map.get("protocol.hold_rows") {
             None => HoldRows::Every,
-            Some(name) => HoldRows::from_name(name)
-                .ok_or_else(|| format!("metadata 'protocol.hold_rows' = '{name}' is not a valid value"))?,
+            Some(name) => HoldRows::from_name(name).ok_or_else(|| MetaError::Invalid {
+                key: "protocol.hold_rows".into(),
+                value: name.clone(),
+            })?,
         };
         Ok(SessionMeta {
             object: object.to_owned(),
@@ -226,7 +278,8 @@ mod tests {
         let mut map = meta.to_map();
         map.insert("object".into(), "box3".into());
         let err = SessionMeta::from_map(&map).unwrap_err();
-        assert!(err.contains("metadata is damaged"), "{err}");
+        assert!(matches!(err, MetaError::Damaged { .. }), "{err}");
+        assert!(err.to_string().contains("metadata is damaged"), "{err}");
         // Files written before the checksum existed still read.
         map.remove(CHECKSUM_KEY);
         assert_eq!(SessionMeta::from_map(&map).unwrap().object, "box3");
@@ -257,7 +310,7 @@ mod tests {
             map.remove(CHECKSUM_KEY);
             map.insert(key.into(), value.into());
             let err = SessionMeta::from_map(&map).unwrap_err();
-            assert!(err.contains(expected), "{key}={value}: {err}");
+            assert!(err.to_string().contains(expected), "{key}={value}: {err}");
         }
         assert!(valid_label("ball2") && valid_label("mug_3-b") && !valid_label("a/b") && !valid_label("-x"));
     }
@@ -265,6 +318,7 @@ mod tests {
     #[test]
     fn missing_key_is_named() {
         let err = SessionMeta::from_map(&[("format_version".to_owned(), "1".to_owned())].into()).unwrap_err();
-        assert!(err.contains("protocol.locations"), "{err}");
+        assert_eq!(err, MetaError::Missing("protocol.locations".into()));
+        assert!(err.to_string().contains("protocol.locations"), "{err}");
     }
 }

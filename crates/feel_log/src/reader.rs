@@ -481,7 +481,7 @@ fn session_meta(path: &Path, scanned: &scan::Scan) -> Result<SessionMeta, LogErr
                 describe_damage(&scanned.damage[0])
             )));
         }
-        [one] => SessionMeta::from_map(&one.map).map_err(not_feel)?,
+        [one] => SessionMeta::from_map(&one.map).map_err(|e| not_feel(e.to_string()))?,
         [first, second, ..] => {
             return Err(not_feel(format!(
                 "{} '{SESSION_METADATA}' metadata records (at offsets {} and {}): which one is the truth is unknown",

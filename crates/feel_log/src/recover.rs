@@ -76,7 +76,7 @@ pub fn recover(source: &Path, bytes: &[u8], out: &Path) -> Result<RecoverReport,
     };
     // The ground truth must be intact to be carried over.
     SessionMeta::from_map(&session.map)
-        .map_err(|reason| LogError::NotFeel { path: source.into(), reason })?;
+        .map_err(|reason| LogError::NotFeel { path: source.into(), reason: reason.to_string() })?;
     let damage = damage_said(&scanned, &unreadable_on);
     let fail = |source| LogError::Write { path: out.into(), source };
     let file = File::create(out).map_err(|source| LogError::Io { path: out.into(), source })?;
