@@ -28,12 +28,12 @@ struct Float64MultiArray {
 
 /// A position command as CDR: an empty layout and the values (what
 /// `ros2 topic pub /forward_position_controller/commands` sends).
-pub fn encode_command(values: &[f64]) -> Result<Vec<u8>, String> {
+pub fn encode_command(values: &[f64]) -> Result<Vec<u8>, cdr::Error> {
     let message = Float64MultiArray {
         layout: MultiArrayLayout { dim: Vec::new(), data_offset: 0 },
         data: values.to_vec(),
     };
-    cdr::serialize::<_, _, cdr::CdrLe>(&message, cdr::Infinite).map_err(|e| e.to_string())
+    cdr::serialize::<_, _, cdr::CdrLe>(&message, cdr::Infinite)
 }
 
 /// Why a command does not decode.

@@ -158,7 +158,7 @@ impl Attachment {
     }
 
     /// Reads an attachment of either layout.
-    pub fn decode(bytes: &[u8]) -> Result<(Attachment, Layout), String> {
+    pub fn decode(bytes: &[u8]) -> Result<(Attachment, Layout), AttachmentError> {
         let layout = if bytes.first() == Some(&(SEQUENCE_KEY.len() as u8))
             && bytes.get(1..1 + SEQUENCE_KEY.len()) == Some(SEQUENCE_KEY.as_bytes())
         {
@@ -174,18 +174,53 @@ impl Attachment {
         cursor.key(GID_KEY)?;
         let [len] = cursor.array()?;
         if len != 16 {
-            return Err(format!("a {} attachment's GID has {len} bytes, not 16", layout.name()));
+            return Err(AttachmentError::GidLength { layout: layout.name(), len });
         }
         let gid = cursor.array()?;
         if cursor.at != bytes.len() {
-            return Err(format!(
-                "a {} attachment has {} bytes after its GID",
-                layout.name(),
-                bytes.len() - cursor.at
-            ));
+            return Err(AttachmentError::Trailing { layout: layout.name(), extra: bytes.len() - cursor.at });
         }
         Ok((Attachment { sequence, source_timestamp_ns, gid }, layout))
     }
+}
+
+/// Why an rmw_zenoh attachment does not decode.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AttachmentError {
+    /// It ends before a field.
+    #[error("a {layout} attachment of {len} bytes ends at byte {at}")]
+    Ends {
+        /// Its layout's name.
+        layout: &'static str,
+        /// Its length.
+        len: usize,
+        /// Where the missing field starts.
+        at: usize,
+    },
+    /// A keyed attachment's key other than the one in its place.
+    #[error("a keyed attachment has '{found}' where '{key}' belongs")]
+    WrongKey {
+        /// The key found.
+        found: String,
+        /// The key that belongs there.
+        key: &'static str,
+    },
+    /// A GID of other than 16 bytes.
+    #[error("a {layout} attachment's GID has {len} bytes, not 16")]
+    GidLength {
+        /// Its layout's name.
+        layout: &'static str,
+        /// The GID's length.
+        len: u8,
+    },
+    /// Bytes after the GID.
+    #[error("a {layout} attachment has {extra} bytes after its GID")]
+    Trailing {
+        /// Its layout's name.
+        layout: &'static str,
+        /// How many.
+        extra: usize,
+    },
 }
 
 /// Reads an attachment's fields in turn.
@@ -196,20 +231,17 @@ struct Cursor<'a> {
 }
 
 impl Cursor<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], String> {
-        let part = self.bytes.get(self.at..self.at + n).ok_or_else(|| {
-            format!(
-                "a {} attachment of {} bytes ends at byte {}",
-                self.layout.name(),
-                self.bytes.len(),
-                self.at
-            )
+    fn take(&mut self, n: usize) -> Result<&[u8], AttachmentError> {
+        let part = self.bytes.get(self.at..self.at + n).ok_or(AttachmentError::Ends {
+            layout: self.layout.name(),
+            len: self.bytes.len(),
+            at: self.at,
         })?;
         self.at += n;
         Ok(part)
     }
 
-    fn array<const N: usize>(&mut self) -> Result<[u8; N], String> {
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], AttachmentError> {
         let part = self.take(N)?;
         let mut out = [0u8; N];
         out.copy_from_slice(part);
@@ -217,7 +249,7 @@ impl Cursor<'_> {
     }
 
     /// A keyed attachment's key before a field: `key`, or an error.
-    fn key(&mut self, key: &str) -> Result<(), String> {
+    fn key(&mut self, key: &'static str) -> Result<(), AttachmentError> {
         if self.layout == Layout::Compact {
             return Ok(());
         }
@@ -226,7 +258,7 @@ impl Cursor<'_> {
         if name == key.as_bytes() {
             Ok(())
         } else {
-            Err(format!("a keyed attachment has '{}' where '{key}' belongs", String::from_utf8_lossy(name)))
+            Err(AttachmentError::WrongKey { found: String::from_utf8_lossy(name).into_owned(), key })
         }
     }
 }
@@ -808,17 +840,22 @@ mod tests {
     fn damaged_attachments_are_refused_with_the_reason() {
         let compact = ATTACHMENT.encode(Layout::Compact);
         let err = Attachment::decode(&compact[..20]).unwrap_err();
-        assert!(err.contains("compact attachment of 20 bytes ends"), "{err}");
+        assert!(matches!(err, AttachmentError::Ends { layout: "compact", len: 20, .. }), "{err}");
+        assert!(err.to_string().contains("compact attachment of 20 bytes ends"), "{err}");
         let mut long = compact.clone();
         long.push(0);
-        assert!(Attachment::decode(&long).unwrap_err().contains("1 bytes after its GID"));
+        assert!(Attachment::decode(&long).unwrap_err().to_string().contains("1 bytes after its GID"));
         let mut keyed = ATTACHMENT.encode(Layout::Keyed);
         keyed[25] = b'X'; // inside "source_timestamp"
         let err = Attachment::decode(&keyed).unwrap_err();
-        assert!(err.contains("where 'source_timestamp' belongs"), "{err}");
+        assert!(err.to_string().contains("where 'source_timestamp' belongs"), "{err}");
         let mut short_gid = compact;
         short_gid[16] = 8;
-        assert!(Attachment::decode(&short_gid).unwrap_err().contains("GID has 8 bytes"));
+        assert_eq!(
+            Attachment::decode(&short_gid).unwrap_err(),
+            AttachmentError::GidLength { layout: "compact", len: 8 }
+        );
+        assert!(Attachment::decode(&short_gid).unwrap_err().to_string().contains("GID has 8 bytes"));
     }
 
     #[test]

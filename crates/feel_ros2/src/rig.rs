@@ -183,7 +183,7 @@ impl Ros2Rig {
                 None => h.spread_rad,
             })
             .collect();
-        let fault = |e: String| RigError::Fault(format!("encoding a command: {e}"));
+        let fault = |e: cdr::Error| RigError::Fault(format!("encoding a command: {e}"));
         let table = encode_command(&self.table).map_err(fault)?;
         let hand = encode_command(&hand).map_err(fault)?;
         // The table first: a driver stepping on the hand's command sees both.
