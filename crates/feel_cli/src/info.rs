@@ -1,4 +1,3 @@
-use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
@@ -6,7 +5,8 @@ use clap::Args;
 use feel_log::Recording;
 use feel_model::expand_inputs;
 use feel_results::info::{
-    BagFileInfo, BagInfo, BagTopicInfo, InfoEntry, RecordingInfo, Unreadable, document, rate_hz, topic_rate,
+    BagFileInfo, BagInfo, BagTopicInfo, InfoEntry, RecordingInfo, Unreadable, distinct_locations, document,
+    rate_hz, topic_rate,
 };
 
 use crate::Outcome;
@@ -34,10 +34,6 @@ fn size_text(bytes: u64) -> String {
         b if b >= 1 << 20 => format!("{:.1} MiB", b as f64 / f64::from(1u32 << 20)),
         b => format!("{:.1} KiB", b as f64 / 1024.0),
     }
-}
-
-fn distinct_locations(recording: &Recording) -> usize {
-    recording.contacts.iter().map(|c| c.location).collect::<BTreeSet<_>>().len()
 }
 
 /// A recorded session (not a live episode or an import) that stopped before

@@ -158,6 +158,11 @@ pub fn rate_hz(messages: u64, first_nanos: u64, last_nanos: u64) -> Option<f64> 
     (messages > 1 && span > 0).then(|| (messages - 1) as f64 / (span as f64 / 1e9))
 }
 
+/// How many locations a recording's contacts touch.
+pub fn distinct_locations(recording: &Recording) -> usize {
+    recording.contacts.iter().map(|c| c.location).collect::<std::collections::BTreeSet<_>>().len()
+}
+
 /// A recording topic's mean rate.
 pub fn topic_rate(stats: &TopicStats) -> Option<f64> {
     rate_hz(stats.messages, stats.first_nanos, stats.last_nanos)
@@ -185,12 +190,7 @@ impl RecordingInfo {
         RecordingInfo {
             channels: topics.iter().map(|(t, s)| (t.clone(), s.messages)).collect(),
             contacts,
-            distinct_locations: recording
-                .contacts
-                .iter()
-                .map(|c| c.location)
-                .collect::<std::collections::BTreeSet<_>>()
-                .len(),
+            distinct_locations: distinct_locations(recording),
             duration_nanos: recording.duration_nanos(),
             end_utc: feel_log::utc_text(topics.values().map(|t| t.last_nanos).max().unwrap_or(0)),
             feel_version: meta.feel_version.clone(),
