@@ -164,6 +164,7 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .env("RUSTDOCFLAGS", "-D warnings")
             .current_dir(root),
     )?;
+    crate::unify::check(root)?;
     crate::recordings::run(root, &["--check".into()])?;
     // Build every test (and with them the `feel` binary) once, with the
     // test build's feature set, so nothing is compiled twice.

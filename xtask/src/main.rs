@@ -5,6 +5,7 @@ mod calibrate;
 mod ci;
 mod recordings;
 mod reproduce;
+mod unify;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -16,6 +17,7 @@ tasks:
   ci                   everything CI checks: fmt, clippy, recordings --check, third-party readers, tests
   recordings [--check] write the reference recordings (6 objects x 10 sessions) / prove they regenerate byte-identically
   bench                throughput benchmarks (prints numbers)
+  unify                feel without the viewer and the full feel compile every shared package alike
   calibrate [k=v ...]  is the simulator in the paper's regime? (single-contact error, contacts to 0.99);
                        k=v overrides a sim parameter, seed=N the seed
 ";
@@ -35,6 +37,7 @@ fn main() -> ExitCode {
         Some("reproduce") => reproduce::run(&root, rest),
         Some("bench") => bench::run(&root, rest),
         Some("calibrate") => calibrate::run(rest),
+        Some("unify") => unify::check(&root),
         _ => {
             eprint!("{USAGE}");
             return ExitCode::from(2);

@@ -1,0 +1,3 @@
+//! Nothing to build: the build-dependencies are here for their features.
+
+fn main() {}
