@@ -125,6 +125,58 @@ fn real_ros2(root: &Path, feel: &Path, python: &Path, scratch: &Path) -> Result<
     )
 }
 
+/// `feel layout` for a live session (it must be docs/foxglove-layout.json,
+/// the one the README points to), a reference recording, a rosbag import
+/// and another hand's import, each checked by Foxglove's SDK and against its file.
+fn foxglove_layouts(
+    feel: &Path,
+    python: &Path,
+    root: &Path,
+    scratch: &Path,
+    live: &Path,
+) -> Result<(), String> {
+    let dir = scratch.join("foxglove");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let imported = |under: &str| -> Result<PathBuf, String> {
+        let folder = scratch.join(under).join("imported");
+        let mut found: Vec<PathBuf> = std::fs::read_dir(&folder)
+            .map_err(|e| format!("{}: {e}", folder.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_dir())
+            .flat_map(|d| std::fs::read_dir(d).into_iter().flatten().filter_map(|e| e.ok().map(|e| e.path())))
+            .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+            .collect();
+        found.sort();
+        found.into_iter().next().ok_or_else(|| format!("{}: no imported recording", folder.display()))
+    };
+    let files = [
+        ("live", live.to_path_buf()),
+        ("recording", root.join("recordings/box1/session-07.mcap")),
+        ("rosbag", imported("rosbag")?),
+        ("any-hand", imported("any-hand")?),
+    ];
+    let mut check = Command::new(python);
+    check.arg(root.join("tests/third_party/check_foxglove.py"));
+    for (name, file) in &files {
+        let layout = dir.join(format!("{name}.json"));
+        step(
+            &format!("feel layout {}", file.display()),
+            Command::new(feel).arg("layout").arg(file).arg("--out").arg(&layout).arg("--force"),
+        )?;
+        check.arg(&layout).arg(file);
+    }
+    let shipped = root.join("docs/foxglove-layout.json");
+    let read = |p: &Path| std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()));
+    if read(&shipped)? != read(&dir.join("live.json"))? {
+        return Err(format!(
+            "{} is not what `feel layout` writes for a live session on the simulator now; write it with `feel layout LIVE.mcap --out {} --force`",
+            shipped.display(),
+            shipped.display()
+        ));
+    }
+    step("third-party: Foxglove's SDK on feel layout's layouts, each against its file", &mut check)
+}
+
 fn has_nextest() -> bool {
     Command::new(cargo()).args(["nextest", "--version"]).output().is_ok_and(|o| o.status.success())
 }
@@ -291,13 +343,13 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(&novelty),
     )?;
     step(
-        "third-party: yourdfpy on the robot description and /tf; the Foxglove layout against the files",
+        "third-party: yourdfpy on the robot description and /tf",
         Command::new(&python)
             .arg(root.join("tests/third_party/check_robot.py"))
-            .arg(root.join("docs/foxglove-layout.json"))
             .arg(&novelty)
             .args(feel_rig::OBJECT_NAMES.map(|o| root.join(format!("recordings/{o}/session-07.mcap")))),
     )?;
+    foxglove_layouts(&feel, &python, root, &scratch, &novelty)?;
     step(
         "third-party: rerun on feel view and recordings",
         Command::new(&python)
@@ -308,7 +360,8 @@ pub fn run(root: &Path, _args: &[String]) -> Result<(), String> {
             .arg(&novelty)
             .arg(scratch.join("results"))
             .arg(scratch.join("view"))
-            .arg(&live),
+            .arg(&live)
+            .arg(scratch.join("model.feel")),
     )?;
     // The test suite runs last, so its summary closes the output.
     if nextest {

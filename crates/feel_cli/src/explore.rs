@@ -2,7 +2,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use feel_explore::{ExploreSpec, explore};
+use feel_explore::{ExploreSpec, explore_watched};
 use feel_model::{ModelFile, blake3_hex};
 use feel_record::SessionLabel;
 
@@ -50,6 +50,8 @@ pub struct ExploreArgs {
     /// Replace outputs that exist.
     #[arg(long)]
     force: bool,
+    #[command(flatten)]
+    view: crate::live_view::LiveViewArgs,
 }
 
 pub fn run(args: ExploreArgs) -> Result<Outcome> {
@@ -73,6 +75,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
         rigs.check_object(object)?;
     }
     let exploration = args.perceive.options(protocol.locations);
+    let mut watcher = args.view.open()?;
     // (policy, threshold) → per object (wrong, episodes, contacts)
     let mut tally = vec![vec![vec![(0u32, 0u32, 0usize); objects.len()]; thresholds.len()]; names.len()];
     let mut done = 0usize;
@@ -105,7 +108,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
                         protocol: protocol.clone(),
                         writer,
                     };
-                    let ended = explore(rig.as_mut(), &spec, &log_model, &out);
+                    let ended = explore_watched(rig.as_mut(), &spec, &log_model, &out, watcher.watch());
                     crate::rig::warn_skipped(rig.as_mut());
                     let end = match ended {
                         Ok(end) => end,
@@ -136,6 +139,7 @@ pub fn run(args: ExploreArgs) -> Result<Outcome> {
             }
         }
     }
+    watcher.finish();
     print_tally(&names, &thresholds, &tally)?;
     Ok(Outcome::Ok)
 }

@@ -31,6 +31,8 @@ mod classify;
 mod convert;
 mod explore;
 mod info;
+mod layout;
+mod live_view;
 mod model;
 mod output;
 mod perceive;
@@ -85,6 +87,8 @@ enum Command {
     Convert(convert::ConvertArgs),
     /// Show recordings, live sessions and replay results in the Rerun viewer (or write an .rrd file).
     View(view::ViewArgs),
+    /// Write a Foxglove layout for a recording or live session: its own topics, channels, joints and classes.
+    Layout(layout::LayoutArgs),
     /// Rewrite a killed or damaged recording as a complete MCAP file (summary, indexes) holding
     /// every intact contact, so other tools open it. Exit 0 nothing lost, 3 parts lost.
     Recover(recover::RecoverArgs),
@@ -142,6 +146,7 @@ fn main() -> ExitCode {
         Command::Convert(args) => convert::convert(args),
         Command::Import(command) => convert::import(command),
         Command::View(args) => view::run(args),
+        Command::Layout(args) => layout::run(args),
         Command::Rig(command) => rig::run(command),
         Command::Recover(args) => recover::run(args),
         Command::Completions { shell } => {

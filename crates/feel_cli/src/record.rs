@@ -3,7 +3,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 use clap::Args;
 use feel_log::WriterOptions;
-use feel_record::{Pacing, RecordError, RecordOptions, SessionLabel, record_session};
+use feel_record::{Pacing, RecordError, RecordOptions, SessionLabel, record_session_watched};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::Outcome;
@@ -45,6 +45,8 @@ pub struct RecordArgs {
     compression_level: u32,
     #[command(flatten)]
     tf: TfArgs,
+    #[command(flatten)]
+    view: crate::live_view::LiveViewArgs,
 }
 
 /// The rig's transforms in what a command records.
@@ -111,10 +113,17 @@ pub fn run(args: RecordArgs) -> Result<Outcome> {
             .progress_chars("=> "),
     );
     bar.set_prefix(format!("recording {} session {}", args.object, args.session));
-    let recorded = record_session(rig.as_mut(), &label, &options, &args.out, &mut |done, _| {
-        bar.set_position(done as u64)
-    });
+    let mut watcher = args.view.open()?;
+    let recorded = record_session_watched(
+        rig.as_mut(),
+        &label,
+        &options,
+        &args.out,
+        &mut |done, _| bar.set_position(done as u64),
+        watcher.watch(),
+    );
     bar.finish_and_clear();
+    watcher.finish();
     crate::rig::warn_skipped(rig.as_mut());
     let summary = match recorded {
         Ok(summary) => summary,

@@ -89,7 +89,7 @@ pub struct ExploreSpec<'a> {
     pub writer: WriterOptions,
 }
 
-struct LiveRig<'a> {
+struct LiveRig<'a, 'w> {
     rig: &'a mut dyn Rig,
     writer: &'a RefCell<SessionWriter<std::io::BufWriter<std::fs::File>>>,
     protocol: Protocol,
@@ -99,15 +99,17 @@ struct LiveRig<'a> {
     scored: Option<TestContact>,
     /// Stamp of the last sample written; the step's decision carries it.
     last_stamp: &'a Cell<u64>,
+    watch: &'a RefCell<&'w mut dyn feel_log::Watch>,
 }
 
-impl Touch for LiveRig<'_> {
+impl Touch for LiveRig<'_, '_> {
     type Error = ExploreError;
 
     fn touch(&mut self, location: usize, _rng: &mut EpisodeRng) -> Result<Touched<'_>, ExploreError> {
         let run = perform_contact(self.rig, &self.protocol, location)?;
         let index = self.contacts;
         self.writer.borrow_mut().write_contact(&run, index)?;
+        self.watch.borrow_mut().contact(&run, index);
         self.contacts += 1;
         if let Some(last) = run.samples.last() {
             self.last_stamp.set(last.stamp_nanos);
@@ -159,6 +161,17 @@ pub fn explore(
     model: &LogModel,
     out: &Path,
 ) -> Result<EpisodeEnd, ExploreError> {
+    explore_watched(rig, spec, model, out, &mut feel_log::NoWatch)
+}
+
+/// [`explore`], telling `watch` each contact and decision once it is in the file.
+pub fn explore_watched(
+    rig: &mut dyn Rig,
+    spec: &ExploreSpec<'_>,
+    model: &LogModel,
+    out: &Path,
+    watch: &mut dyn feel_log::Watch,
+) -> Result<EpisodeEnd, ExploreError> {
     let protocol = spec.protocol.clone();
     let mut meta = session_meta(rig, &spec.label, &protocol);
     meta.extra = LiveMeta {
@@ -171,6 +184,8 @@ pub fn explore(
     .to_extra();
     let mut session_writer = SessionWriter::create(out, &meta, spec.writer)?;
     session_writer.set_rig(rig);
+    watch.session(&meta);
+    let watch = RefCell::new(watch);
     let writer = RefCell::new(session_writer);
     let mut rng = episode_rng(spec.label.seed, spec.policy.name(), spec.threshold, spec.label.session);
     let config = EpisodeConfig {
@@ -191,6 +206,7 @@ pub fn explore(
         contacts: 0,
         scored: None,
         last_stamp: &last_stamp,
+        watch: &watch,
     };
     let mut failure: Option<LogError> = None;
     let uses_interest = spec.policy.uses_interestingness();
@@ -200,10 +216,11 @@ pub fn explore(
             d.interestingness = view.exploration.location_interestingness().to_vec();
         }
         // Stamped with the last sample of the step's contact.
-        if failure.is_none()
-            && let Err(e) = writer.borrow_mut().write_decision(last_stamp.get(), &d)
-        {
-            failure = Some(e);
+        if failure.is_none() {
+            match writer.borrow_mut().write_decision(last_stamp.get(), &d) {
+                Ok(()) => watch.borrow_mut().decision(last_stamp.get(), &d),
+                Err(e) => failure = Some(e),
+            }
         }
     };
     let end = run_episode(config, &mut rng, &mut live, &mut on_step);
@@ -212,6 +229,7 @@ pub fn explore(
     let cause = match (end, failure) {
         (Ok(end), None) => {
             writer.finish()?;
+            watch.borrow_mut().finished();
             return Ok(end);
         }
         (Ok(_), Some(e)) => ExploreError::from(e),
@@ -436,9 +454,29 @@ mod tests {
             protocol: Protocol::default(),
             writer: WriterOptions::default(),
         };
-        let end = explore(&mut rig, &spec, &model, &path).unwrap();
+        struct Told(Vec<(u32, u32)>, usize);
+        impl feel_log::Watch for Told {
+            fn contact(&mut self, _run: &feel_rig::ContactRun, index: u32) {
+                self.0.push((index, u32::MAX));
+            }
+            fn decision(&mut self, _stamp: u64, d: &feel_log::Decision) {
+                self.0.push((d.contact_index, d.step));
+            }
+            fn finished(&mut self) {
+                self.1 += 1;
+            }
+        }
+        let mut told = Told(Vec::new(), 0);
+        let end = explore_watched(&mut rig, &spec, &model, &path, &mut told).unwrap();
         let recording = Recording::open(&path).unwrap();
         assert_eq!(recording.decisions.len(), end.contacts);
+        // Each contact, then its step's decision, as the file has them.
+        let expected: Vec<(u32, u32)> = recording
+            .decisions
+            .iter()
+            .flat_map(|d| [(d.contact_index, u32::MAX), (d.contact_index, d.step)])
+            .collect();
+        assert_eq!((told.0, told.1), (expected, 1));
         assert!(end.contacts >= 3, "needs a few steps to tamper with: {}", end.contacts);
         let hash = "ab".repeat(32);
         assert_eq!(verify(&recording, policy.as_ref(), &model, &classes, &hash).unwrap(), end.contacts);

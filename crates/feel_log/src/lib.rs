@@ -31,6 +31,7 @@ mod reader;
 mod recover;
 pub mod scan;
 pub mod schema;
+pub mod watch;
 mod writer;
 
 pub use channels::{CHANNEL_NAMES, ChannelSource, Channels, ChannelsError, HoldRows, JointValue, WRIST_NAME};
@@ -44,6 +45,7 @@ pub use msgs::{
 };
 pub use reader::{ContactWindow, FileStats, JointSeries, Recording, SeriesError, TopicStats};
 pub use recover::{RecoverReport, recover};
+pub use watch::{NoWatch, Watch};
 pub use writer::{KeptChannel, KeptMarker, KeptMessage, SessionWriter, WriterOptions, write_kept};
 
 /// Feel's version (the `feel` command's), written into every file.

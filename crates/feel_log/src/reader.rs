@@ -46,6 +46,26 @@ impl JointSeries {
         self.stamps_nanos.is_empty()
     }
 
+    /// The samples of a run still in memory (a contact a rig just made, as
+    /// the writer puts it on `hand`'s and the table's joint-state topics):
+    /// `(hand series, table series)`.
+    pub fn of_run(run: &feel_rig::ContactRun) -> (JointSeries, JointSeries) {
+        let mut hand = JointSeries::default();
+        let mut table = JointSeries::default();
+        for sample in &run.samples {
+            let (h, t) = crate::msgs::joint_states(sample, &run.hand);
+            for (series, state) in [(&mut hand, h), (&mut table, t)] {
+                if series.names.is_empty() {
+                    series.names = state.name;
+                }
+                series.stamps_nanos.push(sample.stamp_nanos);
+                series.positions.extend(&state.position);
+                series.efforts.extend(&state.effort);
+            }
+        }
+        (hand, table)
+    }
+
     /// Index of a joint by name.
     pub fn joint(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)

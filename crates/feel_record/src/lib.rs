@@ -162,7 +162,8 @@ pub fn session_meta(rig: &dyn Rig, label: &SessionLabel, protocol: &Protocol) ->
 }
 
 /// Records one session: every location of the protocol, in order, into `out`.
-/// `progress(done, total)` is called after each contact is safely in the file.
+/// `progress(done, total)` is called after each contact is safely in the
+/// file; `watch` is told the session, each contact and the end.
 pub fn record_session(
     rig: &mut dyn Rig,
     label: &SessionLabel,
@@ -170,12 +171,25 @@ pub fn record_session(
     out: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RecordSummary, RecordError> {
+    record_session_watched(rig, label, options, out, progress, &mut feel_log::NoWatch)
+}
+
+/// [`record_session`], telling `watch` what is written as it is.
+pub fn record_session_watched(
+    rig: &mut dyn Rig,
+    label: &SessionLabel,
+    options: &RecordOptions,
+    out: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+    watch: &mut dyn feel_log::Watch,
+) -> Result<RecordSummary, RecordError> {
     let mut meta = session_meta(rig, label, &options.protocol);
     if options.stamp_base_nanos != 0 {
         meta.extra.insert("record.stamp_base_nanos".into(), options.stamp_base_nanos.to_string());
     }
     let mut writer = SessionWriter::create(out, &meta, options.writer)?;
     writer.set_rig(rig);
+    watch.session(&meta);
     let started = Instant::now();
     let pace = |stamp_nanos: u64| {
         if let Pacing::Realtime { speed } = options.pacing {
@@ -226,12 +240,14 @@ pub fn record_session(
             }
             return Err(RecordError::WriteFailed { path: out.into(), contact: location, cause });
         }
+        watch.contact(&run, location as u32);
         samples += run.samples.len();
         first = first.or(run.samples.first().map(|s| s.stamp_nanos));
         last = run.samples.last().map_or(last, |s| s.stamp_nanos);
         progress(location + 1, total);
     }
     writer.finish()?;
+    watch.finished();
     Ok(RecordSummary {
         path: out.into(),
         contacts: total,
@@ -250,6 +266,54 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("feel_record_test_{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         dir.join(name)
+    }
+
+    /// Counts what a watch is told.
+    #[derive(Default)]
+    struct Counted {
+        sessions: Vec<String>,
+        contacts: Vec<(u32, usize, usize)>,
+        finished: usize,
+    }
+
+    impl feel_log::Watch for Counted {
+        fn session(&mut self, meta: &feel_log::SessionMeta) {
+            self.sessions.push(meta.object.clone());
+        }
+        fn contact(&mut self, run: &feel_rig::ContactRun, index: u32) {
+            self.contacts.push((index, run.location, run.samples.len()));
+        }
+        fn finished(&mut self) {
+            self.finished += 1;
+        }
+    }
+
+    #[test]
+    fn a_watch_is_told_each_contact_as_written() {
+        let path = temp("watched.mcap");
+        let mut rig = SimRig::new("box1", 2, 1, SimOptions::default()).unwrap();
+        let label = SessionLabel { object: "box1".into(), session: 2, seed: 1 };
+        let mut watch = Counted::default();
+        let summary = record_session_watched(
+            &mut rig,
+            &label,
+            &RecordOptions::default(),
+            &path,
+            &mut |_, _| {},
+            &mut watch,
+        )
+        .unwrap();
+        assert_eq!(watch.sessions, ["box1"]);
+        assert_eq!(watch.finished, 1);
+        assert_eq!(watch.contacts.len(), 30);
+        assert!(watch.contacts.iter().enumerate().all(|(i, c)| c.0 as usize == i && c.1 == i));
+        // The watch saw every sample the file holds.
+        assert_eq!(watch.contacts.iter().map(|c| c.2).sum::<usize>(), summary.samples);
+        // And watching changed nothing written.
+        let plain = temp("unwatched.mcap");
+        let mut rig = SimRig::new("box1", 2, 1, SimOptions::default()).unwrap();
+        record_session(&mut rig, &label, &RecordOptions::default(), &plain, &mut |_, _| {}).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), std::fs::read(&plain).unwrap());
     }
 
     #[test]

@@ -114,7 +114,7 @@ const STYLE: &str = "body{font-family:'DejaVu Sans',Helvetica,Arial,sans-serif;m
 table{border-collapse:collapse;margin:0.5em 0 1.5em;font-size:0.92em}\
 th,td{border:1px solid #ccc;padding:0.25em 0.6em}th{background:#f2f2f2}td.n{text-align:right;font-variant-numeric:tabular-nums}\
 figure{margin:1.5em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:0.92em;color:#444}\
-pre{background:#f7f7f7;padding:0.8em;overflow-x:auto;font-size:0.85em}details{margin:1em 0}summary{cursor:pointer;font-weight:bold}";
+pre{background:#f7f7f7;padding:0.8em;overflow-x:auto;font-size:0.85em}div.table{overflow-x:auto;max-width:100%}details{margin:1em 0}summary{cursor:pointer;font-weight:bold}";
 
 fn html_blocks(blocks: &[Block], out: &mut String) {
     for block in blocks {
@@ -124,7 +124,8 @@ fn html_blocks(blocks: &[Block], out: &mut String) {
             }
             Block::Text(text) => out.push_str(&format!("<p>{}</p>\n", escape(text))),
             Block::Table(header, rows) => {
-                out.push_str("<table>\n<tr>");
+                // A wide table scrolls in its own box, not the page.
+                out.push_str("<div class=\"table\"><table>\n<tr>");
                 for h in header {
                     out.push_str(&format!("<th>{}</th>", escape(h)));
                 }
@@ -137,7 +138,7 @@ fn html_blocks(blocks: &[Block], out: &mut String) {
                     }
                     out.push_str("</tr>\n");
                 }
-                out.push_str("</table>\n");
+                out.push_str("</table></div>\n");
             }
             Block::Figure(stem, caption, svg) => {
                 // The SVG inline (its XML declaration, if any, dropped), so the page stands alone.

@@ -87,6 +87,9 @@ pub struct Curves<'a> {
     pub label_thresholds: bool,
     /// Highest y the axis needs (100 for an error in %).
     pub y_max: Option<f64>,
+    /// Lowest y a value can take (0 for an error, 1 for contacts to a
+    /// decision): a ± sd band is cut there.
+    pub y_floor: f64,
     /// The paper's values, drawn as hollow markers: (policy rank, x, y).
     pub paper: Vec<(usize, f64, f64)>,
 }
@@ -108,6 +111,7 @@ impl<'a> Curves<'a> {
             x_range: Some((0.0, 1.0)),
             label_thresholds: false,
             y_max: Some(100.0),
+            y_floor: 0.0,
             paper: Vec::new(),
         }
     }
@@ -127,13 +131,28 @@ fn nice_max(value: f64) -> f64 {
     10.0 * magnitude
 }
 
-/// Labels that would overlap are moved apart vertically (15 px a line).
-fn spread_labels(labels: &mut [(i32, i32, RGBColor, String)]) {
+/// Pixels a label's line takes, and a character of it (13 px text).
+const LABEL_LINE_PX: i32 = 15;
+const LABEL_CHAR_PX: i32 = 8;
+
+/// Moves labels apart: each, in turn from the top, goes to the nearest
+/// place (up or down, a line at a time) where it overlaps no label placed
+/// before it, inside `top..bottom` (the plot's pixel rows).
+fn spread_labels(labels: &mut [(i32, i32, RGBColor, String)], top: i32, bottom: i32) {
     labels.sort_by_key(|l| (l.1, l.0));
-    for i in 1..labels.len() {
-        let (above_x, above_y) = (labels[i - 1].0, labels[i - 1].1);
-        if (labels[i].0 - above_x).abs() < 70 && labels[i].1 - above_y < 15 {
-            labels[i].1 = above_y + 15;
+    let width = |text: &str| text.chars().count() as i32 * LABEL_CHAR_PX;
+    for i in 0..labels.len() {
+        let (x, y, w) = (labels[i].0, labels[i].1, width(&labels[i].3));
+        let free = |y: i32| {
+            (top + LABEL_LINE_PX..=bottom).contains(&y)
+                && labels[..i].iter().all(|o| {
+                    let overlap_x = x < o.0 + width(&o.3) && o.0 < x + w;
+                    !(overlap_x && (y - o.1).abs() < LABEL_LINE_PX)
+                })
+        };
+        let offsets = (0..40).flat_map(|k| [k * LABEL_LINE_PX, -k * LABEL_LINE_PX]);
+        if let Some(y) = offsets.map(|d| y + d).find(|&y| free(y)) {
+            labels[i].1 = y;
         }
     }
 }
@@ -181,6 +200,7 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
             .bold_line_style(RGBColor(0xe4, 0xe4, 0xe4))
             .draw()?;
         let mut labels: Vec<(i32, i32, RGBColor, String)> = Vec::new();
+        let banded = points.iter().filter(|(_, p)| p.iter().filter(|q| q.2.is_some()).count() > 1).count();
         for (series, (rank, pts)) in spec.series.iter().zip(&points) {
             let c = colour(*rank);
             let line: Vec<(f64, f64)> =
@@ -199,18 +219,25 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
                             _ => Polygon::new(vec![(7, -6), (12, 0), (7, 6), (2, 0)], c.filled()).into_dyn(),
                         }
                 });
-            // ± sd as a shaded band: the upper edge out, the lower edge back.
+            // ± sd, cut at what a value can be: shaded for one or two
+            // curves; for more, the band's edges as thin dashed lines (shades
+            // of several colours overlapping read as one muddy area).
+            let floor = spec.y_floor.max(0.0);
             let edge = |sign: f64| -> Vec<(f64, f64)> {
                 pts.iter()
-                    .filter_map(|&(x, y, sd)| sd.map(|sd| (x, (y + sign * sd).clamp(0.0, y_hi))))
+                    .filter_map(|&(x, y, sd)| sd.map(|sd| (x, (y + sign * sd).clamp(floor, y_hi))))
                     .filter(|p| p.0.is_finite() && p.1.is_finite())
                     .collect()
             };
             let (upper, mut lower) = (edge(1.0), edge(-1.0));
-            if upper.len() > 1 {
+            if upper.len() > 1 && banded <= 2 {
                 lower.reverse();
                 let band: Vec<(f64, f64)> = upper.into_iter().chain(lower).collect();
                 chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.14).filled())))?;
+            } else if upper.len() > 1 {
+                for side in [upper, lower] {
+                    chart.draw_series(DashedLineSeries::new(side, 5, 4, c.mix(0.55).stroke_width(1)))?;
+                }
             }
             // Markers and labels in backend pixels, so on the whole canvas.
             let area = root;
@@ -226,7 +253,8 @@ pub fn curves(spec: &Curves<'_>) -> DrawResult<String> {
                 }
             }
         }
-        spread_labels(&mut labels);
+        let rows = chart.plotting_area().get_pixel_range().1;
+        spread_labels(&mut labels, rows.start, rows.end - 4);
         for (px, py, c, text) in &labels {
             let style = (FONT, 13).into_font().color(c).pos(Pos::new(HPos::Left, VPos::Bottom));
             root.draw(&Text::new(text.clone(), (*px, *py), style))?;
@@ -457,7 +485,9 @@ pub fn interestingness(
     let height = panel_h * rows as u32 + 50;
     let values: Vec<f64> =
         panels.iter().flat_map(|p| p.values.iter().copied()).filter(|v| v.is_finite()).collect();
-    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    // From 0: interestingness is never negative, and a scale from the
+    // lowest value would make small differences look large.
+    let lo = values.iter().copied().fold(0.0, f64::min);
     let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let (lo, hi) = range.unwrap_or((lo, hi));
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0), lo.max(0.0) + 1.0) };

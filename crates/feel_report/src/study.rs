@@ -86,7 +86,7 @@ pub fn why_section(study: &StudyRun, rigs: &str, figures: Vec<Block>) -> Vec<Blo
     let beta = study.threshold();
     blocks.push(Block::Text(format!(
         "From the study in {} ({} cells at β = {beta:.2}, {} episodes each; docs/METHOD.md §5). {rigs}",
-        study.dir.display(),
+        feel_results::paths::shown_path(&study.dir),
         study.rows.len(),
         study.rows.first().map_or(0, |r| r.episodes),
     )));

@@ -16,6 +16,7 @@
 //! metadata but no tables).
 
 mod error;
+pub mod foxglove;
 pub mod info;
 pub mod live;
 pub mod paths;

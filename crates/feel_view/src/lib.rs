@@ -15,15 +15,19 @@
 //!   (bar chart) after each contact, and `world/interestingness`: the 30
 //!   locations around the object coloured by their interestingness.
 //!
-//! Replay results (entity `replay/<policy>/b<β>`): the posterior per class
-//! over the steps of the first episodes kept in `steps.parquet`, on the
-//! `step` timeline, and the mean interestingness of every location around
-//! each object (`maps/…`). Timelines: `session_time` (rig clock) and `step`.
+//! Replay results (entity `replay/<policy>/b<β>/episode-<r>`): the posterior
+//! per class and the interestingness per location over the steps of the
+//! first episodes kept in `steps.parquet`, on the `step` timeline, and the
+//! mean interestingness and contacts per location as images (`maps/…`).
+//! Timelines: `session_time` (rig clock) and `step`.
+//!
+//! Each input's layout ([`layout`]) is sent as Rerun's blueprint with the
+//! data; [`LiveView`] shows a session while it is recorded.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use feel_log::{JointSeries, Recording, TABLE_JOINTS};
+use feel_log::{Decision, JointSeries, Recording, SessionMeta, TABLE_JOINTS};
 use feel_report::inputs::{OfflineRun, sessions_in};
 use feel_results::live::LiveKeys;
 use feel_results::replay::columns as col;
@@ -31,6 +35,8 @@ use feel_sim::{HandPose, SimOptions, SimRig, finger_links, object_model, top_out
 use parry3d_f64::math::{Pose, Vector};
 use rerun::RecordingStream;
 use thiserror::Error;
+
+pub mod layout;
 
 pub use rerun::RecordingStreamBuilder;
 
@@ -102,10 +108,7 @@ pub fn open(target: ViewTarget<'_>) -> Result<RecordingStream, ViewError> {
     // A fixed recording id: the same inputs make the same recording, whichever viewer opens it.
     let builder = RecordingStreamBuilder::new("feel").recording_id("feel-view");
     match target {
-        ViewTarget::Spawn => builder.spawn().map_err(|e| match e {
-            rerun::RecordingStreamError::SpawnViewer(inner) => ViewError::NoViewer(inner.to_string()),
-            other => ViewError::from(other),
-        }),
+        ViewTarget::Spawn => spawn_local(builder),
         ViewTarget::Stdout => Ok(builder.stdout()?),
         ViewTarget::File(out) => Ok(builder.save(out)?),
     }
@@ -126,20 +129,21 @@ pub struct Logged {
     pub episodes: usize,
     /// Session entity names used so far (each file gets its own).
     pub names: std::collections::BTreeSet<String>,
+    /// The layout of each item logged, in order.
+    pub layouts: Vec<layout::Layout>,
 }
 
 /// The entity name of a recording: `<object>-<session>`, and for a live
 /// session also its policy and β (a batch shares session numbers across
 /// policies and thresholds); a name already taken in this view gets the
 /// file's stem, so every file has an entity of its own.
-fn session_name(recording: &Recording, taken: &std::collections::BTreeSet<String>) -> String {
-    let meta = &recording.meta;
+fn session_name(meta: &SessionMeta, path: &Path, taken: &std::collections::BTreeSet<String>) -> String {
     let mut name = format!("{}-{:02}", meta.object, meta.session);
     if let Some(live) = LiveKeys::of(&meta.extra) {
         name = format!("{name}-{}-b{}", live.policy, live.threshold.unwrap_or("?"));
     }
     if taken.contains(&name) {
-        let stem = recording.path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+        let stem = path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
         let with_stem = format!("{name}-{stem}");
         name = with_stem.clone();
         let mut n = 2;
@@ -169,8 +173,7 @@ fn p3(v: Vector) -> [f32; 3] {
 
 /// Where the object sat: rebuilt from a simulated session's parameters and
 /// seed (exactly where the simulator put it), else at the origin.
-fn object_pose(recording: &Recording) -> Option<(feel_sim::ObjectModel, Pose)> {
-    let meta = &recording.meta;
+fn object_pose(meta: &SessionMeta) -> Option<(feel_sim::ObjectModel, Pose)> {
     let model = object_model(&meta.object)?;
     if meta.rig_kind == "sim"
         && let Ok(options) = SimOptions::from_params(&meta.rig_params)
@@ -241,30 +244,72 @@ pub fn log_recording(
     recording: &Recording,
     logged: &mut Logged,
 ) -> Result<(), ViewError> {
-    let name = session_name(recording, &logged.names);
+    let name = session_name(&recording.meta, &recording.path, &logged.names);
     logged.names.insert(name.clone());
     let base = format!("sessions/{name}");
+    let placed = log_session_start(rec, &base, &recording.meta, &info_text(recording))?;
+    let drawn = Drawn::new(
+        &recording.meta,
+        &recording.hand,
+        &recording.table,
+        &recording.hand_topic,
+        &recording.table_topic,
+    );
+    log_series_names(rec, &base, &drawn)?;
+    let motion = drawn.motion(logged);
+    let classes = recording.decisions.first().map(|d| d.classes.clone()).unwrap_or_default();
+    logged.layouts.push(layout::session(&drawn.parts(&name, &base, &motion, classes)));
+    send_motion(rec, &base, &drawn, motion)?;
+    let holds: Vec<Hold> = recording.contacts.iter().map(Hold::of_window).collect();
+    log_holds(rec, &base, &drawn, &holds, logged)?;
+    if let Some(first) = recording.decisions.first() {
+        log_class_names(rec, &base, &first.classes)?;
+    }
+    for d in &recording.decisions {
+        log_decision(rec, &base, d, &recording.meta.object, placed.as_ref(), logged)?;
+    }
+    rec.reset_time();
+    logged.sessions += 1;
+    Ok(())
+}
+
+/// A session's static parts: its world's axes, the object where it sat,
+/// the info panel, the joint series' names; returns the object's pose.
+fn log_session_start(
+    rec: &RecordingStream,
+    base: &str,
+    meta: &SessionMeta,
+    info: &str,
+) -> Result<Option<Pose>, ViewError> {
     rec.log_static(format!("{base}/world"), &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    let placed = object_pose(recording);
+    let placed = object_pose(meta);
     if let Some((model, pose)) = &placed
         && let Some(mesh) = mesh(model, pose)
     {
         rec.log_static(format!("{base}/world/object"), &mesh)?;
     }
-    rec.log_static(format!("{base}/info"), &rerun::TextDocument::new(info_text(recording)))?;
-    let drawn = Drawn::of(recording);
-    for name in &recording.hand.names {
-        rec.log_static(
-            format!("{base}/joints/{name}"),
-            &rerun::SeriesLines::new().with_names([name.as_str()]),
-        )?;
+    rec.log_static(format!("{base}/info"), &rerun::TextDocument::new(info))?;
+    rec.log_static(
+        format!("{base}/wrist/yaw_deg"),
+        &rerun::SeriesLines::new().with_names(["wrist yaw (°)"]),
+    )?;
+    Ok(placed.map(|(_, pose)| pose))
+}
+
+/// The joint series' names (position and strain per joint), logged once;
+/// a finger's inner link in its finger's colour in the 3-D view.
+fn log_series_names(rec: &RecordingStream, base: &str, drawn: &Drawn<'_>) -> Result<(), ViewError> {
+    let fingers = drawn.inner.len();
+    for (j, name) in drawn.hand.names.iter().enumerate() {
+        let finger = drawn.inner.iter().position(|i| *i == Some(j));
+        let tone = finger.unwrap_or(fingers + j);
+        for series in ["joints", "strain"] {
+            rec.log_static(
+                format!("{base}/{series}/{name}"),
+                &rerun::SeriesLines::new().with_names([name.as_str()]).with_colors([colour(tone)]),
+            )?;
+        }
     }
-    let motion = drawn.motion(logged);
-    send_motion(rec, &base, &drawn, motion)?;
-    log_holds(rec, &base, &drawn, recording, logged)?;
-    log_decisions(rec, &base, recording, placed.as_ref().map(|(_, p)| p), logged)?;
-    rec.reset_time();
-    logged.sessions += 1;
     Ok(())
 }
 
@@ -316,8 +361,13 @@ struct Motion {
 }
 
 impl<'a> Drawn<'a> {
-    fn of(recording: &'a Recording) -> Drawn<'a> {
-        let (meta, hand) = (&recording.meta, &recording.hand);
+    fn new(
+        meta: &'a SessionMeta,
+        hand: &'a JointSeries,
+        table: &'a JointSeries,
+        hand_topic: &str,
+        table_topic: &str,
+    ) -> Drawn<'a> {
         let channels = &meta.channels;
         let source = |name: &str| channels.columns.iter().find(|c| c.name == name);
         let bh8_joint = |name: &str| {
@@ -330,11 +380,7 @@ impl<'a> Drawn<'a> {
         // The yaw may sit on the hand's own topic.
         let wrist = source(feel_log::WRIST_NAME);
         let table =
-            if recording.table_topic.is_empty() || wrist.is_some_and(|w| w.topic == recording.hand_topic) {
-                hand
-            } else {
-                &recording.table
-            };
+            if table_topic.is_empty() || wrist.is_some_and(|w| w.topic == hand_topic) { hand } else { table };
         let [x_name, y_name, z_name, _] = TABLE_JOINTS;
         Drawn {
             hand,
@@ -345,6 +391,38 @@ impl<'a> Drawn<'a> {
             yaw: wrist.and_then(|w| table.joint(&w.joint)),
             xyz: [table.joint(x_name), table.joint(y_name), table.joint(z_name)],
         }
+    }
+
+    /// The session's layout: which joints are the fingers' inner links, the
+    /// spread and the rest, and which series have data.
+    fn parts(&self, title: &str, base: &str, m: &Motion, classes: Vec<String>) -> layout::SessionParts {
+        let names = &self.hand.names;
+        let fingers: Vec<usize> = self.inner.iter().flatten().copied().collect();
+        let (inner, spread, others) = if fingers.is_empty() {
+            (names.clone(), None, Vec::new())
+        } else {
+            let spread = self.spread.map(|j| names[j].clone());
+            let others = (0..names.len())
+                .filter(|j| !fingers.contains(j) && Some(*j) != self.spread && Some(*j) != self.yaw_on_hand())
+                .map(|j| names[j].clone())
+                .collect();
+            (fingers.iter().map(|&j| names[j].clone()).collect(), spread, others)
+        };
+        layout::SessionParts {
+            title: title.to_owned(),
+            base: format!("/{base}"),
+            inner,
+            spread,
+            others,
+            strain: m.strains.iter().any(|s| !s.0.is_empty()),
+            yaw: !m.yaws.0.is_empty(),
+            classes,
+        }
+    }
+
+    /// The wrist yaw's joint when it is on the hand's own topic.
+    fn yaw_on_hand(&self) -> Option<usize> {
+        if std::ptr::eq(self.hand, self.table) { self.yaw } else { None }
     }
 
     /// Strips drawn per sample: two jaws or three fingers.
@@ -493,16 +571,51 @@ fn send_motion(rec: &RecordingStream, base: &str, drawn: &Drawn<'_>, m: Motion) 
     Ok(())
 }
 
+/// A hold window, read from a file or just made by a rig.
+struct Hold {
+    contact_index: u32,
+    location: usize,
+    wrist_yaw_rad: f64,
+    start_nanos: u64,
+    end_nanos: u64,
+    finger_stop: Vec<&'static str>,
+}
+
+impl Hold {
+    fn of_window(c: &feel_log::ContactWindow) -> Hold {
+        Hold {
+            contact_index: c.contact_index,
+            location: c.location,
+            wrist_yaw_rad: c.wrist_yaw_rad,
+            start_nanos: c.start_nanos,
+            end_nanos: c.end_nanos,
+            finger_stop: c.finger_stop.iter().map(|s| s.name()).collect(),
+        }
+    }
+
+    fn of_run(run: &feel_rig::ContactRun, contact_index: u32) -> Option<Hold> {
+        let hold = run.hold_samples();
+        Some(Hold {
+            contact_index,
+            location: run.location,
+            wrist_yaw_rad: run.yaw_rad,
+            start_nanos: hold.first()?.stamp_nanos,
+            end_nanos: hold.last()?.stamp_nanos,
+            finger_stop: run.finger_stop.iter().map(|s| s.name()).collect(),
+        })
+    }
+}
+
 /// Each hold window as two events, and the fingertips at its end.
 fn log_holds(
     rec: &RecordingStream,
     base: &str,
     drawn: &Drawn<'_>,
-    recording: &Recording,
+    holds: &[Hold],
     logged: &mut Logged,
 ) -> Result<(), ViewError> {
     let hand = drawn.hand;
-    for c in &recording.contacts {
+    for c in holds {
         rec.set_duration_secs("session_time", c.start_nanos as f64 * 1e-9);
         rec.log(
             format!("{base}/events"),
@@ -515,7 +628,7 @@ fn log_holds(
             .with_level(rerun::TextLogLevel::INFO),
         )?;
         rec.set_duration_secs("session_time", c.end_nanos as f64 * 1e-9);
-        let stops: Vec<&str> = c.finger_stop.iter().map(|s| s.name()).collect();
+        let stops = &c.finger_stop;
         rec.log(
             format!("{base}/events"),
             &rerun::TextLog::new(format!(
@@ -555,56 +668,59 @@ fn log_holds(
     Ok(())
 }
 
-/// A live session's decisions: the posterior per class, the location, the
-/// interestingness ring and an event per step.
-fn log_decisions(
-    rec: &RecordingStream,
-    base: &str,
-    recording: &Recording,
-    placed: Option<&Pose>,
-    logged: &mut Logged,
-) -> Result<(), ViewError> {
-    if let Some(first) = recording.decisions.first() {
-        for (n, class) in first.classes.iter().enumerate() {
-            rec.log_static(
-                format!("{base}/decision/posterior/{class}"),
-                &rerun::SeriesLines::new().with_names([class.as_str()]).with_colors([colour(n)]),
-            )?;
-        }
-    }
-    for d in &recording.decisions {
-        rec.set_duration_secs("session_time", d.header.stamp.to_nanos().unwrap_or(0) as f64 * 1e-9);
-        rec.set_time_sequence("step", i64::from(d.step));
-        for (class, p) in d.classes.iter().zip(&d.posterior) {
-            rec.log(format!("{base}/decision/posterior/{class}"), &rerun::Scalars::single(*p))?;
-        }
-        rec.log(format!("{base}/decision/posterior"), &rerun::BarChart::new(d.posterior.clone()))?;
-        rec.log(format!("{base}/decision/location"), &rerun::Scalars::single(f64::from(d.location_index)))?;
-        if !d.interestingness.is_empty() {
-            let points = ring(&recording.meta.object, placed, d.interestingness.len());
-            rec.log(format!("{base}/world/interestingness"), &shaded_ring(points, &d.interestingness))?;
-        }
-        let text = if d.done {
-            format!(
-                "step {} at location {}: decided {}{}",
-                d.step,
-                d.location_index,
-                d.decided_class,
-                if d.capped { " (capped)" } else { "" }
-            )
-        } else {
-            format!("step {} at location {}: next location {}", d.step, d.location_index, d.next_location)
-        };
-        let level = if d.done { rerun::TextLogLevel::WARN } else { rerun::TextLogLevel::INFO };
-        rec.log(format!("{base}/events"), &rerun::TextLog::new(text).with_level(level))?;
-        logged.decisions += 1;
+/// The posterior's series, one per class, named and coloured as in the report.
+fn log_class_names(rec: &RecordingStream, base: &str, classes: &[String]) -> Result<(), ViewError> {
+    for (n, class) in classes.iter().enumerate() {
+        rec.log_static(
+            format!("{base}/decision/posterior/{class}"),
+            &rerun::SeriesLines::new().with_names([class.as_str()]).with_colors([colour(n)]),
+        )?;
     }
     Ok(())
 }
 
+/// One decision of a live session: the posterior per class, the location,
+/// the interestingness ring and an event.
+fn log_decision(
+    rec: &RecordingStream,
+    base: &str,
+    d: &Decision,
+    object: &str,
+    placed: Option<&Pose>,
+    logged: &mut Logged,
+) -> Result<(), ViewError> {
+    rec.set_duration_secs("session_time", d.header.stamp.to_nanos().unwrap_or(0) as f64 * 1e-9);
+    rec.set_time_sequence("step", i64::from(d.step));
+    for (class, p) in d.classes.iter().zip(&d.posterior) {
+        rec.log(format!("{base}/decision/posterior/{class}"), &rerun::Scalars::single(*p))?;
+    }
+    rec.log(format!("{base}/decision/posterior"), &rerun::BarChart::new(d.posterior.clone()))?;
+    rec.log(format!("{base}/decision/location"), &rerun::Scalars::single(f64::from(d.location_index)))?;
+    if !d.interestingness.is_empty() {
+        let points = ring(object, placed, d.interestingness.len());
+        rec.log(format!("{base}/world/interestingness"), &shaded_ring(points, &d.interestingness))?;
+    }
+    let text = if d.done {
+        format!(
+            "step {} at location {}: decided {}{}",
+            d.step,
+            d.location_index,
+            d.decided_class,
+            if d.capped { " (capped)" } else { "" }
+        )
+    } else {
+        format!("step {} at location {}: next location {}", d.step, d.location_index, d.next_location)
+    };
+    let level = if d.done { rerun::TextLogLevel::WARN } else { rerun::TextLogLevel::INFO };
+    rec.log(format!("{base}/events"), &rerun::TextLog::new(text).with_level(level))?;
+    logged.decisions += 1;
+    Ok(())
+}
+
 /// Logs a replay results folder: the first `options.episodes` episodes of
-/// each policy and threshold in `steps.parquet`, and the mean
-/// interestingness maps of `interestingness.parquet`.
+/// each policy and threshold in `steps.parquet` (posterior per class and
+/// interestingness per location, per step), and the mean interestingness and
+/// visit maps as images.
 pub fn log_results(
     rec: &RecordingStream,
     dir: &Path,
@@ -613,20 +729,26 @@ pub fn log_results(
 ) -> Result<(), ViewError> {
     let run = OfflineRun::read(dir)?;
     let classes = run.classes();
-    // The true object of each episode drawn (the first `options.episodes` repetitions).
+    // The title of each episode drawn (the first `options.episodes` repetitions).
     let episodes = &run.episodes;
-    let (e_policy, e_threshold, e_rep, e_truth) = (
+    let (e_policy, e_threshold, e_rep, e_truth, e_decided, e_contacts) = (
         episodes.str(col::POLICY)?,
         episodes.f64(col::THRESHOLD)?,
         episodes.u32(col::REPETITION)?,
         episodes.str(col::TRUE_CLASS)?,
+        episodes.str(col::DECIDED_CLASS)?,
+        episodes.u32(col::CONTACTS)?,
     );
-    let truth: BTreeMap<(&str, u64, u32), &str> = (0..e_policy.len())
+    let titles: BTreeMap<(&str, u64, u32), String> = (0..e_policy.len())
         .filter(|&i| e_rep[i] < options.episodes)
-        .map(|i| ((e_policy[i].as_str(), e_threshold[i].to_bits(), e_rep[i]), e_truth[i].as_str()))
+        .map(|i| {
+            let title = format!(
+                "repetition {}: {} taken for {} in {} contacts",
+                e_rep[i], e_truth[i], e_decided[i], e_contacts[i]
+            );
+            ((e_policy[i].as_str(), e_threshold[i].to_bits(), e_rep[i]), title)
+        })
         .collect();
-    let truth_of =
-        |policy: &str, threshold: f64, rep: u32| truth.get(&(policy, threshold.to_bits(), rep)).copied();
 
     let steps = run.steps()?;
     let (policy, threshold, repetition, step, location) = (
@@ -643,89 +765,153 @@ pub fn log_results(
     while let Ok(column) = steps.opt_f64(&col::interestingness(interest.len())) {
         interest.push(column);
     }
-    let mut seen: Vec<(String, u64, u32)> = Vec::new();
+    // One tab per policy and threshold, in the table's order.
+    let mut tabs: Vec<(String, String, Vec<layout::EpisodePart>)> = Vec::new();
     for i in 0..policy.len() {
         if repetition[i] >= options.episodes {
             continue;
         }
-        let base = format!("replay/{}/b{:.2}/episode-{:03}", policy[i], threshold[i], repetition[i]);
-        let key = (policy[i].clone(), threshold[i].to_bits(), repetition[i]);
-        if !seen.contains(&key) {
-            let truth = truth_of(&policy[i], threshold[i], repetition[i]).unwrap_or("?");
+        let (p, beta) = (policy[i].as_str(), threshold[i]);
+        let base = format!("replay/{p}/b{beta}/episode-{:03}", repetition[i]);
+        let values: Option<Vec<f64>> = interest.iter().map(|c| c[i]).collect();
+        let tab_name = format!("{p} β {beta}");
+        let tab = match tabs.iter().position(|t| t.0 == tab_name) {
+            Some(t) => t,
+            None => {
+                tabs.push((tab_name, format!("/maps/{p}/b{beta}"), Vec::new()));
+                tabs.len() - 1
+            }
+        };
+        let episode_path = format!("/{base}");
+        if !tabs[tab].2.iter().any(|e| e.base == episode_path) {
+            let title = titles
+                .get(&(p, beta.to_bits(), repetition[i]))
+                .cloned()
+                .unwrap_or_else(|| format!("repetition {}", repetition[i]));
             rec.log_static(
                 format!("{base}/info"),
-                &rerun::TextDocument::new(format!(
-                    "{} at β {:.2}, repetition {}: true object {truth}",
-                    policy[i], threshold[i], repetition[i]
-                )),
+                &rerun::TextDocument::new(format!("{p} at β {beta}, {title}")),
             )?;
-            for (n, class) in classes.iter().enumerate() {
-                rec.log_static(
-                    format!("{base}/posterior/{class}"),
-                    &rerun::SeriesLines::new().with_names([class.as_str()]).with_colors([colour(n)]),
-                )?;
-            }
-            seen.push(key);
+            rec.log_static(
+                format!("{base}/posterior"),
+                &rerun::SeriesLines::new()
+                    .with_names(classes.iter().map(String::as_str))
+                    .with_colors((0..classes.len()).map(colour)),
+            )?;
+            tabs[tab].2.push(layout::EpisodePart { base: episode_path, title, interest: values.is_some() });
             logged.episodes += 1;
         }
         rec.set_time_sequence("step", i64::from(step[i]));
-        for (n, class) in classes.iter().enumerate() {
-            rec.log(format!("{base}/posterior/{class}"), &rerun::Scalars::single(posterior[n][i]))?;
-        }
+        rec.log(format!("{base}/posterior"), &rerun::Scalars::new(posterior.iter().map(|column| column[i])))?;
         rec.log(format!("{base}/location"), &rerun::Scalars::single(f64::from(location[i])))?;
-        let values: Option<Vec<f64>> = interest.iter().map(|c| c[i]).collect();
-        if let (Some(values), Some(truth)) = (values, truth_of(&policy[i], threshold[i], repetition[i])) {
-            rec.log(
-                format!("{base}/interestingness"),
-                &shaded_ring(ring(truth, None, values.len()), &values),
-            )?;
+        if let Some(values) = values {
+            rec.log(format!("{base}/interestingness"), &rerun::BarChart::new(values))?;
         }
     }
     rec.reset_time();
+    let mut maps = Vec::new();
     if let Some(table) = &run.interestingness {
-        log_maps(rec, table)?;
+        maps.extend(log_map(rec, table, classes, col::MEAN_INTERESTINGNESS, "interestingness")?);
     }
+    if let Some(table) = &run.visits {
+        maps.extend(log_map(rec, table, classes, col::CONTACTS, "visits")?);
+    }
+    let title =
+        dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+    logged.layouts.push(layout::results(&title, &tabs, &maps));
     Ok(())
 }
 
-/// The mean interestingness of every location around each object, per
-/// policy and threshold (`maps/…`), with the object's outline.
-fn log_maps(rec: &RecordingStream, table: &feel_tables::ReadTable) -> Result<(), ViewError> {
-    let (policy, threshold, class, loc, mean) = (
+/// Pixels a map cell is drawn with.
+const CELL_PX: usize = 16;
+
+/// A map per policy and threshold (`maps/<policy>/b<β>/<name>`): an image
+/// with a row per class (in the model's order) and a column per location,
+/// white at 0 and darkest at the map's largest value, with the classes and
+/// that value as labels beside it.
+fn log_map(
+    rec: &RecordingStream,
+    table: &feel_tables::ReadTable,
+    classes: &[String],
+    value_column: &str,
+    name: &str,
+) -> Result<Vec<String>, ViewError> {
+    let (policy, threshold, class, loc) = (
         table.str(col::POLICY)?,
         table.f64(col::THRESHOLD)?,
         table.str(col::CLASS)?,
         table.u32(col::LOCATION)?,
-        table.f64(col::MEAN_INTERESTINGNESS)?,
     );
-    // (policy, β bits, class) → (location, mean).
-    type Cells = Vec<(u32, f64)>;
-    let mut groups: BTreeMap<(&str, u64, &str), Cells> = BTreeMap::new();
+    let value = match table.f64(value_column) {
+        Ok(v) => v,
+        Err(_) => table.u64(value_column)?.iter().map(|&v| v as f64).collect(),
+    };
+    // (policy, β bits) → (class row, location, value).
+    type Cells = Vec<(usize, usize, f64)>;
+    let mut maps: BTreeMap<(&str, u64), Cells> = BTreeMap::new();
     for i in 0..policy.len() {
-        groups
-            .entry((policy[i].as_str(), threshold[i].to_bits(), class[i].as_str()))
-            .or_default()
-            .push((loc[i], mean[i]));
+        if let Some(row) = classes.iter().position(|c| *c == class[i]) {
+            maps.entry((policy[i].as_str(), threshold[i].to_bits())).or_default().push((
+                row,
+                loc[i] as usize,
+                value[i],
+            ));
+        }
     }
-    for ((policy, bits, class), mut cells) in groups {
-        cells.sort_by_key(|c| c.0);
-        let values: Vec<f64> = cells.iter().map(|c| c.1).collect();
-        if !values.iter().any(|v| v.is_finite()) {
+    let mut logged = Vec::new();
+    for ((policy, bits), cells) in maps {
+        let max = cells.iter().map(|c| c.2).filter(|v| v.is_finite()).fold(0.0_f64, f64::max);
+        let columns = cells.iter().map(|c| c.1 + 1).max().unwrap_or(0);
+        if columns == 0 || max <= 0.0 {
             continue;
         }
-        let base = format!("maps/{policy}/b{:.2}/{class}", f64::from_bits(bits));
-        if let Some(outline) = top_outline_mm(class) {
-            let mut strip: Vec<[f32; 3]> =
-                outline.iter().map(|[x, y]| [(x / 1000.0) as f32, (y / 1000.0) as f32, 0.0]).collect();
-            if let Some(first) = strip.first().copied() {
-                strip.push(first);
+        let (width, height) = (columns * CELL_PX, classes.len() * CELL_PX);
+        // Light grey where a location was never scored.
+        let mut rgb = vec![230u8; width * height * 3];
+        for &(row, location, v) in &cells {
+            if !v.is_finite() {
+                continue;
             }
-            rec.log_static(
-                format!("{base}/outline"),
-                &rerun::LineStrips3D::new([strip]).with_radii([0.001]),
-            )?;
+            let (r, g, b) = feel_report::palette::blues(v / max);
+            for y in row * CELL_PX..(row + 1) * CELL_PX {
+                for x in location * CELL_PX..(location + 1) * CELL_PX {
+                    rgb[(y * width + x) * 3..][..3].copy_from_slice(&[r, g, b]);
+                }
+            }
         }
-        rec.log_static(format!("{base}/locations"), &shaded_ring(ring(class, None, values.len()), &values))?;
+        let base = format!("maps/{policy}/b{}/{name}", f64::from_bits(bits));
+        rec.log_static(
+            format!("{base}/image"),
+            &rerun::Image::from_rgb24(rgb, [width as u32, height as u32]),
+        )?;
+        let half = CELL_PX as f32 / 2.0;
+        let mut positions: Vec<[f32; 2]> =
+            (0..classes.len()).map(|row| [-4.0 * half, row as f32 * CELL_PX as f32 + half]).collect();
+        let mut labels: Vec<String> = classes.to_vec();
+        positions.push([width as f32 / 2.0, height as f32 + half]);
+        labels.push(format!(
+            "locations 0–{}; darkest {}",
+            columns - 1,
+            if max >= 10.0 { format!("{max:.0}") } else { format!("{max:.3}") }
+        ));
+        // Unlabelled corners, so the view's bounds hold the labels' text.
+        positions.extend([[-12.0 * half, -half], [width as f32 + half, height as f32 + 3.0 * half]]);
+        labels.extend([String::new(), String::new()]);
+        rec.log_static(
+            format!("{base}/labels"),
+            &rerun::Points2D::new(positions).with_radii([0.5]).with_labels(labels),
+        )?;
+        logged.push(format!("/{base}"));
+    }
+    Ok(logged)
+}
+
+/// Sends the layout of everything logged as the viewer's blueprint (the
+/// session clock's timeline when there are sessions, else the steps').
+pub fn send_layout(rec: &RecordingStream, logged: &mut Logged) -> Result<(), ViewError> {
+    let timeline = if logged.sessions > 0 { "session_time" } else { "step" };
+    if let Some(root) = layout::root(std::mem::take(&mut logged.layouts)) {
+        layout::blueprint(&root, timeline).send(rec, rerun::blueprint::BlueprintActivation::default())?;
     }
     Ok(())
 }
@@ -770,6 +956,189 @@ pub fn log_inputs(
         }
     }
     progress(items.len(), items.len());
+    send_layout(rec, &mut logged)?;
     rec.flush_blocking().map_err(|e| ViewError::Rerun(e.to_string()))?;
     Ok(logged)
+}
+
+/// Where a live view streams: a viewer it starts, or one already running.
+#[derive(Debug, Clone)]
+pub enum LiveTarget {
+    /// Start the `rerun` executable on PATH, listening on 127.0.0.1 only.
+    Spawn,
+    /// A running viewer or Rerun server at this gRPC address
+    /// (`rerun+http://127.0.0.1:9876/proxy`).
+    Connect(String),
+}
+
+/// A viewer shown each session as it is written: the hand moving contact
+/// by contact, the events, and for a live exploration the posterior and
+/// each decision as the step ends, laid out as `feel view` lays out a live
+/// session. Give it to `feel_record::record_session_watched` or
+/// `feel_explore::explore_watched`.
+pub struct LiveView {
+    rec: RecordingStream,
+    logged: Logged,
+    /// Layouts of the sessions before the current one.
+    done: Vec<layout::Layout>,
+    session: Option<LiveSession>,
+    /// The first error Rerun gave, if any (watching never stops a session).
+    failure: Option<ViewError>,
+}
+
+struct LiveSession {
+    name: String,
+    base: String,
+    meta: SessionMeta,
+    placed: Option<Pose>,
+    parts: Option<layout::SessionParts>,
+    classes: Vec<String>,
+}
+
+impl LiveView {
+    /// Opens the stream: a started viewer, or a connection to a running one.
+    pub fn open(target: &LiveTarget) -> Result<LiveView, ViewError> {
+        let rec = match target {
+            LiveTarget::Spawn => spawn_local(RecordingStreamBuilder::new("feel").recording_id("feel-live"))?,
+            LiveTarget::Connect(url) => RecordingStreamBuilder::new("feel")
+                .recording_id("feel-live")
+                .connect_grpc_opts(url.clone())?,
+        };
+        Ok(LiveView { rec, logged: Logged::default(), done: Vec::new(), session: None, failure: None })
+    }
+
+    /// A live view into `rec` (a file or memory sink, for tests).
+    pub fn with_stream(rec: RecordingStream) -> LiveView {
+        LiveView { rec, logged: Logged::default(), done: Vec::new(), session: None, failure: None }
+    }
+
+    /// What was shown so far.
+    pub fn logged(&self) -> &Logged {
+        &self.logged
+    }
+
+    /// Sends what is buffered; the first error Rerun gave while watching, if any.
+    pub fn finish(mut self) -> Result<Logged, ViewError> {
+        self.rec.flush_blocking().map_err(|e| ViewError::Rerun(e.to_string()))?;
+        match self.failure.take() {
+            Some(e) => Err(e),
+            None => Ok(std::mem::take(&mut self.logged)),
+        }
+    }
+
+    fn note(&mut self, result: Result<(), ViewError>) {
+        if let Err(e) = result
+            && self.failure.is_none()
+        {
+            self.failure = Some(e);
+        }
+    }
+
+    /// Sends the layout of every session so far, the current one last.
+    fn send_layouts(&mut self) -> Result<(), ViewError> {
+        let mut items = self.done.clone();
+        if let Some(s) = &self.session
+            && let Some(parts) = &s.parts
+        {
+            let mut parts = parts.clone();
+            parts.classes = s.classes.clone();
+            items.push(layout::session(&parts));
+        }
+        if let Some(root) = layout::root(items) {
+            layout::blueprint(&root, "session_time")
+                .send(&self.rec, rerun::blueprint::BlueprintActivation::default())?;
+        }
+        Ok(())
+    }
+
+    fn start(&mut self, meta: &SessionMeta) -> Result<(), ViewError> {
+        let path = PathBuf::from(format!("{}-{:03}", meta.object, meta.session));
+        let name = session_name(meta, &path, &self.logged.names);
+        self.logged.names.insert(name.clone());
+        let base = format!("sessions/{name}");
+        let info = format!(
+            "live: object {} · session {} · rig {} · seed {} · feel {}",
+            meta.object, meta.session, meta.rig_kind, meta.seed, meta.feel_version
+        );
+        let placed = log_session_start(&self.rec, &base, meta, &info)?;
+        self.session =
+            Some(LiveSession { name, base, meta: meta.clone(), placed, parts: None, classes: Vec::new() });
+        Ok(())
+    }
+
+    fn show_contact(&mut self, run: &feel_rig::ContactRun, contact_index: u32) -> Result<(), ViewError> {
+        let Some(s) = self.session.as_mut() else { return Ok(()) };
+        let (hand, table) = JointSeries::of_run(run);
+        let drawn = Drawn::new(&s.meta, &hand, &table, feel_log::HAND_TOPIC, feel_log::TABLE_TOPIC);
+        let motion = drawn.motion(&mut self.logged);
+        let first = s.parts.is_none();
+        if first {
+            log_series_names(&self.rec, &s.base, &drawn)?;
+            s.parts = Some(drawn.parts(&s.name, &s.base, &motion, Vec::new()));
+        }
+        let base = s.base.clone();
+        send_motion(&self.rec, &base, &drawn, motion)?;
+        let holds: Vec<Hold> = Hold::of_run(run, contact_index).into_iter().collect();
+        log_holds(&self.rec, &base, &drawn, &holds, &mut self.logged)?;
+        // A live session's layout waits for its classes (the step's decision follows).
+        if first && LiveKeys::of(&s.meta.extra).is_none() {
+            self.send_layouts()?;
+        }
+        Ok(())
+    }
+
+    fn show_decision(&mut self, stamp_nanos: u64, d: &Decision) -> Result<(), ViewError> {
+        let Some(s) = self.session.as_mut() else { return Ok(()) };
+        let first = s.classes.is_empty();
+        if first {
+            s.classes = d.classes.clone();
+            log_class_names(&self.rec, &s.base, &d.classes)?;
+        }
+        let mut d = d.clone();
+        d.header.stamp = feel_log::Time::from_nanos(stamp_nanos);
+        let (base, object, placed) = (s.base.clone(), s.meta.object.clone(), s.placed);
+        log_decision(&self.rec, &base, &d, &object, placed.as_ref(), &mut self.logged)?;
+        if first {
+            self.send_layouts()?;
+        }
+        Ok(())
+    }
+}
+
+impl feel_log::Watch for LiveView {
+    fn session(&mut self, meta: &SessionMeta) {
+        let started = self.start(meta);
+        self.note(started);
+    }
+
+    fn contact(&mut self, run: &feel_rig::ContactRun, contact_index: u32) {
+        let shown = self.show_contact(run, contact_index);
+        self.note(shown);
+    }
+
+    fn decision(&mut self, stamp_nanos: u64, decision: &Decision) {
+        let shown = self.show_decision(stamp_nanos, decision);
+        self.note(shown);
+    }
+
+    fn finished(&mut self) {
+        if let Some(s) = self.session.take()
+            && let Some(mut parts) = s.parts
+        {
+            parts.classes = s.classes;
+            self.done.push(layout::session(&parts));
+        }
+        self.logged.sessions += 1;
+        self.rec.reset_time();
+    }
+}
+
+/// Starts the `rerun` executable on PATH listening on 127.0.0.1 only.
+fn spawn_local(builder: RecordingStreamBuilder) -> Result<RecordingStream, ViewError> {
+    let options =
+        rerun::SpawnOptions { extra_args: vec!["--bind".into(), "127.0.0.1".into()], ..Default::default() };
+    builder.spawn_opts(&options).map_err(|e| match e {
+        rerun::RecordingStreamError::SpawnViewer(inner) => ViewError::NoViewer(inner.to_string()),
+        other => ViewError::from(other),
+    })
 }

@@ -176,21 +176,22 @@ pub(crate) fn map_figures(
     let title = mode.title();
     let all_maps = maps(cx.inputs, mode, &cx.options.at, cx.classes, cx.mixed)?;
     let visit_maps = visits(cx.inputs, mode, &cx.options.at, cx.classes, cx.mixed)?;
-    // One colour scale per policy, across its thresholds.
+    // One colour scale per policy, across its thresholds, from 0
+    // (interestingness is never negative) to the highest mean.
     let range_of = |key: &SeriesKey| {
         let values = all_maps
             .iter()
             .filter(|(k, _, _)| k == key)
             .flat_map(|(_, _, panels)| panels.iter().flat_map(|p| p.values.iter().copied()))
             .filter(|v| v.is_finite());
-        values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+        (0.0, values.fold(f64::NEG_INFINITY, f64::max))
     };
     for (key, threshold, panels) in &all_maps {
         let threshold = *threshold;
         blocks.push(figures.add(
             format!("{}_interestingness_{}", key.slug(), threshold_slug(threshold)),
             format!(
-                "Interestingness maps, {}, {title}, β = {threshold:.2} (paper Fig. 7): the {locations}each marker in the direction of fingers 1 and 2) around each object's outline seen from above (the cylinder lies on its side), shaded by the mean interestingness over all steps of episodes on that object; darker is higher; one colour scale for every threshold of this policy.",
+                "Interestingness maps, {}, {title}, β = {threshold:.2} (paper Fig. 7): the {locations}each marker in the direction of fingers 1 and 2) around each object's outline seen from above (the cylinder lies on its side), shaded by the mean interestingness over all steps of episodes on that object; white is 0, darker is higher; one colour scale, from 0 to the policy's highest mean, for every threshold of this policy.",
                 key.label(),
                 locations =
                     if cx.paper_world { "30 locations (wrist yaw 12° apart; " } else { "protocol's locations (" }

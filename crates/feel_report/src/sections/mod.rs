@@ -50,9 +50,13 @@ pub(crate) fn refuse_mixed(inputs: &Inputs, options: &ReportOptions) -> Result<(
                 .offline
                 .iter()
                 .filter(|r| r.model_blake3() == m)
-                .map(|r| r.dir.display().to_string())
+                .map(|r| feel_results::paths::shown_path(&r.dir))
                 .chain(
-                    inputs.live.iter().filter(|e| &e.model_blake3 == m).map(|e| e.path.display().to_string()),
+                    inputs
+                        .live
+                        .iter()
+                        .filter(|e| &e.model_blake3 == m)
+                        .map(|e| feel_results::paths::shown_path(&e.path)),
                 )
                 .next()
                 .unwrap_or_default();

@@ -32,7 +32,7 @@ pub(crate) fn provenance(inputs: &Inputs, options: &ReportOptions, blocks: &mut 
 fn study_provenance(study: &StudyRun, blocks: &mut Vec<Block>) {
     // study.json as written: the table shows each field as its JSON.
     let s = &serde_json::to_value(&study.study).unwrap_or_default();
-    blocks.push(Block::Heading(3, format!("Study: {}", study.dir.display())));
+    blocks.push(Block::Heading(3, format!("Study: {}", feel_results::paths::shown_path(&study.dir))));
     let regimes: Vec<String> = s
         .get("regimes")
         .and_then(Value::as_array)
@@ -67,7 +67,8 @@ fn study_provenance(study: &StudyRun, blocks: &mut Vec<Block>) {
 fn run_provenance(run: &OfflineRun, blocks: &mut Vec<Block>) {
     // run.json as written: the table shows each field as its JSON.
     let r = &serde_json::to_value(&run.run).unwrap_or_default();
-    blocks.push(Block::Heading(3, format!("Off-line results: {}", run.dir.display())));
+    blocks
+        .push(Block::Heading(3, format!("Off-line results: {}", feel_results::paths::shown_path(&run.dir))));
     let fields = [
         ("feel version", json_text(r.get("feel_version"))),
         ("feel commit", json_text(r.get("feel_commit"))),
@@ -123,7 +124,7 @@ fn live_provenance(inputs: &Inputs, blocks: &mut Vec<Block>) {
         .iter()
         .map(|e| {
             vec![
-                e.path.display().to_string(),
+                feel_results::paths::shown_path(&e.path),
                 e.object.clone(),
                 e.session.to_string(),
                 e.policy.clone(),

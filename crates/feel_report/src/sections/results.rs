@@ -90,7 +90,7 @@ fn threshold_curves(
     blocks.push(figures.add(
         format!("{slug}_error_vs_threshold"),
         format!(
-            "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (shaded){}.",
+            "Error against belief threshold, {title} (paper Fig. 5A): mean over objects (solid), ± sd (shaded; with more than two curves, its edges dashed), cut at 0{}.",
             if cx.paper_world { "; the paper's values at β = 0.99 as hollow circles" } else { "" }
         ),
         plot::curves(&error),
@@ -100,12 +100,14 @@ fn threshold_curves(
         y_label: "contacts to decision",
         value: &contacts,
         y_max: None,
+        // Every episode takes at least one contact.
+        y_floor: 1.0,
         ..plot::Curves::default_for(series)
     };
     blocks.push(figures.add(
         format!("{slug}_reaction_time"),
         format!(
-            "Reaction time against belief threshold, {title} (paper Fig. 5B): mean contacts to decision over objects (solid), ± sd (shaded)."
+            "Reaction time against belief threshold, {title} (paper Fig. 5B): mean contacts to decision over objects (solid), ± sd (shaded; with more than two curves, its edges dashed), cut at 1 contact, the fewest an episode takes."
         ),
         plot::curves(&reaction),
     )?);
