@@ -17,7 +17,8 @@ tasks:
   ci                   everything CI checks: fmt, clippy, recordings --check, third-party readers, tests
   recordings [--check] write the reference recordings (6 objects x 10 sessions) / prove they regenerate byte-identically
   bench                throughput benchmarks (prints numbers)
-  unify                feel without the viewer and the full feel compile every shared package alike
+  unify [--build DIR]  feel without the viewer and the full feel compile every shared package alike
+                       (--build: build both, release, into DIR and name every unit compiled twice)
   calibrate [k=v ...]  is the simulator in the paper's regime? (single-contact error, contacts to 0.99);
                        k=v overrides a sim parameter, seed=N the seed
 ";
@@ -37,7 +38,10 @@ fn main() -> ExitCode {
         Some("reproduce") => reproduce::run(&root, rest),
         Some("bench") => bench::run(&root, rest),
         Some("calibrate") => calibrate::run(rest),
-        Some("unify") => unify::check(&root),
+        Some("unify") => match rest {
+            [flag, dir] if flag == "--build" => unify::build_check(&root, std::path::Path::new(dir)),
+            _ => unify::check(&root),
+        },
         _ => {
             eprint!("{USAGE}");
             return ExitCode::from(2);

@@ -108,6 +108,80 @@ pub fn check(root: &Path) -> Result<(), String> {
     ))
 }
 
+/// A compiled unit: package, target kind, features, and whether it is
+/// built for the host (build scripts, proc-macros and their dependencies).
+type Unit = (String, String, String, bool);
+
+/// Runs `cargo build --release -p feel_cli` with `extra` into `dir`, for the
+/// host's target given explicitly (so host and target units land in
+/// separate folders); returns each unit compiled (`fresh` false) or reused,
+/// and the seconds it took.
+fn build_units(root: &Path, dir: &Path, triple: &str, extra: &[&str]) -> Result<(Vec<(Unit, bool)>, f64), String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let started = std::time::Instant::now();
+    let output = Command::new(cargo)
+        .args(["build", "--release", "-p", "feel_cli", "--message-format=json", "--target", triple])
+        .args(extra)
+        .env("CARGO_TARGET_DIR", dir)
+        .current_dir(root)
+        .output()
+        .map_err(|e| format!("cargo build: cannot start: {e}"))?;
+    if !output.status.success() {
+        return Err(format!("cargo build {extra:?} failed: {}", String::from_utf8_lossy(&output.stderr)));
+    }
+    let target_dir = dir.join(triple);
+    let mut units = Vec::new();
+    for line in String::from_utf8_lossy(&output.stdout).lines() {
+        let Ok(m) = serde_json::from_str::<serde_json::Value>(line) else { continue };
+        if m["reason"] != "compiler-artifact" {
+            continue;
+        }
+        let text = |v: &serde_json::Value| v.as_str().unwrap_or_default().to_string();
+        let features: Vec<String> = m["features"].as_array().into_iter().flatten().map(text).collect();
+        let host = m["filenames"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .all(|f| !Path::new(f.as_str().unwrap_or_default()).starts_with(&target_dir));
+        let unit = (text(&m["package_id"]), text(&m["target"]["kind"][0]), features.join(","), host);
+        units.push((unit, m["fresh"].as_bool().unwrap_or(false)));
+    }
+    Ok((units, started.elapsed().as_secs_f64()))
+}
+
+/// `cargo xtask unify --build DIR`: builds feel without the viewer, then the
+/// full feel, in DIR, and names every unit the second build compiled that
+/// the first had built alike (same package, kind, features, host or
+/// target): what compiling a crate twice means.
+pub fn build_check(root: &Path, dir: &Path) -> Result<(), String> {
+    let rustc = Command::new("rustc").arg("-vV").output().map_err(|e| format!("rustc -vV: {e}"))?;
+    let info = String::from_utf8_lossy(&rustc.stdout).into_owned();
+    let triple = info.lines().find_map(|l| l.strip_prefix("host: ")).ok_or("rustc -vV names no host")?.to_string();
+    eprintln!("unify: building feel without the viewer into {}", dir.display());
+    let (first, first_secs) = build_units(root, dir, &triple, &["--no-default-features"])?;
+    eprintln!("unify: then the full feel");
+    let (second, second_secs) = build_units(root, dir, &triple, &[])?;
+    let built: BTreeSet<&Unit> = first.iter().map(|(u, _)| u).collect();
+    let compiled: Vec<&Unit> = second.iter().filter(|(_, fresh)| !fresh).map(|(u, _)| u).collect();
+    let twice: Vec<&&Unit> = compiled.iter().filter(|u| built.contains(**u)).collect();
+    println!(
+        "without the viewer: {} units, {first_secs:.0} s; the full feel after it: {} units compiled ({} reused), {second_secs:.0} s",
+        first.len(),
+        compiled.len(),
+        second.len() - compiled.len()
+    );
+    // feel_cli itself gains the viewer: it is compiled again by design.
+    let twice: Vec<&&Unit> = twice.into_iter().filter(|u| !u.0.contains("feel_cli")).collect();
+    if twice.is_empty() {
+        println!("no unit of the first build was compiled again");
+        return Ok(());
+    }
+    for (package, kind, features, host) in &twice {
+        println!("  compiled twice: {package} {kind} [{features}]{}", if *host { " (for the host)" } else { "" });
+    }
+    Err(format!("{} units compiled twice", twice.len()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
