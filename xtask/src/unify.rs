@@ -116,7 +116,12 @@ type Unit = (String, String, String, bool);
 /// host's target given explicitly (so host and target units land in
 /// separate folders); returns each unit compiled (`fresh` false) or reused,
 /// and the seconds it took.
-fn build_units(root: &Path, dir: &Path, triple: &str, extra: &[&str]) -> Result<(Vec<(Unit, bool)>, f64), String> {
+fn build_units(
+    root: &Path,
+    dir: &Path,
+    triple: &str,
+    extra: &[&str],
+) -> Result<(Vec<(Unit, bool)>, f64), String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let started = std::time::Instant::now();
     let output = Command::new(cargo)
@@ -156,7 +161,8 @@ fn build_units(root: &Path, dir: &Path, triple: &str, extra: &[&str]) -> Result<
 pub fn build_check(root: &Path, dir: &Path) -> Result<(), String> {
     let rustc = Command::new("rustc").arg("-vV").output().map_err(|e| format!("rustc -vV: {e}"))?;
     let info = String::from_utf8_lossy(&rustc.stdout).into_owned();
-    let triple = info.lines().find_map(|l| l.strip_prefix("host: ")).ok_or("rustc -vV names no host")?.to_string();
+    let triple =
+        info.lines().find_map(|l| l.strip_prefix("host: ")).ok_or("rustc -vV names no host")?.to_string();
     eprintln!("unify: building feel without the viewer into {}", dir.display());
     let (first, first_secs) = build_units(root, dir, &triple, &["--no-default-features"])?;
     eprintln!("unify: then the full feel");
@@ -177,7 +183,10 @@ pub fn build_check(root: &Path, dir: &Path) -> Result<(), String> {
         return Ok(());
     }
     for (package, kind, features, host) in &twice {
-        println!("  compiled twice: {package} {kind} [{features}]{}", if *host { " (for the host)" } else { "" });
+        println!(
+            "  compiled twice: {package} {kind} [{features}]{}",
+            if *host { " (for the host)" } else { "" }
+        );
     }
     Err(format!("{} units compiled twice", twice.len()))
 }
