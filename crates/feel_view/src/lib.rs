@@ -742,10 +742,13 @@ pub fn log_results(
     let titles: BTreeMap<(&str, u64, u32), String> = (0..e_policy.len())
         .filter(|&i| e_rep[i] < options.episodes)
         .map(|i| {
-            let title = format!(
-                "repetition {}: {} taken for {} in {} contacts",
-                e_rep[i], e_truth[i], e_decided[i], e_contacts[i]
-            );
+            let contacts = if e_contacts[i] == 1 {
+                "1 contact".to_string()
+            } else {
+                format!("{} contacts", e_contacts[i])
+            };
+            let title =
+                format!("repetition {}: {} taken for {} in {contacts}", e_rep[i], e_truth[i], e_decided[i]);
             ((e_policy[i].as_str(), e_threshold[i].to_bits(), e_rep[i]), title)
         })
         .collect();
