@@ -5,16 +5,8 @@
 //! recording's channel, joint and class names, so the layout fits imported
 //! files and any hand as well as feel's own recordings.
 
-use feel_log::{JointValue, Recording};
+use feel_log::Recording;
 use serde_json::{Value, json};
-
-/// Where a path's value comes from.
-fn field(value: JointValue) -> &'static str {
-    match value {
-        JointValue::Position => "position",
-        JointValue::Effort => "effort",
-    }
-}
 
 fn series(value: String, label: &str) -> Value {
     json!({ "value": value, "label": label, "enabled": true, "timestampMethod": "receiveTime" })
@@ -94,7 +86,7 @@ pub fn layout(recording: &Recording) -> Value {
             continue;
         };
         let label = if c.unit.is_empty() { c.name.clone() } else { format!("{} ({})", c.name, c.unit) };
-        let path = series(format!("{}.{}[{index}]", c.topic, field(c.value)), &label);
+        let path = series(format!("{}.{}[{index}]", c.topic, c.value.name()), &label);
         if Some(k) == wrist { wrist_path = Some(path) } else { read.push(path) }
     }
     let mut ids = vec!["3D!feel-hand".to_string()];
