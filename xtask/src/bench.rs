@@ -300,7 +300,7 @@ fn ros2(root: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// `cargo xtask bench [record|decode|perception|replay|ros2]…`: all sections, or the named ones.
+/// `cargo xtask bench [record|decode|perception|replay|sweep|infogain|ros2|commands|readings|study|scaling]…`: all sections, or the named ones.
 pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     let wanted = |section: &str| args.is_empty() || args.iter().any(|a| a == section);
     println!(
@@ -325,8 +325,10 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     if wanted("ros2") {
         ros2(root)?;
     }
-    if wanted("replay") {
+    if wanted("replay") || wanted("sweep") {
         replay_sweep(root, &["passive", "familiarity", "novelty"], 10_000)?;
+    }
+    if wanted("replay") || wanted("infogain") {
         replay_sweep(root, &["infogain"], 10_000)?;
     }
     if wanted("commands") {

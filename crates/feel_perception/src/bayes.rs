@@ -8,81 +8,254 @@ pub fn log_sum_exp(values: &[f64]) -> f64 {
     if max == f64::NEG_INFINITY {
         return max;
     }
-    max + values.iter().map(|v| (v - max).exp()).sum::<f64>().ln()
+    max + libm::log(values.iter().map(|v| libm::exp(v - max)).sum::<f64>())
 }
 
-/// The posterior over classes, kept as normalised log probabilities.
+/// Below this a probability is carried by its logarithm: a class that
+/// fell this far can come back, and a product of small numbers cannot.
+const TINY: f64 = 1e-290;
+
+/// A contact's likelihood relative to its largest: `linear[n]` =
+/// exp(ℓ_n − max), in (0, 1], with `max` = max_n ℓ_n. What a Bayes step
+/// multiplies by; computed once per contact ([`Relative::of`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Relative<'a> {
+    /// max_n ℓ_n.
+    pub max: f64,
+    /// exp(ℓ_n − max) per class.
+    pub linear: &'a [f64],
+}
+
+impl Relative<'_> {
+    /// Fills `linear` from `log_likelihood` and returns the maximum. The one
+    /// function every caller uses, so a contact scored live and the same
+    /// contact replayed multiply by the same numbers.
+    pub fn of(log_likelihood: &[f64], linear: &mut Vec<f64>) -> f64 {
+        let max = log_likelihood.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        linear.clear();
+        linear.extend(log_likelihood.iter().map(|l| libm::exp(l - max)));
+        max
+    }
+}
+
+/// A normalised distribution over classes, updated by Bayes' rule: its
+/// probabilities, and their logarithms once one of them is tiny.
+///
+/// While every probability is at least [`TINY`] a step is a product and a
+/// division: P′_n = P_n · r_n / Z with r = exp(ℓ − max ℓ) and
+/// Z = Σ_n P_n · r_n, no logarithm and no exponential. When a step would
+/// take a probability below [`TINY`], the logarithms are taken once and
+/// kept from then on (log P′ = log P + ℓ − max ℓ − ln Z, one logarithm a
+/// step), so a class that fell out of floating-point range can come back as
+/// it does in log space; a class below [`TINY`] takes its probability from
+/// its logarithm, as does one whose factor r_n or product falls below that
+/// or out of full precision. When Z itself is too small to trust (every likely class
+/// far below the contact's best), the step is done in log space throughout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Belief {
+    probabilities: Vec<f64>,
+    /// Empty while every probability is at least [`TINY`].
+    logs: Vec<f64>,
+    /// The most probable class, lowest index on ties.
+    map: usize,
+}
+
+impl Belief {
+    /// The uniform distribution over `classes`.
+    pub fn uniform(classes: usize) -> Belief {
+        let mut belief = Belief { probabilities: Vec::new(), logs: Vec::new(), map: 0 };
+        belief.reset_uniform(classes);
+        belief
+    }
+
+    /// Back to uniform, keeping the buffers.
+    pub fn reset_uniform(&mut self, classes: usize) {
+        self.probabilities.clear();
+        self.probabilities.resize(classes, 1.0 / classes as f64);
+        self.logs.clear();
+        self.map = 0;
+    }
+
+    /// From probabilities that sum to 1.
+    fn set(&mut self, probabilities: impl Iterator<Item = f64>) {
+        self.probabilities.clear();
+        self.probabilities.extend(probabilities);
+        self.logs.clear();
+        if self.probabilities.iter().any(|&p| p < TINY) {
+            self.logs.extend(self.probabilities.iter().map(|&p| libm::log(p)));
+        }
+        self.map = argmax(&self.probabilities);
+    }
+
+    /// One Bayes step (Eqs. 1, 5) with a contact's log-likelihood and its
+    /// [`Relative`] form.
+    pub fn update(&mut self, log_likelihood: &[f64], relative: Relative<'_>) {
+        let mut z = 0.0;
+        for (p, r) in self.probabilities.iter().zip(relative.linear) {
+            z += p * r;
+        }
+        if !(z >= 1e-200 && z.is_finite()) {
+            self.update_in_logs(log_likelihood);
+        } else if self.logs.is_empty() {
+            let scale = 1.0 / z;
+            let tiny = self
+                .probabilities
+                .iter()
+                .zip(relative.linear)
+                .any(|(p, &r)| r < f64::MIN_POSITIVE || p * (r * scale) < TINY);
+            if tiny {
+                self.logs.extend(self.probabilities.iter().map(|&p| libm::log(p)));
+                self.step_with_logs(log_likelihood, relative, z);
+            } else {
+                for (p, r) in self.probabilities.iter_mut().zip(relative.linear) {
+                    *p *= r * scale;
+                }
+            }
+        } else {
+            self.step_with_logs(log_likelihood, relative, z);
+        }
+        self.map = argmax(&self.probabilities);
+    }
+
+    fn step_with_logs(&mut self, log_likelihood: &[f64], relative: Relative<'_>, z: f64) {
+        let log_z = libm::log(z) + relative.max;
+        let scale = 1.0 / z;
+        for ((lp, p), (l, r)) in self
+            .logs
+            .iter_mut()
+            .zip(self.probabilities.iter_mut())
+            .zip(log_likelihood.iter().zip(relative.linear))
+        {
+            *lp += l - log_z;
+            // The product only from full-precision factors to a value
+            // that stays in range; the logarithm otherwise. (r · (1/Z)
+            // first: it is at least the result, where P · r may leave the
+            // normal range.)
+            let next = *p * (r * scale);
+            *p = if *p >= TINY && *r >= f64::MIN_POSITIVE && next >= TINY { next } else { libm::exp(*lp) };
+        }
+    }
+
+    fn update_in_logs(&mut self, log_likelihood: &[f64]) {
+        if self.logs.is_empty() {
+            self.logs.extend(self.probabilities.iter().map(|&p| libm::log(p)));
+        }
+        for (lp, l) in self.logs.iter_mut().zip(log_likelihood) {
+            *lp += l;
+        }
+        let norm = log_sum_exp(&self.logs);
+        for (lp, p) in self.logs.iter_mut().zip(self.probabilities.iter_mut()) {
+            *lp -= norm;
+            *p = libm::exp(*lp);
+        }
+    }
+
+    /// The probabilities.
+    pub fn probabilities(&self) -> &[f64] {
+        &self.probabilities
+    }
+
+    /// log P per class: kept ones, or the logarithms of the probabilities.
+    pub fn log_probabilities(&self) -> Vec<f64> {
+        if self.logs.is_empty() {
+            self.probabilities.iter().map(|&p| libm::log(p)).collect()
+        } else {
+            self.logs.clone()
+        }
+    }
+
+    /// The most probable class, lowest index on ties.
+    pub fn map_class(&self) -> usize {
+        self.map
+    }
+}
+
+fn argmax(values: &[f64]) -> usize {
+    let mut best = 0;
+    for (n, &p) in values.iter().enumerate() {
+        if p > values[best] {
+            best = n;
+        }
+    }
+    best
+}
+
+/// The posterior over classes P(n | z_1..t) (METHOD.md §3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Posterior {
-    log_probabilities: Vec<f64>,
+    belief: Belief,
 }
 
 impl Posterior {
     /// The uniform prior P(n) = 1/N (Eq. 2).
     pub fn uniform(classes: usize) -> Posterior {
-        Posterior { log_probabilities: vec![-(classes as f64).ln(); classes] }
+        Posterior { belief: Belief::uniform(classes) }
     }
 
-    /// Back to the uniform prior, keeping the buffer.
+    /// Back to the uniform prior, keeping the buffers.
     pub fn reset_uniform(&mut self, classes: usize) {
-        self.log_probabilities.clear();
-        self.log_probabilities.resize(classes, -(classes as f64).ln());
+        self.belief.reset_uniform(classes);
     }
 
     /// From unnormalised log weights (normalised here).
     pub fn from_log_weights(log_weights: &[f64]) -> Posterior {
         let norm = log_sum_exp(log_weights);
-        Posterior { log_probabilities: log_weights.iter().map(|w| w - norm).collect() }
+        let mut belief = Belief::uniform(0);
+        belief.set(log_weights.iter().map(|w| libm::exp(w - norm)));
+        if !belief.logs.is_empty() {
+            belief.logs = log_weights.iter().map(|w| w - norm).collect();
+        }
+        Posterior { belief }
     }
 
     /// Sets it from positive weights (normalised here), in place.
     pub fn set_from_weights(&mut self, weights: &[f64]) {
         let sum: f64 = weights.iter().sum();
-        self.log_probabilities.clear();
-        self.log_probabilities.extend(weights.iter().map(|w| (w / sum).ln()));
+        self.belief.set(weights.iter().map(|w| w / sum));
     }
 
-    /// Adds one contact's evidence (Eqs. 1, 5): log P(n | z_1..t) =
-    /// log P(z_t | n) + log P(n | z_1..t−1) − log Σ_n (…).
+    /// Adds one contact's evidence (Eqs. 1, 5): P(n | z_1..t) ∝
+    /// P(z_t | n) · P(n | z_1..t−1).
     pub fn update(&mut self, log_likelihood: &[f64]) {
-        for (p, l) in self.log_probabilities.iter_mut().zip(log_likelihood) {
-            *p += l;
-        }
-        let norm = log_sum_exp(&self.log_probabilities);
-        for p in &mut self.log_probabilities {
-            *p -= norm;
-        }
+        let mut linear = Vec::with_capacity(log_likelihood.len());
+        let max = Relative::of(log_likelihood, &mut linear);
+        self.update_relative(log_likelihood, Relative { max, linear: &linear });
+    }
+
+    /// [`Posterior::update`] with the contact's [`Relative`] likelihood
+    /// already computed (off-line replay computes it once per contact).
+    pub fn update_relative(&mut self, log_likelihood: &[f64], relative: Relative<'_>) {
+        self.belief.update(log_likelihood, relative);
     }
 
     /// Log probabilities, normalised.
-    pub fn log_probabilities(&self) -> &[f64] {
-        &self.log_probabilities
+    pub fn log_probabilities(&self) -> Vec<f64> {
+        self.belief.log_probabilities()
     }
 
-    /// Probabilities.
+    /// Probabilities, as a new vector.
     pub fn probabilities(&self) -> Vec<f64> {
-        self.log_probabilities.iter().map(|p| p.exp()).collect()
+        self.belief.probabilities.clone()
+    }
+
+    /// Probabilities, borrowed.
+    pub fn linear(&self) -> &[f64] {
+        &self.belief.probabilities
     }
 
     /// The MAP class; ties break toward the lowest index (METHOD.md §3).
     pub fn map_class(&self) -> usize {
-        let mut best = 0;
-        for (n, &p) in self.log_probabilities.iter().enumerate() {
-            if p > self.log_probabilities[best] {
-                best = n;
-            }
-        }
-        best
+        self.belief.map
     }
 
     /// Probability of the MAP class.
     pub fn max_probability(&self) -> f64 {
-        self.log_probabilities[self.map_class()].exp()
+        self.belief.probabilities[self.belief.map]
     }
 
     /// Eq. 6: the decided class once max_n P(n | z) > β (strictly), else `None`.
     pub fn decision(&self, threshold: f64) -> Option<usize> {
-        (self.max_probability() > threshold).then(|| self.map_class())
+        (self.max_probability() > threshold).then_some(self.belief.map)
     }
 }
 

@@ -24,7 +24,7 @@ mod error;
 mod histogram;
 mod matrix;
 
-pub use bayes::{Posterior, log_sum_exp};
+pub use bayes::{Belief, Posterior, Relative, log_sum_exp};
 pub use error::PerceptionError;
 pub use histogram::{
     BinEdges, Histograms, LogModel, MAX_CELLS, MAX_SMOOTHING_WORK, ModelKind, ModelOptions, Normalise,

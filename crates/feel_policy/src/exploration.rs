@@ -1,4 +1,4 @@
-use feel_perception::{Posterior, log_sum_exp};
+use feel_perception::{Belief, Posterior, Relative};
 
 /// Which reading of the paper's prediction error (Eq. 9) the interestingness
 /// is built on (METHOD.md §4, option `--reading`).
@@ -113,6 +113,10 @@ impl ExplorationOptions {
 pub struct Evidence<'a> {
     /// log P(z | n, s) at the touched location s, per class.
     pub located: &'a [f64],
+    /// `located` relative to its maximum ([`Relative::of`]), if computed
+    /// already (off-line replay does it once per contact); computed here
+    /// otherwise.
+    pub relative: Option<Relative<'a>>,
     /// P(z | n, s′) / max for every s′, every channel.
     pub everywhere: Option<&'a [f64]>,
     /// P(z | n, s′) / max for every s′, the wrist channel left out.
@@ -150,10 +154,13 @@ pub struct Exploration {
     scratch: Vec<f64>,
     /// `B_t[s][n]`, as normalised probabilities, flattened `[s][n]`.
     location_beliefs: Vec<f64>,
-    /// What each location's belief is made from: its log beliefs, flattened
-    /// [s][n] (located perception), or P(n, k | the location's contacts),
-    /// flattened [s][n][k] (what-where).
+    /// Located perception: each location's belief, updated by its own
+    /// contacts.
+    located: Vec<Belief>,
+    /// What-where: P(n, k | the location's contacts), flattened [s][n][k].
     location_state: Vec<f64>,
+    /// Locations touched since the last reset.
+    touched: Vec<usize>,
     /// Joint readings: P(n, s′ | z), flattened `[n][s′]`.
     joint: Vec<f64>,
     /// Contacts per location.
@@ -167,6 +174,11 @@ pub struct Exploration {
     interestingness: Vec<f64>,
     /// Joint-pair: I_t averaged over classes, per location (for maps).
     location_interestingness: Vec<f64>,
+    /// The choices whose e_{t−1} and e_t may differ (touched or re-read at
+    /// the last step); every other choice has I_t = e_t².
+    changed: Vec<usize>,
+    /// This contact's relative likelihood, when the caller has none.
+    relative: Vec<f64>,
 }
 
 fn fill(v: &mut Vec<f64>, n: usize, x: f64) {
@@ -200,7 +212,9 @@ impl Exploration {
             class_weights: Vec::new(),
             scratch: Vec::new(),
             location_beliefs: Vec::new(),
+            located: Vec::new(),
             location_state: Vec::new(),
+            touched: Vec::new(),
             joint: Vec::new(),
             visits: Vec::new(),
             map_changes: 0,
@@ -208,6 +222,8 @@ impl Exploration {
             error: Vec::new(),
             interestingness: Vec::new(),
             location_interestingness: Vec::new(),
+            changed: Vec::new(),
+            relative: Vec::new(),
         };
         e.reset(classes, locations, threshold);
         e
@@ -217,21 +233,53 @@ impl Exploration {
     /// the buffers (an off-line sweep runs hundreds of thousands of episodes).
     pub fn reset(&mut self, classes: usize, locations: usize, threshold: f64) {
         let uniform = 1.0 / classes as f64;
-        self.threshold = threshold;
+        let (choices, e0) = match self.options.reading {
+            Reading::Located | Reading::LocationMax => (locations, uniform - threshold),
+            Reading::JointMarginal => (locations, 1.0 / locations as f64 - threshold),
+            Reading::JointPair => (classes * locations, 1.0 / (classes * locations) as f64 - threshold),
+        };
         self.contacts = 0;
-        self.classes = classes;
-        self.locations = locations;
         self.map_changes = 0;
         self.posterior.reset_uniform(classes);
+        // The same shape again, per-location readings of located
+        // perception: only what the episode touched differs from the start
+        // (an untouched location keeps B = 1/N, e = e_0, I = e_0²).
+        let same = classes == self.classes
+            && locations == self.locations
+            && threshold.to_bits() == self.threshold.to_bits()
+            && self.options.perception == Perception::Located
+            && !self.options.reading.is_joint()
+            && self.error.len() == choices
+            && self.located.len() == locations;
+        self.threshold = threshold;
+        self.classes = classes;
+        self.locations = locations;
+        if same {
+            for &s in &self.touched {
+                self.located[s].reset_uniform(classes);
+                self.location_beliefs[s * classes..(s + 1) * classes].fill(uniform);
+                self.visits[s] = 0;
+                self.previous_error[s] = e0;
+                self.error[s] = e0;
+                self.interestingness[s] = e0 * e0;
+            }
+            self.touched.clear();
+            self.changed.clear();
+            return;
+        }
+        self.touched.clear();
         fill(&mut self.location_beliefs, classes * locations, uniform);
         match &self.options.perception {
             Perception::Located => {
-                fill(&mut self.location_state, classes * locations, -(classes as f64).ln());
+                self.located.clear();
+                self.located.resize(locations, Belief::uniform(classes));
+                self.location_state.clear();
                 self.hypotheses.clear();
             }
             Perception::WhatWhere { offsets } => {
                 let k = offsets.len();
                 let uniform_pair = 1.0 / (classes * k) as f64;
+                self.located.clear();
                 fill(&mut self.location_state, classes * locations * k, uniform_pair);
                 fill(&mut self.hypotheses, classes * k, uniform_pair);
                 fill(&mut self.class_weights, classes, uniform);
@@ -239,16 +287,12 @@ impl Exploration {
         }
         self.visits.clear();
         self.visits.resize(locations, 0);
-        let (choices, e0) = match self.options.reading {
-            Reading::Located | Reading::LocationMax => (locations, uniform - threshold),
-            Reading::JointMarginal => (locations, 1.0 / locations as f64 - threshold),
-            Reading::JointPair => (classes * locations, 1.0 / (classes * locations) as f64 - threshold),
-        };
         if self.options.reading.is_joint() {
             fill(&mut self.joint, classes * locations, 1.0 / (classes * locations) as f64);
         } else {
             self.joint.clear();
         }
+        self.changed.clear();
         fill(&mut self.previous_error, choices, e0);
         fill(&mut self.error, choices, e0);
         fill(&mut self.interestingness, choices, e0 * e0);
@@ -275,21 +319,25 @@ impl Exploration {
     pub fn observe_evidence(&mut self, location: usize, evidence: Evidence<'_>) {
         let previous_map = self.posterior.map_class();
         self.contacts += 1;
+        if self.visits[location] == 0 {
+            self.touched.push(location);
+        }
         self.visits[location] += 1;
         let (n, l) = (self.classes, self.locations);
         match &self.options.perception {
             Perception::Located => {
-                self.posterior.update(evidence.located);
-                let logs = &mut self.location_state[location * n..(location + 1) * n];
-                for (b, x) in logs.iter_mut().zip(evidence.located) {
-                    *b += x;
-                }
-                let norm = log_sum_exp(logs);
-                let probabilities = &mut self.location_beliefs[location * n..(location + 1) * n];
-                for (p, b) in probabilities.iter_mut().zip(logs.iter_mut()) {
-                    *b -= norm;
-                    *p = b.exp();
-                }
+                let relative = match evidence.relative {
+                    Some(relative) => relative,
+                    None => {
+                        let max = Relative::of(evidence.located, &mut self.relative);
+                        Relative { max, linear: &self.relative }
+                    }
+                };
+                self.posterior.update_relative(evidence.located, relative);
+                let belief = &mut self.located[location];
+                belief.update(evidence.located, relative);
+                self.location_beliefs[location * n..(location + 1) * n]
+                    .copy_from_slice(belief.probabilities());
             }
             Perception::WhatWhere { offsets } => {
                 let table = evidence
@@ -330,8 +378,43 @@ impl Exploration {
         if self.contacts > 1 && map != previous_map {
             self.map_changes += 1;
         }
-        std::mem::swap(&mut self.previous_error, &mut self.error);
+        self.read_errors(location, map != previous_map || self.contacts == 1);
+    }
+
+    /// e_t (Eq. 9) and I_t = e_{t−1} · e_t (Eq. 8) after a contact at
+    /// `location`. Under the per-location readings only the touched
+    /// location's belief changed, and the located reading reads every
+    /// location again only when the MAP class changed: the other choices
+    /// keep e_t = e_{t−1}, so I_t = e_t², and are left as they are. The
+    /// values are those of reading every choice again, bit for bit.
+    fn read_errors(&mut self, location: usize, map_changed: bool) {
+        let (n, l) = (self.classes, self.locations);
         let beta = self.threshold;
+        let map = self.posterior.map_class();
+        let every = match self.options.reading {
+            Reading::Located => map_changed,
+            Reading::LocationMax => false,
+            Reading::JointMarginal | Reading::JointPair => true,
+        };
+        if !every {
+            for &s in &self.changed {
+                let e = self.error[s];
+                self.previous_error[s] = e;
+                self.interestingness[s] = e * e;
+            }
+            let belief = &self.location_beliefs[location * n..(location + 1) * n];
+            let e = match self.options.reading {
+                Reading::LocationMax => belief.iter().copied().fold(f64::NEG_INFINITY, f64::max) - beta,
+                _ => belief[map] - beta,
+            };
+            self.previous_error[location] = self.error[location];
+            self.error[location] = e;
+            self.interestingness[location] = self.previous_error[location] * e;
+            self.changed.clear();
+            self.changed.push(location);
+            return;
+        }
+        std::mem::swap(&mut self.previous_error, &mut self.error);
         match self.options.reading {
             Reading::Located => {
                 for (s, e) in self.error.iter_mut().enumerate() {
@@ -354,10 +437,14 @@ impl Exploration {
                 }
             }
         }
-        for (i, (prev, now)) in
-            self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error))
+        self.changed.clear();
+        for (s, (i, (prev, now))) in
+            self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error)).enumerate()
         {
             *i = prev * now;
+            if prev.to_bits() != now.to_bits() {
+                self.changed.push(s);
+            }
         }
         if self.options.reading == Reading::JointPair {
             for (s, v) in self.location_interestingness.iter_mut().enumerate() {

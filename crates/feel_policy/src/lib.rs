@@ -26,8 +26,10 @@ pub mod policies;
 pub use exploration::{Evidence, Exploration, ExplorationOptions, Perception, Reading};
 pub use policies::{POLICY_NAMES, TrainingLikelihoods, UnknownPolicy, policy_by_name, policy_names};
 
-/// The random stream of one episode (portable, seeded).
-pub type EpisodeRng = rand_chacha::ChaCha8Rng;
+/// The random stream of one episode: PCG's 128-bit multiplicative
+/// generator with the XSL-RR output (portable, seeded, a multiply per
+/// draw, 16 bytes of state: an episode starts its stream in nanoseconds).
+pub type EpisodeRng = rand_pcg::Pcg64Mcg;
 
 /// An exploration policy: one small module in [`policies`] each.
 pub trait Policy: Send + Sync {

@@ -39,6 +39,7 @@ impl TestContact {
     pub fn evidence(&self) -> Evidence<'_> {
         Evidence {
             located: &self.log_likelihood,
+            relative: None,
             everywhere: self.everywhere.as_deref(),
             everywhere_without_wrist: self.everywhere_without_wrist.as_deref(),
         }
@@ -71,6 +72,11 @@ pub struct TestSet {
     classes: usize,
     locations: usize,
     contacts: Vec<Vec<Vec<TestContact>>>,
+    /// Per contact, as `contacts`: its largest log-likelihood and where its
+    /// relative likelihood starts in `linear` (computed once, here).
+    relative: Vec<Vec<Vec<(f64, usize)>>>,
+    /// Every contact's exp(ℓ − max ℓ), `classes` values each.
+    linear: Vec<f64>,
 }
 
 /// What can make a replay impossible.
@@ -109,7 +115,26 @@ impl TestSet {
                 return Err(ReplayError::Options("classes have different numbers of locations".into()));
             }
         }
-        Ok(TestSet { classes, locations, contacts })
+        let mut linear = Vec::new();
+        let mut scratch = Vec::new();
+        let relative = contacts
+            .iter()
+            .map(|per_location| {
+                per_location
+                    .iter()
+                    .map(|list| {
+                        list.iter()
+                            .map(|c| {
+                                let max = feel_perception::Relative::of(&c.log_likelihood, &mut scratch);
+                                linear.extend_from_slice(&scratch);
+                                (max, linear.len() - scratch.len())
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(TestSet { classes, locations, contacts, relative, linear })
     }
 
     /// Number of classes.
@@ -245,7 +270,7 @@ fn name_hash(name: &str) -> u64 {
 /// policy or a threshold changes no other episode's stream.
 pub fn episode_rng(seed: u64, policy: &str, threshold: f64, repetition: u32) -> EpisodeRng {
     let key = mix(mix(mix(mix(seed) ^ name_hash(policy)) ^ threshold.to_bits()) ^ u64::from(repetition));
-    let mut bytes = [0u8; 32];
+    let mut bytes = [0u8; 16];
     let mut state = key;
     for chunk in bytes.chunks_exact_mut(8) {
         state = mix(state);
@@ -441,7 +466,11 @@ impl Touch for RecordedRig<'_, '_> {
             }
         };
         let drawn = &candidates[index];
-        Ok(Touched { evidence: drawn.evidence(), source: drawn.source })
+        let (max, at) = self.test.relative[self.truth][location][index];
+        let linear = &self.test.linear[at..at + drawn.log_likelihood.len()];
+        let evidence =
+            Evidence { relative: Some(feel_perception::Relative { max, linear }), ..drawn.evidence() };
+        Ok(Touched { evidence, source: drawn.source })
     }
 }
 
@@ -458,20 +487,21 @@ fn episode(
     let keep_steps = repetition < options.steps_below_repetition;
     let tracks_interest = policy.uses_interestingness();
     let mut steps = keep_steps.then(Vec::new);
-    for (order, _) in block.orders.iter_mut() {
+    let Block { sum, steps: counted, visits, exploration, orders, .. } = block;
+    for (order, _) in orders.iter_mut() {
         order.clear();
     }
-    block.orders.resize(test.locations, (Vec::new(), 0));
-    let mut orders = std::mem::take(&mut block.orders);
-    let mut rig = RecordedRig { test, truth, draws: options.draws, orders: &mut orders };
+    orders.resize(test.locations, (Vec::new(), 0));
+    let mut rig = RecordedRig { test, truth, draws: options.draws, orders };
+    let (sum, counted, visits) = (&mut sum[truth], &mut counted[truth], &mut visits[truth]);
     let mut on_step = |view: &StepView<'_>| {
         let interestingness = view.exploration.location_interestingness();
-        block.visits[truth][view.location] += 1;
+        visits[view.location] += 1;
         if tracks_interest {
-            for (sum, i) in block.sum[truth].iter_mut().zip(interestingness) {
+            for (sum, i) in sum.iter_mut().zip(interestingness) {
                 *sum += i;
             }
-            block.steps[truth] += 1;
+            *counted += 1;
         }
         if let Some(steps) = steps.as_mut() {
             steps.push(Step {
@@ -490,10 +520,7 @@ fn episode(
         locations: test.locations,
         exploration: &options.exploration,
     };
-    let mut exploration = std::mem::replace(&mut block.exploration, Exploration::new(0, 0, 0.0));
-    let end = run_episode_in(&mut exploration, config, &mut rng, &mut rig, &mut on_step);
-    block.exploration = exploration;
-    block.orders = orders;
+    let end = run_episode_in(exploration, config, &mut rng, &mut rig, &mut on_step);
     let end = match end {
         Ok(end) => end,
         Err(never) => match never {},
@@ -512,6 +539,19 @@ fn episode(
     }
 }
 
+/// Blocks per batch handed to a [`replay_streamed`] sink: fixed, so the
+/// batches (and the row groups written from them) never depend on threads.
+const BATCH: u32 = 64;
+
+/// What a replay sums over its episodes, per (policy, β), in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayTotals {
+    /// Interestingness per (policy, β), for policies that use it.
+    pub interestingness: Vec<Interestingness>,
+    /// Contacts per location, for every (policy, β).
+    pub visits: Vec<Visits>,
+}
+
 /// Runs every (policy, β, repetition) episode. `progress(done)` is called
 /// with the number of episodes finished, from any thread.
 pub fn replay(
@@ -520,11 +560,49 @@ pub fn replay(
     options: &ReplayOptions,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<ReplayResults, ReplayError> {
+    let mut episodes = Vec::new();
+    let totals = replay_streamed(policies, test, options, progress, &mut |batch| {
+        episodes.extend(batch);
+        Ok::<(), std::convert::Infallible>(())
+    })
+    .map_err(|e| match e {
+        Streamed::Replay(e) => e,
+        Streamed::Sink(never) => match never {},
+    })?;
+    Ok(ReplayResults { episodes, interestingness: totals.interestingness, visits: totals.visits })
+}
+
+/// Why a streamed replay stopped: the replay itself, or its sink.
+#[derive(Debug)]
+pub enum Streamed<E> {
+    /// Options that cannot run.
+    Replay(ReplayError),
+    /// The sink's error (a table that could not be written, say).
+    Sink(E),
+}
+
+impl<E> From<ReplayError> for Streamed<E> {
+    fn from(e: ReplayError) -> Self {
+        Streamed::Replay(e)
+    }
+}
+
+/// [`replay`] with the episodes handed to `sink` in order, a batch at a
+/// time, as they are made: memory stays flat however many repetitions
+/// run. The sink runs on the calling thread while the next batch is
+/// computed; its first error stops the replay.
+pub fn replay_streamed<E: Send>(
+    policies: &[&dyn Policy],
+    test: &TestSet,
+    options: &ReplayOptions,
+    progress: &(dyn Fn(u64) + Sync),
+    sink: &mut (dyn FnMut(Vec<EpisodeResult>) -> Result<(), E> + Send),
+) -> Result<ReplayTotals, Streamed<E>> {
     if options.cap == 0 {
-        return Err(ReplayError::Options("the contact cap must be at least 1".into()));
+        return Err(ReplayError::Options("the contact cap must be at least 1".into()).into());
     }
     if let Some(bad) = options.thresholds.iter().find(|b| !(0.0..1.0).contains(*b)) {
-        return Err(ReplayError::Options(format!("threshold {bad} is outside [0, 1)")));
+        return Err(ReplayError::Options(format!("threshold {bad} is outside [0, 1)")).into());
     }
     if options.exploration.needs_everywhere()
         && test.contacts.iter().flatten().flatten().any(|c| c.everywhere.is_none())
@@ -533,66 +611,105 @@ pub fn replay(
     {
         return Err(ReplayError::Options(
             "the reading or perception needs every contact scored at every location".into(),
-        ));
+        )
+        .into());
     }
-    let mut results = ReplayResults { episodes: Vec::new(), interestingness: Vec::new(), visits: Vec::new() };
-    for (p, policy) in policies.iter().enumerate() {
-        for (t, &threshold) in options.thresholds.iter().enumerate() {
-            let blocks: Vec<Block> = (0..options.repeats.div_ceil(BLOCK))
-                .into_par_iter()
-                .map(|b| {
-                    let mut block = Block {
-                        episodes: Vec::new(),
-                        sum: vec![vec![0.0; test.locations]; test.classes],
-                        steps: vec![0; test.classes],
-                        visits: vec![vec![0; test.locations]; test.classes],
-                        exploration: Exploration::with_options(
-                            options.exploration.clone(),
-                            test.classes,
-                            test.locations,
-                            threshold,
-                        ),
-                        orders: Vec::new(),
-                    };
-                    let end = ((b + 1) * BLOCK).min(options.repeats);
-                    for repetition in b * BLOCK..end {
-                        let result =
-                            episode(*policy, (p, t, threshold), repetition, test, options, &mut block);
-                        block.episodes.push(result);
-                    }
-                    progress(u64::from(end - b * BLOCK));
-                    block
-                })
-                .collect();
-            let mut total = Interestingness {
-                policy: p,
-                threshold: t,
-                sum: vec![vec![0.0; test.locations]; test.classes],
-                steps: vec![0; test.classes],
-            };
-            let mut visits =
-                Visits { policy: p, threshold: t, contacts: vec![vec![0; test.locations]; test.classes] };
-            for block in blocks {
-                for (total_row, row) in visits.contacts.iter_mut().zip(&block.visits) {
-                    for (a, b) in total_row.iter_mut().zip(row) {
-                        *a += b;
-                    }
+    let mut totals = ReplayTotals { interestingness: Vec::new(), visits: Vec::new() };
+    let blocks_per_cell = options.repeats.div_ceil(BLOCK);
+    // Every batch of every cell, in order: (policy, threshold, first block).
+    let batches: Vec<(usize, usize, u32)> = (0..policies.len())
+        .flat_map(|p| {
+            (0..options.thresholds.len()).flat_map(move |t| {
+                (0..blocks_per_cell.max(1)).step_by(BATCH as usize).map(move |b| (p, t, b))
+            })
+        })
+        .collect();
+    let compute = |&(p, t, first): &(usize, usize, u32)| -> Vec<Block> {
+        let threshold = options.thresholds[t];
+        let policy = policies[p];
+        (first..(first + BATCH).min(blocks_per_cell))
+            .into_par_iter()
+            .map(|b| {
+                let mut block = Block {
+                    episodes: Vec::new(),
+                    sum: vec![vec![0.0; test.locations]; test.classes],
+                    steps: vec![0; test.classes],
+                    visits: vec![vec![0; test.locations]; test.classes],
+                    exploration: Exploration::with_options(
+                        options.exploration.clone(),
+                        test.classes,
+                        test.locations,
+                        threshold,
+                    ),
+                    orders: Vec::new(),
+                };
+                let end = ((b + 1) * BLOCK).min(options.repeats);
+                block.episodes.reserve((end - b * BLOCK) as usize);
+                for repetition in b * BLOCK..end {
+                    let result = episode(policy, (p, t, threshold), repetition, test, options, &mut block);
+                    block.episodes.push(result);
                 }
-                for (total_row, row) in total.sum.iter_mut().zip(&block.sum) {
-                    for (a, b) in total_row.iter_mut().zip(row) {
-                        *a += b;
-                    }
-                }
-                for (a, b) in total.steps.iter_mut().zip(&block.steps) {
+                progress(u64::from(end - b * BLOCK));
+                block
+            })
+            .collect()
+    };
+    // The cell being summed: its totals, combined block by block in order.
+    let mut cell: Option<(Interestingness, Visits)> = None;
+    let finish_cell = |cell: &mut Option<(Interestingness, Visits)>, totals: &mut ReplayTotals| {
+        if let Some((total, visits)) = cell.take() {
+            if policies[total.policy].uses_interestingness() {
+                totals.interestingness.push(total);
+            }
+            totals.visits.push(visits);
+        }
+    };
+    let (classes, locations) = (test.classes, test.locations);
+    let mut deliver = |(p, t, _): (usize, usize, u32), blocks: Vec<Block>| -> Result<(), E> {
+        if cell.as_ref().is_some_and(|(c, _)| (c.policy, c.threshold) != (p, t)) {
+            finish_cell(&mut cell, &mut totals);
+        }
+        let (total, visits) = cell.get_or_insert_with(|| {
+            (
+                Interestingness {
+                    policy: p,
+                    threshold: t,
+                    sum: vec![vec![0.0; locations]; classes],
+                    steps: vec![0; classes],
+                },
+                Visits { policy: p, threshold: t, contacts: vec![vec![0; locations]; classes] },
+            )
+        });
+        let mut episodes = Vec::with_capacity(blocks.iter().map(|b| b.episodes.len()).sum());
+        for block in blocks {
+            for (total_row, row) in visits.contacts.iter_mut().zip(&block.visits) {
+                for (a, b) in total_row.iter_mut().zip(row) {
                     *a += b;
                 }
-                results.episodes.extend(block.episodes);
             }
-            if policy.uses_interestingness() {
-                results.interestingness.push(total);
+            for (total_row, row) in total.sum.iter_mut().zip(&block.sum) {
+                for (a, b) in total_row.iter_mut().zip(row) {
+                    *a += b;
+                }
             }
-            results.visits.push(visits);
+            for (a, b) in total.steps.iter_mut().zip(&block.steps) {
+                *a += b;
+            }
+            episodes.extend(block.episodes);
         }
+        sink(episodes)
+    };
+    // Batch k + 1 is computed while batch k is handed to the sink.
+    let mut pending: Option<((usize, usize, u32), Vec<Block>)> = None;
+    for batch in batches.iter().copied().map(Some).chain([None]) {
+        let ready = pending.take();
+        let (computed, delivered) = rayon::join(
+            || batch.map(|b| (b, compute(&b))),
+            || ready.map_or(Ok(()), |(at, blocks)| deliver(at, blocks)),
+        );
+        delivered.map_err(Streamed::Sink)?;
+        pending = computed;
     }
-    Ok(results)
+    finish_cell(&mut cell, &mut totals);
+    Ok(totals)
 }

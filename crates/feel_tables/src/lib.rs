@@ -233,15 +233,17 @@ impl Table {
         Ok(ReadTable { path: name.into(), frame })
     }
 
-    /// Writes the table as Parquet (zstd, statistics on, written serially so
-    /// the bytes do not depend on the thread count). Returns the file size.
+    /// Writes the table as Parquet (zstd, statistics on). Columns are
+    /// encoded in parallel, but row groups are cut by row count alone and
+    /// written in order, so the bytes do not depend on the thread count.
+    /// Returns the file size.
     pub fn write_parquet(&self, path: &Path) -> Result<u64, TableError> {
         let mut frame = self.frame(path)?;
         let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
         let mut sink = Sink { inner: file, failed: None };
         let written = ParquetWriter::new(&mut sink)
             .with_compression(ParquetCompression::Zstd(None))
-            .set_parallel(false)
+            .set_parallel(true)
             .finish(&mut frame);
         sink.result(path, written)
     }

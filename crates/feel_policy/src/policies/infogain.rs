@@ -13,6 +13,8 @@ use crate::{EpisodeRng, Exploration, Policy, pick_best};
 #[derive(Debug, Clone)]
 pub struct TrainingLikelihoods {
     classes: usize,
+    /// Names these tables in the look-ahead's memo (clones share it).
+    id: u64,
     /// Per location, every training contact as `classes` pairs, contiguous.
     by_location: Arc<Vec<LocationContacts>>,
 }
@@ -56,7 +58,9 @@ impl TrainingLikelihoods {
                 table
             })
             .collect();
-        TrainingLikelihoods { classes, by_location: Arc::new(tables) }
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let id = NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        TrainingLikelihoods { classes, id, by_location: Arc::new(tables) }
     }
 }
 
@@ -88,11 +92,39 @@ impl InfoGain {
                     z += posterior[k] * linear[k];
                     s += linear[k] * p_log_p[k] + posterior[k] * weighted[k];
                 }
-                mean_entropy += z.ln() - s / z;
+                mean_entropy += libm::log(z) - s / z;
             }
             expected += posterior[truth] * mean_entropy / contacts.len() as f64;
         }
         expected
+    }
+}
+
+/// Most posteriors a thread remembers the look-ahead of before it forgets
+/// them all (about 16 MB at 30 locations).
+const MEMO_ENTRIES: usize = 1 << 16;
+
+/// A posterior's bits and the tables it was looked ahead with.
+type MemoKey = (u64, Vec<u64>);
+
+std::thread_local! {
+    /// The expected entropies per location of posteriors already looked
+    /// ahead from, on this thread. An episode's posterior after its first
+    /// contacts is one of few (a class, a location, one of its contacts), and
+    /// the same across thresholds: most choices repeat one made before. The
+    /// values are those computed afresh, bit for bit, so results do not
+    /// depend on what a thread happens to remember.
+    static MEMO: std::cell::RefCell<std::collections::HashMap<MemoKey, Box<[f64]>>> =
+        std::cell::RefCell::new(std::collections::HashMap::new());
+}
+
+impl InfoGain {
+    /// E[H] after one more contact at every location, for `posterior`.
+    fn expected_entropies(&self, posterior: &[f64], locations: usize) -> Box<[f64]> {
+        // p ln p, 0 where p underflows to 0.
+        let p_log_p: Vec<f64> =
+            posterior.iter().map(|&p| if p == 0.0 { 0.0 } else { p * libm::log(p) }).collect();
+        (0..locations).map(|s| self.expected_entropy(posterior, &p_log_p, s)).collect()
     }
 }
 
@@ -102,15 +134,22 @@ impl Policy for InfoGain {
     }
 
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize {
-        let log_posterior = exploration.posterior().log_probabilities();
-        let posterior = exploration.posterior().probabilities();
-        // p ln p, 0 where p underflows to 0.
-        let p_log_p: Vec<f64> =
-            posterior.iter().zip(log_posterior).map(|(&p, &l)| if p == 0.0 { 0.0 } else { p * l }).collect();
+        let posterior = exploration.posterior().linear();
+        let key: MemoKey = (self.training.id, posterior.iter().map(|p| p.to_bits()).collect());
         // Maximising the expected reduction H(P) − E[H] is minimising E[H].
-        let expected: Vec<f64> =
-            (0..exploration.locations()).map(|s| self.expected_entropy(&posterior, &p_log_p, s)).collect();
-        pick_best(&expected, |a, b| a < b, rng)
+        MEMO.with(|memo| {
+            let mut memo = memo.borrow_mut();
+            if let Some(expected) = memo.get(&key) {
+                return pick_best(expected, |a, b| a < b, rng);
+            }
+            let expected = self.expected_entropies(posterior, exploration.locations());
+            let chosen = pick_best(&expected, |a, b| a < b, rng);
+            if memo.len() >= MEMO_ENTRIES {
+                memo.clear();
+            }
+            memo.insert(key, expected);
+            chosen
+        })
     }
 }
 
@@ -133,7 +172,7 @@ mod tests {
         let mut rng = EpisodeRng::seed_from_u64(1);
         assert_eq!(policy.choose(&e, &mut rng), 1);
         let p = e.posterior().probabilities();
-        let p_log_p: Vec<f64> = p.iter().zip(e.posterior().log_probabilities()).map(|(p, l)| p * l).collect();
+        let p_log_p: Vec<f64> = p.iter().map(|p| p * libm::log(*p)).collect();
         assert!((policy.expected_entropy(&p, &p_log_p, 0) - 2f64.ln()).abs() < 1e-12);
         // Either class's contact leaves P = (1, e^−2.9) / (1 + e^−2.9) or its mirror.
         let q = 1.0 / (1.0 + (-2.9f64).exp());

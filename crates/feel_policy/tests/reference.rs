@@ -1,0 +1,190 @@
+#![allow(clippy::unwrap_used)] // test helpers: a failure here is a test failure
+//! The exploration state against a plain log-space reference written from
+//! the equations (METHOD.md §3–4): the posterior by log-sum-exp, each
+//! location's belief from its own contacts alike, every prediction error
+//! and interestingness read again at every step, the platform's exp and ln.
+//! On every step of many episodes, with evidence from mild to far beyond
+//! floating-point range (so classes fall out of range and come back), the
+//! posterior, the beliefs and the interestingness agree within 1e-12, and
+//! familiarity's and novelty's choices are among the reference's exact
+//! ties for the best, or (rarely, where the reference's own values cannot
+//! be told apart) within 1e-12 of it.
+
+use feel_policy::{EpisodeRng, Exploration, ExplorationOptions, Reading, policy_by_name};
+use rand::{RngExt, SeedableRng};
+
+fn log_sum_exp(values: &[f64]) -> f64 {
+    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    max + values.iter().map(|v| (v - max).exp()).sum::<f64>().ln()
+}
+
+fn normalise(logs: &mut [f64]) {
+    let norm = log_sum_exp(logs);
+    for l in logs {
+        *l -= norm;
+    }
+}
+
+/// Eqs. 1, 5, 8, 9 as written, nothing kept between steps but the logs.
+struct Reference {
+    reading: Reading,
+    threshold: f64,
+    posterior: Vec<f64>,
+    /// [s][n] log beliefs.
+    beliefs: Vec<Vec<f64>>,
+    previous_error: Vec<f64>,
+    error: Vec<f64>,
+}
+
+impl Reference {
+    fn new(reading: Reading, classes: usize, locations: usize, threshold: f64) -> Reference {
+        let uniform = -(classes as f64).ln();
+        let e0 = 1.0 / classes as f64 - threshold;
+        Reference {
+            reading,
+            threshold,
+            posterior: vec![uniform; classes],
+            beliefs: vec![vec![uniform; classes]; locations],
+            previous_error: vec![e0; locations],
+            error: vec![e0; locations],
+        }
+    }
+
+    fn observe(&mut self, location: usize, log_likelihood: &[f64]) {
+        for (p, l) in self.posterior.iter_mut().zip(log_likelihood) {
+            *p += l;
+        }
+        normalise(&mut self.posterior);
+        for (b, l) in self.beliefs[location].iter_mut().zip(log_likelihood) {
+            *b += l;
+        }
+        normalise(&mut self.beliefs[location]);
+        let map = self.map();
+        self.previous_error = self.error.clone();
+        for (s, belief) in self.beliefs.iter().enumerate() {
+            let read = match self.reading {
+                Reading::LocationMax => belief.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                _ => belief[map],
+            };
+            self.error[s] = read.exp() - self.threshold;
+        }
+    }
+
+    fn map(&self) -> usize {
+        let mut best = 0;
+        for (n, &p) in self.posterior.iter().enumerate() {
+            if p > self.posterior[best] {
+                best = n;
+            }
+        }
+        best
+    }
+
+    fn interestingness(&self) -> Vec<f64> {
+        self.previous_error.iter().zip(&self.error).map(|(a, b)| a * b).collect()
+    }
+}
+
+/// A contact's log-likelihoods: one class favoured by `scale`, the others
+/// spread below it.
+fn contact(rng: &mut EpisodeRng, classes: usize, scale: f64) -> Vec<f64> {
+    let favoured = rng.random_range(0..classes);
+    (0..classes)
+        .map(|n| {
+            let base = -rng.random_range(0.0..1.0) * scale;
+            if n == favoured { base * 0.1 } else { base }
+        })
+        .collect()
+}
+
+fn close(what: &str, step: usize, fast: &[f64], exact: &[f64]) {
+    for (i, (a, b)) in fast.iter().zip(exact).enumerate() {
+        assert!((a - b).abs() <= 1e-12, "step {step}: {what}[{i}] {a} vs reference {b}");
+    }
+}
+
+#[test]
+fn every_step_agrees_with_the_log_space_reference() {
+    let (classes, locations) = (6, 30);
+    let mut rng = EpisodeRng::seed_from_u64(2026);
+    let mut steps = 0;
+    let mut recovered = 0;
+    let mut near_ties = 0;
+    for episode in 0..1200 {
+        let reading = if episode % 3 == 2 { Reading::LocationMax } else { Reading::Located };
+        let policy = policy_by_name(if episode % 2 == 0 { "familiarity" } else { "novelty" }, None).unwrap();
+        let threshold = [0.0, 0.3, 0.9, 0.999][episode % 4];
+        // From weak evidence to a class's log-likelihood thousands below
+        // another's: far outside what an f64 probability holds.
+        let scale = [0.5, 5.0, 80.0, 900.0, 4000.0][episode % 5];
+        let options = ExplorationOptions { reading, ..Default::default() };
+        let mut fast = Exploration::with_options(options, classes, locations, threshold);
+        let mut exact = Reference::new(reading, classes, locations, threshold);
+        let mut location = rng.random_range(0..locations);
+        for step in 1..=40 {
+            let mut likelihood = contact(&mut rng, classes, scale);
+            // Now and then, evidence that brings the least likely class back.
+            if step % 7 == 0 {
+                let least =
+                    (0..classes).min_by(|&a, &b| exact.posterior[a].total_cmp(&exact.posterior[b])).unwrap();
+                likelihood[least] = 0.0;
+                recovered += 1;
+            }
+            fast.observe(location, &likelihood);
+            exact.observe(location, &likelihood);
+            let posterior: Vec<f64> = exact.posterior.iter().map(|l| l.exp()).collect();
+            close("posterior", step, fast.posterior().linear(), &posterior);
+            for s in 0..locations {
+                let belief: Vec<f64> = exact.beliefs[s].iter().map(|l| l.exp()).collect();
+                close("belief", step, fast.location_belief(s), &belief);
+            }
+            let interestingness = exact.interestingness();
+            close("interestingness", step, fast.interestingness(), &interestingness);
+            assert_eq!(fast.posterior().map_class(), exact.map(), "step {step}: MAP class");
+            // The choice is among the reference's exact ties for the best.
+            let novelty = policy.name() == "novelty";
+            let best = interestingness.iter().copied().fold(
+                if novelty { f64::NEG_INFINITY } else { f64::INFINITY },
+                |a, b| {
+                    if novelty { a.max(b) } else { a.min(b) }
+                },
+            );
+            location = policy.choose(&fast, &mut rng);
+            let gap = interestingness[location] - best;
+            assert!(
+                gap.abs() <= 1e-12,
+                "step {step}: {} chose {location}, {gap:e} from the reference's best {best}",
+                policy.name()
+            );
+            if interestingness[location] != best {
+                // Values the reference itself cannot tell apart (both
+                // within rounding of the best, e.g. beliefs at the edge of
+                // floating-point range): not an exact tie, not a choice.
+                near_ties += 1;
+            }
+            steps += 1;
+        }
+    }
+    assert_eq!(steps, 1200 * 40);
+    assert!(recovered > 0);
+    // Outside the exact ties only where the reference's values are within
+    // rounding of each other, and rarely.
+    assert!(near_ties * 1000 < steps, "{near_ties} of {steps} choices outside the exact ties");
+    eprintln!("{near_ties} of {steps} choices among values within 1e-12 of the best, not exactly tied");
+}
+
+#[test]
+fn a_class_out_of_floating_point_range_comes_back_as_in_log_space() {
+    // Class 1 falls 2,000 below class 0 (e^−2000 is no f64), then gains
+    // 1,000 a contact: after three it leads, exactly as in log space.
+    let mut fast = Exploration::new(2, 1, 0.9);
+    let mut exact = Reference::new(Reading::Located, 2, 1, 0.9);
+    for likelihood in [[0.0, -2000.0], [-1000.0, 0.0], [-1000.0, 0.0], [-1000.0, 0.0]] {
+        fast.observe(0, &likelihood);
+        exact.observe(0, &likelihood);
+        let posterior: Vec<f64> = exact.posterior.iter().map(|l| l.exp()).collect();
+        close("posterior", 0, fast.posterior().linear(), &posterior);
+    }
+    assert_eq!(fast.posterior().map_class(), 1);
+    assert!((fast.posterior().log_probabilities()[0] + 1000.0).abs() < 1e-9);
+}
