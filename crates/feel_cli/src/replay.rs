@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use feel_model::{Dataset, ModelFile, blake3_hex, expand_inputs};
 use feel_policy::{Policy, policy_by_name};
-use feel_replay::{Draws, ReplayOptions, likelihoods, replay, summarise};
+use feel_replay::{Draws, ReplayOptions, Streamed, Tally, likelihoods, replay_streamed};
 use feel_results::live::{self, LiveKeys};
 use feel_results::paths::shown_path;
 use feel_results::replay::ReplayTables;
@@ -199,22 +199,34 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
-    let results = replay(&policies, &test, &options, &|n| bar.inc(n))?;
-    bar.finish_and_clear();
-
     let partial = Partial::folder(&out)?;
     let folder = partial.path().to_path_buf();
     let recordings: Vec<(String, String)> =
         dataset.sessions.iter().map(|s| (shown_path(&s.path), s.blake3.clone())).collect();
-    ReplayTables {
+    let tables = ReplayTables {
         policies: &names,
         classes: &model.classes,
         recordings: &recordings,
         locations: dataset.locations,
         options: &options,
-        results: &results,
-    }
-    .write(&folder)?;
+    };
+    // Episodes go to the table and the summary as they are made: memory
+    // stays flat however many repetitions run.
+    let mut writer = tables.writer(&folder)?;
+    let mut tally = Tally::new(names.len(), options.thresholds.len(), model.classes.len());
+    let streamed = replay_streamed(&policies, &test, &options, &|n| bar.inc(n), &mut |episodes| {
+        for e in &episodes {
+            tally.add(e);
+        }
+        writer.push(episodes)
+    });
+    let totals = match streamed {
+        Ok(totals) => totals,
+        Err(Streamed::Replay(e)) => return Err(e.into()),
+        Err(Streamed::Sink(e)) => return Err(e.into()),
+    };
+    bar.finish_and_clear();
+    writer.finish(&totals)?;
     let run = RunJson {
         recordings: dataset
             .sessions
@@ -239,7 +251,7 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     run.write(&folder)?;
     partial.commit()?;
 
-    print_summary(&names, &options, &results, model.classes.len())?;
+    print_summary(&names, &options, &tally)?;
     out!("results in {}", out.display());
     Ok(Outcome::Ok)
 }
@@ -284,12 +296,7 @@ fn run_json(
 }
 
 /// The replay's error and contacts per policy and threshold, as printed.
-fn print_summary(
-    names: &[&str],
-    options: &ReplayOptions,
-    results: &feel_replay::ReplayResults,
-    classes: usize,
-) -> Result<()> {
+fn print_summary(names: &[&str], options: &ReplayOptions, tally: &Tally) -> Result<()> {
     out!(
         "reading {}, perception {}, draws {}",
         options.exploration.reading.name(),
@@ -297,7 +304,7 @@ fn print_summary(
         options.draws.name()
     );
     out!("policy        β      error % (mean ± sd over objects)   contacts (mean ± sd)   capped");
-    for row in summarise(&results.episodes, names.len(), options.thresholds.len(), classes) {
+    for row in tally.rows() {
         out!(
             "{:12} {:>5.2}   {:>6.2} ± {:<6.2}                       {:>6.2} ± {:<6.2}       {:>6}",
             names[row.policy],

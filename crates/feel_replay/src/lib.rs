@@ -16,10 +16,10 @@ mod summary;
 
 pub use engine::{
     ContactRef, Diagnostics, Draws, EpisodeConfig, EpisodeEnd, EpisodeResult, Interestingness, ReplayError,
-    ReplayOptions, ReplayResults, Step, StepView, TestContact, TestSet, Touch, Touched, Visits, episode_rng,
-    replay, run_episode, run_episode_in,
+    ReplayOptions, ReplayResults, ReplayTotals, Step, StepView, Streamed, TestContact, TestSet, Touch,
+    Touched, Visits, episode_rng, replay, replay_streamed, run_episode, run_episode_in,
 };
 pub use from_model::{
     LikelihoodError, Scoring, likelihoods, policy_for_model, score_contact, test_set, training_likelihoods,
 };
-pub use summary::{Row, mean_sd, summarise};
+pub use summary::{Row, Tally, mean_sd, summarise};

@@ -46,54 +46,81 @@ pub fn mean_sd(values: &[f64]) -> (f64, f64) {
 
 /// Summarises episodes (in any order) over `classes` objects.
 pub fn summarise(episodes: &[EpisodeResult], policies: usize, thresholds: usize, classes: usize) -> Vec<Row> {
-    // [policy][threshold][class] → (episodes, wrong, contacts, capped)
-    let mut cells = vec![vec![vec![(0u64, 0u64, 0u64, 0u64); classes]; thresholds]; policies];
-    // [policy][threshold] → (capped wrong, distinct locations, map changes)
-    let mut paths = vec![vec![(0u64, 0u64, 0u64); thresholds]; policies];
+    let mut tally = Tally::new(policies, thresholds, classes);
     for e in episodes {
-        let cell = &mut cells[e.policy][e.threshold][e.true_class];
+        tally.add(e);
+    }
+    tally.rows()
+}
+
+/// What [`summarise`] counts, counted an episode at a time: a replay's
+/// summary without keeping its episodes.
+#[derive(Debug, Clone)]
+pub struct Tally {
+    /// [policy][threshold][class] → (episodes, wrong, contacts, capped)
+    cells: Vec<Vec<Vec<(u64, u64, u64, u64)>>>,
+    /// [policy][threshold] → (capped wrong, distinct locations, map changes)
+    paths: Vec<Vec<(u64, u64, u64)>>,
+}
+
+impl Tally {
+    /// Nothing counted yet.
+    pub fn new(policies: usize, thresholds: usize, classes: usize) -> Tally {
+        Tally {
+            cells: vec![vec![vec![(0, 0, 0, 0); classes]; thresholds]; policies],
+            paths: vec![vec![(0, 0, 0); thresholds]; policies],
+        }
+    }
+
+    /// Counts one episode.
+    pub fn add(&mut self, e: &EpisodeResult) {
+        let cell = &mut self.cells[e.policy][e.threshold][e.true_class];
         let wrong = e.decided_class != e.true_class;
         cell.0 += 1;
         cell.1 += u64::from(wrong);
         cell.2 += e.contacts as u64;
         cell.3 += u64::from(e.capped);
-        let path = &mut paths[e.policy][e.threshold];
+        let path = &mut self.paths[e.policy][e.threshold];
         path.0 += u64::from(e.capped && wrong);
         path.1 += u64::from(e.diagnostics.distinct_locations);
         path.2 += u64::from(e.diagnostics.map_changes);
     }
-    let mut rows = Vec::new();
-    for (p, per_threshold) in cells.iter().enumerate() {
-        for (t, per_class) in per_threshold.iter().enumerate() {
-            let seen: Vec<_> = per_class.iter().filter(|c| c.0 > 0).collect();
-            if seen.is_empty() {
-                continue;
+
+    /// One row per (policy, β) with episodes, in order.
+    pub fn rows(&self) -> Vec<Row> {
+        let mut rows = Vec::new();
+        for (p, per_threshold) in self.cells.iter().enumerate() {
+            for (t, per_class) in per_threshold.iter().enumerate() {
+                let seen: Vec<_> = per_class.iter().filter(|c| c.0 > 0).collect();
+                if seen.is_empty() {
+                    continue;
+                }
+                let errors: Vec<f64> = seen.iter().map(|c| 100.0 * c.1 as f64 / c.0 as f64).collect();
+                let contacts: Vec<f64> = seen.iter().map(|c| c.2 as f64 / c.0 as f64).collect();
+                let (error_mean_percent, error_sd_percent) = mean_sd(&errors);
+                let (contacts_mean, contacts_sd) = mean_sd(&contacts);
+                let episodes: u64 = seen.iter().map(|c| c.0).sum();
+                let all_contacts: u64 = seen.iter().map(|c| c.2).sum();
+                let capped: u64 = seen.iter().map(|c| c.3).sum();
+                let (capped_wrong, distinct, changes) = self.paths[p][t];
+                rows.push(Row {
+                    policy: p,
+                    threshold: t,
+                    episodes,
+                    error_mean_percent,
+                    error_sd_percent,
+                    contacts_mean,
+                    contacts_sd,
+                    capped,
+                    capped_error_percent: 100.0 * capped_wrong as f64 / capped as f64,
+                    distinct_locations_mean: distinct as f64 / episodes as f64,
+                    revisit_fraction: (all_contacts - distinct) as f64 / all_contacts as f64,
+                    map_changes_mean: changes as f64 / episodes as f64,
+                });
             }
-            let errors: Vec<f64> = seen.iter().map(|c| 100.0 * c.1 as f64 / c.0 as f64).collect();
-            let contacts: Vec<f64> = seen.iter().map(|c| c.2 as f64 / c.0 as f64).collect();
-            let (error_mean_percent, error_sd_percent) = mean_sd(&errors);
-            let (contacts_mean, contacts_sd) = mean_sd(&contacts);
-            let episodes: u64 = seen.iter().map(|c| c.0).sum();
-            let all_contacts: u64 = seen.iter().map(|c| c.2).sum();
-            let capped: u64 = seen.iter().map(|c| c.3).sum();
-            let (capped_wrong, distinct, changes) = paths[p][t];
-            rows.push(Row {
-                policy: p,
-                threshold: t,
-                episodes,
-                error_mean_percent,
-                error_sd_percent,
-                contacts_mean,
-                contacts_sd,
-                capped,
-                capped_error_percent: 100.0 * capped_wrong as f64 / capped as f64,
-                distinct_locations_mean: distinct as f64 / episodes as f64,
-                revisit_fraction: (all_contacts - distinct) as f64 / all_contacts as f64,
-                map_changes_mean: changes as f64 / episodes as f64,
-            });
         }
+        rows
     }
-    rows
 }
 
 #[cfg(test)]

@@ -11,8 +11,8 @@
 
 use std::path::{Path, PathBuf};
 
-use feel_replay::{EpisodeResult, ReplayOptions, ReplayResults, Step};
-use feel_tables::{ReadTable, Table};
+use feel_replay::{EpisodeResult, Interestingness, ReplayOptions, ReplayResults, ReplayTotals, Step, Visits};
+use feel_tables::{ReadTable, Table, TableWriter};
 
 use crate::ResultsError;
 use crate::run::RunJson;
@@ -103,22 +103,87 @@ pub struct ReplayTables<'a> {
     pub locations: usize,
     /// The replay's options.
     pub options: &'a ReplayOptions,
-    /// What it produced.
-    pub results: &'a ReplayResults,
 }
 
-impl ReplayTables<'_> {
-    /// Writes the four tables into `folder`.
-    pub fn write(&self, folder: &Path) -> Result<(), ResultsError> {
-        self.episodes().write_parquet(&folder.join(EPISODES))?;
-        self.steps().write_parquet(&folder.join(STEPS))?;
-        self.interestingness().write_parquet(&folder.join(INTERESTINGNESS))?;
-        self.visits().write_parquet(&folder.join(VISITS))?;
+/// Episodes per row group of `episodes.parquet`: the writer holds no more.
+const EPISODE_ROWS: usize = 1 << 16;
+
+/// `episodes.parquet` written as a replay streams its episodes
+/// ([`feel_replay::replay_streamed`]), then the other three tables.
+pub struct EpisodesWriter<'a> {
+    tables: &'a ReplayTables<'a>,
+    folder: PathBuf,
+    writer: TableWriter,
+    /// Episodes not yet written, their steps taken out.
+    buffer: Vec<EpisodeResult>,
+    /// The episodes whose steps were kept, for `steps.parquet`.
+    kept: Vec<EpisodeResult>,
+}
+
+impl EpisodesWriter<'_> {
+    /// Takes the next episodes, in the replay's order.
+    pub fn push(&mut self, episodes: Vec<EpisodeResult>) -> Result<(), ResultsError> {
+        for mut episode in episodes {
+            if episode.steps.is_some() {
+                self.kept.push(episode.clone());
+                episode.steps = None;
+            }
+            self.buffer.push(episode);
+            if self.buffer.len() >= EPISODE_ROWS {
+                self.flush()?;
+            }
+        }
         Ok(())
     }
 
-    fn episodes(&self) -> Table {
-        let (options, e) = (self.options, &self.results.episodes);
+    fn flush(&mut self) -> Result<(), ResultsError> {
+        if !self.buffer.is_empty() {
+            self.writer.write(&self.tables.episodes(&self.buffer))?;
+            self.buffer.clear();
+        }
+        Ok(())
+    }
+
+    /// Episodes taken so far.
+    pub fn episodes(&self) -> usize {
+        self.writer.rows() + self.buffer.len()
+    }
+
+    /// Writes what is left, then the steps, interestingness and visits tables.
+    pub fn finish(mut self, totals: &ReplayTotals) -> Result<(), ResultsError> {
+        self.flush()?;
+        let tables = self.tables;
+        self.writer.finish(&tables.episodes(&[]))?;
+        tables.steps(&self.kept).write_parquet(&self.folder.join(STEPS))?;
+        tables.interestingness(&totals.interestingness).write_parquet(&self.folder.join(INTERESTINGNESS))?;
+        tables.visits(&totals.visits).write_parquet(&self.folder.join(VISITS))?;
+        Ok(())
+    }
+}
+
+impl<'a> ReplayTables<'a> {
+    /// Writes the four tables of `results` into `folder`.
+    pub fn write(&self, folder: &Path, results: &ReplayResults) -> Result<(), ResultsError> {
+        let mut writer = self.writer(folder)?;
+        writer.push(results.episodes.clone())?;
+        let totals =
+            ReplayTotals { interestingness: results.interestingness.clone(), visits: results.visits.clone() };
+        writer.finish(&totals)
+    }
+
+    /// A writer of the tables into `folder`, fed episodes as they come.
+    pub fn writer(&'a self, folder: &Path) -> Result<EpisodesWriter<'a>, ResultsError> {
+        Ok(EpisodesWriter {
+            tables: self,
+            folder: folder.to_path_buf(),
+            writer: TableWriter::create(&folder.join(EPISODES))?,
+            buffer: Vec::with_capacity(EPISODE_ROWS),
+            kept: Vec::new(),
+        })
+    }
+
+    fn episodes(&self, e: &[EpisodeResult]) -> Table {
+        let options = self.options;
         let class_names: Vec<&str> = self.classes.iter().map(String::as_str).collect();
         // One pass over the episodes (hundreds of thousands of them): a pass
         // per column would read them all again for each.
@@ -168,10 +233,8 @@ impl ReplayTables<'_> {
     }
 
     /// One row per step of the episodes whose steps were kept.
-    fn steps(&self) -> Table {
-        let kept: Vec<(&EpisodeResult, usize, &Step)> = self
-            .results
-            .episodes
+    fn steps(&self, episodes: &[EpisodeResult]) -> Table {
+        let kept: Vec<(&EpisodeResult, usize, &Step)> = episodes
             .iter()
             .filter_map(|x| x.steps.as_ref().map(|s| (x, s)))
             .flat_map(|(x, steps)| steps.iter().enumerate().map(move |(i, s)| (x, i + 1, s)))
@@ -202,10 +265,10 @@ impl ReplayTables<'_> {
     }
 
     /// One row per (policy, β, class, location).
-    fn interestingness(&self) -> Table {
+    fn interestingness(&self, sums: &[Interestingness]) -> Table {
         let (mut policy, mut threshold, mut class, mut location, mut mean, mut steps) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for block in &self.results.interestingness {
+        for block in sums {
             for (n, name) in self.classes.iter().enumerate() {
                 for (s, sum) in block.sum[n].iter().enumerate() {
                     let counted = block.steps[n];
@@ -230,10 +293,10 @@ impl ReplayTables<'_> {
     }
 
     /// One row per (policy, β, class, location): how often it was touched.
-    fn visits(&self) -> Table {
+    fn visits(&self, visits: &[Visits]) -> Table {
         let (mut policy, mut threshold, mut class, mut location, mut contacts, mut fraction) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for v in &self.results.visits {
+        for v in visits {
             for (n, name) in self.classes.iter().enumerate() {
                 let total: u64 = v.contacts[n].iter().sum();
                 for (s, &count) in v.contacts[n].iter().enumerate() {

@@ -264,6 +264,109 @@ impl Table {
     }
 }
 
+/// A Parquet file written a table at a time, each a row group: a table of
+/// millions of rows in bounded memory. Every table must have the first
+/// one's columns; the row groups are the tables, so the bytes depend on
+/// how the caller cuts them, never on the thread count.
+pub struct TableWriter {
+    path: PathBuf,
+    writer: Option<polars::io::parquet::write::BatchedWriter<SharedSink>>,
+    file: Option<File>,
+    /// The first I/O error met writing, kept for the caller.
+    failed: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
+    rows: usize,
+}
+
+/// A file that keeps its first I/O error where [`TableWriter`] can see it.
+struct SharedSink {
+    inner: File,
+    failed: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
+}
+
+impl std::io::Write for SharedSink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.inner.write(buf).map_err(|e| self.keep(e))
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush().map_err(|e| self.keep(e))
+    }
+}
+
+impl SharedSink {
+    fn keep(&self, error: std::io::Error) -> std::io::Error {
+        let copy = std::io::Error::new(error.kind(), error.to_string());
+        if let Ok(mut failed) = self.failed.lock()
+            && failed.is_none()
+        {
+            *failed = Some(error);
+        }
+        copy
+    }
+}
+
+impl TableWriter {
+    /// Creates (truncates) `path`.
+    pub fn create(path: &Path) -> Result<TableWriter, TableError> {
+        let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
+        Ok(TableWriter {
+            path: path.into(),
+            writer: None,
+            file: Some(file),
+            failed: Default::default(),
+            rows: 0,
+        })
+    }
+
+    /// Appends `table`'s rows as one row group.
+    pub fn write(&mut self, table: &Table) -> Result<(), TableError> {
+        let frame = table.frame(&self.path)?;
+        let polars_error =
+            |e: PolarsError| TableError::Polars { path: self.path.clone(), reason: e.to_string() };
+        if self.writer.is_none() {
+            let Some(file) = self.file.take() else { return Ok(()) };
+            let writer = ParquetWriter::new(SharedSink { inner: file, failed: self.failed.clone() })
+                .with_compression(ParquetCompression::Zstd(None))
+                .set_parallel(true)
+                .batched(frame.schema())
+                .map_err(polars_error)?;
+            self.writer = Some(writer);
+        }
+        if let Some(writer) = self.writer.as_mut() {
+            let written = writer.write_batch(&frame);
+            self.check(written)?;
+        }
+        self.rows += frame.height();
+        Ok(())
+    }
+
+    /// The first I/O error the sink kept, else polars' own.
+    fn check<T>(&mut self, written: PolarsResult<T>) -> Result<T, TableError> {
+        let kept = self.failed.lock().ok().and_then(|mut failed| failed.take());
+        if let Some(source) = kept {
+            return Err(TableError::Io { path: self.path.clone(), source });
+        }
+        written.map_err(|e| TableError::Polars { path: self.path.clone(), reason: e.to_string() })
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Writes the footer (an empty `empty` table first if nothing was
+    /// written, so the file has its columns) and returns the file size.
+    pub fn finish(mut self, empty: &Table) -> Result<u64, TableError> {
+        if self.writer.is_none() {
+            self.write(empty)?;
+        }
+        let finished = match self.writer.as_ref() {
+            Some(writer) => writer.finish(),
+            None => Ok(0),
+        };
+        self.check(finished)
+    }
+}
+
 /// A writer that keeps the first I/O error it met: polars reports a failed
 /// write in its own words ("Invalid thrift: transport error"), and the cause
 /// (a full disk, say) would be lost.
