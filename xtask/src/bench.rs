@@ -340,6 +340,10 @@ pub fn run(root: &Path, args: &[String]) -> Result<(), String> {
     if wanted("study") {
         study(root)?;
     }
+    if wanted("scaling") {
+        crate::scaling::run()?;
+        cli_repeats(root)?;
+    }
     Ok(())
 }
 
@@ -633,5 +637,71 @@ pub fn replay_sweep(root: &Path, policies: &[&str], repeats: u32) -> Result<(), 
         seconds * 1e9 / steps as f64,
         rayon::current_num_threads()
     );
+    Ok(())
+}
+
+/// Peak resident memory of process `pid` so far, KiB (Linux), if known.
+fn peak_kib(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// `feel replay --steps-repeats 0` at 10⁴ to 10⁷ repetitions: time and peak
+/// memory of the whole command, tables written (peak sampled every 2 ms
+/// from /proc; the high-water mark only grows, so the last sample is the
+/// peak up to the last 2 ms).
+fn cli_repeats(root: &Path) -> Result<(), String> {
+    use std::process::{Command, Stdio};
+    let feel = crate::reproduce::release_feel(root, false)?;
+    let scratch = std::env::temp_dir().join(format!("feel-bench-repeats-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).map_err(|e| e.to_string())?;
+    let model = scratch.join("model.feel");
+    let status = Command::new(&feel)
+        .args(["train"])
+        .arg(root.join("recordings"))
+        .arg("--out")
+        .arg(&model)
+        .stdout(Stdio::null())
+        .status()
+        .map_err(|e| e.to_string())?;
+    if !status.success() {
+        return Err("feel train failed".into());
+    }
+    for repeats in [10_000u32, 100_000, 1_000_000, 10_000_000] {
+        let out = scratch.join(format!("r{repeats}"));
+        let started = Instant::now();
+        let mut child = Command::new(&feel)
+            .args(["replay", "--model"])
+            .arg(&model)
+            .args(["--policy", "novelty", "--threshold", "0.99", "--steps-repeats", "0", "--repeats"])
+            .arg(repeats.to_string())
+            .arg("--out")
+            .arg(&out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| e.to_string())?;
+        let mut peak = 0;
+        let status = loop {
+            if let Some(status) = child.try_wait().map_err(|e| e.to_string())? {
+                break status;
+            }
+            peak = peak.max(peak_kib(child.id()).unwrap_or(0));
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        };
+        let seconds = started.elapsed().as_secs_f64();
+        if !status.success() {
+            return Err(format!("feel replay --repeats {repeats} failed"));
+        }
+        let bytes = std::fs::metadata(out.join("episodes.parquet")).map(|m| m.len()).unwrap_or(0);
+        println!(
+            "feel replay novelty β 0.99 × {repeats:>8} rep.  {seconds:>7.3} s  {:>6.0} ns/ep  peak {:>6.1} MiB  episodes.parquet {:.1} MB",
+            seconds * 1e9 / f64::from(repeats),
+            peak as f64 / 1024.0,
+            bytes as f64 / 1e6
+        );
+        std::fs::remove_dir_all(&out).ok();
+    }
+    std::fs::remove_dir_all(&scratch).ok();
     Ok(())
 }

@@ -5,6 +5,7 @@ mod calibrate;
 mod ci;
 mod recordings;
 mod reproduce;
+mod scaling;
 mod unify;
 
 use std::path::PathBuf;
@@ -16,7 +17,8 @@ tasks:
   reproduce [DIR]      the paper's experiments: train, off-line replay of every policy, real-time batch on the simulator
   ci                   everything CI checks: fmt, clippy, recordings --check, third-party readers, tests
   recordings [--check] write the reference recordings (6 objects x 10 sessions) / prove they regenerate byte-identically
-  bench                throughput benchmarks (prints numbers)
+  bench [SECTION…]     throughput benchmarks (prints numbers); sections: record decode perception
+                       sweep infogain replay ros2 commands readings study scaling
   unify [--build DIR]  feel without the viewer and the full feel compile every shared package alike
                        (--build: build both, release, into DIR and name every unit compiled twice)
   calibrate [k=v ...]  is the simulator in the paper's regime? (single-contact error, contacts to 0.99);
@@ -37,6 +39,8 @@ fn main() -> ExitCode {
         Some("recordings") => recordings::run(&root, rest),
         Some("reproduce") => reproduce::run(&root, rest),
         Some("bench") => bench::run(&root, rest),
+        // One cell of `bench scaling`, in a process of its own.
+        Some("bench-cell") => scaling::cell(&root, rest),
         Some("calibrate") => calibrate::run(rest),
         Some("unify") => match rest {
             [flag, dir] if flag == "--build" => unify::build_check(&root, std::path::Path::new(dir)),
