@@ -53,12 +53,15 @@ pub fn summarise(episodes: &[EpisodeResult], policies: usize, thresholds: usize,
     tally.rows()
 }
 
+/// One (policy, β, class)'s counts: episodes, wrong, contacts, capped.
+type Counts = (u64, u64, u64, u64);
+
 /// What [`summarise`] counts, counted an episode at a time: a replay's
 /// summary without keeping its episodes.
 #[derive(Debug, Clone)]
 pub struct Tally {
     /// [policy][threshold][class] → (episodes, wrong, contacts, capped)
-    cells: Vec<Vec<Vec<(u64, u64, u64, u64)>>>,
+    cells: Vec<Vec<Vec<Counts>>>,
     /// [policy][threshold] → (capped wrong, distinct locations, map changes)
     paths: Vec<Vec<(u64, u64, u64)>>,
 }
