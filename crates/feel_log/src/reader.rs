@@ -383,7 +383,7 @@ struct Gathered {
     /// Every joint-state channel, by topic, with its messages as the file
     /// holds them; which of them carry the matrix the metadata says is
     /// known once the metadata is.
-    joint_states: Vec<(String, Vec<Buffered>)>,
+    joint_states: Vec<(String, Buffered)>,
     /// Markers and decisions that could not be read: each costs at most
     /// its own contact or step.
     unreadable: Vec<String>,
@@ -407,11 +407,7 @@ impl Gathered {
         };
         match kind {
             // Read once the whole channel is known (`series_of`).
-            Kind::Joints(j) => self.joint_states[j].1.push(Buffered {
-                log_time: message.log_time,
-                sequence: message.sequence,
-                data: message.data.to_vec(),
-            }),
+            Kind::Joints(j) => self.joint_states[j].1.push(message.log_time, message.sequence, message.data),
             Kind::Scene | Kind::Other => {}
             Kind::Contact => match cdr_read::read_contact(message.data) {
                 Ok(marker) => self.markers.push(marker),
@@ -459,7 +455,7 @@ impl Gathered {
             Kind::Joints(_) => Kind::Joints(match self.joint_states.iter().position(|(t, _)| t == topic) {
                 Some(j) => j,
                 None => {
-                    self.joint_states.push((topic.to_owned(), Vec::new()));
+                    self.joint_states.push((topic.to_owned(), Buffered::default()));
                     self.joint_states.len() - 1
                 }
             }),
@@ -558,7 +554,7 @@ fn file_problems(scanned: &scan::Scan) -> (Vec<String>, Vec<String>) {
 /// contact whose hold it falls in.
 fn matrix_series(
     meta: &SessionMeta,
-    joint_states: Vec<(String, Vec<Buffered>)>,
+    joint_states: Vec<(String, Buffered)>,
     problems: &mut Vec<String>,
 ) -> (Vec<(String, JointSeries)>, Unreadable) {
     let channel_topics = meta.channels.topics();
@@ -657,11 +653,27 @@ fn check_finite(contacts: &mut Vec<ContactWindow>, problems: &mut Vec<String>) {
 /// Messages of a channel that could not be read: (log time, reason).
 type Unreadable = Vec<(u64, String)>;
 
-/// A joint state as the file holds it, read once its channel is complete.
+/// A channel's joint states as the file holds them, read once the channel
+/// is complete: their bytes one after another (one buffer, not one per
+/// message).
+#[derive(Default)]
 struct Buffered {
+    messages: Vec<BufferedMessage>,
+    bytes: Vec<u8>,
+}
+
+struct BufferedMessage {
     log_time: u64,
     sequence: u32,
-    data: Vec<u8>,
+    range: std::ops::Range<usize>,
+}
+
+impl Buffered {
+    fn push(&mut self, log_time: u64, sequence: u32, data: &[u8]) {
+        let start = self.bytes.len();
+        self.bytes.extend_from_slice(data);
+        self.messages.push(BufferedMessage { log_time, sequence, range: start..self.bytes.len() });
+    }
 }
 
 /// A joint-state channel's series, and the messages left out of it. One bad
@@ -669,11 +681,11 @@ struct Buffered {
 /// most of the channel's messages have, and the stamps those of the longest
 /// run in increasing order (a message whose stamp jumps ahead would
 /// otherwise make every later one look out of order).
-fn series_of(topic: &str, messages: &[Buffered]) -> (JointSeries, Unreadable) {
+fn series_of(topic: &str, buffered: &Buffered) -> (JointSeries, Unreadable) {
     let mut bad: Unreadable = Vec::new();
-    let mut read = Vec::with_capacity(messages.len());
-    for m in messages {
-        let view = JointStateView::read(&m.data)
+    let mut read = Vec::with_capacity(buffered.messages.len());
+    for m in &buffered.messages {
+        let view = JointStateView::read(&buffered.bytes[m.range.clone()])
             .map_err(|e| format!("channel {topic}: message {} does not decode: {e}", m.sequence))
             .and_then(|v| match v.stamp.to_nanos() {
                 Some(stamp) => Ok((stamp, v)),

@@ -136,6 +136,17 @@ fn update_linear(weights: &mut [f64], likelihood: impl Iterator<Item = f64>) {
     }
 }
 
+/// `sums[s]` = Σ_c `rows[c · width + s]`, added in row order from 0.
+fn sum_rows(sums: &mut Vec<f64>, rows: &[f64], width: usize) {
+    sums.clear();
+    sums.resize(width, 0.0);
+    for row in rows.chunks_exact(width) {
+        for (sum, x) in sums.iter_mut().zip(row) {
+            *sum += x;
+        }
+    }
+}
+
 /// The state of one episode that policies read (METHOD.md §3–4).
 #[derive(Debug, Clone)]
 pub struct Exploration {
@@ -179,6 +190,11 @@ pub struct Exploration {
     changed: Vec<usize>,
     /// This contact's relative likelihood, when the caller has none.
     relative: Vec<f64>,
+    /// What-where: (s − k_i) mod L for every location s and offset k_i,
+    /// flattened [s][i] (worked out once, not per hypothesis and step).
+    shifted: Vec<u32>,
+    /// Per-location sums over classes, reused.
+    per_location: Vec<f64>,
 }
 
 fn fill(v: &mut Vec<f64>, n: usize, x: f64) {
@@ -224,6 +240,8 @@ impl Exploration {
             location_interestingness: Vec::new(),
             changed: Vec::new(),
             relative: Vec::new(),
+            shifted: Vec::new(),
+            per_location: Vec::new(),
         };
         e.reset(classes, locations, threshold);
         e
@@ -241,27 +259,51 @@ impl Exploration {
         self.contacts = 0;
         self.map_changes = 0;
         self.posterior.reset_uniform(classes);
-        // The same shape again, per-location readings of located
-        // perception: only what the episode touched differs from the start
-        // (an untouched location keeps B = 1/N, e = e_0, I = e_0²).
+        // The same shape again: only what the episode touched differs from
+        // the start (an untouched location keeps B = 1/N and, under the
+        // per-location readings, e = e_0 and I = e_0²).
+        let k = match &self.options.perception {
+            Perception::Located => 0,
+            Perception::WhatWhere { offsets } => offsets.len(),
+        };
         let same = classes == self.classes
             && locations == self.locations
             && threshold.to_bits() == self.threshold.to_bits()
-            && self.options.perception == Perception::Located
-            && !self.options.reading.is_joint()
             && self.error.len() == choices
-            && self.located.len() == locations;
+            && self.location_beliefs.len() == classes * locations
+            && match k {
+                0 => self.located.len() == locations,
+                k => self.location_state.len() == classes * locations * k,
+            };
         self.threshold = threshold;
         self.classes = classes;
         self.locations = locations;
         if same {
+            let uniform_pair = if k > 0 { 1.0 / (classes * k) as f64 } else { 0.0 };
             for &s in &self.touched {
-                self.located[s].reset_uniform(classes);
+                match k {
+                    0 => self.located[s].reset_uniform(classes),
+                    k => self.location_state[s * classes * k..(s + 1) * classes * k].fill(uniform_pair),
+                }
                 self.location_beliefs[s * classes..(s + 1) * classes].fill(uniform);
                 self.visits[s] = 0;
-                self.previous_error[s] = e0;
-                self.error[s] = e0;
-                self.interestingness[s] = e0 * e0;
+            }
+            if k > 0 {
+                self.hypotheses.fill(uniform_pair);
+                self.class_weights.fill(uniform);
+            }
+            if self.options.reading.is_joint() {
+                self.joint.fill(1.0 / (classes * locations) as f64);
+                self.previous_error.fill(e0);
+                self.error.fill(e0);
+                self.interestingness.fill(e0 * e0);
+                self.location_interestingness.fill(e0 * e0);
+            } else {
+                for &s in &self.touched {
+                    self.previous_error[s] = e0;
+                    self.error[s] = e0;
+                    self.interestingness[s] = e0 * e0;
+                }
             }
             self.touched.clear();
             self.changed.clear();
@@ -279,6 +321,13 @@ impl Exploration {
             Perception::WhatWhere { offsets } => {
                 let k = offsets.len();
                 let uniform_pair = 1.0 / (classes * k) as f64;
+                if self.shifted.len() != locations * k {
+                    self.shifted.clear();
+                    for s in 0..locations as i64 {
+                        self.shifted
+                            .extend(offsets.iter().map(|&o| (s - o).rem_euclid(locations as i64) as u32));
+                    }
+                }
                 self.located.clear();
                 fill(&mut self.location_state, classes * locations * k, uniform_pair);
                 fill(&mut self.hypotheses, classes * k, uniform_pair);
@@ -348,9 +397,8 @@ impl Exploration {
                 self.scratch.clear();
                 for c in 0..n {
                     let row = &table[c * l..(c + 1) * l];
-                    self.scratch.extend(
-                        offsets.iter().map(|&o| row[(location as i64 - o).rem_euclid(l as i64) as usize]),
-                    );
+                    let shifted = &self.shifted[location * k..(location + 1) * k];
+                    self.scratch.extend(shifted.iter().map(|&at| row[at as usize]));
                 }
                 update_linear(&mut self.hypotheses, self.scratch.iter().copied());
                 for (c, w) in self.class_weights.iter_mut().enumerate() {
@@ -427,8 +475,10 @@ impl Exploration {
                 }
             }
             Reading::JointMarginal => {
-                for (s, e) in self.error.iter_mut().enumerate() {
-                    *e = (0..n).map(|c| self.joint[c * l + s]).sum::<f64>() - beta;
+                // Σ_c P(c, s) in class order, a class's row at a time.
+                sum_rows(&mut self.per_location, &self.joint, l);
+                for (e, m) in self.error.iter_mut().zip(&self.per_location) {
+                    *e = m - beta;
                 }
             }
             Reading::JointPair => {
@@ -447,8 +497,9 @@ impl Exploration {
             }
         }
         if self.options.reading == Reading::JointPair {
-            for (s, v) in self.location_interestingness.iter_mut().enumerate() {
-                *v = (0..n).map(|c| self.interestingness[c * l + s]).sum::<f64>() / n as f64;
+            sum_rows(&mut self.per_location, &self.interestingness, l);
+            for (v, sum) in self.location_interestingness.iter_mut().zip(&self.per_location) {
+                *v = sum / n as f64;
             }
         }
     }

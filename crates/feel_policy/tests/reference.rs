@@ -188,3 +188,46 @@ fn a_class_out_of_floating_point_range_comes_back_as_in_log_space() {
     assert_eq!(fast.posterior().map_class(), 1);
     assert!((fast.posterior().log_probabilities()[0] + 1000.0).abs() < 1e-9);
 }
+
+#[test]
+fn a_reset_exploration_is_a_fresh_one_bit_for_bit() {
+    use feel_policy::{Evidence, Perception};
+    let (classes, locations) = (4, 7);
+    let mut rng = EpisodeRng::seed_from_u64(9);
+    for reading in Reading::ALL {
+        for perception in [Perception::Located, Perception::what_where(2, locations)] {
+            let options = ExplorationOptions { reading, joint_wrist: false, perception };
+            let mut reused = Exploration::with_options(options.clone(), classes, locations, 0.8);
+            for episode in 0..20 {
+                let mut fresh = Exploration::with_options(options.clone(), classes, locations, 0.8);
+                reused.reset(classes, locations, 0.8);
+                for _ in 0..episode % 9 + 1 {
+                    let location = rng.random_range(0..locations);
+                    let located = contact(&mut rng, classes, 3.0);
+                    let everywhere: Vec<f64> =
+                        (0..classes * locations).map(|_| rng.random_range(0.01..1.0)).collect();
+                    let evidence = Evidence {
+                        located: &located,
+                        everywhere: Some(&everywhere),
+                        everywhere_without_wrist: Some(&everywhere),
+                        ..Evidence::default()
+                    };
+                    fresh.observe_evidence(location, evidence);
+                    reused.observe_evidence(location, evidence);
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(fresh.posterior().linear()), bits(reused.posterior().linear()));
+                    assert_eq!(bits(fresh.prediction_error()), bits(reused.prediction_error()));
+                    assert_eq!(bits(fresh.interestingness()), bits(reused.interestingness()));
+                    assert_eq!(
+                        bits(fresh.location_interestingness()),
+                        bits(reused.location_interestingness())
+                    );
+                    assert_eq!(fresh.visits(), reused.visits());
+                    for s in 0..locations {
+                        assert_eq!(bits(fresh.location_belief(s)), bits(reused.location_belief(s)));
+                    }
+                }
+            }
+        }
+    }
+}
