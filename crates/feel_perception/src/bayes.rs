@@ -41,20 +41,20 @@ impl Relative<'_> {
 /// A normalised distribution over classes, updated by Bayes' rule: its
 /// probabilities, and their logarithms once one of them is tiny.
 ///
-/// While every probability is at least [`TINY`] a step is a product and a
+/// While every probability is at least `TINY` (10⁻²⁹⁰) a step is a product and a
 /// division: P′_n = P_n · r_n / Z with r = exp(ℓ − max ℓ) and
 /// Z = Σ_n P_n · r_n, no logarithm and no exponential. When a step would
-/// take a probability below [`TINY`], the logarithms are taken once and
+/// take a probability below `TINY` (10⁻²⁹⁰), the logarithms are taken once and
 /// kept from then on (log P′ = log P + ℓ − max ℓ − ln Z, one logarithm a
 /// step), so a class that fell out of floating-point range can come back as
-/// it does in log space; a class below [`TINY`] takes its probability from
+/// it does in log space; a class below `TINY` (10⁻²⁹⁰) takes its probability from
 /// its logarithm, as does one whose factor r_n or product falls below that
 /// or out of full precision. When Z itself is too small to trust (every likely class
 /// far below the contact's best), the step is done in log space throughout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Belief {
     probabilities: Vec<f64>,
-    /// Empty while every probability is at least [`TINY`].
+    /// Empty while every probability is at least `TINY` (10⁻²⁹⁰).
     logs: Vec<f64>,
     /// The most probable class, lowest index on ties.
     map: usize,
