@@ -159,14 +159,24 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     args.episodes.check()?;
     let Some(model_path) = args.model.clone() else { bail!("--model is required") };
     let (model, model_bytes) = ModelFile::read(&model_path)?;
-    let dataset = model.recordings(&args.recordings)?;
+    // The training recordings' contacts only for a policy that looks ahead
+    // over them (infogain); otherwise they are checked by BLAKE3 and read
+    // for their metadata.
+    let looks_ahead = names.iter().any(|n| policy_by_name(n, None).is_none());
+    let dataset = model.recordings_for(&args.recordings, looks_ahead)?;
     let log_model = model.log_model();
     let exploration = args.perceive.options(dataset.locations);
     let (test, training, test_dataset) = if args.test_recordings.is_empty() {
         if let Some(warning) = model.rate_warning(&dataset, |s| model.split.is_test(s.session)) {
             eprintln!("warning: {warning}");
         }
-        let (test, training) = likelihoods(&model, &log_model, &dataset, &exploration)?;
+        let (test, training) = if looks_ahead {
+            likelihoods(&model, &log_model, &dataset, &exploration)?
+        } else {
+            let scoring = feel_replay::Scoring::for_options(&exploration);
+            let test = feel_replay::test_set(&model, &log_model, &dataset, scoring, false)?;
+            (test, feel_policy::TrainingLikelihoods::new(model.classes.len(), Vec::new()))
+        };
         (test, training, None)
     } else {
         let test_dataset = Dataset::load(&expand_inputs(&args.test_recordings)?)?;

@@ -297,6 +297,41 @@ impl Recording {
         last - first
     }
 
+    /// A recording's metadata alone, its chunks left closed: no contacts, no
+    /// joint states, nothing about its messages. For a file already known
+    /// by its BLAKE3 (a model's training input, read in full when the
+    /// model was trained). `None` if the file is not whole or its metadata
+    /// is not a single readable `feel.session` record.
+    pub fn metadata_only(path: &Path, bytes: &[u8]) -> Option<Recording> {
+        let records = scan::metadata_only(bytes)?;
+        let sessions: Vec<_> = records.iter().filter(|m| m.name == SESSION_METADATA).collect();
+        let [one] = sessions[..] else { return None };
+        let meta = SessionMeta::from_map(&one.map).ok()?;
+        Some(Recording {
+            path: path.into(),
+            meta,
+            contacts: Vec::new(),
+            hand: JointSeries::default(),
+            table: JointSeries::default(),
+            hand_topic: String::new(),
+            table_topic: String::new(),
+            decisions: Vec::new(),
+            topics: BTreeMap::new(),
+            file: FileStats {
+                bytes: bytes.len() as u64,
+                profile: String::new(),
+                library: String::new(),
+                chunks: 0,
+                damaged: 0,
+                compression: Vec::new(),
+                data_crc_verified: false,
+            },
+            finished: true,
+            problems: Vec::new(),
+            notes: vec!["read for its metadata only".into()],
+        })
+    }
+
     /// Reads a recording from its bytes; `path` names it in messages.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
         let mut gathered = Gathered::default();

@@ -559,6 +559,32 @@ fn data_end_at(bytes: &[u8]) -> Option<usize> {
     usize::try_from(end).ok()?.checked_sub(DATA_END_RECORD)
 }
 
+/// The metadata records of a file whose every record is whole, found by
+/// stepping from record to record without opening a chunk; `None` at the
+/// first record that does not check out (the full [`scan`] says what).
+pub fn metadata_only(bytes: &[u8]) -> Option<Vec<MetadataRecord>> {
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return None;
+    }
+    let mut at = MAGIC.len();
+    let mut found = Vec::new();
+    loop {
+        let record = record_at(bytes, at).ok()?;
+        match record.opcode {
+            op::METADATA => {
+                let mut c = Cursor::new(record.body);
+                let name = c.string("metadata name").ok()?;
+                let map = c.map("metadata").ok()?;
+                found.push(MetadataRecord { offset: record.offset, name, map });
+            }
+            op::DATA_END => return Some(found),
+            op::FOOTER => return None,
+            _ => {}
+        }
+        at += 9 + record.body.len();
+    }
+}
+
 /// Walks `bytes`, calling `visit` for every message of every intact chunk
 /// (and every message outside chunks), in file order.
 ///

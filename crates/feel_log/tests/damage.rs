@@ -559,3 +559,18 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn metadata_only_reads_the_labels_of_a_whole_file_and_nothing_of_a_cut_one() {
+    let bytes = good();
+    let full = open(&bytes).unwrap();
+    let labels = Recording::metadata_only(Path::new("good.mcap"), &bytes).unwrap();
+    assert_eq!(labels.meta, full.meta);
+    assert!(labels.contacts.is_empty() && !full.contacts.is_empty());
+    // A file cut short, or with a record's length damaged, is for the full reader.
+    assert!(Recording::metadata_only(Path::new("cut.mcap"), &bytes[..bytes.len() / 2]).is_none());
+    let mut damaged = bytes.clone();
+    let at = chunk_offsets(&bytes)[1] + 1;
+    damaged[at..at + 8].copy_from_slice(&u64::MAX.to_le_bytes());
+    assert!(Recording::metadata_only(Path::new("damaged.mcap"), &damaged).is_none());
+}

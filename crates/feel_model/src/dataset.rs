@@ -75,12 +75,22 @@ impl Dataset {
 
     /// Reads every file. All must share one protocol.
     pub fn load(files: &[PathBuf]) -> Result<Dataset, ModelError> {
+        Dataset::load_known(files, &|_| false)
+    }
+
+    /// [`Dataset::load`], but a file whose BLAKE3 `known` accepts is read
+    /// for its metadata only (its session has no contacts): a model's
+    /// training recordings, when only its test sessions are replayed.
+    pub fn load_known(
+        files: &[PathBuf],
+        known: &(dyn Fn(&str) -> bool + Sync),
+    ) -> Result<Dataset, ModelError> {
         use rayon::prelude::*;
         // Files are read in parallel; everything that depends on their
         // order (the first error, duplicates, the protocol) is decided in
         // the order given, so the result is the same on any thread count.
         let read: Vec<Result<(Recording, String), ModelError>> =
-            files.par_iter().map(|path| Ok(crate::open_recording(path)?)).collect();
+            files.par_iter().map(|path| Ok(crate::open_recording_known(path, known)?)).collect();
         let mut sessions = Vec::new();
         let mut admitted = Admitted::default();
         for (path, read) in files.iter().zip(read) {

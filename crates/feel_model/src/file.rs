@@ -330,12 +330,32 @@ impl ModelFile {
     /// The recordings the model was trained and tested on (or `given` ones
     /// in their place), each checked to be one of them, unchanged.
     pub fn recordings(&self, given: &[std::path::PathBuf]) -> Result<Dataset, ModelError> {
+        self.recordings_for(given, true)
+    }
+
+    /// [`ModelFile::recordings`]; without `training_contacts`, a recording
+    /// byte for byte a training input of the model (by BLAKE3) is read for
+    /// its metadata only and its session has no contacts: what a replay
+    /// of the test sessions needs, unless a policy looks ahead over the
+    /// training contacts.
+    pub fn recordings_for(
+        &self,
+        given: &[std::path::PathBuf],
+        training_contacts: bool,
+    ) -> Result<Dataset, ModelError> {
         let files: Vec<std::path::PathBuf> = if given.is_empty() {
             self.inputs.iter().map(|i| std::path::PathBuf::from(&i.path)).collect()
         } else {
             crate::expand_inputs(given)?
         };
-        let dataset = Dataset::load(&files)?;
+        let trained = |blake3: &str| {
+            !training_contacts
+                && self
+                    .inputs
+                    .iter()
+                    .any(|i| i.trained && i.blake3 == blake3 && self.split.train.contains(&i.session))
+        };
+        let dataset = Dataset::load_known(&files, &trained)?;
         for session in &dataset.sessions {
             let known =
                 self.inputs.iter().find(|i| i.object == session.object && i.session == session.session);

@@ -31,10 +31,26 @@ pub fn blake3_hex(bytes: &[u8]) -> String {
 /// Reads the recording at `path` and the BLAKE3 of its bytes, reading the
 /// file once.
 pub fn open_recording(path: &std::path::Path) -> Result<(feel_log::Recording, String), feel_log::LogError> {
+    open_recording_known(path, &|_| false)
+}
+
+/// [`open_recording`], but a file whose BLAKE3 `known` accepts is read for
+/// its metadata only ([`feel_log::Recording::metadata_only`]; in full if
+/// that fails).
+pub fn open_recording_known(
+    path: &std::path::Path,
+    known: &(dyn Fn(&str) -> bool + Sync),
+) -> Result<(feel_log::Recording, String), feel_log::LogError> {
     // Within the budget of input bytes: a data set read on many threads
     // holds no more files at once than on one.
     let read = feel_log::with_input(path, |bytes| {
-        Ok((feel_log::Recording::from_bytes(path, bytes)?, blake3_hex(bytes)))
+        let blake3 = blake3_hex(bytes);
+        let recording =
+            match known(&blake3).then(|| feel_log::Recording::metadata_only(path, bytes)).flatten() {
+                Some(recording) => recording,
+                None => feel_log::Recording::from_bytes(path, bytes)?,
+            };
+        Ok((recording, blake3))
     });
     read.map_err(|source| feel_log::LogError::Io { path: path.into(), source })?
 }
