@@ -22,6 +22,7 @@
 
 mod exploration;
 pub mod policies;
+pub mod reference;
 
 pub use exploration::{Evidence, Exploration, ExplorationOptions, Perception, Reading};
 pub use policies::{POLICY_NAMES, TrainingLikelihoods, UnknownPolicy, policy_by_name, policy_names};

@@ -10,80 +10,9 @@
 //! ties for the best, or (rarely, where the reference's own values cannot
 //! be told apart) within 1e-12 of it.
 
+use feel_policy::reference::Reference;
 use feel_policy::{EpisodeRng, Exploration, ExplorationOptions, Reading, policy_by_name};
 use rand::{RngExt, SeedableRng};
-
-fn log_sum_exp(values: &[f64]) -> f64 {
-    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    max + values.iter().map(|v| (v - max).exp()).sum::<f64>().ln()
-}
-
-fn normalise(logs: &mut [f64]) {
-    let norm = log_sum_exp(logs);
-    for l in logs {
-        *l -= norm;
-    }
-}
-
-/// Eqs. 1, 5, 8, 9 as written, nothing kept between steps but the logs.
-struct Reference {
-    reading: Reading,
-    threshold: f64,
-    posterior: Vec<f64>,
-    /// [s][n] log beliefs.
-    beliefs: Vec<Vec<f64>>,
-    previous_error: Vec<f64>,
-    error: Vec<f64>,
-}
-
-impl Reference {
-    fn new(reading: Reading, classes: usize, locations: usize, threshold: f64) -> Reference {
-        let uniform = -(classes as f64).ln();
-        let e0 = 1.0 / classes as f64 - threshold;
-        Reference {
-            reading,
-            threshold,
-            posterior: vec![uniform; classes],
-            beliefs: vec![vec![uniform; classes]; locations],
-            previous_error: vec![e0; locations],
-            error: vec![e0; locations],
-        }
-    }
-
-    fn observe(&mut self, location: usize, log_likelihood: &[f64]) {
-        for (p, l) in self.posterior.iter_mut().zip(log_likelihood) {
-            *p += l;
-        }
-        normalise(&mut self.posterior);
-        for (b, l) in self.beliefs[location].iter_mut().zip(log_likelihood) {
-            *b += l;
-        }
-        normalise(&mut self.beliefs[location]);
-        let map = self.map();
-        self.previous_error = self.error.clone();
-        for (s, belief) in self.beliefs.iter().enumerate() {
-            let read = match self.reading {
-                Reading::LocationMax => belief.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                _ => belief[map],
-            };
-            self.error[s] = read.exp() - self.threshold;
-        }
-    }
-
-    fn map(&self) -> usize {
-        let mut best = 0;
-        for (n, &p) in self.posterior.iter().enumerate() {
-            if p > self.posterior[best] {
-                best = n;
-            }
-        }
-        best
-    }
-
-    fn interestingness(&self) -> Vec<f64> {
-        self.previous_error.iter().zip(&self.error).map(|(a, b)| a * b).collect()
-    }
-}
 
 /// A contact's log-likelihoods: one class favoured by `scale`, the others
 /// spread below it.
@@ -125,17 +54,18 @@ fn every_step_agrees_with_the_log_space_reference() {
             let mut likelihood = contact(&mut rng, classes, scale);
             // Now and then, evidence that brings the least likely class back.
             if step % 7 == 0 {
-                let least =
-                    (0..classes).min_by(|&a, &b| exact.posterior[a].total_cmp(&exact.posterior[b])).unwrap();
+                let least = (0..classes)
+                    .min_by(|&a, &b| exact.posterior()[a].total_cmp(&exact.posterior()[b]))
+                    .unwrap();
                 likelihood[least] = 0.0;
                 recovered += 1;
             }
             fast.observe(location, &likelihood);
             exact.observe(location, &likelihood);
-            let posterior: Vec<f64> = exact.posterior.iter().map(|l| l.exp()).collect();
+            let posterior: Vec<f64> = exact.posterior().iter().map(|l| l.exp()).collect();
             close("posterior", step, fast.posterior().linear(), &posterior);
             for s in 0..locations {
-                let belief: Vec<f64> = exact.beliefs[s].iter().map(|l| l.exp()).collect();
+                let belief: Vec<f64> = exact.beliefs()[s].iter().map(|l| l.exp()).collect();
                 close("belief", step, fast.location_belief(s), &belief);
             }
             let interestingness = exact.interestingness();
@@ -182,7 +112,7 @@ fn a_class_out_of_floating_point_range_comes_back_as_in_log_space() {
     for likelihood in [[0.0, -2000.0], [-1000.0, 0.0], [-1000.0, 0.0], [-1000.0, 0.0]] {
         fast.observe(0, &likelihood);
         exact.observe(0, &likelihood);
-        let posterior: Vec<f64> = exact.posterior.iter().map(|l| l.exp()).collect();
+        let posterior: Vec<f64> = exact.posterior().iter().map(|l| l.exp()).collect();
         close("posterior", 0, fast.posterior().linear(), &posterior);
     }
     assert_eq!(fast.posterior().map_class(), 1);
