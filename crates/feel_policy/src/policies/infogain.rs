@@ -25,12 +25,17 @@ pub struct TrainingLikelihoods {
 /// q ∝ p · L_c and its entropy is H = ln Z − S / Z with Z = Σ_k p_k L_ck and
 /// S = Σ_k L_ck p_k ln p_k + Σ_k p_k A_ck: two dot products and one
 /// logarithm per contact, whatever the posterior.
+///
+/// Both are stored a class's row at a time (`[class][contact]`), so the
+/// look-ahead runs down every contact of the location at once.
 #[derive(Debug, Clone, Default)]
 struct LocationContacts {
-    /// `[contact][class]`, flattened.
+    /// L, `[class][contact]`, flattened.
     linear: Vec<f64>,
-    /// `[contact][class]`, flattened.
+    /// A, `[class][contact]`, flattened.
     weighted: Vec<f64>,
+    /// Contacts at the location.
+    contacts: usize,
     /// Per true class, its contacts' range (in contacts).
     by_truth: Vec<std::ops::Range<usize>>,
 }
@@ -41,19 +46,27 @@ impl TrainingLikelihoods {
         let tables = by_location
             .iter()
             .map(|by_truth| {
+                // [contact][class] first, then turned into rows per class.
+                let (mut linear, mut weighted) = (Vec::new(), Vec::new());
                 let mut table = LocationContacts::default();
                 for contacts in by_truth {
-                    let first = table.linear.len() / classes.max(1);
+                    let first = table.contacts;
                     for likelihood in contacts {
                         let max = likelihood.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                         for &l in likelihood {
                             let shifted = l - max;
-                            let linear = shifted.exp();
-                            table.linear.push(linear);
-                            table.weighted.push(linear * shifted);
+                            let relative = libm::exp(shifted);
+                            linear.push(relative);
+                            weighted.push(relative * shifted);
                         }
                     }
-                    table.by_truth.push(first..first + contacts.len());
+                    table.contacts += contacts.len();
+                    table.by_truth.push(first..table.contacts);
+                }
+                let m = table.contacts;
+                for k in 0..classes {
+                    table.linear.extend((0..m).map(|c| linear[c * classes + k]));
+                    table.weighted.extend((0..m).map(|c| weighted[c * classes + k]));
                 }
                 table
             })
@@ -74,10 +87,32 @@ impl InfoGain {
     }
 
     /// Expected posterior entropy after one more contact at `location`,
-    /// given the posterior `p` and `p_log_p` = p_k ln p_k.
-    fn expected_entropy(&self, posterior: &[f64], p_log_p: &[f64], location: usize) -> f64 {
+    /// given the posterior `p` and `p_log_p` = p_k ln p_k; `z` and `s` are
+    /// scratch. Each contact's Z and S are summed over classes in class
+    /// order, every contact of the location at once.
+    fn expected_entropy(
+        &self,
+        posterior: &[f64],
+        p_log_p: &[f64],
+        location: usize,
+        (z, s): (&mut Vec<f64>, &mut Vec<f64>),
+    ) -> f64 {
         let n = self.training.classes;
         let table = &self.training.by_location[location];
+        let m = table.contacts;
+        z.clear();
+        z.resize(m, 0.0);
+        s.clear();
+        s.resize(m, 0.0);
+        for k in 0..n {
+            let (p, q) = (posterior[k], p_log_p[k]);
+            let linear = &table.linear[k * m..(k + 1) * m];
+            let weighted = &table.weighted[k * m..(k + 1) * m];
+            for (((z, s), l), a) in z.iter_mut().zip(s.iter_mut()).zip(linear).zip(weighted) {
+                *z += p * l;
+                *s += l * q + p * a;
+            }
+        }
         let mut expected = 0.0;
         for (truth, contacts) in table.by_truth.iter().enumerate() {
             if contacts.is_empty() || posterior[truth] == 0.0 {
@@ -85,14 +120,7 @@ impl InfoGain {
             }
             let mut mean_entropy = 0.0;
             for c in contacts.clone() {
-                let linear = &table.linear[c * n..(c + 1) * n];
-                let weighted = &table.weighted[c * n..(c + 1) * n];
-                let (mut z, mut s) = (0.0, 0.0);
-                for k in 0..n {
-                    z += posterior[k] * linear[k];
-                    s += linear[k] * p_log_p[k] + posterior[k] * weighted[k];
-                }
-                mean_entropy += libm::log(z) - s / z;
+                mean_entropy += libm::log(z[c]) - s[c] / z[c];
             }
             expected += posterior[truth] * mean_entropy / contacts.len() as f64;
         }
@@ -124,7 +152,8 @@ impl InfoGain {
         // p ln p, 0 where p underflows to 0.
         let p_log_p: Vec<f64> =
             posterior.iter().map(|&p| if p == 0.0 { 0.0 } else { p * libm::log(p) }).collect();
-        (0..locations).map(|s| self.expected_entropy(posterior, &p_log_p, s)).collect()
+        let (mut z, mut s) = (Vec::new(), Vec::new());
+        (0..locations).map(|at| self.expected_entropy(posterior, &p_log_p, at, (&mut z, &mut s))).collect()
     }
 }
 
@@ -173,10 +202,12 @@ mod tests {
         assert_eq!(policy.choose(&e, &mut rng), 1);
         let p = e.posterior().probabilities();
         let p_log_p: Vec<f64> = p.iter().map(|p| p * libm::log(*p)).collect();
-        assert!((policy.expected_entropy(&p, &p_log_p, 0) - 2f64.ln()).abs() < 1e-12);
+        let mut scratch = (Vec::new(), Vec::new());
+        let mut at = |s| policy.expected_entropy(&p, &p_log_p, s, (&mut scratch.0, &mut scratch.1));
+        assert!((at(0) - 2f64.ln()).abs() < 1e-12);
         // Either class's contact leaves P = (1, e^−2.9) / (1 + e^−2.9) or its mirror.
         let q = 1.0 / (1.0 + (-2.9f64).exp());
         let h = -(q * q.ln() + (1.0 - q) * (1.0 - q).ln());
-        assert!((policy.expected_entropy(&p, &p_log_p, 1) - h).abs() < 1e-12);
+        assert!((at(1) - h).abs() < 1e-12);
     }
 }
