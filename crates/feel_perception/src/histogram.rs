@@ -365,7 +365,7 @@ impl Histograms {
                         }
                     }
                     let probabilities = normalised(&counts, o.smoothing);
-                    log_p.extend(probabilities.iter().map(|p| (p + o.floor).ln()));
+                    log_p.extend(probabilities.iter().map(|p| libm::log(p + o.floor)));
                 }
             }
         }
@@ -392,7 +392,7 @@ fn normalised(counts: &[f64], smoothing: Option<Smoothing>) -> Vec<f64> {
             let taps: Vec<f64> = (0..=2 * s.half_width)
                 .map(|k| {
                     let offset = k as f64 - s.half_width as f64;
-                    (-offset * offset / (2.0 * s.sigma_bins * s.sigma_bins)).exp()
+                    libm::exp(-offset * offset / (2.0 * s.sigma_bins * s.sigma_bins))
                 })
                 .collect();
             (0..counts.len())

@@ -124,8 +124,9 @@ impl Scoring {
 
 /// exp(ℓ − max ℓ): relative likelihoods in (0, 1].
 fn relative(log_likelihood: Vec<f64>) -> Vec<f64> {
-    let max = log_likelihood.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    log_likelihood.into_iter().map(|l| (l - max).exp()).collect()
+    let mut linear = Vec::with_capacity(log_likelihood.len());
+    feel_perception::Relative::of(&log_likelihood, &mut linear);
+    linear
 }
 
 /// A contact's scores: at its location, and against every location with
