@@ -11,7 +11,7 @@
 
 use std::path::{Path, PathBuf};
 
-use feel_replay::{EpisodeResult, Interestingness, ReplayOptions, ReplayResults, ReplayTotals, Step, Visits};
+use feel_replay::{EpisodeResult, Interestingness, ReplayOptions, ReplayTotals, Step, Visits};
 use feel_tables::{ReadTable, Table, TableWriter};
 
 use crate::ResultsError;
@@ -144,11 +144,6 @@ impl EpisodesWriter<'_> {
         Ok(())
     }
 
-    /// Episodes taken so far.
-    pub fn episodes(&self) -> usize {
-        self.writer.rows() + self.buffer.len()
-    }
-
     /// Writes what is left, then the steps, interestingness and visits tables.
     pub fn finish(mut self, totals: &ReplayTotals) -> Result<(), ResultsError> {
         self.flush()?;
@@ -162,15 +157,6 @@ impl EpisodesWriter<'_> {
 }
 
 impl<'a> ReplayTables<'a> {
-    /// Writes the four tables of `results` into `folder`.
-    pub fn write(&self, folder: &Path, results: &ReplayResults) -> Result<(), ResultsError> {
-        let mut writer = self.writer(folder)?;
-        writer.push(results.episodes.clone())?;
-        let totals =
-            ReplayTotals { interestingness: results.interestingness.clone(), visits: results.visits.clone() };
-        writer.finish(&totals)
-    }
-
     /// A writer of the tables into `folder`, fed episodes as they come.
     pub fn writer(&'a self, folder: &Path) -> Result<EpisodesWriter<'a>, ResultsError> {
         Ok(EpisodesWriter {

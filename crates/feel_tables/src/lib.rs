@@ -274,7 +274,6 @@ pub struct TableWriter {
     file: Option<File>,
     /// The first I/O error met writing, kept for the caller.
     failed: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
-    rows: usize,
 }
 
 /// A file that keeps its first I/O error where [`TableWriter`] can see it.
@@ -308,13 +307,7 @@ impl TableWriter {
     /// Creates (truncates) `path`.
     pub fn create(path: &Path) -> Result<TableWriter, TableError> {
         let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
-        Ok(TableWriter {
-            path: path.into(),
-            writer: None,
-            file: Some(file),
-            failed: Default::default(),
-            rows: 0,
-        })
+        Ok(TableWriter { path: path.into(), writer: None, file: Some(file), failed: Default::default() })
     }
 
     /// Appends `table`'s rows as one row group.
@@ -335,7 +328,6 @@ impl TableWriter {
             let written = writer.write_batch(&frame);
             self.check(written)?;
         }
-        self.rows += frame.height();
         Ok(())
     }
 
@@ -346,11 +338,6 @@ impl TableWriter {
             return Err(TableError::Io { path: self.path.clone(), source });
         }
         written.map_err(|e| TableError::Polars { path: self.path.clone(), reason: e.to_string() })
-    }
-
-    /// Rows written so far.
-    pub fn rows(&self) -> usize {
-        self.rows
     }
 
     /// Writes the footer (an empty `empty` table first if nothing was
