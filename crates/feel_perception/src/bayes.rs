@@ -197,17 +197,6 @@ impl Posterior {
         self.belief.reset_uniform(classes);
     }
 
-    /// From unnormalised log weights (normalised here).
-    pub fn from_log_weights(log_weights: &[f64]) -> Posterior {
-        let norm = log_sum_exp(log_weights);
-        let mut belief = Belief::uniform(0);
-        belief.set(log_weights.iter().map(|w| libm::exp(w - norm)));
-        if !belief.logs.is_empty() {
-            belief.logs = log_weights.iter().map(|w| w - norm).collect();
-        }
-        Posterior { belief }
-    }
-
     /// Sets it from positive weights (normalised here), in place.
     pub fn set_from_weights(&mut self, weights: &[f64]) {
         let sum: f64 = weights.iter().sum();

@@ -51,13 +51,13 @@ impl TrainingLikelihoods {
                 let mut table = LocationContacts::default();
                 for contacts in by_truth {
                     let first = table.contacts;
+                    let mut relative = Vec::with_capacity(classes);
                     for likelihood in contacts {
-                        let max = likelihood.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                        for &l in likelihood {
-                            let shifted = l - max;
-                            let relative = libm::exp(shifted);
-                            linear.push(relative);
-                            weighted.push(relative * shifted);
+                        // The relative likelihood perception's Bayes step uses.
+                        let max = feel_perception::Relative::of(likelihood, &mut relative);
+                        for (&l, &r) in likelihood.iter().zip(&relative) {
+                            linear.push(r);
+                            weighted.push(r * (l - max));
                         }
                     }
                     table.contacts += contacts.len();
