@@ -253,6 +253,20 @@ pub struct StrSeq<'a> {
 }
 
 impl<'a> StrSeq<'a> {
+    /// The sequence whose encoded strings are `raw`, as [`StrSeq::raw`]
+    /// gave them, in the given byte order (`None` if they do not parse).
+    pub fn from_raw(raw: &'a [u8], little: bool) -> Option<StrSeq<'a>> {
+        let mut reader = CdrReader { body: raw, at: 0, little };
+        let mut len = 0;
+        // Each string takes at least its 4-byte length, and `raw` starts
+        // 4-aligned in its message: the strings parse as they did there.
+        while reader.at < raw.len() {
+            reader.raw_str().ok()?;
+            len += 1;
+        }
+        Some(StrSeq { reader: CdrReader { body: raw, at: 0, little }, raw, len })
+    }
+
     /// Number of strings.
     pub fn len(&self) -> usize {
         self.len
@@ -273,6 +287,11 @@ impl<'a> StrSeq<'a> {
     /// True if every string is UTF-8.
     pub fn all_utf8(&self) -> bool {
         self.iter().count() == self.len
+    }
+
+    /// True if the message is little-endian.
+    pub fn little_endian(&self) -> bool {
+        self.reader.little
     }
 
     /// The encoded strings, byte for byte as in the message.
@@ -340,6 +359,76 @@ impl<'a> JointStateView<'a> {
         let velocity = r.f64_seq()?;
         let effort = r.f64_seq()?;
         Ok(JointStateView { stamp, frame_id, names, position, velocity, effort })
+    }
+}
+
+/// Reads one channel's joint states in turn, as [`JointStateView::read`]
+/// does, without parsing again the frame id and names a message shares
+/// byte for byte with the last one read (a channel's messages nearly always
+/// do): their bytes are compared, and the reader goes on where the names
+/// end. The view is the one a full read gives, errors included.
+#[derive(Default)]
+pub struct JointStateReader {
+    last: Option<Shared>,
+}
+
+/// Where the frame id and names lie in the last message read in full.
+struct Shared {
+    /// Its encapsulation header (byte order).
+    head: [u8; 4],
+    /// Its bytes from the frame id to the end of the names (message
+    /// offsets `12..end`).
+    bytes: Vec<u8>,
+    end: usize,
+    /// The frame id's text, message offsets.
+    frame: std::ops::Range<usize>,
+    /// Start of the names' first string, message offset.
+    names: usize,
+    count: usize,
+}
+
+/// Bytes before the frame id: the encapsulation header and the stamp.
+const BEFORE_FRAME: usize = 12;
+
+impl JointStateReader {
+    /// Reads a joint state; every length is checked against the message.
+    pub fn read<'a>(&mut self, message: &'a [u8]) -> Result<JointStateView<'a>, CdrError> {
+        if let Some(shared) = &self.last
+            && message.len() >= shared.end
+            && message[..4] == shared.head
+            && message[BEFORE_FRAME..shared.end] == shared.bytes[..]
+        {
+            let mut r = CdrReader::new(message)?;
+            let stamp = r.time()?;
+            // The same bytes at the same offsets: they parsed before.
+            let frame_id =
+                std::str::from_utf8(&message[shared.frame.clone()]).map_err(|_| CdrError::NotUtf8)?;
+            let body_end = shared.end - 4;
+            let names = StrSeq {
+                reader: CdrReader { body: &r.body[..body_end], at: shared.names - 4, little: r.little },
+                raw: &message[shared.names..shared.end],
+                len: shared.count,
+            };
+            r.at = body_end;
+            let position = r.f64_seq()?;
+            let velocity = r.f64_seq()?;
+            let effort = r.f64_seq()?;
+            return Ok(JointStateView { stamp, frame_id, names, position, velocity, effort });
+        }
+        let view = JointStateView::read(message)?;
+        let offset = |part: &[u8]| part.as_ptr() as usize - message.as_ptr() as usize;
+        let frame = offset(view.frame_id.as_bytes());
+        let names = offset(view.names.raw);
+        let end = names + view.names.raw.len();
+        self.last = Some(Shared {
+            head: [message[0], message[1], message[2], message[3]],
+            bytes: message[BEFORE_FRAME..end].to_vec(),
+            end,
+            frame: frame..frame + view.frame_id.len(),
+            names,
+            count: view.names.len,
+        });
+        Ok(view)
     }
 }
 
@@ -533,5 +622,77 @@ mod tests {
         assert_eq!(view.stamp, Time { sec: 1, nanosec: 2 });
         assert!(view.names.equals(&["j"]));
         assert_eq!(view.position.get(0), 0.5);
+    }
+
+    /// Everything a view tells, to compare two readings of a message.
+    fn seen(view: &Result<JointStateView<'_>, CdrError>) -> String {
+        match view {
+            Err(e) => format!("error {e:?}"),
+            Ok(v) => {
+                let names: Vec<&str> = v.names.iter().collect();
+                let bits = |s: &F64Seq| s.iter().map(f64::to_bits).collect::<Vec<_>>();
+                format!(
+                    "{:?} {:?} {:?} {:?} {} {} {} {} {:?} {:?} {:?}",
+                    v.stamp,
+                    v.frame_id,
+                    names,
+                    v.names.raw(),
+                    v.names.len(),
+                    v.names.all_utf8(),
+                    v.names.equals(&names),
+                    v.names.little_endian(),
+                    bits(&v.position),
+                    bits(&v.velocity),
+                    bits(&v.effort),
+                )
+            }
+        }
+    }
+
+    #[test]
+    fn joint_state_reader_reads_each_message_in_its_own_byte_order() {
+        let little = encode(&joint_state()).unwrap();
+        // The same bytes after a big-endian header: the names' bytes match,
+        // their meaning does not.
+        let mut big = little.clone();
+        big[1] = 0;
+        let mut reader = JointStateReader::default();
+        assert_eq!(seen(&reader.read(&little)), seen(&JointStateView::read(&little)));
+        assert!(reader.read(&big).is_err());
+        assert_eq!(seen(&reader.read(&big)), seen(&JointStateView::read(&big)));
+    }
+
+    proptest::proptest! {
+        /// The reader that skips repeated frames and names sees every
+        /// message, whole, cut short or damaged, as a full read does.
+        #[test]
+        fn joint_state_reader_reads_as_a_full_read(
+            messages in proptest::collection::vec(
+                (0usize..3, 0usize..3, 0usize..4, proptest::bool::ANY, 0usize..80, proptest::option::of((0usize..32, 0u8..4))),
+                1..40,
+            )
+        ) {
+            let frames = ["palm", "", "base_link_x"];
+            let names: [&[&str]; 3] = [&["j1", "j2", "j3"], &["a"], &[]];
+            let mut reader = JointStateReader::default();
+            for (i, (frame, name, values, efforts, cut, flip)) in messages.into_iter().enumerate() {
+                let state = JointState {
+                    header: Header { stamp: Time { sec: i as i32, nanosec: 7 }, frame_id: frames[frame].into() },
+                    name: names[name].iter().map(|n| n.to_string()).collect(),
+                    position: (0..values).map(|v| v as f64 * 0.5).collect(),
+                    velocity: vec![],
+                    effort: if efforts { vec![1.0; values] } else { vec![] },
+                };
+                let mut bytes = encode(&state).unwrap();
+                if let Some((at, value)) = flip && at < bytes.len() {
+                    bytes[at] = value;
+                }
+                // Cut a few messages short (a cut of 0..8 bytes keeps most whole).
+                if cut < 8 {
+                    bytes.truncate(bytes.len().saturating_sub(cut * 3));
+                }
+                proptest::prop_assert_eq!(seen(&reader.read(&bytes)), seen(&JointStateView::read(&bytes)));
+            }
+        }
     }
 }

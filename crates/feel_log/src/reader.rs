@@ -89,38 +89,80 @@ impl JointSeries {
 
     /// Appends one joint state; its names must be the series' names.
     pub fn push(&mut self, stamp_nanos: u64, state: &JointStateView) -> Result<(), SeriesError> {
+        self.admit(
+            stamp_nanos,
+            state.names.raw(),
+            || Some(state.names.clone()),
+            state.position.len(),
+            state.effort.len(),
+        )?;
+        self.stamps_nanos.push(stamp_nanos);
+        self.positions.extend(state.position.iter());
+        self.efforts.extend(state.effort.iter());
+        Ok(())
+    }
+
+    /// Appends values already decoded, whose names are encoded as `raw`
+    /// in a message of the given byte order.
+    fn push_decoded(
+        &mut self,
+        stamp_nanos: u64,
+        (raw, little): (&[u8], bool),
+        positions: &[f64],
+        efforts: &[f64],
+    ) -> Result<(), SeriesError> {
+        self.admit(
+            stamp_nanos,
+            raw,
+            || cdr_read::StrSeq::from_raw(raw, little),
+            positions.len(),
+            efforts.len(),
+        )?;
+        self.stamps_nanos.push(stamp_nanos);
+        self.positions.extend_from_slice(positions);
+        self.efforts.extend_from_slice(efforts);
+        Ok(())
+    }
+
+    /// Checks that a sample of these names (`raw` as encoded; `names`
+    /// decodes them) and value counts can join the series; the first sets
+    /// its names.
+    fn admit<'a>(
+        &mut self,
+        stamp_nanos: u64,
+        raw: &[u8],
+        names: impl FnOnce() -> Option<cdr_read::StrSeq<'a>>,
+        positions: usize,
+        efforts: usize,
+    ) -> Result<(), SeriesError> {
         if self.stamps_nanos.is_empty() {
-            if !state.names.all_utf8() {
-                return Err(SeriesError::NameNotUtf8 { stamp_nanos });
-            }
-            let names: Vec<String> = state.names.iter().map(str::to_owned).collect();
+            let names =
+                names().filter(cdr_read::StrSeq::all_utf8).ok_or(SeriesError::NameNotUtf8 { stamp_nanos })?;
+            let names: Vec<String> = names.iter().map(str::to_owned).collect();
             if let Some(twice) = names.iter().enumerate().find(|(i, n)| names[..*i].contains(n)) {
                 return Err(SeriesError::NamedTwice { joint: twice.1.clone(), stamp_nanos });
             }
             self.names = names;
-            self.encoded_names = state.names.raw().to_vec();
-        } else if state.names.raw() != self.encoded_names.as_slice() && !state.names.equals(&self.names) {
+            self.encoded_names = raw.to_vec();
+        } else if raw != self.encoded_names.as_slice() && !names().is_some_and(|n| n.equals(&self.names)) {
             return Err(SeriesError::NamesChanged { stamp_nanos });
         }
         let joints = self.names.len();
-        if state.position.len() != joints {
-            return Err(SeriesError::Positions { values: state.position.len(), joints, stamp_nanos });
+        if positions != joints {
+            return Err(SeriesError::Positions { values: positions, joints, stamp_nanos });
         }
-        if !state.effort.is_empty() && state.effort.len() != joints {
-            return Err(SeriesError::Efforts { values: state.effort.len(), joints, stamp_nanos });
+        if efforts != 0 && efforts != joints {
+            return Err(SeriesError::Efforts { values: efforts, joints, stamp_nanos });
         }
         if self.stamps_nanos.last().is_some_and(|&last| last >= stamp_nanos) {
             return Err(SeriesError::NotAfter { stamp_nanos });
         }
-        if self.efforts.len() != self.positions.len() && !state.effort.is_empty() {
+        if self.efforts.len() != self.positions.len() && efforts != 0 {
             return Err(SeriesError::EffortsAppear { stamp_nanos });
         }
-        if state.effort.is_empty() && !self.efforts.is_empty() {
+        if efforts == 0 && !self.efforts.is_empty() {
             return Err(SeriesError::EffortsMissing { stamp_nanos });
         }
-        self.stamps_nanos.push(stamp_nanos);
-        self.positions.extend(state.position.iter());
-        self.efforts.extend(state.effort.iter());
         Ok(())
     }
 }
@@ -418,7 +460,7 @@ struct Gathered {
     /// Every joint-state channel, by topic, with its messages as the file
     /// holds them; which of them carry the matrix the metadata says is
     /// known once the metadata is.
-    joint_states: Vec<(String, Buffered)>,
+    joint_states: Vec<(String, Decoded)>,
     /// Markers and decisions that could not be read: each costs at most
     /// its own contact or step.
     unreadable: Vec<String>,
@@ -442,7 +484,9 @@ impl Gathered {
         };
         match kind {
             // Read once the whole channel is known (`series_of`).
-            Kind::Joints(j) => self.joint_states[j].1.push(message.log_time, message.sequence, message.data),
+            Kind::Joints(j) => {
+                self.joint_states[j].1.push(&channel.topic, message.log_time, message.sequence, message.data)
+            }
             Kind::Scene | Kind::Other => {}
             Kind::Contact => match cdr_read::read_contact(message.data) {
                 Ok(marker) => self.markers.push(marker),
@@ -490,7 +534,7 @@ impl Gathered {
             Kind::Joints(_) => Kind::Joints(match self.joint_states.iter().position(|(t, _)| t == topic) {
                 Some(j) => j,
                 None => {
-                    self.joint_states.push((topic.to_owned(), Buffered::default()));
+                    self.joint_states.push((topic.to_owned(), Decoded::default()));
                     self.joint_states.len() - 1
                 }
             }),
@@ -589,7 +633,7 @@ fn file_problems(scanned: &scan::Scan) -> (Vec<String>, Vec<String>) {
 /// contact whose hold it falls in.
 fn matrix_series(
     meta: &SessionMeta,
-    joint_states: Vec<(String, Buffered)>,
+    joint_states: Vec<(String, Decoded)>,
     problems: &mut Vec<String>,
 ) -> (Vec<(String, JointSeries)>, Unreadable) {
     let channel_topics = meta.channels.topics();
@@ -688,26 +732,68 @@ fn check_finite(contacts: &mut Vec<ContactWindow>, problems: &mut Vec<String>) {
 /// Messages of a channel that could not be read: (log time, reason).
 type Unreadable = Vec<(u64, String)>;
 
-/// A channel's joint states as the file holds them, read once the channel
-/// is complete: their bytes one after another (one buffer, not one per
-/// message).
+/// A channel's joint states, decoded as they come (values kept, names once
+/// per layout); which of them make its series is decided once the channel
+/// is complete (`series_of`).
 #[derive(Default)]
-struct Buffered {
-    messages: Vec<BufferedMessage>,
-    bytes: Vec<u8>,
+struct Decoded {
+    reader: cdr_read::JointStateReader,
+    messages: Vec<DecodedMessage>,
+    /// Every layout seen: the names as encoded, and whether efforts are
+    /// absent; `last` is the one the last message had.
+    layouts: Vec<(Vec<u8>, bool)>,
+    layout_of: std::collections::HashMap<(Vec<u8>, bool), usize>,
+    last: usize,
+    positions: Vec<f64>,
+    efforts: Vec<f64>,
 }
 
-struct BufferedMessage {
+struct DecodedMessage {
     log_time: u64,
     sequence: u32,
-    range: std::ops::Range<usize>,
+    /// The sample, or why the message is not one.
+    read: Result<Sample, String>,
 }
 
-impl Buffered {
-    fn push(&mut self, log_time: u64, sequence: u32, data: &[u8]) {
-        let start = self.bytes.len();
-        self.bytes.extend_from_slice(data);
-        self.messages.push(BufferedMessage { log_time, sequence, range: start..self.bytes.len() });
+struct Sample {
+    stamp: u64,
+    layout: usize,
+    little: bool,
+    positions: std::ops::Range<usize>,
+    efforts: std::ops::Range<usize>,
+}
+
+impl Decoded {
+    fn push(&mut self, topic: &str, log_time: u64, sequence: u32, data: &[u8]) {
+        let read = match self.reader.read(data) {
+            Err(e) => Err(format!("channel {topic}: message {sequence} does not decode: {e}")),
+            Ok(view) => match view.stamp.to_nanos() {
+                None => Err(format!("channel {topic}: message {sequence} has a negative stamp")),
+                Some(stamp) => {
+                    let (names, no_efforts) = view.layout();
+                    let known =
+                        self.layouts.get(self.last).is_some_and(|(n, e)| *e == no_efforts && n == names);
+                    if !known {
+                        let next = self.layouts.len();
+                        self.last = *self.layout_of.entry((names.to_vec(), no_efforts)).or_insert(next);
+                        if self.last == next {
+                            self.layouts.push((names.to_vec(), no_efforts));
+                        }
+                    }
+                    let start = (self.positions.len(), self.efforts.len());
+                    self.positions.extend(view.position.iter());
+                    self.efforts.extend(view.effort.iter());
+                    Ok(Sample {
+                        stamp,
+                        layout: self.last,
+                        little: view.names.little_endian(),
+                        positions: start.0..self.positions.len(),
+                        efforts: start.1..self.efforts.len(),
+                    })
+                }
+            },
+        };
+        self.messages.push(DecodedMessage { log_time, sequence, read });
     }
 }
 
@@ -716,27 +802,28 @@ impl Buffered {
 /// most of the channel's messages have, and the stamps those of the longest
 /// run in increasing order (a message whose stamp jumps ahead would
 /// otherwise make every later one look out of order).
-fn series_of(topic: &str, buffered: &Buffered) -> (JointSeries, Unreadable) {
+fn series_of(topic: &str, decoded: &Decoded) -> (JointSeries, Unreadable) {
     let mut bad: Unreadable = Vec::new();
-    let mut read = Vec::with_capacity(buffered.messages.len());
-    for m in &buffered.messages {
-        let view = JointStateView::read(&buffered.bytes[m.range.clone()])
-            .map_err(|e| format!("channel {topic}: message {} does not decode: {e}", m.sequence))
-            .and_then(|v| match v.stamp.to_nanos() {
-                Some(stamp) => Ok((stamp, v)),
-                None => Err(format!("channel {topic}: message {} has a negative stamp", m.sequence)),
-            });
-        match view {
-            Ok((stamp, view)) => read.push((m, stamp, view)),
-            Err(reason) => bad.push((m.log_time, reason)),
+    let mut read = Vec::with_capacity(decoded.messages.len());
+    for m in &decoded.messages {
+        match &m.read {
+            Ok(sample) => read.push((m, sample)),
+            Err(reason) => bad.push((m.log_time, reason.clone())),
         }
     }
-    // The layout most messages share: names (as encoded) and whether they
-    // carry efforts.
-    let common = cdr_read::common_layout(read.iter().map(|(_, _, v)| v.layout()));
-    let (fits, differs): (Vec<_>, Vec<_>) =
-        read.into_iter().partition(|(_, _, v)| Some(v.layout()) == common);
-    for (m, _, _) in differs {
+    // The layout most messages share (names as encoded, and whether they
+    // carry efforts); of equals, the first seen.
+    let mut seen: Vec<(usize, usize)> = vec![(usize::MAX, 0); decoded.layouts.len()];
+    for (i, (_, sample)) in read.iter().enumerate() {
+        let (first, count) = &mut seen[sample.layout];
+        *first = (*first).min(i);
+        *count += 1;
+    }
+    let common = (0..seen.len())
+        .filter(|&l| seen[l].1 > 0)
+        .max_by(|&a, &b| seen[a].1.cmp(&seen[b].1).then(seen[b].0.cmp(&seen[a].0)));
+    let (fits, differs): (Vec<_>, Vec<_>) = read.into_iter().partition(|(_, s)| Some(s.layout) == common);
+    for (m, _) in differs {
         bad.push((
             m.log_time,
             format!(
@@ -745,13 +832,24 @@ fn series_of(topic: &str, buffered: &Buffered) -> (JointSeries, Unreadable) {
             ),
         ));
     }
-    let keep = increasing_run(&fits.iter().map(|(_, stamp, _)| *stamp).collect::<Vec<_>>());
+    let keep = increasing_run(&fits.iter().map(|(_, s)| s.stamp).collect::<Vec<_>>());
     let mut series = JointSeries::default();
-    for (i, (m, stamp, view)) in fits.into_iter().enumerate() {
+    series.stamps_nanos.reserve(fits.len());
+    series.positions.reserve(decoded.positions.len());
+    series.efforts.reserve(decoded.efforts.len());
+    for (i, (m, sample)) in fits.into_iter().enumerate() {
         let pushed = if keep[i] {
-            series.push(stamp, &view).map_err(|e| e.to_string())
+            let names = decoded.layouts[sample.layout].0.as_slice();
+            series
+                .push_decoded(
+                    sample.stamp,
+                    (names, sample.little),
+                    &decoded.positions[sample.positions.clone()],
+                    &decoded.efforts[sample.efforts.clone()],
+                )
+                .map_err(|e| e.to_string())
         } else {
-            Err(format!("its stamp {stamp} is out of order with the channel's others"))
+            Err(format!("its stamp {} is out of order with the channel's others", sample.stamp))
         };
         if let Err(reason) = pushed {
             bad.push((m.log_time, format!("channel {topic}: message {}: {reason}", m.sequence)));
@@ -768,7 +866,12 @@ fn increasing_run(stamps: &[u64]) -> Vec<bool> {
     let mut tails: Vec<usize> = Vec::new();
     let mut before: Vec<Option<usize>> = vec![None; stamps.len()];
     for (i, &stamp) in stamps.iter().enumerate() {
-        let k = tails.partition_point(|&t| stamps[t] < stamp);
+        // The tails' stamps increase: a stamp after the last one extends
+        // the longest run (nearly always, in a channel in order).
+        let k = match tails.last() {
+            Some(&t) if stamps[t] < stamp => tails.len(),
+            _ => tails.partition_point(|&t| stamps[t] < stamp),
+        };
         before[i] = k.checked_sub(1).map(|k| tails[k]);
         if k == tails.len() {
             tails.push(i);
