@@ -22,6 +22,7 @@
 mod bayes;
 mod error;
 mod histogram;
+mod ln;
 mod matrix;
 
 pub use bayes::{Belief, Posterior, Relative, log_sum_exp};
@@ -30,4 +31,5 @@ pub use histogram::{
     BinEdges, Histograms, LogModel, MAX_CELLS, MAX_SMOOTHING_WORK, ModelKind, ModelOptions, Normalise,
     Smoothing, TrainingContact, check_cells,
 };
+pub use ln::ln_into;
 pub use matrix::Matrix;

@@ -87,7 +87,7 @@ impl InfoGain {
     }
 
     /// Expected posterior entropy after one more contact at `location`,
-    /// given the posterior `p` and `p_log_p` = p_k ln p_k; `z` and `s` are
+    /// given the posterior `p` and `p_log_p` = p_k ln p_k; `z`, `s` and `ln_z` are
     /// scratch. Each contact's Z and S are summed over classes in class
     /// order, every contact of the location at once.
     fn expected_entropy(
@@ -95,7 +95,7 @@ impl InfoGain {
         posterior: &[f64],
         p_log_p: &[f64],
         location: usize,
-        (z, s): (&mut Vec<f64>, &mut Vec<f64>),
+        (z, s, ln_z): (&mut Vec<f64>, &mut Vec<f64>, &mut Vec<f64>),
     ) -> f64 {
         let n = self.training.classes;
         let table = &self.training.by_location[location];
@@ -113,6 +113,12 @@ impl InfoGain {
                 *s += l * q + p * a;
             }
         }
+        // Each contact's posterior entropy, ln Z − S / Z, all at once.
+        feel_perception::ln_into(z, ln_z);
+        for ((h, z), s) in ln_z.iter_mut().zip(z.iter()).zip(s.iter()) {
+            *h -= s / z;
+        }
+        let entropy = &*ln_z;
         let mut expected = 0.0;
         for (truth, contacts) in table.by_truth.iter().enumerate() {
             if contacts.is_empty() || posterior[truth] == 0.0 {
@@ -120,7 +126,7 @@ impl InfoGain {
             }
             let mut mean_entropy = 0.0;
             for c in contacts.clone() {
-                mean_entropy += libm::log(z[c]) - s[c] / z[c];
+                mean_entropy += entropy[c];
             }
             expected += posterior[truth] * mean_entropy / contacts.len() as f64;
         }
@@ -152,8 +158,10 @@ impl InfoGain {
         // p ln p, 0 where p underflows to 0.
         let p_log_p: Vec<f64> =
             posterior.iter().map(|&p| if p == 0.0 { 0.0 } else { p * libm::log(p) }).collect();
-        let (mut z, mut s) = (Vec::new(), Vec::new());
-        (0..locations).map(|at| self.expected_entropy(posterior, &p_log_p, at, (&mut z, &mut s))).collect()
+        let (mut z, mut s, mut ln_z) = (Vec::new(), Vec::new(), Vec::new());
+        (0..locations)
+            .map(|at| self.expected_entropy(posterior, &p_log_p, at, (&mut z, &mut s, &mut ln_z)))
+            .collect()
     }
 }
 
@@ -202,8 +210,9 @@ mod tests {
         assert_eq!(policy.choose(&e, &mut rng), 1);
         let p = e.posterior().probabilities();
         let p_log_p: Vec<f64> = p.iter().map(|p| p * libm::log(*p)).collect();
-        let mut scratch = (Vec::new(), Vec::new());
-        let mut at = |s| policy.expected_entropy(&p, &p_log_p, s, (&mut scratch.0, &mut scratch.1));
+        let mut scratch = (Vec::new(), Vec::new(), Vec::new());
+        let mut at =
+            |s| policy.expected_entropy(&p, &p_log_p, s, (&mut scratch.0, &mut scratch.1, &mut scratch.2));
         assert!((at(0) - 2f64.ln()).abs() < 1e-12);
         // Either class's contact leaves P = (1, e^−2.9) / (1 + e^−2.9) or its mirror.
         let q = 1.0 / (1.0 + (-2.9f64).exp());
