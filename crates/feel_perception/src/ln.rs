@@ -23,7 +23,8 @@ fn ln_normal(x: f64) -> f64 {
     let bits = x.to_bits();
     // High word, shifted so that the exponent of [√2/2, √2) is 0x3ff.
     let high = (bits >> 32) + (0x3ff0_0000 - 0x3fe6_a09e);
-    let k = (high >> 20) as i64 - 0x3ff;
+    // Within ±1100: an i32, whose conversion vectorises.
+    let k = (high >> 20) as i32 - 0x3ff;
     let high = (high & 0x000f_ffff) + 0x3fe6_a09e;
     let x = f64::from_bits((high << 32) | (bits & 0xffff_ffff));
     let f = x - 1.0;
@@ -46,7 +47,15 @@ fn special(x: f64) -> bool {
 }
 
 /// `out[i] = libm::log(values[i])`, bit for bit; `out` is resized to fit.
+/// With the `avx2` feature, built for AVX2 as well and chosen at run time:
+/// four values at a time, the same operations on each.
+#[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx2")))]
 pub fn ln_into(values: &[f64], out: &mut Vec<f64>) {
+    ln_into_baseline(values, out);
+}
+
+#[inline(always)]
+fn ln_into_baseline(values: &[f64], out: &mut Vec<f64>) {
     out.clear();
     out.extend(values.iter().map(|&x| ln_normal(x)));
     if values.iter().any(|&x| special(x)) {
@@ -63,11 +72,15 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// Both builds (the one this machine runs, and the baseline one) give
+    /// libm's bits.
     fn same(values: &[f64]) -> Result<(), TestCaseError> {
-        let mut out = Vec::new();
+        let (mut out, mut baseline) = (Vec::new(), Vec::new());
         ln_into(values, &mut out);
-        for (&x, &y) in values.iter().zip(&out) {
+        ln_into_baseline(values, &mut baseline);
+        for ((&x, &y), &b) in values.iter().zip(&out).zip(&baseline) {
             prop_assert_eq!(y.to_bits(), libm::log(x).to_bits(), "ln({:e}) = {:e}", x, y);
+            prop_assert_eq!(b.to_bits(), libm::log(x).to_bits(), "baseline ln({:e}) = {:e}", x, b);
         }
         Ok(())
     }

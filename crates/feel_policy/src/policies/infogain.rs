@@ -104,20 +104,10 @@ impl InfoGain {
         z.resize(m, 0.0);
         s.clear();
         s.resize(m, 0.0);
-        for k in 0..n {
-            let (p, q) = (posterior[k], p_log_p[k]);
-            let linear = &table.linear[k * m..(k + 1) * m];
-            let weighted = &table.weighted[k * m..(k + 1) * m];
-            for (((z, s), l), a) in z.iter_mut().zip(s.iter_mut()).zip(linear).zip(weighted) {
-                *z += p * l;
-                *s += l * q + p * a;
-            }
-        }
+        sums(z, s, (&posterior[..n], &p_log_p[..n]), (&table.linear, &table.weighted));
         // Each contact's posterior entropy, ln Z − S / Z, all at once.
         feel_perception::ln_into(z, ln_z);
-        for ((h, z), s) in ln_z.iter_mut().zip(z.iter()).zip(s.iter()) {
-            *h -= s / z;
-        }
+        entropies(ln_z, z, s);
         let entropy = &*ln_z;
         let mut expected = 0.0;
         for (truth, contacts) in table.by_truth.iter().enumerate() {
@@ -131,6 +121,36 @@ impl InfoGain {
             expected += posterior[truth] * mean_entropy / contacts.len() as f64;
         }
         expected
+    }
+}
+
+/// Every contact's Z = Σ_k p_k L_k and S = Σ_k (L_k · p_k ln p_k + p_k A_k),
+/// classes added in order; `linear` and `weighted` are `[class][contact]`.
+/// With the `avx2` feature, built for AVX2 as well and chosen at run time
+/// (the same operations on each contact: the same bits).
+#[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx2")))]
+fn sums(
+    z: &mut [f64],
+    s: &mut [f64],
+    (posterior, p_log_p): (&[f64], &[f64]),
+    (linear, weighted): (&[f64], &[f64]),
+) {
+    let m = z.len();
+    for (k, (&p, &q)) in posterior.iter().zip(p_log_p).enumerate() {
+        let linear = &linear[k * m..(k + 1) * m];
+        let weighted = &weighted[k * m..(k + 1) * m];
+        for (((z, s), l), a) in z.iter_mut().zip(s.iter_mut()).zip(linear).zip(weighted) {
+            *z += p * l;
+            *s += l * q + p * a;
+        }
+    }
+}
+
+/// `ln_z[c] − s[c] / z[c]`, in place (AVX2 too, as `sums`).
+#[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx2")))]
+fn entropies(ln_z: &mut [f64], z: &[f64], s: &[f64]) {
+    for ((h, z), s) in ln_z.iter_mut().zip(z).zip(s) {
+        *h -= s / z;
     }
 }
 
