@@ -376,6 +376,18 @@ impl Recording {
 
     /// Reads a recording from its bytes; `path` names it in messages.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
+        Recording::read_bytes(path, bytes, true)
+    }
+
+    /// [`Recording::from_bytes`] without the joint-state series
+    /// ([`Recording::hand`] and [`Recording::table`] are left empty; the
+    /// contacts, problems and everything else are the same): what a data
+    /// set reads. The series' buffers are kept for the thread's next file.
+    pub fn contacts_from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, LogError> {
+        Recording::read_bytes(path, bytes, false)
+    }
+
+    fn read_bytes(path: &Path, bytes: &[u8], keep_series: bool) -> Result<Recording, LogError> {
         let mut gathered = Gathered::default();
         let scanned = scan::scan(bytes, &mut |message| gathered.visit(message)).map_err(|e| match e {
             ScanError::NotMcap(reason) => LogError::NotMcap { path: path.into(), reason },
@@ -407,8 +419,16 @@ impl Recording {
             .find(|t| *t != hand_topic)
             .map(str::to_owned)
             .unwrap_or_default();
-        let hand = take(&hand_topic);
-        let table = take(&table_topic);
+        let (mut hand, mut table) = (take(&hand_topic), take(&table_topic));
+        if !keep_series {
+            for series in [&mut hand, &mut table]
+                .into_iter()
+                .map(std::mem::take)
+                .chain(series.into_iter().map(|(_, s)| s))
+            {
+                series.keep();
+            }
+        }
         for damage in &scanned.damage {
             problems.push(format!("{}: {}", describe_damage(damage), lost_contacts(damage, &contacts)));
         }
@@ -484,9 +504,7 @@ impl Gathered {
         };
         match kind {
             // Read once the whole channel is known (`series_of`).
-            Kind::Joints(j) => {
-                self.joint_states[j].1.push(&channel.topic, message.log_time, message.sequence, message.data)
-            }
+            Kind::Joints(j) => self.joint_states[j].1.push(&channel.topic, &message),
             Kind::Scene | Kind::Other => {}
             Kind::Contact => match cdr_read::read_contact(message.data) {
                 Ok(marker) => self.markers.push(marker),
@@ -534,7 +552,7 @@ impl Gathered {
             Kind::Joints(_) => Kind::Joints(match self.joint_states.iter().position(|(t, _)| t == topic) {
                 Some(j) => j,
                 None => {
-                    self.joint_states.push((topic.to_owned(), Decoded::default()));
+                    self.joint_states.push((topic.to_owned(), Decoded::spare()));
                     self.joint_states.len() - 1
                 }
             }),
@@ -642,6 +660,7 @@ fn matrix_series(
         .into_iter()
         .map(|(topic, messages)| {
             let (series, bad) = series_of(&topic, &messages);
+            messages.keep();
             (topic, series, bad)
         })
         .collect();
@@ -763,9 +782,92 @@ struct Sample {
     efforts: std::ops::Range<usize>,
 }
 
+/// Buffers a thread's reader used for its last file, emptied and kept for
+/// its next: a data set's files are alike, and buffers grown afresh for
+/// every file cost more in page faults than decoding the messages does.
+#[derive(Default)]
+struct Spare {
+    channels: Vec<Decoded>,
+    series: Vec<JointSeries>,
+}
+
+std::thread_local! {
+    static SPARE: std::cell::RefCell<Spare> = std::cell::RefCell::default();
+}
+
+/// Spare buffers a thread keeps of each kind, and the most values one may
+/// hold to be kept (a huge file's are let go).
+const SPARE_BUFFERS: usize = 4;
+const SPARE_VALUES: usize = 1 << 23;
+
+impl JointSeries {
+    /// An empty series, in buffers left by an earlier file if there are.
+    fn spare() -> JointSeries {
+        SPARE.with(|spare| spare.borrow_mut().series.pop()).unwrap_or_default()
+    }
+
+    /// Empties the series and keeps its buffers for the next file.
+    fn keep(mut self) {
+        if self.positions.capacity() + self.efforts.capacity() + self.stamps_nanos.capacity() > SPARE_VALUES {
+            return;
+        }
+        self.names.clear();
+        self.encoded_names.clear();
+        self.stamps_nanos.clear();
+        self.positions.clear();
+        self.efforts.clear();
+        SPARE.with(|spare| {
+            let series = &mut spare.borrow_mut().series;
+            if series.len() < SPARE_BUFFERS {
+                series.push(self);
+            }
+        });
+    }
+}
+
 impl Decoded {
-    fn push(&mut self, topic: &str, log_time: u64, sequence: u32, data: &[u8]) {
-        let read = match self.reader.read(data) {
+    /// An empty channel, in buffers left by an earlier file if there are.
+    fn spare() -> Decoded {
+        SPARE.with(|spare| spare.borrow_mut().channels.pop()).unwrap_or_default()
+    }
+
+    /// Empties the channel and keeps its buffers for the next file.
+    fn keep(mut self) {
+        if self.positions.capacity() + self.efforts.capacity() + self.messages.capacity() * 8 > SPARE_VALUES {
+            return;
+        }
+        self.reader = cdr_read::JointStateReader::default();
+        self.messages.clear();
+        self.layouts.clear();
+        self.layout_of.clear();
+        self.last = 0;
+        self.positions.clear();
+        self.efforts.clear();
+        SPARE.with(|spare| {
+            let channels = &mut spare.borrow_mut().channels;
+            if channels.len() < SPARE_BUFFERS {
+                channels.push(self);
+            }
+        });
+    }
+}
+
+/// The most messages, and values, a channel's buffers are sized for ahead
+/// (a summary's count is a hint no one checked; past these they grow).
+const RESERVED_MESSAGES: u64 = 1 << 20;
+const RESERVED_VALUES: usize = 1 << 24;
+
+impl Decoded {
+    fn push(&mut self, topic: &str, message: &scan::MessageRef<'_>) {
+        let (log_time, sequence) = (message.log_time, message.sequence);
+        if self.messages.capacity() == 0
+            && let Some(count) = message.channel_messages
+        {
+            // Buffers of the size the summary says, not grown by doubling
+            // (whose copies and page faults cost more than the decoding).
+            self.messages.reserve(count.min(RESERVED_MESSAGES) as usize);
+        }
+        let read = match self.reader.read(message.data) {
             Err(e) => Err(format!("channel {topic}: message {sequence} does not decode: {e}")),
             Ok(view) => match view.stamp.to_nanos() {
                 None => Err(format!("channel {topic}: message {sequence} has a negative stamp")),
@@ -779,6 +881,11 @@ impl Decoded {
                         if self.last == next {
                             self.layouts.push((names.to_vec(), no_efforts));
                         }
+                    }
+                    if self.positions.capacity() == 0 {
+                        let values = |per: usize| (self.messages.capacity() * per).min(RESERVED_VALUES);
+                        self.positions.reserve(values(view.position.len()));
+                        self.efforts.reserve(values(view.effort.len()));
                     }
                     let start = (self.positions.len(), self.efforts.len());
                     self.positions.extend(view.position.iter());
@@ -833,7 +940,7 @@ fn series_of(topic: &str, decoded: &Decoded) -> (JointSeries, Unreadable) {
         ));
     }
     let keep = increasing_run(&fits.iter().map(|(_, s)| s.stamp).collect::<Vec<_>>());
-    let mut series = JointSeries::default();
+    let mut series = JointSeries::spare();
     series.stamps_nanos.reserve(fits.len());
     series.positions.reserve(decoded.positions.len());
     series.efforts.reserve(decoded.efforts.len());

@@ -35,6 +35,7 @@ mod op {
     pub const CHANNEL: u8 = 0x04;
     pub const MESSAGE: u8 = 0x05;
     pub const CHUNK: u8 = 0x06;
+    pub const STATISTICS: u8 = 0x0B;
     pub const METADATA: u8 = 0x0C;
     pub const DATA_END: u8 = 0x0F;
     /// Opcodes 0x01–0x0F are defined by the specification; 0x80 and above
@@ -74,6 +75,10 @@ pub struct MessageRef<'a> {
     pub publish_time: u64,
     /// The encoded message.
     pub data: &'a [u8],
+    /// How many messages the summary's statistics count on the channel, if
+    /// the file has them: a hint for sizing buffers, checked against
+    /// nothing.
+    pub channel_messages: Option<u64>,
 }
 
 /// A metadata record.
@@ -273,6 +278,8 @@ struct SchemaInfo {
 struct Declarations {
     schemas: BTreeMap<u16, SchemaInfo>,
     channels: BTreeMap<u16, Arc<ChannelInfo>>,
+    /// The summary's messages per channel, by channel id (summary only).
+    message_counts: Vec<Option<u64>>,
 }
 
 impl Declarations {
@@ -322,6 +329,27 @@ impl Declarations {
             return Ok(());
         }
         self.channels.insert(id, Arc::new(info));
+        Ok(())
+    }
+}
+
+impl Declarations {
+    /// A statistics record's messages per channel.
+    fn statistics(&mut self, body: &[u8]) -> Result<(), String> {
+        let mut c = Cursor::new(body);
+        // Message count, schema, channel, attachment, metadata and chunk
+        // counts, first and last message times.
+        c.take(8 + 2 + 4 + 4 + 4 + 4 + 8 + 8, "statistics counts")?;
+        let len = c.u32("channel message counts length")?;
+        let mut entries = Cursor::new(c.take(u64::from(len), "channel message counts")?);
+        while entries.at < entries.bytes.len() {
+            let id = usize::from(entries.u16("channel id")?);
+            let count = entries.u64("channel message count")?;
+            if self.message_counts.len() <= id {
+                self.message_counts.resize(id + 1, None);
+            }
+            self.message_counts[id] = Some(count);
+        }
         Ok(())
     }
 }
@@ -538,6 +566,7 @@ fn summary_declarations(bytes: &[u8]) -> Declarations {
         let _ = match record.opcode {
             op::SCHEMA => declarations.schema(record.body),
             op::CHANNEL => declarations.channel(record.body),
+            op::STATISTICS => declarations.statistics(record.body),
             _ => Ok(()),
         };
         at += 9 + record.body.len();
@@ -642,7 +671,9 @@ pub fn scan(
                     scan.messages += 1;
                     let (sequence, log_time, publish_time, data) =
                         (m.sequence, m.log_time, m.publish_time, m.data);
-                    visit(MessageRef { channel, sequence, log_time, publish_time, data })
+                    let channel_messages =
+                        from_summary.message_counts.get(usize::from(m.channel)).copied().flatten();
+                    visit(MessageRef { channel, sequence, log_time, publish_time, data, channel_messages })
                         .map_err(ScanError::Visit)
                 }
                 None => {

@@ -98,8 +98,26 @@ fn chunk_offsets(bytes: &[u8]) -> Vec<usize> {
     out
 }
 
+/// Reads a file in full; the data set's read (no series, buffers reused
+/// from the files before) must tell the same about it, whatever the damage.
 fn open(bytes: &[u8]) -> Result<Recording, LogError> {
-    Recording::from_bytes(Path::new("damaged.mcap"), bytes)
+    let path = Path::new("damaged.mcap");
+    let full = Recording::from_bytes(path, bytes);
+    let contacts = Recording::contacts_from_bytes(path, bytes);
+    match (&full, &contacts) {
+        (Ok(full), Ok(contacts)) => {
+            assert!(contacts.hand.is_empty() && contacts.table.is_empty());
+            assert_eq!(
+                (&contacts.contacts, &contacts.problems, &contacts.notes, &contacts.topics, &contacts.file),
+                (&full.contacts, &full.problems, &full.notes, &full.topics, &full.file)
+            );
+            assert_eq!((&contacts.hand_topic, &contacts.table_topic), (&full.hand_topic, &full.table_topic));
+            assert_eq!(contacts.decisions, full.decisions);
+        }
+        (Err(full), Err(contacts)) => assert_eq!(full.to_string(), contacts.to_string()),
+        _ => panic!("one read refused the file, the other did not: {full:?} / {contacts:?}"),
+    }
+    full
 }
 
 #[test]

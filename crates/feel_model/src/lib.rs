@@ -31,15 +31,25 @@ pub fn blake3_hex(bytes: &[u8]) -> String {
 /// Reads the recording at `path` and the BLAKE3 of its bytes, reading the
 /// file once.
 pub fn open_recording(path: &std::path::Path) -> Result<(feel_log::Recording, String), feel_log::LogError> {
-    open_recording_known(path, &|_| false)
+    open(path, &|_| false, true)
 }
 
-/// [`open_recording`], but a file whose BLAKE3 `known` accepts is read for
-/// its metadata only ([`feel_log::Recording::metadata_only`]; in full if
-/// that fails).
+/// What a data set reads of the recording at `path`, and the BLAKE3 of its
+/// bytes: its contacts, without the joint-state series
+/// ([`feel_log::Recording::contacts_from_bytes`]); a file whose BLAKE3
+/// `known` accepts for its metadata only ([`feel_log::Recording::metadata_only`];
+/// its contacts too if that fails).
 pub fn open_recording_known(
     path: &std::path::Path,
     known: &(dyn Fn(&str) -> bool + Sync),
+) -> Result<(feel_log::Recording, String), feel_log::LogError> {
+    open(path, known, false)
+}
+
+fn open(
+    path: &std::path::Path,
+    known: &(dyn Fn(&str) -> bool + Sync),
+    series: bool,
 ) -> Result<(feel_log::Recording, String), feel_log::LogError> {
     // Within the budget of input bytes: a data set read on many threads
     // holds no more files at once than on one.
@@ -48,7 +58,8 @@ pub fn open_recording_known(
         let recording =
             match known(&blake3).then(|| feel_log::Recording::metadata_only(path, bytes)).flatten() {
                 Some(recording) => recording,
-                None => feel_log::Recording::from_bytes(path, bytes)?,
+                None if series => feel_log::Recording::from_bytes(path, bytes)?,
+                None => feel_log::Recording::contacts_from_bytes(path, bytes)?,
             };
         Ok((recording, blake3))
     });
