@@ -212,8 +212,14 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
     let mut lossy = false;
     let mut failed = 0;
     let (mut contacts, mut bytes, mut nanos, mut damaged) = (0usize, 0u64, 0u64, 0usize);
-    for path in &files {
-        match Recording::open(path) {
+    // Read in parallel (what info tells needs no joint-state series), told
+    // in the files' order.
+    let read: Vec<_> = {
+        use rayon::prelude::*;
+        files.par_iter().map(|path| Recording::open_contacts(path)).collect()
+    };
+    for (path, read) in files.iter().zip(read) {
+        match read {
             Ok(recording) => {
                 lossy |= recording.is_lossy();
                 contacts += recording.contacts.len();

@@ -327,6 +327,13 @@ impl Recording {
         Recording::from_bytes(path, &bytes)
     }
 
+    /// The recording at `path` without its joint-state series, as
+    /// [`Recording::contacts_from_bytes`] reads it.
+    pub fn open_contacts(path: &Path) -> Result<Recording, LogError> {
+        let bytes = crate::read_input(path).map_err(|source| LogError::Io { path: path.into(), source })?;
+        Recording::contacts_from_bytes(path, &bytes)
+    }
+
     /// True if anything was lost or is inconsistent.
     pub fn is_lossy(&self) -> bool {
         !self.finished || !self.problems.is_empty()
