@@ -56,8 +56,13 @@ pub fn ln_into(values: &[f64], out: &mut Vec<f64>) {
 
 #[inline(always)]
 fn ln_into_baseline(values: &[f64], out: &mut Vec<f64>) {
+    // A plain loop, not `extend`: its body stays in this function (and so
+    // in its AVX2 build).
     out.clear();
-    out.extend(values.iter().map(|&x| ln_normal(x)));
+    out.resize(values.len(), 0.0);
+    for (o, &x) in out.iter_mut().zip(values) {
+        *o = ln_normal(x);
+    }
     if values.iter().any(|&x| special(x)) {
         for (o, &x) in out.iter_mut().zip(values) {
             if special(x) {
