@@ -136,6 +136,37 @@ fn update_linear(weights: &mut [f64], likelihood: impl Iterator<Item = f64>) {
     }
 }
 
+/// [`update_linear`] of two weight vectors by one likelihood, in one pass:
+/// the two sums, each in its own order, run side by side.
+fn update_linear_pair(a: &mut [f64], b: &mut [f64], likelihood: &[f64]) {
+    let (mut sum_a, mut sum_b) = (0.0, 0.0);
+    for ((x, y), l) in a.iter_mut().zip(b.iter_mut()).zip(likelihood) {
+        *x *= l;
+        sum_a += *x;
+        *y *= l;
+        sum_b += *y;
+    }
+    let (scale_a, scale_b) = (1.0 / sum_a, 1.0 / sum_b);
+    for x in a.iter_mut() {
+        *x *= scale_a;
+    }
+    for y in b.iter_mut() {
+        *y *= scale_b;
+    }
+}
+
+/// `sums[r]` = Σ_i `rows[r · width + i]`, each added in order from −0.0 as
+/// `Iterator::sum` does; the rows' sums run side by side rather than one
+/// after another (each is a chain of dependent additions).
+fn sums_by_row(sums: &mut [f64], rows: &[f64], width: usize) {
+    sums.fill(-0.0);
+    for i in 0..width {
+        for (r, sum) in sums.iter_mut().enumerate() {
+            *sum += rows[r * width + i];
+        }
+    }
+}
+
 /// `sums[s]` = Σ_c `rows[c · width + s]`, added in row order from 0.
 fn sum_rows(sums: &mut Vec<f64>, rows: &[f64], width: usize) {
     sums.clear();
@@ -400,16 +431,11 @@ impl Exploration {
                     let shifted = &self.shifted[location * k..(location + 1) * k];
                     self.scratch.extend(shifted.iter().map(|&at| row[at as usize]));
                 }
-                update_linear(&mut self.hypotheses, self.scratch.iter().copied());
-                for (c, w) in self.class_weights.iter_mut().enumerate() {
-                    *w = self.hypotheses[c * k..(c + 1) * k].iter().sum();
-                }
-                self.posterior.set_from_weights(&self.class_weights);
                 let local = &mut self.location_state[location * n * k..(location + 1) * n * k];
-                update_linear(local, self.scratch.iter().copied());
-                for (c, p) in self.location_beliefs[location * n..(location + 1) * n].iter_mut().enumerate() {
-                    *p = local[c * k..(c + 1) * k].iter().sum();
-                }
+                update_linear_pair(&mut self.hypotheses, local, &self.scratch);
+                sums_by_row(&mut self.class_weights, &self.hypotheses, k);
+                self.posterior.set_from_weights(&self.class_weights);
+                sums_by_row(&mut self.location_beliefs[location * n..(location + 1) * n], local, k);
             }
         }
         if self.options.reading.is_joint() {
