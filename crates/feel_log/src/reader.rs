@@ -807,6 +807,19 @@ std::thread_local! {
 const SPARE_BUFFERS: usize = 4;
 const SPARE_VALUES: usize = 1 << 23;
 
+impl Spare {
+    /// Keeps `buffers` in the thread's list `list` picks, if it has room.
+    fn shelve<T>(buffers: T, list: fn(&mut Spare) -> &mut Vec<T>) {
+        SPARE.with(|spare| {
+            let mut spare = spare.borrow_mut();
+            let list = list(&mut spare);
+            if list.len() < SPARE_BUFFERS {
+                list.push(buffers);
+            }
+        });
+    }
+}
+
 impl JointSeries {
     /// An empty series, in buffers left by an earlier file if there are.
     fn spare() -> JointSeries {
@@ -823,12 +836,7 @@ impl JointSeries {
         self.stamps_nanos.clear();
         self.positions.clear();
         self.efforts.clear();
-        SPARE.with(|spare| {
-            let series = &mut spare.borrow_mut().series;
-            if series.len() < SPARE_BUFFERS {
-                series.push(self);
-            }
-        });
+        Spare::shelve(self, |spare| &mut spare.series);
     }
 }
 
@@ -850,12 +858,7 @@ impl Decoded {
         self.last = 0;
         self.positions.clear();
         self.efforts.clear();
-        SPARE.with(|spare| {
-            let channels = &mut spare.borrow_mut().channels;
-            if channels.len() < SPARE_BUFFERS {
-                channels.push(self);
-            }
-        });
+        Spare::shelve(self, |spare| &mut spare.channels);
     }
 }
 
