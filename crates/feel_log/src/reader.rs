@@ -807,6 +807,11 @@ std::thread_local! {
 const SPARE_BUFFERS: usize = 4;
 const SPARE_VALUES: usize = 1 << 23;
 
+/// The most messages, and values, a channel's buffers are sized for ahead
+/// (a summary's count is a hint no one checked; past these they grow).
+const RESERVED_MESSAGES: u64 = 1 << 20;
+const RESERVED_VALUES: usize = 1 << 24;
+
 impl Spare {
     /// Keeps `buffers` in the thread's list `list` picks, if it has room.
     fn shelve<T>(buffers: T, list: fn(&mut Spare) -> &mut Vec<T>) {
@@ -860,14 +865,7 @@ impl Decoded {
         self.efforts.clear();
         Spare::shelve(self, |spare| &mut spare.channels);
     }
-}
 
-/// The most messages, and values, a channel's buffers are sized for ahead
-/// (a summary's count is a hint no one checked; past these they grow).
-const RESERVED_MESSAGES: u64 = 1 << 20;
-const RESERVED_VALUES: usize = 1 << 24;
-
-impl Decoded {
     fn push(&mut self, topic: &str, message: &scan::MessageRef<'_>) {
         let (log_time, sequence) = (message.log_time, message.sequence);
         if self.messages.capacity() == 0

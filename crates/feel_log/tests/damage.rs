@@ -107,12 +107,23 @@ fn open(bytes: &[u8]) -> Result<Recording, LogError> {
     match (&full, &contacts) {
         (Ok(full), Ok(contacts)) => {
             assert!(contacts.hand.is_empty() && contacts.table.is_empty());
-            assert_eq!(
-                (&contacts.contacts, &contacts.problems, &contacts.notes, &contacts.topics, &contacts.file),
-                (&full.contacts, &full.problems, &full.notes, &full.topics, &full.file)
-            );
-            assert_eq!((&contacts.hand_topic, &contacts.table_topic), (&full.hand_topic, &full.table_topic));
-            assert_eq!(contacts.decisions, full.decisions);
+            // As text: a damaged value may be NaN, which equals nothing.
+            let told = |r: &Recording| {
+                format!(
+                    "{:?}",
+                    (
+                        &r.contacts,
+                        &r.problems,
+                        &r.notes,
+                        &r.topics,
+                        &r.file,
+                        &r.hand_topic,
+                        &r.table_topic,
+                        &r.decisions
+                    )
+                )
+            };
+            assert_eq!(told(contacts), told(full));
         }
         (Err(full), Err(contacts)) => assert_eq!(full.to_string(), contacts.to_string()),
         _ => panic!("one read refused the file, the other did not: {full:?} / {contacts:?}"),
