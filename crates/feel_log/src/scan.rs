@@ -331,9 +331,7 @@ impl Declarations {
         self.channels.insert(id, Arc::new(info));
         Ok(())
     }
-}
 
-impl Declarations {
     /// A statistics record's messages per channel.
     fn statistics(&mut self, body: &[u8]) -> Result<(), String> {
         let mut c = Cursor::new(body);
