@@ -31,5 +31,5 @@ pub use histogram::{
     BinEdges, Histograms, LogModel, MAX_CELLS, MAX_SMOOTHING_WORK, ModelKind, ModelOptions, Normalise,
     Smoothing, TrainingContact, check_cells,
 };
-pub use ln::ln_into;
+pub use ln::{ln_into, ln_lanes};
 pub use matrix::Matrix;

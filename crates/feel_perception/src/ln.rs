@@ -47,11 +47,29 @@ fn special(x: f64) -> bool {
 }
 
 /// `out[i] = libm::log(values[i])`, bit for bit; `out` is resized to fit.
-/// With the `avx2` feature, built for AVX2 as well and chosen at run time:
-/// four values at a time, the same operations on each.
-#[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx2")))]
+/// With the `avx2` feature, built for AVX2 and AVX-512 as well and chosen at
+/// run time: four or eight values at a time, the same operations on each.
+#[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2")))]
 pub fn ln_into(values: &[f64], out: &mut Vec<f64>) {
     ln_into_baseline(values, out);
+}
+
+/// `libm::log` of each of `N` values, bit for bit, as [`ln_into`]; inlined,
+/// so that a caller built for AVX2 or AVX-512 runs it `N` wide.
+#[inline(always)]
+pub fn ln_lanes<const N: usize>(values: &[f64; N]) -> [f64; N] {
+    let mut out = [0.0; N];
+    for (o, &x) in out.iter_mut().zip(values) {
+        *o = ln_normal(x);
+    }
+    if values.iter().any(|&x| special(x)) {
+        for (o, &x) in out.iter_mut().zip(values) {
+            if special(x) {
+                *o = libm::log(x);
+            }
+        }
+    }
+    out
 }
 
 #[inline(always)]
@@ -86,6 +104,12 @@ mod tests {
         for ((&x, &y), &b) in values.iter().zip(&out).zip(&baseline) {
             prop_assert_eq!(y.to_bits(), libm::log(x).to_bits(), "ln({:e}) = {:e}", x, y);
             prop_assert_eq!(b.to_bits(), libm::log(x).to_bits(), "baseline ln({:e}) = {:e}", x, b);
+        }
+        for chunk in values.chunks_exact(8) {
+            let lanes: [f64; 8] = chunk.try_into().expect("8 values");
+            for (&x, y) in chunk.iter().zip(ln_lanes(&lanes)) {
+                prop_assert_eq!(y.to_bits(), libm::log(x).to_bits(), "ln_lanes ln({:e}) = {:e}", x, y);
+            }
         }
         Ok(())
     }

@@ -136,34 +136,70 @@ fn update_linear(weights: &mut [f64], likelihood: impl Iterator<Item = f64>) {
     }
 }
 
-/// [`update_linear`] of two weight vectors by one likelihood, in one pass:
-/// the two sums, each in its own order, run side by side.
-fn update_linear_pair(a: &mut [f64], b: &mut [f64], likelihood: &[f64]) {
+/// What-where's Bayes step (METHOD.md §3): the hypotheses `a` and the
+/// touched location's state `b`, both `[class][offset i]`, times each
+/// hypothesis's likelihood `table[c · l + shifted[i]]`, normalised to sum 1;
+/// then `a_sums[c]` and `b_sums[c]` are their rows' sums. The normalisers add
+/// in hypothesis order from 0 and the row sums in offset order from −0.0:
+/// the bits of multiplying, summing, scaling and summing each row in turn.
+/// The two normalisers run side by side, and so do the rows' sums, each a
+/// chain of dependent additions.
+fn what_where_step(
+    (a, b): (&mut [f64], &mut [f64]),
+    (table, l): (&[f64], usize),
+    shifted: &[u32],
+    (a_sums, b_sums): (&mut [f64], &mut [f64]),
+) {
+    let k = shifted.len();
     let (mut sum_a, mut sum_b) = (0.0, 0.0);
-    for ((x, y), l) in a.iter_mut().zip(b.iter_mut()).zip(likelihood) {
-        *x *= l;
-        sum_a += *x;
-        *y *= l;
-        sum_b += *y;
+    for ((row, ha), hb) in table.chunks_exact(l).zip(a.chunks_exact_mut(k)).zip(b.chunks_exact_mut(k)) {
+        for ((x, y), &at) in ha.iter_mut().zip(hb.iter_mut()).zip(shifted) {
+            let likelihood = row[at as usize];
+            *x *= likelihood;
+            sum_a += *x;
+            *y *= likelihood;
+            sum_b += *y;
+        }
     }
-    let (scale_a, scale_b) = (1.0 / sum_a, 1.0 / sum_b);
-    for x in a.iter_mut() {
-        *x *= scale_a;
-    }
-    for y in b.iter_mut() {
-        *y *= scale_b;
-    }
+    scale_and_sum_rows(a, 1.0 / sum_a, a_sums, k);
+    scale_and_sum_rows(b, 1.0 / sum_b, b_sums, k);
 }
 
-/// `sums[r]` = Σ_i `rows[r · width + i]`, each added in order from −0.0 as
-/// `Iterator::sum` does; the rows' sums run side by side rather than one
-/// after another (each is a chain of dependent additions).
-fn sums_by_row(sums: &mut [f64], rows: &[f64], width: usize) {
-    sums.fill(-0.0);
-    for i in 0..width {
-        for (r, sum) in sums.iter_mut().enumerate() {
-            *sum += rows[r * width + i];
+/// `rows[r · width + i] *= scale`, then `sums[r]` = Σ_i `rows[r · width + i]`
+/// added in order from −0.0 (as `Iterator::sum`), up to eight rows' sums
+/// side by side in registers.
+fn scale_and_sum_rows(rows: &mut [f64], scale: f64, sums: &mut [f64], width: usize) {
+    /// `R` rows' sums at once.
+    fn block<const R: usize>(rows: &[f64], sums: &mut [f64], width: usize) {
+        let rows: [&[f64]; R] = std::array::from_fn(|r| &rows[r * width..][..width]);
+        let mut acc = [-0.0; R];
+        for i in 0..width {
+            for (acc, row) in acc.iter_mut().zip(&rows) {
+                *acc += row[i];
+            }
         }
+        sums.copy_from_slice(&acc);
+    }
+    for x in rows.iter_mut() {
+        *x *= scale;
+    }
+    let rows = &*rows;
+    let mut first = 0;
+    while first < sums.len() {
+        let count = (sums.len() - first).min(8);
+        let rows = &rows[first * width..(first + count) * width];
+        let sums = &mut sums[first..first + count];
+        match count {
+            8 => block::<8>(rows, sums, width),
+            7 => block::<7>(rows, sums, width),
+            6 => block::<6>(rows, sums, width),
+            5 => block::<5>(rows, sums, width),
+            4 => block::<4>(rows, sums, width),
+            3 => block::<3>(rows, sums, width),
+            2 => block::<2>(rows, sums, width),
+            _ => block::<1>(rows, sums, width),
+        }
+        first += count;
     }
 }
 
@@ -192,8 +228,6 @@ pub struct Exploration {
     hypotheses: Vec<f64>,
     /// What-where: the class marginal, reused.
     class_weights: Vec<f64>,
-    /// What-where: this contact's likelihood per hypothesis, reused.
-    scratch: Vec<f64>,
     /// `B_t[s][n]`, as normalised probabilities, flattened `[s][n]`.
     location_beliefs: Vec<f64>,
     /// Located perception: each location's belief, updated by its own
@@ -257,7 +291,6 @@ impl Exploration {
             posterior: Posterior::uniform(classes),
             hypotheses: Vec::new(),
             class_weights: Vec::new(),
-            scratch: Vec::new(),
             location_beliefs: Vec::new(),
             located: Vec::new(),
             location_state: Vec::new(),
@@ -425,17 +458,16 @@ impl Exploration {
                     .expect("what-where perception needs each contact scored at every location");
                 let k = offsets.len();
                 // Hypothesis (class, i) scores the histograms of (s − k_i) mod L.
-                self.scratch.clear();
-                for c in 0..n {
-                    let row = &table[c * l..(c + 1) * l];
-                    let shifted = &self.shifted[location * k..(location + 1) * k];
-                    self.scratch.extend(shifted.iter().map(|&at| row[at as usize]));
-                }
-                let local = &mut self.location_state[location * n * k..(location + 1) * n * k];
-                update_linear_pair(&mut self.hypotheses, local, &self.scratch);
-                sums_by_row(&mut self.class_weights, &self.hypotheses, k);
+                what_where_step(
+                    (
+                        &mut self.hypotheses,
+                        &mut self.location_state[location * n * k..(location + 1) * n * k],
+                    ),
+                    (table, l),
+                    &self.shifted[location * k..(location + 1) * k],
+                    (&mut self.class_weights, &mut self.location_beliefs[location * n..(location + 1) * n]),
+                );
                 self.posterior.set_from_weights(&self.class_weights);
-                sums_by_row(&mut self.location_beliefs[location * n..(location + 1) * n], local, k);
             }
         }
         if self.options.reading.is_joint() {
@@ -627,6 +659,48 @@ mod tests {
 
     fn ln(p: &[f64]) -> Vec<f64> {
         p.iter().map(|x: &f64| x.ln()).collect()
+    }
+
+    #[test]
+    fn what_where_step_gives_the_bits_of_the_plain_sums() {
+        // 1 to 19 classes (row blocks of 8 and every remainder), 30 offsets.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 + 1e-3
+        };
+        let (l, k) = (30, 30);
+        let shifted: Vec<u32> = (0..k).map(|i| ((17 + l - i) % l) as u32).collect();
+        for n in 1..20 {
+            let table: Vec<f64> = (0..n * l).map(|_| next()).collect();
+            let a: Vec<f64> = (0..n * k).map(|_| next()).collect();
+            let b: Vec<f64> = (0..n * k).map(|_| next()).collect();
+            // As written: multiply, normalise, then each row's sum.
+            let plain = |w: &[f64]| {
+                let mut w: Vec<f64> = w
+                    .iter()
+                    .enumerate()
+                    .map(|(j, x)| x * table[(j / k) * l + shifted[j % k] as usize])
+                    .collect();
+                let mut sum = 0.0;
+                for x in &w {
+                    sum += x;
+                }
+                let scale = 1.0 / sum;
+                w.iter_mut().for_each(|x| *x *= scale);
+                let sums: Vec<f64> = w.chunks(k).map(|row| row.iter().sum::<f64>()).collect();
+                (w, sums)
+            };
+            let ((a_plain, a_sums_plain), (b_plain, b_sums_plain)) = (plain(&a), plain(&b));
+            let (mut a, mut b) = (a, b);
+            let (mut a_sums, mut b_sums) = (vec![0.0; n], vec![0.0; n]);
+            what_where_step((&mut a, &mut b), (&table, l), &shifted, (&mut a_sums, &mut b_sums));
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&a_plain), "{n} classes");
+            assert_eq!(bits(&b), bits(&b_plain), "{n} classes");
+            assert_eq!(bits(&a_sums), bits(&a_sums_plain), "{n} classes");
+            assert_eq!(bits(&b_sums), bits(&b_sums_plain), "{n} classes");
+        }
     }
 
     #[test]

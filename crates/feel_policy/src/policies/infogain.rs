@@ -34,7 +34,8 @@ struct LocationContacts {
     linear: Vec<f64>,
     /// A, `[class][contact]`, flattened.
     weighted: Vec<f64>,
-    /// Contacts at the location.
+    /// Contacts at the location, padded to a multiple of [`LANES`] (the
+    /// padding contacts, L = 1 and A = 0, are in no class's range).
     contacts: usize,
     /// Per true class, its contacts' range (in contacts).
     by_truth: Vec<std::ops::Range<usize>>,
@@ -64,10 +65,14 @@ impl TrainingLikelihoods {
                     table.by_truth.push(first..table.contacts);
                 }
                 let m = table.contacts;
+                let padded = m.next_multiple_of(LANES);
                 for k in 0..classes {
                     table.linear.extend((0..m).map(|c| linear[c * classes + k]));
+                    table.linear.resize((k + 1) * padded, 1.0);
                     table.weighted.extend((0..m).map(|c| weighted[c * classes + k]));
+                    table.weighted.resize((k + 1) * padded, 0.0);
                 }
+                table.contacts = padded;
                 table
             })
             .collect();
@@ -76,6 +81,11 @@ impl TrainingLikelihoods {
         TrainingLikelihoods { classes, id, by_location: Arc::new(tables) }
     }
 }
+
+/// The look-ahead's loops run over a location's contacts this many at a
+/// time at most (8 with AVX-512); each location's contacts are padded to a
+/// multiple of it, so no scalar remainder is left.
+const LANES: usize = 8;
 
 pub struct InfoGain {
     training: TrainingLikelihoods,
@@ -87,28 +97,20 @@ impl InfoGain {
     }
 
     /// Expected posterior entropy after one more contact at `location`,
-    /// given the posterior `p` and `p_log_p` = p_k ln p_k; `z`, `s` and `ln_z` are
-    /// scratch. Each contact's Z and S are summed over classes in class
-    /// order, every contact of the location at once.
+    /// given the posterior `p` and `p_log_p` = p_k ln p_k; `entropy` is
+    /// scratch.
     fn expected_entropy(
         &self,
         posterior: &[f64],
         p_log_p: &[f64],
         location: usize,
-        (z, s, ln_z): (&mut Vec<f64>, &mut Vec<f64>, &mut Vec<f64>),
+        entropy: &mut Vec<f64>,
     ) -> f64 {
         let n = self.training.classes;
         let table = &self.training.by_location[location];
-        let m = table.contacts;
-        z.clear();
-        z.resize(m, 0.0);
-        s.clear();
-        s.resize(m, 0.0);
-        sums(z, s, (&posterior[..n], &p_log_p[..n]), (&table.linear, &table.weighted));
-        // Each contact's posterior entropy, ln Z − S / Z, all at once.
-        feel_perception::ln_into(z, ln_z);
-        entropies(ln_z, z, s);
-        let entropy = &*ln_z;
+        entropy.clear();
+        entropy.resize(table.contacts, 0.0);
+        contact_entropies(entropy, (&posterior[..n], &p_log_p[..n]), (&table.linear, &table.weighted));
         let mut expected = 0.0;
         for (truth, contacts) in table.by_truth.iter().enumerate() {
             if contacts.is_empty() || posterior[truth] == 0.0 {
@@ -124,33 +126,34 @@ impl InfoGain {
     }
 }
 
-/// Every contact's Z = Σ_k p_k L_k and S = Σ_k (L_k · p_k ln p_k + p_k A_k),
-/// classes added in order; `linear` and `weighted` are `[class][contact]`.
-/// With the `avx2` feature, built for AVX2 as well and chosen at run time
-/// (the same operations on each contact: the same bits).
-#[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx2")))]
-fn sums(
-    z: &mut [f64],
-    s: &mut [f64],
+/// Every contact's posterior entropy H = ln Z − S / Z, with
+/// Z = Σ_k p_k L_k and S = Σ_k (L_k · p_k ln p_k + p_k A_k), classes added
+/// in order from 0; `linear` and `weighted` are `[class][contact]` and the
+/// contacts a multiple of [`LANES`], taken that many at a time (the sums in
+/// registers). With the `avx2` feature, built for AVX2 and AVX-512 as well
+/// and chosen at run time (the same operations on each contact: the same
+/// bits).
+#[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2")))]
+fn contact_entropies(
+    entropy: &mut [f64],
     (posterior, p_log_p): (&[f64], &[f64]),
     (linear, weighted): (&[f64], &[f64]),
 ) {
-    let m = z.len();
-    for (k, (&p, &q)) in posterior.iter().zip(p_log_p).enumerate() {
-        let linear = &linear[k * m..(k + 1) * m];
-        let weighted = &weighted[k * m..(k + 1) * m];
-        for (((z, s), l), a) in z.iter_mut().zip(s.iter_mut()).zip(linear).zip(weighted) {
-            *z += p * l;
-            *s += l * q + p * a;
+    let m = entropy.len();
+    for (first, out) in (0..m).step_by(LANES).zip(entropy.chunks_exact_mut(LANES)) {
+        let (mut z, mut s) = ([0.0; LANES], [0.0; LANES]);
+        for (k, (&p, &q)) in posterior.iter().zip(p_log_p).enumerate() {
+            let l = &linear[k * m + first..][..LANES];
+            let a = &weighted[k * m + first..][..LANES];
+            for j in 0..LANES {
+                z[j] += p * l[j];
+                s[j] += l[j] * q + p * a[j];
+            }
         }
-    }
-}
-
-/// `ln_z[c] − s[c] / z[c]`, in place (AVX2 too, as `sums`).
-#[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx2")))]
-fn entropies(ln_z: &mut [f64], z: &[f64], s: &[f64]) {
-    for ((h, z), s) in ln_z.iter_mut().zip(z).zip(s) {
-        *h -= s / z;
+        let ln_z = feel_perception::ln_lanes(&z);
+        for j in 0..LANES {
+            out[j] = ln_z[j] - s[j] / z[j];
+        }
     }
 }
 
@@ -178,10 +181,8 @@ impl InfoGain {
         // p ln p, 0 where p underflows to 0.
         let p_log_p: Vec<f64> =
             posterior.iter().map(|&p| if p == 0.0 { 0.0 } else { p * libm::log(p) }).collect();
-        let (mut z, mut s, mut ln_z) = (Vec::new(), Vec::new(), Vec::new());
-        (0..locations)
-            .map(|at| self.expected_entropy(posterior, &p_log_p, at, (&mut z, &mut s, &mut ln_z)))
-            .collect()
+        let mut entropy = Vec::new();
+        (0..locations).map(|at| self.expected_entropy(posterior, &p_log_p, at, &mut entropy)).collect()
     }
 }
 
@@ -230,9 +231,8 @@ mod tests {
         assert_eq!(policy.choose(&e, &mut rng), 1);
         let p = e.posterior().probabilities();
         let p_log_p: Vec<f64> = p.iter().map(|p| p * libm::log(*p)).collect();
-        let mut scratch = (Vec::new(), Vec::new(), Vec::new());
-        let mut at =
-            |s| policy.expected_entropy(&p, &p_log_p, s, (&mut scratch.0, &mut scratch.1, &mut scratch.2));
+        let mut scratch = Vec::new();
+        let mut at = |s| policy.expected_entropy(&p, &p_log_p, s, &mut scratch);
         assert!((at(0) - 2f64.ln()).abs() < 1e-12);
         // Either class's contact leaves P = (1, e^−2.9) / (1 + e^−2.9) or its mirror.
         let q = 1.0 / (1.0 + (-2.9f64).exp());
