@@ -98,10 +98,15 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
             .progress_chars("=> "),
     );
     let grid = Grid { args: &args, sets: &sets, offsets: &offsets, classes: model.classes.len() };
-    let mut rows: Vec<StudyRow> = Vec::new();
-    for run in runs {
-        rows.extend(grid.cells(run, &|n| bar.inc(n))?);
-    }
+    // The runs side by side (each also spreads its episodes over the
+    // threads), so that no thread waits for a run's last block; rows in run
+    // order. Each episode's result is its own, whichever thread runs it.
+    let rows: Vec<StudyRow> = {
+        use rayon::prelude::*;
+        let cells: Vec<Vec<StudyRow>> =
+            runs.into_par_iter().map(|run| grid.cells(run, &|n| bar.inc(n))).collect::<Result<_>>()?;
+        cells.into_iter().flatten().collect()
+    };
     bar.finish_and_clear();
 
     let partial = Partial::folder(&args.out)?;
