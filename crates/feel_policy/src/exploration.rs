@@ -144,21 +144,57 @@ fn update_linear(weights: &mut [f64], likelihood: impl Iterator<Item = f64>) {
 /// the bits of multiplying, summing, scaling and summing each row in turn.
 /// The two normalisers run side by side, and so do the rows' sums, each a
 /// chain of dependent additions.
+///
+/// `joint`, when the offsets are all L locations: the joint readings'
+/// posterior `[class][s′]` and its likelihoods, updated as
+/// [`update_linear`] would, its normaliser a third chain beside the others.
 fn what_where_step(
     (a, b): (&mut [f64], &mut [f64]),
     (table, l): (&[f64], usize),
     shifted: &[u32],
     (a_sums, b_sums): (&mut [f64], &mut [f64]),
+    joint: Option<(&mut [f64], &[f64])>,
 ) {
     let k = shifted.len();
     let (mut sum_a, mut sum_b) = (0.0, 0.0);
-    for ((row, ha), hb) in table.chunks_exact(l).zip(a.chunks_exact_mut(k)).zip(b.chunks_exact_mut(k)) {
-        for ((x, y), &at) in ha.iter_mut().zip(hb.iter_mut()).zip(shifted) {
-            let likelihood = row[at as usize];
-            *x *= likelihood;
-            sum_a += *x;
-            *y *= likelihood;
-            sum_b += *y;
+    match joint {
+        Some((joint, likelihood)) if k == l => {
+            let mut sum_j = 0.0;
+            let rows = table.chunks_exact(l).zip(a.chunks_exact_mut(k)).zip(b.chunks_exact_mut(k));
+            for ((((row, ha), hb), hj), lj) in
+                rows.zip(joint.chunks_exact_mut(l)).zip(likelihood.chunks_exact(l))
+            {
+                for ((((x, y), &at), w), &wl) in
+                    ha.iter_mut().zip(hb.iter_mut()).zip(shifted).zip(hj.iter_mut()).zip(lj)
+                {
+                    let likelihood = row[at as usize];
+                    *x *= likelihood;
+                    sum_a += *x;
+                    *y *= likelihood;
+                    sum_b += *y;
+                    *w *= wl;
+                    sum_j += *w;
+                }
+            }
+            let scale = 1.0 / sum_j;
+            for w in joint.iter_mut() {
+                *w *= scale;
+            }
+        }
+        joint => {
+            for ((row, ha), hb) in table.chunks_exact(l).zip(a.chunks_exact_mut(k)).zip(b.chunks_exact_mut(k))
+            {
+                for ((x, y), &at) in ha.iter_mut().zip(hb.iter_mut()).zip(shifted) {
+                    let likelihood = row[at as usize];
+                    *x *= likelihood;
+                    sum_a += *x;
+                    *y *= likelihood;
+                    sum_b += *y;
+                }
+            }
+            if let Some((joint, likelihood)) = joint {
+                update_linear(joint, likelihood.iter().copied());
+            }
         }
     }
     scale_and_sum_rows(a, 1.0 / sum_a, a_sums, k);
@@ -437,6 +473,15 @@ impl Exploration {
         }
         self.visits[location] += 1;
         let (n, l) = (self.classes, self.locations);
+        let joint_table = self.options.reading.is_joint().then(|| {
+            if self.options.joint_wrist {
+                evidence.everywhere.expect("the joint readings need each contact scored at every location")
+            } else {
+                evidence
+                    .everywhere_without_wrist
+                    .expect("the joint readings need each contact scored at every location")
+            }
+        });
         match &self.options.perception {
             Perception::Located => {
                 let relative = match evidence.relative {
@@ -451,6 +496,9 @@ impl Exploration {
                 belief.update(evidence.located, relative);
                 self.location_beliefs[location * n..(location + 1) * n]
                     .copy_from_slice(belief.probabilities());
+                if let Some(table) = joint_table {
+                    update_linear(&mut self.joint, table.iter().copied());
+                }
             }
             Perception::WhatWhere { offsets } => {
                 let table = evidence
@@ -466,19 +514,10 @@ impl Exploration {
                     (table, l),
                     &self.shifted[location * k..(location + 1) * k],
                     (&mut self.class_weights, &mut self.location_beliefs[location * n..(location + 1) * n]),
+                    joint_table.map(|table| (&mut self.joint[..], table)),
                 );
                 self.posterior.set_from_weights(&self.class_weights);
             }
-        }
-        if self.options.reading.is_joint() {
-            let table = if self.options.joint_wrist {
-                evidence.everywhere.expect("the joint readings need each contact scored at every location")
-            } else {
-                evidence
-                    .everywhere_without_wrist
-                    .expect("the joint readings need each contact scored at every location")
-            };
-            update_linear(&mut self.joint, table.iter().copied());
         }
         let map = self.posterior.map_class();
         if self.contacts > 1 && map != previous_map {
@@ -546,12 +585,21 @@ impl Exploration {
             }
         }
         self.changed.clear();
-        for (s, (i, (prev, now))) in
-            self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error)).enumerate()
-        {
-            *i = prev * now;
-            if prev.to_bits() != now.to_bits() {
-                self.changed.push(s);
+        if self.options.reading.is_joint() {
+            // Every step reads every choice again: nothing to track.
+            for (i, (prev, now)) in
+                self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error))
+            {
+                *i = prev * now;
+            }
+        } else {
+            for (s, (i, (prev, now))) in
+                self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error)).enumerate()
+            {
+                *i = prev * now;
+                if prev.to_bits() != now.to_bits() {
+                    self.changed.push(s);
+                }
             }
         }
         if self.options.reading == Reading::JointPair {
@@ -662,7 +710,7 @@ mod tests {
     }
 
     #[test]
-    fn what_where_step_gives_the_bits_of_the_plain_sums() {
+    fn what_where_step_gives_the_bits_of_the_plain_sums_and_update_linear() {
         // 1 to 19 classes (row blocks of 8 and every remainder), 30 offsets.
         let mut state = 0x2545_f491_4f6c_dd1du64;
         let mut next = || {
@@ -692,14 +740,31 @@ mod tests {
                 (w, sums)
             };
             let ((a_plain, a_sums_plain), (b_plain, b_sums_plain)) = (plain(&a), plain(&b));
-            let (mut a, mut b) = (a, b);
-            let (mut a_sums, mut b_sums) = (vec![0.0; n], vec![0.0; n]);
-            what_where_step((&mut a, &mut b), (&table, l), &shifted, (&mut a_sums, &mut b_sums));
+            // The joint posterior alongside (fused when the offsets are all
+            // L locations), or not at all.
+            let joint: Vec<f64> = (0..n * l).map(|_| next()).collect();
+            let joint_likelihood: Vec<f64> = (0..n * l).map(|_| next()).collect();
+            let mut joint_plain = joint.clone();
+            update_linear(&mut joint_plain, joint_likelihood.iter().copied());
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&a), bits(&a_plain), "{n} classes");
-            assert_eq!(bits(&b), bits(&b_plain), "{n} classes");
-            assert_eq!(bits(&a_sums), bits(&a_sums_plain), "{n} classes");
-            assert_eq!(bits(&b_sums), bits(&b_sums_plain), "{n} classes");
+            for with_joint in [false, true] {
+                let (mut a, mut b, mut joint) = (a.clone(), b.clone(), joint.clone());
+                let (mut a_sums, mut b_sums) = (vec![0.0; n], vec![0.0; n]);
+                what_where_step(
+                    (&mut a, &mut b),
+                    (&table, l),
+                    &shifted,
+                    (&mut a_sums, &mut b_sums),
+                    with_joint.then_some((&mut joint[..], &joint_likelihood[..])),
+                );
+                assert_eq!(bits(&a), bits(&a_plain), "{n} classes");
+                assert_eq!(bits(&b), bits(&b_plain), "{n} classes");
+                assert_eq!(bits(&a_sums), bits(&a_sums_plain), "{n} classes");
+                assert_eq!(bits(&b_sums), bits(&b_sums_plain), "{n} classes");
+                if with_joint {
+                    assert_eq!(bits(&joint), bits(&joint_plain), "{n} classes");
+                }
+            }
         }
     }
 
