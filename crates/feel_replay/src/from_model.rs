@@ -166,14 +166,36 @@ pub fn test_set(
     model.check_fits(dataset)?;
     let (n, locations) = (model.classes.len(), dataset.locations);
     let mut test = vec![vec![Vec::new(); locations]; n];
-    let chosen =
-        dataset.sessions.iter().enumerate().filter(|(_, s)| all_sessions || model.split.is_test(s.session));
-    for (r, session) in chosen {
-        let class = class_of(model, session)?;
-        for (index, location, matrix) in &session.contacts {
-            let source = ContactRef { recording: r as u32, contact: *index };
-            let contact = score_contact(log_model, *location, matrix, scoring, source)
-                .map_err(contact_error(session, *index))?;
+    let chosen: Vec<_> = dataset
+        .sessions
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| all_sessions || model.split.is_test(s.session))
+        .collect();
+    // Sessions scored side by side, then filed (and the first error
+    // reported) in session order.
+    let scored: Vec<Result<(usize, Vec<TestContact>), LikelihoodError>> = {
+        use rayon::prelude::*;
+        chosen
+            .par_iter()
+            .map(|&(r, session)| {
+                let class = class_of(model, session)?;
+                let contacts = session
+                    .contacts
+                    .iter()
+                    .map(|(index, location, matrix)| {
+                        let source = ContactRef { recording: r as u32, contact: *index };
+                        score_contact(log_model, *location, matrix, scoring, source)
+                            .map_err(contact_error(session, *index))
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                Ok((class, contacts))
+            })
+            .collect()
+    };
+    for (scored, (_, session)) in scored.into_iter().zip(&chosen) {
+        let (class, contacts) = scored?;
+        for (contact, (_, location, _)) in contacts.into_iter().zip(&session.contacts) {
             test[class][*location].push(contact);
         }
     }
