@@ -161,6 +161,12 @@ fn contact_entropies(
 /// them all (about 16 MB at 30 locations).
 const MEMO_ENTRIES: usize = 1 << 16;
 
+/// Posteriors after at most this many contacts are remembered. Later ones
+/// almost never repeat (in the offset-regime study, 2,400 of the 600,000
+/// choices after four or more contacts were of a posterior seen before),
+/// and remembering them would push out the early ones, which do.
+const MEMO_DEPTH: usize = 3;
+
 /// A posterior's bits and the tables it was looked ahead with.
 type MemoKey = (u64, Vec<u64>);
 
@@ -193,6 +199,14 @@ impl Policy for InfoGain {
 
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize {
         let posterior = exploration.posterior().linear();
+        if exploration.contacts() > MEMO_DEPTH {
+            // Almost surely a posterior never seen: not worth a key.
+            return pick_best(
+                &self.expected_entropies(posterior, exploration.locations()),
+                |a, b| a < b,
+                rng,
+            );
+        }
         let key: MemoKey = (self.training.id, posterior.iter().map(|p| p.to_bits()).collect());
         // Maximising the expected reduction H(P) − E[H] is minimising E[H].
         MEMO.with(|memo| {
