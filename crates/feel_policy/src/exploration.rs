@@ -197,45 +197,53 @@ fn what_where_step(
             }
         }
     }
-    scale_and_sum_rows(a, 1.0 / sum_a, a_sums, k);
-    scale_and_sum_rows(b, 1.0 / sum_b, b_sums, k);
+    scale_and_sum_rows([(a, 1.0 / sum_a, a_sums), (b, 1.0 / sum_b, b_sums)], k);
 }
 
-/// `rows[r · width + i] *= scale`, then `sums[r]` = Σ_i `rows[r · width + i]`
-/// added in order from −0.0 (as `Iterator::sum`), up to eight rows' sums
-/// side by side in registers.
-fn scale_and_sum_rows(rows: &mut [f64], scale: f64, sums: &mut [f64], width: usize) {
-    /// `R` rows' sums at once.
-    fn block<const R: usize>(rows: &[f64], sums: &mut [f64], width: usize) {
-        let rows: [&[f64]; R] = std::array::from_fn(|r| &rows[r * width..][..width]);
-        let mut acc = [-0.0; R];
+/// For each part `(rows, scale, sums)` of `parts`: `rows[r · width + i] *=
+/// scale`, then `sums[r]` = Σ_i `rows[r · width + i]` added in order from
+/// −0.0 (as `Iterator::sum`). The parts have as many rows each; up to
+/// eight rows of both are summed side by side in registers (each sum is a
+/// chain of dependent additions).
+fn scale_and_sum_rows(parts: [(&mut [f64], f64, &mut [f64]); 2], width: usize) {
+    /// `R` rows' sums of both parts at once, from row `first`.
+    fn block<const R: usize>(parts: &mut [(&mut [f64], f64, &mut [f64]); 2], first: usize, width: usize) {
+        let [(a, _, a_sums), (b, _, b_sums)] = parts;
+        let a: [&[f64]; R] = std::array::from_fn(|r| &a[(first + r) * width..][..width]);
+        let b: [&[f64]; R] = std::array::from_fn(|r| &b[(first + r) * width..][..width]);
+        let (mut acc_a, mut acc_b) = ([-0.0; R], [-0.0; R]);
         for i in 0..width {
-            for (acc, row) in acc.iter_mut().zip(&rows) {
+            for (acc, row) in acc_a.iter_mut().zip(&a) {
+                *acc += row[i];
+            }
+            for (acc, row) in acc_b.iter_mut().zip(&b) {
                 *acc += row[i];
             }
         }
-        sums.copy_from_slice(&acc);
+        a_sums[first..first + R].copy_from_slice(&acc_a);
+        b_sums[first..first + R].copy_from_slice(&acc_b);
     }
-    for x in rows.iter_mut() {
-        *x *= scale;
-    }
-    let rows = &*rows;
-    let mut first = 0;
-    while first < sums.len() {
-        let count = (sums.len() - first).min(8);
-        let rows = &rows[first * width..(first + count) * width];
-        let sums = &mut sums[first..first + count];
-        match count {
-            8 => block::<8>(rows, sums, width),
-            7 => block::<7>(rows, sums, width),
-            6 => block::<6>(rows, sums, width),
-            5 => block::<5>(rows, sums, width),
-            4 => block::<4>(rows, sums, width),
-            3 => block::<3>(rows, sums, width),
-            2 => block::<2>(rows, sums, width),
-            _ => block::<1>(rows, sums, width),
+    let mut parts = parts;
+    for (rows, scale, _) in parts.iter_mut() {
+        for x in rows.iter_mut() {
+            *x *= *scale;
         }
-        first += count;
+    }
+    let count = parts[0].2.len();
+    let mut first = 0;
+    while first < count {
+        let r = (count - first).min(8);
+        match r {
+            8 => block::<8>(&mut parts, first, width),
+            7 => block::<7>(&mut parts, first, width),
+            6 => block::<6>(&mut parts, first, width),
+            5 => block::<5>(&mut parts, first, width),
+            4 => block::<4>(&mut parts, first, width),
+            3 => block::<3>(&mut parts, first, width),
+            2 => block::<2>(&mut parts, first, width),
+            _ => block::<1>(&mut parts, first, width),
+        }
+        first += r;
     }
 }
 
