@@ -47,15 +47,18 @@ fn special(x: f64) -> bool {
 }
 
 /// `out[i] = libm::log(values[i])`, bit for bit; `out` is resized to fit.
-/// With the `avx2` feature, built for AVX2 and AVX-512 as well and chosen at
-/// run time: four or eight values at a time, the same operations on each.
+/// Eight values at a time through [`ln_lanes`] (the last few padded with
+/// 1). With the `avx2` feature, built for AVX2 and AVX-512 as well and
+/// chosen at run time: the same operations on each value.
 #[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2")))]
 pub fn ln_into(values: &[f64], out: &mut Vec<f64>) {
     ln_into_baseline(values, out);
 }
 
-/// `libm::log` of each of `N` values, bit for bit, as [`ln_into`]; inlined,
-/// so that a caller built for AVX2 or AVX-512 runs it `N` wide.
+/// `libm::log` of each of `N` values, bit for bit: e_log.c's reduction and
+/// polynomial for the positive normal finite ones, libm itself for the
+/// others. Inlined, so that a caller built for AVX2 or AVX-512 runs it `N`
+/// wide.
 #[inline(always)]
 pub fn ln_lanes<const N: usize>(values: &[f64; N]) -> [f64; N] {
     let mut out = [0.0; N];
@@ -74,19 +77,16 @@ pub fn ln_lanes<const N: usize>(values: &[f64; N]) -> [f64; N] {
 
 #[inline(always)]
 fn ln_into_baseline(values: &[f64], out: &mut Vec<f64>) {
-    // A plain loop, not `extend`: its body stays in this function (and so
-    // in its AVX2 build).
     out.clear();
-    out.resize(values.len(), 0.0);
-    for (o, &x) in out.iter_mut().zip(values) {
-        *o = ln_normal(x);
+    let mut chunks = values.chunks_exact(8);
+    for chunk in &mut chunks {
+        out.extend_from_slice(&ln_lanes::<8>(chunk.try_into().expect("chunks of 8")));
     }
-    if values.iter().any(|&x| special(x)) {
-        for (o, &x) in out.iter_mut().zip(values) {
-            if special(x) {
-                *o = libm::log(x);
-            }
-        }
+    let rest = chunks.remainder();
+    if !rest.is_empty() {
+        let mut lanes = [1.0; 8];
+        lanes[..rest.len()].copy_from_slice(rest);
+        out.extend_from_slice(&ln_lanes(&lanes)[..rest.len()]);
     }
 }
 
@@ -104,12 +104,6 @@ mod tests {
         for ((&x, &y), &b) in values.iter().zip(&out).zip(&baseline) {
             prop_assert_eq!(y.to_bits(), libm::log(x).to_bits(), "ln({:e}) = {:e}", x, y);
             prop_assert_eq!(b.to_bits(), libm::log(x).to_bits(), "baseline ln({:e}) = {:e}", x, b);
-        }
-        for chunk in values.chunks_exact(8) {
-            let lanes: [f64; 8] = chunk.try_into().expect("8 values");
-            for (&x, y) in chunk.iter().zip(ln_lanes(&lanes)) {
-                prop_assert_eq!(y.to_bits(), libm::log(x).to_bits(), "ln_lanes ln({:e}) = {:e}", x, y);
-            }
         }
         Ok(())
     }
