@@ -99,14 +99,17 @@ pub fn run(args: StudyArgs) -> Result<Outcome> {
     );
     let grid = Grid { args: &args, sets: &sets, offsets: &offsets, classes: model.classes.len() };
     // The runs side by side (each also spreads its episodes over the
-    // threads), so that no thread waits for a run's last block; rows in run
-    // order. Each episode's result is its own, whichever thread runs it.
-    let rows: Vec<StudyRow> = {
+    // threads), so that no thread waits for a run's last block; rows (and
+    // the first error) in run order. Each episode's result is its own,
+    // whichever thread runs it.
+    let cells: Vec<Result<Vec<StudyRow>>> = {
         use rayon::prelude::*;
-        let cells: Vec<Vec<StudyRow>> =
-            runs.into_par_iter().map(|run| grid.cells(run, &|n| bar.inc(n))).collect::<Result<_>>()?;
-        cells.into_iter().flatten().collect()
+        runs.into_par_iter().map(|run| grid.cells(run, &|n| bar.inc(n))).collect()
     };
+    let mut rows: Vec<StudyRow> = Vec::new();
+    for cell in cells {
+        rows.extend(cell?);
+    }
     bar.finish_and_clear();
 
     let partial = Partial::folder(&args.out)?;
