@@ -27,7 +27,7 @@ pub struct TrainingLikelihoods {
 /// logarithm per contact, whatever the posterior.
 ///
 /// Both are stored a class's row at a time (`[class][contact]`), so the
-/// look-ahead runs down every contact of the location at once.
+/// look-ahead takes [`LANES`] contacts of the location at once.
 #[derive(Debug, Clone, Default)]
 struct LocationContacts {
     /// L, `[class][contact]`, flattened.
@@ -82,8 +82,8 @@ impl TrainingLikelihoods {
     }
 }
 
-/// The look-ahead's loops run over a location's contacts this many at a
-/// time at most (8 with AVX-512); each location's contacts are padded to a
+/// The look-ahead takes a location's contacts this many at a time (one
+/// AVX-512 vector, two AVX2 ones); each location's contacts are padded to a
 /// multiple of it, so no scalar remainder is left.
 const LANES: usize = 8;
 
