@@ -1,6 +1,6 @@
 //! Single-contact classification: every contact scored alone.
 
-use feel_perception::LogModel;
+use feel_perception::{LogModel, argmax};
 
 use crate::{Dataset, ModelError, ModelFile};
 
@@ -34,17 +34,6 @@ impl Evaluation {
         let right: u64 = (0..matrix.len()).map(|i| matrix[i][i]).sum();
         (total - right, total)
     }
-}
-
-/// Argmax with ties toward the lowest index (METHOD.md §3).
-pub fn argmax(values: &[f64]) -> usize {
-    let mut best = 0;
-    for (i, &v) in values.iter().enumerate() {
-        if v > values[best] {
-            best = i;
-        }
-    }
-    best
 }
 
 /// Scores every contact of the sessions `include` accepts, alone.

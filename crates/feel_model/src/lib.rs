@@ -20,7 +20,8 @@ pub use dataset::{
     Dataset, SessionData, SessionsError, Split, expand_inputs, format_sessions, parse_sessions,
 };
 pub use error::ModelError;
-pub use evaluate::{Evaluation, argmax, single_contacts};
+pub use evaluate::{Evaluation, single_contacts};
+pub use feel_perception::argmax;
 pub use file::{FORMAT_VERSION, MAGIC, ModelFile, TrainingInput};
 
 /// BLAKE3 of `bytes`, as lowercase hex: how feel names file contents.

@@ -170,12 +170,17 @@ impl Belief {
     }
 }
 
-fn argmax(values: &[f64]) -> usize {
-    let mut best = 0;
-    for (n, &p) in values.iter().enumerate() {
-        if p > values[best] {
-            best = n;
-        }
+/// The index of the largest value, the lowest on ties (METHOD.md §3); 0 for
+/// none, and a NaN is never larger. The best value is kept in a register
+/// and chosen without a branch: which class leads changes from contact to
+/// contact, and a branch on it is mispredicted about as often.
+pub fn argmax(values: &[f64]) -> usize {
+    let Some((&first, rest)) = values.split_first() else { return 0 };
+    let (mut best, mut best_value) = (0, first);
+    for (n, &p) in (1..).zip(rest) {
+        let larger = p > best_value;
+        best = if larger { n } else { best };
+        best_value = if larger { p } else { best_value };
     }
     best
 }
@@ -251,6 +256,30 @@ impl Posterior {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn argmax_takes_the_lowest_index_of_the_largest_and_never_a_nan() {
+        assert_eq!(argmax(&[]), 0);
+        assert_eq!(argmax(&[0.2, 0.5, 0.1, 0.5]), 1);
+        assert_eq!(argmax(&[0.7, 0.5, 0.7]), 0);
+        assert_eq!(argmax(&[0.1, 0.2, 0.3]), 2);
+        assert_eq!(argmax(&[0.1, f64::NAN, 0.3, f64::NAN]), 2);
+        assert_eq!(argmax(&[f64::NAN, 0.3]), 0, "nothing is larger than a NaN in the lead");
+        assert_eq!(argmax(&[-0.0, 0.0]), 0, "-0 and +0 tie");
+        // As the scan it replaces, on every ordering of a few values.
+        let values = [0.25, 0.5, 0.5, 0.125, 1.0, 1.0];
+        for rotation in 0..values.len() {
+            let mut v = values;
+            v.rotate_left(rotation);
+            let mut best = 0;
+            for (n, &p) in v.iter().enumerate() {
+                if p > v[best] {
+                    best = n;
+                }
+            }
+            assert_eq!(argmax(&v), best, "{v:?}");
+        }
+    }
 
     #[test]
     fn log_sum_exp_is_stable_for_large_magnitudes() {
