@@ -11,17 +11,14 @@ fn feel() -> Command {
     Command::new(env!("CARGO_BIN_EXE_feel"))
 }
 
-/// A file in this test process's own folder, emptied at first use: a folder
-/// left by an earlier process with the same id would make outputs "exist".
+/// A file in this test's own new folder, removed with everything in it when
+/// the test's thread ends (each test runs on a thread of its own).
 fn scratch(name: &str) -> PathBuf {
-    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    let dir = DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("feel-cli-tests-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
-    });
-    dir.join(name)
+    std::thread_local! {
+        static DIR: tempfile::TempDir =
+            tempfile::Builder::new().prefix("feel-cli-tests-").tempdir().unwrap();
+    }
+    DIR.with(|dir| dir.path().join(name))
 }
 
 fn run(command: &mut Command) -> Output {

@@ -441,7 +441,8 @@ mod tests {
     fn verification_passes_untouched_and_names_the_step_that_differs() {
         let (model, classes) = model();
         let policy = policy_by_name("novelty", None).unwrap();
-        let path = std::env::temp_dir().join(format!("feel-explore-{}.mcap", std::process::id()));
+        let scratch = tempfile::Builder::new().prefix("feel-explore-").tempdir().unwrap();
+        let path = scratch.path().join("explore.mcap");
         let mut rig = SimRig::new("box1", 200, 1, SimOptions::default()).unwrap();
         let spec = ExploreSpec {
             label: SessionLabel { object: "box1".into(), session: 200, seed: 1 },

@@ -730,9 +730,10 @@ mod tests {
 
     #[test]
     fn sqlite_bags_are_read_in_memory_and_leave_their_folder_untouched() {
-        let dir = std::env::temp_dir().join(format!("feel-bag-wal-{}", std::process::id()));
-        let path = sqlite_bag(&dir, false);
-        let before = files_in(&dir);
+        let scratch = tempfile::Builder::new().prefix("feel-bag-wal-").tempdir().unwrap();
+        let dir = scratch.path();
+        let path = sqlite_bag(dir, false);
+        let before = files_in(dir);
         assert_eq!(std::fs::read(&path).unwrap()[18], 2, "the bag is in WAL mode");
         let bag = Bag::open(&path).unwrap();
         let mut seen = Vec::new();
@@ -742,7 +743,7 @@ mod tests {
         });
         assert!(report.unwrap().damage.is_empty());
         assert_eq!(seen, [(42, vec![0, 1, 0, 0])]);
-        assert_eq!(files_in(&dir), before, "no -wal, -shm or temporary file beside the bag");
+        assert_eq!(files_in(dir), before, "no -wal, -shm or temporary file beside the bag");
         // A log its recorder never folded back is said to be missing.
         std::fs::write(dir.join("run_0.db3-wal"), b"not folded back").unwrap();
         let report = bag.read(&["/rosout"], &mut |_| Ok(())).unwrap();
@@ -751,8 +752,8 @@ mod tests {
 
     #[test]
     fn a_database_whose_messages_are_a_view_is_not_a_bag() {
-        let dir = std::env::temp_dir().join(format!("feel-bag-view-{}", std::process::id()));
-        let bag = Bag::open(&sqlite_bag(&dir, true)).unwrap();
+        let scratch = tempfile::Builder::new().prefix("feel-bag-view-").tempdir().unwrap();
+        let bag = Bag::open(&sqlite_bag(scratch.path(), true)).unwrap();
         let err = bag.read(&["/rosout"], &mut |_| Ok(())).unwrap_err().to_string();
         assert!(err.contains("run_0.db3") && err.contains("'messages' is a view, not a table"), "{err}");
     }

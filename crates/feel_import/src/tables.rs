@@ -388,7 +388,8 @@ mod tests {
 
     #[test]
     fn matrices_name_their_location_object_and_session_from_the_path() {
-        let dir = std::env::temp_dir().join(format!("feel-import-matrices-{}", std::process::id()));
+        let scratch = tempfile::Builder::new().prefix("feel-import-matrices-").tempdir().unwrap();
+        let dir = scratch.path();
         let folder = dir.join("box2").join("session-04");
         std::fs::create_dir_all(&folder).unwrap();
         std::fs::write(folder.join("loc-07.csv"), "f1,f2,f3,spread,yaw\n1,2,3,4,0.5\n1,2,3,4,0.5\n").unwrap();
@@ -400,6 +401,5 @@ mod tests {
         std::fs::write(folder.join("loc-08.csv"), "1,2,3,4,5\nx,2,3,4,5\n").unwrap();
         let err = matrices_session(&folder, None, None, 30, 50).unwrap_err().to_string();
         assert!(err.contains("loc-08.csv:2: 'x,2,3,4,5' is not five numbers"), "{err}");
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

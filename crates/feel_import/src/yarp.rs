@@ -738,8 +738,8 @@ mod tests {
 
     #[test]
     fn a_line_that_nests_otherwise_or_a_nan_costs_only_its_contact() {
-        let dir = std::env::temp_dir().join(format!("feel-yarp-shape-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let scratch = tempfile::Builder::new().prefix("feel-yarp-shape-").tempdir().unwrap();
+        let dir = scratch.path();
         // Line 121 (inside the first hold) carries an extra nested bottle of
         // the same number of values: flattened, its columns would shift.
         let (joints, contacts) = dump(&dir.join("nested"), |i, line| {
@@ -774,7 +774,6 @@ mod tests {
                 && notes.contains("spread (value column 0) is not a finite number"),
             "{notes}"
         );
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     /// A change to one line of a joints dump.
@@ -865,7 +864,12 @@ mod tests {
             use std::sync::atomic::{AtomicUsize, Ordering};
             static CASE: AtomicUsize = AtomicUsize::new(0);
             static ORIGINAL: std::sync::OnceLock<Vec<ImportedContact>> = std::sync::OnceLock::new();
-            let base = std::env::temp_dir().join(format!("feel-yarp-fuzz-{}", std::process::id()));
+            std::thread_local! {
+                // The cases' folder, removed when the test's thread ends.
+                static BASE: tempfile::TempDir =
+                    tempfile::Builder::new().prefix("feel-yarp-fuzz-").tempdir().unwrap();
+            }
+            let base = BASE.with(|dir| dir.path().to_path_buf());
             let original = ORIGINAL.get_or_init(|| {
                 let (joints, contacts) = dump(&base.join("original"), |_, line| line);
                 import_yarp(&joints, &contacts, &options()).unwrap().session.contacts

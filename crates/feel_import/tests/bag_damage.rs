@@ -17,10 +17,13 @@ use feel_rig::Protocol;
 use feel_sim::{SimOptions, SimRig};
 use proptest::prelude::*;
 
+/// This test's own new folder, removed when the test's thread ends.
 fn folder() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("feel-bag-damage-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    std::thread_local! {
+        static DIR: tempfile::TempDir =
+            tempfile::Builder::new().prefix("feel-bag-damage-").tempdir().unwrap();
+    }
+    DIR.with(|dir| dir.path().to_path_buf())
 }
 
 fn options() -> RosbagOptions {

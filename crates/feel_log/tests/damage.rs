@@ -310,8 +310,8 @@ fn an_unreadable_message_costs_only_its_contact() {
     assert!(recording.is_lossy());
     // Recovered, the file holds only what decodes: the two messages are
     // left out and said.
-    let dir = std::env::temp_dir().join(format!("feel-log-unreadable-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let scratch = tempfile::Builder::new().prefix("feel-log-unreadable-").tempdir().unwrap();
+    let dir = scratch.path();
     let out = dir.join("recovered.mcap");
     let report = recover(Path::new("rewritten.mcap"), &rewritten, &out).unwrap();
     assert!(!report.lossless());
@@ -328,8 +328,8 @@ fn an_unreadable_message_costs_only_its_contact() {
 fn recover_writes_a_complete_file_of_every_intact_contact() {
     let bytes = good();
     let chunks = chunk_offsets(&bytes);
-    let dir = std::env::temp_dir().join(format!("feel-log-recover-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let scratch = tempfile::Builder::new().prefix("feel-log-recover-").tempdir().unwrap();
+    let dir = scratch.path();
     // Killed mid-contact 4, with contact 1 damaged too.
     let mut damaged = bytes[..chunks[4 + HEAD] + 40].to_vec();
     damaged[chunks[1 + HEAD] + 70] ^= 0x01;

@@ -17,8 +17,8 @@ use proptest::prelude::*;
 fn model_bytes() -> &'static Vec<u8> {
     static BYTES: OnceLock<Vec<u8>> = OnceLock::new();
     BYTES.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("feel-model-damage-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let scratch = tempfile::Builder::new().prefix("feel-model-damage-").tempdir().unwrap();
+        let dir = scratch.path();
         let protocol = Protocol { locations: 4, location_step_deg: 90.0, ..Protocol::default() };
         let mut files = Vec::new();
         for object in ["box1", "ball1"] {

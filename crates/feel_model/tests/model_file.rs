@@ -10,10 +10,13 @@ use feel_record::{RecordOptions, SessionLabel, record_session};
 use feel_rig::Protocol;
 use feel_sim::{SimOptions, SimRig};
 
+/// This test's own new folder, removed when the test's thread ends.
 fn scratch() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("feel-model-tests-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    std::thread_local! {
+        static DIR: tempfile::TempDir =
+            tempfile::Builder::new().prefix("feel-model-tests-").tempdir().unwrap();
+    }
+    DIR.with(|dir| dir.path().to_path_buf())
 }
 
 fn write(dir: &Path, object: &str, session: u32, protocol: Protocol) -> PathBuf {

@@ -262,10 +262,14 @@ mod tests {
     use feel_log::Recording;
     use feel_sim::{SimOptions, SimRig};
 
+    /// A file in this test's own new folder, removed when the test's thread
+    /// ends.
     fn temp(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("feel_record_test_{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir.join(name)
+        std::thread_local! {
+            static DIR: tempfile::TempDir =
+                tempfile::Builder::new().prefix("feel-record-tests-").tempdir().unwrap();
+        }
+        DIR.with(|dir| dir.path().join(name))
     }
 
     /// Counts what a watch is told.

@@ -2,7 +2,7 @@
 //! The report from small synthetic results: deterministic bytes, snapshots of
 //! summary.md and a figure, and clear errors for bad input.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use feel_report::inputs::Inputs;
 use feel_report::{ReportError, ReportOptions, report};
@@ -11,11 +11,9 @@ use feel_tables::Table;
 
 const CLASSES: [&str; 6] = ["triangle", "cylinder", "ball1", "ball2", "box1", "box2"];
 
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("feel-report-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A new folder, removed with what is in it when dropped.
+fn temp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("feel-report-{name}-")).tempdir().unwrap()
 }
 
 /// A results folder as `feel replay` writes it, with outcomes from a fixed
@@ -138,7 +136,8 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn report_is_deterministic_and_matches_its_snapshots() {
-    let base = temp("det");
+    let scratch = temp("det");
+    let base = scratch.path();
     let run = base.join("offline");
     std::fs::create_dir_all(&run).unwrap();
     results(&run, "model-a");
@@ -189,7 +188,8 @@ fn report_is_deterministic_and_matches_its_snapshots() {
 
 #[test]
 fn the_numbers_are_the_episodes_own() {
-    let base = temp("numbers");
+    let scratch = temp("numbers");
+    let base = scratch.path();
     let run = base.join("offline");
     std::fs::create_dir_all(&run).unwrap();
     results(&run, "model-a");
@@ -217,7 +217,8 @@ fn the_numbers_are_the_episodes_own() {
 
 #[test]
 fn bad_inputs_are_clear_errors() {
-    let base = temp("bad");
+    let scratch = temp("bad");
+    let base = scratch.path();
     let missing = base.join("nowhere");
     let err = Inputs::load(std::slice::from_ref(&missing)).unwrap_err().to_string();
     assert!(err.contains("nowhere") && err.contains("no such file"), "{err}");

@@ -492,8 +492,8 @@ mod tests {
 
     #[test]
     fn bad_files_name_the_key() {
-        let dir = std::env::temp_dir().join(format!("feel-ros2-config-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let scratch = tempfile::Builder::new().prefix("feel-ros2-config-").tempdir().unwrap();
+        let dir = scratch.path();
         for (text, expected) in [
             ("[hand]\nforce_threshold = -1\n", "hand.force_threshold = -1"),
             ("[hand]\nthreshold = 5\n", "unknown field `threshold`"),

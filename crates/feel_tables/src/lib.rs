@@ -676,8 +676,8 @@ mod tests {
 
     #[test]
     fn interned_indexed_and_constant_strings_write_the_same_bytes_as_owned_ones() {
-        let dir = std::env::temp_dir().join(format!("feel-tables-str-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let scratch = tempfile::Builder::new().prefix("feel-tables-str-").tempdir().unwrap();
+        let dir = scratch.path();
         let joints = ["bh_j11_joint", "bh_j12_joint", "table_yaw"];
         let rows: Vec<usize> = (0..5000).map(|i| (i * 7 + i / 13) % joints.len()).collect();
         let mut owned = Table::new();
@@ -708,7 +708,6 @@ mod tests {
         let expected = bytes(&owned, "owned.parquet");
         assert_eq!(bytes(&built, "built.parquet"), expected);
         assert_eq!(bytes(&indexed, "indexed.parquet"), expected);
-        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
@@ -721,8 +720,8 @@ mod tests {
 
     #[test]
     fn parquet_and_csv_are_written_deterministically() {
-        let dir = std::env::temp_dir().join(format!("feel-tables-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let scratch = tempfile::Builder::new().prefix("feel-tables-").tempdir().unwrap();
+        let dir = scratch.path();
         let make = || {
             let mut t = Table::new();
             t.u32("n", (0..1000).collect())
