@@ -200,28 +200,50 @@ fn what_where_step(
     scale_and_sum_rows([(a, 1.0 / sum_a, a_sums), (b, 1.0 / sum_b, b_sums)], k);
 }
 
+/// [`what_where_step`] for the hypotheses alone (a posterior-only
+/// exploration): the same operations on them, so the same bits.
+fn what_where_posterior_step(
+    a: &mut [f64],
+    (table, l): (&[f64], usize),
+    shifted: &[u32],
+    a_sums: &mut [f64],
+) {
+    let k = shifted.len();
+    let mut sum_a = 0.0;
+    for (row, ha) in table.chunks_exact(l).zip(a.chunks_exact_mut(k)) {
+        for (x, &at) in ha.iter_mut().zip(shifted) {
+            *x *= row[at as usize];
+            sum_a += *x;
+        }
+    }
+    scale_and_sum_rows([(a, 1.0 / sum_a, a_sums)], k);
+}
+
 /// For each part `(rows, scale, sums)` of `parts`: `rows[r · width + i] *=
 /// scale`, then `sums[r]` = Σ_i `rows[r · width + i]` added in order from
 /// −0.0 (as `Iterator::sum`). The parts have as many rows each; up to
-/// eight rows of both are summed side by side in registers (each sum is a
-/// chain of dependent additions).
-fn scale_and_sum_rows(parts: [(&mut [f64], f64, &mut [f64]); 2], width: usize) {
-    /// `R` rows' sums of both parts at once, from row `first`.
-    fn block<const R: usize>(parts: &mut [(&mut [f64], f64, &mut [f64]); 2], first: usize, width: usize) {
-        let [(a, _, a_sums), (b, _, b_sums)] = parts;
-        let a: [&[f64]; R] = std::array::from_fn(|r| &a[(first + r) * width..][..width]);
-        let b: [&[f64]; R] = std::array::from_fn(|r| &b[(first + r) * width..][..width]);
-        let (mut acc_a, mut acc_b) = ([-0.0; R], [-0.0; R]);
+/// eight rows of every part are summed side by side in registers (each sum
+/// is a chain of dependent additions).
+fn scale_and_sum_rows<const P: usize>(parts: [(&mut [f64], f64, &mut [f64]); P], width: usize) {
+    /// `R` rows' sums of every part at once, from row `first`.
+    fn block<const R: usize, const P: usize>(
+        parts: &mut [(&mut [f64], f64, &mut [f64]); P],
+        first: usize,
+        width: usize,
+    ) {
+        let rows: [[&[f64]; R]; P] =
+            std::array::from_fn(|p| std::array::from_fn(|r| &parts[p].0[(first + r) * width..][..width]));
+        let mut acc = [[-0.0; R]; P];
         for i in 0..width {
-            for (acc, row) in acc_a.iter_mut().zip(&a) {
-                *acc += row[i];
-            }
-            for (acc, row) in acc_b.iter_mut().zip(&b) {
-                *acc += row[i];
+            for (acc, rows) in acc.iter_mut().zip(&rows) {
+                for (acc, row) in acc.iter_mut().zip(rows) {
+                    *acc += row[i];
+                }
             }
         }
-        a_sums[first..first + R].copy_from_slice(&acc_a);
-        b_sums[first..first + R].copy_from_slice(&acc_b);
+        for (part, acc) in parts.iter_mut().zip(&acc) {
+            part.2[first..first + R].copy_from_slice(acc);
+        }
     }
     let mut parts = parts;
     for (rows, scale, _) in parts.iter_mut() {
@@ -234,14 +256,14 @@ fn scale_and_sum_rows(parts: [(&mut [f64], f64, &mut [f64]); 2], width: usize) {
     while first < count {
         let r = (count - first).min(8);
         match r {
-            8 => block::<8>(&mut parts, first, width),
-            7 => block::<7>(&mut parts, first, width),
-            6 => block::<6>(&mut parts, first, width),
-            5 => block::<5>(&mut parts, first, width),
-            4 => block::<4>(&mut parts, first, width),
-            3 => block::<3>(&mut parts, first, width),
-            2 => block::<2>(&mut parts, first, width),
-            _ => block::<1>(&mut parts, first, width),
+            8 => block::<8, P>(&mut parts, first, width),
+            7 => block::<7, P>(&mut parts, first, width),
+            6 => block::<6, P>(&mut parts, first, width),
+            5 => block::<5, P>(&mut parts, first, width),
+            4 => block::<4, P>(&mut parts, first, width),
+            3 => block::<3, P>(&mut parts, first, width),
+            2 => block::<2, P>(&mut parts, first, width),
+            _ => block::<1, P>(&mut parts, first, width),
         }
         first += r;
     }
@@ -304,6 +326,8 @@ pub struct Exploration {
     shifted: Vec<u32>,
     /// Per-location sums over classes, reused.
     per_location: Vec<f64>,
+    /// Only the posterior is kept up to date ([`Exploration::set_posterior_only`]).
+    posterior_only: bool,
 }
 
 fn fill(v: &mut Vec<f64>, n: usize, x: f64) {
@@ -350,9 +374,22 @@ impl Exploration {
             relative: Vec::new(),
             shifted: Vec::new(),
             per_location: Vec::new(),
+            posterior_only: false,
         };
         e.reset(classes, locations, threshold);
         e
+    }
+
+    /// For a policy that reads nothing per location but the visits
+    /// (passive, sweep, infogain): contacts then update the posterior (and,
+    /// under what-where perception, the hypotheses it is made of), the visits
+    /// and the MAP changes only. The location beliefs, prediction errors,
+    /// interestingness and joint readings stay as the last reset left them,
+    /// and the posterior takes the same values, bit for bit, as with
+    /// everything kept. Takes effect from the next contact; set it before an
+    /// episode's first.
+    pub fn set_posterior_only(&mut self, on: bool) {
+        self.posterior_only = on;
     }
 
     /// Back to the state before the first contact, keeping the options and
@@ -500,6 +537,10 @@ impl Exploration {
                     }
                 };
                 self.posterior.update_relative(evidence.located, relative);
+                if self.posterior_only {
+                    self.count_map_change(previous_map);
+                    return;
+                }
                 let belief = &mut self.located[location];
                 belief.update(evidence.located, relative);
                 self.location_beliefs[location * n..(location + 1) * n]
@@ -513,6 +554,17 @@ impl Exploration {
                     .everywhere_without_wrist
                     .expect("what-where perception needs each contact scored at every location");
                 let k = offsets.len();
+                if self.posterior_only {
+                    what_where_posterior_step(
+                        &mut self.hypotheses,
+                        (table, l),
+                        &self.shifted[location * k..(location + 1) * k],
+                        &mut self.class_weights,
+                    );
+                    self.posterior.set_from_weights(&self.class_weights);
+                    self.count_map_change(previous_map);
+                    return;
+                }
                 // Hypothesis (class, i) scores the histograms of (s − k_i) mod L.
                 what_where_step(
                     (
@@ -527,11 +579,18 @@ impl Exploration {
                 self.posterior.set_from_weights(&self.class_weights);
             }
         }
+        let map = self.count_map_change(previous_map);
+        self.read_errors(location, map != previous_map || self.contacts == 1);
+    }
+
+    /// Counts a change of the MAP class from `previous_map` after a second
+    /// or later contact; returns the MAP class.
+    fn count_map_change(&mut self, previous_map: usize) -> usize {
         let map = self.posterior.map_class();
         if self.contacts > 1 && map != previous_map {
             self.map_changes += 1;
         }
-        self.read_errors(location, map != previous_map || self.contacts == 1);
+        map
     }
 
     /// e_t (Eq. 9) and I_t = e_{t−1} · e_t (Eq. 8) after a contact at

@@ -42,6 +42,14 @@ pub trait Policy: Send + Sync {
         false
     }
 
+    /// True if it reads anything per location besides the visits: the
+    /// interestingness, prediction errors or location beliefs. For a policy
+    /// that says false the off-line engine keeps only the posterior up to
+    /// date ([`Exploration::set_posterior_only`]); the safe answer is true.
+    fn reads_locations(&self) -> bool {
+        true
+    }
+
     /// The next location, 0..locations.
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize;
 }

@@ -488,6 +488,8 @@ fn episode(
     let tracks_interest = policy.uses_interestingness();
     let mut steps = keep_steps.then(Vec::new);
     let Block { sum, steps: counted, visits, exploration, orders, .. } = block;
+    // Nothing recorded reads the location beliefs of a policy that does not.
+    exploration.set_posterior_only(!tracks_interest && !policy.reads_locations());
     for (order, _) in orders.iter_mut() {
         order.clear();
     }

@@ -132,3 +132,67 @@ fn threshold_zero_decides_after_one_contact_and_higher_thresholds_take_longer() 
         }
     }
 }
+
+/// A policy as another, except that it says it reads the locations: the
+/// engine then keeps every location's belief and reading up to date.
+struct ReadsLocations<'a>(&'a dyn feel_policy::Policy);
+
+impl feel_policy::Policy for ReadsLocations<'_> {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn uses_interestingness(&self) -> bool {
+        self.0.uses_interestingness()
+    }
+    fn choose(&self, exploration: &feel_policy::Exploration, rng: &mut feel_policy::EpisodeRng) -> usize {
+        self.0.choose(exploration, rng)
+    }
+}
+
+#[test]
+fn a_policy_that_reads_no_location_gets_the_episodes_of_a_full_update_from_the_posterior_alone() {
+    use feel_policy::{ExplorationOptions, Perception, Reading};
+    let (test, training) = test_set();
+    let boxed: Vec<_> = ["passive", "sweep", "infogain"]
+        .iter()
+        .map(|n| policy_by_name(n, Some(&training)).unwrap())
+        .collect();
+    let alone: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
+    assert!(alone.iter().all(|p| !p.reads_locations()));
+    let wrapped: Vec<ReadsLocations<'_>> = alone.iter().map(|&p| ReadsLocations(p)).collect();
+    let full: Vec<&dyn feel_policy::Policy> = wrapped.iter().map(|w| w as &dyn feel_policy::Policy).collect();
+    for reading in Reading::ALL {
+        for perception in
+            [Perception::Located, Perception::what_where(2, LOCATIONS), Perception::what_where(1, LOCATIONS)]
+        {
+            for draws in [Draws::WithReplacement, Draws::WithoutReplacement] {
+                let options = ReplayOptions {
+                    exploration: ExplorationOptions {
+                        reading,
+                        joint_wrist: false,
+                        perception: perception.clone(),
+                    },
+                    draws,
+                    thresholds: vec![0.5, 0.9, 0.99],
+                    repeats: 200,
+                    seed: 11,
+                    cap: 30,
+                    steps_below_repetition: 200,
+                };
+                let a = replay(&alone, &test, &options, &|_| {}).unwrap();
+                let b = replay(&full, &test, &options, &|_| {}).unwrap();
+                assert_eq!(a, b, "{reading:?} {perception:?} {draws:?}");
+                let bits = |r: &feel_replay::ReplayResults| -> Vec<u64> {
+                    r.episodes
+                        .iter()
+                        .flat_map(|e| e.steps.iter().flatten())
+                        .flat_map(|s| s.posterior.iter().map(|p| p.to_bits()))
+                        .collect()
+                };
+                let (bits_a, bits_b) = (bits(&a), bits(&b));
+                assert!(bits_a.len() > 10_000, "{}", bits_a.len());
+                assert_eq!(bits_a, bits_b, "{reading:?} {perception:?} {draws:?}");
+            }
+        }
+    }
+}

@@ -197,6 +197,10 @@ impl Policy for InfoGain {
         "infogain"
     }
 
+    fn reads_locations(&self) -> bool {
+        false
+    }
+
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize {
         let posterior = exploration.posterior().linear();
         if exploration.contacts() > MEMO_DEPTH {

@@ -11,6 +11,10 @@ impl Policy for Passive {
         "passive"
     }
 
+    fn reads_locations(&self) -> bool {
+        false
+    }
+
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize {
         rng.random_range(0..exploration.locations())
     }

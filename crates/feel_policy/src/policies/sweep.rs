@@ -13,6 +13,10 @@ impl Policy for Sweep {
         "sweep"
     }
 
+    fn reads_locations(&self) -> bool {
+        false
+    }
+
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize {
         let visits = exploration.visits();
         let least = visits.iter().copied().min().unwrap_or(0);
