@@ -495,8 +495,10 @@ impl LogModel {
         // Bins once per sample and channel, then one table walk per class.
         let cells = self.table_cells(matrix, |_| true)?;
         let scale = self.scale(self.channels.len(), matrix.samples());
-        for (n, o) in out.iter_mut().enumerate() {
-            *o = self.walk(n, location, &cells) * scale;
+        let tables: Vec<&[f64]> = (0..self.classes).map(|n| self.table(n, location)).collect();
+        walk_side_by_side(&tables, &cells, out);
+        for o in out.iter_mut() {
+            *o *= scale;
         }
         Ok(())
     }
@@ -539,17 +541,12 @@ impl LogModel {
         }
     }
 
-    /// Σ log P over `cells` in class `n`'s table at `location`, in order.
-    fn walk(&self, n: usize, location: usize, cells: &[usize]) -> f64 {
+    /// Class `n`'s log P table at `location` (`m · bins + b`).
+    fn table(&self, n: usize, location: usize) -> &[f64] {
         let width = self.channels.len() * self.bins;
         let s = if self.located { location } else { 0 };
         let per_class = if self.located { self.locations } else { 1 };
-        let table = &self.log_p[(n * per_class + s) * width..][..width];
-        let mut sum = 0.0;
-        for &i in cells {
-            sum += table[i];
-        }
-        sum
+        &self.log_p[(n * per_class + s) * width..][..width]
     }
 
     /// Eq. 4 for a contact scored against the histograms of *every*
@@ -573,13 +570,42 @@ impl LogModel {
         }
         let cells = self.table_cells(matrix, keep)?;
         let scale = self.scale(used, matrix.samples());
-        let mut out = Vec::with_capacity(self.classes * self.locations);
-        for n in 0..self.classes {
-            for s in 0..self.locations {
-                out.push(self.walk(n, s, &cells) * scale);
-            }
+        let tables: Vec<&[f64]> =
+            (0..self.classes).flat_map(|n| (0..self.locations).map(move |s| self.table(n, s))).collect();
+        let mut out = vec![0.0; tables.len()];
+        walk_side_by_side(&tables, &cells, &mut out);
+        for o in out.iter_mut() {
+            *o *= scale;
         }
         Ok(out)
+    }
+}
+
+/// `sums[t]` = Σ `tables[t][i]` over `cells` in order, from +0.0: a chain
+/// of dependent additions each, so eight tables are walked side by side.
+fn walk_side_by_side(tables: &[&[f64]], cells: &[usize], sums: &mut [f64]) {
+    /// `R` tables' sums at once.
+    fn block<const R: usize>(tables: &[&[f64]], cells: &[usize], sums: &mut [f64]) {
+        let tables: [&[f64]; R] = std::array::from_fn(|r| tables[r]);
+        let mut acc = [0.0; R];
+        for &i in cells {
+            for (acc, table) in acc.iter_mut().zip(&tables) {
+                *acc += table[i];
+            }
+        }
+        sums[..R].copy_from_slice(&acc);
+    }
+    for (tables, sums) in tables.chunks(8).zip(sums.chunks_mut(8)) {
+        match tables.len() {
+            8 => block::<8>(tables, cells, sums),
+            7 => block::<7>(tables, cells, sums),
+            6 => block::<6>(tables, cells, sums),
+            5 => block::<5>(tables, cells, sums),
+            4 => block::<4>(tables, cells, sums),
+            3 => block::<3>(tables, cells, sums),
+            2 => block::<2>(tables, cells, sums),
+            _ => block::<1>(tables, cells, sums),
+        }
     }
 }
 
@@ -594,6 +620,32 @@ mod tests {
     fn rows(values: &[f64]) -> Matrix {
         let rows: Vec<[f64; 5]> = values.iter().map(|&v| [v, 0.0, 0.0, 0.0, 0.0]).collect();
         Matrix::from_rows(&rows)
+    }
+
+    #[test]
+    fn tables_walked_side_by_side_sum_as_one_at_a_time() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            state >> 11
+        };
+        let width = 48;
+        let cells: Vec<usize> = (0..250).map(|_| (next() % width as u64) as usize).collect();
+        for count in 1..20 {
+            let owned: Vec<Vec<f64>> = (0..count)
+                .map(|_| (0..width).map(|_| -((next() % 1_000_000) as f64) / 7919.0).collect())
+                .collect();
+            let tables: Vec<&[f64]> = owned.iter().map(Vec::as_slice).collect();
+            let mut sums = vec![f64::NAN; count];
+            walk_side_by_side(&tables, &cells, &mut sums);
+            for (table, sum) in tables.iter().zip(&sums) {
+                let mut one = 0.0;
+                for &i in &cells {
+                    one += table[i];
+                }
+                assert_eq!(sum.to_bits(), one.to_bits(), "{count} tables");
+            }
+        }
     }
 
     #[test]
