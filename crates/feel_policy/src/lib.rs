@@ -59,16 +59,19 @@ pub trait Policy: Send + Sync {
 pub fn pick_best(values: &[f64], better: impl Fn(f64, f64) -> bool, rng: &mut EpisodeRng) -> usize {
     use rand::RngExt;
     let mut best = values[0];
-    let mut ties = 0usize;
-    for &v in values {
+    let (mut first, mut ties) = (0, 0usize);
+    for (i, &v) in values.iter().enumerate() {
         if better(v, best) {
             best = v;
-            ties = 1;
+            (first, ties) = (i, 1);
         } else if v == best {
             ties += 1;
         }
     }
-    let chosen = if ties > 1 { rng.random_range(0..ties) } else { 0 };
+    if ties <= 1 {
+        return first;
+    }
+    let chosen = rng.random_range(0..ties);
     values.iter().enumerate().filter(|(_, v)| **v == best).nth(chosen).map_or(0, |(i, _)| i)
 }
 
