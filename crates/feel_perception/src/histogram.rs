@@ -495,8 +495,7 @@ impl LogModel {
         // Bins once per sample and channel, then one table walk per class.
         let cells = self.table_cells(matrix, |_| true)?;
         let scale = self.scale(self.channels.len(), matrix.samples());
-        let tables: Vec<&[f64]> = (0..self.classes).map(|n| self.table(n, location)).collect();
-        walk_side_by_side(&tables, &cells, out);
+        walk_side_by_side(|n| self.table(n, location), &cells, out);
         for o in out.iter_mut() {
             *o *= scale;
         }
@@ -570,10 +569,9 @@ impl LogModel {
         }
         let cells = self.table_cells(matrix, keep)?;
         let scale = self.scale(used, matrix.samples());
-        let tables: Vec<&[f64]> =
-            (0..self.classes).flat_map(|n| (0..self.locations).map(move |s| self.table(n, s))).collect();
-        let mut out = vec![0.0; tables.len()];
-        walk_side_by_side(&tables, &cells, &mut out);
+        let l = self.locations;
+        let mut out = vec![0.0; self.classes * l];
+        walk_side_by_side(|t| self.table(t / l, t % l), &cells, &mut out);
         for o in out.iter_mut() {
             *o *= scale;
         }
@@ -581,30 +579,37 @@ impl LogModel {
     }
 }
 
-/// `sums[t]` = Σ `tables[t][i]` over `cells` in order, from +0.0: a chain
-/// of dependent additions each, so eight tables are walked side by side.
-fn walk_side_by_side(tables: &[&[f64]], cells: &[usize], sums: &mut [f64]) {
-    /// `R` tables' sums at once.
-    fn block<const R: usize>(tables: &[&[f64]], cells: &[usize], sums: &mut [f64]) {
-        let tables: [&[f64]; R] = std::array::from_fn(|r| tables[r]);
+/// `sums[t]` = Σ `table(t)[i]` over `cells` in order, from +0.0: a chain of
+/// dependent additions each, so eight tables are walked side by side
+/// (looked up by `table`, with no list of them made per contact).
+fn walk_side_by_side<'t>(table: impl Fn(usize) -> &'t [f64], cells: &[usize], sums: &mut [f64]) {
+    /// `R` tables' sums at once, from table `first`.
+    fn block<'t, const R: usize>(
+        table: &impl Fn(usize) -> &'t [f64],
+        first: usize,
+        cells: &[usize],
+        sums: &mut [f64],
+    ) {
+        let tables: [&[f64]; R] = std::array::from_fn(|r| table(first + r));
         let mut acc = [0.0; R];
         for &i in cells {
             for (acc, table) in acc.iter_mut().zip(&tables) {
                 *acc += table[i];
             }
         }
-        sums[..R].copy_from_slice(&acc);
+        sums.copy_from_slice(&acc);
     }
-    for (tables, sums) in tables.chunks(8).zip(sums.chunks_mut(8)) {
-        match tables.len() {
-            8 => block::<8>(tables, cells, sums),
-            7 => block::<7>(tables, cells, sums),
-            6 => block::<6>(tables, cells, sums),
-            5 => block::<5>(tables, cells, sums),
-            4 => block::<4>(tables, cells, sums),
-            3 => block::<3>(tables, cells, sums),
-            2 => block::<2>(tables, cells, sums),
-            _ => block::<1>(tables, cells, sums),
+    for (b, sums) in sums.chunks_mut(8).enumerate() {
+        let first = b * 8;
+        match sums.len() {
+            8 => block::<8>(&table, first, cells, sums),
+            7 => block::<7>(&table, first, cells, sums),
+            6 => block::<6>(&table, first, cells, sums),
+            5 => block::<5>(&table, first, cells, sums),
+            4 => block::<4>(&table, first, cells, sums),
+            3 => block::<3>(&table, first, cells, sums),
+            2 => block::<2>(&table, first, cells, sums),
+            _ => block::<1>(&table, first, cells, sums),
         }
     }
 }
@@ -635,10 +640,9 @@ mod tests {
             let owned: Vec<Vec<f64>> = (0..count)
                 .map(|_| (0..width).map(|_| -((next() % 1_000_000) as f64) / 7919.0).collect())
                 .collect();
-            let tables: Vec<&[f64]> = owned.iter().map(Vec::as_slice).collect();
             let mut sums = vec![f64::NAN; count];
-            walk_side_by_side(&tables, &cells, &mut sums);
-            for (table, sum) in tables.iter().zip(&sums) {
+            walk_side_by_side(|t| &owned[t], &cells, &mut sums);
+            for (table, sum) in owned.iter().zip(&sums) {
                 let mut one = 0.0;
                 for &i in &cells {
                     one += table[i];
