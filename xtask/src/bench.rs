@@ -123,6 +123,9 @@ fn decode(root: &Path) -> Result<(), String> {
     timed("decode: whole reader (messages, contacts)", &mut |b| {
         Recording::from_bytes(Path::new("bench.mcap"), b).map(|_| ()).map_err(|e| e.to_string())
     })?;
+    timed("decode: reader of a data set (contacts only)", &mut |b| {
+        Recording::contacts_from_bytes(Path::new("bench.mcap"), b).map(|_| ()).map_err(|e| e.to_string())
+    })?;
     let started = Instant::now();
     let dataset = feel_model::Dataset::load(&files).map_err(|e| e.to_string())?;
     let seconds = started.elapsed().as_secs_f64();

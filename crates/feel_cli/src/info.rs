@@ -216,7 +216,7 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
     // in the files' order.
     let read: Vec<_> = {
         use rayon::prelude::*;
-        files.par_iter().map(|path| Recording::open_contacts(path)).collect()
+        files.par_iter().with_max_len(1).map(|path| Recording::open_contacts(path)).collect()
     };
     for (path, read) in files.iter().zip(read) {
         match read {

@@ -57,6 +57,13 @@ pub const MAX_INPUT_BYTES: u64 = 16 << 30;
 /// Reads an input file whole: only a regular file (a FIFO would block, a
 /// device like `/dev/zero` never end) of at most [`MAX_INPUT_BYTES`].
 pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    read_input_into(path, &mut bytes)?;
+    Ok(bytes)
+}
+
+/// [`read_input`] into `bytes` (emptied first), whose room is reused.
+fn read_input_into(path: &std::path::Path, bytes: &mut Vec<u8>) -> std::io::Result<()> {
     use std::io::{Error, ErrorKind, Read};
     let regular = |meta: &std::fs::Metadata| -> std::io::Result<()> {
         if !meta.is_file() {
@@ -75,15 +82,16 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
     let file = std::fs::File::open(path)?;
     let meta = file.metadata()?;
     regular(&meta)?;
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    file.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)?;
+    bytes.clear();
+    bytes.reserve_exact(meta.len() as usize);
+    file.take(MAX_INPUT_BYTES + 1).read_to_end(bytes)?;
     if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(Error::new(
             ErrorKind::InvalidInput,
             format!("more than feel reads ({MAX_INPUT_BYTES} bytes)"),
         ));
     }
-    Ok(bytes)
+    Ok(())
 }
 
 /// An error and its causes in one line, each said once: a cause whose text
@@ -108,8 +116,8 @@ pub fn error_chain(error: &dyn std::error::Error) -> String {
 pub static INPUTS: scan::Budget = scan::Budget::new(1 << 30);
 
 /// Reads an input file whole ([`read_input`]) within the [`INPUTS`] budget
-/// and hands its bytes to `use_bytes`; they are freed, and the budget given
-/// back, when it returns.
+/// and hands its bytes to `use_bytes`; the budget is given back when it
+/// returns (the thread keeps the buffer, up to 64 MiB, for its next file).
 pub fn with_input<T>(path: &std::path::Path, use_bytes: impl FnOnce(&[u8]) -> T) -> std::io::Result<T> {
     struct Held(u64);
     impl Drop for Held {
@@ -117,11 +125,24 @@ pub fn with_input<T>(path: &std::path::Path, use_bytes: impl FnOnce(&[u8]) -> T)
             INPUTS.give(self.0);
         }
     }
+    std::thread_local! {
+        /// The buffer a thread's last input was read into, kept for its
+        /// next: fresh pages for every file of a data set cost more in page
+        /// faults than reading them does.
+        static BUFFER: std::cell::Cell<Vec<u8>> = const { std::cell::Cell::new(Vec::new()) };
+    }
+    /// The largest buffer a thread keeps between files.
+    const KEPT_BYTES: usize = 1 << 26;
     let size = std::fs::metadata(path)?.len();
     INPUTS.take(size);
     let _held = Held(size);
-    let bytes = read_input(path)?;
-    Ok(use_bytes(&bytes))
+    let mut bytes = BUFFER.take();
+    let read = read_input_into(path, &mut bytes).map(|()| use_bytes(&bytes));
+    if bytes.capacity() <= KEPT_BYTES {
+        bytes.clear();
+        BUFFER.set(bytes);
+    }
+    read
 }
 
 /// The first `chars` characters of `text` (all of it if shorter): for

@@ -665,8 +665,8 @@ fn matrix_series(
     let mut holes: Unreadable = Vec::new();
     let mut joint_states: Vec<(String, JointSeries, Unreadable)> = joint_states
         .into_iter()
-        .map(|(topic, messages)| {
-            let (series, bad) = series_of(&topic, &messages);
+        .map(|(topic, mut messages)| {
+            let (series, bad) = series_of(&topic, &mut messages);
             messages.keep();
             (topic, series, bad)
         })
@@ -868,7 +868,7 @@ impl Decoded {
 
     fn push(&mut self, topic: &str, message: &scan::MessageRef<'_>) {
         let (log_time, sequence) = (message.log_time, message.sequence);
-        if self.messages.capacity() == 0
+        if self.messages.is_empty()
             && let Some(count) = message.channel_messages
         {
             // Buffers of the size the summary says, not grown by doubling
@@ -890,7 +890,7 @@ impl Decoded {
                             self.layouts.push((names.to_vec(), no_efforts));
                         }
                     }
-                    if self.positions.capacity() == 0 {
+                    if self.positions.is_empty() {
                         let values = |per: usize| (self.messages.capacity() * per).min(RESERVED_VALUES);
                         self.positions.reserve(values(view.position.len()));
                         self.efforts.reserve(values(view.effort.len()));
@@ -917,7 +917,15 @@ impl Decoded {
 /// most of the channel's messages have, and the stamps those of the longest
 /// run in increasing order (a message whose stamp jumps ahead would
 /// otherwise make every later one look out of order).
-fn series_of(topic: &str, decoded: &Decoded) -> (JointSeries, Unreadable) {
+fn series_of(topic: &str, decoded: &mut Decoded) -> (JointSeries, Unreadable) {
+    match whole_channel(decoded) {
+        Some(series) => (series, Vec::new()),
+        None => series_by_message(topic, decoded),
+    }
+}
+
+/// [`series_of`], deciding message by message.
+fn series_by_message(topic: &str, decoded: &Decoded) -> (JointSeries, Unreadable) {
     let mut bad: Unreadable = Vec::new();
     let mut read = Vec::with_capacity(decoded.messages.len());
     for m in &decoded.messages {
@@ -972,6 +980,46 @@ fn series_of(topic: &str, decoded: &Decoded) -> (JointSeries, Unreadable) {
     }
     bad.sort_by_key(|(t, _)| *t);
     (series, bad)
+}
+
+/// The series of a channel every message of which joins it, as
+/// [`series_of`] would build it, or `None` if one might not (then
+/// `series_of` decides which): every message decoded, with one layout,
+/// stamps increasing and a position (and an effort, or none) per joint.
+/// The decoded values become the series' without being copied.
+fn whole_channel(decoded: &mut Decoded) -> Option<JointSeries> {
+    let samples: Vec<&Sample> =
+        decoded.messages.iter().map(|m| m.read.as_ref().ok()).collect::<Option<_>>()?;
+    let (first, rest) = samples.split_first()?;
+    if decoded.layouts.len() != 1 || samples.windows(2).any(|w| w[0].stamp >= w[1].stamp) {
+        return None;
+    }
+    let mut series = JointSeries::spare();
+    let names = decoded.layouts[0].0.as_slice();
+    let admitted = series.push_decoded(
+        first.stamp,
+        (names, first.little),
+        &decoded.positions[first.positions.clone()],
+        &decoded.efforts[first.efforts.clone()],
+    );
+    let joints = series.names.len();
+    let efforts = first.efforts.len();
+    if admitted.is_err()
+        || rest.iter().any(|s| s.positions.len() != joints || s.efforts.len() != efforts)
+        || decoded.positions.len() != samples.len() * joints
+        || decoded.efforts.len() != samples.len() * efforts
+    {
+        series.keep();
+        return None;
+    }
+    // Each message's values follow the last one's, so the decoded values
+    // are the series' in order.
+    series.stamps_nanos.extend(rest.iter().map(|s| s.stamp));
+    series.positions.clear();
+    series.efforts.clear();
+    std::mem::swap(&mut series.positions, &mut decoded.positions);
+    std::mem::swap(&mut series.efforts, &mut decoded.efforts);
+    Some(series)
 }
 
 /// Which of `stamps` form the longest strictly increasing run in order
@@ -1156,4 +1204,69 @@ fn cut_window(
         matrix: cut.matrix,
         stamps_nanos: cut.stamps_nanos,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The joint-state channels of a recording, decoded as a read decodes them.
+    fn channels(bytes: &[u8]) -> Vec<(String, Decoded)> {
+        let mut gathered = Gathered::default();
+        scan::scan(bytes, &mut |m| gathered.visit(m)).unwrap();
+        gathered.joint_states
+    }
+
+    fn recording(object: &str, session: u32) -> Vec<u8> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../../recordings/{object}/session-{session:02}.mcap"));
+        std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+
+    #[test]
+    fn a_whole_channel_is_its_series_built_message_by_message() {
+        for (object, session) in [("ball1", 1), ("ball2", 4), ("box1", 7), ("triangle", 10)] {
+            let bytes = recording(object, session);
+            let fast = channels(&bytes);
+            assert_eq!(fast.len(), 2, "{object} {session}: the hand's and the table's channels");
+            for ((topic, mut fast), (_, slow)) in fast.into_iter().zip(channels(&bytes)) {
+                let whole = whole_channel(&mut fast).unwrap_or_else(|| panic!("{topic}: read whole"));
+                let (series, bad) = series_by_message(&topic, &slow);
+                assert!(bad.is_empty(), "{topic}: {bad:?}");
+                assert!(whole.len() > 1000, "{topic}: {} samples", whole.len());
+                assert_eq!(whole, series, "{object} {session} {topic}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_channel_with_a_message_out_of_line_is_built_message_by_message() {
+        let bytes = recording("ball1", 2);
+        type Spoil = fn(&mut Decoded);
+        let spoils: [(&str, Spoil); 5] = [
+            ("a stamp out of order", |d| {
+                let Ok(s) = &mut d.messages[7].read else { unreachable!() };
+                s.stamp = 0;
+            }),
+            ("a stamp repeated", |d| {
+                let stamp = d.messages[3].read.as_ref().map(|s| s.stamp).unwrap();
+                let Ok(s) = &mut d.messages[4].read else { unreachable!() };
+                s.stamp = stamp;
+            }),
+            ("a message that does not decode", |d| d.messages[5].read = Err("spoilt".into())),
+            ("a position short", |d| {
+                let Ok(s) = &mut d.messages[9].read else { unreachable!() };
+                s.positions.end -= 1;
+            }),
+            ("a message's values missing", |d| {
+                d.messages.remove(11);
+            }),
+        ];
+        for (what, spoil) in spoils {
+            for (topic, mut decoded) in channels(&bytes) {
+                spoil(&mut decoded);
+                assert!(whole_channel(&mut decoded).is_none(), "{topic}: {what}");
+            }
+        }
+    }
 }

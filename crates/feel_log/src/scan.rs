@@ -439,8 +439,10 @@ impl Budget {
 
 /// A chunk's decompressed records, and the decompressor reused for every
 /// chunk. The buffer's bytes are taken from [`INFLATED`] and given back when
-/// the inflater is dropped.
-#[derive(Default)]
+/// the inflater is dropped; the decompressor and the buffer (up to
+/// [`KEPT_INFLATER_BYTES`]) are kept for the thread's next file, whose
+/// chunks are usually alike: fresh pages for every file cost more in page
+/// faults than decompressing into them does.
 struct Inflater {
     zstd: Option<zstd::bulk::Decompressor<'static>>,
     buffer: Vec<u8>,
@@ -448,7 +450,22 @@ struct Inflater {
     taken: u64,
 }
 
+/// The largest buffer a thread keeps between files (kept while idle, it is
+/// outside [`INFLATED`]).
+const KEPT_INFLATER_BYTES: usize = 1 << 24;
+
+std::thread_local! {
+    static SPARE_INFLATER: std::cell::Cell<(Option<zstd::bulk::Decompressor<'static>>, Vec<u8>)> =
+        const { std::cell::Cell::new((None, Vec::new())) };
+}
+
 impl Inflater {
+    /// An inflater in what the thread's last one left.
+    fn new() -> Inflater {
+        let (zstd, buffer) = SPARE_INFLATER.take();
+        Inflater { zstd, buffer, taken: 0 }
+    }
+
     /// Makes room for a chunk of `size` bytes within the budget: a larger
     /// buffer is taken only after the one held is given back (so no reader
     /// waits while holding any), a smaller one reuses the buffer.
@@ -456,7 +473,9 @@ impl Inflater {
         if size <= self.taken {
             return;
         }
-        self.buffer = Vec::new();
+        if (self.buffer.capacity() as u64) < size {
+            self.buffer = Vec::new();
+        }
         INFLATED.give(self.taken);
         INFLATED.take(size);
         self.taken = size;
@@ -466,6 +485,12 @@ impl Inflater {
 impl Drop for Inflater {
     fn drop(&mut self) {
         INFLATED.give(self.taken);
+        let mut buffer = std::mem::take(&mut self.buffer);
+        if buffer.capacity() > KEPT_INFLATER_BYTES {
+            buffer = Vec::new();
+        }
+        buffer.clear();
+        SPARE_INFLATER.set((self.zstd.take(), buffer));
     }
 }
 
@@ -661,7 +686,7 @@ pub fn scan(
         inner_data_ends: Vec::new(),
     };
     let data_end = data_end_at(bytes);
-    let mut inflater = Inflater::default();
+    let mut inflater = Inflater::new();
     let mut deliver =
         |declarations: &Declarations, scan: &mut Scan, m: MessageFields| -> Result<(), ScanError> {
             match declarations.channels.get(&m.channel).or_else(|| from_summary.channels.get(&m.channel)) {

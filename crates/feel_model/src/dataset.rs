@@ -89,8 +89,13 @@ impl Dataset {
         // Files are read in parallel; everything that depends on their
         // order (the first error, duplicates, the protocol) is decided in
         // the order given, so the result is the same on any thread count.
-        let read: Vec<Result<(Recording, String), ModelError>> =
-            files.par_iter().map(|path| Ok(crate::open_recording_known(path, known)?)).collect();
+        // One file a task, so that no thread idles while another reads the
+        // last few files of its share.
+        let read: Vec<Result<(Recording, String), ModelError>> = files
+            .par_iter()
+            .with_max_len(1)
+            .map(|path| Ok(crate::open_recording_known(path, known)?))
+            .collect();
         let mut sessions = Vec::new();
         let mut admitted = Admitted::default();
         for (path, read) in files.iter().zip(read) {

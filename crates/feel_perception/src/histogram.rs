@@ -162,13 +162,21 @@ impl BinEdges {
     /// b(x) = clamp(⌊(x − lo) / w⌋, 0, N_bins − 1): values outside the range
     /// fall into the nearest end bin.
     pub fn bin(&self, x: f64) -> usize {
-        let position = ((x - self.lo) / self.width()).floor();
-        if position <= 0.0 {
-            0
-        } else if position >= (self.bins - 1) as f64 {
+        self.bin_of_width(x, self.width())
+    }
+
+    /// [`BinEdges::bin`] given the width: ⌊q⌋ ≤ 0 exactly when q < 1 (or q
+    /// is NaN), ⌊q⌋ ≥ N − 1 exactly when q ≥ N − 1, and between them ⌊q⌋
+    /// is q truncated, so no floor is taken.
+    #[inline]
+    fn bin_of_width(&self, x: f64, width: f64) -> usize {
+        let position = (x - self.lo) / width;
+        if position >= (self.bins - 1) as f64 {
             self.bins - 1
-        } else {
+        } else if position >= 1.0 {
             position as usize
+        } else {
+            0
         }
     }
 
@@ -329,12 +337,15 @@ impl Histograms {
             edges,
             counts: vec![0; classes * locations * options.channels.len() * options.bins],
         };
+        let widths: Vec<f64> = histograms.edges.iter().map(BinEdges::width).collect();
         for contact in contacts {
-            for row in contact.matrix.rows() {
-                for m in 0..options.channels.len() {
-                    let b = histograms.edges[m].bin(row[options.channels[m]]);
-                    let i = histograms.index(contact.class, contact.location, m, b);
-                    histograms.counts[i] += 1;
+            for (m, (&c, (edges, &width))) in
+                options.channels.iter().zip(histograms.edges.iter().zip(&widths)).enumerate()
+            {
+                let start = histograms.index(contact.class, contact.location, m, 0);
+                let counts = &mut histograms.counts[start..start + options.bins];
+                for row in contact.matrix.rows() {
+                    counts[edges.bin_of_width(row[c], width)] += 1;
                 }
             }
         }
@@ -667,6 +678,51 @@ mod tests {
         assert_eq!(edges.bin(50.0), 2);
         // δ uses max(1, range) for small ranges.
         assert_eq!(BinEdges::spanning(0.0, 0.5, 2).lo, -1e-9);
+    }
+
+    #[test]
+    fn bins_without_floor_equal_the_floor_formula() {
+        let by_floor = |edges: &BinEdges, x: f64| {
+            let position = ((x - edges.lo) / edges.width()).floor();
+            if position <= 0.0 {
+                0
+            } else if position >= (edges.bins - 1) as f64 {
+                edges.bins - 1
+            } else {
+                position as usize
+            }
+        };
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            state >> 11
+        };
+        for bins in [1, 2, 3, 7, 100, 1000] {
+            for (min, max) in [(0.0, 3.0), (-2.5, 1e-12), (-1e6, 1e6), (0.1, 0.3)] {
+                let edges = BinEdges::spanning(min, max, bins);
+                let w = edges.width();
+                let mut xs = vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.0, -0.0, edges.lo, edges.hi];
+                for b in 0..=bins {
+                    // Every edge, and the values a few ulps either side of it.
+                    let edge = edges.lo + w * b as f64;
+                    let mut x = edge;
+                    for _ in 0..3 {
+                        x = x.next_down();
+                    }
+                    for _ in 0..7 {
+                        xs.push(x);
+                        x = x.next_up();
+                    }
+                }
+                let span = edges.hi - edges.lo;
+                xs.extend(
+                    (0..2000).map(|_| edges.lo - span + 3.0 * span * (next() as f64 / (1u64 << 53) as f64)),
+                );
+                for x in xs {
+                    assert_eq!(edges.bin(x), by_floor(&edges, x), "x {x:e}, {bins} bins over [{min}, {max}]");
+                }
+            }
+        }
     }
 
     #[test]

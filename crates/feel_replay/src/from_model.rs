@@ -178,6 +178,7 @@ pub fn test_set(
         use rayon::prelude::*;
         chosen
             .par_iter()
+            .with_max_len(1)
             .map(|&(r, session)| {
                 let class = class_of(model, session)?;
                 let contacts = session
