@@ -52,6 +52,9 @@ pub enum CdrError {
 
 /// A cursor over one CDR message (XCDR1, plain CDR, either byte order).
 /// Alignment is relative to the end of the 4-byte encapsulation header.
+/// The readers a joint state's fields go through are always inlined: a call
+/// returns its result through memory in pieces, and reading it back whole
+/// at once stalls, several times a message.
 #[derive(Clone)]
 pub struct CdrReader<'a> {
     body: &'a [u8],
@@ -73,6 +76,7 @@ impl<'a> CdrReader<'a> {
         Ok(CdrReader { body: &message[4..], at: 0, little })
     }
 
+    #[inline(always)]
     fn align(&mut self, to: usize) -> Result<(), CdrError> {
         let pad = (to - self.at % to) % to;
         self.take(pad).map(|_| ())
@@ -83,6 +87,7 @@ impl<'a> CdrReader<'a> {
         self.body.len() - self.at < 4
     }
 
+    #[inline(always)]
     fn take(&mut self, n: usize) -> Result<&'a [u8], CdrError> {
         let left = self.body.len() - self.at;
         if n > left {
@@ -93,6 +98,7 @@ impl<'a> CdrReader<'a> {
         Ok(out)
     }
 
+    #[inline(always)]
     fn fixed<const N: usize>(&mut self) -> Result<[u8; N], CdrError> {
         self.align(N)?;
         let mut out = [0u8; N];
@@ -123,11 +129,13 @@ impl<'a> CdrReader<'a> {
     }
 
     /// A `uint32`.
+    #[inline(always)]
     pub fn u32(&mut self) -> Result<u32, CdrError> {
         Ok(u32::from_le_bytes(self.fixed()?))
     }
 
     /// An `int32`.
+    #[inline(always)]
     pub fn i32(&mut self) -> Result<i32, CdrError> {
         Ok(i32::from_le_bytes(self.fixed()?))
     }
@@ -151,6 +159,7 @@ impl<'a> CdrReader<'a> {
 
     /// A sequence length whose elements take at least `min_bytes` each,
     /// checked against what is left.
+    #[inline(always)]
     fn count(&mut self, min_bytes: usize) -> Result<usize, CdrError> {
         let n = self.u32()? as usize;
         let left = self.body.len() - self.at;
@@ -161,6 +170,7 @@ impl<'a> CdrReader<'a> {
     }
 
     /// A `float64[]`, borrowed.
+    #[inline(always)]
     pub fn f64_seq(&mut self) -> Result<F64Seq<'a>, CdrError> {
         let n = self.count(8)?;
         if n > 0 {
@@ -201,6 +211,7 @@ impl<'a> CdrReader<'a> {
     }
 
     /// A `builtin_interfaces/Time`.
+    #[inline(always)]
     pub fn time(&mut self) -> Result<Time, CdrError> {
         Ok(Time { sec: self.i32()?, nanosec: self.u32()? })
     }

@@ -186,6 +186,7 @@ impl<'a> Cursor<'a> {
         &self.bytes[self.at..]
     }
 
+    #[inline(always)]
     fn take(&mut self, n: u64, what: &str) -> Result<&'a [u8], String> {
         let left = (self.bytes.len() - self.at) as u64;
         if n > left {
@@ -197,20 +198,24 @@ impl<'a> Cursor<'a> {
         Ok(out)
     }
 
+    #[inline(always)]
     fn array<const N: usize>(&mut self, what: &str) -> Result<[u8; N], String> {
         let mut out = [0u8; N];
         out.copy_from_slice(self.take(N as u64, what)?);
         Ok(out)
     }
 
+    #[inline(always)]
     fn u16(&mut self, what: &str) -> Result<u16, String> {
         Ok(u16::from_le_bytes(self.array(what)?))
     }
 
+    #[inline(always)]
     fn u32(&mut self, what: &str) -> Result<u32, String> {
         Ok(u32::from_le_bytes(self.array(what)?))
     }
 
+    #[inline(always)]
     fn u64(&mut self, what: &str) -> Result<u64, String> {
         Ok(u64::from_le_bytes(self.array(what)?))
     }
@@ -248,6 +253,7 @@ struct RawRecord<'a> {
 }
 
 /// The record at `at` in `bytes`, if its length fits.
+#[inline(always)]
 fn record_at(bytes: &[u8], at: usize) -> Result<RawRecord<'_>, String> {
     let left = bytes.len() - at;
     if left < 9 {
@@ -361,6 +367,7 @@ struct MessageFields<'a> {
     data: &'a [u8],
 }
 
+#[inline(always)]
 fn message_fields(body: &[u8]) -> Result<MessageFields<'_>, String> {
     let mut c = Cursor::new(body);
     Ok(MessageFields {
@@ -637,6 +644,33 @@ pub fn metadata_only(bytes: &[u8]) -> Option<Vec<MetadataRecord>> {
     }
 }
 
+/// Hands a message to `visit` if its channel is declared (in the data
+/// section so far, or in the summary), else counts it as undeclared.
+/// Inlined: a call would pass the fields through memory in pieces that the
+/// next reads cannot take whole, stalling every message.
+#[inline(always)]
+fn deliver(
+    from_summary: &Declarations,
+    declarations: &Declarations,
+    scan: &mut Scan,
+    visit: &mut dyn FnMut(MessageRef<'_>) -> Result<(), String>,
+    m: MessageFields,
+) -> Result<(), ScanError> {
+    match declarations.channels.get(&m.channel).or_else(|| from_summary.channels.get(&m.channel)) {
+        Some(channel) => {
+            scan.messages += 1;
+            let (sequence, log_time, publish_time, data) = (m.sequence, m.log_time, m.publish_time, m.data);
+            let channel_messages = from_summary.message_counts.get(usize::from(m.channel)).copied().flatten();
+            visit(MessageRef { channel, sequence, log_time, publish_time, data, channel_messages })
+                .map_err(ScanError::Visit)
+        }
+        None => {
+            *scan.undeclared.entry(m.channel).or_default() += 1;
+            Ok(())
+        }
+    }
+}
+
 /// Walks `bytes`, calling `visit` for every message of every intact chunk
 /// (and every message outside chunks), in file order.
 ///
@@ -687,24 +721,6 @@ pub fn scan(
     };
     let data_end = data_end_at(bytes);
     let mut inflater = Inflater::new();
-    let mut deliver =
-        |declarations: &Declarations, scan: &mut Scan, m: MessageFields| -> Result<(), ScanError> {
-            match declarations.channels.get(&m.channel).or_else(|| from_summary.channels.get(&m.channel)) {
-                Some(channel) => {
-                    scan.messages += 1;
-                    let (sequence, log_time, publish_time, data) =
-                        (m.sequence, m.log_time, m.publish_time, m.data);
-                    let channel_messages =
-                        from_summary.message_counts.get(usize::from(m.channel)).copied().flatten();
-                    visit(MessageRef { channel, sequence, log_time, publish_time, data, channel_messages })
-                        .map_err(ScanError::Visit)
-                }
-                None => {
-                    *scan.undeclared.entry(m.channel).or_default() += 1;
-                    Ok(())
-                }
-            }
-        };
     while at < bytes.len() {
         let record = match record_at(bytes, at) {
             Ok(r) => r,
@@ -754,7 +770,7 @@ pub fn scan(
                 }
             }
             op::MESSAGE => match message_fields(record.body) {
-                Ok(fields) => deliver(&declarations, &mut scan, fields)?,
+                Ok(fields) => deliver(&from_summary, &declarations, &mut scan, visit, fields)?,
                 Err(reason) => scan.damage.push(Damage::record(&record, reason)),
             },
             op::CHUNK => match read_chunk(&record, &mut inflater, &mut declarations) {
@@ -770,7 +786,7 @@ pub fn scan(
                         if r.opcode == op::MESSAGE
                             && let Ok(fields) = message_fields(r.body)
                         {
-                            deliver(&declarations, &mut scan, fields)?;
+                            deliver(&from_summary, &declarations, &mut scan, visit, fields)?;
                         }
                         inner += 9 + r.body.len();
                     }
