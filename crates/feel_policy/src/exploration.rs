@@ -510,6 +510,7 @@ impl Exploration {
     /// # Panics
     /// If the options need a score against every location that `evidence`
     /// does not carry (a caller's bug: [`ExplorationOptions::needs_everywhere`]).
+    #[inline(always)]
     pub fn observe_evidence(&mut self, location: usize, evidence: Evidence<'_>) {
         let previous_map = self.posterior.map_class();
         self.contacts += 1;

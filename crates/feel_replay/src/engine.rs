@@ -446,6 +446,10 @@ struct RecordedRig<'a, 'b> {
 impl Touch for RecordedRig<'_, '_> {
     type Error = std::convert::Infallible;
 
+    // Inlined, as `episode` and `Exploration::observe_evidence` are: a call
+    // hands its result or arguments over through memory in pieces that the
+    // other side reads back whole, stalling every step.
+    #[inline(always)]
     fn touch(&mut self, location: usize, rng: &mut EpisodeRng) -> Result<Touched<'_>, Self::Error> {
         let candidates = &self.test.contacts[self.truth][location];
         let index = match self.draws {
@@ -474,6 +478,7 @@ impl Touch for RecordedRig<'_, '_> {
     }
 }
 
+#[inline(always)]
 fn episode(
     policy: &dyn Policy,
     (policy_index, threshold_index, threshold): (usize, usize, f64),
