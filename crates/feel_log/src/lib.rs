@@ -117,7 +117,7 @@ pub static INPUTS: scan::Budget = scan::Budget::new(1 << 30);
 
 /// Reads an input file whole ([`read_input`]) within the [`INPUTS`] budget
 /// and hands its bytes to `use_bytes`; the budget is given back when it
-/// returns (the thread keeps the buffer, up to 64 MiB, for its next file).
+/// returns (the thread keeps the buffer, up to 4 MiB, for its next file).
 pub fn with_input<T>(path: &std::path::Path, use_bytes: impl FnOnce(&[u8]) -> T) -> std::io::Result<T> {
     struct Held(u64);
     impl Drop for Held {
@@ -131,8 +131,9 @@ pub fn with_input<T>(path: &std::path::Path, use_bytes: impl FnOnce(&[u8]) -> T)
         /// faults than reading them does.
         static BUFFER: std::cell::Cell<Vec<u8>> = const { std::cell::Cell::new(Vec::new()) };
     }
-    /// The largest buffer a thread keeps between files.
-    const KEPT_BYTES: usize = 1 << 26;
+    /// The largest buffer a thread keeps between files (idle, it is outside
+    /// [`INPUTS`]: small, so that many threads keep little).
+    const KEPT_BYTES: usize = 1 << 22;
     let size = std::fs::metadata(path)?.len();
     INPUTS.take(size);
     let _held = Held(size);
@@ -199,5 +200,21 @@ mod tests {
         assert_eq!(super::prefix("ab", 12), "ab");
         assert_eq!(super::prefix("ééééé", 2), "éé");
         assert_eq!(super::prefix("", 3), "");
+    }
+
+    #[test]
+    fn each_input_is_read_whole_into_the_buffer_the_last_one_left() {
+        let dir = tempfile::tempdir().unwrap();
+        let sizes = [70_000usize, 3, 0, 70_001, 5_000_000, 12];
+        for (n, &size) in sizes.iter().enumerate() {
+            let path = dir.path().join(format!("{n}.bin"));
+            let bytes: Vec<u8> = (0..size).map(|i| (i * 7 + n) as u8).collect();
+            std::fs::write(&path, &bytes).unwrap();
+            let read = super::with_input(&path, |read| read.to_vec()).unwrap();
+            assert_eq!(read, bytes, "file {n} ({size} bytes)");
+        }
+        let missing = super::with_input(&dir.path().join("missing"), |read| read.len());
+        assert!(missing.is_err());
+        assert_eq!(super::INPUTS.used(), 0, "every file's budget given back");
     }
 }

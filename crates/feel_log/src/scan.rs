@@ -457,9 +457,9 @@ struct Inflater {
     taken: u64,
 }
 
-/// The largest buffer a thread keeps between files (kept while idle, it is
-/// outside [`INFLATED`]).
-const KEPT_INFLATER_BYTES: usize = 1 << 24;
+/// The largest buffer a thread keeps between files (idle, it is outside
+/// [`INFLATED`]: small, so that many threads keep little).
+const KEPT_INFLATER_BYTES: usize = 1 << 22;
 
 std::thread_local! {
     static SPARE_INFLATER: std::cell::Cell<(Option<zstd::bulk::Decompressor<'static>>, Vec<u8>)> =
