@@ -131,19 +131,29 @@ pub fn with_input<T>(path: &std::path::Path, use_bytes: impl FnOnce(&[u8]) -> T)
         /// faults than reading them does.
         static BUFFER: std::cell::Cell<Vec<u8>> = const { std::cell::Cell::new(Vec::new()) };
     }
-    /// The largest buffer a thread keeps between files (idle, it is outside
-    /// [`INPUTS`]: small, so that many threads keep little).
-    const KEPT_BYTES: usize = 1 << 22;
     let size = std::fs::metadata(path)?.len();
     INPUTS.take(size);
     let _held = Held(size);
     let mut bytes = BUFFER.take();
     let read = read_input_into(path, &mut bytes).map(|()| use_bytes(&bytes));
-    if bytes.capacity() <= KEPT_BYTES {
-        bytes.clear();
-        BUFFER.set(bytes);
-    }
+    BUFFER.set(emptied_for_the_next_file(bytes));
     read
+}
+
+/// The most bytes a buffer a thread keeps between files may hold (the
+/// input buffer, the decompression buffer): idle, it is outside the budgets
+/// ([`INPUTS`], [`scan::INFLATED`]), so it is small and many threads keep
+/// little.
+const KEPT_BUFFER_BYTES: usize = 1 << 22;
+
+/// `buffer` emptied for its thread's next file, or let go (an empty one in
+/// its place) if it is larger than [`KEPT_BUFFER_BYTES`].
+pub(crate) fn emptied_for_the_next_file(mut buffer: Vec<u8>) -> Vec<u8> {
+    if buffer.capacity() > KEPT_BUFFER_BYTES {
+        return Vec::new();
+    }
+    buffer.clear();
+    buffer
 }
 
 /// The first `chars` characters of `text` (all of it if shorter): for

@@ -447,7 +447,7 @@ impl Budget {
 /// A chunk's decompressed records, and the decompressor reused for every
 /// chunk. The buffer's bytes are taken from [`INFLATED`] and given back when
 /// the inflater is dropped; the decompressor and the buffer (up to
-/// [`KEPT_INFLATER_BYTES`]) are kept for the thread's next file, whose
+/// [`crate::KEPT_BUFFER_BYTES`]) are kept for the thread's next file, whose
 /// chunks are usually alike: fresh pages for every file cost more in page
 /// faults than decompressing into them does.
 struct Inflater {
@@ -456,10 +456,6 @@ struct Inflater {
     /// Bytes taken from [`INFLATED`].
     taken: u64,
 }
-
-/// The largest buffer a thread keeps between files (idle, it is outside
-/// [`INFLATED`]: small, so that many threads keep little).
-const KEPT_INFLATER_BYTES: usize = 1 << 22;
 
 std::thread_local! {
     static SPARE_INFLATER: std::cell::Cell<(Option<zstd::bulk::Decompressor<'static>>, Vec<u8>)> =
@@ -492,11 +488,7 @@ impl Inflater {
 impl Drop for Inflater {
     fn drop(&mut self) {
         INFLATED.give(self.taken);
-        let mut buffer = std::mem::take(&mut self.buffer);
-        if buffer.capacity() > KEPT_INFLATER_BYTES {
-            buffer = Vec::new();
-        }
-        buffer.clear();
+        let buffer = crate::emptied_for_the_next_file(std::mem::take(&mut self.buffer));
         SPARE_INFLATER.set((self.zstd.take(), buffer));
     }
 }
