@@ -596,8 +596,8 @@ impl<E> From<ReplayError> for Streamed<E> {
 
 /// [`replay`] with the episodes handed to `sink` in order, a batch at a
 /// time, as they are made: memory stays flat however many repetitions
-/// run. The sink runs on the calling thread while the next batch is
-/// computed; its first error stops the replay.
+/// run. The sink runs on a thread of its own while the next batches are
+/// computed (at most a few ahead of it); its first error stops the replay.
 pub fn replay_streamed<E: Send>(
     policies: &[&dyn Policy],
     test: &TestSet,
@@ -706,17 +706,30 @@ pub fn replay_streamed<E: Send>(
         }
         sink(episodes)
     };
-    // Batch k + 1 is computed while batch k is handed to the sink.
-    let mut pending: Option<((usize, usize, u32), Vec<Block>)> = None;
-    for batch in batches.iter().copied().map(Some).chain([None]) {
-        let ready = pending.take();
-        let (computed, delivered) = rayon::join(
-            || batch.map(|b| (b, compute(&b))),
-            || ready.map_or(Ok(()), |(at, blocks)| deliver(at, blocks)),
-        );
-        delivered.map_err(Streamed::Sink)?;
-        pending = computed;
-    }
+    // The sink runs on a thread of its own, taking the batches in order
+    // while the next ones are computed: a row group being written (tens of
+    // milliseconds) holds up no computing, and no more than SINK_LAG
+    // batches wait for it. Its first error stops the computing.
+    let delivered = std::thread::scope(|scope| {
+        let (computed, ready) = std::sync::mpsc::sync_channel::<((usize, usize, u32), Vec<Block>)>(SINK_LAG);
+        let sink_side = scope.spawn(move || -> Result<(), E> {
+            for (at, blocks) in ready {
+                deliver(at, blocks)?;
+            }
+            Ok(())
+        });
+        for &batch in &batches {
+            if computed.send((batch, compute(&batch))).is_err() {
+                break;
+            }
+        }
+        drop(computed);
+        sink_side.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    });
+    delivered.map_err(Streamed::Sink)?;
     finish_cell(&mut cell, &mut totals);
     Ok(totals)
 }
+
+/// Computed batches a [`replay_streamed`] sink may fall behind by.
+const SINK_LAG: usize = 2;

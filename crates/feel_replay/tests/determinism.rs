@@ -196,3 +196,43 @@ fn a_policy_that_reads_no_location_gets_the_episodes_of_a_full_update_from_the_p
         }
     }
 }
+
+#[test]
+fn a_streamed_replay_hands_its_sink_every_episode_in_order_and_stops_at_its_first_error() {
+    use feel_replay::{Streamed, replay_streamed};
+    let (test, training) = test_set();
+    let boxed: Vec<_> = POLICY_NAMES.iter().map(|n| policy_by_name(n, Some(&training)).unwrap()).collect();
+    let policies: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
+    // 40 blocks a (policy, β) cell, so a cell is a batch of its own.
+    let options = ReplayOptions {
+        thresholds: vec![0.5, 0.9],
+        repeats: 40 * 256,
+        seed: 7,
+        cap: 30,
+        ..Default::default()
+    };
+    let whole = replay(&policies, &test, &options, &|_| {}).unwrap();
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut streamed = Vec::new();
+        pool.install(|| {
+            replay_streamed(&policies, &test, &options, &|_| {}, &mut |batch| {
+                streamed.extend(batch);
+                Ok::<(), String>(())
+            })
+        })
+        .unwrap();
+        assert_eq!(streamed, whole.episodes, "{threads} threads");
+        // A sink that fails on its third batch is not called again, and
+        // its error is the replay's.
+        let mut calls = 0;
+        let failed = pool.install(|| {
+            replay_streamed(&policies, &test, &options, &|_| {}, &mut |_| {
+                calls += 1;
+                if calls == 3 { Err("disk full".to_owned()) } else { Ok(()) }
+            })
+        });
+        assert!(matches!(failed, Err(Streamed::Sink(ref e)) if e == "disk full"), "{threads} threads");
+        assert_eq!(calls, 3, "{threads} threads");
+    }
+}

@@ -122,8 +122,108 @@ impl StrColumn {
 /// A table of named, flat columns, in order.
 #[derive(Default)]
 pub struct Table {
-    columns: Vec<Column>,
+    columns: Vec<Entry>,
     ragged: Option<(String, usize, usize)>,
+}
+
+/// A column of a [`Table`]: polars' own, or strings kept as codes into
+/// their distinct values until the table is written.
+enum Entry {
+    Polars(Column),
+    Coded(Coded),
+}
+
+/// A string column of a few distinct values: `values` in the order the rows
+/// first name them, each row a code into them. Parquet stores such a column
+/// as that dictionary and the codes; handing polars the codes spares it
+/// finding the distinct values again, a hash and a string comparison a row.
+struct Coded {
+    name: String,
+    values: Vec<String>,
+    codes: Vec<u32>,
+}
+
+impl Coded {
+    /// Rows naming `values` by index, renumbered in the order first named.
+    fn of(name: &str, values: &[&str], rows: impl Iterator<Item = usize>) -> Coded {
+        let mut renumbered = vec![NULL_CODE; values.len()];
+        let mut coded = Coded { name: name.to_owned(), values: Vec::new(), codes: Vec::new() };
+        coded.codes.reserve(rows.size_hint().0);
+        for index in rows {
+            let code = &mut renumbered[index];
+            if *code == NULL_CODE {
+                *code = coded.values.len() as u32;
+                coded.values.push(values[index].to_owned());
+            }
+            coded.codes.push(*code);
+        }
+        coded
+    }
+
+    /// The column as polars' strings, one per row.
+    fn strings(&self) -> Column {
+        let values = &self.values;
+        StringChunked::from_iter_values(
+            self.name.as_str().into(),
+            self.codes.iter().map(|&c| values[c as usize].as_str()),
+        )
+        .into_column()
+    }
+
+    /// The column as polars writes it to Parquet: an enum of its values
+    /// (written as their dictionary, then the codes), where polars would
+    /// dictionary-encode the strings too (few values for the rows: polars
+    /// falls back to plain strings above three distinct values in four rows);
+    /// else its strings.
+    fn for_parquet(&self) -> PolarsResult<Column> {
+        let rows = self.codes.len();
+        if rows == 0 || rows > 128 && self.values.len() * 2 > rows {
+            return Ok(self.strings());
+        }
+        // An enum's codes are written as they are (a categorical's would be
+        // renumbered per row group, through a hash map).
+        let categories = FrozenCategories::new(self.values.iter().map(String::as_str))?;
+        let physical = categories.physical();
+        let dtype = DataType::from_frozen_categories(categories);
+        let name: PlSmallStr = self.name.as_str().into();
+        let codes = &self.codes;
+        let series = {
+            match physical {
+                CategoricalPhysical::U8 => CategoricalChunked::<Categorical8Type>::from_cats_and_dtype(
+                    UInt8Chunked::from_vec(name, codes.iter().map(|&c| c as u8).collect()),
+                    dtype,
+                )
+                .into_series(),
+                CategoricalPhysical::U16 => CategoricalChunked::<Categorical16Type>::from_cats_and_dtype(
+                    UInt16Chunked::from_vec(name, codes.iter().map(|&c| c as u16).collect()),
+                    dtype,
+                )
+                .into_series(),
+                CategoricalPhysical::U32 => CategoricalChunked::<Categorical32Type>::from_cats_and_dtype(
+                    UInt32Chunked::from_vec(name, codes.clone()),
+                    dtype,
+                )
+                .into_series(),
+            }
+        };
+        Ok(series.into_column())
+    }
+}
+
+impl Entry {
+    fn name(&self) -> &str {
+        match self {
+            Entry::Polars(column) => column.name().as_str(),
+            Entry::Coded(coded) => &coded.name,
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Entry::Polars(column) => column.len(),
+            Entry::Coded(coded) => coded.codes.len(),
+        }
+    }
 }
 
 impl Table {
@@ -134,10 +234,14 @@ impl Table {
 
     /// True if the table has a column called `name`.
     pub fn has(&self, name: &str) -> bool {
-        self.columns.iter().any(|c| c.name().as_str() == name)
+        self.columns.iter().any(|c| c.name() == name)
     }
 
     fn push(&mut self, column: Column) -> &mut Table {
+        self.push_entry(Entry::Polars(column))
+    }
+
+    fn push_entry(&mut self, column: Entry) -> &mut Table {
         if let Some(first) = self.columns.first()
             && first.len() != column.len()
             && self.ragged.is_none()
@@ -202,28 +306,63 @@ impl Table {
 
     /// Adds a string column of one value in every row.
     pub fn str_const(&mut self, name: &str, value: &str, rows: usize) -> &mut Table {
-        let scalar = Scalar::new(DataType::String, AnyValue::StringOwned(value.into()));
-        self.push(Column::new_scalar(name.into(), scalar, rows))
+        self.str_of(name, &[value], std::iter::repeat_n(0, rows))
     }
 
     /// Adds a string column whose rows each name one of a few `values` by
     /// index (policy, class names): no string is allocated per row.
     pub fn str_of(&mut self, name: &str, values: &[&str], rows: impl Iterator<Item = usize>) -> &mut Table {
-        let column = StringChunked::from_iter_values(name.into(), rows.map(|i| values[i]));
-        self.push(column.into_column())
+        self.push_entry(Entry::Coded(Coded::of(name, values, rows)))
     }
 
     /// Number of rows.
     pub fn rows(&self) -> usize {
-        self.columns.first().map_or(0, Column::len)
+        self.columns.first().map_or(0, Entry::len)
     }
 
     fn frame(&self, path: &Path) -> Result<DataFrame, TableError> {
+        self.frame_with(path, |coded| Ok(coded.strings()))
+    }
+
+    /// The frame polars writes to Parquet, and the schema it is written
+    /// under: coded string columns go in as enums ([`Coded::for_parquet`])
+    /// but are written, and read back, as strings.
+    fn parquet_frame(&self, path: &Path) -> Result<(DataFrame, Schema), TableError> {
+        let frame = self.frame_with(path, Coded::for_parquet)?;
+        let schema = frame
+            .columns()
+            .iter()
+            .map(|c| {
+                let dtype = if c.dtype().is_categorical() || c.dtype().is_enum() {
+                    DataType::String
+                } else {
+                    c.dtype().clone()
+                };
+                Field::new(c.name().clone(), dtype)
+            })
+            .collect();
+        Ok((frame, schema))
+    }
+
+    fn frame_with(
+        &self,
+        path: &Path,
+        coded: impl Fn(&Coded) -> PolarsResult<Column>,
+    ) -> Result<DataFrame, TableError> {
         if let Some((column, found, expected)) = self.ragged.clone() {
             return Err(TableError::Ragged { column, found, expected });
         }
-        DataFrame::new(self.rows(), self.columns.clone())
-            .map_err(|e| TableError::Polars { path: path.into(), reason: e.to_string() })
+        let polars = |e: PolarsError| TableError::Polars { path: path.into(), reason: e.to_string() };
+        let columns = self
+            .columns
+            .iter()
+            .map(|entry| match entry {
+                Entry::Polars(column) => Ok(column.clone()),
+                Entry::Coded(c) => coded(c),
+            })
+            .collect::<PolarsResult<Vec<Column>>>()
+            .map_err(polars)?;
+        DataFrame::new(self.rows(), columns).map_err(polars)
     }
 
     /// The table as a [`ReadTable`] in memory (for aggregation without a
@@ -238,13 +377,25 @@ impl Table {
     /// written in order, so the bytes do not depend on the thread count.
     /// Returns the file size.
     pub fn write_parquet(&self, path: &Path) -> Result<u64, TableError> {
-        let mut frame = self.frame(path)?;
+        // A table polars cuts into row groups keeps its strings: each row
+        // group's dictionary holds the values that row group names.
+        let (mut frame, schema) = if self.rows() < PARQUET_ROW_GROUP {
+            self.parquet_frame(path)?
+        } else {
+            let frame = self.frame(path)?;
+            let schema = frame.schema().as_ref().clone();
+            (frame, schema)
+        };
         let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
         let mut sink = Sink { inner: file, failed: None };
-        let written = ParquetWriter::new(&mut sink)
-            .with_compression(ParquetCompression::Zstd(None))
-            .set_parallel(true)
-            .finish(&mut frame);
+        // What `ParquetWriter::finish` does, under the strings' schema: row
+        // groups of polars' default size.
+        let written =
+            polars::frame::chunk_df_for_writing(&mut frame, PARQUET_ROW_GROUP).and_then(|chunked| {
+                let mut writer = parquet_writer(&mut sink).batched(&schema)?;
+                writer.write_batch(&chunked)?;
+                writer.finish()
+            });
         sink.result(path, written)
     }
 
@@ -262,6 +413,15 @@ impl Table {
         let written = CsvWriter::new(&mut sink).include_header(true).finish(&mut frame);
         sink.result(name, written)
     }
+}
+
+/// Rows per row group of [`Table::write_parquet`]: polars' default.
+const PARQUET_ROW_GROUP: usize = 512 * 512;
+
+/// polars' Parquet writer as feel writes every table: zstd, statistics on,
+/// columns encoded in parallel.
+fn parquet_writer<W: std::io::Write>(sink: W) -> ParquetWriter<W> {
+    ParquetWriter::new(sink).with_compression(ParquetCompression::Zstd(None)).set_parallel(true)
 }
 
 /// A Parquet file written a table at a time, each a row group: a table of
@@ -312,15 +472,13 @@ impl TableWriter {
 
     /// Appends `table`'s rows as one row group.
     pub fn write(&mut self, table: &Table) -> Result<(), TableError> {
-        let frame = table.frame(&self.path)?;
+        let (frame, schema) = table.parquet_frame(&self.path)?;
         let polars_error =
             |e: PolarsError| TableError::Polars { path: self.path.clone(), reason: e.to_string() };
         if self.writer.is_none() {
             let Some(file) = self.file.take() else { return Ok(()) };
-            let writer = ParquetWriter::new(SharedSink { inner: file, failed: self.failed.clone() })
-                .with_compression(ParquetCompression::Zstd(None))
-                .set_parallel(true)
-                .batched(frame.schema())
+            let writer = parquet_writer(SharedSink { inner: file, failed: self.failed.clone() })
+                .batched(&schema)
                 .map_err(polars_error)?;
             self.writer = Some(writer);
         }
@@ -708,6 +866,65 @@ mod tests {
         let expected = bytes(&owned, "owned.parquet");
         assert_eq!(bytes(&built, "built.parquet"), expected);
         assert_eq!(bytes(&indexed, "indexed.parquet"), expected);
+    }
+
+    #[test]
+    fn indexed_strings_write_polars_own_bytes_in_every_shape_and_read_back_as_strings() {
+        let scratch = tempfile::Builder::new().prefix("feel-tables-coded-").tempdir().unwrap();
+        let dir = scratch.path();
+        let names: Vec<String> = (0..300).map(|i| format!("value-{i:03}")).collect();
+        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+        // (rows, distinct values named): few values; each row its own under
+        // polars' 128-row limit and over it (plain strings then); an unused
+        // value; a table cut into several row groups; none.
+        let shapes: [(usize, Vec<usize>); 6] = [
+            (5000, (0..5000).map(|i| (i * 7 + i / 13) % 3).collect()),
+            (100, (0..100).rev().collect()),
+            (200, (0..200).map(|i| (i * 37) % 199).collect()),
+            (1000, (0..1000).map(|i| 2 + i % 5).collect()),
+            (PARQUET_ROW_GROUP + 10, (0..PARQUET_ROW_GROUP + 10).map(|i| (i / 1000) % 4).collect()),
+            (0, Vec::new()),
+        ];
+        for (rows, codes) in shapes {
+            assert_eq!(codes.len(), rows);
+            let mut owned = Table::new();
+            owned
+                .str("s", codes.iter().map(|&i| names[i].clone()).collect())
+                .u32("n", (0..rows as u32).collect());
+            let mut indexed = Table::new();
+            indexed.str_of("s", &refs, codes.iter().copied()).u32("n", (0..rows as u32).collect());
+            let (a, b) =
+                (dir.join(format!("owned-{rows}.parquet")), dir.join(format!("indexed-{rows}.parquet")));
+            owned.write_parquet(&a).unwrap();
+            indexed.write_parquet(&b).unwrap();
+            assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "{rows} rows");
+            let read = ReadTable::open(&b).unwrap();
+            let expected: Vec<&str> = codes.iter().map(|&i| refs[i]).collect();
+            assert_eq!(read.str("s").unwrap(), expected, "{rows} rows");
+        }
+        // Streamed row groups, each naming the values in its own order.
+        let groups: [Vec<usize>; 3] = [vec![4, 1, 4, 0], vec![0, 2, 2, 9, 1], vec![7]];
+        let (a, b) = (dir.join("owned-groups.parquet"), dir.join("indexed-groups.parquet"));
+        let (mut owned_writer, mut indexed_writer) =
+            (TableWriter::create(&a).unwrap(), TableWriter::create(&b).unwrap());
+        for group in &groups {
+            let mut owned = Table::new();
+            owned
+                .str("s", group.iter().map(|&i| names[i].clone()).collect())
+                .str("k", vec!["a".into(); group.len()]);
+            let mut indexed = Table::new();
+            indexed.str_of("s", &refs[..10], group.iter().copied()).str_const("k", "a", group.len());
+            owned_writer.write(&owned).unwrap();
+            indexed_writer.write(&indexed).unwrap();
+        }
+        let mut empty = Table::new();
+        empty.str("s", Vec::new()).str("k", Vec::new());
+        owned_writer.finish(&empty).unwrap();
+        indexed_writer.finish(&empty).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+        let read = ReadTable::open(&b).unwrap();
+        let expected: Vec<&str> = groups.iter().flatten().map(|&i| refs[i]).collect();
+        assert_eq!(read.str("s").unwrap(), expected);
     }
 
     #[test]
