@@ -177,7 +177,7 @@ impl Coded {
     /// else its strings.
     fn for_parquet(&self) -> PolarsResult<Column> {
         let rows = self.codes.len();
-        if rows == 0 || rows > 128 && self.values.len() * 2 > rows {
+        if rows == 0 || rows > ENUM_ROWS || rows > 128 && self.values.len() * 2 > rows {
             return Ok(self.strings());
         }
         // An enum's codes are written as they are (a categorical's would be
@@ -324,24 +324,37 @@ impl Table {
         self.frame_with(path, |coded| Ok(coded.strings()))
     }
 
-    /// The frame polars writes to Parquet, and the schema it is written
-    /// under: coded string columns go in as enums ([`Coded::for_parquet`])
-    /// but are written, and read back, as strings.
-    fn parquet_frame(&self, path: &Path) -> Result<(DataFrame, Schema), TableError> {
-        let frame = self.frame_with(path, Coded::for_parquet)?;
-        let schema = frame
-            .columns()
+    /// The table as polars writes it to Parquet: coded string columns go
+    /// in as enums ([`Coded::for_parquet`]) but are written (under
+    /// [`Table::schema`]) and read back as strings.
+    fn parquet_frame(&self) -> PolarsResult<DataFrame> {
+        let columns = self
+            .columns
             .iter()
-            .map(|c| {
-                let dtype = if c.dtype().is_categorical() || c.dtype().is_enum() {
-                    DataType::String
-                } else {
-                    c.dtype().clone()
-                };
-                Field::new(c.name().clone(), dtype)
+            .map(|entry| match entry {
+                Entry::Polars(column) => Ok(column.clone()),
+                Entry::Coded(coded) => coded.for_parquet(),
             })
-            .collect();
-        Ok((frame, schema))
+            .collect::<PolarsResult<Vec<Column>>>()?;
+        DataFrame::new(self.rows(), columns)
+    }
+
+    /// The columns' names and types as written (coded strings as strings).
+    fn schema(&self) -> Schema {
+        self.columns
+            .iter()
+            .map(|entry| match entry {
+                Entry::Polars(column) => column.field().into_owned(),
+                Entry::Coded(coded) => Field::new(coded.name.as_str().into(), DataType::String),
+            })
+            .collect()
+    }
+
+    fn check_ragged(&self) -> Result<(), TableError> {
+        match self.ragged.clone() {
+            Some((column, found, expected)) => Err(TableError::Ragged { column, found, expected }),
+            None => Ok(()),
+        }
     }
 
     fn frame_with(
@@ -349,9 +362,7 @@ impl Table {
         path: &Path,
         coded: impl Fn(&Coded) -> PolarsResult<Column>,
     ) -> Result<DataFrame, TableError> {
-        if let Some((column, found, expected)) = self.ragged.clone() {
-            return Err(TableError::Ragged { column, found, expected });
-        }
+        self.check_ragged()?;
         let polars = |e: PolarsError| TableError::Polars { path: path.into(), reason: e.to_string() };
         let columns = self
             .columns
@@ -377,25 +388,21 @@ impl Table {
     /// written in order, so the bytes do not depend on the thread count.
     /// Returns the file size.
     pub fn write_parquet(&self, path: &Path) -> Result<u64, TableError> {
-        // A table polars cuts into row groups keeps its strings: each row
-        // group's dictionary holds the values that row group names.
-        let (mut frame, schema) = if self.rows() < PARQUET_ROW_GROUP {
-            self.parquet_frame(path)?
-        } else {
-            let frame = self.frame(path)?;
-            let schema = frame.schema().as_ref().clone();
-            (frame, schema)
-        };
+        // A table of more rows than an enum is written for goes to polars
+        // as strings, to be cut into row groups as it cuts them.
+        let mut strings = if self.rows() > ENUM_ROWS { Some(self.frame(path)?) } else { None };
+        self.check_ragged()?;
         let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
         let mut sink = Sink { inner: file, failed: None };
-        // What `ParquetWriter::finish` does, under the strings' schema: row
-        // groups of polars' default size.
-        let written =
-            polars::frame::chunk_df_for_writing(&mut frame, PARQUET_ROW_GROUP).and_then(|chunked| {
-                let mut writer = parquet_writer(&mut sink).batched(&schema)?;
-                writer.write_batch(&chunked)?;
+        let written = match strings.as_mut() {
+            Some(frame) => parquet_writer(&mut sink).finish(frame),
+            // One row group, as polars makes of a table this size.
+            None => (|| {
+                let mut writer = parquet_writer(&mut sink).batched(&self.schema())?;
+                writer.write_batch(&self.parquet_frame()?)?;
                 writer.finish()
-            });
+            })(),
+        };
         sink.result(path, written)
     }
 
@@ -415,8 +422,12 @@ impl Table {
     }
 }
 
-/// Rows per row group of [`Table::write_parquet`]: polars' default.
-const PARQUET_ROW_GROUP: usize = 512 * 512;
+/// The most rows a coded string column is written as an enum: a data page
+/// (1 MiB) holds them all whatever the width of its codes. Polars' own
+/// dictionary has 32-bit codes, and a page of those holds 2^20 / 5 rows;
+/// an enum of a few values has 8-bit ones, so a longer column would be cut
+/// into pages elsewhere than polars cuts it.
+const ENUM_ROWS: usize = (1 << 20) / 5;
 
 /// polars' Parquet writer as feel writes every table: zstd, statistics on,
 /// columns encoded in parallel.
@@ -472,13 +483,14 @@ impl TableWriter {
 
     /// Appends `table`'s rows as one row group.
     pub fn write(&mut self, table: &Table) -> Result<(), TableError> {
-        let (frame, schema) = table.parquet_frame(&self.path)?;
+        table.check_ragged()?;
         let polars_error =
             |e: PolarsError| TableError::Polars { path: self.path.clone(), reason: e.to_string() };
+        let frame = table.parquet_frame().map_err(polars_error)?;
         if self.writer.is_none() {
             let Some(file) = self.file.take() else { return Ok(()) };
             let writer = parquet_writer(SharedSink { inner: file, failed: self.failed.clone() })
-                .batched(&schema)
+                .batched(&table.schema())
                 .map_err(polars_error)?;
             self.writer = Some(writer);
         }
@@ -874,15 +886,17 @@ mod tests {
         let dir = scratch.path();
         let names: Vec<String> = (0..300).map(|i| format!("value-{i:03}")).collect();
         let refs: Vec<&str> = names.iter().map(String::as_str).collect();
-        // (rows, distinct values named): few values; each row its own under
-        // polars' 128-row limit and over it (plain strings then); an unused
-        // value; a table cut into several row groups; none.
-        let shapes: [(usize, Vec<usize>); 6] = [
+        // (rows, each row's value): few values; each row its own under
+        // polars' 128-row limit and over it (plain strings then); unused
+        // values; as many rows as an enum is written for (one page); a table
+        // polars cuts into row groups (strings then); none.
+        let shapes: [(usize, Vec<usize>); 7] = [
             (5000, (0..5000).map(|i| (i * 7 + i / 13) % 3).collect()),
             (100, (0..100).rev().collect()),
             (200, (0..200).map(|i| (i * 37) % 199).collect()),
             (1000, (0..1000).map(|i| 2 + i % 5).collect()),
-            (PARQUET_ROW_GROUP + 10, (0..PARQUET_ROW_GROUP + 10).map(|i| (i / 1000) % 4).collect()),
+            (ENUM_ROWS, (0..ENUM_ROWS).map(|i| (i / 1000) % 4).collect()),
+            (3 * ENUM_ROWS + 7, (0..3 * ENUM_ROWS + 7).map(|i| (i / 100_003) % 9).collect()),
             (0, Vec::new()),
         ];
         for (rows, codes) in shapes {
@@ -897,13 +911,18 @@ mod tests {
                 (dir.join(format!("owned-{rows}.parquet")), dir.join(format!("indexed-{rows}.parquet")));
             owned.write_parquet(&a).unwrap();
             indexed.write_parquet(&b).unwrap();
-            assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "{rows} rows");
+            assert!(
+                std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+                "{rows} rows: the files differ"
+            );
             let read = ReadTable::open(&b).unwrap();
             let expected: Vec<&str> = codes.iter().map(|&i| refs[i]).collect();
             assert_eq!(read.str("s").unwrap(), expected, "{rows} rows");
         }
         // Streamed row groups, each naming the values in its own order.
-        let groups: [Vec<usize>; 3] = [vec![4, 1, 4, 0], vec![0, 2, 2, 9, 1], vec![7]];
+        // The last longer than an enum is written for.
+        let groups =
+            [vec![4, 1, 4, 0], vec![0, 2, 2, 9, 1], vec![7], (0..ENUM_ROWS + 1).map(|i| 3 - i % 3).collect()];
         let (a, b) = (dir.join("owned-groups.parquet"), dir.join("indexed-groups.parquet"));
         let (mut owned_writer, mut indexed_writer) =
             (TableWriter::create(&a).unwrap(), TableWriter::create(&b).unwrap());
@@ -921,7 +940,7 @@ mod tests {
         empty.str("s", Vec::new()).str("k", Vec::new());
         owned_writer.finish(&empty).unwrap();
         indexed_writer.finish(&empty).unwrap();
-        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+        assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "streamed: the files differ");
         let read = ReadTable::open(&b).unwrap();
         let expected: Vec<&str> = groups.iter().flatten().map(|&i| refs[i]).collect();
         assert_eq!(read.str("s").unwrap(), expected);
