@@ -171,10 +171,11 @@ impl Coded {
     }
 
     /// The column as polars writes it to Parquet: an enum of its values
-    /// (written as their dictionary, then the codes), where polars would
-    /// dictionary-encode the strings too (few values for the rows: polars
-    /// falls back to plain strings above three distinct values in four rows);
-    /// else its strings.
+    /// (written as their dictionary, then the codes) where polars would
+    /// dictionary-encode the strings the same way (up to 128 rows, or at
+    /// most one value in two rows: polars writes plain strings above about
+    /// three in four) and put all the codes in one page (up to
+    /// [`ENUM_ROWS`] rows); else its strings.
     fn for_parquet(&self) -> PolarsResult<Column> {
         let rows = self.codes.len();
         if rows == 0 || rows > ENUM_ROWS || rows > 128 && self.values.len() * 2 > rows {
@@ -187,24 +188,22 @@ impl Coded {
         let dtype = DataType::from_frozen_categories(categories);
         let name: PlSmallStr = self.name.as_str().into();
         let codes = &self.codes;
-        let series = {
-            match physical {
-                CategoricalPhysical::U8 => CategoricalChunked::<Categorical8Type>::from_cats_and_dtype(
-                    UInt8Chunked::from_vec(name, codes.iter().map(|&c| c as u8).collect()),
-                    dtype,
-                )
-                .into_series(),
-                CategoricalPhysical::U16 => CategoricalChunked::<Categorical16Type>::from_cats_and_dtype(
-                    UInt16Chunked::from_vec(name, codes.iter().map(|&c| c as u16).collect()),
-                    dtype,
-                )
-                .into_series(),
-                CategoricalPhysical::U32 => CategoricalChunked::<Categorical32Type>::from_cats_and_dtype(
-                    UInt32Chunked::from_vec(name, codes.clone()),
-                    dtype,
-                )
-                .into_series(),
-            }
+        let series = match physical {
+            CategoricalPhysical::U8 => CategoricalChunked::<Categorical8Type>::from_cats_and_dtype(
+                UInt8Chunked::from_vec(name, codes.iter().map(|&c| c as u8).collect()),
+                dtype,
+            )
+            .into_series(),
+            CategoricalPhysical::U16 => CategoricalChunked::<Categorical16Type>::from_cats_and_dtype(
+                UInt16Chunked::from_vec(name, codes.iter().map(|&c| c as u16).collect()),
+                dtype,
+            )
+            .into_series(),
+            CategoricalPhysical::U32 => CategoricalChunked::<Categorical32Type>::from_cats_and_dtype(
+                UInt32Chunked::from_vec(name, codes.clone()),
+                dtype,
+            )
+            .into_series(),
         };
         Ok(series.into_column())
     }
@@ -396,14 +395,17 @@ impl Table {
         let mut sink = Sink { inner: file, failed: None };
         let written = match strings.as_mut() {
             Some(frame) => parquet_writer(&mut sink).finish(frame),
-            // One row group, as polars makes of a table this size.
-            None => (|| {
-                let mut writer = parquet_writer(&mut sink).batched(&self.schema())?;
-                writer.write_batch(&self.parquet_frame()?)?;
-                writer.finish()
-            })(),
+            None => self.write_one_row_group(&mut sink),
         };
         sink.result(path, written)
+    }
+
+    /// Writes the table to `sink` as one row group, as polars writes a table
+    /// of up to [`ENUM_ROWS`] rows.
+    fn write_one_row_group(&self, sink: impl std::io::Write) -> PolarsResult<u64> {
+        let mut writer = parquet_writer(sink).batched(&self.schema())?;
+        writer.write_batch(&self.parquet_frame()?)?;
+        writer.finish()
     }
 
     /// Writes the table as CSV with a header row.
