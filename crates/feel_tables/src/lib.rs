@@ -320,22 +320,16 @@ impl Table {
     }
 
     fn frame(&self, path: &Path) -> Result<DataFrame, TableError> {
-        self.frame_with(path, |coded| Ok(coded.strings()))
+        self.check_ragged()?;
+        self.frame_with(|coded| Ok(coded.strings()))
+            .map_err(|e| TableError::Polars { path: path.into(), reason: e.to_string() })
     }
 
     /// The table as polars writes it to Parquet: coded string columns go
     /// in as enums ([`Coded::for_parquet`]) but are written (under
     /// [`Table::schema`]) and read back as strings.
     fn parquet_frame(&self) -> PolarsResult<DataFrame> {
-        let columns = self
-            .columns
-            .iter()
-            .map(|entry| match entry {
-                Entry::Polars(column) => Ok(column.clone()),
-                Entry::Coded(coded) => coded.for_parquet(),
-            })
-            .collect::<PolarsResult<Vec<Column>>>()?;
-        DataFrame::new(self.rows(), columns)
+        self.frame_with(Coded::for_parquet)
     }
 
     /// The columns' names and types as written (coded strings as strings).
@@ -356,13 +350,8 @@ impl Table {
         }
     }
 
-    fn frame_with(
-        &self,
-        path: &Path,
-        coded: impl Fn(&Coded) -> PolarsResult<Column>,
-    ) -> Result<DataFrame, TableError> {
-        self.check_ragged()?;
-        let polars = |e: PolarsError| TableError::Polars { path: path.into(), reason: e.to_string() };
+    /// The frame of the table's columns, each coded one as `coded` makes it.
+    fn frame_with(&self, coded: impl Fn(&Coded) -> PolarsResult<Column>) -> PolarsResult<DataFrame> {
         let columns = self
             .columns
             .iter()
@@ -370,9 +359,8 @@ impl Table {
                 Entry::Polars(column) => Ok(column.clone()),
                 Entry::Coded(c) => coded(c),
             })
-            .collect::<PolarsResult<Vec<Column>>>()
-            .map_err(polars)?;
-        DataFrame::new(self.rows(), columns).map_err(polars)
+            .collect::<PolarsResult<Vec<Column>>>()?;
+        DataFrame::new(self.rows(), columns)
     }
 
     /// The table as a [`ReadTable`] in memory (for aggregation without a
