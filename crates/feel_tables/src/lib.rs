@@ -380,7 +380,7 @@ impl Table {
         let mut strings = if self.rows() > ENUM_ROWS { Some(self.frame(path)?) } else { None };
         self.check_ragged()?;
         let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
-        let mut sink = Sink { inner: file, failed: None };
+        let mut sink = Sink::buffered(file);
         let written = match strings.as_mut() {
             Some(frame) => parquet_writer(&mut sink).finish(frame),
             None => self.write_one_row_group(&mut sink),
@@ -432,35 +432,22 @@ fn parquet_writer<W: std::io::Write>(sink: W) -> ParquetWriter<W> {
 pub struct TableWriter {
     path: PathBuf,
     writer: Option<polars::io::parquet::write::BatchedWriter<SharedSink>>,
-    file: Option<File>,
-    /// The first I/O error met writing, kept for the caller.
-    failed: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
+    /// The file, buffered, with the first I/O error met writing it.
+    sink: SharedSink,
 }
 
-/// A file that keeps its first I/O error where [`TableWriter`] can see it.
-struct SharedSink {
-    inner: File,
-    failed: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
-}
+/// A [`Sink`] that both polars' writer and the [`TableWriter`] holding it
+/// reach: the writer writes through it, the table writer flushes it after
+/// the footer and takes the error it kept.
+#[derive(Clone)]
+struct SharedSink(std::sync::Arc<std::sync::Mutex<Sink<std::io::BufWriter<File>>>>);
 
 impl std::io::Write for SharedSink {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.inner.write(buf).map_err(|e| self.keep(e))
+        self.0.lock().map_err(|_| std::io::Error::other("a table writer panicked"))?.write(buf)
     }
     fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush().map_err(|e| self.keep(e))
-    }
-}
-
-impl SharedSink {
-    fn keep(&self, error: std::io::Error) -> std::io::Error {
-        let copy = std::io::Error::new(error.kind(), error.to_string());
-        if let Ok(mut failed) = self.failed.lock()
-            && failed.is_none()
-        {
-            *failed = Some(error);
-        }
-        copy
+        self.0.lock().map_err(|_| std::io::Error::other("a table writer panicked"))?.flush()
     }
 }
 
@@ -468,7 +455,8 @@ impl TableWriter {
     /// Creates (truncates) `path`.
     pub fn create(path: &Path) -> Result<TableWriter, TableError> {
         let file = File::create(path).map_err(|source| TableError::Io { path: path.into(), source })?;
-        Ok(TableWriter { path: path.into(), writer: None, file: Some(file), failed: Default::default() })
+        let sink = SharedSink(std::sync::Arc::new(std::sync::Mutex::new(Sink::buffered(file))));
+        Ok(TableWriter { path: path.into(), writer: None, sink })
     }
 
     /// Appends `table`'s rows as one row group.
@@ -477,23 +465,21 @@ impl TableWriter {
         let polars_error =
             |e: PolarsError| TableError::Polars { path: self.path.clone(), reason: e.to_string() };
         let frame = table.parquet_frame().map_err(polars_error)?;
-        if self.writer.is_none() {
-            let Some(file) = self.file.take() else { return Ok(()) };
-            let writer = parquet_writer(SharedSink { inner: file, failed: self.failed.clone() })
-                .batched(&table.schema())
-                .map_err(polars_error)?;
-            self.writer = Some(writer);
-        }
-        if let Some(writer) = self.writer.as_mut() {
-            let written = writer.write_batch(&frame);
-            self.check(written)?;
-        }
-        Ok(())
+        let writer = match self.writer.as_mut() {
+            Some(writer) => writer,
+            None => {
+                let writer =
+                    parquet_writer(self.sink.clone()).batched(&table.schema()).map_err(polars_error)?;
+                self.writer.insert(writer)
+            }
+        };
+        let written = writer.write_batch(&frame);
+        self.check(written)
     }
 
     /// The first I/O error the sink kept, else polars' own.
     fn check<T>(&mut self, written: PolarsResult<T>) -> Result<T, TableError> {
-        let kept = self.failed.lock().ok().and_then(|mut failed| failed.take());
+        let kept = self.sink.0.lock().ok().and_then(|mut sink| sink.failed.take());
         if let Some(source) = kept {
             return Err(TableError::Io { path: self.path.clone(), source });
         }
@@ -501,7 +487,8 @@ impl TableWriter {
     }
 
     /// Writes the footer (an empty `empty` table first if nothing was
-    /// written, so the file has its columns) and returns the file size.
+    /// written, so the file has its columns), flushes the file and returns
+    /// its size.
     pub fn finish(mut self, empty: &Table) -> Result<u64, TableError> {
         if self.writer.is_none() {
             self.write(empty)?;
@@ -510,7 +497,12 @@ impl TableWriter {
             Some(writer) => writer.finish(),
             None => Ok(0),
         };
-        self.check(finished)
+        let size = self.check(finished)?;
+        // polars flushes after its footer; flushing here as well keeps the
+        // buffered end of the file from depending on that.
+        let flushed = std::io::Write::flush(&mut self.sink);
+        self.check(flushed.map_err(PolarsError::from))?;
+        Ok(size)
     }
 }
 
@@ -528,6 +520,15 @@ impl<W: std::io::Write> std::io::Write for Sink<W> {
     }
     fn flush(&mut self) -> std::io::Result<()> {
         self.inner.flush().map_err(|e| self.keep(e))
+    }
+}
+
+impl Sink<std::io::BufWriter<File>> {
+    /// A file written through a buffer: polars writes a page's header, and
+    /// the footer, a few bytes at a time, and each write would otherwise be
+    /// a system call (tens of thousands for a file of replayed episodes).
+    fn buffered(file: File) -> Self {
+        Sink { inner: std::io::BufWriter::with_capacity(1 << 16, file), failed: None }
     }
 }
 
@@ -934,6 +935,31 @@ mod tests {
         let read = ReadTable::open(&b).unwrap();
         let expected: Vec<&str> = groups.iter().flatten().map(|&i| refs[i]).collect();
         assert_eq!(read.str("s").unwrap(), expected);
+    }
+
+    /// /dev/full takes every open and refuses every write: a table small
+    /// enough to wait in the buffer until the footer, and one that fills
+    /// it on the way, both fail with the disk's own error and the path.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_full_disk_is_reported_however_much_was_buffered() {
+        let full = Path::new("/dev/full");
+        for rows in [3u32, 200_000] {
+            let mut t = Table::new();
+            t.u32("n", (0..rows).collect()).str_const("s", "x", rows as usize);
+            let is_full = |err: &TableError| {
+                matches!(err, TableError::Io { path, source }
+                    if path == full && source.kind() == std::io::ErrorKind::StorageFull)
+            };
+            let err = t.write_parquet(full).unwrap_err();
+            assert!(is_full(&err), "{rows} rows, write_parquet: {err}");
+            let mut writer = TableWriter::create(full).unwrap();
+            let err = match writer.write(&t) {
+                Ok(()) => writer.finish(&t).unwrap_err(),
+                Err(err) => err,
+            };
+            assert!(is_full(&err), "{rows} rows, TableWriter: {err}");
+        }
     }
 
     #[test]
