@@ -758,9 +758,10 @@ impl Exploration {
         &self.visits
     }
 
-    /// Locations touched at least once.
+    /// Locations touched at least once (each joins the touched list at its
+    /// first contact).
     pub fn distinct_locations(&self) -> usize {
-        self.visits.iter().filter(|&&v| v > 0).count()
+        self.touched.len()
     }
 
     /// How often the MAP class changed between consecutive contacts.

@@ -114,8 +114,8 @@ pub struct EpisodesWriter<'a> {
     tables: &'a ReplayTables<'a>,
     folder: PathBuf,
     writer: TableWriter,
-    /// Episodes not yet written, their steps taken out.
-    buffer: Vec<EpisodeResult>,
+    /// Episodes not yet written, as their columns.
+    buffer: EpisodeColumns,
     /// The episodes whose steps were kept, for `steps.parquet`.
     kept: Vec<EpisodeResult>,
 }
@@ -123,13 +123,13 @@ pub struct EpisodesWriter<'a> {
 impl EpisodesWriter<'_> {
     /// Takes the next episodes, in the replay's order.
     pub fn push(&mut self, episodes: Vec<EpisodeResult>) -> Result<(), ResultsError> {
-        for mut episode in episodes {
+        let thresholds = &self.tables.options.thresholds;
+        for episode in episodes {
+            self.buffer.push(&episode, thresholds);
             if episode.steps.is_some() {
-                self.kept.push(episode.clone());
-                episode.steps = None;
+                self.kept.push(episode);
             }
-            self.buffer.push(episode);
-            if self.buffer.len() >= EPISODE_ROWS {
+            if self.buffer.rows() >= EPISODE_ROWS {
                 self.flush()?;
             }
         }
@@ -137,9 +137,9 @@ impl EpisodesWriter<'_> {
     }
 
     fn flush(&mut self) -> Result<(), ResultsError> {
-        if !self.buffer.is_empty() {
-            self.writer.write(&self.tables.episodes(&self.buffer))?;
-            self.buffer.clear();
+        if self.buffer.rows() > 0 {
+            let columns = std::mem::replace(&mut self.buffer, EpisodeColumns::with_capacity(EPISODE_ROWS));
+            self.writer.write(&self.tables.episode_table(columns))?;
         }
         Ok(())
     }
@@ -148,11 +148,67 @@ impl EpisodesWriter<'_> {
     pub fn finish(mut self, totals: &ReplayTotals) -> Result<(), ResultsError> {
         self.flush()?;
         let tables = self.tables;
-        self.writer.finish(&tables.episodes(&[]))?;
+        self.writer.finish(&tables.episode_table(EpisodeColumns::default()))?;
         tables.steps(&self.kept).write_parquet(&self.folder.join(STEPS))?;
         tables.interestingness(&totals.interestingness).write_parquet(&self.folder.join(INTERESTINGNESS))?;
         tables.visits(&totals.visits).write_parquet(&self.folder.join(VISITS))?;
         Ok(())
+    }
+}
+
+/// Episodes as the columns of `episodes.parquet` (classes and policies as
+/// indexes), filled an episode at a time: the writer keeps no episode whole.
+#[derive(Default)]
+struct EpisodeColumns {
+    policy: Vec<usize>,
+    threshold: Vec<f64>,
+    repetition: Vec<u32>,
+    true_class: Vec<usize>,
+    decided_class: Vec<usize>,
+    correct: Vec<bool>,
+    contacts: Vec<u32>,
+    capped: Vec<bool>,
+    first_location: Vec<u32>,
+    distinct: Vec<u32>,
+    map_changes: Vec<u32>,
+    yaw_offset: Vec<i64>,
+}
+
+impl EpisodeColumns {
+    fn with_capacity(rows: usize) -> EpisodeColumns {
+        EpisodeColumns {
+            policy: Vec::with_capacity(rows),
+            threshold: Vec::with_capacity(rows),
+            repetition: Vec::with_capacity(rows),
+            true_class: Vec::with_capacity(rows),
+            decided_class: Vec::with_capacity(rows),
+            correct: Vec::with_capacity(rows),
+            contacts: Vec::with_capacity(rows),
+            capped: Vec::with_capacity(rows),
+            first_location: Vec::with_capacity(rows),
+            distinct: Vec::with_capacity(rows),
+            map_changes: Vec::with_capacity(rows),
+            yaw_offset: Vec::with_capacity(rows),
+        }
+    }
+
+    fn push(&mut self, x: &EpisodeResult, thresholds: &[f64]) {
+        self.policy.push(x.policy);
+        self.threshold.push(thresholds[x.threshold]);
+        self.repetition.push(x.repetition);
+        self.true_class.push(x.true_class);
+        self.decided_class.push(x.decided_class);
+        self.correct.push(x.true_class == x.decided_class);
+        self.contacts.push(x.contacts as u32);
+        self.capped.push(x.capped);
+        self.first_location.push(x.first_location as u32);
+        self.distinct.push(x.diagnostics.distinct_locations);
+        self.map_changes.push(x.diagnostics.map_changes);
+        self.yaw_offset.push(x.diagnostics.yaw_offset.unwrap_or(0));
+    }
+
+    fn rows(&self) -> usize {
+        self.policy.len()
     }
 }
 
@@ -163,57 +219,34 @@ impl<'a> ReplayTables<'a> {
             tables: self,
             folder: folder.to_path_buf(),
             writer: TableWriter::create(&folder.join(EPISODES))?,
-            buffer: Vec::with_capacity(EPISODE_ROWS),
+            buffer: EpisodeColumns::with_capacity(EPISODE_ROWS),
             kept: Vec::new(),
         })
     }
 
-    fn episodes(&self, e: &[EpisodeResult]) -> Table {
+    /// The episodes' table from their columns.
+    fn episode_table(&self, c: EpisodeColumns) -> Table {
         let options = self.options;
         let class_names: Vec<&str> = self.classes.iter().map(String::as_str).collect();
-        // One pass over the episodes (hundreds of thousands of them): a pass
-        // per column would read them all again for each.
-        let rows = e.len();
-        let (mut policy, mut threshold, mut repetition) =
-            (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
-        let (mut true_class, mut decided_class, mut correct) =
-            (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
-        let (mut contacts, mut capped, mut first_location) =
-            (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
-        let (mut distinct, mut map_changes, mut yaw_offset) =
-            (Vec::with_capacity(rows), Vec::with_capacity(rows), Vec::with_capacity(rows));
-        for x in e {
-            policy.push(x.policy);
-            threshold.push(options.thresholds[x.threshold]);
-            repetition.push(x.repetition);
-            true_class.push(x.true_class);
-            decided_class.push(x.decided_class);
-            correct.push(x.true_class == x.decided_class);
-            contacts.push(x.contacts as u32);
-            capped.push(x.capped);
-            first_location.push(x.first_location as u32);
-            distinct.push(x.diagnostics.distinct_locations);
-            map_changes.push(x.diagnostics.map_changes);
-            yaw_offset.push(x.diagnostics.yaw_offset.unwrap_or(0));
-        }
+        let rows = c.rows();
         let mut episodes = Table::new();
         episodes
-            .str_of(col::POLICY, self.policies, policy.into_iter())
-            .f64(col::THRESHOLD, threshold)
-            .u32(col::REPETITION, repetition)
-            .str_of(col::TRUE_CLASS, &class_names, true_class.into_iter())
-            .str_of(col::DECIDED_CLASS, &class_names, decided_class.into_iter())
-            .bool(col::CORRECT, correct)
-            .u32(col::CONTACTS, contacts)
-            .bool(col::CAPPED, capped)
-            .u32(col::FIRST_LOCATION, first_location)
-            .u32(col::DISTINCT_LOCATIONS, distinct)
-            .u32(col::MAP_CHANGES, map_changes)
+            .str_of(col::POLICY, self.policies, c.policy.into_iter())
+            .f64(col::THRESHOLD, c.threshold)
+            .u32(col::REPETITION, c.repetition)
+            .str_of(col::TRUE_CLASS, &class_names, c.true_class.into_iter())
+            .str_of(col::DECIDED_CLASS, &class_names, c.decided_class.into_iter())
+            .bool(col::CORRECT, c.correct)
+            .u32(col::CONTACTS, c.contacts)
+            .bool(col::CAPPED, c.capped)
+            .u32(col::FIRST_LOCATION, c.first_location)
+            .u32(col::DISTINCT_LOCATIONS, c.distinct)
+            .u32(col::MAP_CHANGES, c.map_changes)
             .str_const(col::READING, options.exploration.reading.name(), rows)
             .str_const(col::PERCEPTION, options.exploration.perception.name(), rows)
             .str_const(col::DRAWS, options.draws.name(), rows);
         if matches!(options.exploration.perception, feel_policy::Perception::WhatWhere { .. }) {
-            episodes.i64(col::YAW_OFFSET, yaw_offset);
+            episodes.i64(col::YAW_OFFSET, c.yaw_offset);
         }
         episodes
     }
