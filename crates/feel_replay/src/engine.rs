@@ -546,8 +546,9 @@ fn episode(
     }
 }
 
-/// Blocks per batch handed to a [`replay_streamed`] sink: fixed, so the
-/// batches (and the row groups written from them) never depend on threads.
+/// Blocks computed side by side before a [`replay_streamed`] sink is handed
+/// them, one block at a time: fixed, so nothing it is handed depends on
+/// the thread count.
 const BATCH: u32 = 64;
 
 /// What a replay sums over its episodes, per (policy, β), in order.
@@ -594,9 +595,9 @@ impl<E> From<ReplayError> for Streamed<E> {
     }
 }
 
-/// [`replay`] with the episodes handed to `sink` in order, a batch at a
-/// time, as they are made: memory stays flat however many repetitions
-/// run. The sink runs on a thread of its own while the next batches are
+/// [`replay`] with the episodes handed to `sink` in order, a block of
+/// repetitions at a time, as they are made: memory stays flat however many
+/// repetitions run. The sink runs on a thread of its own while the next batches are
 /// computed (at most a few ahead of it); its first error stops the replay.
 pub fn replay_streamed<E: Send>(
     policies: &[&dyn Policy],
@@ -687,7 +688,6 @@ pub fn replay_streamed<E: Send>(
                 Visits { policy: p, threshold: t, contacts: vec![vec![0; locations]; classes] },
             )
         });
-        let mut episodes = Vec::with_capacity(blocks.iter().map(|b| b.episodes.len()).sum());
         for block in blocks {
             for (total_row, row) in visits.contacts.iter_mut().zip(&block.visits) {
                 for (a, b) in total_row.iter_mut().zip(row) {
@@ -702,9 +702,10 @@ pub fn replay_streamed<E: Send>(
             for (a, b) in total.steps.iter_mut().zip(&block.steps) {
                 *a += b;
             }
-            episodes.extend(block.episodes);
+            // A block's episodes as they are: no batch is copied into one.
+            sink(block.episodes)?;
         }
-        sink(episodes)
+        Ok(())
     };
     // The sink runs on a thread of its own, taking the batches in order
     // while the next ones are computed: a row group being written (tens of

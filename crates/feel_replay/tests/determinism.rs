@@ -203,7 +203,7 @@ fn a_streamed_replay_hands_its_sink_every_episode_in_order_and_stops_at_its_firs
     let (test, training) = test_set();
     let boxed: Vec<_> = POLICY_NAMES.iter().map(|n| policy_by_name(n, Some(&training)).unwrap()).collect();
     let policies: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
-    // 40 blocks a (policy, β) cell, so a cell is a batch of its own.
+    // 40 blocks a (policy, β) cell, so a cell is computed as a batch of its own.
     let options = ReplayOptions {
         thresholds: vec![0.5, 0.9],
         repeats: 40 * 256,
@@ -223,7 +223,7 @@ fn a_streamed_replay_hands_its_sink_every_episode_in_order_and_stops_at_its_firs
         })
         .unwrap();
         assert_eq!(streamed, whole.episodes, "{threads} threads");
-        // A sink that fails on its third batch is not called again, and
+        // A sink that fails on its third call is not called again, and
         // its error is the replay's.
         let mut calls = 0;
         let failed = pool.install(|| {
