@@ -187,7 +187,9 @@ impl Coded {
         let physical = categories.physical();
         let dtype = DataType::from_frozen_categories(categories);
         let name: PlSmallStr = self.name.as_str().into();
-        let codes = &self.codes;
+        // One value (a run's reading, say): its first row, repeated, as
+        // polars repeats a value, not each row's code looked up again.
+        let codes = if self.values.len() == 1 { &self.codes[..1] } else { &self.codes[..] };
         let series = match physical {
             CategoricalPhysical::U8 => CategoricalChunked::<Categorical8Type>::from_cats_and_dtype(
                 UInt8Chunked::from_vec(name, codes.iter().map(|&c| c as u8).collect()),
@@ -200,11 +202,12 @@ impl Coded {
             )
             .into_series(),
             CategoricalPhysical::U32 => CategoricalChunked::<Categorical32Type>::from_cats_and_dtype(
-                UInt32Chunked::from_vec(name, codes.clone()),
+                UInt32Chunked::from_vec(name, codes.to_vec()),
                 dtype,
             )
             .into_series(),
         };
+        let series = if series.len() < rows { series.new_from_index(0, rows) } else { series };
         Ok(series.into_column())
     }
 }
@@ -305,7 +308,8 @@ impl Table {
 
     /// Adds a string column of one value in every row.
     pub fn str_const(&mut self, name: &str, value: &str, rows: usize) -> &mut Table {
-        self.str_of(name, &[value], std::iter::repeat_n(0, rows))
+        let values = if rows > 0 { vec![value.to_owned()] } else { Vec::new() };
+        self.push_entry(Entry::Coded(Coded { name: name.to_owned(), values, codes: vec![0; rows] }))
     }
 
     /// Adds a string column whose rows each name one of a few `values` by
@@ -879,13 +883,15 @@ mod tests {
         let refs: Vec<&str> = names.iter().map(String::as_str).collect();
         // (rows, each row's value): few values; each row its own under
         // polars' 128-row limit and over it (plain strings then); unused
-        // values; as many rows as an enum is written for (one page); a table
-        // polars cuts into row groups (strings then); none.
-        let shapes: [(usize, Vec<usize>); 7] = [
+        // values; one value in every row; as many rows as an enum is written
+        // for (one page); a table polars cuts into row groups (strings
+        // then); none.
+        let shapes: [(usize, Vec<usize>); 8] = [
             (5000, (0..5000).map(|i| (i * 7 + i / 13) % 3).collect()),
             (100, (0..100).rev().collect()),
             (200, (0..200).map(|i| (i * 37) % 199).collect()),
             (1000, (0..1000).map(|i| 2 + i % 5).collect()),
+            (70_000, vec![5; 70_000]),
             (ENUM_ROWS, (0..ENUM_ROWS).map(|i| (i / 1000) % 4).collect()),
             (3 * ENUM_ROWS + 7, (0..3 * ENUM_ROWS + 7).map(|i| (i / 100_003) % 9).collect()),
             (0, Vec::new()),
