@@ -597,8 +597,9 @@ impl<E> From<ReplayError> for Streamed<E> {
 
 /// [`replay`] with the episodes handed to `sink` in order, a block of
 /// repetitions at a time, as they are made: memory stays flat however many
-/// repetitions run. The sink runs on a thread of its own while the next batches are
-/// computed (at most a few ahead of it); its first error stops the replay.
+/// repetitions run. The sink runs on a thread of its own while the next
+/// batches of blocks are computed (at most a few ahead of it); its first
+/// error stops the replay.
 pub fn replay_streamed<E: Send>(
     policies: &[&dyn Policy],
     test: &TestSet,
