@@ -596,84 +596,71 @@ impl Exploration {
 
     /// e_t (Eq. 9) and I_t = e_{t−1} · e_t (Eq. 8) after a contact at
     /// `location`. Under the per-location readings only the touched
-    /// location's belief changed, and the located reading reads every
-    /// location again only when the MAP class changed: the other choices
-    /// keep e_t = e_{t−1}, so I_t = e_t², and are left as they are. The
-    /// values are those of reading every choice again, bit for bit.
+    /// location's belief changed, and the located reading reads the others
+    /// again only when the MAP class changed, and then only those touched
+    /// before: an untouched location's belief is still uniform, so its
+    /// e = e_0 whatever the MAP class, and I = e_0². The other choices keep
+    /// e_t = e_{t−1}, so I_t = e_t², and are left as they are. The values
+    /// are those of reading every choice again, bit for bit.
     fn read_errors(&mut self, location: usize, map_changed: bool) {
         let (n, l) = (self.classes, self.locations);
         let beta = self.threshold;
         let map = self.posterior.map_class();
-        let every = match self.options.reading {
-            Reading::Located => map_changed,
-            Reading::LocationMax => false,
-            Reading::JointMarginal | Reading::JointPair => true,
-        };
-        if !every {
-            for &s in &self.changed {
-                let e = self.error[s];
-                self.previous_error[s] = e;
-                self.interestingness[s] = e * e;
-            }
-            let belief = &self.location_beliefs[location * n..(location + 1) * n];
-            let e = match self.options.reading {
-                Reading::LocationMax => belief.iter().copied().fold(f64::NEG_INFINITY, f64::max) - beta,
-                _ => belief[map] - beta,
-            };
-            self.previous_error[location] = self.error[location];
-            self.error[location] = e;
-            self.interestingness[location] = self.previous_error[location] * e;
-            self.changed.clear();
-            self.changed.push(location);
-            return;
-        }
-        std::mem::swap(&mut self.previous_error, &mut self.error);
         match self.options.reading {
-            Reading::Located => {
-                for (s, e) in self.error.iter_mut().enumerate() {
-                    *e = self.location_beliefs[s * n + map] - beta;
+            Reading::Located if map_changed => {
+                self.changed.clear();
+                for &s in &self.touched {
+                    let (before, now) = (self.error[s], self.location_beliefs[s * n + map] - beta);
+                    self.previous_error[s] = before;
+                    self.error[s] = now;
+                    self.interestingness[s] = before * now;
+                    if before.to_bits() != now.to_bits() {
+                        self.changed.push(s);
+                    }
                 }
             }
-            Reading::LocationMax => {
-                for (e, belief) in self.error.iter_mut().zip(self.location_beliefs.chunks_exact(n)) {
-                    *e = belief.iter().copied().fold(f64::NEG_INFINITY, f64::max) - beta;
+            Reading::Located | Reading::LocationMax => {
+                for &s in &self.changed {
+                    let e = self.error[s];
+                    self.previous_error[s] = e;
+                    self.interestingness[s] = e * e;
                 }
+                let belief = &self.location_beliefs[location * n..(location + 1) * n];
+                let e = match self.options.reading {
+                    Reading::LocationMax => belief.iter().copied().fold(f64::NEG_INFINITY, f64::max) - beta,
+                    _ => belief[map] - beta,
+                };
+                self.previous_error[location] = self.error[location];
+                self.error[location] = e;
+                self.interestingness[location] = self.previous_error[location] * e;
+                self.changed.clear();
+                self.changed.push(location);
             }
-            Reading::JointMarginal => {
-                // Σ_c P(c, s) in class order, a class's row at a time.
-                sum_rows(&mut self.per_location, &self.joint, l);
-                for (e, m) in self.error.iter_mut().zip(&self.per_location) {
-                    *e = m - beta;
+            Reading::JointMarginal | Reading::JointPair => {
+                // Every step reads every choice again: nothing to track.
+                std::mem::swap(&mut self.previous_error, &mut self.error);
+                if self.options.reading == Reading::JointMarginal {
+                    // Σ_c P(c, s) in class order, a class's row at a time.
+                    sum_rows(&mut self.per_location, &self.joint, l);
+                    for (e, m) in self.error.iter_mut().zip(&self.per_location) {
+                        *e = m - beta;
+                    }
+                } else {
+                    for (e, j) in self.error.iter_mut().zip(&self.joint) {
+                        *e = j - beta;
+                    }
                 }
-            }
-            Reading::JointPair => {
-                for (e, j) in self.error.iter_mut().zip(&self.joint) {
-                    *e = j - beta;
+                for (i, (prev, now)) in
+                    self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error))
+                {
+                    *i = prev * now;
                 }
-            }
-        }
-        self.changed.clear();
-        if self.options.reading.is_joint() {
-            // Every step reads every choice again: nothing to track.
-            for (i, (prev, now)) in
-                self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error))
-            {
-                *i = prev * now;
-            }
-        } else {
-            for (s, (i, (prev, now))) in
-                self.interestingness.iter_mut().zip(self.previous_error.iter().zip(&self.error)).enumerate()
-            {
-                *i = prev * now;
-                if prev.to_bits() != now.to_bits() {
-                    self.changed.push(s);
+                if self.options.reading == Reading::JointPair {
+                    sum_rows(&mut self.per_location, &self.interestingness, l);
+                    for (v, sum) in self.location_interestingness.iter_mut().zip(&self.per_location) {
+                        *v = sum / n as f64;
+                    }
                 }
-            }
-        }
-        if self.options.reading == Reading::JointPair {
-            sum_rows(&mut self.per_location, &self.interestingness, l);
-            for (v, sum) in self.location_interestingness.iter_mut().zip(&self.per_location) {
-                *v = sum / n as f64;
             }
         }
     }

@@ -55,24 +55,33 @@ pub trait Policy: Send + Sync {
 }
 
 /// Index of a uniformly chosen one among the values equal to the best, where
-/// `better(a, b)` says a beats b. One draw from `rng` when there is a tie.
+/// `better(a, b)` says a beats b (a strict order: `<` or `>`). One draw from
+/// `rng` when there is a tie. A NaN is never the best, unless it comes first
+/// (then the first index is returned).
 pub fn pick_best(values: &[f64], better: impl Fn(f64, f64) -> bool, rng: &mut EpisodeRng) -> usize {
     use rand::RngExt;
-    let mut best = values[0];
-    let (mut first, mut ties) = (0, 0usize);
-    for (i, &v) in values.iter().enumerate() {
-        if better(v, best) {
-            best = v;
-            (first, ties) = (i, 1);
-        } else if v == best {
-            ties += 1;
+    // The best in four interleaved runs, so that the comparisons do not wait
+    // on one another: which of several equal values (+0 and −0) wins does
+    // not matter, as the index is found by equality below.
+    let keep = |best: f64, v: f64| if better(v, best) { v } else { best };
+    let mut lanes = [values[0]; 4];
+    let chunks = values.chunks_exact(4);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for (lane, &v) in lanes.iter_mut().zip(chunk) {
+            *lane = keep(*lane, v);
         }
     }
-    if ties <= 1 {
-        return first;
-    }
-    let chosen = rng.random_range(0..ties);
-    values.iter().enumerate().filter(|(_, v)| **v == best).nth(chosen).map_or(0, |(i, _)| i)
+    let best = rest.iter().fold(keep(keep(lanes[0], lanes[1]), keep(lanes[2], lanes[3])), |b, &v| keep(b, v));
+    let ties = values.iter().filter(|&&v| v == best).count();
+    let chosen = if ties <= 1 { 0 } else { rng.random_range(0..ties) };
+    values.iter().position(|&v| v == best).map_or(0, |first| {
+        if chosen == 0 {
+            first
+        } else {
+            (first..values.len()).filter(|&i| values[i] == best).nth(chosen).unwrap_or(first)
+        }
+    })
 }
 
 #[cfg(test)]
@@ -91,6 +100,47 @@ mod tests {
         assert_eq!(hits[0] + hits[2], 0);
         for i in [1, 3, 4] {
             assert!((800..1200).contains(&hits[i]), "{hits:?}");
+        }
+    }
+
+    /// The plain scan `pick_best` replaces: best so far, its first index
+    /// and how many equal it.
+    fn scan(values: &[f64], better: impl Fn(f64, f64) -> bool, rng: &mut EpisodeRng) -> usize {
+        use rand::RngExt;
+        let mut best = values[0];
+        let (mut first, mut ties) = (0, 0usize);
+        for (i, &v) in values.iter().enumerate() {
+            if better(v, best) {
+                best = v;
+                (first, ties) = (i, 1);
+            } else if v == best {
+                ties += 1;
+            }
+        }
+        if ties <= 1 {
+            return first;
+        }
+        let chosen = rng.random_range(0..ties);
+        values.iter().enumerate().filter(|(_, v)| **v == best).nth(chosen).map_or(0, |(i, _)| i)
+    }
+
+    #[test]
+    fn pick_best_chooses_as_the_plain_scan_and_draws_the_same() {
+        use rand::RngExt;
+        // Few distinct values, so that ties, ±0 and NaNs are common, at
+        // every length from 1 to 40 (the interleaved runs and their rest).
+        let pool = [0.25, -0.5, 0.0, -0.0, 1e-300, -1e-300, f64::NAN, 0.25 + f64::EPSILON];
+        let mut values_rng = EpisodeRng::seed_from_u64(11);
+        for case in 0..20_000u32 {
+            let len = 1 + case as usize % 40;
+            let values: Vec<f64> = (0..len).map(|_| pool[values_rng.random_range(0..pool.len())]).collect();
+            for lower in [true, false] {
+                let better = move |a: f64, b: f64| if lower { a < b } else { a > b };
+                let (mut a, mut b) =
+                    (EpisodeRng::seed_from_u64(u64::from(case)), EpisodeRng::seed_from_u64(u64::from(case)));
+                assert_eq!(pick_best(&values, better, &mut a), scan(&values, better, &mut b), "{values:?}");
+                assert_eq!(a, b, "the same draws: {values:?}");
+            }
         }
     }
 

@@ -269,7 +269,18 @@ fn name_hash(name: &str) -> u64 {
 /// The random stream of episode (seed, policy, β, repetition). Adding a
 /// policy or a threshold changes no other episode's stream.
 pub fn episode_rng(seed: u64, policy: &str, threshold: f64, repetition: u32) -> EpisodeRng {
-    let key = mix(mix(mix(mix(seed) ^ name_hash(policy)) ^ threshold.to_bits()) ^ u64::from(repetition));
+    repetition_rng(cell_key(seed, policy, threshold), repetition)
+}
+
+/// What every episode of (seed, policy, β) mixes its repetition into
+/// ([`episode_rng`]): the same for a whole cell, so made once for it.
+fn cell_key(seed: u64, policy: &str, threshold: f64) -> u64 {
+    mix(mix(mix(seed) ^ name_hash(policy)) ^ threshold.to_bits())
+}
+
+/// The stream of `repetition` in the cell of [`cell_key`] `cell`.
+fn repetition_rng(cell: u64, repetition: u32) -> EpisodeRng {
+    let key = mix(cell ^ u64::from(repetition));
     let mut bytes = [0u8; 16];
     let mut state = key;
     for chunk in bytes.chunks_exact_mut(8) {
@@ -482,12 +493,12 @@ impl Touch for RecordedRig<'_, '_> {
 fn episode(
     policy: &dyn Policy,
     (policy_index, threshold_index, threshold): (usize, usize, f64),
-    repetition: u32,
+    (cell, repetition): (u64, u32),
     test: &TestSet,
     options: &ReplayOptions,
     block: &mut Block,
 ) -> EpisodeResult {
-    let mut rng = episode_rng(options.seed, policy.name(), threshold, repetition);
+    let mut rng = repetition_rng(cell, repetition);
     let truth = rng.random_range(0..test.classes);
     let keep_steps = repetition < options.steps_below_repetition;
     let tracks_interest = policy.uses_interestingness();
@@ -495,10 +506,12 @@ fn episode(
     let Block { sum, steps: counted, visits, exploration, orders, .. } = block;
     // Nothing recorded reads the location beliefs of a policy that does not.
     exploration.set_posterior_only(!tracks_interest && !policy.reads_locations());
-    for (order, _) in orders.iter_mut() {
-        order.clear();
+    if options.draws == Draws::WithoutReplacement {
+        for (order, _) in orders.iter_mut() {
+            order.clear();
+        }
+        orders.resize(test.locations, (Vec::new(), 0));
     }
-    orders.resize(test.locations, (Vec::new(), 0));
     let mut rig = RecordedRig { test, truth, draws: options.draws, orders };
     let (sum, counted, visits) = (&mut sum[truth], &mut counted[truth], &mut visits[truth]);
     let mut on_step = |view: &StepView<'_>| {
@@ -654,8 +667,10 @@ pub fn replay_streamed<E: Send>(
                 };
                 let end = ((b + 1) * BLOCK).min(options.repeats);
                 block.episodes.reserve((end - b * BLOCK) as usize);
+                let cell = cell_key(options.seed, policy.name(), threshold);
                 for repetition in b * BLOCK..end {
-                    let result = episode(policy, (p, t, threshold), repetition, test, options, &mut block);
+                    let result =
+                        episode(policy, (p, t, threshold), (cell, repetition), test, options, &mut block);
                     block.episodes.push(result);
                 }
                 progress(u64::from(end - b * BLOCK));
