@@ -72,11 +72,28 @@ pub struct TestSet {
     classes: usize,
     locations: usize,
     contacts: Vec<Vec<Vec<TestContact>>>,
-    /// Per contact, as `contacts`: its largest log-likelihood and where its
-    /// relative likelihood starts in `linear` (computed once, here).
-    relative: Vec<Vec<Vec<(f64, usize)>>>,
-    /// Every contact's exp(ℓ − max ℓ), `classes` values each.
+    /// Per (class, location), `[n · L + s]`: where its contacts start in
+    /// `drawn`, and how many there are.
+    cells: Vec<(usize, usize)>,
+    /// Every contact in (class, location, contact) order, with what a draw
+    /// needs of it in reach of one lookup.
+    drawn: Vec<Drawn>,
+    /// Every contact's log-likelihoods, `classes` values each, from its
+    /// [`Drawn::at`].
+    located: Vec<f64>,
+    /// Every contact's exp(ℓ − max ℓ), as `located` (computed once, here).
     linear: Vec<f64>,
+}
+
+/// A test contact as a draw reads it.
+#[derive(Debug, Clone, Copy)]
+struct Drawn {
+    /// Its largest log-likelihood.
+    max: f64,
+    /// Where its values start in [`TestSet::located`] and [`TestSet::linear`].
+    at: usize,
+    /// Where it came from.
+    source: ContactRef,
 }
 
 /// What can make a replay impossible.
@@ -115,26 +132,26 @@ impl TestSet {
                 return Err(ReplayError::Options("classes have different numbers of locations".into()));
             }
         }
-        let mut linear = Vec::new();
-        let mut scratch = Vec::new();
-        let relative = contacts
-            .iter()
-            .map(|per_location| {
-                per_location
-                    .iter()
-                    .map(|list| {
-                        list.iter()
-                            .map(|c| {
-                                let max = feel_perception::Relative::of(&c.log_likelihood, &mut scratch);
-                                linear.extend_from_slice(&scratch);
-                                (max, linear.len() - scratch.len())
-                            })
-                            .collect()
-                    })
-                    .collect()
-            })
-            .collect();
-        Ok(TestSet { classes, locations, contacts, relative, linear })
+        let (mut cells, mut drawn) = (Vec::new(), Vec::new());
+        let (mut located, mut linear, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
+        for list in contacts.iter().flatten() {
+            cells.push((drawn.len(), list.len()));
+            for c in list {
+                if c.log_likelihood.len() != classes {
+                    return Err(ReplayError::Options(format!(
+                        "contact {} of recording {} is scored against {} classes, not {classes}",
+                        c.source.contact,
+                        c.source.recording,
+                        c.log_likelihood.len()
+                    )));
+                }
+                let max = feel_perception::Relative::of(&c.log_likelihood, &mut scratch);
+                drawn.push(Drawn { max, at: linear.len(), source: c.source });
+                located.extend_from_slice(&c.log_likelihood);
+                linear.extend_from_slice(&scratch);
+            }
+        }
+        Ok(TestSet { classes, locations, contacts, cells, drawn, located, linear })
     }
 
     /// Number of classes.
@@ -449,6 +466,8 @@ struct RecordedRig<'a, 'b> {
     test: &'a TestSet,
     truth: usize,
     draws: Draws,
+    /// True if the options read a contact's scores against every location.
+    everywhere: bool,
     /// Without replacement: per location, the episode's permutation of its
     /// test contacts (empty until first touched) and the next position.
     orders: &'b mut Vec<(Vec<u32>, usize)>,
@@ -462,14 +481,15 @@ impl Touch for RecordedRig<'_, '_> {
     // other side reads back whole, stalling every step.
     #[inline(always)]
     fn touch(&mut self, location: usize, rng: &mut EpisodeRng) -> Result<Touched<'_>, Self::Error> {
-        let candidates = &self.test.contacts[self.truth][location];
+        let test = self.test;
+        let (first, count) = test.cells[self.truth * test.locations + location];
         let index = match self.draws {
-            Draws::WithReplacement => rng.random_range(0..candidates.len()),
+            Draws::WithReplacement => rng.random_range(0..count),
             Draws::WithoutReplacement => {
                 let (order, next) = &mut self.orders[location];
                 if order.is_empty() {
                     // Fisher–Yates, drawn from the episode's stream.
-                    order.extend(0..candidates.len() as u32);
+                    order.extend(0..count as u32);
                     for i in (1..order.len()).rev() {
                         order.swap(i, rng.random_range(0..=i));
                     }
@@ -480,11 +500,20 @@ impl Touch for RecordedRig<'_, '_> {
                 index
             }
         };
-        let drawn = &candidates[index];
-        let (max, at) = self.test.relative[self.truth][location][index];
-        let linear = &self.test.linear[at..at + drawn.log_likelihood.len()];
-        let evidence =
-            Evidence { relative: Some(feel_perception::Relative { max, linear }), ..drawn.evidence() };
+        let drawn = test.drawn[first + index];
+        let values = drawn.at..drawn.at + test.classes;
+        let (everywhere, everywhere_without_wrist) = if self.everywhere {
+            let contact = &test.contacts[self.truth][location][index];
+            (contact.everywhere.as_deref(), contact.everywhere_without_wrist.as_deref())
+        } else {
+            (None, None)
+        };
+        let evidence = Evidence {
+            located: &test.located[values.clone()],
+            relative: Some(feel_perception::Relative { max: drawn.max, linear: &test.linear[values] }),
+            everywhere,
+            everywhere_without_wrist,
+        };
         Ok(Touched { evidence, source: drawn.source })
     }
 }
@@ -512,7 +541,9 @@ fn episode(
         }
         orders.resize(test.locations, (Vec::new(), 0));
     }
-    let mut rig = RecordedRig { test, truth, draws: options.draws, orders };
+    let everywhere =
+        options.exploration.needs_everywhere() || options.exploration.needs_everywhere_without_wrist();
+    let mut rig = RecordedRig { test, truth, draws: options.draws, everywhere, orders };
     let (sum, counted, visits) = (&mut sum[truth], &mut counted[truth], &mut visits[truth]);
     let mut on_step = |view: &StepView<'_>| {
         let interestingness = view.exploration.location_interestingness();
@@ -562,7 +593,7 @@ fn episode(
 /// Blocks computed side by side before a [`replay_streamed`] sink is handed
 /// them, one block at a time: fixed, so nothing it is handed depends on
 /// the thread count.
-const BATCH: u32 = 64;
+const BATCH: usize = 64;
 
 /// What a replay sums over its episodes, per (policy, β), in order.
 #[derive(Debug, Clone, PartialEq)]
@@ -638,20 +669,22 @@ pub fn replay_streamed<E: Send>(
     }
     let mut totals = ReplayTotals { interestingness: Vec::new(), visits: Vec::new() };
     let blocks_per_cell = options.repeats.div_ceil(BLOCK);
-    // Every batch of every cell, in order: (policy, threshold, first block).
-    let batches: Vec<(usize, usize, u32)> = (0..policies.len())
+    // Every block of every cell, in order: (policy, threshold, block). A cell
+    // of no repetitions has one empty block, so that it has its totals. The
+    // batches run on across cells: a cell's last blocks are computed beside
+    // the next cell's first ones, not waited for.
+    let blocks: Vec<(usize, usize, u32)> = (0..policies.len())
         .flat_map(|p| {
-            (0..options.thresholds.len()).flat_map(move |t| {
-                (0..blocks_per_cell.max(1)).step_by(BATCH as usize).map(move |b| (p, t, b))
-            })
+            (0..options.thresholds.len())
+                .flat_map(move |t| (0..blocks_per_cell.max(1)).map(move |b| (p, t, b)))
         })
         .collect();
-    let compute = |&(p, t, first): &(usize, usize, u32)| -> Vec<Block> {
-        let threshold = options.thresholds[t];
-        let policy = policies[p];
-        (first..(first + BATCH).min(blocks_per_cell))
-            .into_par_iter()
-            .map(|b| {
+    let compute = |batch: &[(usize, usize, u32)]| -> Vec<((usize, usize), Block)> {
+        batch
+            .par_iter()
+            .map(|&(p, t, b)| {
+                let threshold = options.thresholds[t];
+                let policy = policies[p];
                 let mut block = Block {
                     episodes: Vec::new(),
                     sum: vec![vec![0.0; test.locations]; test.classes],
@@ -674,7 +707,7 @@ pub fn replay_streamed<E: Send>(
                     block.episodes.push(result);
                 }
                 progress(u64::from(end - b * BLOCK));
-                block
+                ((p, t), block)
             })
             .collect()
     };
@@ -689,7 +722,7 @@ pub fn replay_streamed<E: Send>(
         }
     };
     let (classes, locations) = (test.classes, test.locations);
-    let mut deliver = |(p, t, _): (usize, usize, u32), blocks: Vec<Block>| -> Result<(), E> {
+    let mut deliver = |(p, t): (usize, usize), block: Block| -> Result<(), E> {
         if cell.as_ref().is_some_and(|(c, _)| (c.policy, c.threshold) != (p, t)) {
             finish_cell(&mut cell, &mut totals);
         }
@@ -704,39 +737,36 @@ pub fn replay_streamed<E: Send>(
                 Visits { policy: p, threshold: t, contacts: vec![vec![0; locations]; classes] },
             )
         });
-        for block in blocks {
-            for (total_row, row) in visits.contacts.iter_mut().zip(&block.visits) {
-                for (a, b) in total_row.iter_mut().zip(row) {
-                    *a += b;
-                }
-            }
-            for (total_row, row) in total.sum.iter_mut().zip(&block.sum) {
-                for (a, b) in total_row.iter_mut().zip(row) {
-                    *a += b;
-                }
-            }
-            for (a, b) in total.steps.iter_mut().zip(&block.steps) {
+        for (total_row, row) in visits.contacts.iter_mut().zip(&block.visits) {
+            for (a, b) in total_row.iter_mut().zip(row) {
                 *a += b;
             }
-            // A block's episodes as they are: no batch is copied into one.
-            sink(block.episodes)?;
         }
-        Ok(())
+        for (total_row, row) in total.sum.iter_mut().zip(&block.sum) {
+            for (a, b) in total_row.iter_mut().zip(row) {
+                *a += b;
+            }
+        }
+        for (a, b) in total.steps.iter_mut().zip(&block.steps) {
+            *a += b;
+        }
+        // A block's episodes as they are: no batch is copied into one.
+        sink(block.episodes)
     };
     // The sink runs on a thread of its own, taking the batches in order
     // while the next ones are computed: a row group being written (tens of
     // milliseconds) holds up no computing, and no more than SINK_LAG
     // batches wait for it. Its first error stops the computing.
     let delivered = std::thread::scope(|scope| {
-        let (computed, ready) = std::sync::mpsc::sync_channel::<((usize, usize, u32), Vec<Block>)>(SINK_LAG);
+        let (computed, ready) = std::sync::mpsc::sync_channel::<Vec<((usize, usize), Block)>>(SINK_LAG);
         let sink_side = scope.spawn(move || -> Result<(), E> {
-            for (at, blocks) in ready {
-                deliver(at, blocks)?;
+            for (at, block) in ready.into_iter().flatten() {
+                deliver(at, block)?;
             }
             Ok(())
         });
-        for &batch in &batches {
-            if computed.send((batch, compute(&batch))).is_err() {
+        for batch in blocks.chunks(BATCH) {
+            if computed.send(compute(batch)).is_err() {
                 break;
             }
         }
