@@ -203,7 +203,7 @@ fn a_streamed_replay_hands_its_sink_every_episode_in_order_and_stops_at_its_firs
     let (test, training) = test_set();
     let boxed: Vec<_> = POLICY_NAMES.iter().map(|n| policy_by_name(n, Some(&training)).unwrap()).collect();
     let policies: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
-    // 40 blocks a (policy, β) cell, so a cell is computed as a batch of its own.
+    // 40 blocks a (policy, β) cell: batches of 64 blocks span two cells.
     let options = ReplayOptions {
         thresholds: vec![0.5, 0.9],
         repeats: 40 * 256,
@@ -223,6 +223,27 @@ fn a_streamed_replay_hands_its_sink_every_episode_in_order_and_stops_at_its_firs
         })
         .unwrap();
         assert_eq!(streamed, whole.episodes, "{threads} threads");
+        // Each cell's totals count its own episodes' contacts, per class,
+        // however the batches cut across cells.
+        assert_eq!(whole.visits.len(), policies.len() * 2);
+        for visits in &whole.visits {
+            for (class, row) in visits.contacts.iter().enumerate() {
+                let made: usize = whole
+                    .episodes
+                    .iter()
+                    .filter(|e| {
+                        (e.policy, e.threshold, e.true_class) == (visits.policy, visits.threshold, class)
+                    })
+                    .map(|e| e.contacts)
+                    .sum();
+                assert_eq!(
+                    row.iter().sum::<u64>(),
+                    made as u64,
+                    "cell {:?}",
+                    (visits.policy, visits.threshold)
+                );
+            }
+        }
         // A sink that fails on its third call is not called again, and
         // its error is the replay's.
         let mut calls = 0;
@@ -235,4 +256,20 @@ fn a_streamed_replay_hands_its_sink_every_episode_in_order_and_stops_at_its_firs
         assert!(matches!(failed, Err(Streamed::Sink(ref e)) if e == "disk full"), "{threads} threads");
         assert_eq!(calls, 3, "{threads} threads");
     }
+}
+
+#[test]
+fn a_replay_of_no_repetitions_has_every_cell_s_totals_and_no_episode() {
+    let (test, training) = test_set();
+    let boxed: Vec<_> = POLICY_NAMES.iter().map(|n| policy_by_name(n, Some(&training)).unwrap()).collect();
+    let policies: Vec<&dyn feel_policy::Policy> = boxed.iter().map(|b| b.as_ref()).collect();
+    let options = ReplayOptions { thresholds: vec![0.5, 0.9], repeats: 0, cap: 30, ..Default::default() };
+    let results = replay(&policies, &test, &options, &|_| {}).unwrap();
+    assert!(results.episodes.is_empty());
+    let cells: Vec<(usize, usize)> = results.visits.iter().map(|v| (v.policy, v.threshold)).collect();
+    let expected: Vec<(usize, usize)> = (0..policies.len()).flat_map(|p| [(p, 0), (p, 1)]).collect();
+    assert_eq!(cells, expected);
+    assert!(results.visits.iter().all(|v| v.contacts.iter().flatten().all(|&c| c == 0)));
+    let interesting = policies.iter().filter(|p| p.uses_interestingness()).count();
+    assert_eq!(results.interestingness.len(), interesting * 2);
 }
