@@ -38,6 +38,16 @@ impl Relative<'_> {
     }
 }
 
+/// A belief held as probabilities alone (every one at least 10⁻²⁹⁰, no
+/// logarithms) and its MAP class, borrowed ([`Belief::start_from`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Settled<'a> {
+    /// The probabilities.
+    pub probabilities: &'a [f64],
+    /// The most probable class, lowest index on ties.
+    pub map: usize,
+}
+
 /// A normalised distribution over classes, updated by Bayes' rule: its
 /// probabilities, and their logarithms once one of them is tiny.
 ///
@@ -150,6 +160,28 @@ impl Belief {
         }
     }
 
+    /// The belief a uniform prior over `log_likelihood.len()` classes
+    /// becomes after this one contact, if [`Belief::update`] keeps it as
+    /// probabilities alone (every one at least 10⁻²⁹⁰, no logarithms): then
+    /// [`Belief::start_from`] with its probabilities and MAP class leaves a
+    /// uniform belief exactly as that update would. A contact met many times (off-line replay's) can
+    /// have it worked out once.
+    pub fn after_uniform(log_likelihood: &[f64], relative: Relative<'_>) -> Option<Belief> {
+        let mut belief = Belief::uniform(log_likelihood.len());
+        belief.update(log_likelihood, relative);
+        belief.logs.is_empty().then_some(belief)
+    }
+
+    /// Takes the probabilities and MAP class of a belief that
+    /// [`Belief::after_uniform`] gave: in place of a uniform belief, the bits
+    /// of updating it with that contact.
+    pub fn start_from(&mut self, settled: Settled<'_>) {
+        self.probabilities.clear();
+        self.probabilities.extend_from_slice(settled.probabilities);
+        self.logs.clear();
+        self.map = settled.map;
+    }
+
     /// The probabilities.
     pub fn probabilities(&self) -> &[f64] {
         &self.probabilities
@@ -214,6 +246,12 @@ impl Posterior {
         let mut linear = Vec::with_capacity(log_likelihood.len());
         let max = Relative::of(log_likelihood, &mut linear);
         self.update_relative(log_likelihood, Relative { max, linear: &linear });
+    }
+
+    /// A uniform posterior's first contact, its update worked out already
+    /// ([`Belief::start_from`]).
+    pub fn start_from(&mut self, settled: Settled<'_>) {
+        self.belief.start_from(settled);
     }
 
     /// [`Posterior::update`] with the contact's [`Relative`] likelihood

@@ -25,7 +25,7 @@ mod histogram;
 mod ln;
 mod matrix;
 
-pub use bayes::{Belief, Posterior, Relative, argmax, log_sum_exp};
+pub use bayes::{Belief, Posterior, Relative, Settled, argmax, log_sum_exp};
 pub use error::PerceptionError;
 pub use histogram::{
     BinEdges, Histograms, LogModel, MAX_CELLS, MAX_SMOOTHING_WORK, ModelKind, ModelOptions, Normalise,

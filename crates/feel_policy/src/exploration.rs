@@ -1,4 +1,4 @@
-use feel_perception::{Belief, Posterior, Relative};
+use feel_perception::{Belief, Posterior, Relative, Settled};
 
 /// Which reading of the paper's prediction error (Eq. 9) the interestingness
 /// is built on (METHOD.md §4, option `--reading`).
@@ -117,6 +117,11 @@ pub struct Evidence<'a> {
     /// already (off-line replay does it once per contact); computed here
     /// otherwise.
     pub relative: Option<Relative<'a>>,
+    /// The belief a uniform prior becomes after this contact
+    /// ([`Belief::after_uniform`]), if worked out already (off-line replay
+    /// does it once per contact): an episode's first contact, and a
+    /// location's first, then take it instead of updating.
+    pub after_uniform: Option<Settled<'a>>,
     /// P(z | n, s′) / max for every s′, every channel.
     pub everywhere: Option<&'a [f64]>,
     /// P(z | n, s′) / max for every s′, the wrist channel left out.
@@ -537,13 +542,21 @@ impl Exploration {
                         Relative { max, linear: &self.relative }
                     }
                 };
-                self.posterior.update_relative(evidence.located, relative);
+                // The posterior before the first contact, and a location's
+                // belief before its first, are uniform.
+                match evidence.after_uniform {
+                    Some(settled) if self.contacts == 1 => self.posterior.start_from(settled),
+                    _ => self.posterior.update_relative(evidence.located, relative),
+                }
                 if self.posterior_only {
                     self.count_map_change(previous_map);
                     return;
                 }
                 let belief = &mut self.located[location];
-                belief.update(evidence.located, relative);
+                match evidence.after_uniform {
+                    Some(settled) if self.visits[location] == 1 => belief.start_from(settled),
+                    _ => belief.update(evidence.located, relative),
+                }
                 self.location_beliefs[location * n..(location + 1) * n]
                     .copy_from_slice(belief.probabilities());
                 if let Some(table) = joint_table {

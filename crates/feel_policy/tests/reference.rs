@@ -121,6 +121,7 @@ fn a_class_out_of_floating_point_range_comes_back_as_in_log_space() {
 
 #[test]
 fn a_reset_exploration_is_a_fresh_one_bit_for_bit() {
+    use feel_perception::{Belief, Relative, Settled};
     use feel_policy::{Evidence, Perception};
     let (classes, locations) = (4, 7);
     let mut rng = EpisodeRng::seed_from_u64(9);
@@ -128,12 +129,18 @@ fn a_reset_exploration_is_a_fresh_one_bit_for_bit() {
         for perception in [Perception::Located, Perception::what_where(2, locations)] {
             let options = ExplorationOptions { reading, joint_wrist: false, perception };
             let mut reused = Exploration::with_options(options.clone(), classes, locations, 0.8);
-            for episode in 0..20 {
+            // Given each contact's belief after a uniform prior where it has
+            // one (contacts of scale 3,000 take most out of range).
+            let mut settled = Exploration::with_options(options.clone(), classes, locations, 0.8);
+            let (mut started, mut not) = (0, 0);
+            for episode in 0..30 {
                 let mut fresh = Exploration::with_options(options.clone(), classes, locations, 0.8);
                 reused.reset(classes, locations, 0.8);
+                settled.reset(classes, locations, 0.8);
+                let scale = if episode % 3 == 0 { 3000.0 } else { 3.0 };
                 for _ in 0..episode % 9 + 1 {
                     let location = rng.random_range(0..locations);
-                    let located = contact(&mut rng, classes, 3.0);
+                    let located = contact(&mut rng, classes, scale);
                     let everywhere: Vec<f64> =
                         (0..classes * locations).map(|_| rng.random_range(0.01..1.0)).collect();
                     let evidence = Evidence {
@@ -144,7 +151,23 @@ fn a_reset_exploration_is_a_fresh_one_bit_for_bit() {
                     };
                     fresh.observe_evidence(location, evidence);
                     reused.observe_evidence(location, evidence);
+                    let mut linear = Vec::new();
+                    let max = Relative::of(&located, &mut linear);
+                    let relative = Relative { max, linear: &linear };
+                    let after = Belief::after_uniform(&located, relative);
+                    let after_uniform = after
+                        .as_ref()
+                        .map(|b| Settled { probabilities: b.probabilities(), map: b.map_class() });
+                    started += usize::from(after.is_some());
+                    not += usize::from(after.is_none());
+                    settled.observe_evidence(
+                        location,
+                        Evidence { relative: Some(relative), after_uniform, ..evidence },
+                    );
                     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(fresh.posterior().linear()), bits(settled.posterior().linear()));
+                    assert_eq!(fresh.posterior().map_class(), settled.posterior().map_class());
+                    assert_eq!(bits(fresh.interestingness()), bits(settled.interestingness()));
                     assert_eq!(bits(fresh.posterior().linear()), bits(reused.posterior().linear()));
                     assert_eq!(bits(fresh.prediction_error()), bits(reused.prediction_error()));
                     assert_eq!(bits(fresh.interestingness()), bits(reused.interestingness()));
@@ -155,9 +178,14 @@ fn a_reset_exploration_is_a_fresh_one_bit_for_bit() {
                     assert_eq!(fresh.visits(), reused.visits());
                     for s in 0..locations {
                         assert_eq!(bits(fresh.location_belief(s)), bits(reused.location_belief(s)));
+                        assert_eq!(bits(fresh.location_belief(s)), bits(settled.location_belief(s)));
                     }
                 }
             }
+            assert!(
+                started > 50 && not > 10,
+                "{started} contacts given their belief after a uniform prior, {not} not"
+            );
         }
     }
 }

@@ -1,3 +1,4 @@
+use feel_perception::{Belief, Relative, Settled};
 use feel_policy::{EpisodeRng, Evidence, Exploration, ExplorationOptions, Policy};
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
@@ -40,6 +41,7 @@ impl TestContact {
         Evidence {
             located: &self.log_likelihood,
             relative: None,
+            after_uniform: None,
             everywhere: self.everywhere.as_deref(),
             everywhere_without_wrist: self.everywhere_without_wrist.as_deref(),
         }
@@ -83,6 +85,9 @@ pub struct TestSet {
     located: Vec<f64>,
     /// Every contact's exp(ℓ − max ℓ), as `located` (computed once, here).
     linear: Vec<f64>,
+    /// Every contact's belief after a uniform prior, as `located`
+    /// ([`Belief::after_uniform`]; NaN where it has none).
+    after_uniform: Vec<f64>,
 }
 
 /// A test contact as a draw reads it.
@@ -94,6 +99,8 @@ struct Drawn {
     at: usize,
     /// Where it came from.
     source: ContactRef,
+    /// The MAP class of its belief after a uniform prior, if it has one.
+    after_uniform: Option<usize>,
 }
 
 /// What can make a replay impossible.
@@ -133,7 +140,8 @@ impl TestSet {
             }
         }
         let (mut cells, mut drawn) = (Vec::new(), Vec::new());
-        let (mut located, mut linear, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut located, mut linear, mut after_uniform) = (Vec::new(), Vec::new(), Vec::new());
+        let mut scratch = Vec::new();
         for list in contacts.iter().flatten() {
             cells.push((drawn.len(), list.len()));
             for c in list {
@@ -145,13 +153,19 @@ impl TestSet {
                         c.log_likelihood.len()
                     )));
                 }
-                let max = feel_perception::Relative::of(&c.log_likelihood, &mut scratch);
-                drawn.push(Drawn { max, at: linear.len(), source: c.source });
+                let max = Relative::of(&c.log_likelihood, &mut scratch);
+                let belief = Belief::after_uniform(&c.log_likelihood, Relative { max, linear: &scratch });
+                match &belief {
+                    Some(belief) => after_uniform.extend_from_slice(belief.probabilities()),
+                    None => after_uniform.resize(after_uniform.len() + classes, f64::NAN),
+                }
+                let map = belief.as_ref().map(Belief::map_class);
+                drawn.push(Drawn { max, at: linear.len(), source: c.source, after_uniform: map });
                 located.extend_from_slice(&c.log_likelihood);
                 linear.extend_from_slice(&scratch);
             }
         }
-        Ok(TestSet { classes, locations, contacts, cells, drawn, located, linear })
+        Ok(TestSet { classes, locations, contacts, cells, drawn, located, linear, after_uniform })
     }
 
     /// Number of classes.
@@ -508,9 +522,13 @@ impl Touch for RecordedRig<'_, '_> {
         } else {
             (None, None)
         };
+        let after_uniform = drawn
+            .after_uniform
+            .map(|map| Settled { probabilities: &test.after_uniform[values.clone()], map });
         let evidence = Evidence {
             located: &test.located[values.clone()],
-            relative: Some(feel_perception::Relative { max: drawn.max, linear: &test.linear[values] }),
+            relative: Some(Relative { max: drawn.max, linear: &test.linear[values] }),
+            after_uniform,
             everywhere,
             everywhere_without_wrist,
         };
