@@ -335,6 +335,16 @@ pub struct Exploration {
     posterior_only: bool,
 }
 
+/// The number of choices `reading` reads, and e_0, every choice's error
+/// before the first contact.
+fn first_error(reading: Reading, classes: usize, locations: usize, threshold: f64) -> (usize, f64) {
+    match reading {
+        Reading::Located | Reading::LocationMax => (locations, 1.0 / classes as f64 - threshold),
+        Reading::JointMarginal => (locations, 1.0 / locations as f64 - threshold),
+        Reading::JointPair => (classes * locations, 1.0 / (classes * locations) as f64 - threshold),
+    }
+}
+
 fn fill(v: &mut Vec<f64>, n: usize, x: f64) {
     v.clear();
     v.resize(n, x);
@@ -401,11 +411,7 @@ impl Exploration {
     /// the buffers (an off-line sweep runs hundreds of thousands of episodes).
     pub fn reset(&mut self, classes: usize, locations: usize, threshold: f64) {
         let uniform = 1.0 / classes as f64;
-        let (choices, e0) = match self.options.reading {
-            Reading::Located | Reading::LocationMax => (locations, uniform - threshold),
-            Reading::JointMarginal => (locations, 1.0 / locations as f64 - threshold),
-            Reading::JointPair => (classes * locations, 1.0 / (classes * locations) as f64 - threshold),
-        };
+        let (choices, e0) = first_error(self.options.reading, classes, locations, threshold);
         self.contacts = 0;
         self.map_changes = 0;
         self.posterior.reset_uniform(classes);
@@ -736,6 +742,18 @@ impl Exploration {
     /// I_t for every choice, as [`Exploration::prediction_error`].
     pub fn interestingness(&self) -> &[f64] {
         &self.interestingness
+    }
+
+    /// Under the per-location readings, the locations touched since the
+    /// reset and I_0 = e_0²: every other location's I_t, bit for bit (its
+    /// belief is still uniform), so a choice among them needs only these.
+    /// `None` under the joint readings, which read every choice again.
+    pub fn untouched_interestingness(&self) -> Option<(&[usize], f64)> {
+        if self.options.reading.is_joint() {
+            return None;
+        }
+        let (_, e0) = first_error(self.options.reading, self.classes, self.locations, self.threshold);
+        Some((&self.touched, e0 * e0))
     }
 
     /// I_t per location, for maps: the choices' values, averaged over classes

@@ -84,6 +84,44 @@ pub fn pick_best(values: &[f64], better: impl Fn(f64, f64) -> bool, rng: &mut Ep
     })
 }
 
+/// [`pick_best`] over `values` where every index but those in `touched`
+/// (each once) holds `rest`, bit for bit: the best and how many tie for it
+/// are found from the touched values and `rest` alone, and the choice and
+/// the draws are `pick_best`'s.
+pub fn pick_best_sparse(
+    values: &[f64],
+    (touched, rest): (&[usize], f64),
+    better: impl Fn(f64, f64) -> bool,
+    rng: &mut EpisodeRng,
+) -> usize {
+    use rand::RngExt;
+    if values[0].is_nan() {
+        return pick_best(values, better, rng);
+    }
+    let keep = |best: f64, v: f64| if better(v, best) { v } else { best };
+    let untouched = values.len() - touched.len();
+    let mut best = if untouched > 0 { keep(values[0], rest) } else { values[0] };
+    for &s in touched {
+        best = keep(best, values[s]);
+    }
+    let mut ties = if rest == best { untouched } else { 0 };
+    let mut tied = None;
+    for &s in touched {
+        if values[s] == best {
+            ties += 1;
+            tied = Some(s);
+        }
+    }
+    match (ties, tied) {
+        (1, Some(s)) => s,
+        (0 | 1, _) => values.iter().position(|&v| v == best).unwrap_or(0),
+        _ => {
+            let chosen = rng.random_range(0..ties);
+            values.iter().enumerate().filter(|(_, v)| **v == best).nth(chosen).map_or(0, |(i, _)| i)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,6 +177,38 @@ mod tests {
                 let (mut a, mut b) =
                     (EpisodeRng::seed_from_u64(u64::from(case)), EpisodeRng::seed_from_u64(u64::from(case)));
                 assert_eq!(pick_best(&values, better, &mut a), scan(&values, better, &mut b), "{values:?}");
+                assert_eq!(a, b, "the same draws: {values:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn pick_best_sparse_chooses_and_draws_as_pick_best() {
+        use rand::RngExt;
+        let pool = [0.25, -0.5, 0.0, -0.0, 1e-300, f64::NAN, 0.0625];
+        let mut values_rng = EpisodeRng::seed_from_u64(12);
+        for case in 0..20_000u32 {
+            let len = 1 + case as usize % 35;
+            let rest = pool[values_rng.random_range(0..pool.len())];
+            let mut values = vec![rest; len];
+            // A few touched indexes, in the order first touched, each once.
+            let mut touched: Vec<usize> = Vec::new();
+            for _ in 0..values_rng.random_range(0..=len.min(6)) {
+                let s = values_rng.random_range(0..len);
+                if !touched.contains(&s) {
+                    touched.push(s);
+                    values[s] = pool[values_rng.random_range(0..pool.len())];
+                }
+            }
+            for lower in [true, false] {
+                let better = move |a: f64, b: f64| if lower { a < b } else { a > b };
+                let seed = u64::from(case);
+                let (mut a, mut b) = (EpisodeRng::seed_from_u64(seed), EpisodeRng::seed_from_u64(seed));
+                assert_eq!(
+                    pick_best_sparse(&values, (&touched, rest), better, &mut a),
+                    pick_best(&values, better, &mut b),
+                    "{values:?}, touched {touched:?}"
+                );
                 assert_eq!(a, b, "the same draws: {values:?}");
             }
         }

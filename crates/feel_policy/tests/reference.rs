@@ -176,6 +176,16 @@ fn a_reset_exploration_is_a_fresh_one_bit_for_bit() {
                         bits(reused.location_interestingness())
                     );
                     assert_eq!(fresh.visits(), reused.visits());
+                    // Every untouched location's I is I_0, bit for bit.
+                    if let Some((touched, rest)) = reused.untouched_interestingness() {
+                        let untouched = (0..locations).filter(|s| !touched.contains(s));
+                        assert!(
+                            untouched
+                                .clone()
+                                .all(|s| reused.interestingness()[s].to_bits() == rest.to_bits())
+                        );
+                        assert_eq!(touched.len(), reused.visits().iter().filter(|&&v| v > 0).count());
+                    }
                     for s in 0..locations {
                         assert_eq!(bits(fresh.location_belief(s)), bits(reused.location_belief(s)));
                         assert_eq!(bits(fresh.location_belief(s)), bits(settled.location_belief(s)));

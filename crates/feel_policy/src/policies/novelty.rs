@@ -1,6 +1,6 @@
 //! Novelty (Eq. 11): the most interesting location, argmax_s I_t(s).
 
-use crate::{EpisodeRng, Exploration, Policy, pick_best};
+use crate::{EpisodeRng, Exploration, Policy, pick_best, pick_best_sparse};
 
 pub struct Novelty;
 
@@ -14,7 +14,13 @@ impl Policy for Novelty {
     }
 
     fn choose(&self, exploration: &Exploration, rng: &mut EpisodeRng) -> usize {
-        exploration.location_of_choice(pick_best(exploration.interestingness(), |a, b| a > b, rng))
+        let values = exploration.interestingness();
+        let better = |a: f64, b: f64| a > b;
+        let choice = match exploration.untouched_interestingness() {
+            Some(sparse) => pick_best_sparse(values, sparse, better, rng),
+            None => pick_best(values, better, rng),
+        };
+        exploration.location_of_choice(choice)
     }
 }
 
