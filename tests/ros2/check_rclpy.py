@@ -119,7 +119,7 @@ def check_serve(feel, variant, scratch, *serve_args):
     if variant != "rcl" and third_party:
         tf = subprocess.Popen([third_party, str(HERE / "tf_listener.py"), "5"], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True)
-    out, _ = finished(probe, f"the rclpy probe ({variant})", 60)
+    out, probe_err = finished(probe, f"the rclpy probe ({variant})", 60)
     if serve.poll() is not None:
         fail(f"feel rig serve ended early: {serve.communicate()[1][-2000:]}")
     serve.send_signal(signal.SIGINT)
@@ -128,7 +128,11 @@ def check_serve(feel, variant, scratch, *serve_args):
     except subprocess.TimeoutExpired:
         serve.kill()
         fail("feel rig serve did not stop on SIGINT")
-    report = json.loads(out)
+    try:
+        report = json.loads(out)
+    except json.JSONDecodeError:
+        fail(f"the rclpy probe ({variant}) exited 0 without its JSON report (stdout {out[-500:]!r})\n"
+             f"--- stderr ---\n{probe_err[-3000:]}")
     (scratch / f"probe-{variant}.json").write_text(json.dumps(report, indent=1))
     tf_report = json.loads(finished(tf, "the Zenoh /tf listener", 60)[0]) if tf else None
     hand, table, graph = report["received"]["hand"], report["received"]["table"], report["graph"]

@@ -75,13 +75,12 @@ pub fn pick_best(values: &[f64], better: impl Fn(f64, f64) -> bool, rng: &mut Ep
     let best = rest.iter().fold(keep(keep(lanes[0], lanes[1]), keep(lanes[2], lanes[3])), |b, &v| keep(b, v));
     let ties = values.iter().filter(|&&v| v == best).count();
     let chosen = if ties <= 1 { 0 } else { rng.random_range(0..ties) };
-    values.iter().position(|&v| v == best).map_or(0, |first| {
-        if chosen == 0 {
-            first
-        } else {
-            (first..values.len()).filter(|&i| values[i] == best).nth(chosen).unwrap_or(first)
-        }
-    })
+    nth_equal(values, best, chosen)
+}
+
+/// The index of the `nth` value (from 0) equal to `best`; 0 if none is.
+fn nth_equal(values: &[f64], best: f64, nth: usize) -> usize {
+    values.iter().enumerate().filter(|(_, v)| **v == best).nth(nth).map_or(0, |(i, _)| i)
 }
 
 /// [`pick_best`] over `values` where every index but those in `touched`
@@ -114,11 +113,8 @@ pub fn pick_best_sparse(
     }
     match (ties, tied) {
         (1, Some(s)) => s,
-        (0 | 1, _) => values.iter().position(|&v| v == best).unwrap_or(0),
-        _ => {
-            let chosen = rng.random_range(0..ties);
-            values.iter().enumerate().filter(|(_, v)| **v == best).nth(chosen).map_or(0, |(i, _)| i)
-        }
+        (0 | 1, _) => nth_equal(values, best, 0),
+        _ => nth_equal(values, best, rng.random_range(0..ties)),
     }
 }
 
