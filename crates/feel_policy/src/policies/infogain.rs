@@ -15,76 +15,90 @@ pub struct TrainingLikelihoods {
     classes: usize,
     /// Names these tables in the look-ahead's memo (clones share it).
     id: u64,
-    /// Per location, every training contact as `classes` pairs, contiguous.
-    by_location: Arc<Vec<LocationContacts>>,
+    /// Every location's contacts, one after another.
+    tables: Arc<Tables>,
 }
 
-/// The training contacts of one location. For contact c with
+/// The training contacts of every location. For contact c with
 /// log-likelihoods ℓ_c and m_c = max_k ℓ_ck: L_ck = exp(ℓ_ck − m_c) and
 /// A_ck = L_ck · (ℓ_ck − m_c), so that after the contact the posterior
 /// q ∝ p · L_c and its entropy is H = ln Z − S / Z with Z = Σ_k p_k L_ck and
 /// S = Σ_k L_ck p_k ln p_k + Σ_k p_k A_ck: two dot products and one
 /// logarithm per contact, whatever the posterior.
 ///
-/// Both are stored a class's row at a time (`[class][contact]`), so the
-/// look-ahead takes [`LANES`] contacts of the location at once.
+/// Each location's block stores a class's row at a time
+/// (`[class][contact]`), so the look-ahead takes [`LANES`] contacts of the
+/// location at once; the blocks follow one another in location order, so
+/// one pass works out the entropies after every location's contacts.
+#[derive(Debug, Clone, Default)]
+struct Tables {
+    /// L, per location `[class][contact]`, flattened.
+    linear: Vec<f64>,
+    /// A, laid out as `linear`.
+    weighted: Vec<f64>,
+    /// Per location, where its contacts are.
+    locations: Vec<LocationContacts>,
+    /// Contacts of every location (padding included).
+    contacts: usize,
+}
+
+/// Where one location's training contacts are in [`Tables`].
 #[derive(Debug, Clone, Default)]
 struct LocationContacts {
-    /// L, `[class][contact]`, flattened.
-    linear: Vec<f64>,
-    /// A, `[class][contact]`, flattened.
-    weighted: Vec<f64>,
+    /// Its first contact, counted over every location: its block of
+    /// `linear` starts at `first · classes`.
+    first: usize,
     /// Contacts at the location, padded to a multiple of [`LANES`] (the
     /// padding contacts, L = 1 and A = 0, are in no class's range).
     contacts: usize,
-    /// Per true class, its contacts' range (in contacts).
+    /// Per true class, its contacts' range (counted over every location).
     by_truth: Vec<std::ops::Range<usize>>,
 }
 
 impl TrainingLikelihoods {
     /// From `by_location[location][class][contact][class']`.
     pub fn new(classes: usize, by_location: Vec<Vec<Vec<Vec<f64>>>>) -> TrainingLikelihoods {
-        let tables = by_location
-            .iter()
-            .map(|by_truth| {
-                // [contact][class] first, then turned into rows per class.
-                let (mut linear, mut weighted) = (Vec::new(), Vec::new());
-                let mut table = LocationContacts::default();
-                for contacts in by_truth {
-                    let first = table.contacts;
-                    let mut relative = Vec::with_capacity(classes);
-                    for likelihood in contacts {
-                        // The relative likelihood perception's Bayes step uses.
-                        let max = feel_perception::Relative::of(likelihood, &mut relative);
-                        for (&l, &r) in likelihood.iter().zip(&relative) {
-                            linear.push(r);
-                            weighted.push(r * (l - max));
-                        }
+        let mut tables = Tables::default();
+        let mut relative = Vec::with_capacity(classes);
+        for by_truth in &by_location {
+            // [contact][class] first, then turned into rows per class.
+            let (mut linear, mut weighted) = (Vec::new(), Vec::new());
+            let mut table = LocationContacts { first: tables.contacts, ..LocationContacts::default() };
+            for contacts in by_truth {
+                let first = table.first + table.contacts;
+                for likelihood in contacts {
+                    // The relative likelihood perception's Bayes step uses.
+                    let max = feel_perception::Relative::of(likelihood, &mut relative);
+                    for (&l, &r) in likelihood.iter().zip(&relative) {
+                        linear.push(r);
+                        weighted.push(r * (l - max));
                     }
-                    table.contacts += contacts.len();
-                    table.by_truth.push(first..table.contacts);
                 }
-                let m = table.contacts;
-                let padded = m.next_multiple_of(LANES);
-                for k in 0..classes {
-                    table.linear.extend((0..m).map(|c| linear[c * classes + k]));
-                    table.linear.resize((k + 1) * padded, 1.0);
-                    table.weighted.extend((0..m).map(|c| weighted[c * classes + k]));
-                    table.weighted.resize((k + 1) * padded, 0.0);
-                }
-                table.contacts = padded;
-                table
-            })
-            .collect();
+                table.contacts += contacts.len();
+                table.by_truth.push(first..table.first + table.contacts);
+            }
+            let m = table.contacts;
+            let padded = m.next_multiple_of(LANES);
+            for k in 0..classes {
+                tables.linear.extend((0..m).map(|c| linear[c * classes + k]));
+                tables.linear.resize(tables.linear.len() + padded - m, 1.0);
+                tables.weighted.extend((0..m).map(|c| weighted[c * classes + k]));
+                tables.weighted.resize(tables.weighted.len() + padded - m, 0.0);
+            }
+            table.contacts = padded;
+            tables.contacts += padded;
+            tables.locations.push(table);
+        }
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let id = NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        TrainingLikelihoods { classes, id, by_location: Arc::new(tables) }
+        TrainingLikelihoods { classes, id, tables: Arc::new(tables) }
     }
 }
 
 /// The look-ahead takes a location's contacts this many at a time (one
-/// AVX-512 vector, two AVX2 ones); each location's contacts are padded to a
-/// multiple of it, so no scalar remainder is left.
+/// AVX-512 vector, two AVX2 ones: on AVX2, four at a time was slower); each
+/// location's contacts are padded to a multiple of it, so no scalar
+/// remainder is left.
 const LANES: usize = 8;
 
 pub struct InfoGain {
@@ -96,63 +110,73 @@ impl InfoGain {
         InfoGain { training }
     }
 
-    /// Expected posterior entropy after one more contact at `location`,
-    /// given the posterior `p` and `p_log_p` = p_k ln p_k; `entropy` is
-    /// scratch.
-    fn expected_entropy(
-        &self,
-        posterior: &[f64],
-        p_log_p: &[f64],
-        location: usize,
-        entropy: &mut Vec<f64>,
-    ) -> f64 {
+    /// Expected posterior entropy after one more contact at each of the
+    /// first `locations` locations, given the posterior `p`.
+    fn expected_entropies(&self, posterior: &[f64], locations: usize) -> Box<[f64]> {
         let n = self.training.classes;
-        let table = &self.training.by_location[location];
-        entropy.clear();
-        entropy.resize(table.contacts, 0.0);
-        contact_entropies(entropy, (&posterior[..n], &p_log_p[..n]), (&table.linear, &table.weighted));
-        let mut expected = 0.0;
-        for (truth, contacts) in table.by_truth.iter().enumerate() {
-            if contacts.is_empty() || posterior[truth] == 0.0 {
-                continue;
+        let tables = &*self.training.tables;
+        // p ln p, 0 where p underflows to 0.
+        let p_log_p: Vec<f64> =
+            posterior.iter().map(|&p| if p == 0.0 { 0.0 } else { p * libm::log(p) }).collect();
+        let mut entropy = vec![0.0; tables.contacts];
+        contact_entropies(
+            &mut entropy,
+            (&posterior[..n], &p_log_p[..n]),
+            (&tables.linear, &tables.weighted),
+            &tables.locations,
+        );
+        let mean_after = |table: &LocationContacts| {
+            let mut expected = 0.0;
+            for (truth, contacts) in table.by_truth.iter().enumerate() {
+                if contacts.is_empty() || posterior[truth] == 0.0 {
+                    continue;
+                }
+                let mut mean_entropy = 0.0;
+                for &h in &entropy[contacts.clone()] {
+                    mean_entropy += h;
+                }
+                expected += posterior[truth] * mean_entropy / contacts.len() as f64;
             }
-            let mut mean_entropy = 0.0;
-            for c in contacts.clone() {
-                mean_entropy += entropy[c];
-            }
-            expected += posterior[truth] * mean_entropy / contacts.len() as f64;
-        }
-        expected
+            expected
+        };
+        tables.locations[..locations].iter().map(mean_after).collect()
     }
 }
 
 /// Every contact's posterior entropy H = ln Z − S / Z, with
 /// Z = Σ_k p_k L_k and S = Σ_k (L_k · p_k ln p_k + p_k A_k), classes added
-/// in order from 0; `linear` and `weighted` are `[class][contact]` and the
-/// contacts a multiple of [`LANES`], taken that many at a time (the sums in
-/// registers). With the `avx2` feature, built for AVX2 and AVX-512 as well
-/// and chosen at run time (the same operations on each contact: the same
-/// bits).
+/// in order from 0; `linear` and `weighted` are per location
+/// `[class][contact]` and each location's contacts a multiple of [`LANES`],
+/// taken that many at a time (the sums in registers). One call for every
+/// location: one dispatch, and the entropies ready before the means'
+/// chains of additions start. With the `avx2` feature, built for AVX2 and AVX-512 as well and chosen at
+/// run time (the same operations on each contact: the same bits).
 #[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2")))]
 fn contact_entropies(
     entropy: &mut [f64],
     (posterior, p_log_p): (&[f64], &[f64]),
     (linear, weighted): (&[f64], &[f64]),
+    locations: &[LocationContacts],
 ) {
-    let m = entropy.len();
-    for (first, out) in (0..m).step_by(LANES).zip(entropy.chunks_exact_mut(LANES)) {
-        let (mut z, mut s) = ([0.0; LANES], [0.0; LANES]);
-        for (k, (&p, &q)) in posterior.iter().zip(p_log_p).enumerate() {
-            let l = &linear[k * m + first..][..LANES];
-            let a = &weighted[k * m + first..][..LANES];
-            for j in 0..LANES {
-                z[j] += p * l[j];
-                s[j] += l[j] * q + p * a[j];
+    let n = posterior.len();
+    for table in locations {
+        let m = table.contacts;
+        let (linear, weighted) = (&linear[table.first * n..][..n * m], &weighted[table.first * n..][..n * m]);
+        let out = &mut entropy[table.first..][..m];
+        for (first, out) in (0..m).step_by(LANES).zip(out.chunks_exact_mut(LANES)) {
+            let (mut z, mut s) = ([0.0; LANES], [0.0; LANES]);
+            for (k, (&p, &q)) in posterior.iter().zip(p_log_p).enumerate() {
+                let l = &linear[k * m + first..][..LANES];
+                let a = &weighted[k * m + first..][..LANES];
+                for j in 0..LANES {
+                    z[j] += p * l[j];
+                    s[j] += l[j] * q + p * a[j];
+                }
             }
-        }
-        let ln_z = feel_perception::ln_lanes(&z);
-        for j in 0..LANES {
-            out[j] = ln_z[j] - s[j] / z[j];
+            let ln_z = feel_perception::ln_lanes(&z);
+            for j in 0..LANES {
+                out[j] = ln_z[j] - s[j] / z[j];
+            }
         }
     }
 }
@@ -179,17 +203,6 @@ std::thread_local! {
     /// depend on what a thread happens to remember.
     static MEMO: std::cell::RefCell<std::collections::HashMap<MemoKey, Box<[f64]>>> =
         std::cell::RefCell::new(std::collections::HashMap::new());
-}
-
-impl InfoGain {
-    /// E[H] after one more contact at every location, for `posterior`.
-    fn expected_entropies(&self, posterior: &[f64], locations: usize) -> Box<[f64]> {
-        // p ln p, 0 where p underflows to 0.
-        let p_log_p: Vec<f64> =
-            posterior.iter().map(|&p| if p == 0.0 { 0.0 } else { p * libm::log(p) }).collect();
-        let mut entropy = Vec::new();
-        (0..locations).map(|at| self.expected_entropy(posterior, &p_log_p, at, &mut entropy)).collect()
-    }
 }
 
 impl Policy for InfoGain {
@@ -247,10 +260,8 @@ mod tests {
         let e = Exploration::new(2, 2, 0.9);
         let mut rng = EpisodeRng::seed_from_u64(1);
         assert_eq!(policy.choose(&e, &mut rng), 1);
-        let p = e.posterior().probabilities();
-        let p_log_p: Vec<f64> = p.iter().map(|p| p * libm::log(*p)).collect();
-        let mut scratch = Vec::new();
-        let mut at = |s| policy.expected_entropy(&p, &p_log_p, s, &mut scratch);
+        let expected = policy.expected_entropies(&e.posterior().probabilities(), 2);
+        let at = |s: usize| expected[s];
         assert!((at(0) - 2f64.ln()).abs() < 1e-12);
         // Either class's contact leaves P = (1, e^−2.9) / (1 + e^−2.9) or its mirror.
         let q = 1.0 / (1.0 + (-2.9f64).exp());
