@@ -26,46 +26,35 @@ pub struct TrainingLikelihoods {
 /// S = Σ_k L_ck p_k ln p_k + Σ_k p_k A_ck: two dot products and one
 /// logarithm per contact, whatever the posterior.
 ///
-/// Each location's block stores a class's row at a time
-/// (`[class][contact]`), so the look-ahead takes [`LANES`] contacts of the
-/// location at once; the blocks follow one another in location order, so
-/// one pass works out the entropies after every location's contacts.
+/// The contacts of every location, one location after another, are stored
+/// [`LANES`] at a time, each class's values for them together
+/// (`[chunk][class][contact in the chunk]`): the look-ahead takes that many
+/// contacts at once, and one pass works out the entropies after every
+/// location's contacts.
 #[derive(Debug, Clone, Default)]
 struct Tables {
-    /// L, per location `[class][contact]`, flattened.
+    /// L, `[chunk][class][contact in the chunk]`, flattened.
     linear: Vec<f64>,
     /// A, laid out as `linear`.
     weighted: Vec<f64>,
-    /// Per location, where its contacts are.
-    locations: Vec<LocationContacts>,
-    /// Contacts of every location (padding included).
-    contacts: usize,
-}
-
-/// Where one location's training contacts are in [`Tables`].
-#[derive(Debug, Clone, Default)]
-struct LocationContacts {
-    /// Its first contact, counted over every location: its block of
-    /// `linear` starts at `first · classes`.
-    first: usize,
-    /// Contacts at the location, padded to a multiple of [`LANES`] (the
+    /// Per location, per true class, its contacts' range.
+    locations: Vec<Vec<std::ops::Range<usize>>>,
+    /// Contacts of every location, padded to a multiple of [`LANES`] (the
     /// padding contacts, L = 1 and A = 0, are in no class's range).
     contacts: usize,
-    /// Per true class, its contacts' range (counted over every location).
-    by_truth: Vec<std::ops::Range<usize>>,
 }
 
 impl TrainingLikelihoods {
     /// From `by_location[location][class][contact][class']`.
     pub fn new(classes: usize, by_location: Vec<Vec<Vec<Vec<f64>>>>) -> TrainingLikelihoods {
-        let mut tables = Tables::default();
+        // [contact][class] first, every location's in turn.
+        let (mut linear, mut weighted) = (Vec::new(), Vec::new());
         let mut relative = Vec::with_capacity(classes);
+        let mut locations = Vec::with_capacity(by_location.len());
+        let mut m = 0;
         for by_truth in &by_location {
-            // [contact][class] first, then turned into rows per class.
-            let (mut linear, mut weighted) = (Vec::new(), Vec::new());
-            let mut table = LocationContacts { first: tables.contacts, ..LocationContacts::default() };
+            let mut ranges = Vec::with_capacity(by_truth.len());
             for contacts in by_truth {
-                let first = table.first + table.contacts;
                 for likelihood in contacts {
                     // The relative likelihood perception's Bayes step uses.
                     let max = feel_perception::Relative::of(likelihood, &mut relative);
@@ -74,20 +63,23 @@ impl TrainingLikelihoods {
                         weighted.push(r * (l - max));
                     }
                 }
-                table.contacts += contacts.len();
-                table.by_truth.push(first..table.first + table.contacts);
+                ranges.push(m..m + contacts.len());
+                m += contacts.len();
             }
-            let m = table.contacts;
-            let padded = m.next_multiple_of(LANES);
+            locations.push(ranges);
+        }
+        // Then [chunk of LANES contacts][class][contact in the chunk].
+        let padded = m.next_multiple_of(LANES);
+        let mut tables = Tables { locations, contacts: padded, ..Tables::default() };
+        for chunk in (0..padded).step_by(LANES) {
             for k in 0..classes {
-                tables.linear.extend((0..m).map(|c| linear[c * classes + k]));
-                tables.linear.resize(tables.linear.len() + padded - m, 1.0);
-                tables.weighted.extend((0..m).map(|c| weighted[c * classes + k]));
-                tables.weighted.resize(tables.weighted.len() + padded - m, 0.0);
+                for c in chunk..chunk + LANES {
+                    let (l, a) =
+                        if c < m { (linear[c * classes + k], weighted[c * classes + k]) } else { (1.0, 0.0) };
+                    tables.linear.push(l);
+                    tables.weighted.push(a);
+                }
             }
-            table.contacts = padded;
-            tables.contacts += padded;
-            tables.locations.push(table);
         }
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let id = NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -116,67 +108,74 @@ impl InfoGain {
         let n = self.training.classes;
         let tables = &*self.training.tables;
         // p ln p, 0 where p underflows to 0.
-        let p_log_p: Vec<f64> =
-            posterior.iter().map(|&p| if p == 0.0 { 0.0 } else { p * libm::log(p) }).collect();
-        let mut entropy = vec![0.0; tables.contacts];
-        contact_entropies(
-            &mut entropy,
-            (&posterior[..n], &p_log_p[..n]),
-            (&tables.linear, &tables.weighted),
-            &tables.locations,
-        );
-        let mean_after = |table: &LocationContacts| {
-            let mut expected = 0.0;
-            for (truth, contacts) in table.by_truth.iter().enumerate() {
-                if contacts.is_empty() || posterior[truth] == 0.0 {
-                    continue;
-                }
-                let mut mean_entropy = 0.0;
-                for &h in &entropy[contacts.clone()] {
-                    mean_entropy += h;
-                }
-                expected += posterior[truth] * mean_entropy / contacts.len() as f64;
-            }
-            expected
-        };
-        tables.locations[..locations].iter().map(mean_after).collect()
+        let lanes: Vec<[[f64; LANES]; 2]> = posterior[..n]
+            .iter()
+            .map(|&p| [[p; LANES], [if p == 0.0 { 0.0 } else { p * libm::log(p) }; LANES]])
+            .collect();
+        ENTROPY.with_borrow_mut(|entropy| {
+            entropy.resize(tables.contacts, 0.0);
+            contact_entropies(&mut entropy[..tables.contacts], &lanes, (&tables.linear, &tables.weighted));
+            tables.locations[..locations]
+                .iter()
+                .map(|by_truth| mean_after(by_truth, posterior, entropy))
+                .collect()
+        })
     }
+}
+
+std::thread_local! {
+    /// The entropies after each training contact, reused from choice to
+    /// choice on a thread.
+    static ENTROPY: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// E[H] at a location whose training contacts of each true class are
+/// `by_truth`, from every contact's entropy H: each class's mean weighed by
+/// its posterior, classes added in order.
+fn mean_after(by_truth: &[std::ops::Range<usize>], posterior: &[f64], entropy: &[f64]) -> f64 {
+    let mut expected = 0.0;
+    for (truth, contacts) in by_truth.iter().enumerate() {
+        if contacts.is_empty() || posterior[truth] == 0.0 {
+            continue;
+        }
+        let mut mean_entropy = 0.0;
+        for &h in &entropy[contacts.clone()] {
+            mean_entropy += h;
+        }
+        expected += posterior[truth] * mean_entropy / contacts.len() as f64;
+    }
+    expected
 }
 
 /// Every contact's posterior entropy H = ln Z − S / Z, with
 /// Z = Σ_k p_k L_k and S = Σ_k (L_k · p_k ln p_k + p_k A_k), classes added
-/// in order from 0; `linear` and `weighted` are per location
-/// `[class][contact]` and each location's contacts a multiple of [`LANES`],
-/// taken that many at a time (the sums in registers). One call for every
-/// location: one dispatch, and the entropies ready before the means'
-/// chains of additions start. With the `avx2` feature, built for AVX2 and AVX-512 as well and chosen at
-/// run time (the same operations on each contact: the same bits).
+/// in order from 0; `linear` and `weighted` are laid out as in [`Tables`],
+/// taken a chunk of [`LANES`] contacts at a time (the sums in registers),
+/// and `posterior` is each p_k and p_k ln p_k repeated [`LANES`] times. One
+/// call for every location: one dispatch, and the entropies ready before
+/// the means' chains of additions start. With the `avx2` feature, built for
+/// AVX2 and AVX-512 as well and chosen at run time (the same operations on
+/// each contact: the same bits).
 #[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2")))]
 fn contact_entropies(
     entropy: &mut [f64],
-    (posterior, p_log_p): (&[f64], &[f64]),
+    posterior: &[[[f64; LANES]; 2]],
     (linear, weighted): (&[f64], &[f64]),
-    locations: &[LocationContacts],
 ) {
     let n = posterior.len();
-    for table in locations {
-        let m = table.contacts;
-        let (linear, weighted) = (&linear[table.first * n..][..n * m], &weighted[table.first * n..][..n * m]);
-        let out = &mut entropy[table.first..][..m];
-        for (first, out) in (0..m).step_by(LANES).zip(out.chunks_exact_mut(LANES)) {
-            let (mut z, mut s) = ([0.0; LANES], [0.0; LANES]);
-            for (k, (&p, &q)) in posterior.iter().zip(p_log_p).enumerate() {
-                let l = &linear[k * m + first..][..LANES];
-                let a = &weighted[k * m + first..][..LANES];
-                for j in 0..LANES {
-                    z[j] += p * l[j];
-                    s[j] += l[j] * q + p * a[j];
-                }
-            }
-            let ln_z = feel_perception::ln_lanes(&z);
+    let (linear, weighted) = (linear.as_chunks::<LANES>().0, weighted.as_chunks::<LANES>().0);
+    let chunks = linear.chunks_exact(n).zip(weighted.chunks_exact(n));
+    for ((linear, weighted), out) in chunks.zip(entropy.as_chunks_mut::<LANES>().0) {
+        let (mut z, mut s) = ([0.0; LANES], [0.0; LANES]);
+        for ((l, a), [p, q]) in linear.iter().zip(weighted).zip(posterior) {
             for j in 0..LANES {
-                out[j] = ln_z[j] - s[j] / z[j];
+                z[j] += p[j] * l[j];
+                s[j] += l[j] * q[j] + p[j] * a[j];
             }
+        }
+        let ln_z = feel_perception::ln_lanes(&z);
+        for j in 0..LANES {
+            out[j] = ln_z[j] - s[j] / z[j];
         }
     }
 }
@@ -267,5 +266,76 @@ mod tests {
         let q = 1.0 / (1.0 + (-2.9f64).exp());
         let h = -(q * q.ln() + (1.0 - q) * (1.0 - q).ln());
         assert!((at(1) - h).abs() < 1e-12);
+    }
+
+    /// E[H] the plain way, one contact and one class at a time, in the
+    /// order the look-ahead adds them.
+    fn plain_expected(posterior: &[f64], by_location: &[Vec<Vec<Vec<f64>>>]) -> Vec<f64> {
+        let p_log_p: Vec<f64> =
+            posterior.iter().map(|&p| if p == 0.0 { 0.0 } else { p * libm::log(p) }).collect();
+        let mut relative = Vec::new();
+        by_location
+            .iter()
+            .map(|by_truth| {
+                let mut expected = 0.0;
+                for (truth, contacts) in by_truth.iter().enumerate() {
+                    if contacts.is_empty() || posterior[truth] == 0.0 {
+                        continue;
+                    }
+                    let mut mean = 0.0;
+                    for likelihood in contacts {
+                        let max = feel_perception::Relative::of(likelihood, &mut relative);
+                        let (mut z, mut s) = (0.0, 0.0);
+                        for k in 0..posterior.len() {
+                            let a = relative[k] * (likelihood[k] - max);
+                            z += posterior[k] * relative[k];
+                            s += relative[k] * p_log_p[k] + posterior[k] * a;
+                        }
+                        mean += libm::log(z) - s / z;
+                    }
+                    expected += posterior[truth] * mean / contacts.len() as f64;
+                }
+                expected
+            })
+            .collect()
+    }
+
+    #[test]
+    fn looks_ahead_with_the_bits_of_the_plain_sums() {
+        // Five classes, four locations of uneven counts (one class without
+        // contacts at a location, one location without any), so that chunks
+        // of LANES run across locations and the last one is padded.
+        let classes = 5;
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let counts = [[3, 0, 5, 1, 2], [7, 7, 7, 7, 7], [0, 0, 0, 0, 0], [1, 2, 3, 4, 5]];
+        let by_location: Vec<Vec<Vec<Vec<f64>>>> = counts
+            .iter()
+            .map(|by_truth| {
+                by_truth
+                    .iter()
+                    .map(|&count| {
+                        (0..count).map(|_| (0..classes).map(|_| -40.0 * next()).collect()).collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        let policy = InfoGain::new(TrainingLikelihoods::new(classes, by_location.clone()));
+        for posterior in [
+            vec![0.2; 5],
+            vec![0.5, 0.25, 0.125, 0.0625, 0.0625],
+            vec![0.0, 0.7, 0.0, 0.1, 0.2],
+            vec![1.0 - 4e-300, 1e-300, 1e-300, 1e-300, 1e-300],
+        ] {
+            let expected = policy.expected_entropies(&posterior, by_location.len());
+            let plain = plain_expected(&posterior, &by_location);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&expected), bits(&plain), "{posterior:?}: {expected:?} against {plain:?}");
+        }
     }
 }
