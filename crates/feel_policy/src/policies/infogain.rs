@@ -150,12 +150,13 @@ fn mean_after(by_truth: &[std::ops::Range<usize>], posterior: &[f64], entropy: &
 /// Every contact's posterior entropy H = ln Z − S / Z, with
 /// Z = Σ_k p_k L_k and S = Σ_k (L_k · p_k ln p_k + p_k A_k), classes added
 /// in order from 0; `linear` and `weighted` are laid out as in [`Tables`],
-/// taken a chunk of [`LANES`] contacts at a time (the sums in registers),
-/// and `posterior` is each p_k and p_k ln p_k repeated [`LANES`] times. One
-/// call for every location: one dispatch, and the entropies ready before
-/// the means' chains of additions start. With the `avx2` feature, built for
-/// AVX2 and AVX-512 as well and chosen at run time (the same operations on
-/// each contact: the same bits).
+/// and `posterior` is each p_k and p_k ln p_k repeated [`LANES`] times.
+/// Two chunks of [`LANES`] contacts at a time, their four sums side by side
+/// in registers (a chunk at a time left the adder waiting on each sum's
+/// chain). One call for every location: one dispatch, and the entropies
+/// ready before the means' chains of additions start. With the `avx2`
+/// feature, built for AVX2 and AVX-512 as well and chosen at run time (the
+/// same operations on each contact: the same bits).
 #[cfg_attr(feature = "avx2", multiversion::multiversion(targets("x86_64+avx512f", "x86_64+avx2")))]
 fn contact_entropies(
     entropy: &mut [f64],
@@ -164,10 +165,30 @@ fn contact_entropies(
 ) {
     let n = posterior.len();
     let (linear, weighted) = (linear.as_chunks::<LANES>().0, weighted.as_chunks::<LANES>().0);
-    let chunks = linear.chunks_exact(n).zip(weighted.chunks_exact(n));
-    for ((linear, weighted), out) in chunks.zip(entropy.as_chunks_mut::<LANES>().0) {
+    let (pairs, pairs_w) = (linear.chunks_exact(2 * n), weighted.chunks_exact(2 * n));
+    let (linear_rest, weighted_rest) = (pairs.remainder(), pairs_w.remainder());
+    let (out, out_rest) = entropy.as_chunks_mut::<{ 2 * LANES }>();
+    for ((linear, weighted), out) in pairs.zip(pairs_w).zip(out) {
+        let (mut z0, mut s0, mut z1, mut s1) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let ((l0, l1), (a0, a1)) = (linear.split_at(n), weighted.split_at(n));
+        for ((((l0, l1), a0), a1), [p, q]) in l0.iter().zip(l1).zip(a0).zip(a1).zip(posterior) {
+            for j in 0..LANES {
+                z0[j] += p[j] * l0[j];
+                s0[j] += l0[j] * q[j] + p[j] * a0[j];
+                z1[j] += p[j] * l1[j];
+                s1[j] += l1[j] * q[j] + p[j] * a1[j];
+            }
+        }
+        let (first, second) = out.split_at_mut(LANES);
+        let (ln0, ln1) = (feel_perception::ln_lanes(&z0), feel_perception::ln_lanes(&z1));
+        for j in 0..LANES {
+            first[j] = ln0[j] - s0[j] / z0[j];
+            second[j] = ln1[j] - s1[j] / z1[j];
+        }
+    }
+    if !out_rest.is_empty() {
         let (mut z, mut s) = ([0.0; LANES], [0.0; LANES]);
-        for ((l, a), [p, q]) in linear.iter().zip(weighted).zip(posterior) {
+        for ((l, a), [p, q]) in linear_rest.iter().zip(weighted_rest).zip(posterior) {
             for j in 0..LANES {
                 z[j] += p[j] * l[j];
                 s[j] += l[j] * q[j] + p[j] * a[j];
@@ -175,7 +196,7 @@ fn contact_entropies(
         }
         let ln_z = feel_perception::ln_lanes(&z);
         for j in 0..LANES {
-            out[j] = ln_z[j] - s[j] / z[j];
+            out_rest[j] = ln_z[j] - s[j] / z[j];
         }
     }
 }
@@ -313,29 +334,36 @@ mod tests {
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        let counts = [[3, 0, 5, 1, 2], [7, 7, 7, 7, 7], [0, 0, 0, 0, 0], [1, 2, 3, 4, 5]];
-        let by_location: Vec<Vec<Vec<Vec<f64>>>> = counts
-            .iter()
-            .map(|by_truth| {
-                by_truth
-                    .iter()
-                    .map(|&count| {
-                        (0..count).map(|_| (0..classes).map(|_| -40.0 * next()).collect()).collect()
-                    })
-                    .collect()
-            })
-            .collect();
-        let policy = InfoGain::new(TrainingLikelihoods::new(classes, by_location.clone()));
-        for posterior in [
-            vec![0.2; 5],
-            vec![0.5, 0.25, 0.125, 0.0625, 0.0625],
-            vec![0.0, 0.7, 0.0, 0.1, 0.2],
-            vec![1.0 - 4e-300, 1e-300, 1e-300, 1e-300, 1e-300],
-        ] {
-            let expected = policy.expected_entropies(&posterior, by_location.len());
-            let plain = plain_expected(&posterior, &by_location);
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&expected), bits(&plain), "{posterior:?}: {expected:?} against {plain:?}");
+        // 61 contacts (eight chunks, taken in pairs) and 53 (seven: three
+        // pairs and one alone).
+        let layouts = [
+            [[3, 0, 5, 1, 2], [7, 7, 7, 7, 7], [0, 0, 0, 0, 0], [1, 2, 3, 4, 5]],
+            [[3, 0, 5, 1, 2], [7, 7, 7, 7, 7], [0, 0, 0, 0, 0], [1, 2, 3, 0, 1]],
+        ];
+        for counts in layouts {
+            let by_location: Vec<Vec<Vec<Vec<f64>>>> = counts
+                .iter()
+                .map(|by_truth| {
+                    by_truth
+                        .iter()
+                        .map(|&count| {
+                            (0..count).map(|_| (0..classes).map(|_| -40.0 * next()).collect()).collect()
+                        })
+                        .collect()
+                })
+                .collect();
+            let policy = InfoGain::new(TrainingLikelihoods::new(classes, by_location.clone()));
+            for posterior in [
+                vec![0.2; 5],
+                vec![0.5, 0.25, 0.125, 0.0625, 0.0625],
+                vec![0.0, 0.7, 0.0, 0.1, 0.2],
+                vec![1.0 - 4e-300, 1e-300, 1e-300, 1e-300, 1e-300],
+            ] {
+                let expected = policy.expected_entropies(&posterior, by_location.len());
+                let plain = plain_expected(&posterior, &by_location);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&expected), bits(&plain), "{posterior:?}: {expected:?} against {plain:?}");
+            }
         }
     }
 }
