@@ -87,9 +87,9 @@ impl TrainingLikelihoods {
     }
 }
 
-/// The look-ahead takes a location's contacts this many at a time (one
-/// AVX-512 vector, two AVX2 ones: on AVX2, four at a time was slower); each
-/// location's contacts are padded to a multiple of it, so no scalar
+/// The look-ahead takes the contacts this many at a time (one AVX-512
+/// vector, two AVX2 ones: on AVX2, four at a time was slower); the contacts
+/// of all locations together are padded to a multiple of it, so no scalar
 /// remainder is left.
 const LANES: usize = 8;
 
