@@ -112,6 +112,22 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
         o.smoothing.map_or("off".into(), |s| format!("σ {} bins, ±{} taps", s.sigma_bins, s.half_width))
     );
     out!("  split         train on {}", model.split.description);
+    let kept: Vec<_> = model.cut.iter().flatten().collect();
+    if kept.is_empty() {
+        out!("  kept contacts none (a replay reads its test recordings in full)");
+    } else {
+        let usable = if model.cut_by == feel_model::cut_by() {
+            "this feel takes them"
+        } else {
+            "this feel reads the recordings instead"
+        };
+        out!(
+            "  kept contacts {} of {} test recordings, cut by {} ({usable})",
+            kept.iter().map(|c| c.contacts.len()).sum::<usize>(),
+            kept.len(),
+            model.cut_by
+        );
+    }
     out!(
         "  channels      {} of the hand's {}: {}",
         o.channels.len(),

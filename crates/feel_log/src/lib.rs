@@ -51,6 +51,14 @@ pub use writer::{KeptChannel, KeptMarker, KeptMessage, SessionWriter, WriterOpti
 /// Feel's version (the `feel` command's), written into every file.
 pub const FEEL_VERSION: &str = env!("CARGO_PKG_VERSION");
 
+/// The revision of how the reader cuts contacts from a recording (hold
+/// windows, rows, channels, what is dropped and why). A model keeps the
+/// contacts it was trained and tested on with this revision and feel's
+/// version, and a replay uses them in place of a file's only while both are
+/// this reader's: raise it with any change that would cut any file's
+/// contacts or problems otherwise.
+pub const CONTACT_CUT_REVISION: u32 = 1;
+
 /// The largest input file feel reads whole (16 GiB).
 pub const MAX_INPUT_BYTES: u64 = 16 << 30;
 

@@ -50,6 +50,19 @@ pub struct Dataset {
     pub sessions: Vec<SessionData>,
 }
 
+/// How [`Dataset::load_known`] reads a recording, known by the BLAKE3 of
+/// its bytes.
+#[derive(Debug, Clone, Copy)]
+pub enum Known<'a> {
+    /// In full: its contacts cut from its joint states.
+    Unknown,
+    /// For its metadata only: its session has no contacts.
+    MetadataOnly,
+    /// For its metadata only: its contacts and problems are these, cut from
+    /// the same bytes when a model was trained.
+    Cut(&'a crate::CutContacts),
+}
+
 /// Class order: the paper's six first (METHOD.md §1), then any others by name.
 fn class_order(names: &BTreeSet<String>) -> Vec<String> {
     let mut classes: Vec<String> =
@@ -75,15 +88,17 @@ impl Dataset {
 
     /// Reads every file. All must share one protocol.
     pub fn load(files: &[PathBuf]) -> Result<Dataset, ModelError> {
-        Dataset::load_known(files, &|_| false)
+        Dataset::load_known(files, &|_| Known::Unknown)
     }
 
-    /// [`Dataset::load`], but a file whose BLAKE3 `known` accepts is read
-    /// for its metadata only (its session has no contacts): a model's
-    /// training recordings, when only its test sessions are replayed.
-    pub fn load_known(
+    /// [`Dataset::load`], but each file read as `known` says from the
+    /// BLAKE3 of its bytes: a model's training recordings, when only its
+    /// test sessions are replayed, for their metadata only; a model's
+    /// inputs, whose contacts it holds, for their metadata and those
+    /// contacts. A file whose metadata cannot be read alone is read in full.
+    pub fn load_known<'a>(
         files: &[PathBuf],
-        known: &(dyn Fn(&str) -> bool + Sync),
+        known: &(dyn Fn(&str) -> Known<'a> + Sync),
     ) -> Result<Dataset, ModelError> {
         use rayon::prelude::*;
         // Files are read in parallel; everything that depends on their
@@ -91,30 +106,36 @@ impl Dataset {
         // the order given, so the result is the same on any thread count.
         // One file a task, so that no thread idles while another reads the
         // last few files of its share.
-        let read: Vec<Result<(Recording, String), ModelError>> = files
+        let metadata_only = |blake3: &str| !matches!(known(blake3), Known::Unknown);
+        let read: Vec<Result<(Recording, String, bool), ModelError>> = files
             .par_iter()
             .with_max_len(1)
-            .map(|path| Ok(crate::open_recording_known(path, known)?))
+            .map(|path| Ok(crate::open(path, &metadata_only, false)?))
             .collect();
         let mut sessions = Vec::new();
         let mut admitted = Admitted::default();
         for (path, read) in files.iter().zip(read) {
-            let (recording, blake3) = read?;
+            let (recording, blake3, metadata_only) = read?;
             admitted.admit(path, &recording, &blake3)?;
+            let (problems, contacts) = match known(&blake3) {
+                Known::Cut(cut) if metadata_only => {
+                    (cut.problems.clone(), cut.matrices(recording.meta.channels.len()))
+                }
+                _ => (
+                    recording.problems.clone(),
+                    recording.contacts.into_iter().map(|c| (c.contact_index, c.location, c.matrix)).collect(),
+                ),
+            };
             sessions.push(SessionData {
                 path: path.clone(),
                 blake3,
                 object: recording.meta.object.clone(),
                 session: recording.meta.session,
-                problems: recording.problems.clone(),
+                problems,
                 rig_kind: recording.meta.rig_kind.clone(),
                 rig_params: recording.meta.rig_params.clone(),
                 rate_hz: recording.meta.rate_hz,
-                contacts: recording
-                    .contacts
-                    .into_iter()
-                    .map(|c| (c.contact_index, c.location, c.matrix))
-                    .collect(),
+                contacts,
             });
         }
         let Some((locations, samples_per_contact, location_step_deg, _)) = admitted.protocol else {

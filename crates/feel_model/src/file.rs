@@ -1,21 +1,23 @@
 //! The model file: magic, format version, the BLAKE3 of the body (32
 //! bytes), then the body: the postcard encoding of [`ModelFile`] — options,
-//! bin edges, counts and the training inputs with their BLAKE3 hashes.
+//! bin edges, counts, the training inputs with their BLAKE3 hashes and the
+//! contacts cut from each.
 
 use std::path::Path;
 
-use feel_perception::{Histograms, ModelOptions};
+use feel_perception::{Histograms, Matrix, ModelOptions};
 use serde::{Deserialize, Serialize};
 
-use crate::{Dataset, ModelError, Split};
+use crate::{Dataset, Known, ModelError, Split};
 
 /// First bytes of every model file.
 pub const MAGIC: &[u8; 8] = b"FEELMODL";
 /// Version of the model file format. Version 2 added the BLAKE3 of the body
 /// after the version; version 3 the location step and the training data's
-/// joint-state rates; version 4 the hand's channels. Versions 2 and 3
-/// still load (as the BH8's).
-pub const FORMAT_VERSION: u32 = 4;
+/// joint-state rates; version 4 the hand's channels; version 5 the contacts
+/// cut from every input. Versions 2 and 3 still load (as the BH8's), and
+/// version 4 (its inputs are then read in full).
+pub const FORMAT_VERSION: u32 = 5;
 
 /// The most recordings a model file may name as its inputs.
 pub const MAX_INPUTS: usize = 100_000;
@@ -38,6 +40,76 @@ pub struct TrainingInput {
     pub contacts: u32,
     /// True if it is a training session under the split.
     pub trained: bool,
+}
+
+/// The contacts `feel train` cut from one of its test inputs and what was
+/// wrong with it, kept in the model: a replay of the same bytes (by BLAKE3)
+/// with the same reader ([`cut_by`]) reads the file's metadata and takes
+/// these, rather than decoding every joint state again.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CutContacts {
+    /// The reader's problems with the file, as it reported them.
+    pub problems: Vec<String>,
+    /// Each complete contact's index and location.
+    pub contacts: Vec<(u32, u32)>,
+    /// Their matrices' values, a contact after another, each row after
+    /// row: the model's samples per contact × channels a contact.
+    #[serde(with = "le_f64")]
+    pub values: Vec<f64>,
+}
+
+impl CutContacts {
+    /// The contacts as a session's (index, location, matrix), the matrices
+    /// of `channels` columns.
+    pub fn matrices(&self, channels: usize) -> Vec<(u32, usize, Matrix)> {
+        let width = self.values.len() / self.contacts.len().max(1);
+        self.contacts
+            .iter()
+            .zip(self.values.chunks_exact(width.max(1)))
+            .filter_map(|(&(index, location), values)| {
+                Some((index, location as usize, Matrix::from_values(channels, values.to_vec())?))
+            })
+            .collect()
+    }
+}
+
+/// A `Vec<f64>` as its values' little-endian bytes, one run of bytes: a
+/// model's kept contacts load as fast as their bytes copy.
+mod le_f64 {
+    use serde::{Deserializer, Serializer, de};
+
+    pub fn serialize<S: Serializer>(values: &[f64], serializer: S) -> Result<S::Ok, S::Error> {
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        serializer.serialize_bytes(&bytes)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Vec<f64>, D::Error> {
+        struct LeBytes;
+        impl de::Visitor<'_> for LeBytes {
+            type Value = Vec<f64>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("f64 values as little-endian bytes")
+            }
+            fn visit_bytes<E: de::Error>(self, bytes: &[u8]) -> Result<Vec<f64>, E> {
+                if !bytes.len().is_multiple_of(8) {
+                    return Err(E::invalid_length(bytes.len(), &self));
+                }
+                let value = |b: &[u8]| {
+                    let mut le = [0u8; 8];
+                    le.copy_from_slice(b);
+                    f64::from_le_bytes(le)
+                };
+                Ok(bytes.chunks_exact(8).map(value).collect())
+            }
+        }
+        deserializer.deserialize_bytes(LeBytes)
+    }
+}
+
+/// Who cut a model's kept contacts: this reader, by feel's version and
+/// [`feel_log::CONTACT_CUT_REVISION`].
+pub fn cut_by() -> String {
+    format!("feel {} contact cut {}", feel_log::FEEL_VERSION, feel_log::CONTACT_CUT_REVISION)
 }
 
 /// A trained measurement model and where it came from.
@@ -64,6 +136,20 @@ pub struct ModelFile {
     /// `histograms.options.channels` index (the BH8's in a version 2 or 3
     /// file).
     pub channels: Vec<String>,
+    /// The reader that cut [`ModelFile::cut`] ([`cut_by`] then; empty in a
+    /// file before version 5).
+    pub cut_by: String,
+    /// The contacts cut from each test input (`None` for a training
+    /// input), in the order of [`ModelFile::inputs`] (empty before version
+    /// 5).
+    pub cut: Vec<Option<CutContacts>>,
+}
+
+/// The body of a version 4 file: version 3's fields, then the channels.
+#[derive(Deserialize)]
+struct ModelFileV4 {
+    v3: ModelFileV3,
+    channels: Vec<String>,
 }
 
 /// The body of a version 3 file: version 2's fields, then two more
@@ -137,6 +223,23 @@ impl ModelFile {
                 trained: split.train.contains(&s.session),
             })
             .collect();
+        // The test sessions' contacts, for replays of them; a training
+        // session's are in the histograms.
+        let cut = dataset
+            .sessions
+            .iter()
+            .map(|s| {
+                (!split.train.contains(&s.session)).then(|| CutContacts {
+                    problems: s.problems.clone(),
+                    contacts: s
+                        .contacts
+                        .iter()
+                        .map(|(index, location, _)| (*index, *location as u32))
+                        .collect(),
+                    values: s.contacts.iter().flat_map(|(_, _, matrix)| matrix.values()).copied().collect(),
+                })
+            })
+            .collect();
         Ok(ModelFile {
             feel_version: feel_version.into(),
             classes: dataset.classes.clone(),
@@ -147,6 +250,8 @@ impl ModelFile {
             location_step_deg: dataset.location_step_deg,
             training_rates_hz: dataset.rates_hz(|s| split.train.contains(&s.session)),
             channels: dataset.channels.clone(),
+            cut_by: cut_by(),
+            cut,
         })
     }
 
@@ -194,14 +299,21 @@ impl ModelFile {
         let model: ModelFile = if version == FORMAT_VERSION {
             postcard::from_bytes(body).map_err(damaged)?
         } else {
-            let v3 = if version == 3 {
-                postcard::from_bytes::<ModelFileV3>(body).map_err(damaged)?
-            } else {
-                let v2: ModelFileV2 = postcard::from_bytes(body).map_err(damaged)?;
-                // Version 2 did not record the step: its locations went round the object.
-                let location_step_deg = 360.0 / v2.histograms.locations.max(1) as f64;
-                ModelFileV3 { v2, location_step_deg, training_rates_hz: Vec::new() }
+            let v4 = match version {
+                4 => postcard::from_bytes::<ModelFileV4>(body).map_err(damaged)?,
+                3 => ModelFileV4 {
+                    v3: postcard::from_bytes::<ModelFileV3>(body).map_err(damaged)?,
+                    channels: bh8_channels(),
+                },
+                _ => {
+                    let v2: ModelFileV2 = postcard::from_bytes(body).map_err(damaged)?;
+                    // Version 2 did not record the step: its locations went round the object.
+                    let location_step_deg = 360.0 / v2.histograms.locations.max(1) as f64;
+                    let v3 = ModelFileV3 { v2, location_step_deg, training_rates_hz: Vec::new() };
+                    ModelFileV4 { v3, channels: bh8_channels() }
+                }
             };
+            let ModelFileV4 { v3, channels } = v4;
             ModelFile {
                 feel_version: v3.v2.feel_version,
                 classes: v3.v2.classes,
@@ -211,7 +323,9 @@ impl ModelFile {
                 histograms: v3.v2.histograms,
                 location_step_deg: v3.location_step_deg,
                 training_rates_hz: v3.training_rates_hz,
-                channels: bh8_channels(),
+                channels,
+                cut_by: String::new(),
+                cut: Vec::new(),
             }
         };
         model.validate().map_err(|reason| bad(format!("model file is inconsistent: {reason}")))?;
@@ -301,6 +415,38 @@ impl ModelFile {
                 return Err(format!("input {} is of object '{}', not a class", input.path, input.object));
             }
         }
+        if !self.cut.is_empty() && self.cut.len() != self.inputs.len() {
+            return Err(format!(
+                "the contacts of {} inputs, for {} inputs",
+                self.cut.len(),
+                self.inputs.len()
+            ));
+        }
+        let width = self.samples_per_contact * self.channels.len();
+        for (input, cut) in self.inputs.iter().zip(&self.cut) {
+            let Some(cut) = cut else { continue };
+            if cut.contacts.len() != input.contacts as usize || cut.values.len() != cut.contacts.len() * width
+            {
+                return Err(format!(
+                    "input {} holds {} contacts of {width} values, and the model keeps {} contacts and {} values",
+                    input.path,
+                    input.contacts,
+                    cut.contacts.len(),
+                    cut.values.len()
+                ));
+            }
+            if let Some((index, location)) =
+                cut.contacts.iter().find(|(_, location)| *location as usize >= self.histograms.locations)
+            {
+                return Err(format!(
+                    "input {}'s contact {index} is at location {location}, not one of {}",
+                    input.path, self.histograms.locations
+                ));
+            }
+            if cut.values.iter().any(|v| !v.is_finite()) {
+                return Err(format!("input {}'s contacts hold NaN or infinite values", input.path));
+            }
+        }
         Ok(())
     }
 
@@ -337,7 +483,10 @@ impl ModelFile {
     /// byte for byte a training input of the model (by BLAKE3) is read for
     /// its metadata only and its session has no contacts: what a replay
     /// of the test sessions needs, unless a policy looks ahead over the
-    /// training contacts.
+    /// training contacts. Any other input of the model, byte for byte, is
+    /// read for its metadata and takes the contacts the model keeps of it,
+    /// if this reader cut them ([`cut_by`]); a recording the model does not
+    /// know, or keeps no contacts of, is read in full.
     pub fn recordings_for(
         &self,
         given: &[std::path::PathBuf],
@@ -348,14 +497,25 @@ impl ModelFile {
         } else {
             crate::expand_inputs(given)?
         };
-        let trained = |blake3: &str| {
-            !training_contacts
-                && self
-                    .inputs
-                    .iter()
-                    .any(|i| i.trained && i.blake3 == blake3 && self.split.train.contains(&i.session))
+        // Each input by its BLAKE3: a training session is read for its
+        // metadata alone when its contacts are not needed; any other, when
+        // the model keeps its contacts as this reader cuts them, for its
+        // metadata and those contacts.
+        let by_hash: std::collections::HashMap<&str, usize> =
+            self.inputs.iter().enumerate().map(|(i, input)| (input.blake3.as_str(), i)).collect();
+        let kept = self.cut.len() == self.inputs.len() && self.cut_by == cut_by();
+        let known = |blake3: &str| {
+            let Some(&i) = by_hash.get(blake3) else { return Known::Unknown };
+            let input = &self.inputs[i];
+            if !training_contacts && input.trained && self.split.train.contains(&input.session) {
+                Known::MetadataOnly
+            } else if let Some(cut) = self.cut.get(i).filter(|_| kept).and_then(Option::as_ref) {
+                Known::Cut(cut)
+            } else {
+                Known::Unknown
+            }
         };
-        let dataset = Dataset::load_known(&files, &trained)?;
+        let dataset = Dataset::load_known(&files, &known)?;
         for session in &dataset.sessions {
             let known =
                 self.inputs.iter().find(|i| i.object == session.object && i.session == session.session);

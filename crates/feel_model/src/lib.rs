@@ -17,12 +17,12 @@ mod evaluate;
 mod file;
 
 pub use dataset::{
-    Dataset, SessionData, SessionsError, Split, expand_inputs, format_sessions, parse_sessions,
+    Dataset, Known, SessionData, SessionsError, Split, expand_inputs, format_sessions, parse_sessions,
 };
 pub use error::ModelError;
 pub use evaluate::{Evaluation, single_contacts};
 pub use feel_perception::argmax;
-pub use file::{FORMAT_VERSION, MAGIC, ModelFile, TrainingInput};
+pub use file::{CutContacts, FORMAT_VERSION, MAGIC, ModelFile, TrainingInput, cut_by};
 
 /// BLAKE3 of `bytes`, as lowercase hex: how feel names file contents.
 pub fn blake3_hex(bytes: &[u8]) -> String {
@@ -32,7 +32,8 @@ pub fn blake3_hex(bytes: &[u8]) -> String {
 /// Reads the recording at `path` and the BLAKE3 of its bytes, reading the
 /// file once.
 pub fn open_recording(path: &std::path::Path) -> Result<(feel_log::Recording, String), feel_log::LogError> {
-    open(path, &|_| false, true)
+    let (recording, blake3, _) = open(path, &|_| false, true)?;
+    Ok((recording, blake3))
 }
 
 /// What a data set reads of the recording at `path`, and the BLAKE3 of its
@@ -44,25 +45,28 @@ pub fn open_recording_known(
     path: &std::path::Path,
     known: &(dyn Fn(&str) -> bool + Sync),
 ) -> Result<(feel_log::Recording, String), feel_log::LogError> {
-    open(path, known, false)
+    let (recording, blake3, _) = open(path, known, false)?;
+    Ok((recording, blake3))
 }
 
-fn open(
+/// The recording at `path`, the BLAKE3 of its bytes, and true if it was
+/// read for its metadata only.
+pub(crate) fn open(
     path: &std::path::Path,
     known: &(dyn Fn(&str) -> bool + Sync),
     series: bool,
-) -> Result<(feel_log::Recording, String), feel_log::LogError> {
+) -> Result<(feel_log::Recording, String, bool), feel_log::LogError> {
     // Within the budget of input bytes: a data set read on many threads
     // holds no more files at once than on one.
     let read = feel_log::with_input(path, |bytes| {
         let blake3 = blake3_hex(bytes);
         let recording =
             match known(&blake3).then(|| feel_log::Recording::metadata_only(path, bytes)).flatten() {
-                Some(recording) => recording,
-                None if series => feel_log::Recording::from_bytes(path, bytes)?,
-                None => feel_log::Recording::contacts_from_bytes(path, bytes)?,
+                Some(recording) => (recording, blake3, true),
+                None if series => (feel_log::Recording::from_bytes(path, bytes)?, blake3, false),
+                None => (feel_log::Recording::contacts_from_bytes(path, bytes)?, blake3, false),
             };
-        Ok((recording, blake3))
+        Ok(recording)
     });
     read.map_err(|source| feel_log::LogError::Io { path: path.into(), source })?
 }

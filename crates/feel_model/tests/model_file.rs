@@ -300,7 +300,106 @@ fn a_version_2_file_still_loads_and_a_model_records_its_protocol_and_rates() {
     // without the channels).
     let mut body = body;
     body.extend(postcard::to_stdvec(&(&model.location_step_deg, &model.training_rates_hz)).unwrap());
-    let v3 = ModelFile::from_bytes(Path::new("v3.feel"), &file_of_version(3, body)).unwrap();
-    assert_eq!(v3, model, "a version 3 file is the same BH8 model");
-    assert_eq!(FORMAT_VERSION, 4);
+    let v3 = ModelFile::from_bytes(Path::new("v3.feel"), &file_of_version(3, body.clone())).unwrap();
+    // Version 4: version 3's body, then the channels (version 5's without
+    // the contacts it keeps, which a version 4 file's replays read afresh).
+    body.extend(postcard::to_stdvec(&model.channels).unwrap());
+    let v4 = ModelFile::from_bytes(Path::new("v4.feel"), &file_of_version(4, body)).unwrap();
+    let without_contacts = ModelFile { cut_by: String::new(), cut: Vec::new(), ..model.clone() };
+    assert!(v3 == without_contacts, "a version 3 file is the same BH8 model, without contacts");
+    assert!(v4 == without_contacts, "a version 4 file is the same model, without contacts");
+    assert_eq!(FORMAT_VERSION, 5);
+}
+
+/// A session's object, number, problems and (contact index, location,
+/// matrix values) of each contact.
+type Contents = (String, u32, Vec<String>, Vec<(u32, usize, Vec<f64>)>);
+
+/// Each session's [`Contents`].
+fn contents(dataset: &Dataset) -> Vec<Contents> {
+    dataset
+        .sessions
+        .iter()
+        .map(|s| {
+            let contacts = s.contacts.iter().map(|(i, l, m)| (*i, *l, m.values().to_vec())).collect();
+            (s.object.clone(), s.session, s.problems.clone(), contacts)
+        })
+        .collect()
+}
+
+#[test]
+fn a_model_keeps_its_test_contacts_and_a_replay_of_the_same_bytes_takes_them() {
+    let model = trained();
+    assert_eq!(model.cut_by, feel_model::cut_by());
+    // Kept for the test sessions only (a training session's are in the
+    // histograms), each as the reader cut it.
+    let full = Dataset::load(recordings()).unwrap();
+    assert_eq!(model.cut.len(), model.inputs.len());
+    for ((input, cut), session) in model.inputs.iter().zip(&model.cut).zip(&full.sessions) {
+        assert_eq!(cut.is_some(), !input.trained, "{}", input.path);
+        if let Some(cut) = cut {
+            assert_eq!(cut.contacts.len(), session.contacts.len());
+            assert_eq!(cut.values.len(), session.contacts.len() * 50 * 5);
+        }
+    }
+    // A replay's recordings: the test sessions' contacts are the full
+    // read's, bit for bit; the training sessions' are not read.
+    let back = ModelFile::from_bytes(Path::new("m.feel"), &model.to_bytes().unwrap()).unwrap();
+    assert!(back == model, "the kept contacts round-trip");
+    let replayed = back.recordings_for(&[], false).unwrap();
+    let (all, test): (Vec<_>, Vec<_>) = (contents(&full), contents(&replayed));
+    for ((a, t), input) in all.iter().zip(&test).zip(&back.inputs) {
+        if input.trained {
+            assert!(t.3.is_empty(), "{} read for its metadata only", input.path);
+        } else {
+            assert!(a == t, "{}: the kept contacts are the file's", input.path);
+        }
+    }
+    // They are what the replay takes: changed in the model, they change;
+    // kept by another reader, the file is read in full again.
+    let mut altered = back.clone();
+    let i = altered.inputs.iter().position(|i| !i.trained).unwrap();
+    altered.cut[i].as_mut().unwrap().values[0] += 0.5;
+    let taken = contents(&altered.recordings_for(&[], false).unwrap());
+    assert_eq!(taken[i].3[0].2[0], all[i].3[0].2[0] + 0.5);
+    altered.cut_by = "feel 0.0.0 contact cut 0".into();
+    let again = contents(&altered.recordings_for(&[], false).unwrap());
+    assert!(again[i] == all[i], "another reader's contacts are not taken");
+    // With the training contacts (infogain's look-ahead), every session is
+    // as the full read's.
+    assert!(contents(&back.recordings(&[]).unwrap()) == all);
+}
+
+#[test]
+fn kept_contacts_that_do_not_fit_the_model_are_refused_when_it_loads() {
+    let good = trained();
+    let resealed =
+        |model: &ModelFile| ModelFile::from_bytes(Path::new("odd.feel"), &model.to_bytes().unwrap());
+    let test = good.inputs.iter().position(|i| !i.trained).unwrap();
+    let cut = |model: &mut ModelFile| model.cut[test].as_mut().unwrap().clone();
+    let mut model = good.clone();
+    model.cut.pop();
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("the contacts of 5 inputs, for 6 inputs"), "{err}");
+    let mut model = good.clone();
+    let mut fewer = cut(&mut model);
+    fewer.contacts.pop();
+    model.cut[test] = Some(fewer);
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(
+        err.contains("holds 30 contacts of 250 values, and the model keeps 29 contacts and 7500 values"),
+        "{err}"
+    );
+    let mut model = good.clone();
+    let mut far = cut(&mut model);
+    far.contacts[3].1 = 30;
+    model.cut[test] = Some(far);
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("contact 3 is at location 30, not one of 30"), "{err}");
+    let mut model = good;
+    let mut nan = cut(&mut model);
+    nan.values[17] = f64::NAN;
+    model.cut[test] = Some(nan);
+    let err = resealed(&model).unwrap_err().to_string();
+    assert!(err.contains("odd.feel") && err.contains("contacts hold NaN or infinite values"), "{err}");
 }
