@@ -163,8 +163,10 @@ pub fn run(args: ReplayArgs) -> Result<Outcome> {
     // over them (infogain); otherwise they are checked by BLAKE3 and read
     // for their metadata.
     let looks_ahead = names.iter().any(|n| policy_by_name(n, None).is_none());
-    let dataset = model.recordings_for(&args.recordings, looks_ahead)?;
-    let log_model = model.log_model();
+    // The log model (a logarithm of every bin) while the recordings are read.
+    let (dataset, log_model) =
+        rayon::join(|| model.recordings_for(&args.recordings, looks_ahead), || model.log_model());
+    let dataset = dataset?;
     let exploration = args.perceive.options(dataset.locations);
     let (test, training, test_dataset) = if args.test_recordings.is_empty() {
         if let Some(warning) = model.rate_warning(&dataset, |s| model.split.is_test(s.session)) {

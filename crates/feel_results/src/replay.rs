@@ -146,13 +146,27 @@ impl EpisodesWriter<'_> {
 
     /// Writes what is left, then the steps, interestingness and visits tables.
     pub fn finish(mut self, totals: &ReplayTotals) -> Result<(), ResultsError> {
-        self.flush()?;
         let tables = self.tables;
-        self.writer.finish(&tables.episode_table(EpisodeColumns::default()))?;
-        tables.steps(&self.kept).write_parquet(&self.folder.join(STEPS))?;
-        tables.interestingness(&totals.interestingness).write_parquet(&self.folder.join(INTERESTINGNESS))?;
-        tables.visits(&totals.visits).write_parquet(&self.folder.join(VISITS))?;
-        Ok(())
+        let kept = std::mem::take(&mut self.kept);
+        let folder = self.folder.clone();
+        // The other three tables are written while the last row group is;
+        // an error is the episodes' first, then the others' in order.
+        let others = || -> Result<(), ResultsError> {
+            tables.steps(&kept).write_parquet(&folder.join(STEPS))?;
+            tables.interestingness(&totals.interestingness).write_parquet(&folder.join(INTERESTINGNESS))?;
+            tables.visits(&totals.visits).write_parquet(&folder.join(VISITS))?;
+            Ok(())
+        };
+        let (episodes, others) = std::thread::scope(|scope| {
+            let others = scope.spawn(others);
+            let episodes = self.flush().and_then(|()| {
+                self.writer.finish(&tables.episode_table(EpisodeColumns::default()))?;
+                Ok(())
+            });
+            (episodes, others.join())
+        });
+        episodes?;
+        others.unwrap_or_else(|panic| std::panic::resume_unwind(panic))
     }
 }
 
