@@ -34,10 +34,14 @@ fn percent(wrong: u64, total: u64) -> f64 {
 
 pub fn run(args: ClassifyArgs) -> Result<Outcome> {
     let model = ModelFile::load(&args.model)?;
-    let dataset = Dataset::load(&expand_inputs(&args.recordings)?)?;
+    let which = args.sessions;
+    // A recording of the model's, byte for byte, as a replay reads it: a
+    // training session's contacts only when they are scored, a test
+    // session's kept ones from the model.
+    let reads = model.reads(!matches!(which, Sessions::Test));
+    let dataset = Dataset::load_known(&expand_inputs(&args.recordings)?, &reads)?;
     let log_model = model.log_model();
     let split = model.split.clone();
-    let which = args.sessions;
     let include = move |session: u32| match which {
         Sessions::Test => split.is_test(session),
         Sessions::Train => !split.is_test(session),

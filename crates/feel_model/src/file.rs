@@ -497,25 +497,7 @@ impl ModelFile {
         } else {
             crate::expand_inputs(given)?
         };
-        // Each input by its BLAKE3: a training session is read for its
-        // metadata alone when its contacts are not needed; any other, when
-        // the model keeps its contacts as this reader cuts them, for its
-        // metadata and those contacts.
-        let by_hash: std::collections::HashMap<&str, usize> =
-            self.inputs.iter().enumerate().map(|(i, input)| (input.blake3.as_str(), i)).collect();
-        let kept = self.cut.len() == self.inputs.len() && self.cut_by == cut_by();
-        let known = |blake3: &str| {
-            let Some(&i) = by_hash.get(blake3) else { return Known::Unknown };
-            let input = &self.inputs[i];
-            if !training_contacts && input.trained && self.split.train.contains(&input.session) {
-                Known::MetadataOnly
-            } else if let Some(cut) = self.cut.get(i).filter(|_| kept).and_then(Option::as_ref) {
-                Known::Cut(cut)
-            } else {
-                Known::Unknown
-            }
-        };
-        let dataset = Dataset::load_known(&files, &known)?;
+        let dataset = Dataset::load_known(&files, &self.reads(training_contacts))?;
         for session in &dataset.sessions {
             let known =
                 self.inputs.iter().find(|i| i.object == session.object && i.session == session.session);
@@ -541,6 +523,29 @@ impl ModelFile {
             }
         }
         Ok(dataset)
+    }
+
+    /// How a data set reads each recording for this model
+    /// ([`Dataset::load_known`]), known by the BLAKE3 of its bytes: a
+    /// training input, when its contacts are not needed
+    /// (`training_contacts` false), for its metadata alone; an input whose
+    /// contacts the model keeps as this reader cuts them ([`cut_by`]), for
+    /// its metadata and those contacts; anything else in full.
+    pub fn reads<'a>(&'a self, training_contacts: bool) -> impl Fn(&str) -> Known<'a> + Sync + 'a {
+        let by_hash: std::collections::HashMap<&str, usize> =
+            self.inputs.iter().enumerate().map(|(i, input)| (input.blake3.as_str(), i)).collect();
+        let kept = self.cut.len() == self.inputs.len() && self.cut_by == cut_by();
+        move |blake3: &str| {
+            let Some(&i) = by_hash.get(blake3) else { return Known::Unknown };
+            let input = &self.inputs[i];
+            if !training_contacts && input.trained && self.split.train.contains(&input.session) {
+                Known::MetadataOnly
+            } else if let Some(cut) = self.cut.get(i).filter(|_| kept).and_then(Option::as_ref) {
+                Known::Cut(cut)
+            } else {
+                Known::Unknown
+            }
+        }
     }
 
     /// Checks a rig's protocol is the model's: locations, their step and
