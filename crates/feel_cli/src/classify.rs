@@ -35,11 +35,10 @@ fn percent(wrong: u64, total: u64) -> f64 {
 pub fn run(args: ClassifyArgs) -> Result<Outcome> {
     let model = ModelFile::load(&args.model)?;
     let which = args.sessions;
-    // A recording of the model's, byte for byte, as a replay reads it: a
-    // training session's contacts only when they are scored, a test
-    // session's kept ones from the model.
-    let reads = model.reads(!matches!(which, Sessions::Test));
-    let dataset = Dataset::load_known(&expand_inputs(&args.recordings)?, &reads)?;
+    // A test recording of the model's, byte for byte, for its metadata and
+    // the contacts the model keeps; a training one in full, scored or not
+    // (what the reader finds wrong with it is the exit code's).
+    let dataset = Dataset::load_known(&expand_inputs(&args.recordings)?, &model.reads(true))?;
     let log_model = model.log_model();
     let split = model.split.clone();
     let include = move |session: u32| match which {
