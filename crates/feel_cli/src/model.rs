@@ -94,7 +94,11 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
     let o = &h.options;
     out!("{}", path.display());
     out!("  blake3        {}", feel_model::blake3_hex(&bytes));
-    out!("  feel version  {} (model format {})", model.feel_version, feel_model::FORMAT_VERSION);
+    // The file's own format (it loaded, so its header is whole).
+    let format = bytes
+        .get(feel_model::MAGIC.len()..feel_model::MAGIC.len() + 4)
+        .map_or(0, |v| u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
+    out!("  feel version  {} (model format {format})", model.feel_version);
     out!("  classes       {}", model.classes.join(", "));
     out!("  locations     {}", h.locations);
     out!(

@@ -286,6 +286,12 @@ fn train_show_classify_on_the_reference_recordings() {
     let shown = text(&show.stdout);
     assert!(shown.contains("triangle, cylinder, ball1, ball2, box1, box2"), "{shown}");
     assert!(shown.contains("located, 100 bins"), "{shown}");
+    // The file's own format, and the test recordings' contacts it keeps.
+    assert!(shown.contains("(model format 5)"), "{shown}");
+    assert!(
+        shown.contains("kept contacts 900 of 30 test recordings") && shown.contains("this feel takes them"),
+        "{shown}"
+    );
 
     let classify = run(feel().arg("classify").arg(&a).arg(reference_recordings()));
     assert!(classify.status.success(), "{}", text(&classify.stderr));
