@@ -106,11 +106,11 @@ impl Dataset {
         // the order given, so the result is the same on any thread count.
         // One file a task, so that no thread idles while another reads the
         // last few files of its share.
-        let metadata_only = |blake3: &str| !matches!(known(blake3), Known::Unknown);
+        let not_in_full = |blake3: &str| !matches!(known(blake3), Known::Unknown);
         let read: Vec<Result<(Recording, String, bool), ModelError>> = files
             .par_iter()
             .with_max_len(1)
-            .map(|path| Ok(crate::open(path, &metadata_only, false)?))
+            .map(|path| Ok(crate::open(path, &not_in_full, false)?))
             .collect();
         let mut sessions = Vec::new();
         let mut admitted = Admitted::default();

@@ -1,7 +1,7 @@
 //! The model file: magic, format version, the BLAKE3 of the body (32
 //! bytes), then the body: the postcard encoding of [`ModelFile`] — options,
-//! bin edges, counts, the training inputs with their BLAKE3 hashes and the
-//! contacts cut from each.
+//! bin edges, counts, the inputs with their BLAKE3 hashes and the contacts
+//! cut from each test input.
 
 use std::path::Path;
 
@@ -15,7 +15,7 @@ pub const MAGIC: &[u8; 8] = b"FEELMODL";
 /// Version of the model file format. Version 2 added the BLAKE3 of the body
 /// after the version; version 3 the location step and the training data's
 /// joint-state rates; version 4 the hand's channels; version 5 the contacts
-/// cut from every input. Versions 2 and 3 still load (as the BH8's), and
+/// cut from its test inputs. Versions 2 and 3 still load (as the BH8's), and
 /// version 4 (its inputs are then read in full).
 pub const FORMAT_VERSION: u32 = 5;
 
@@ -534,7 +534,7 @@ impl ModelFile {
     pub fn reads<'a>(&'a self, training_contacts: bool) -> impl Fn(&str) -> Known<'a> + Sync + 'a {
         let by_hash: std::collections::HashMap<&str, usize> =
             self.inputs.iter().enumerate().map(|(i, input)| (input.blake3.as_str(), i)).collect();
-        let kept = self.cut.len() == self.inputs.len() && self.cut_by == cut_by();
+        let kept = self.cut_by == cut_by();
         move |blake3: &str| {
             let Some(&i) = by_hash.get(blake3) else { return Known::Unknown };
             let input = &self.inputs[i];
