@@ -95,9 +95,7 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
     out!("{}", path.display());
     out!("  blake3        {}", feel_model::blake3_hex(&bytes));
     // The file's own format (it loaded, so its header is whole).
-    let format = bytes
-        .get(feel_model::MAGIC.len()..feel_model::MAGIC.len() + 4)
-        .map_or(0, |v| u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
+    let format = ModelFile::format_of(&bytes).unwrap_or_default();
     out!("  feel version  {} (model format {format})", model.feel_version);
     out!("  classes       {}", model.classes.join(", "));
     out!("  locations     {}", h.locations);
@@ -120,7 +118,7 @@ fn show(path: &std::path::Path) -> Result<Outcome> {
     if kept.is_empty() {
         out!("  kept contacts none (a replay reads its test recordings in full)");
     } else {
-        let usable = if model.cut_by == feel_model::cut_by() {
+        let usable = if model.kept_contacts_usable() {
             "this feel takes them"
         } else {
             "this feel reads the recordings instead"

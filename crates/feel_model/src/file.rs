@@ -273,15 +273,25 @@ impl ModelFile {
         Ok(bytes)
     }
 
+    /// The format version in a model file's header; `None` if `bytes` do
+    /// not start with one.
+    pub fn format_of(bytes: &[u8]) -> Option<u32> {
+        let version = bytes.strip_prefix(MAGIC)?.get(..4)?;
+        Some(u32::from_le_bytes([version[0], version[1], version[2], version[3]]))
+    }
+
+    /// True if the contacts the model keeps are taken in place of its
+    /// recordings': this reader cut them ([`cut_by`]).
+    pub fn kept_contacts_usable(&self) -> bool {
+        self.cut_by == cut_by()
+    }
+
     /// Decodes a model file's bytes; `path` names it in errors.
     pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<ModelFile, ModelError> {
         let bad = |reason: String| ModelError::BadModel { path: path.into(), reason };
-        if bytes.len() < MAGIC.len() + 4 || &bytes[..MAGIC.len()] != MAGIC {
+        let Some(version) = ModelFile::format_of(bytes) else {
             return Err(bad("not a feel model file (no FEELMODL header)".into()));
-        }
-        let mut version = [0u8; 4];
-        version.copy_from_slice(&bytes[MAGIC.len()..MAGIC.len() + 4]);
-        let version = u32::from_le_bytes(version);
+        };
         if !(2..=FORMAT_VERSION).contains(&version) {
             return Err(bad(format!(
                 "model format version {version}; this feel reads versions 2 to {FORMAT_VERSION} (retrain with this feel)"
@@ -534,7 +544,7 @@ impl ModelFile {
     pub fn reads<'a>(&'a self, training_contacts: bool) -> impl Fn(&str) -> Known<'a> + Sync + 'a {
         let by_hash: std::collections::HashMap<&str, usize> =
             self.inputs.iter().enumerate().map(|(i, input)| (input.blake3.as_str(), i)).collect();
-        let kept = self.cut_by == cut_by();
+        let kept = self.kept_contacts_usable();
         move |blake3: &str| {
             let Some(&i) = by_hash.get(blake3) else { return Known::Unknown };
             let input = &self.inputs[i];
