@@ -26,11 +26,11 @@ pub struct TrainingLikelihoods {
 /// S = Σ_k L_ck p_k ln p_k + Σ_k p_k A_ck: two dot products and one
 /// logarithm per contact, whatever the posterior.
 ///
-/// The contacts of every location, one location after another, are stored
-/// [`LANES`] at a time, each class's values for them together
-/// (`[chunk][class][contact in the chunk]`): the look-ahead takes that many
-/// contacts at once, and one pass works out the entropies after every
-/// location's contacts.
+/// The contacts of each true class are a block of their own (every
+/// location's in turn, each block padded to a multiple of [`LANES`]), so
+/// that the look-ahead can work out one class's contacts at every location
+/// at once; they are stored [`LANES`] at a time, each class's values for
+/// them together (`[chunk][class][contact in the chunk]`).
 #[derive(Debug, Clone, Default)]
 struct Tables {
     /// L, `[chunk][class][contact in the chunk]`, flattened.
@@ -39,22 +39,34 @@ struct Tables {
     weighted: Vec<f64>,
     /// Per location, per true class, its contacts' range.
     locations: Vec<Vec<std::ops::Range<usize>>>,
-    /// Contacts of every location, padded to a multiple of [`LANES`] (the
-    /// padding contacts, L = 1 and A = 0, are in no class's range).
+    /// Contacts of every class, each class's padded to a multiple of
+    /// [`LANES`] (the padding contacts, L = 1 and A = 0, are in no range).
     contacts: usize,
+    /// Per true class, the chunks of its block.
+    blocks: Vec<std::ops::Range<usize>>,
+    /// Per location, per true class, 1 / its contacts (0 if none).
+    inverse: Vec<Vec<f64>>,
+    /// Every L and A is finite (no log-likelihood is −∞), as [`SLACK`]
+    /// needs; otherwise every location is worked out in full.
+    finite: bool,
 }
 
 impl TrainingLikelihoods {
     /// From `by_location[location][class][contact][class']`.
     pub fn new(classes: usize, by_location: Vec<Vec<Vec<Vec<f64>>>>) -> TrainingLikelihoods {
-        // [contact][class] first, every location's in turn.
+        // [contact][class] first: each true class's block, every location's
+        // contacts in turn, padded.
         let (mut linear, mut weighted) = (Vec::new(), Vec::new());
         let mut relative = Vec::with_capacity(classes);
-        let mut locations = Vec::with_capacity(by_location.len());
+        let mut locations: Vec<Vec<std::ops::Range<usize>>> =
+            by_location.iter().map(|by_truth| vec![0..0; by_truth.len()]).collect();
+        let truths = by_location.iter().map(Vec::len).max().unwrap_or(0);
         let mut m = 0;
-        for by_truth in &by_location {
-            let mut ranges = Vec::with_capacity(by_truth.len());
-            for contacts in by_truth {
+        let mut blocks = Vec::with_capacity(truths);
+        for truth in 0..truths {
+            let first = m / LANES;
+            for (by_truth, ranges) in by_location.iter().zip(&mut locations) {
+                let Some(contacts) = by_truth.get(truth) else { continue };
                 for likelihood in contacts {
                     // The relative likelihood perception's Bayes step uses.
                     let max = feel_perception::Relative::of(likelihood, &mut relative);
@@ -63,21 +75,30 @@ impl TrainingLikelihoods {
                         weighted.push(r * (l - max));
                     }
                 }
-                ranges.push(m..m + contacts.len());
+                ranges[truth] = m..m + contacts.len();
                 m += contacts.len();
             }
-            locations.push(ranges);
+            for _ in m..m.next_multiple_of(LANES) {
+                linear.extend(std::iter::repeat_n(1.0, classes));
+                weighted.extend(std::iter::repeat_n(0.0, classes));
+            }
+            m = m.next_multiple_of(LANES);
+            blocks.push(first..m / LANES);
         }
         // Then [chunk of LANES contacts][class][contact in the chunk].
-        let padded = m.next_multiple_of(LANES);
-        let mut tables = Tables { locations, contacts: padded, ..Tables::default() };
-        for chunk in (0..padded).step_by(LANES) {
+        let inverse = locations
+            .iter()
+            .map(|ranges| {
+                ranges.iter().map(|r| if r.is_empty() { 0.0 } else { 1.0 / r.len() as f64 }).collect()
+            })
+            .collect();
+        let finite = linear.iter().chain(&weighted).all(|x| x.is_finite());
+        let mut tables = Tables { locations, contacts: m, blocks, inverse, finite, ..Tables::default() };
+        for chunk in (0..m).step_by(LANES) {
             for k in 0..classes {
                 for c in chunk..chunk + LANES {
-                    let (l, a) =
-                        if c < m { (linear[c * classes + k], weighted[c * classes + k]) } else { (1.0, 0.0) };
-                    tables.linear.push(l);
-                    tables.weighted.push(a);
+                    tables.linear.push(linear[c * classes + k]);
+                    tables.weighted.push(weighted[c * classes + k]);
                 }
             }
         }
@@ -88,10 +109,23 @@ impl TrainingLikelihoods {
 }
 
 /// The look-ahead takes the contacts this many at a time (one AVX-512
-/// vector, two AVX2 ones: on AVX2, four at a time was slower); the contacts
-/// of all locations together are padded to a multiple of it, so no scalar
-/// remainder is left.
+/// vector, two AVX2 ones: on AVX2, four at a time was slower); each true
+/// class's contacts are padded to a multiple of it, so no scalar remainder
+/// is left.
 const LANES: usize = 8;
+
+/// How far below a location's E[H] the sum of some of its classes' terms
+/// may lie. Every term p_t · mean H is at least −2·10⁻¹² when the
+/// posterior's least probability is [`BOUNDED_BELOW`] or more: then Z ≥ that
+/// probability for every contact (its most likely class has L = 1), |ln Z|
+/// ≤ 461 and |S / Z| ≤ 461 + 745 (the weights p_k L_k / Z of
+/// ln p_k + ℓ_k − m_k, where L_k > 0 means ℓ_k − m_k > −745), so that the
+/// entropy, ≥ 0, is computed within 2·10⁻¹². Adding the terms rounds them by
+/// less again. This bound is 500 times that.
+const SLACK: f64 = 1e-9;
+
+/// The least posterior probability for which [`SLACK`] holds.
+const BOUNDED_BELOW: f64 = 1e-200;
 
 pub struct InfoGain {
     training: TrainingLikelihoods,
@@ -103,8 +137,11 @@ impl InfoGain {
     }
 
     /// Expected posterior entropy after one more contact at each of the
-    /// first `locations` locations, given the posterior `p`.
-    fn expected_entropies(&self, posterior: &[f64], locations: usize) -> Box<[f64]> {
+    /// first `locations` locations, given the posterior `p`: every location's
+    /// (`all`), or only those of the locations that can be the least, the
+    /// others +∞ ([`InfoGain::least_entropies`]). Either way the least and the
+    /// locations that tie for it are the same, bit for bit.
+    fn expected_entropies(&self, posterior: &[f64], locations: usize, all: bool) -> Box<[f64]> {
         let n = self.training.classes;
         let tables = &*self.training.tables;
         // p ln p, 0 where p underflows to 0.
@@ -112,21 +149,148 @@ impl InfoGain {
             .iter()
             .map(|&p| [[p; LANES], [if p == 0.0 { 0.0 } else { p * libm::log(p) }; LANES]])
             .collect();
-        ENTROPY.with_borrow_mut(|entropy| {
-            entropy.resize(tables.contacts, 0.0);
-            contact_entropies(&mut entropy[..tables.contacts], &lanes, (&tables.linear, &tables.weighted));
-            tables.locations[..locations]
-                .iter()
-                .map(|by_truth| mean_after(by_truth, posterior, entropy))
-                .collect()
+        SCRATCH.with_borrow_mut(|scratch| {
+            scratch.entropy.resize(tables.contacts, 0.0);
+            if all || !tables.finite || !posterior[..n].iter().all(|&p| p >= BOUNDED_BELOW) {
+                let entropy = &mut scratch.entropy[..tables.contacts];
+                contact_entropies(entropy, &lanes, (&tables.linear, &tables.weighted));
+                return tables.locations[..locations]
+                    .iter()
+                    .map(|by_truth| mean_after(by_truth, posterior, entropy))
+                    .collect();
+            }
+            self.least_entropies(posterior, locations, &lanes, scratch)
         })
+    }
+
+    /// E[H] at the locations that can have the least, +∞ at the others,
+    /// when every class's probability is [`BOUNDED_BELOW`] or more (and the
+    /// tables are finite). The classes are taken most probable first: each
+    /// one's contacts are looked ahead at the locations still in the running
+    /// (its whole block while they are half or more), which adds its term to
+    /// their lower bounds. After the first class, the location with the least
+    /// bound is worked out in full; from then on a location whose bound, less
+    /// [`SLACK`], exceeds the least E[H] worked out is out of the running.
+    /// Those left once every class is in are worked out in full (they have
+    /// been looked ahead at). In the offset-regime study, after the two most
+    /// probable classes about 2.6 of the 30 locations are left.
+    fn least_entropies(
+        &self,
+        posterior: &[f64],
+        locations: usize,
+        lanes: &[[[f64; LANES]; 2]],
+        scratch: &mut Scratch,
+    ) -> Box<[f64]> {
+        let tables = &*self.training.tables;
+        let Scratch { entropy, done, bound, running, order, wanted } = scratch;
+        done.clear();
+        done.resize(tables.contacts / LANES, false);
+        bound.clear();
+        bound.resize(locations, 0.0);
+        running.clear();
+        running.extend(0..locations);
+        order.clear();
+        order.extend(0..lanes.len());
+        // Most probable first; equal ones in class order.
+        order.sort_by(|&a, &b| posterior[b].total_cmp(&posterior[a]));
+        let mut expected = vec![f64::INFINITY; locations].into_boxed_slice();
+        let mut least = f64::INFINITY;
+        // Looks ahead at the chunks holding `ranges` not looked ahead at yet.
+        let mut look_ahead = |ranges: &mut dyn Iterator<Item = std::ops::Range<usize>>,
+                              entropy: &mut [f64]| {
+            wanted.clear();
+            for range in ranges.filter(|r| !r.is_empty()) {
+                for chunk in range.start / LANES..=(range.end - 1) / LANES {
+                    if !done[chunk] {
+                        done[chunk] = true;
+                        wanted.push(chunk);
+                    }
+                }
+            }
+            wanted.sort_unstable();
+            // Runs of consecutive chunks, one call each.
+            let block = lanes.len() * LANES;
+            let mut i = 0;
+            while i < wanted.len() {
+                let first = wanted[i];
+                let mut end = first + 1;
+                i += 1;
+                while i < wanted.len() && wanted[i] == end {
+                    end += 1;
+                    i += 1;
+                }
+                contact_entropies(
+                    &mut entropy[first * LANES..end * LANES],
+                    lanes,
+                    (
+                        &tables.linear[first * block..end * block],
+                        &tables.weighted[first * block..end * block],
+                    ),
+                );
+            }
+        };
+        for (level, &truth) in order.iter().enumerate() {
+            if running.len() * 2 >= locations {
+                // Most locations still run: the class's whole block at once.
+                let chunks = tables.blocks.get(truth).cloned().unwrap_or(0..0);
+                look_ahead(&mut std::iter::once(chunks.start * LANES..chunks.end * LANES), entropy);
+            } else {
+                let class_ranges = |s: &usize| tables.locations[*s].get(truth).cloned();
+                look_ahead(&mut running.iter().filter_map(class_ranges), entropy);
+            }
+            for &s in running.iter() {
+                if let Some(contacts) = tables.locations[s].get(truth).filter(|r| !r.is_empty()) {
+                    let mut sum = 0.0;
+                    for &h in &entropy[contacts.clone()] {
+                        sum += h;
+                    }
+                    // Rounded otherwise than mean_after's term, by far less than SLACK.
+                    bound[s] += posterior[truth] * sum * tables.inverse[s][truth];
+                }
+            }
+            if level == 0 {
+                // The most promising location, in full.
+                let Some(&lead) = running.iter().min_by(|&&a, &&b| bound[a].total_cmp(&bound[b])) else {
+                    break;
+                };
+                look_ahead(&mut tables.locations[lead].iter().cloned(), entropy);
+                expected[lead] = mean_after(&tables.locations[lead], posterior, entropy);
+                least = expected[lead];
+                running.retain(|&s| s != lead);
+            }
+            running.retain(|&s| bound[s] - SLACK <= least);
+            if running.is_empty() {
+                break;
+            }
+        }
+        // Still in the running with every class's term in: their contacts
+        // are all looked ahead at.
+        for &s in running.iter() {
+            expected[s] = mean_after(&tables.locations[s], posterior, entropy);
+        }
+        expected
     }
 }
 
+/// What a thread's look-aheads reuse from one choice to the next.
+#[derive(Default)]
+struct Scratch {
+    /// The entropies after each training contact.
+    entropy: Vec<f64>,
+    /// Per chunk of contacts: looked ahead at for this posterior.
+    done: Vec<bool>,
+    /// Per location: the sum of the terms of the classes taken so far.
+    bound: Vec<f64>,
+    /// The locations that can still have the least E[H].
+    running: Vec<usize>,
+    /// The classes, most probable first.
+    order: Vec<usize>,
+    /// Chunks to look ahead at next.
+    wanted: Vec<usize>,
+}
+
 std::thread_local! {
-    /// The entropies after each training contact, reused from choice to
-    /// choice on a thread.
-    static ENTROPY: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
 }
 
 /// E[H] at a location whose training contacts of each true class are
@@ -239,7 +403,7 @@ impl Policy for InfoGain {
         if exploration.contacts() > MEMO_DEPTH {
             // Almost surely a posterior never seen: not worth a key.
             return pick_best(
-                &self.expected_entropies(posterior, exploration.locations()),
+                &self.expected_entropies(posterior, exploration.locations(), false),
                 |a, b| a < b,
                 rng,
             );
@@ -251,7 +415,7 @@ impl Policy for InfoGain {
             if let Some(expected) = memo.get(&key) {
                 return pick_best(expected, |a, b| a < b, rng);
             }
-            let expected = self.expected_entropies(posterior, exploration.locations());
+            let expected = self.expected_entropies(posterior, exploration.locations(), false);
             let chosen = pick_best(&expected, |a, b| a < b, rng);
             if memo.len() >= MEMO_ENTRIES {
                 memo.clear();
@@ -280,7 +444,7 @@ mod tests {
         let e = Exploration::new(2, 2, 0.9);
         let mut rng = EpisodeRng::seed_from_u64(1);
         assert_eq!(policy.choose(&e, &mut rng), 1);
-        let expected = policy.expected_entropies(&e.posterior().probabilities(), 2);
+        let expected = policy.expected_entropies(&e.posterior().probabilities(), 2, true);
         let at = |s: usize| expected[s];
         assert!((at(0) - 2f64.ln()).abs() < 1e-12);
         // Either class's contact leaves P = (1, e^−2.9) / (1 + e^−2.9) or its mirror.
@@ -359,11 +523,97 @@ mod tests {
                 vec![0.0, 0.7, 0.0, 0.1, 0.2],
                 vec![1.0 - 4e-300, 1e-300, 1e-300, 1e-300, 1e-300],
             ] {
-                let expected = policy.expected_entropies(&posterior, by_location.len());
+                let expected = policy.expected_entropies(&posterior, by_location.len(), true);
                 let plain = plain_expected(&posterior, &by_location);
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&expected), bits(&plain), "{posterior:?}: {expected:?} against {plain:?}");
             }
         }
+    }
+
+    /// Plain E[H] of every location and the look-ahead that leaves out the
+    /// locations that cannot have the least: the same least, the same
+    /// locations tying for it (bit for bit), and +∞ only where the plain
+    /// E[H] is more; the same choice and the same draws after it.
+    #[test]
+    fn leaving_out_locations_keeps_the_least_and_its_ties() {
+        let (classes, locations) = (6, 30);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // Five contacts of each class at each location, but four at
+        // location 7 for class 2 (blocks of uneven length).
+        let random: Vec<Vec<Vec<Vec<f64>>>> = (0..locations)
+            .map(|s| {
+                (0..classes)
+                    .map(|truth| {
+                        let count = if (s, truth) == (7, 2) { 4 } else { 5 };
+                        (0..count)
+                            .map(|_| {
+                                (0..classes)
+                                    .map(|k| if k == truth { -3.0 * next() } else { -12.0 * next() })
+                                    .collect()
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        // And with locations 11 and 23 alike and the best at telling the
+        // classes apart, so that they tie for the least.
+        let mut alike = random.clone();
+        for (truth, contacts) in alike[11].iter_mut().enumerate() {
+            for likelihood in contacts.iter_mut() {
+                for (k, l) in likelihood.iter_mut().enumerate() {
+                    *l = if k == truth { -0.5 * next() } else { -8.0 - 30.0 * next() };
+                }
+            }
+        }
+        alike[23] = alike[11].clone();
+        let (mut left_out, mut tied) = (0, 0);
+        for by_location in [random, alike] {
+            let policy = InfoGain::new(TrainingLikelihoods::new(classes, by_location));
+            for trial in 0..400 {
+                // From uniform to nearly certain, one class or two ahead.
+                let sharpness = (trial % 20) as f64;
+                let mut posterior: Vec<f64> = (0..classes).map(|_| (-sharpness * next()).exp()).collect();
+                if trial % 3 == 0 {
+                    posterior[trial % classes] += 0.5 * sharpness;
+                }
+                let sum: f64 = posterior.iter().sum();
+                posterior.iter_mut().for_each(|p| *p /= sum);
+                let all = policy.expected_entropies(&posterior, locations, true);
+                let least = policy.expected_entropies(&posterior, locations, false);
+                let best = all.iter().copied().fold(f64::INFINITY, f64::min);
+                for (s, (&a, &l)) in all.iter().zip(least.iter()).enumerate() {
+                    if l == f64::INFINITY {
+                        assert!(a > best, "trial {trial}: location {s} left out, its E[H] {a} is the least");
+                        left_out += 1;
+                    } else {
+                        assert_eq!(a.to_bits(), l.to_bits(), "trial {trial}: location {s}");
+                    }
+                }
+                if all.iter().filter(|&&a| a == best).count() > 1 {
+                    tied += 1;
+                }
+                for seed in 0..4 {
+                    use rand::RngExt;
+                    let (mut r1, mut r2) = (EpisodeRng::seed_from_u64(seed), EpisodeRng::seed_from_u64(seed));
+                    assert_eq!(
+                        pick_best(&all, |a, b| a < b, &mut r1),
+                        pick_best(&least, |a, b| a < b, &mut r2)
+                    );
+                    assert_eq!(r1.random::<u64>(), r2.random::<u64>());
+                }
+            }
+        }
+        // It leaves out most locations, or it is no quicker; the two alike
+        // tie for the least.
+        assert!(left_out > 800 * locations / 2, "{left_out} locations left out");
+        assert!(tied >= 200, "{tied} trials with the least tied");
     }
 }
