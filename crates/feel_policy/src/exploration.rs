@@ -70,6 +70,30 @@ impl Perception {
         Perception::WhatWhere { offsets }
     }
 
+    /// What-where: the hypotheses P(n, k | z), flattened `[n][k]`, that a
+    /// uniform start becomes after a contact at `location` scored against
+    /// every location by `table` (`[n][s′]`, the wrist channel left out),
+    /// then their class sums: `classes · (K + 1)` values in `out`, the bits
+    /// of the Bayes step from uniform hypotheses. Empty under located
+    /// perception.
+    pub fn what_where_start(
+        &self,
+        (classes, locations): (usize, usize),
+        location: usize,
+        table: &[f64],
+        out: &mut Vec<f64>,
+    ) {
+        out.clear();
+        let Perception::WhatWhere { offsets } = self else { return };
+        let k = offsets.len();
+        let l = locations as i64;
+        let shifted: Vec<u32> = offsets.iter().map(|&o| (location as i64 - o).rem_euclid(l) as u32).collect();
+        out.resize(classes * k, 1.0 / (classes * k) as f64);
+        let mut sums = vec![0.0; classes];
+        what_where_posterior_step(out, (table, locations), &shifted, &mut sums);
+        out.extend_from_slice(&sums);
+    }
+
     /// `located` or `what-where`.
     pub fn name(&self) -> &'static str {
         match self {
@@ -126,6 +150,12 @@ pub struct Evidence<'a> {
     pub everywhere: Option<&'a [f64]>,
     /// P(z | n, s′) / max for every s′, the wrist channel left out.
     pub everywhere_without_wrist: Option<&'a [f64]>,
+    /// What-where: the hypotheses a uniform start becomes after this
+    /// contact, then their class sums ([`Perception::what_where_start`]),
+    /// if worked out already (off-line replay does it once per contact): an
+    /// episode's first contact, and a location's first, then take them
+    /// instead of updating.
+    pub what_where_start: Option<&'a [f64]>,
 }
 
 /// Multiplies `weights` by `likelihood` and normalises them to sum 1.
@@ -574,7 +604,33 @@ impl Exploration {
                     .everywhere_without_wrist
                     .expect("what-where perception needs each contact scored at every location");
                 let k = offsets.len();
-                if self.posterior_only {
+                // The hypotheses before an episode's first contact, and a
+                // location's state before its first, are uniform.
+                let start =
+                    evidence.what_where_start.filter(|s| s.len() == n * (k + 1)).map(|s| s.split_at(n * k));
+                let here = location * n * k..(location + 1) * n * k;
+                if let Some((state, sums)) = start.filter(|_| self.contacts == 1) {
+                    self.hypotheses.copy_from_slice(state);
+                    self.class_weights.copy_from_slice(sums);
+                    self.posterior.set_from_weights(&self.class_weights);
+                    if self.posterior_only {
+                        self.count_map_change(previous_map);
+                        return;
+                    }
+                    self.location_state[here].copy_from_slice(state);
+                    self.location_beliefs[location * n..(location + 1) * n].copy_from_slice(sums);
+                    if let Some(table) = joint_table {
+                        update_linear(&mut self.joint, table.iter().copied());
+                    }
+                    let map = self.count_map_change(previous_map);
+                    self.read_errors(location, map != previous_map || self.contacts == 1);
+                    return;
+                }
+                // A location's first contact, but not the episode's: its state
+                // is taken, the hypotheses updated alone (unless a joint
+                // posterior is updated beside them, as fast as both).
+                let first_here = self.visits[location] == 1 && joint_table.is_none();
+                if self.posterior_only || start.is_some() && first_here {
                     what_where_posterior_step(
                         &mut self.hypotheses,
                         (table, l),
@@ -582,15 +638,21 @@ impl Exploration {
                         &mut self.class_weights,
                     );
                     self.posterior.set_from_weights(&self.class_weights);
-                    self.count_map_change(previous_map);
+                    if self.posterior_only {
+                        self.count_map_change(previous_map);
+                        return;
+                    }
+                    if let Some((state, sums)) = start {
+                        self.location_state[here].copy_from_slice(state);
+                        self.location_beliefs[location * n..(location + 1) * n].copy_from_slice(sums);
+                    }
+                    let map = self.count_map_change(previous_map);
+                    self.read_errors(location, map != previous_map);
                     return;
                 }
                 // Hypothesis (class, i) scores the histograms of (s − k_i) mod L.
                 what_where_step(
-                    (
-                        &mut self.hypotheses,
-                        &mut self.location_state[location * n * k..(location + 1) * n * k],
-                    ),
+                    (&mut self.hypotheses, &mut self.location_state[here]),
                     (table, l),
                     &self.shifted[location * k..(location + 1) * k],
                     (&mut self.class_weights, &mut self.location_beliefs[location * n..(location + 1) * n]),

@@ -126,7 +126,11 @@ fn a_reset_exploration_is_a_fresh_one_bit_for_bit() {
     let (classes, locations) = (4, 7);
     let mut rng = EpisodeRng::seed_from_u64(9);
     for reading in Reading::ALL {
-        for perception in [Perception::Located, Perception::what_where(2, locations)] {
+        for perception in [
+            Perception::Located,
+            Perception::what_where(2, locations),
+            Perception::what_where(locations, locations),
+        ] {
             let options = ExplorationOptions { reading, joint_wrist: false, perception };
             let mut reused = Exploration::with_options(options.clone(), classes, locations, 0.8);
             // Given each contact's belief after a uniform prior where it has
@@ -160,9 +164,18 @@ fn a_reset_exploration_is_a_fresh_one_bit_for_bit() {
                         .map(|b| Settled { probabilities: b.probabilities(), map: b.map_class() });
                     started += usize::from(after.is_some());
                     not += usize::from(after.is_none());
+                    // And what-where's start from uniform hypotheses.
+                    let mut start = Vec::new();
+                    options.perception.what_where_start(
+                        (classes, locations),
+                        location,
+                        &everywhere,
+                        &mut start,
+                    );
+                    let what_where_start = (!start.is_empty()).then_some(&start[..]);
                     settled.observe_evidence(
                         location,
-                        Evidence { relative: Some(relative), after_uniform, ..evidence },
+                        Evidence { relative: Some(relative), after_uniform, what_where_start, ..evidence },
                     );
                     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                     assert_eq!(bits(fresh.posterior().linear()), bits(settled.posterior().linear()));

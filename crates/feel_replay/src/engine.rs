@@ -44,6 +44,7 @@ impl TestContact {
             after_uniform: None,
             everywhere: self.everywhere.as_deref(),
             everywhere_without_wrist: self.everywhere_without_wrist.as_deref(),
+            what_where_start: None,
         }
     }
 }
@@ -485,6 +486,43 @@ struct RecordedRig<'a, 'b> {
     /// Without replacement: per location, the episode's permutation of its
     /// test contacts (empty until first touched) and the next position.
     orders: &'b mut Vec<(Vec<u32>, usize)>,
+    /// What-where: every contact's [`Evidence::what_where_start`], in
+    /// [`TestSet::drawn`]'s order.
+    starts: &'a Starts,
+}
+
+/// Every test contact's [`Evidence::what_where_start`] under a replay's
+/// perception, `stride` values each in [`TestSet::drawn`]'s order (none
+/// under located perception): worked out once per replay, not once per
+/// episode's first contact.
+struct Starts {
+    values: Vec<f64>,
+    stride: usize,
+}
+
+impl Starts {
+    fn of(test: &TestSet, perception: &feel_policy::Perception) -> Starts {
+        let (mut values, mut one) = (Vec::new(), Vec::new());
+        if let feel_policy::Perception::WhatWhere { .. } = perception {
+            for per_location in &test.contacts {
+                for (location, list) in per_location.iter().enumerate() {
+                    for contact in list {
+                        let Some(table) = contact.everywhere_without_wrist.as_deref() else {
+                            return Starts { values: Vec::new(), stride: 0 };
+                        };
+                        perception.what_where_start(
+                            (test.classes, test.locations),
+                            location,
+                            table,
+                            &mut one,
+                        );
+                        values.extend_from_slice(&one);
+                    }
+                }
+            }
+        }
+        Starts { values, stride: one.len() }
+    }
 }
 
 impl Touch for RecordedRig<'_, '_> {
@@ -525,12 +563,16 @@ impl Touch for RecordedRig<'_, '_> {
         let after_uniform = drawn
             .after_uniform
             .map(|map| Settled { probabilities: &test.after_uniform[values.clone()], map });
+        let stride = self.starts.stride;
+        let what_where_start =
+            (stride > 0).then(|| &self.starts.values[(first + index) * stride..][..stride]);
         let evidence = Evidence {
             located: &test.located[values.clone()],
             relative: Some(Relative { max: drawn.max, linear: &test.linear[values] }),
             after_uniform,
             everywhere,
             everywhere_without_wrist,
+            what_where_start,
         };
         Ok(Touched { evidence, source: drawn.source })
     }
@@ -541,7 +583,7 @@ fn episode(
     policy: &dyn Policy,
     (policy_index, threshold_index, threshold): (usize, usize, f64),
     (cell, repetition): (u64, u32),
-    test: &TestSet,
+    (test, starts): (&TestSet, &Starts),
     options: &ReplayOptions,
     block: &mut Block,
 ) -> EpisodeResult {
@@ -561,7 +603,7 @@ fn episode(
     }
     let everywhere =
         options.exploration.needs_everywhere() || options.exploration.needs_everywhere_without_wrist();
-    let mut rig = RecordedRig { test, truth, draws: options.draws, everywhere, orders };
+    let mut rig = RecordedRig { test, truth, draws: options.draws, everywhere, orders, starts };
     let (sum, counted, visits) = (&mut sum[truth], &mut counted[truth], &mut visits[truth]);
     let mut on_step = |view: &StepView<'_>| {
         let interestingness = view.exploration.location_interestingness();
@@ -697,6 +739,7 @@ pub fn replay_streamed<E: Send>(
                 .flat_map(move |t| (0..blocks_per_cell.max(1)).map(move |b| (p, t, b)))
         })
         .collect();
+    let starts = Starts::of(test, &options.exploration.perception);
     let compute = |batch: &[(usize, usize, u32)]| -> Vec<((usize, usize), Block)> {
         batch
             .par_iter()
@@ -720,8 +763,14 @@ pub fn replay_streamed<E: Send>(
                 block.episodes.reserve((end - b * BLOCK) as usize);
                 let cell = cell_key(options.seed, policy.name(), threshold);
                 for repetition in b * BLOCK..end {
-                    let result =
-                        episode(policy, (p, t, threshold), (cell, repetition), test, options, &mut block);
+                    let result = episode(
+                        policy,
+                        (p, t, threshold),
+                        (cell, repetition),
+                        (test, &starts),
+                        options,
+                        &mut block,
+                    );
                     block.episodes.push(result);
                 }
                 progress(u64::from(end - b * BLOCK));
