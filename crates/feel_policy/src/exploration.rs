@@ -256,51 +256,42 @@ fn what_where_posterior_step(
 
 /// For each part `(rows, scale, sums)` of `parts`: `rows[r · width + i] *=
 /// scale`, then `sums[r]` = Σ_i `rows[r · width + i]` added in order from
-/// −0.0 (as `Iterator::sum`). The parts have as many rows each; up to
-/// eight rows of every part are summed side by side in registers (each sum
-/// is a chain of dependent additions).
+/// −0.0 (as `Iterator::sum`). A part at a time, up to eight of its rows are
+/// scaled and summed side by side in registers (each sum is a chain of
+/// dependent additions).
 fn scale_and_sum_rows<const P: usize>(parts: [(&mut [f64], f64, &mut [f64]); P], width: usize) {
-    /// `R` rows' sums of every part at once, from row `first`.
-    fn block<const R: usize, const P: usize>(
-        parts: &mut [(&mut [f64], f64, &mut [f64]); P],
-        first: usize,
-        width: usize,
-    ) {
-        let rows: [[&[f64]; R]; P] =
-            std::array::from_fn(|p| std::array::from_fn(|r| &parts[p].0[(first + r) * width..][..width]));
-        let mut acc = [[-0.0; R]; P];
+    /// The `R` rows of `rows`, scaled and summed into `sums`.
+    fn block<const R: usize>(rows: &mut [f64], scale: f64, sums: &mut [f64], width: usize) {
+        let mut each = rows.chunks_exact_mut(width);
+        let mut rows: [&mut [f64]; R] = std::array::from_fn(|_| each.next().unwrap_or_default());
+        let mut acc = [-0.0; R];
         for i in 0..width {
-            for (acc, rows) in acc.iter_mut().zip(&rows) {
-                for (acc, row) in acc.iter_mut().zip(rows) {
-                    *acc += row[i];
-                }
+            for (acc, row) in acc.iter_mut().zip(rows.iter_mut()) {
+                let x = &mut row[i];
+                *x *= scale;
+                *acc += *x;
             }
         }
-        for (part, acc) in parts.iter_mut().zip(&acc) {
-            part.2[first..first + R].copy_from_slice(acc);
-        }
+        sums.copy_from_slice(&acc);
     }
-    let mut parts = parts;
-    for (rows, scale, _) in parts.iter_mut() {
-        for x in rows.iter_mut() {
-            *x *= *scale;
+    for (rows, scale, sums) in parts {
+        let count = sums.len();
+        let mut first = 0;
+        while first < count {
+            let r = (count - first).min(8);
+            let (rows, sums) = (&mut rows[first * width..(first + r) * width], &mut sums[first..first + r]);
+            match r {
+                8 => block::<8>(rows, scale, sums, width),
+                7 => block::<7>(rows, scale, sums, width),
+                6 => block::<6>(rows, scale, sums, width),
+                5 => block::<5>(rows, scale, sums, width),
+                4 => block::<4>(rows, scale, sums, width),
+                3 => block::<3>(rows, scale, sums, width),
+                2 => block::<2>(rows, scale, sums, width),
+                _ => block::<1>(rows, scale, sums, width),
+            }
+            first += r;
         }
-    }
-    let count = parts[0].2.len();
-    let mut first = 0;
-    while first < count {
-        let r = (count - first).min(8);
-        match r {
-            8 => block::<8, P>(&mut parts, first, width),
-            7 => block::<7, P>(&mut parts, first, width),
-            6 => block::<6, P>(&mut parts, first, width),
-            5 => block::<5, P>(&mut parts, first, width),
-            4 => block::<4, P>(&mut parts, first, width),
-            3 => block::<3, P>(&mut parts, first, width),
-            2 => block::<2, P>(&mut parts, first, width),
-            _ => block::<1, P>(&mut parts, first, width),
-        }
-        first += r;
     }
 }
 
