@@ -70,7 +70,7 @@ impl Perception {
         Perception::WhatWhere { offsets }
     }
 
-    /// What-where: the hypotheses P(n, k | z), flattened `[n][k]`, that a
+    /// What-where: the hypotheses P(n, k | z), flattened `[k][n]`, that a
     /// uniform start becomes after a contact at `location` scored against
     /// every location by `table` (`[n][s′]`, the wrist channel left out),
     /// then their class sums: `classes · (K + 1)` values in `out`, the bits
@@ -172,13 +172,14 @@ fn update_linear(weights: &mut [f64], likelihood: impl Iterator<Item = f64>) {
 }
 
 /// What-where's Bayes step (METHOD.md §3): the hypotheses `a` and the
-/// touched location's state `b`, both `[class][offset i]`, times each
-/// hypothesis's likelihood `table[c · l + shifted[i]]`, normalised to sum 1;
-/// then `a_sums[c]` and `b_sums[c]` are their rows' sums. The normalisers add
-/// in hypothesis order from 0 and the row sums in offset order from −0.0:
-/// the bits of multiplying, summing, scaling and summing each row in turn.
-/// The two normalisers run side by side, and so do the rows' sums, each a
-/// chain of dependent additions.
+/// touched location's state `b`, both flattened `[offset i][class c]`, times
+/// each hypothesis's likelihood `table[c · l + shifted[i]]`, normalised to
+/// sum 1; then `a_sums[c]` and `b_sums[c]` are their classes' sums over the
+/// offsets. The normalisers add in hypothesis order (class, then offset)
+/// from 0 and the classes' sums in offset order from −0.0: the bits of
+/// multiplying, summing, scaling and summing each class in turn. The two
+/// normalisers run side by side, each a chain of dependent additions; the
+/// classes' sums run side by side too, a row of offsets at a time.
 ///
 /// `joint`, when the offsets are all L locations: the joint readings'
 /// posterior `[class][s′]` and its likelihoods, updated as
@@ -190,25 +191,24 @@ fn what_where_step(
     (a_sums, b_sums): (&mut [f64], &mut [f64]),
     joint: Option<(&mut [f64], &[f64])>,
 ) {
+    let n = a_sums.len();
     let k = shifted.len();
     let (mut sum_a, mut sum_b) = (0.0, 0.0);
     match joint {
         Some((joint, likelihood)) if k == l => {
             let mut sum_j = 0.0;
-            let rows = table.chunks_exact(l).zip(a.chunks_exact_mut(k)).zip(b.chunks_exact_mut(k));
-            for ((((row, ha), hb), hj), lj) in
-                rows.zip(joint.chunks_exact_mut(l)).zip(likelihood.chunks_exact(l))
-            {
-                for ((((x, y), &at), w), &wl) in
-                    ha.iter_mut().zip(hb.iter_mut()).zip(shifted).zip(hj.iter_mut()).zip(lj)
-                {
+            let rows = table.chunks_exact(l).zip(joint.chunks_exact_mut(l)).zip(likelihood.chunks_exact(l));
+            for (c, ((row, hj), lj)) in rows.enumerate() {
+                let mut j = c;
+                for ((&at, w), &wl) in shifted.iter().zip(hj.iter_mut()).zip(lj) {
                     let likelihood = row[at as usize];
-                    *x *= likelihood;
-                    sum_a += *x;
-                    *y *= likelihood;
-                    sum_b += *y;
+                    a[j] *= likelihood;
+                    sum_a += a[j];
+                    b[j] *= likelihood;
+                    sum_b += b[j];
                     *w *= wl;
                     sum_j += *w;
+                    j += n;
                 }
             }
             let scale = 1.0 / sum_j;
@@ -217,14 +217,15 @@ fn what_where_step(
             }
         }
         joint => {
-            for ((row, ha), hb) in table.chunks_exact(l).zip(a.chunks_exact_mut(k)).zip(b.chunks_exact_mut(k))
-            {
-                for ((x, y), &at) in ha.iter_mut().zip(hb.iter_mut()).zip(shifted) {
+            for (c, row) in table.chunks_exact(l).enumerate().take(n) {
+                let mut j = c;
+                for &at in shifted {
                     let likelihood = row[at as usize];
-                    *x *= likelihood;
-                    sum_a += *x;
-                    *y *= likelihood;
-                    sum_b += *y;
+                    a[j] *= likelihood;
+                    sum_a += a[j];
+                    b[j] *= likelihood;
+                    sum_b += b[j];
+                    j += n;
                 }
             }
             if let Some((joint, likelihood)) = joint {
@@ -232,7 +233,7 @@ fn what_where_step(
             }
         }
     }
-    scale_and_sum_rows([(a, 1.0 / sum_a, a_sums), (b, 1.0 / sum_b, b_sums)], k);
+    scale_and_sum_columns([(a, 1.0 / sum_a, a_sums), (b, 1.0 / sum_b, b_sums)]);
 }
 
 /// [`what_where_step`] for the hypotheses alone (a posterior-only
@@ -243,55 +244,60 @@ fn what_where_posterior_step(
     shifted: &[u32],
     a_sums: &mut [f64],
 ) {
-    let k = shifted.len();
+    let n = a_sums.len();
     let mut sum_a = 0.0;
-    for (row, ha) in table.chunks_exact(l).zip(a.chunks_exact_mut(k)) {
-        for (x, &at) in ha.iter_mut().zip(shifted) {
-            *x *= row[at as usize];
-            sum_a += *x;
+    for (c, row) in table.chunks_exact(l).enumerate().take(n) {
+        let mut j = c;
+        for &at in shifted {
+            a[j] *= row[at as usize];
+            sum_a += a[j];
+            j += n;
         }
     }
-    scale_and_sum_rows([(a, 1.0 / sum_a, a_sums)], k);
+    scale_and_sum_columns([(a, 1.0 / sum_a, a_sums)]);
 }
 
-/// For each part `(rows, scale, sums)` of `parts`: `rows[r · width + i] *=
-/// scale`, then `sums[r]` = Σ_i `rows[r · width + i]` added in order from
-/// −0.0 (as `Iterator::sum`). A part at a time, up to eight of its rows are
-/// scaled and summed side by side in registers (each sum is a chain of
-/// dependent additions).
-fn scale_and_sum_rows<const P: usize>(parts: [(&mut [f64], f64, &mut [f64]); P], width: usize) {
-    /// The `R` rows of `rows`, scaled and summed into `sums`.
-    fn block<const R: usize>(rows: &mut [f64], scale: f64, sums: &mut [f64], width: usize) {
-        let mut each = rows.chunks_exact_mut(width);
-        let mut rows: [&mut [f64]; R] = std::array::from_fn(|_| each.next().unwrap_or_default());
-        let mut acc = [-0.0; R];
-        for i in 0..width {
-            for (acc, row) in acc.iter_mut().zip(rows.iter_mut()) {
-                let x = &mut row[i];
-                *x *= scale;
-                *acc += *x;
+/// For each part `(rows, scale, sums)` of `parts`, its values flattened
+/// `[row][column]` with `sums.len()` columns: every value `*= scale`, then
+/// `sums[c]` = Σ_rows `rows[r · columns + c]` added in row order from −0.0
+/// (as `Iterator::sum`). The parts have as many columns each; up to eight
+/// columns of every part are scaled and summed side by side in registers, a
+/// row at a time (each sum is a chain of dependent additions).
+fn scale_and_sum_columns<const P: usize>(parts: [(&mut [f64], f64, &mut [f64]); P]) {
+    /// `R` columns of every part at once, from column `first`.
+    fn block<const R: usize, const P: usize>(parts: &mut [(&mut [f64], f64, &mut [f64]); P], first: usize) {
+        let mut acc = [[-0.0; R]; P];
+        for (part, acc) in parts.iter_mut().zip(&mut acc) {
+            let (rows, scale, sums) = part;
+            let columns = sums.len();
+            for row in rows.chunks_exact_mut(columns) {
+                let row: &mut [f64; R] = (&mut row[first..first + R]).try_into().expect("R columns");
+                for (x, acc) in row.iter_mut().zip(acc.iter_mut()) {
+                    *x *= *scale;
+                    *acc += *x;
+                }
             }
         }
-        sums.copy_from_slice(&acc);
+        for (part, acc) in parts.iter_mut().zip(&acc) {
+            part.2[first..first + R].copy_from_slice(acc);
+        }
     }
-    for (rows, scale, sums) in parts {
-        let count = sums.len();
-        let mut first = 0;
-        while first < count {
-            let r = (count - first).min(8);
-            let (rows, sums) = (&mut rows[first * width..(first + r) * width], &mut sums[first..first + r]);
-            match r {
-                8 => block::<8>(rows, scale, sums, width),
-                7 => block::<7>(rows, scale, sums, width),
-                6 => block::<6>(rows, scale, sums, width),
-                5 => block::<5>(rows, scale, sums, width),
-                4 => block::<4>(rows, scale, sums, width),
-                3 => block::<3>(rows, scale, sums, width),
-                2 => block::<2>(rows, scale, sums, width),
-                _ => block::<1>(rows, scale, sums, width),
-            }
-            first += r;
+    let mut parts = parts;
+    let count = parts[0].2.len();
+    let mut first = 0;
+    while first < count {
+        let r = (count - first).min(8);
+        match r {
+            8 => block::<8, P>(&mut parts, first),
+            7 => block::<7, P>(&mut parts, first),
+            6 => block::<6, P>(&mut parts, first),
+            5 => block::<5, P>(&mut parts, first),
+            4 => block::<4, P>(&mut parts, first),
+            3 => block::<3, P>(&mut parts, first),
+            2 => block::<2, P>(&mut parts, first),
+            _ => block::<1, P>(&mut parts, first),
         }
+        first += r;
     }
 }
 
@@ -316,7 +322,7 @@ pub struct Exploration {
     locations: usize,
     /// The class posterior the decision is made on.
     posterior: Posterior,
-    /// What-where: P(n, k | z), flattened [n][k].
+    /// What-where: P(n, k | z), flattened [k][n].
     hypotheses: Vec<f64>,
     /// What-where: the class marginal, reused.
     class_weights: Vec<f64>,
@@ -325,7 +331,7 @@ pub struct Exploration {
     /// Located perception: each location's belief, updated by its own
     /// contacts.
     located: Vec<Belief>,
-    /// What-where: P(n, k | the location's contacts), flattened [s][n][k].
+    /// What-where: P(n, k | the location's contacts), flattened [s][k][n].
     location_state: Vec<f64>,
     /// Locations touched since the last reset.
     touched: Vec<usize>,
@@ -771,10 +777,11 @@ impl Exploration {
     pub fn yaw_offset(&self, class: usize) -> Option<i64> {
         let Perception::WhatWhere { offsets } = &self.options.perception else { return None };
         let k = offsets.len();
-        let row = &self.hypotheses[class * k..(class + 1) * k];
+        let n = self.classes;
+        let of_class = |i: usize| self.hypotheses[i * n + class];
         let mut best = 0;
-        for (i, &h) in row.iter().enumerate() {
-            if h > row[best] {
+        for i in 0..k {
+            if of_class(i) > of_class(best) {
                 best = i;
             }
         }
@@ -851,7 +858,7 @@ mod tests {
 
     #[test]
     fn what_where_step_gives_the_bits_of_the_plain_sums_and_update_linear() {
-        // 1 to 19 classes (row blocks of 8 and every remainder), 30 offsets.
+        // 1 to 19 classes (column blocks of 8 and every remainder), 30 offsets.
         let mut state = 0x2545_f491_4f6c_dd1du64;
         let mut next = || {
             state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
@@ -863,20 +870,23 @@ mod tests {
             let table: Vec<f64> = (0..n * l).map(|_| next()).collect();
             let a: Vec<f64> = (0..n * k).map(|_| next()).collect();
             let b: Vec<f64> = (0..n * k).map(|_| next()).collect();
-            // As written: multiply, normalise, then each row's sum.
+            // As written, hypothesis (c, i) at [i · n + c]: multiply,
+            // normalise in class-then-offset order, then each class's sum.
             let plain = |w: &[f64]| {
                 let mut w: Vec<f64> = w
                     .iter()
                     .enumerate()
-                    .map(|(j, x)| x * table[(j / k) * l + shifted[j % k] as usize])
+                    .map(|(j, x)| x * table[(j % n) * l + shifted[j / n] as usize])
                     .collect();
                 let mut sum = 0.0;
-                for x in &w {
-                    sum += x;
+                for c in 0..n {
+                    for i in 0..k {
+                        sum += w[i * n + c];
+                    }
                 }
                 let scale = 1.0 / sum;
                 w.iter_mut().for_each(|x| *x *= scale);
-                let sums: Vec<f64> = w.chunks(k).map(|row| row.iter().sum::<f64>()).collect();
+                let sums: Vec<f64> = (0..n).map(|c| (0..k).map(|i| w[i * n + c]).sum::<f64>()).collect();
                 (w, sums)
             };
             let ((a_plain, a_sums_plain), (b_plain, b_sums_plain)) = (plain(&a), plain(&b));
