@@ -453,6 +453,16 @@ mod tests {
         assert!((at(1) - h).abs() < 1e-12);
     }
 
+    /// Uniform values in [0, 1) from a xorshift stream started at `state`.
+    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// E[H] the plain way, one contact and one class at a time, in the
     /// order the look-ahead adds them.
     fn plain_expected(posterior: &[f64], by_location: &[Vec<Vec<Vec<f64>>>]) -> Vec<f64> {
@@ -489,17 +499,10 @@ mod tests {
     fn looks_ahead_with_the_bits_of_the_plain_sums() {
         // Five classes, four locations of uneven counts (one class without
         // contacts at a location, one location without any), so that chunks
-        // of LANES run across locations and the last one is padded.
+        // of LANES run across locations and each class's last one is padded.
         let classes = 5;
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        // 61 contacts (eight chunks, taken in pairs) and 53 (seven: three
-        // pairs and one alone).
+        let mut next = uniform(0x2545_f491_4f6c_dd1d);
+        // Ten chunks (taken in pairs), and nine (four pairs and one alone).
         let layouts = [
             [[3, 0, 5, 1, 2], [7, 7, 7, 7, 7], [0, 0, 0, 0, 0], [1, 2, 3, 4, 5]],
             [[3, 0, 5, 1, 2], [7, 7, 7, 7, 7], [0, 0, 0, 0, 0], [1, 2, 3, 0, 1]],
@@ -538,13 +541,7 @@ mod tests {
     #[test]
     fn leaving_out_locations_keeps_the_least_and_its_ties() {
         let (classes, locations) = (6, 30);
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15);
         // Five contacts of each class at each location, but four at
         // location 7 for class 2 (blocks of uneven length).
         let random: Vec<Vec<Vec<Vec<f64>>>> = (0..locations)
