@@ -44,8 +44,9 @@ struct Tables {
     contacts: usize,
     /// Per true class, the chunks of its block.
     blocks: Vec<std::ops::Range<usize>>,
-    /// Per location, per true class, 1 / its contacts (0 if none).
-    inverse: Vec<Vec<f64>>,
+    /// Per true class, per location: its contacts' range and 1 / their
+    /// count (0 if none), as the look-ahead's bounds walk them.
+    by_class: Vec<Vec<(std::ops::Range<usize>, f64)>>,
     /// Every L and A is finite (no log-likelihood is −∞), as [`SLACK`]
     /// needs; otherwise every location is worked out in full.
     finite: bool,
@@ -86,14 +87,19 @@ impl TrainingLikelihoods {
             blocks.push(first..m / LANES);
         }
         // Then [chunk of LANES contacts][class][contact in the chunk].
-        let inverse = locations
-            .iter()
-            .map(|ranges| {
-                ranges.iter().map(|r| if r.is_empty() { 0.0 } else { 1.0 / r.len() as f64 }).collect()
+        let by_class = (0..truths)
+            .map(|truth| {
+                locations
+                    .iter()
+                    .map(|ranges| match ranges.get(truth) {
+                        Some(r) if !r.is_empty() => (r.clone(), 1.0 / r.len() as f64),
+                        _ => (0..0, 0.0),
+                    })
+                    .collect()
             })
             .collect();
         let finite = linear.iter().chain(&weighted).all(|x| x.is_finite());
-        let mut tables = Tables { locations, contacts: m, blocks, inverse, finite, ..Tables::default() };
+        let mut tables = Tables { locations, contacts: m, blocks, by_class, finite, ..Tables::default() };
         for chunk in (0..m).step_by(LANES) {
             for k in 0..classes {
                 for c in chunk..chunk + LANES {
@@ -230,22 +236,25 @@ impl InfoGain {
             }
         };
         for (level, &truth) in order.iter().enumerate() {
-            if running.len() * 2 >= locations {
-                // Most locations still run: the class's whole block at once.
-                let chunks = tables.blocks.get(truth).cloned().unwrap_or(0..0);
-                look_ahead(&mut std::iter::once(chunks.start * LANES..chunks.end * LANES), entropy);
-            } else {
-                let class_ranges = |s: &usize| tables.locations[*s].get(truth).cloned();
-                look_ahead(&mut running.iter().filter_map(class_ranges), entropy);
-            }
-            for &s in running.iter() {
-                if let Some(contacts) = tables.locations[s].get(truth).filter(|r| !r.is_empty()) {
+            // A class without training contacts adds nothing.
+            if let Some(of_class) = tables.by_class.get(truth) {
+                if running.len() * 2 >= locations {
+                    // Most locations still run: the class's whole block at once.
+                    let chunks = tables.blocks[truth].clone();
+                    look_ahead(&mut std::iter::once(chunks.start * LANES..chunks.end * LANES), entropy);
+                } else {
+                    look_ahead(&mut running.iter().map(|&s| of_class[s].0.clone()), entropy);
+                }
+                let p = posterior[truth];
+                for &s in running.iter() {
+                    let (contacts, inverse) = &of_class[s];
                     let mut sum = 0.0;
                     for &h in &entropy[contacts.clone()] {
                         sum += h;
                     }
-                    // Rounded otherwise than mean_after's term, by far less than SLACK.
-                    bound[s] += posterior[truth] * sum * tables.inverse[s][truth];
+                    // Rounded otherwise than mean_after's term, by far less
+                    // than SLACK (no contacts here: 0).
+                    bound[s] += p * sum * inverse;
                 }
             }
             if level == 0 {
