@@ -619,8 +619,9 @@ impl Exploration {
                     if let Some(table) = joint_table {
                         update_linear(&mut self.joint, table.iter().copied());
                     }
-                    let map = self.count_map_change(previous_map);
-                    self.read_errors(location, map != previous_map || self.contacts == 1);
+                    self.count_map_change(previous_map);
+                    // The first contact: every choice read afresh.
+                    self.read_errors(location, true);
                     return;
                 }
                 // A location's first contact, but not the episode's: its state
