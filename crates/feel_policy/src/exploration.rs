@@ -86,8 +86,7 @@ impl Perception {
         out.clear();
         let Perception::WhatWhere { offsets } = self else { return };
         let k = offsets.len();
-        let l = locations as i64;
-        let shifted: Vec<u32> = offsets.iter().map(|&o| (location as i64 - o).rem_euclid(l) as u32).collect();
+        let shifted: Vec<u32> = shifted(offsets, location, locations).collect();
         out.resize(classes * k, 1.0 / (classes * k) as f64);
         let mut sums = vec![0.0; classes];
         what_where_posterior_step(out, (table, locations), &shifted, &mut sums);
@@ -156,6 +155,13 @@ pub struct Evidence<'a> {
     /// episode's first contact, and a location's first, then take them
     /// instead of updating.
     pub what_where_start: Option<&'a [f64]>,
+}
+
+/// The location (s − k) mod L whose histograms score hypothesis offset k
+/// for a contact at `location`, for each of `offsets`.
+fn shifted(offsets: &[i64], location: usize, locations: usize) -> impl Iterator<Item = u32> + '_ {
+    let l = locations as i64;
+    offsets.iter().map(move |&o| (location as i64 - o).rem_euclid(l) as u32)
 }
 
 /// Multiplies `weights` by `likelihood` and normalises them to sum 1.
@@ -506,9 +512,8 @@ impl Exploration {
                 let uniform_pair = 1.0 / (classes * k) as f64;
                 if self.shifted.len() != locations * k {
                     self.shifted.clear();
-                    for s in 0..locations as i64 {
-                        self.shifted
-                            .extend(offsets.iter().map(|&o| (s - o).rem_euclid(locations as i64) as u32));
+                    for s in 0..locations {
+                        self.shifted.extend(shifted(offsets, s, locations));
                     }
                 }
                 self.located.clear();

@@ -86,7 +86,6 @@ impl TrainingLikelihoods {
             m = m.next_multiple_of(LANES);
             blocks.push(first..m / LANES);
         }
-        // Then [chunk of LANES contacts][class][contact in the chunk].
         let by_class = (0..truths)
             .map(|truth| {
                 locations
@@ -100,6 +99,7 @@ impl TrainingLikelihoods {
             .collect();
         let finite = linear.iter().chain(&weighted).all(|x| x.is_finite());
         let mut tables = Tables { locations, contacts: m, blocks, by_class, finite, ..Tables::default() };
+        // Then [chunk of LANES contacts][class][contact in the chunk].
         for chunk in (0..m).step_by(LANES) {
             for k in 0..classes {
                 for c in chunk..chunk + LANES {
