@@ -324,6 +324,91 @@ fn an_unreadable_message_costs_only_its_contact() {
     assert_eq!(kept, [0, 1, 3, 5]);
 }
 
+/// Where a CDR joint state's first joint name starts (its text, after its
+/// length): the stamp, the frame id and the names' count come first.
+fn first_name_at(data: &[u8]) -> usize {
+    let frame_len = u32::from_le_bytes(data[12..16].try_into().unwrap()) as usize;
+    // The names' count is aligned to 4 (offsets from 4, the body's start).
+    let count_at = (16 + frame_len).next_multiple_of(4);
+    count_at + 8
+}
+
+/// A message with other names and a negative stamp is read in full and
+/// left out; the next, with the same other names, is compared with that
+/// one's bytes, and must still be told apart from the channel's names.
+#[test]
+fn names_repeated_after_a_message_left_out_are_still_told_apart() {
+    let bytes = good();
+    let original = open(&bytes).unwrap();
+    let hold = original.contacts.iter().find(|c| c.contact_index == 2).unwrap();
+    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
+    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let mcap::records::Record::Metadata(m) = record.unwrap() {
+            writer.write_metadata(&m).unwrap();
+        }
+    }
+    let mut changed: Vec<u64> = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let mut message = message.unwrap();
+        if changed.len() < 2
+            && message.channel.topic == "/hand/joint_states"
+            && (hold.start_nanos..=hold.end_nanos).contains(&message.log_time)
+        {
+            let mut data = message.data.to_vec();
+            let name = first_name_at(&data);
+            data[name] = b'Z';
+            if changed.is_empty() {
+                // Seconds −1.
+                data[4..8].copy_from_slice(&(-1i32).to_le_bytes());
+            }
+            message.data = std::borrow::Cow::Owned(data);
+            changed.push(message.log_time);
+        }
+        writer.write(&message).unwrap();
+    }
+    writer.finish().unwrap();
+    let rewritten = writer.into_inner().into_inner();
+    let recording = open(&rewritten).unwrap();
+    let problems = recording.problems.join("\n");
+    assert!(
+        problems.contains(&format!(
+            "2 messages on /hand/joint_states could not be read (the first at log time {} ns: channel \
+             /hand/joint_states: message",
+            changed[0]
+        )) && problems.contains("has a negative stamp"),
+        "{problems}"
+    );
+    let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
+    assert_eq!(kept, [0, 1, 3, 4, 5]);
+    // Alone, the second message is one whose names differ.
+    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
+    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let mcap::records::Record::Metadata(m) = record.unwrap() {
+            writer.write_metadata(&m).unwrap();
+        }
+    }
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let mut message = message.unwrap();
+        if message.channel.topic == "/hand/joint_states" && message.log_time == changed[1] {
+            let mut data = message.data.to_vec();
+            let name = first_name_at(&data);
+            data[name] = b'Z';
+            message.data = std::borrow::Cow::Owned(data);
+        }
+        writer.write(&message).unwrap();
+    }
+    writer.finish().unwrap();
+    let alone = open(&writer.into_inner().into_inner()).unwrap();
+    assert!(
+        alone.problems.iter().any(|p| p.contains(&format!(
+            "a message on /hand/joint_states could not be read (the first at log time {} ns",
+            changed[1]
+        )) && p.contains("joint names or efforts differ from the channel's")),
+        "{:?}",
+        alone.problems
+    );
+}
+
 #[test]
 fn recover_writes_a_complete_file_of_every_intact_contact() {
     let bytes = good();
