@@ -195,51 +195,62 @@ impl ModelFile {
             )));
         }
         let contacts = dataset.training_contacts(split);
-        let histograms = Histograms::train(options, dataset.classes.len(), dataset.locations, &contacts)
-            .map_err(|e| {
-                match e {
-                    feel_perception::PerceptionError::Training(reason) if reason.starts_with("class ") => {
-                        // Name the class rather than its index.
-                        let index: Option<usize> =
-                            reason.split_whitespace().nth(1).and_then(|n| n.parse().ok());
-                        let name = index.and_then(|i| dataset.classes.get(i)).cloned().unwrap_or_default();
-                        ModelError::Mismatch(format!(
-                            "class {name} has no contacts in the training sessions ({})",
-                            split.description
-                        ))
-                    }
-                    other => ModelError::Perception(other),
+        // The histograms on one thread, the inputs and the test sessions'
+        // contacts on another.
+        let (histograms, (inputs, cut)) = rayon::join(
+            || Histograms::train(options, dataset.classes.len(), dataset.locations, &contacts),
+            || {
+                let inputs = dataset
+                    .sessions
+                    .iter()
+                    .map(|s| TrainingInput {
+                        path: s.path.display().to_string(),
+                        blake3: s.blake3.clone(),
+                        object: s.object.clone(),
+                        session: s.session,
+                        contacts: s.contacts.len() as u32,
+                        trained: split.train.contains(&s.session),
+                    })
+                    .collect();
+                // The test sessions' contacts, for replays of them; a training
+                // session's are in the histograms.
+                let cut = dataset
+                    .sessions
+                    .iter()
+                    .map(|s| {
+                        (!split.train.contains(&s.session)).then(|| CutContacts {
+                            problems: s.problems.clone(),
+                            contacts: s
+                                .contacts
+                                .iter()
+                                .map(|(index, location, _)| (*index, *location as u32))
+                                .collect(),
+                            values: {
+                                let matrices = || s.contacts.iter().map(|(_, _, matrix)| matrix.values());
+                                let mut values = Vec::with_capacity(matrices().map(<[f64]>::len).sum());
+                                matrices().for_each(|m| values.extend_from_slice(m));
+                                values
+                            },
+                        })
+                    })
+                    .collect();
+                (inputs, cut)
+            },
+        );
+        let histograms = histograms.map_err(|e| {
+            match e {
+                feel_perception::PerceptionError::Training(reason) if reason.starts_with("class ") => {
+                    // Name the class rather than its index.
+                    let index: Option<usize> = reason.split_whitespace().nth(1).and_then(|n| n.parse().ok());
+                    let name = index.and_then(|i| dataset.classes.get(i)).cloned().unwrap_or_default();
+                    ModelError::Mismatch(format!(
+                        "class {name} has no contacts in the training sessions ({})",
+                        split.description
+                    ))
                 }
-            })?;
-        let inputs = dataset
-            .sessions
-            .iter()
-            .map(|s| TrainingInput {
-                path: s.path.display().to_string(),
-                blake3: s.blake3.clone(),
-                object: s.object.clone(),
-                session: s.session,
-                contacts: s.contacts.len() as u32,
-                trained: split.train.contains(&s.session),
-            })
-            .collect();
-        // The test sessions' contacts, for replays of them; a training
-        // session's are in the histograms.
-        let cut = dataset
-            .sessions
-            .iter()
-            .map(|s| {
-                (!split.train.contains(&s.session)).then(|| CutContacts {
-                    problems: s.problems.clone(),
-                    contacts: s
-                        .contacts
-                        .iter()
-                        .map(|(index, location, _)| (*index, *location as u32))
-                        .collect(),
-                    values: s.contacts.iter().flat_map(|(_, _, matrix)| matrix.values()).copied().collect(),
-                })
-            })
-            .collect();
+                other => ModelError::Perception(other),
+            }
+        })?;
         Ok(ModelFile {
             feel_version: feel_version.into(),
             classes: dataset.classes.clone(),
@@ -257,12 +268,24 @@ impl ModelFile {
 
     /// The file's bytes.
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
-        let mut bytes = MAGIC.to_vec();
-        bytes.extend(FORMAT_VERSION.to_le_bytes());
-        let body = postcard::to_stdvec(self)
-            .map_err(|e| ModelError::Mismatch(format!("cannot encode the model: {e}")))?;
-        bytes.extend(blake3::hash(&body).as_bytes());
-        bytes.extend(body);
+        let cannot = |e: postcard::Error| ModelError::Mismatch(format!("cannot encode the model: {e}"));
+        // The body is encoded in its place, after the header and its hash:
+        // a buffer of its size is taken once, not grown while encoding and
+        // then copied behind the hash (1.9 MB for the reference recordings).
+        let head = MAGIC.len() + 4 + blake3::OUT_LEN;
+        let size =
+            postcard::serialize_with_flavor(self, postcard::ser_flavors::Size::default()).map_err(cannot)?;
+        let mut bytes = vec![0; head + size];
+        let written = postcard::to_slice(self, &mut bytes[head..]).map_err(cannot)?.len();
+        if written != size {
+            return Err(ModelError::Mismatch(format!(
+                "cannot encode the model: {written} bytes written, {size} counted"
+            )));
+        }
+        let hash = blake3::hash(&bytes[head..]);
+        bytes[..MAGIC.len()].copy_from_slice(MAGIC);
+        bytes[MAGIC.len()..MAGIC.len() + 4].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+        bytes[MAGIC.len() + 4..head].copy_from_slice(hash.as_bytes());
         Ok(bytes)
     }
 
