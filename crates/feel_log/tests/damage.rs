@@ -131,6 +131,24 @@ fn open(bytes: &[u8]) -> Result<Recording, LogError> {
     full
 }
 
+/// `bytes` written again by the mcap crate (every CRC and index valid),
+/// each message as `change` leaves it.
+fn rewritten(bytes: &[u8], change: &mut dyn FnMut(&mut mcap::Message<'_>)) -> Vec<u8> {
+    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
+    for record in mcap::read::LinearReader::new(bytes).unwrap() {
+        if let mcap::records::Record::Metadata(m) = record.unwrap() {
+            writer.write_metadata(&m).unwrap();
+        }
+    }
+    for message in mcap::MessageStream::new(bytes).unwrap() {
+        let mut message = message.unwrap();
+        change(&mut message);
+        writer.write(&message).unwrap();
+    }
+    writer.finish().unwrap();
+    writer.into_inner().into_inner()
+}
+
 #[test]
 fn a_flipped_bit_inside_a_chunk_loses_that_contact_only_and_says_so() {
     let bytes = good();
@@ -261,15 +279,8 @@ fn an_unreadable_message_costs_only_its_contact() {
     // The same file written again by the mcap crate (every CRC valid), one
     // hand joint state in contact 2's hold and one table state in contact
     // 4's cut short: their lengths lie.
-    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
-    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
-        if let mcap::records::Record::Metadata(m) = record.unwrap() {
-            writer.write_metadata(&m).unwrap();
-        }
-    }
     let mut broken = None;
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let mut message = message.unwrap();
+    let rewritten = rewritten(&bytes, &mut |message| {
         if broken.is_none()
             && message.channel.topic == "/hand/joint_states"
             && (hold.start_nanos..=hold.end_nanos).contains(&message.log_time)
@@ -284,10 +295,7 @@ fn an_unreadable_message_costs_only_its_contact() {
             message.data = std::borrow::Cow::Owned(message.data[..24].to_vec());
             table_broken = true;
         }
-        writer.write(&message).unwrap();
-    }
-    writer.finish().unwrap();
-    let rewritten = writer.into_inner().into_inner();
+    });
     let recording = open(&rewritten).unwrap();
     let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
     assert_eq!(kept, [0, 1, 3, 5]);
@@ -341,15 +349,8 @@ fn names_repeated_after_a_message_left_out_are_still_told_apart() {
     let bytes = good();
     let original = open(&bytes).unwrap();
     let hold = original.contacts.iter().find(|c| c.contact_index == 2).unwrap();
-    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
-    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
-        if let mcap::records::Record::Metadata(m) = record.unwrap() {
-            writer.write_metadata(&m).unwrap();
-        }
-    }
     let mut changed: Vec<u64> = Vec::new();
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let mut message = message.unwrap();
+    let both = rewritten(&bytes, &mut |message| {
         if changed.len() < 2
             && message.channel.topic == "/hand/joint_states"
             && (hold.start_nanos..=hold.end_nanos).contains(&message.log_time)
@@ -364,11 +365,8 @@ fn names_repeated_after_a_message_left_out_are_still_told_apart() {
             message.data = std::borrow::Cow::Owned(data);
             changed.push(message.log_time);
         }
-        writer.write(&message).unwrap();
-    }
-    writer.finish().unwrap();
-    let rewritten = writer.into_inner().into_inner();
-    let recording = open(&rewritten).unwrap();
+    });
+    let recording = open(&both).unwrap();
     let problems = recording.problems.join("\n");
     assert!(
         problems.contains(&format!(
@@ -381,28 +379,20 @@ fn names_repeated_after_a_message_left_out_are_still_told_apart() {
     let kept: Vec<u32> = recording.contacts.iter().map(|c| c.contact_index).collect();
     assert_eq!(kept, [0, 1, 3, 4, 5]);
     // Alone, the second message is one whose names differ.
-    let mut writer = mcap::WriteOptions::new().profile("ros2").create(Cursor::new(Vec::new())).unwrap();
-    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
-        if let mcap::records::Record::Metadata(m) = record.unwrap() {
-            writer.write_metadata(&m).unwrap();
-        }
-    }
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let mut message = message.unwrap();
-        if message.channel.topic == "/hand/joint_states" && message.log_time == changed[1] {
+    let second = changed[1];
+    let alone = open(&rewritten(&bytes, &mut |message| {
+        if message.channel.topic == "/hand/joint_states" && message.log_time == second {
             let mut data = message.data.to_vec();
             let name = first_name_at(&data);
             data[name] = b'Z';
             message.data = std::borrow::Cow::Owned(data);
         }
-        writer.write(&message).unwrap();
-    }
-    writer.finish().unwrap();
-    let alone = open(&writer.into_inner().into_inner()).unwrap();
+    }))
+    .unwrap();
     assert!(
         alone.problems.iter().any(|p| p.contains(&format!(
             "a message on /hand/joint_states could not be read (the first at log time {} ns",
-            changed[1]
+            second
         )) && p.contains("joint names or efforts differ from the channel's")),
         "{:?}",
         alone.problems
