@@ -381,9 +381,6 @@ impl<'a> JointStateView<'a> {
 #[derive(Default)]
 pub struct JointStateReader {
     last: Option<Shared>,
-    /// True if the last message read had the bytes of `last` from its
-    /// frame id to the end of its names.
-    repeated: bool,
 }
 
 /// Where the frame id and names lie in the last message read in full.
@@ -407,7 +404,6 @@ const BEFORE_FRAME: usize = 12;
 impl JointStateReader {
     /// Reads a joint state; every length is checked against the message.
     pub fn read<'a>(&mut self, message: &'a [u8]) -> Result<JointStateView<'a>, CdrError> {
-        self.repeated = false;
         if let Some(shared) = &self.last
             && message.len() >= shared.end
             && message[..4] == shared.head
@@ -428,7 +424,6 @@ impl JointStateReader {
             let position = r.f64_seq()?;
             let velocity = r.f64_seq()?;
             let effort = r.f64_seq()?;
-            self.repeated = true;
             return Ok(JointStateView { stamp, frame_id, names, position, velocity, effort });
         }
         let view = JointStateView::read(message)?;
@@ -445,13 +440,6 @@ impl JointStateReader {
             count: view.names.len,
         });
         Ok(view)
-    }
-
-    /// True if the last message [`JointStateReader::read`] read has the
-    /// frame id and names, byte for byte, of the last message it read in
-    /// full.
-    pub fn repeated(&self) -> bool {
-        self.repeated
     }
 }
 

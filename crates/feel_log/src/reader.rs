@@ -500,10 +500,7 @@ struct Gathered {
 
 impl Gathered {
     fn visit(&mut self, message: scan::MessageRef<'_>) -> Result<(), String> {
-        let (kind, slot) = match self.kinds.get(usize::from(message.channel.id)) {
-            Some(Some(known)) => *known,
-            _ => self.kind_of(&message)?,
-        };
+        let (kind, slot) = self.kind_of(&message)?;
         let channel = message.channel;
         let entry = &mut self.stats[slot].1;
         entry.messages += 1;
@@ -530,7 +527,6 @@ impl Gathered {
 
     /// The kind of a message's channel and its slot in `stats`, worked out
     /// at the channel's first message; a feel topic of another type is an error.
-    #[inline(never)]
     fn kind_of(&mut self, message: &scan::MessageRef<'_>) -> Result<(Kind, usize), String> {
         let channel = message.channel;
         let id = usize::from(channel.id);
@@ -774,10 +770,6 @@ struct Decoded {
     layouts: Vec<(Vec<u8>, bool)>,
     layout_of: std::collections::HashMap<(Vec<u8>, bool), usize>,
     last: usize,
-    /// The layout of the names the reader last read in full, and whether
-    /// that layout is without efforts: a message the reader finds
-    /// [`cdr_read::JointStateReader::repeated`] has it if its efforts agree.
-    repeated_layout: Option<(usize, bool)>,
     positions: Vec<f64>,
     efforts: Vec<f64>,
 }
@@ -869,7 +861,6 @@ impl Decoded {
         self.layouts.clear();
         self.layout_of.clear();
         self.last = 0;
-        self.repeated_layout = None;
         self.positions.clear();
         self.efforts.clear();
         Spare::shelve(self, |spare| &mut spare.channels);
@@ -886,60 +877,38 @@ impl Decoded {
         }
         let read = match self.reader.read(message.data) {
             Err(e) => Err(format!("channel {topic}: message {sequence} does not decode: {e}")),
-            Ok(view) => {
-                let repeated = self.reader.repeated();
-                if !repeated {
-                    // Read in full: the reader's names are this message's.
-                    self.repeated_layout = None;
+            Ok(view) => match view.stamp.to_nanos() {
+                None => Err(format!("channel {topic}: message {sequence} has a negative stamp")),
+                Some(stamp) => {
+                    let (names, no_efforts) = view.layout();
+                    let known =
+                        self.layouts.get(self.last).is_some_and(|(n, e)| *e == no_efforts && n == names);
+                    if !known {
+                        let next = self.layouts.len();
+                        self.last = *self.layout_of.entry((names.to_vec(), no_efforts)).or_insert(next);
+                        if self.last == next {
+                            self.layouts.push((names.to_vec(), no_efforts));
+                        }
+                    }
+                    if self.positions.is_empty() {
+                        let values = |per: usize| (self.messages.capacity() * per).min(RESERVED_VALUES);
+                        self.positions.reserve(values(view.position.len()));
+                        self.efforts.reserve(values(view.effort.len()));
+                    }
+                    let start = (self.positions.len(), self.efforts.len());
+                    self.positions.extend(view.position.iter());
+                    self.efforts.extend(view.effort.iter());
+                    Ok(Sample {
+                        stamp,
+                        layout: self.last,
+                        little: view.names.little_endian(),
+                        positions: start.0..self.positions.len(),
+                        efforts: start.1..self.efforts.len(),
+                    })
                 }
-                match view.stamp.to_nanos() {
-                    None => Err(format!("channel {topic}: message {sequence} has a negative stamp")),
-                    Some(stamp) => Ok(self.sample(&view, stamp, repeated)),
-                }
-            }
+            },
         };
         self.messages.push(DecodedMessage { log_time, sequence, read });
-    }
-
-    /// A decoded message's sample: its layout found (`repeated`: the
-    /// reader found its names those of the message it last read in full)
-    /// and its values kept.
-    #[inline(always)]
-    fn sample(&mut self, view: &cdr_read::JointStateView<'_>, stamp: u64, repeated: bool) -> Sample {
-        let (names, no_efforts) = view.layout();
-        let known = match self.repeated_layout {
-            // The names' bytes were compared by the reader.
-            Some((layout, e)) if repeated && e == no_efforts => {
-                self.last = layout;
-                true
-            }
-            _ => self.layouts.get(self.last).is_some_and(|(n, e)| *e == no_efforts && n == names),
-        };
-        if !known {
-            let next = self.layouts.len();
-            self.last = *self.layout_of.entry((names.to_vec(), no_efforts)).or_insert(next);
-            if self.last == next {
-                self.layouts.push((names.to_vec(), no_efforts));
-            }
-        }
-        if self.repeated_layout.is_none() {
-            self.repeated_layout = Some((self.last, no_efforts));
-        }
-        if self.positions.is_empty() {
-            let values = |per: usize| (self.messages.capacity() * per).min(RESERVED_VALUES);
-            self.positions.reserve(values(view.position.len()));
-            self.efforts.reserve(values(view.effort.len()));
-        }
-        let start = (self.positions.len(), self.efforts.len());
-        self.positions.extend(view.position.iter());
-        self.efforts.extend(view.effort.iter());
-        Sample {
-            stamp,
-            layout: self.last,
-            little: view.names.little_endian(),
-            positions: start.0..self.positions.len(),
-            efforts: start.1..self.efforts.len(),
-        }
     }
 }
 

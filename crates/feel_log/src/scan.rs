@@ -636,33 +636,6 @@ pub fn metadata_only(bytes: &[u8]) -> Option<Vec<MetadataRecord>> {
     }
 }
 
-/// The channels messages named last, by id modulo [`Seen::SLOTS`]: most
-/// messages are looked up here rather than in the declarations' maps.
-/// Emptied whenever the declarations change.
-#[derive(Default)]
-struct Seen([Option<Arc<ChannelInfo>>; Seen::SLOTS]);
-
-impl Seen {
-    const SLOTS: usize = 16;
-
-    /// The channel declared as `id`: in the data section so far, else in
-    /// the summary.
-    #[inline(always)]
-    fn channel(
-        &mut self,
-        id: u16,
-        from_summary: &Declarations,
-        declarations: &Declarations,
-    ) -> Option<&ChannelInfo> {
-        let slot = usize::from(id) % Seen::SLOTS;
-        if self.0[slot].as_ref().is_none_or(|c| c.id != id) {
-            let declared = declarations.channels.get(&id).or_else(|| from_summary.channels.get(&id))?;
-            self.0[slot] = Some(Arc::clone(declared));
-        }
-        self.0[slot].as_deref()
-    }
-}
-
 /// Hands a message to `visit` if its channel is declared (in the data
 /// section so far, or in the summary), else counts it as undeclared.
 /// Inlined: a call would pass the fields through memory in pieces that the
@@ -671,12 +644,11 @@ impl Seen {
 fn deliver(
     from_summary: &Declarations,
     declarations: &Declarations,
-    seen: &mut Seen,
     scan: &mut Scan,
     visit: &mut dyn FnMut(MessageRef<'_>) -> Result<(), String>,
     m: MessageFields,
 ) -> Result<(), ScanError> {
-    match seen.channel(m.channel, from_summary, declarations) {
+    match declarations.channels.get(&m.channel).or_else(|| from_summary.channels.get(&m.channel)) {
         Some(channel) => {
             scan.messages += 1;
             let (sequence, log_time, publish_time, data) = (m.sequence, m.log_time, m.publish_time, m.data);
@@ -741,7 +713,6 @@ pub fn scan(
     };
     let data_end = data_end_at(bytes);
     let mut inflater = Inflater::new();
-    let mut seen = Seen::default();
     while at < bytes.len() {
         let record = match record_at(bytes, at) {
             Ok(r) => r,
@@ -786,16 +757,15 @@ pub fn scan(
                 }
             }
             op::CHANNEL => {
-                seen = Seen::default();
                 if let Err(reason) = declarations.channel(record.body) {
                     scan.damage.push(Damage::record(&record, reason));
                 }
             }
             op::MESSAGE => match message_fields(record.body) {
-                Ok(fields) => deliver(&from_summary, &declarations, &mut seen, &mut scan, visit, fields)?,
+                Ok(fields) => deliver(&from_summary, &declarations, &mut scan, visit, fields)?,
                 Err(reason) => scan.damage.push(Damage::record(&record, reason)),
             },
-            op::CHUNK => match read_chunk(&record, &mut inflater, &mut declarations, &mut seen) {
+            op::CHUNK => match read_chunk(&record, &mut inflater, &mut declarations) {
                 Ok(compression) => {
                     if !scan.compression.iter().any(|c| c == compression) {
                         scan.compression.push(compression.to_owned());
@@ -808,7 +778,7 @@ pub fn scan(
                         if r.opcode == op::MESSAGE
                             && let Ok(fields) = message_fields(r.body)
                         {
-                            deliver(&from_summary, &declarations, &mut seen, &mut scan, visit, fields)?;
+                            deliver(&from_summary, &declarations, &mut scan, visit, fields)?;
                         }
                         inner += 9 + r.body.len();
                     }
@@ -886,7 +856,6 @@ fn read_chunk<'a>(
     record: &RawRecord<'a>,
     inflater: &mut Inflater,
     declarations: &mut Declarations,
-    seen: &mut Seen,
 ) -> Result<&'a str, ChunkFault> {
     let chunk = chunk_header(record.body)
         .map_err(|e| ChunkFault { reason: format!("header: {e}"), log_times: None })?;
@@ -911,7 +880,6 @@ fn read_chunk<'a>(
     }
     if let Some(staged) = staged {
         *declarations = staged;
-        *seen = Seen::default();
     }
     Ok(chunk.compression)
 }
