@@ -79,7 +79,12 @@ mod le_f64 {
     use serde::{Deserializer, Serializer, de};
 
     pub fn serialize<S: Serializer>(values: &[f64], serializer: S) -> Result<S::Ok, S::Error> {
-        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        // On a little-endian machine the values' memory is their bytes.
+        if cfg!(target_endian = "little") {
+            return serializer.serialize_bytes(bytemuck::cast_slice(values));
+        }
+        let mut bytes = Vec::with_capacity(values.len() * 8);
+        values.iter().for_each(|v| bytes.extend_from_slice(&v.to_le_bytes()));
         serializer.serialize_bytes(&bytes)
     }
 
