@@ -111,6 +111,45 @@ mod le_f64 {
     }
 }
 
+/// Every input of a model trained on `dataset` under `split`, and the
+/// contacts it keeps of each test input (a training input's are in the
+/// histograms), in the data set's order.
+fn inputs_and_cut(dataset: &Dataset, split: &Split) -> (Vec<TrainingInput>, Vec<Option<CutContacts>>) {
+    let inputs = dataset
+        .sessions
+        .iter()
+        .map(|s| TrainingInput {
+            path: s.path.display().to_string(),
+            blake3: s.blake3.clone(),
+            object: s.object.clone(),
+            session: s.session,
+            contacts: s.contacts.len() as u32,
+            trained: split.train.contains(&s.session),
+        })
+        .collect();
+    let cut = dataset
+        .sessions
+        .iter()
+        .map(|s| {
+            (!split.train.contains(&s.session)).then(|| {
+                let matrices = || s.contacts.iter().map(|(_, _, matrix)| matrix.values());
+                let mut values = Vec::with_capacity(matrices().map(<[f64]>::len).sum());
+                matrices().for_each(|m| values.extend_from_slice(m));
+                CutContacts {
+                    problems: s.problems.clone(),
+                    contacts: s
+                        .contacts
+                        .iter()
+                        .map(|(index, location, _)| (*index, *location as u32))
+                        .collect(),
+                    values,
+                }
+            })
+        })
+        .collect();
+    (inputs, cut)
+}
+
 /// Who cut a model's kept contacts: this reader, by feel's version and
 /// [`feel_log::CONTACT_CUT_REVISION`].
 pub fn cut_by() -> String {
@@ -204,43 +243,7 @@ impl ModelFile {
         // contacts on another.
         let (histograms, (inputs, cut)) = rayon::join(
             || Histograms::train(options, dataset.classes.len(), dataset.locations, &contacts),
-            || {
-                let inputs = dataset
-                    .sessions
-                    .iter()
-                    .map(|s| TrainingInput {
-                        path: s.path.display().to_string(),
-                        blake3: s.blake3.clone(),
-                        object: s.object.clone(),
-                        session: s.session,
-                        contacts: s.contacts.len() as u32,
-                        trained: split.train.contains(&s.session),
-                    })
-                    .collect();
-                // The test sessions' contacts, for replays of them; a training
-                // session's are in the histograms.
-                let cut = dataset
-                    .sessions
-                    .iter()
-                    .map(|s| {
-                        (!split.train.contains(&s.session)).then(|| CutContacts {
-                            problems: s.problems.clone(),
-                            contacts: s
-                                .contacts
-                                .iter()
-                                .map(|(index, location, _)| (*index, *location as u32))
-                                .collect(),
-                            values: {
-                                let matrices = || s.contacts.iter().map(|(_, _, matrix)| matrix.values());
-                                let mut values = Vec::with_capacity(matrices().map(<[f64]>::len).sum());
-                                matrices().for_each(|m| values.extend_from_slice(m));
-                                values
-                            },
-                        })
-                    })
-                    .collect();
-                (inputs, cut)
-            },
+            || inputs_and_cut(dataset, split),
         );
         let histograms = histograms.map_err(|e| {
             match e {
