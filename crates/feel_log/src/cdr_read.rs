@@ -404,6 +404,16 @@ const BEFORE_FRAME: usize = 12;
 impl JointStateReader {
     /// Reads a joint state; every length is checked against the message.
     pub fn read<'a>(&mut self, message: &'a [u8]) -> Result<JointStateView<'a>, CdrError> {
+        self.read_noting_repeats(message).map(|(view, _)| view)
+    }
+
+    /// [`JointStateReader::read`], and true if the message's byte order,
+    /// frame id and names are byte for byte those of the last message this
+    /// reader read in full (its names are that message's, in its order).
+    pub fn read_noting_repeats<'a>(
+        &mut self,
+        message: &'a [u8],
+    ) -> Result<(JointStateView<'a>, bool), CdrError> {
         if let Some(shared) = &self.last
             && message.len() >= shared.end
             && message[..4] == shared.head
@@ -424,7 +434,7 @@ impl JointStateReader {
             let position = r.f64_seq()?;
             let velocity = r.f64_seq()?;
             let effort = r.f64_seq()?;
-            return Ok(JointStateView { stamp, frame_id, names, position, velocity, effort });
+            return Ok((JointStateView { stamp, frame_id, names, position, velocity, effort }, true));
         }
         let view = JointStateView::read(message)?;
         let offset = |part: &[u8]| part.as_ptr() as usize - message.as_ptr() as usize;
@@ -439,7 +449,7 @@ impl JointStateReader {
             names,
             count: view.names.len,
         });
-        Ok(view)
+        Ok((view, false))
     }
 }
 

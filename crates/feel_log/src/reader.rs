@@ -764,6 +764,12 @@ type Unreadable = Vec<(u64, String)>;
 #[derive(Default)]
 struct Decoded {
     reader: cdr_read::JointStateReader,
+    /// The messages while every one so far is in line; `messages` then
+    /// stays empty.
+    line: InLine,
+    /// True once a message was not in line: from then on `messages` holds
+    /// every message, those in line before it included.
+    spilled: bool,
     messages: Vec<DecodedMessage>,
     /// Every layout seen: the names as encoded, and whether efforts are
     /// absent; `last` is the one the last message had.
@@ -772,6 +778,28 @@ struct Decoded {
     last: usize,
     positions: Vec<f64>,
     efforts: Vec<f64>,
+}
+
+/// The messages of a channel each of which joins its series as it comes:
+/// decoded, with the first's names, byte order and numbers of values, and
+/// stamps increasing. They need no sample each: the i-th's values are the
+/// i-th run of the channel's positions and efforts.
+#[derive(Default)]
+struct InLine {
+    log_times: Vec<u64>,
+    sequences: Vec<u32>,
+    stamps: Vec<u64>,
+    little: bool,
+    positions: usize,
+    efforts: usize,
+}
+
+impl InLine {
+    fn clear(&mut self) {
+        self.log_times.clear();
+        self.sequences.clear();
+        self.stamps.clear();
+    }
 }
 
 struct DecodedMessage {
@@ -853,10 +881,13 @@ impl Decoded {
 
     /// Empties the channel and keeps its buffers for the next file.
     fn keep(mut self) {
-        if self.positions.capacity() + self.efforts.capacity() + self.messages.capacity() * 8 > SPARE_VALUES {
+        let messages = self.messages.capacity() * 8 + self.line.stamps.capacity() * 2;
+        if self.positions.capacity() + self.efforts.capacity() + messages > SPARE_VALUES {
             return;
         }
         self.reader = cdr_read::JointStateReader::default();
+        self.line.clear();
+        self.spilled = false;
         self.messages.clear();
         self.layouts.clear();
         self.layout_of.clear();
@@ -868,14 +899,26 @@ impl Decoded {
 
     fn push(&mut self, topic: &str, message: &scan::MessageRef<'_>) {
         let (log_time, sequence) = (message.log_time, message.sequence);
-        if self.messages.is_empty()
-            && let Some(count) = message.channel_messages
-        {
-            // Buffers of the size the summary says, not grown by doubling
-            // (whose copies and page faults cost more than the decoding).
-            self.messages.reserve(count.min(RESERVED_MESSAGES) as usize);
+        // Buffers of the size the summary says, not grown by doubling
+        // (whose copies and page faults cost more than the decoding).
+        let expected = message.channel_messages.map_or(0, |count| count.min(RESERVED_MESSAGES) as usize);
+        let read = self.reader.read_noting_repeats(message.data);
+        if !self.spilled {
+            if let Ok((view, repeated)) = &read
+                && let Some(stamp) = view.stamp.to_nanos()
+                && self.in_line(view, *repeated, stamp, expected)
+            {
+                let line = &mut self.line;
+                line.log_times.push(log_time);
+                line.sequences.push(sequence);
+                line.stamps.push(stamp);
+                self.positions.extend(view.position.iter());
+                self.efforts.extend(view.effort.iter());
+                return;
+            }
+            self.spill(expected);
         }
-        let read = match self.reader.read(message.data) {
+        let read = match read.map(|(view, _)| view) {
             Err(e) => Err(format!("channel {topic}: message {sequence} does not decode: {e}")),
             Ok(view) => match view.stamp.to_nanos() {
                 None => Err(format!("channel {topic}: message {sequence} has a negative stamp")),
@@ -891,9 +934,7 @@ impl Decoded {
                         }
                     }
                     if self.positions.is_empty() {
-                        let values = |per: usize| (self.messages.capacity() * per).min(RESERVED_VALUES);
-                        self.positions.reserve(values(view.position.len()));
-                        self.efforts.reserve(values(view.effort.len()));
+                        self.reserve_values(self.messages.capacity(), &view);
                     }
                     let start = (self.positions.len(), self.efforts.len());
                     self.positions.extend(view.position.iter());
@@ -909,6 +950,62 @@ impl Decoded {
             },
         };
         self.messages.push(DecodedMessage { log_time, sequence, read });
+    }
+
+    /// True if a message read as `view` is in line with the channel's
+    /// messages so far (`repeated`: its names are the last full read's);
+    /// the first of all sets the line.
+    fn in_line(&mut self, view: &JointStateView, repeated: bool, stamp: u64, expected: usize) -> bool {
+        let Some(&before) = self.line.stamps.last() else {
+            let line = &mut self.line;
+            line.little = view.names.little_endian();
+            line.positions = view.position.len();
+            line.efforts = view.effort.len();
+            line.log_times.reserve(expected);
+            line.sequences.reserve(expected);
+            line.stamps.reserve(expected);
+            let layout = (view.names.raw().to_vec(), view.effort.is_empty());
+            self.layout_of.insert(layout.clone(), 0);
+            self.layouts.push(layout);
+            self.last = 0;
+            self.reserve_values(expected, view);
+            return true;
+        };
+        let line = &self.line;
+        stamp > before
+            && view.position.len() == line.positions
+            && view.effort.len() == line.efforts
+            && view.names.little_endian() == line.little
+            && (repeated || view.names.raw() == self.layouts[0].0.as_slice())
+    }
+
+    /// Room for the values of `messages` messages like `view`.
+    fn reserve_values(&mut self, messages: usize, view: &JointStateView) {
+        let values = |per: usize| (messages * per).min(RESERVED_VALUES);
+        self.positions.reserve(values(view.position.len()));
+        self.efforts.reserve(values(view.effort.len()));
+    }
+
+    /// Lists the messages in line so far as samples, as if each had been
+    /// decided message by message, for the channel's later messages to be.
+    fn spill(&mut self, expected: usize) {
+        self.spilled = true;
+        let line = &mut self.line;
+        let (p, e) = (line.positions, line.efforts);
+        self.messages.reserve(expected.max(line.stamps.len() + 1));
+        for (i, ((&log_time, &sequence), &stamp)) in
+            line.log_times.iter().zip(&line.sequences).zip(&line.stamps).enumerate()
+        {
+            let sample = Sample {
+                stamp,
+                layout: 0,
+                little: line.little,
+                positions: i * p..(i + 1) * p,
+                efforts: i * e..(i + 1) * e,
+            };
+            self.messages.push(DecodedMessage { log_time, sequence, read: Ok(sample) });
+        }
+        line.clear();
     }
 }
 
@@ -988,6 +1085,9 @@ fn series_by_message(topic: &str, decoded: &Decoded) -> (JointSeries, Unreadable
 /// stamps increasing and a position (and an effort, or none) per joint.
 /// The decoded values become the series' without being copied.
 fn whole_channel(decoded: &mut Decoded) -> Option<JointSeries> {
+    if !decoded.spilled {
+        return line_series(decoded);
+    }
     let (first, rest) = decoded.messages.split_first()?;
     let Ok(first) = &first.read else { return None };
     if decoded.layouts.len() != 1 {
@@ -1029,6 +1129,33 @@ fn whole_channel(decoded: &mut Decoded) -> Option<JointSeries> {
     // are the series' in order.
     series.positions.clear();
     series.efforts.clear();
+    std::mem::swap(&mut series.positions, &mut decoded.positions);
+    std::mem::swap(&mut series.efforts, &mut decoded.efforts);
+    Some(series)
+}
+
+/// [`whole_channel`] of a channel whose messages are all in line: its
+/// series, or `None` (the messages then spilled) if the first does not
+/// start one.
+fn line_series(decoded: &mut Decoded) -> Option<JointSeries> {
+    let line = &mut decoded.line;
+    let &first = line.stamps.first()?;
+    let mut series = JointSeries::spare();
+    let admitted = series.push_decoded(
+        first,
+        (decoded.layouts[0].0.as_slice(), line.little),
+        &decoded.positions[..line.positions],
+        &decoded.efforts[..line.efforts],
+    );
+    if admitted.is_err() {
+        series.keep();
+        decoded.spill(0);
+        return None;
+    }
+    series.stamps_nanos.clear();
+    series.positions.clear();
+    series.efforts.clear();
+    std::mem::swap(&mut series.stamps_nanos, &mut line.stamps);
     std::mem::swap(&mut series.positions, &mut decoded.positions);
     std::mem::swap(&mut series.efforts, &mut decoded.efforts);
     Some(series)
@@ -1241,12 +1368,105 @@ mod tests {
             let bytes = recording(object, session);
             let fast = channels(&bytes);
             assert_eq!(fast.len(), 2, "{object} {session}: the hand's and the table's channels");
-            for ((topic, mut fast), (_, slow)) in fast.into_iter().zip(channels(&bytes)) {
+            for ((topic, mut fast), (_, mut slow)) in fast.into_iter().zip(channels(&bytes)) {
+                assert!(!fast.spilled && fast.messages.is_empty(), "{topic}: every message in line");
+                slow.spill(0);
+                assert_eq!(slow.messages.len(), fast.line.stamps.len(), "{topic}");
                 let whole = whole_channel(&mut fast).unwrap_or_else(|| panic!("{topic}: read whole"));
                 let (series, bad) = series_by_message(&topic, &slow);
                 assert!(bad.is_empty(), "{topic}: {bad:?}");
                 assert!(whole.len() > 1000, "{topic}: {} samples", whole.len());
                 assert_eq!(whole, series, "{object} {session} {topic}");
+            }
+        }
+    }
+
+    /// A recording's joint-state channels, read as a read reads them and
+    /// with every message decided one by one; each message of the hand's
+    /// channel passed first through `spoil` (its index among them, its bytes).
+    fn read_both_ways(bytes: &[u8], spoil: &dyn Fn(usize, &mut Vec<u8>)) -> Vec<(String, Decoded, Decoded)> {
+        let mut gathered = Gathered::default();
+        let mut by_message: Vec<(String, Decoded)> = Vec::new();
+        let mut hand = 0;
+        scan::scan(bytes, &mut |m| {
+            let mut data = m.data.to_vec();
+            if m.channel.topic == HAND_TOPIC {
+                spoil(hand, &mut data);
+                hand += 1;
+            }
+            let m = scan::MessageRef { data: &data, ..m };
+            if m.channel.schema_name == JOINT_STATE_TYPE {
+                let topic = &m.channel.topic;
+                let slot = by_message.iter().position(|(t, _)| t == topic).unwrap_or_else(|| {
+                    by_message.push((topic.clone(), Decoded { spilled: true, ..Decoded::default() }));
+                    by_message.len() - 1
+                });
+                by_message[slot].1.push(topic, &m);
+            }
+            gathered.visit(m)
+        })
+        .unwrap();
+        gathered
+            .joint_states
+            .into_iter()
+            .zip(by_message)
+            .map(|((topic, fast), (_, slow))| (topic, fast, slow))
+            .collect()
+    }
+
+    /// The message `bytes` encodes, changed by `change` and encoded again.
+    fn reencoded(bytes: &mut Vec<u8>, change: fn(&mut crate::msgs::JointState)) {
+        use crate::msgs::{Header, JointState, encode};
+        let view = JointStateView::read(bytes).unwrap();
+        let mut state = JointState {
+            header: Header { stamp: view.stamp, frame_id: view.frame_id.to_owned() },
+            name: view.names.iter().map(str::to_owned).collect(),
+            position: view.position.iter().collect(),
+            velocity: view.velocity.iter().collect(),
+            effort: view.effort.iter().collect(),
+        };
+        change(&mut state);
+        *bytes = encode(&state).unwrap();
+    }
+
+    #[test]
+    fn messages_out_of_line_make_the_series_a_read_message_by_message_makes() {
+        use crate::msgs::Time;
+        type Spoil = fn(&mut Vec<u8>);
+        let spoils: [(&str, Spoil, bool); 9] = [
+            ("nothing", |_| {}, false),
+            ("another frame id", |b| reencoded(b, |s| s.header.frame_id = "elsewhere".into()), false),
+            (
+                "a stamp back at zero",
+                |b| reencoded(b, |s| s.header.stamp = Time { sec: 0, nanosec: 0 }),
+                true,
+            ),
+            ("a negative stamp", |b| reencoded(b, |s| s.header.stamp.sec = -1), true),
+            ("another joint's name", |b| reencoded(b, |s| s.name[0].push('x')), true),
+            ("no efforts", |b| reencoded(b, |s| s.effort.clear()), true),
+            ("a position more", |b| reencoded(b, |s| s.position.push(0.5)), true),
+            ("cut short", |b| b.truncate(b.len() - 9), true),
+            ("a big-endian header", |b| b[1] = 0, true),
+        ];
+        let bytes = recording("box2", 3);
+        for (what, spoil, spills) in spoils {
+            for at in [0, 1, 7, 4000] {
+                let both = read_both_ways(&bytes, &|i, b| {
+                    if i == at {
+                        spoil(b)
+                    }
+                });
+                assert_eq!(both.len(), 2);
+                // A first message stamped zero is still before the next.
+                let first_at_zero = at == 0 && what == "a stamp back at zero";
+                for (topic, mut fast, mut slow) in both {
+                    let spoilt = spills && topic == HAND_TOPIC && !first_at_zero;
+                    assert_eq!(fast.spilled, spoilt, "{what} at {at}: {topic}");
+                    let (fast, slow) = (series_of(&topic, &mut fast), series_of(&topic, &mut slow));
+                    assert!(fast.0.len() > 4000, "{what} at {at}: {topic}");
+                    assert_eq!(fast, slow, "{what} at {at}: {topic}");
+                    assert_eq!(fast.1.len(), usize::from(spoilt), "{what} at {at}: {topic}");
+                }
             }
         }
     }
@@ -1276,6 +1496,7 @@ mod tests {
         ];
         for (what, spoil) in spoils {
             for (topic, mut decoded) in channels(&bytes) {
+                decoded.spill(0);
                 spoil(&mut decoded);
                 assert!(whole_channel(&mut decoded).is_none(), "{topic}: {what}");
             }
