@@ -1079,65 +1079,15 @@ fn series_by_message(topic: &str, decoded: &Decoded) -> (JointSeries, Unreadable
     (series, bad)
 }
 
-/// The series of a channel every message of which joins it, as
-/// [`series_of`] would build it, or `None` if one might not (then
-/// `series_of` decides which): every message decoded, with one layout,
-/// stamps increasing and a position (and an effort, or none) per joint.
-/// The decoded values become the series' without being copied.
+/// The series of a channel whose every message was in line, as
+/// [`series_of`] would build it message by message, or `None` if one might
+/// not join it (the messages then spilled, for `series_of` to decide): the
+/// first starts it, and the others followed it in line. The decoded stamps
+/// and values become the series' without being copied.
 fn whole_channel(decoded: &mut Decoded) -> Option<JointSeries> {
-    if !decoded.spilled {
-        return line_series(decoded);
-    }
-    let (first, rest) = decoded.messages.split_first()?;
-    let Ok(first) = &first.read else { return None };
-    if decoded.layouts.len() != 1 {
+    if decoded.spilled {
         return None;
     }
-    let mut series = JointSeries::spare();
-    let names = decoded.layouts[0].0.as_slice();
-    let admitted = series.push_decoded(
-        first.stamp,
-        (names, first.little),
-        &decoded.positions[first.positions.clone()],
-        &decoded.efforts[first.efforts.clone()],
-    );
-    let joints = series.names.len();
-    let efforts = first.efforts.len();
-    let count = decoded.messages.len();
-    let mut whole = admitted.is_ok()
-        && decoded.positions.len() == count * joints
-        && decoded.efforts.len() == count * efforts;
-    // Every message a sample, in increasing order, of the first's shape.
-    let mut before = first.stamp;
-    for message in rest {
-        if !whole {
-            break;
-        }
-        match &message.read {
-            Ok(s) if s.stamp > before && s.positions.len() == joints && s.efforts.len() == efforts => {
-                series.stamps_nanos.push(s.stamp);
-                before = s.stamp;
-            }
-            _ => whole = false,
-        }
-    }
-    if !whole {
-        series.keep();
-        return None;
-    }
-    // Each message's values follow the last one's, so the decoded values
-    // are the series' in order.
-    series.positions.clear();
-    series.efforts.clear();
-    std::mem::swap(&mut series.positions, &mut decoded.positions);
-    std::mem::swap(&mut series.efforts, &mut decoded.efforts);
-    Some(series)
-}
-
-/// [`whole_channel`] of a channel whose messages are all in line: its
-/// series, or `None` (the messages then spilled) if the first does not
-/// start one.
-fn line_series(decoded: &mut Decoded) -> Option<JointSeries> {
     let line = &mut decoded.line;
     let &first = line.stamps.first()?;
     let mut series = JointSeries::spare();
@@ -1467,38 +1417,6 @@ mod tests {
                     assert_eq!(fast, slow, "{what} at {at}: {topic}");
                     assert_eq!(fast.1.len(), usize::from(spoilt), "{what} at {at}: {topic}");
                 }
-            }
-        }
-    }
-
-    #[test]
-    fn a_channel_with_a_message_out_of_line_is_built_message_by_message() {
-        let bytes = recording("ball1", 2);
-        type Spoil = fn(&mut Decoded);
-        let spoils: [(&str, Spoil); 5] = [
-            ("a stamp out of order", |d| {
-                let Ok(s) = &mut d.messages[7].read else { unreachable!() };
-                s.stamp = 0;
-            }),
-            ("a stamp repeated", |d| {
-                let stamp = d.messages[3].read.as_ref().map(|s| s.stamp).unwrap();
-                let Ok(s) = &mut d.messages[4].read else { unreachable!() };
-                s.stamp = stamp;
-            }),
-            ("a message that does not decode", |d| d.messages[5].read = Err("spoilt".into())),
-            ("a position short", |d| {
-                let Ok(s) = &mut d.messages[9].read else { unreachable!() };
-                s.positions.end -= 1;
-            }),
-            ("a message's values missing", |d| {
-                d.messages.remove(11);
-            }),
-        ];
-        for (what, spoil) in spoils {
-            for (topic, mut decoded) in channels(&bytes) {
-                decoded.spill(0);
-                spoil(&mut decoded);
-                assert!(whole_channel(&mut decoded).is_none(), "{topic}: {what}");
             }
         }
     }
