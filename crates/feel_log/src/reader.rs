@@ -1333,16 +1333,21 @@ mod tests {
 
     /// A recording's joint-state channels, read as a read reads them and
     /// with every message decided one by one; each message of the hand's
-    /// channel passed first through `spoil` (its index among them, its bytes).
-    fn read_both_ways(bytes: &[u8], spoil: &dyn Fn(usize, &mut Vec<u8>)) -> Vec<(String, Decoded, Decoded)> {
+    /// channel passed first through `spoil` (its index among them, the
+    /// stamp of the one before it as recorded, or zero, and its bytes).
+    fn read_both_ways(
+        bytes: &[u8],
+        spoil: &dyn Fn(usize, crate::msgs::Time, &mut Vec<u8>),
+    ) -> Vec<(String, Decoded, Decoded)> {
         let mut gathered = Gathered::default();
         let mut by_message: Vec<(String, Decoded)> = Vec::new();
-        let mut hand = 0;
+        let (mut hand, mut before) = (0, crate::msgs::Time { sec: 0, nanosec: 0 });
         scan::scan(bytes, &mut |m| {
             let mut data = m.data.to_vec();
             if m.channel.topic == HAND_TOPIC {
-                spoil(hand, &mut data);
-                hand += 1;
+                let stamp = JointStateView::read(&data).unwrap().stamp;
+                spoil(hand, before, &mut data);
+                (hand, before) = (hand + 1, stamp);
             }
             let m = scan::MessageRef { data: &data, ..m };
             if m.channel.schema_name == JOINT_STATE_TYPE {
@@ -1365,7 +1370,7 @@ mod tests {
     }
 
     /// The message `bytes` encodes, changed by `change` and encoded again.
-    fn reencoded(bytes: &mut Vec<u8>, change: fn(&mut crate::msgs::JointState)) {
+    fn reencoded(bytes: &mut Vec<u8>, change: impl FnOnce(&mut crate::msgs::JointState)) {
         use crate::msgs::{Header, JointState, encode};
         let view = JointStateView::read(bytes).unwrap();
         let mut state = JointState {
@@ -1382,33 +1387,37 @@ mod tests {
     #[test]
     fn messages_out_of_line_make_the_series_a_read_message_by_message_makes() {
         use crate::msgs::Time;
-        type Spoil = fn(&mut Vec<u8>);
-        let spoils: [(&str, Spoil, bool); 9] = [
-            ("nothing", |_| {}, false),
-            ("another frame id", |b| reencoded(b, |s| s.header.frame_id = "elsewhere".into()), false),
+        // The spoilt message's bytes, and the stamp of the one before it.
+        type Spoil = fn(&mut Vec<u8>, Time);
+        let spoils: [(&str, Spoil, bool); 10] = [
+            ("nothing", |_, _| {}, false),
+            ("another frame id", |b, _| reencoded(b, |s| s.header.frame_id = "elsewhere".into()), false),
             (
                 "a stamp back at zero",
-                |b| reencoded(b, |s| s.header.stamp = Time { sec: 0, nanosec: 0 }),
+                |b, _| reencoded(b, |s| s.header.stamp = Time { sec: 0, nanosec: 0 }),
                 true,
             ),
-            ("a negative stamp", |b| reencoded(b, |s| s.header.stamp.sec = -1), true),
-            ("another joint's name", |b| reencoded(b, |s| s.name[0].push('x')), true),
-            ("no efforts", |b| reencoded(b, |s| s.effort.clear()), true),
-            ("a position more", |b| reencoded(b, |s| s.position.push(0.5)), true),
-            ("cut short", |b| b.truncate(b.len() - 9), true),
-            ("a big-endian header", |b| b[1] = 0, true),
+            ("the stamp before repeated", |b, before| reencoded(b, |s| s.header.stamp = before), true),
+            ("a negative stamp", |b, _| reencoded(b, |s| s.header.stamp.sec = -1), true),
+            ("another joint's name", |b, _| reencoded(b, |s| s.name[0].push('x')), true),
+            ("no efforts", |b, _| reencoded(b, |s| s.effort.clear()), true),
+            ("a position more", |b, _| reencoded(b, |s| s.position.push(0.5)), true),
+            ("cut short", |b, _| b.truncate(b.len() - 9), true),
+            ("a big-endian header", |b, _| b[1] = 0, true),
         ];
         let bytes = recording("box2", 3);
         for (what, spoil, spills) in spoils {
             for at in [0, 1, 7, 4000] {
-                let both = read_both_ways(&bytes, &|i, b| {
+                let both = read_both_ways(&bytes, &|i, before, b| {
                     if i == at {
-                        spoil(b)
+                        spoil(b, before)
                     }
                 });
                 assert_eq!(both.len(), 2);
-                // A first message stamped zero is still before the next.
-                let first_at_zero = at == 0 && what == "a stamp back at zero";
+                // A first message stamped zero (the stamp "before" the
+                // first is zero) is still before the next.
+                let first_at_zero =
+                    at == 0 && matches!(what, "a stamp back at zero" | "the stamp before repeated");
                 for (topic, mut fast, mut slow) in both {
                     let spoilt = spills && topic == HAND_TOPIC && !first_at_zero;
                     assert_eq!(fast.spilled, spoilt, "{what} at {at}: {topic}");
